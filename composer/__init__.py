@@ -1,0 +1,1 @@
+"""composer: reserved for its issue; see README.md."""

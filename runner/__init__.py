@@ -1,0 +1,1 @@
+"""runner: reserved for its issue; see README.md."""

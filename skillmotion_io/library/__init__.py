@@ -1,0 +1,1 @@
+"""Library stores: thousands of assets in one Zarr store with an index."""

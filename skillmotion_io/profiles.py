@@ -1,0 +1,92 @@
+"""Embodiment profiles: joint order, limits and conventions of a robot, from spec/profiles/."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from skillmotion_io.errors import ProfileError
+from skillmotion_spec import PROFILE_DIR
+
+CANONICAL_PROFILE = "unitree_g1_29dof"
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointSpec:
+    name: str
+    lower: float
+    upper: float
+    velocity_limit: float | None = None
+    effort_limit: float | None = None
+    default: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class EmbodimentProfile:
+    """A robot's joint set in order, with limits, root and contact bodies."""
+
+    name: str
+    version: str
+    robot: str
+    root_body: str
+    contact_bodies: tuple[str, str]
+    joints: tuple[JointSpec, ...]
+    body_names: tuple[str, ...] = ()
+    default_root_height: float | None = None
+    canonical_profile: str | None = None
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.joints)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.array([j.upper for j in self.joints])
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return np.array([j.velocity_limit if j.velocity_limit else np.inf for j in self.joints])
+
+    @property
+    def default_pose(self) -> np.ndarray:
+        return np.array([j.default for j in self.joints])
+
+    @classmethod
+    def from_dict(cls, data: dict) -> EmbodimentProfile:
+        return cls(
+            name=data["profile"],
+            version=data["profile_version"],
+            robot=data["robot"],
+            root_body=data["root_body"],
+            contact_bodies=tuple(data["contact_bodies"]),  # type: ignore[arg-type]
+            joints=tuple(JointSpec(**j) for j in data["joints"]),
+            body_names=tuple(data.get("body_names", ())),
+            default_root_height=data.get("default_root_height"),
+            canonical_profile=data.get("canonical_profile"),
+        )
+
+
+def available_profiles() -> tuple[str, ...]:
+    return tuple(sorted(p.name.removesuffix(".json") for p in PROFILE_DIR.glob("*.json")))
+
+
+@cache
+def get_profile(name: str) -> EmbodimentProfile:
+    """The registered profile ``name``; raises ProfileError (SKM401) when unknown."""
+    path: Path = PROFILE_DIR / f"{name}.json"
+    if not name.replace("_", "").isalnum() or not path.is_file():
+        raise ProfileError(f"unknown embodiment profile {name!r}; known: {', '.join(available_profiles())}",
+                           field="execution.embodiment")
+    return EmbodimentProfile.from_dict(json.loads(path.read_text()))

@@ -1,0 +1,119 @@
+"""Layer 5: derived quantities agree with what they derive from; ranges; boundaries."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from skillmotion_io import rotations
+from skillmotion_io.validation.findings import Finding
+
+# Stored velocities are compared with central differences of the positions (the
+# spec's definition). A velocity from one-sided differences is shifted by half a
+# frame and was measured here at up to 0.6 relative RMS error on fast clips; wrong
+# units, zeros or a wrong joint order give 1 or more.
+VELOCITY_RELATIVE_TOLERANCE = 0.5
+VELOCITY_ABSOLUTE_FLOOR = 0.05  # rad/s or m/s: near-static clips
+BOUNDARY_PROFILE_TOLERANCE = 1e-4
+
+
+def _relative_rms(stored: np.ndarray, derived: np.ndarray) -> tuple[float, float, int]:
+    """RMS error over interior frames, relative to the derived signal's RMS."""
+    inner = slice(1, -1) if stored.shape[0] > 2 else slice(None)
+    err = (stored - derived)[inner]
+    rms_err = float(np.sqrt(np.mean(err**2)))
+    scale = float(np.sqrt(np.mean(derived[inner] ** 2)))
+    worst_col = int(np.argmax(np.sqrt(np.mean(err**2, axis=0)))) if err.ndim == 2 else 0
+    return rms_err, scale, worst_col
+
+
+def _velocity_finding(code: str, field: str, what: str, stored: np.ndarray, derived: np.ndarray,
+                      names: list[str] | None = None) -> list[Finding]:
+    rms_err, scale, worst = _relative_rms(stored, derived)
+    limit = VELOCITY_RELATIVE_TOLERANCE * scale + VELOCITY_ABSOLUTE_FLOOR
+    if rms_err <= limit:
+        return []
+    measured = {"rms_error": rms_err, "rms_derived": scale, "limit": limit,
+                "relative_error": rms_err / scale if scale > 0 else None}
+    if names:
+        measured["worst_column"] = names[worst]
+    return [Finding.make(code, field, f"{what}: RMS difference {rms_err:.4g} from central differences "
+                         f"exceeds {limit:.4g} ({VELOCITY_RELATIVE_TOLERANCE:g} x RMS {scale:.4g} + "
+                         f"{VELOCITY_ABSOLUTE_FLOOR:g})", measured)]
+
+
+def check_consistency(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> list[Finding]:
+    traj = meta["trajectory"]
+    dt = 1.0 / float(traj["fps"])
+    out: list[Finding] = []
+    q, qd = arrays.get("joint_pos"), arrays.get("joint_vel")
+    if q is not None and qd is not None and q.shape[0] >= 2:
+        derived = np.gradient(q.astype(np.float64), dt, axis=0)
+        out += _velocity_finding("SKM501", "trajectory.joint_vel", "joint velocities",
+                                 qd.astype(np.float64), derived, list(traj["joint_names"]))
+    quat = arrays.get("root_quat")
+    quat_wxyz = (rotations.quat_normalize(rotations.to_wxyz(quat.astype(np.float64), traj["quaternion_order"]))
+                 if quat is not None else None)
+
+    def to_world(v: np.ndarray, frame: str) -> np.ndarray | None:
+        if frame == "world":
+            return v
+        return rotations.quat_rotate(quat_wxyz, v) if quat_wxyz is not None else None
+
+    pos, lin = arrays.get("root_pos"), arrays.get("root_lin_vel")
+    if pos is not None and lin is not None and pos.shape[0] >= 2:
+        lin_w = to_world(lin.astype(np.float64), traj["root_lin_vel_frame"])
+        if lin_w is not None:
+            derived = np.gradient(pos.astype(np.float64), dt, axis=0)
+            out += _velocity_finding("SKM502", "trajectory.root_lin_vel", "root linear velocity", lin_w, derived,
+                                     ["x", "y", "z"])
+    ang = arrays.get("root_ang_vel")
+    if quat_wxyz is not None and ang is not None and quat_wxyz.shape[0] >= 2:
+        ang_w = to_world(ang.astype(np.float64), traj["root_ang_vel_frame"])
+        if ang_w is not None:
+            derived = rotations.angular_velocity_world(quat_wxyz, dt)
+            out += _velocity_finding("SKM503", "trajectory.root_ang_vel", "root angular velocity", ang_w,
+                                     derived, ["x", "y", "z"])
+    for name, code in (("contacts", "SKM504"), ("contact_confidence", "SKM505")):
+        arr = arrays.get(name)
+        if arr is not None and (arr.min() < 0.0 or arr.max() > 1.0):
+            bad = int(((arr < 0) | (arr > 1)).sum())
+            out.append(Finding.make(code, f"trajectory.{name}",
+                                    f"{bad} values outside [0, 1] (min {float(arr.min()):g}, max {float(arr.max()):g})",
+                                    {"count": bad, "min": float(arr.min()), "max": float(arr.max())}))
+    return out
+
+
+def check_boundaries(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> list[Finding]:
+    T = int(meta["trajectory"]["num_frames"])
+    out: list[Finding] = []
+    windows = {}
+    for side in ("entry", "exit"):
+        b = meta["boundary"][side]
+        start, end = b["window"]
+        field = f"boundary.{side}.window"
+        if not 0 <= start < end <= T:
+            out.append(Finding.make("SKM506", field, f"window [{start}, {end}) is empty or outside the clip's "
+                                    f"{T} frames", [start, end]))
+            continue
+        windows[side] = (start, end)
+        outside = [c for c in b["candidates"] if not start <= c < end]
+        if outside:
+            out.append(Finding.make("SKM507", f"boundary.{side}.candidates",
+                                    f"candidate frames {outside[:5]} lie outside the window [{start}, {end})",
+                                    outside[:20]))
+        frame = b["profile"]["frame"]
+        q = arrays.get("joint_pos")
+        if q is not None and 0 <= frame < T:
+            stored = np.asarray(b["profile"]["joint_pos"], dtype=np.float64)
+            if stored.shape != q[frame].shape or np.abs(stored - q[frame]).max() > BOUNDARY_PROFILE_TOLERANCE:
+                out.append(Finding.make("SKM508", f"boundary.{side}.profile.joint_pos",
+                                        f"profile joint positions differ from joint_pos at frame {frame}"))
+        elif not 0 <= frame < T:
+            out.append(Finding.make("SKM506", f"boundary.{side}.profile.frame",
+                                    f"profile frame {frame} is outside the clip's {T} frames", frame))
+    if "entry" in windows and "exit" in windows and windows["exit"][1] <= windows["entry"][0]:
+        out.append(Finding.make("SKM506", "boundary.exit.window", "exit window ends before the entry window starts",
+                                [list(windows["entry"]), list(windows["exit"])]))
+    return out

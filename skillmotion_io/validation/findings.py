@@ -1,0 +1,71 @@
+"""Findings and reports: what validation says about one file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from skillmotion_io.jsonutil import to_jsonable
+from skillmotion_io.validation.codes import CODES, Severity
+
+
+@dataclass(frozen=True, kw_only=True)
+class Finding:
+    """One problem (or remark) about one field, with the value that was measured."""
+
+    code: str
+    field: str
+    message: str
+    measured: Any = None
+    severity: Severity = Severity.ERROR
+
+    @classmethod
+    def make(cls, code: str, field: str, message: str, measured: Any = None) -> Finding:
+        return cls(code=code, field=field, message=message, measured=to_jsonable(measured),
+                   severity=CODES[code].severity)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"code": self.code, "severity": str(self.severity), "field": self.field,
+                               "message": self.message}
+        if self.measured is not None:
+            out["measured"] = self.measured
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Finding:
+        return cls(code=data["code"], field=data["field"], message=data["message"],
+                   measured=data.get("measured"), severity=Severity(data["severity"]))
+
+    def line(self, path: str) -> str:
+        measured = f" (measured: {self.measured})" if self.measured is not None else ""
+        return f"{path}: {self.code} {self.severity} [{self.field}] {self.message}{measured}"
+
+
+@dataclass(kw_only=True)
+class Report:
+    """All findings for one path; ``valid`` follows the severity rule of SPEC.md section 8."""
+
+    path: str
+    asset_id: str | None = None
+    findings: list[Finding] = field(default_factory=list)
+
+    def add(self, code: str, field: str, message: str, measured: Any = None) -> None:
+        self.findings.append(Finding.make(code, field, message, measured))
+
+    def extend(self, findings: list[Finding]) -> None:
+        self.findings.extend(findings)
+
+    @property
+    def codes(self) -> list[str]:
+        return sorted({f.code for f in self.findings})
+
+    def has_errors(self) -> bool:
+        return any(f.severity is Severity.ERROR for f in self.findings)
+
+    def is_valid(self, *, strict: bool = False) -> bool:
+        bad = {Severity.ERROR, Severity.WARNING} if strict else {Severity.ERROR}
+        return not any(f.severity in bad for f in self.findings)
+
+    def to_dict(self, *, strict: bool = False) -> dict[str, Any]:
+        return {"path": self.path, "id": self.asset_id, "valid": self.is_valid(strict=strict),
+                "findings": [f.to_dict() for f in self.findings]}

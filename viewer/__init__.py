@@ -1,0 +1,1 @@
+"""viewer: reserved for its issue; see README.md."""
