@@ -1,0 +1,81 @@
+"""Conventions every subcommand shares (SPEC.md section 10): JSON, progress, exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import orjson
+from tqdm import tqdm
+
+from skillmotion_io.codecs import is_asset_path, read_asset
+from skillmotion_io.errors import UsageError
+from skillmotion_io.library.store import Library, is_library
+from skillmotion_io.model.asset import SkillAsset
+
+EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print only JSON on stdout (for scripts)")
+
+
+def add_library_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--library", "-L", metavar="LIB", type=Path,
+                        help="a library store: positional arguments may then be asset ids in it")
+
+
+def print_json(obj: Any) -> None:
+    sys.stdout.write(orjson.dumps(obj, option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY).decode() + "\n")
+
+
+def interactive() -> bool:
+    return sys.stdout.isatty() and sys.stderr.isatty()
+
+
+def progress(total: int, desc: str) -> tqdm:
+    """A progress bar on a terminal; silent when output goes to a file or a pipe."""
+    return tqdm(total=total, desc=desc, unit="file", file=sys.stderr, disable=not interactive() or total < 2,
+                leave=False)
+
+
+def error(message: str) -> None:
+    sys.stderr.write(f"skillmotion: {message}\n")
+
+
+def load_asset(spec: str, library: Path | None) -> tuple[str, SkillAsset]:
+    """An asset from a path, or from an id when ``--library`` is given."""
+    path = Path(spec)
+    if library is not None and not path.exists():
+        with Library(library) as lib:
+            return f"{library}#{spec}", lib.get(spec)
+    if "#" in spec and not path.exists():
+        lib_path, asset_id = spec.split("#", 1)
+        with Library(lib_path) as lib:
+            return spec, lib.get(asset_id)
+    if not path.exists():
+        raise UsageError("no such file (to name an asset by id, add --library LIB)", path=spec)
+    return spec, read_asset(path)
+
+
+def discover(paths: list[str]) -> Iterator[Path]:
+    """Asset files and libraries named by ``paths``; directories are searched recursively."""
+    for spec in paths:
+        p = Path(spec)
+        if not p.is_dir() or is_asset_path(p) or is_library(p):
+            yield p
+            continue
+        yield from _walk(p)
+
+
+def _walk(directory: Path) -> Iterator[Path]:
+    for child in sorted(directory.iterdir()):
+        if child.name.startswith("."):
+            continue  # temporary names of unfinished atomic writes start with a dot
+        if is_asset_path(child) or is_library(child):
+            yield child
+        elif child.is_dir():
+            yield from _walk(child)

@@ -1,0 +1,102 @@
+"""``skillmotion demo``: the quick start's main job on an embedded default.
+
+Converts a few real clips (``../shared/motions`` when present, otherwise generated
+clips), writes each as Zarr and MCAP and into a library, validates everything and
+prints the summaries. Later stages (compose, run in MuJoCo, write .rrd) are added
+by the composer, runner and viewer packages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
+from skillmotion_io.cli.info_cmd import _print_asset, _print_library, asset_summary, library_summary
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.converters import get_converter
+from skillmotion_io.library.store import Library
+from skillmotion_io.model.asset import SkillAsset
+from skillmotion_io.normalize import normalize_clip
+from skillmotion_io.synthetic import SKILLS, generated_clip
+from skillmotion_io.validation.validator import validate_path
+
+DEMO_CLIPS = ("J_Dance2_Salsa", "B_BowKarate", "B_Fence1", "J_ShortDance14_Disco")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo", help="convert real clips, write Zarr/MCAP/library, validate, summarise",
+        description="Run the SkillMotion pipeline on an embedded default: real G1 clips from "
+                    "../shared/motions (or --motions DIR, or $SKILLMOTION_MOTIONS) when present, "
+                    "else generated clips.")
+    p.add_argument("--out", type=Path, default=Path("demo_out"), help="output directory (default: demo_out)")
+    p.add_argument("--motions", type=Path, default=None, help="a motions folder laid out like ../shared/motions")
+    p.add_argument("--clips", type=int, default=4, help="how many real clips to convert (default: 4)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def find_motions(explicit: Path | None) -> Path | None:
+    candidates = [explicit] if explicit else []
+    if os.environ.get("SKILLMOTION_MOTIONS"):
+        candidates.append(Path(os.environ["SKILLMOTION_MOTIONS"]))
+    here = Path(__file__).resolve()
+    candidates += [Path.cwd() / "../shared/motions", here.parents[2] / "../shared/motions"]
+    for c in candidates:
+        if c is not None and (c / "g1_moves").is_dir():
+            return c.resolve()
+    return None
+
+
+def real_clips(motions: Path, count: int) -> list[SkillAsset]:
+    converter = get_converter("unitree-csv")
+    csvs = sorted((motions / "g1_moves").glob("*/*/retarget/*.csv"))
+    preferred = [p for name in DEMO_CLIPS for p in csvs if p.stem == name]
+    chosen = (preferred + [p for p in csvs if p not in preferred])[:count]
+    assets = []
+    for path in chosen:
+        for clip in converter.read(path):
+            assets.append(normalize_clip(clip, dataset="g1_moves", licence="CC-BY-4.0",
+                                         converter=converter.format_id, converter_version=converter.version))
+    return assets
+
+
+def run(args: argparse.Namespace) -> int:
+    out: Path = args.out
+    motions = find_motions(args.motions)
+    if motions is not None:
+        source = f"real clips from {motions}"
+        assets = real_clips(motions, args.clips)
+    else:
+        source = "generated clips (no ../shared/motions here)"
+        assets = [generated_clip(skill, seconds=6.0, seed=i) for i, skill in enumerate(SKILLS)]
+    if not args.json:
+        print(f"[1/4] converted {len(assets)} {source}")
+    files = []
+    for asset in assets:
+        stem = asset.id.replace("/", "__")
+        for suffix in (".skm.zarr", ".mcap"):
+            files.append(write_asset(asset, out / "assets" / f"{stem}{suffix}"))
+    library = out / "library.skm-lib"
+    with Library(library, mode="a") as lib:
+        added = lib.add_many(assets, replace=True)
+    if not args.json:
+        print(f"[2/4] wrote {len(files)} asset files under {out / 'assets'} and {added} assets into {library}")
+    reports = [r for p in [*files, library] for r in validate_path(p)]
+    invalid = [r for r in reports if not r.is_valid()]
+    if not args.json:
+        print(f"[3/4] validated {len(reports)} assets (files and library entries): "
+              f"{len(reports) - len(invalid)} valid, {len(invalid)} invalid")
+        for r in invalid:
+            for f in r.findings:
+                print("      " + f.line(r.path))
+        print("[4/4] skillmotion info:")
+        _print_library(library_summary(library))
+        _print_asset(asset_summary(assets[0], str(files[0])))
+    else:
+        print_json({"source": source, "library": library_summary(library),
+                    "assets": [asset_summary(a, f"{library}#{a.id}") for a in assets],
+                    "validated": len(reports), "invalid": [r.to_dict() for r in invalid]})
+    return EXIT_INVALID if invalid else EXIT_OK

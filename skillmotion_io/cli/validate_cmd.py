@@ -1,0 +1,102 @@
+"""``skillmotion validate``: the conformance checker."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from skillmotion_io.cli.common import (
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_USAGE,
+    add_json_flag,
+    discover,
+    error,
+    print_json,
+    progress,
+)
+from skillmotion_io.executor import make_executor, map_unordered
+from skillmotion_io.validation.codes import CODES
+from skillmotion_io.validation.findings import Finding, Report
+from skillmotion_io.validation.validator import ValidationOptions, validate_path
+
+PARALLEL_THRESHOLD = 16  # below this many paths, worker start-up costs more than it saves
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "validate", help="check files, directories or libraries against the spec",
+        description="Check SkillMotion assets (*.skm.zarr, *.skm.zip, *.mcap) and libraries (*.skm-lib) "
+                    "against the spec, layer by layer: container, schema and version, arrays, embodiment, "
+                    "consistency, boundaries. Each finding has a stable code (see spec/SPEC.md section 8).",
+        epilog="Exit codes: 0 all valid, 1 something invalid, 2 usage error. "
+               "Example: skillmotion validate library.skm-lib --select SKM3,SKM501 --json")
+    p.add_argument("paths", nargs="+", metavar="PATH", help="asset files, directories (searched) or libraries")
+    add_json_flag(p)
+    p.add_argument("--strict", action="store_true", help="warnings make a file invalid too")
+    p.add_argument("--select", metavar="CODES", help="comma-separated codes or prefixes to report (e.g. SKM3,SKM501)")
+    p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead")
+    p.add_argument("--quiet", "-q", action="store_true", help="print only invalid files and the summary")
+    p.set_defaults(func=run)
+
+
+def _validate_one(path: Path, options: ValidationOptions) -> list[dict[str, Any]]:
+    return [r.to_dict(strict=options.strict) for r in validate_path(path, options)]
+
+
+def parse_select(text: str | None) -> tuple[str, ...] | None:
+    if not text:
+        return None
+    selectors = tuple(s.strip().upper() for s in text.split(",") if s.strip())
+    unknown = [s for s in selectors if not any(code.startswith(s) for code in CODES)]
+    if unknown:
+        raise ValueError(f"--select: no finding code starts with {', '.join(unknown)}")
+    return selectors
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        select = parse_select(args.select)
+    except ValueError as exc:
+        error(str(exc))
+        return EXIT_USAGE
+    options = ValidationOptions(select=select, strict=args.strict)
+    paths = list(discover(args.paths))
+    if not paths:
+        error("no SkillMotion assets or libraries found under " + ", ".join(args.paths))
+        return EXIT_USAGE
+    started = time.perf_counter()
+    bar = progress(len(paths), "validating")
+    workers = args.workers if len(paths) >= PARALLEL_THRESHOLD or args.scheduler else 1
+    with make_executor(workers, args.scheduler) as executor:
+        nested = map_unordered(partial(_validate_one, options=options), paths, executor,
+                               on_done=lambda _: bar.update(1))
+    bar.close()
+    reports = [r for group in nested for r in group]
+    invalid = [r for r in reports if not r["valid"]]
+    if args.json:
+        print_json(reports)
+    else:
+        _print_text(reports, quiet=args.quiet)
+        elapsed = time.perf_counter() - started
+        print(f"{len(reports)} assets checked in {elapsed:.2f} s: {len(reports) - len(invalid)} valid, "
+              f"{len(invalid)} invalid{' (strict)' if args.strict else ''}")
+    return EXIT_INVALID if invalid else EXIT_OK
+
+
+def _print_text(reports: list[dict[str, Any]], *, quiet: bool) -> None:
+    out = sys.stdout
+    for data in reports:
+        report = Report(path=data["path"], asset_id=data["id"],
+                        findings=[Finding.from_dict(f) for f in data["findings"]])
+        if quiet and data["valid"]:
+            continue
+        status = "ok" if data["valid"] else "INVALID"
+        out.write(f"{status:7} {report.path}\n")
+        for f in report.findings:
+            out.write(f"        {f.code} {f.severity:7} {f.field or '-'}: {f.message}\n")

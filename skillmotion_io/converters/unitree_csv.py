@@ -1,0 +1,73 @@
+"""Unitree / LAFAN1-style CSV: no header, root x,y,z, root quaternion x,y,z,w, joints.
+
+36 columns for the 29-DoF G1, 30 for the 23-DoF variant. The file stores no rate:
+it comes from ``fps`` or a sidecar (``<name>.json`` with ``{"fps": ...}``, or a
+g1_moves ``manifest.json`` two levels up).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from skillmotion_io.converters.base import ConvertedClip, SourceConverter, conversion_error
+from skillmotion_io.profiles import get_profile
+from skillmotion_io.rotations import to_wxyz
+
+COLUMNS_TO_PROFILE = {36: "unitree_g1_29dof", 30: "unitree_g1_23dof"}
+
+
+def sidecar_fps(path: Path) -> float | None:
+    side = path.with_suffix(".json")
+    if side.is_file():
+        fps = json.loads(side.read_text()).get("fps")
+        return float(fps) if fps else None
+    for parent in list(path.parents)[:4]:
+        manifest = parent / "manifest.json"
+        if manifest.is_file():
+            clips = json.loads(manifest.read_text()).get("clips", {})
+            clip = clips.get(path.stem)
+            if isinstance(clip, dict) and clip.get("fps"):
+                return float(clip["fps"])
+    return None
+
+
+class UnitreeCsvConverter(SourceConverter):
+    format_id = "unitree-csv"
+    description = "Unitree/LAFAN1 CSV (root xyz, quaternion x,y,z,w, 29 or 23 joints; fps from --fps or a sidecar)"
+    quaternion_order = "xyzw"
+
+    def sniff(self, path: Path) -> bool:
+        if path.suffix.lower() != ".csv":
+            return False
+        with open(path, errors="replace") as fh:
+            first = fh.readline()
+        return len(first.split(",")) in COLUMNS_TO_PROFILE
+
+    def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
+        try:
+            data = np.loadtxt(path, delimiter=",", ndmin=2)
+        except (ValueError, OSError) as exc:
+            raise conversion_error(path, f"not a numeric CSV: {exc}") from exc
+        if data.shape[0] < 2:
+            raise conversion_error(path, f"{data.shape[0]} frames; a clip needs at least 2")
+        profile_name = COLUMNS_TO_PROFILE.get(data.shape[1])
+        if profile_name is None:
+            raise conversion_error(path, f"{data.shape[1]} columns; expected 36 (29-DoF) or 30 (23-DoF)",
+                                   field="columns")
+        if not np.isfinite(data).all():
+            bad = int(np.argwhere(~np.isfinite(data))[0][0])
+            raise conversion_error(path, f"non-finite values, first in frame {bad}", field=f"row {bad}")
+        rate = fps or sidecar_fps(path)
+        if rate is None or rate <= 0:
+            raise conversion_error(path, "the file stores no frame rate: pass --fps or add a sidecar", field="fps")
+        quat = to_wxyz(data[:, 3:7], self.quaternion_order)
+        norms = np.linalg.norm(quat, axis=-1)
+        if np.abs(norms - 1).max() > 0.05:
+            raise conversion_error(path, f"root quaternion columns are not unit quaternions "
+                                   f"(norm {norms.min():.3f}..{norms.max():.3f})", field="root_quat")
+        return [ConvertedClip(source_path=path, fps=float(rate), joint_names=get_profile(profile_name).joint_names,
+                              joint_pos=data[:, 7:], root_pos=data[:, :3], root_quat_wxyz=quat / norms[:, None],
+                              facts={"source_profile": profile_name, "quaternion_order": self.quaternion_order})]

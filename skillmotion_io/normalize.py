@@ -1,0 +1,78 @@
+"""Normalisation of converted clips onto the canonical embodiment and rate.
+
+This is the part of the conversion pipeline every source shares: joint mapping by
+name, resampling to 30 Hz, starting at the origin facing +x, derived velocities.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from skillmotion_io import rotations
+from skillmotion_io.build import make_asset, make_trajectory
+from skillmotion_io.converters.base import ConvertedClip, file_sha256
+from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
+from skillmotion_io.errors import ConversionError
+from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
+from skillmotion_io.model.execution import utc_now
+from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
+
+
+def map_joints(clip: ConvertedClip, profile_name: str = CANONICAL_PROFILE) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Joint positions in the profile's order; profile joints the source lacks are locked at 0."""
+    profile = get_profile(profile_name)
+    index = {name: i for i, name in enumerate(clip.joint_names)}
+    unknown = [n for n in clip.joint_names if n not in profile.joint_names]
+    if unknown:
+        raise ConversionError(f"joints not in profile {profile_name}: {', '.join(unknown[:5])}",
+                              path=clip.source_path, field="joint_names")
+    q = np.zeros((clip.joint_pos.shape[0], profile.num_joints))
+    locked = []
+    for j, name in enumerate(profile.joint_names):
+        if name in index:
+            q[:, j] = clip.joint_pos[:, index[name]]
+        else:
+            locked.append(name)
+    return q, tuple(locked)
+
+
+def label_from_name(stem: str) -> tuple[str, tuple[str, ...]]:
+    """A readable label and aliases from a file name such as ``J_Dance2_Salsa``."""
+    words = [w for w in re.split(r"[_\-\s]+", re.sub(r"([a-z])([A-Z])", r"\1 \2", stem)) if w]
+    words = [re.sub(r"\d+$", "", w).lower() for w in words if not re.fullmatch(r"[A-Z]|\d+", w)]
+    words = [w for w in words if w]
+    label = " ".join(words[:3]) or "motion"
+    aliases = tuple(dict.fromkeys(w for w in words if w != label))
+    return label[:64], aliases
+
+
+def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, converter: str,
+                   converter_version: str, label: str | None = None, aliases: tuple[str, ...] = (),
+                   asset_id: str | None = None, target_fps: float = CANONICAL_FPS) -> SkillAsset:
+    q_src, locked = map_joints(clip)
+    times = target_times(q_src.shape[0], clip.fps, target_fps)
+    q = resample_linear(q_src, clip.fps, times)
+    pos = resample_linear(clip.root_pos, clip.fps, times)
+    quat = resample_quat(clip.root_quat_wxyz, clip.fps, times)
+    # start at the origin facing +x; the removed offset stays in provenance
+    yaw0 = float(rotations.yaw(quat[0]))
+    unyaw = rotations.yaw_quat(-yaw0)
+    offset = pos[0, :2].copy()
+    pos[:, :2] -= offset
+    pos = rotations.quat_rotate(np.broadcast_to(unyaw, (pos.shape[0], 4)), pos)
+    quat = rotations.quat_mul(np.broadcast_to(unyaw, quat.shape), quat)
+    traj = make_trajectory(fps=target_fps, joint_names=get_profile(CANONICAL_PROFILE).joint_names,
+                           joint_pos=q, root_pos=pos, root_quat_wxyz=quat)
+    auto_label, auto_aliases = label_from_name(clip.source_path.stem)
+    prov = Provenance(
+        source_kind="motion_library", converter=converter, converter_version=converter_version, dataset=dataset,
+        original_file=clip.source_path.name, original_sha256=file_sha256(clip.source_path), licence=licence,
+        created=utc_now(), source_fps=clip.fps, source_frame_range=(0, int(clip.joint_pos.shape[0])),
+        details={"removed_planar_offset_m": offset.tolist(), "removed_heading_rad": yaw0,
+                 "locked_joints_reason": "absent in the source" if locked else None, **clip.facts},
+    )
+    return make_asset(asset_id=asset_id or f"{dataset}/{clip.source_path.stem}", trajectory=traj,
+                      label=label or auto_label, aliases=aliases or auto_aliases, provenance=prov,
+                      locked_joints=locked)
