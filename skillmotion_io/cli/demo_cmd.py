@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "else generated clips.")
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output directory (default: demo_out)")
     p.add_argument("--motions", type=Path, default=None, help="a motions folder laid out like ../shared/motions")
+    p.add_argument("--generated", action="store_true", help="use generated clips even where real ones exist")
     p.add_argument("--clips", type=int, default=4, help="how many real clips to convert (default: 4)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
@@ -65,7 +66,7 @@ def real_clips(motions: Path, count: int) -> list[SkillAsset]:
 
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
-    motions = find_motions(args.motions)
+    motions = None if args.generated else find_motions(args.motions)
     if motions is not None:
         source = f"real clips from {motions}"
         assets = real_clips(motions, args.clips)

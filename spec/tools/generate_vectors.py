@@ -1,0 +1,322 @@
+"""Regenerate the conformance test vectors in spec/conformance/ deterministically.
+
+    python spec/tools/generate_vectors.py [--out DIR]
+
+Every vector is written with the reference implementation and then, for invalid
+ones, damaged in exactly one way. The expected report beside each vector
+(``NAME.expected.json``, a JSON list of finding codes) states the intent of that
+damage; it is written from this table, never from running the validator, so the
+conformance suite checks the validator against the spec and not against itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import zarr
+import zarr.storage
+from mcap.writer import CompressionType, Writer
+
+from skillmotion_io.build import make_trajectory
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.codecs.mcap_asset import METADATA_NAME, SCHEMA_NAME, TOPIC, _frame_messages, standalone_frame_schema
+from skillmotion_io.codecs.zarr_asset import write_group
+from skillmotion_io.library.store import Library
+from skillmotion_io.model import Admission, Evidence, SkillAsset, TrackerConfig, compute_boundaries
+from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
+from skillmotion_io.synthetic import generated_clip
+
+CREATED = "2026-01-01T00:00:00Z"
+DEFAULT_OUT = Path(__file__).resolve().parents[1] / "conformance"
+
+
+def clip(skill: str = "wave", *, seconds: float = 2.0, fps: float = 30.0, **kw: object) -> SkillAsset:
+    return generated_clip(skill, seconds=seconds, fps=fps, seed=7, created=CREATED, **kw)  # type: ignore[arg-type]
+
+
+def with_arrays(asset: SkillAsset, *, keep_boundary: bool = False, **arrays: np.ndarray) -> SkillAsset:
+    """The asset with arrays replaced; the checksum (and boundaries) follow the new arrays."""
+    traj = asset.trajectory.with_arrays(**arrays)
+    boundary = asset.boundary if keep_boundary else compute_boundaries(traj)
+    return asset.replace(trajectory=traj, boundary=boundary)
+
+
+def write_meta(path: Path, edit: Callable[[dict], None]) -> None:
+    """Edit the SkillMotion metadata of a written .skm.zarr directory in place."""
+    zjson = path / "zarr.json"
+    doc = json.loads(zjson.read_text())
+    edit(doc["attributes"]["skillmotion"])
+    zjson.write_text(json.dumps(doc, indent=2))
+
+
+def write_raw_mcap(asset: SkillAsset, path: Path, order: list[int] | None = None) -> None:
+    msgs = list(_frame_messages(asset))
+    order = order if order is not None else list(range(len(msgs)))
+    with open(path, "wb") as fh:
+        w = Writer(fh, use_chunking=False, compression=CompressionType.NONE)
+        w.start(profile="skillmotion", library="skillmotion conformance generator")
+        meta = asset.to_metadata()
+        w.add_metadata(METADATA_NAME, {"format_version": meta["format_version"],
+                                       "metadata": json.dumps(meta, sort_keys=True)})
+        sid = w.register_schema(name=SCHEMA_NAME, encoding="jsonschema", data=standalone_frame_schema())
+        cid = w.register_channel(topic=TOPIC, message_encoding="json", schema_id=sid)
+        for seq, i in enumerate(order):
+            t = int(round(seq * 1e9 / asset.trajectory.fps))
+            w.add_message(cid, log_time=t, data=msgs[i], publish_time=t, sequence=seq)
+        w.finish()
+
+
+def admitted(asset: SkillAsset) -> SkillAsset:
+    ev = (Evidence(check="schema", result="pass", tool="skillmotion", tool_version="0.1.0", time=CREATED),
+          Evidence(check="joint_limits", result="pass", tool="skillmotion", tool_version="0.1.0", time=CREATED,
+                   measured={"max_excess_rad": 0.0}, codes=()))
+    execution = replace(asset.execution, admission=Admission(status="admitted", evidence=ev),
+                        tracker=TrackerConfig(name="twist2", version="1017_20k", config={"control_rate_hz": 50}))
+    return asset.replace(execution=execution)
+
+
+# ---------------------------------------------------------------------------- valid
+def valid_vectors(d: Path) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    base = clip("wave")
+    for name in ("minimal.skm.zarr", "minimal.skm.zip", "minimal.mcap"):
+        write_asset(base, d / name)
+        out[name] = []
+    bodies = clip("walk_forward", dtype="float32", with_bodies=True)
+    for name in ("bodies_float32.skm.zarr", "bodies_float32.mcap"):
+        write_asset(bodies, d / name)
+        out[name] = []
+
+    # xyzw quaternions, body-frame velocities, locked wrists, tracker, evidence, tags
+    src = clip("squat")
+    t = src.trajectory
+    quat = t.root_quat_wxyz()
+    locked = tuple(n for n in t.joint_names if "wrist" in n)
+    q = np.array(t.joint_pos)
+    q[:, [t.joint_names.index(n) for n in locked]] = 0.0
+    traj = make_trajectory(fps=t.fps, joint_names=t.joint_names, joint_pos=q, root_pos=t.root_pos,
+                           root_quat_wxyz=quat, contacts=t.contacts, contact_confidence=t.contact_confidence)
+    traj = traj.with_arrays(root_quat=from_wxyz(quat, "xyzw"), quaternion_order="xyzw",
+                            root_lin_vel=quat_rotate_inverse(quat, traj.root_lin_vel), root_lin_vel_frame="body",
+                            root_ang_vel=quat_rotate_inverse(quat, traj.root_ang_vel), root_ang_vel_frame="body")
+    full = admitted(src.replace(trajectory=traj, boundary=compute_boundaries(traj)))
+    full = full.replace(execution=replace(full.execution, locked_joints=locked),
+                        semantic=replace(full.semantic, aliases=("squat down", "knee bend")))
+    for name in ("conventions_xyzw_body_frame.skm.zip", "conventions_xyzw_body_frame.mcap"):
+        write_asset(full, d / name)
+        out[name] = []
+
+    write_asset(clip("wave", profile_name="unitree_g1_23dof"), d / "profile_23dof.skm.zarr")
+    out["profile_23dof.skm.zarr"] = []
+
+    write_asset(clip("wave", fps=50.0), d / "rate_50hz.mcap")
+    out["rate_50hz.mcap"] = ["SKM307"]
+
+    p = d / "newer_minor.skm.zarr"
+    write_asset(base, p)
+
+    def newer(m: dict) -> None:
+        m["format_version"] = "0.9"
+        m["semantic"]["mood"] = "cheerful"  # a field from the future: ignored
+        m["must_understand"] = ["/trajectory/joint_names"]  # understood by 0.1 readers
+
+    write_meta(p, newer)
+    out["newer_minor.skm.zarr"] = ["SKM203"]
+
+    p = d / "unknown_field.skm.zarr"
+    write_asset(base, p)
+    write_meta(p, lambda m: m["semantic"].__setitem__("colour", "blue"))
+    out["unknown_field.skm.zarr"] = ["SKM205"]
+
+    p = d / "stale_boundary_profile.skm.zarr"
+    write_asset(base, p)
+
+    def stale(m: dict) -> None:  # as if the arrays had been edited after the descriptors were computed
+        prof = m["boundary"]["exit"]["profile"]
+        prof["joint_pos"] = [v + 0.1 for v in prof["joint_pos"]]
+
+    write_meta(p, stale)
+    out["stale_boundary_profile.skm.zarr"] = ["SKM508"]
+
+    fast = clip("wave")
+    fast_q = np.array(fast.trajectory.joint_pos)
+    j = fast.trajectory.joint_names.index("right_wrist_pitch_joint")
+    tt = np.arange(fast_q.shape[0]) / 30.0
+    fast_q[:, j] = 1.2 * np.sin(2 * np.pi * 4.0 * tt)  # 30 rad/s peak: above the 22 rad/s limit
+    fast_traj = make_trajectory(fps=30.0, joint_names=fast.trajectory.joint_names, joint_pos=fast_q,
+                                root_pos=fast.trajectory.root_pos, root_quat_wxyz=fast.trajectory.root_quat_wxyz(),
+                                contacts=fast.trajectory.contacts)
+    write_asset(fast.replace(trajectory=fast_traj, boundary=compute_boundaries(fast_traj)),
+                d / "fast_joint.skm.zarr")
+    out["fast_joint.skm.zarr"] = ["SKM404"]
+
+    with Library(d / "library.skm-lib", mode="a") as lib:
+        lib.add_many([base, bodies.replace(id="generated/walk-bodies"), full.replace(id="generated/squat-full")])
+    out["library.skm-lib"] = []
+    return out
+
+
+# -------------------------------------------------------------------------- invalid
+def invalid_vectors(d: Path) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    base = clip("wave")
+    walk = clip("walk_forward")
+    T = base.trajectory.num_frames
+
+    def zarr_vector(name: str, codes: list[str], asset: SkillAsset = base,
+                    edit: Callable[[dict], None] | None = None) -> Path:
+        p = d / name
+        write_asset(asset, p)
+        if edit is not None:
+            write_meta(p, edit)
+        out[name] = codes
+        return p
+
+    (d / "SKM101_not_a_zip.skm.zip").write_bytes(b"this is not a zip archive\n" * 4)
+    out["SKM101_not_a_zip.skm.zip"] = ["SKM101"]
+
+    p = zarr_vector("SKM102_corrupt_metadata_json.skm.zarr", ["SKM102"])
+    (p / "zarr.json").write_text((p / "zarr.json").read_text()[:200])
+
+    p = d / "SKM103_no_skillmotion_metadata.skm.zarr"
+    zarr.create_group(zarr.storage.LocalStore(p), attributes={"other": 1}, zarr_format=3)
+    zarr.create_array(zarr.storage.LocalStore(p), name="joint_pos", data=np.zeros((3, 29)), zarr_format=3)
+    out[p.name] = ["SKM103"]
+
+    p = zarr_vector("SKM104_missing_joint_vel.skm.zarr", ["SKM104"])
+    shutil.rmtree(p / "joint_vel")
+
+    p = zarr_vector("SKM105_truncated_chunk.skm.zarr", ["SKM105"])
+    chunk = p / "joint_pos" / "c" / "0" / "0"
+    chunk.write_bytes(chunk.read_bytes()[: len(chunk.read_bytes()) // 2])
+
+    p = d / "SKM106_truncated.mcap"
+    write_asset(base, p)
+    p.write_bytes(p.read_bytes()[: int(p.stat().st_size * 0.6)])
+    out[p.name] = ["SKM106"]
+
+    p = zarr_vector("SKM107_checksum_mismatch.skm.zarr", ["SKM107"])
+    shutil.rmtree(p / "contacts")
+    zarr.create_array(zarr.storage.LocalStore(p), name="contacts", data=np.full((T, 2), 0.5),
+                      chunks=(T, 2), attributes={"unit": "1"}, zarr_format=3)
+
+    order = list(range(T))
+    order[3], order[4] = order[4], order[3]
+    write_raw_mcap(base, d / "SKM108_frames_out_of_order.mcap", order)
+    out["SKM108_frames_out_of_order.mcap"] = ["SKM108"]
+
+    zarr_vector("SKM201_missing_label.skm.zarr", ["SKM201"], edit=lambda m: m["semantic"].pop("label"))
+    zarr_vector("SKM202_future_major.skm.zarr", ["SKM202"],
+                edit=lambda m: m.__setitem__("format_version", "1.0"))
+
+    def must(m: dict) -> None:
+        m["format_version"] = "0.2"
+        m["execution"]["safety_envelope"] = {"max_height_m": 2.0}
+        m["must_understand"] = ["/execution/safety_envelope"]
+
+    zarr_vector("SKM204_must_understand.skm.zarr", ["SKM203", "SKM204"], edit=must)
+
+    bad = np.array(base.trajectory.joint_pos)[:, :28]
+    p = zarr_vector("SKM301_joint_pos_shape.skm.zarr", ["SKM301"])
+    shutil.rmtree(p / "joint_pos")
+    zarr.create_array(zarr.storage.LocalStore(p), name="joint_pos", data=bad, chunks=bad.shape, zarr_format=3)
+
+    p = zarr_vector("SKM302_dtype_mismatch.skm.zarr", ["SKM302"])
+    shutil.rmtree(p / "root_pos")
+    rp = np.asarray(base.trajectory.root_pos, dtype=np.float32)
+    zarr.create_array(zarr.storage.LocalStore(p), name="root_pos", data=rp, chunks=rp.shape, zarr_format=3)
+
+    nan_pos = np.array(base.trajectory.root_pos)
+    nan_pos[10, 2] = np.nan
+    write_asset(with_arrays(base, keep_boundary=True, root_pos=nan_pos), d / "SKM303_nan_root_pos.mcap")
+    out["SKM303_nan_root_pos.mcap"] = ["SKM303"]
+
+    zarr_vector("SKM304_non_unit_quaternion.skm.zip", ["SKM304"],
+                asset=with_arrays(base, root_quat=np.array(base.trajectory.root_quat) * 1.01))
+    zarr_vector("SKM305_num_frames_mismatch.skm.zarr", ["SKM305"],
+                edit=lambda m: m["trajectory"].__setitem__("num_frames", T + 5))
+    write_asset(clip("wave", seconds=20.0, fps=0.5), d / "SKM306_rate_0.5hz.skm.zarr")
+    out["SKM306_rate_0.5hz.skm.zarr"] = ["SKM306"]
+    zarr_vector("SKM308_body_names_without_arrays.skm.zarr", ["SKM308"],
+                edit=lambda m: m["trajectory"].__setitem__("body_names", ["pelvis"]))
+    zarr_vector("SKM401_unknown_profile.skm.zarr", ["SKM401"],
+                edit=lambda m: m["execution"].__setitem__("embodiment", "unitree_h1_19dof"))
+
+    def swap(m: dict) -> None:
+        names = m["trajectory"]["joint_names"]
+        names[0], names[6] = names[6], names[0]
+
+    zarr_vector("SKM402_joint_order.skm.zarr", ["SKM402"], edit=swap)
+
+    q = np.array(base.trajectory.joint_pos)
+    q[:, base.trajectory.joint_names.index("left_knee_joint")] += 2.7  # 3.0 rad; the limit is 2.8798
+    over = make_trajectory(fps=30.0, joint_names=base.trajectory.joint_names, joint_pos=q,
+                           root_pos=base.trajectory.root_pos, root_quat_wxyz=base.trajectory.root_quat_wxyz(),
+                           contacts=base.trajectory.contacts)
+    zarr_vector("SKM403_knee_beyond_limit.skm.zarr", ["SKM403"],
+                asset=base.replace(trajectory=over, boundary=compute_boundaries(over)))
+    zarr_vector("SKM405_unknown_locked_joint.skm.zarr", ["SKM405"],
+                edit=lambda m: m["execution"].__setitem__("locked_joints", ["left_pinky_joint"]))
+    zarr_vector("SKM501_joint_vel_scaled.skm.zarr", ["SKM501"],
+                asset=with_arrays(base, keep_boundary=True, joint_vel=np.array(base.trajectory.joint_vel) * 3.0))
+    write_asset(with_arrays(walk, keep_boundary=True, root_lin_vel=np.zeros((walk.trajectory.num_frames, 3))),
+                d / "SKM502_root_lin_vel_zero.mcap")
+    out["SKM502_root_lin_vel_zero.mcap"] = ["SKM502"]
+    zarr_vector("SKM503_root_ang_vel_spin.skm.zarr", ["SKM503"],
+                asset=with_arrays(base, keep_boundary=True, root_ang_vel=np.tile([0.0, 0.0, 1.0], (T, 1))))
+    contacts = np.array(base.trajectory.contacts)
+    contacts[5:9, 0] = 1.5
+    zarr_vector("SKM504_contacts_out_of_range.skm.zarr", ["SKM504"],
+                asset=with_arrays(base, keep_boundary=True, contacts=contacts))
+    conf = np.array(base.trajectory.contact_confidence)
+    conf[0:4, 1] = -0.2
+    zarr_vector("SKM505_confidence_negative.skm.zarr", ["SKM505"],
+                asset=with_arrays(base, keep_boundary=True, contact_confidence=conf))
+    zarr_vector("SKM506_window_outside_clip.skm.zarr", ["SKM506"],
+                edit=lambda m: m["boundary"]["exit"].__setitem__("window", [T - 10, T + 10]))
+
+    def cand(m: dict) -> None:
+        m["boundary"]["entry"]["candidates"] = [0, 3, T - 1]
+
+    zarr_vector("SKM507_candidate_outside_window.skm.zarr", ["SKM507"], edit=cand)
+
+    p = d / "SKM601_broken_index.skm-lib"
+    with Library(p, mode="a") as lib:
+        lib.add(base)
+    (p / "index.json").write_text('{"format_version": "0.1", "kind": "skillmotion-library", "assets": [')
+    out[p.name] = ["SKM601"]
+    return out
+
+
+def generate(out: Path) -> dict[str, dict[str, list[str]]]:
+    result = {}
+    for kind, fn in (("valid", valid_vectors), ("invalid", invalid_vectors)):
+        d = out / kind
+        if d.exists():
+            shutil.rmtree(d)
+        d.mkdir(parents=True)
+        expected = fn(d)
+        for p in d.rglob(".lock"):
+            p.unlink()
+        for name, codes in expected.items():
+            (d / f"{name}.expected.json").write_text(json.dumps(sorted(set(codes))) + "\n")
+        result[kind] = expected
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args()
+    result = generate(args.out)
+    print(f"wrote {len(result['valid'])} valid and {len(result['invalid'])} invalid vectors under {args.out}")
+
+
+if __name__ == "__main__":
+    main()
