@@ -9,17 +9,37 @@ import numpy as np
 from skillmotion_io import rotations
 from skillmotion_io.validation.findings import Finding
 
-# Stored velocities are compared with central differences of the positions (the
-# spec's definition). A velocity from one-sided differences is shifted by half a
-# frame and was measured here at up to 0.6 relative RMS error on fast clips; wrong
-# units, zeros or a wrong joint order give 1 or more.
-VELOCITY_RELATIVE_TOLERANCE = 0.5
+# Stored velocities must be a first-order finite difference of the positions:
+# central (the spec's definition, what converters write), forward or backward (a
+# half-frame shift that some datasets use). The error is taken against the closest
+# of the three, so a time shift is accepted while a wrong scale, wrong units, zeros
+# or a wrong column order are not. One-sided differences were measured at up to
+# 0.53 relative RMS from central ones on fast real clips at 30 Hz, which is why a
+# comparison with central differences alone cannot be tight.
+VELOCITY_RELATIVE_TOLERANCE = 0.25
 VELOCITY_ABSOLUTE_FLOOR = 0.05  # rad/s or m/s: near-static clips
 BOUNDARY_PROFILE_TOLERANCE = 1e-4
 
 
+def difference_variants(x: np.ndarray, dt: float) -> dict[str, np.ndarray]:
+    """Central, forward and backward differences of ``x`` along time (same length)."""
+    step = np.diff(x, axis=0) / dt
+    return {"central": np.gradient(x, dt, axis=0),
+            "forward": np.concatenate([step, step[-1:]], axis=0),
+            "backward": np.concatenate([step[:1], step], axis=0)}
+
+
+def angular_difference_variants(quat_wxyz: np.ndarray, dt: float) -> dict[str, np.ndarray]:
+    """World angular velocity from central, forward and backward relative rotations."""
+    rel = rotations.quat_mul(quat_wxyz[1:], rotations.quat_conj(quat_wxyz[:-1]))
+    step = rotations.quat_to_rotvec(rel) / dt
+    return {"central": rotations.angular_velocity_world(quat_wxyz, dt),
+            "forward": np.concatenate([step, step[-1:]], axis=0),
+            "backward": np.concatenate([step[:1], step], axis=0)}
+
+
 def _relative_rms(stored: np.ndarray, derived: np.ndarray) -> tuple[float, float, int]:
-    """RMS error over interior frames, relative to the derived signal's RMS."""
+    """RMS error over interior frames, the derived signal's RMS, and the worst column."""
     inner = slice(1, -1) if stored.shape[0] > 2 else slice(None)
     err = (stored - derived)[inner]
     rms_err = float(np.sqrt(np.mean(err**2)))
@@ -28,19 +48,21 @@ def _relative_rms(stored: np.ndarray, derived: np.ndarray) -> tuple[float, float
     return rms_err, scale, worst_col
 
 
-def _velocity_finding(code: str, field: str, what: str, stored: np.ndarray, derived: np.ndarray,
-                      names: list[str] | None = None) -> list[Finding]:
-    rms_err, scale, worst = _relative_rms(stored, derived)
+def _velocity_finding(code: str, field: str, what: str, stored: np.ndarray,
+                      variants: dict[str, np.ndarray], names: list[str] | None = None) -> list[Finding]:
+    scored = {kind: _relative_rms(stored, derived) for kind, derived in variants.items()}
+    kind = min(scored, key=lambda k: scored[k][0] - (VELOCITY_RELATIVE_TOLERANCE * scored[k][1]))
+    rms_err, scale, worst = scored[kind]
     limit = VELOCITY_RELATIVE_TOLERANCE * scale + VELOCITY_ABSOLUTE_FLOOR
     if rms_err <= limit:
         return []
-    measured = {"rms_error": rms_err, "rms_derived": scale, "limit": limit,
+    measured = {"rms_error": rms_err, "rms_derived": scale, "limit": limit, "closest_difference": kind,
                 "relative_error": rms_err / scale if scale > 0 else None}
     if names:
         measured["worst_column"] = names[worst]
-    return [Finding.make(code, field, f"{what}: RMS difference {rms_err:.4g} from central differences "
-                         f"exceeds {limit:.4g} ({VELOCITY_RELATIVE_TOLERANCE:g} x RMS {scale:.4g} + "
-                         f"{VELOCITY_ABSOLUTE_FLOOR:g})", measured)]
+    return [Finding.make(code, field, f"{what}: RMS difference {rms_err:.4g} from the closest finite difference "
+                         f"of positions ({kind}) exceeds {limit:.4g} ({VELOCITY_RELATIVE_TOLERANCE:g} x RMS "
+                         f"{scale:.4g} + {VELOCITY_ABSOLUTE_FLOOR:g})", measured)]
 
 
 def check_consistency(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> list[Finding]:
@@ -49,9 +71,8 @@ def check_consistency(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> li
     out: list[Finding] = []
     q, qd = arrays.get("joint_pos"), arrays.get("joint_vel")
     if q is not None and qd is not None and q.shape[0] >= 2:
-        derived = np.gradient(q.astype(np.float64), dt, axis=0)
-        out += _velocity_finding("SKM501", "trajectory.joint_vel", "joint velocities",
-                                 qd.astype(np.float64), derived, list(traj["joint_names"]))
+        out += _velocity_finding("SKM501", "trajectory.joint_vel", "joint velocities", qd.astype(np.float64),
+                                 difference_variants(q.astype(np.float64), dt), list(traj["joint_names"]))
     quat = arrays.get("root_quat")
     quat_wxyz = (rotations.quat_normalize(rotations.to_wxyz(quat.astype(np.float64), traj["quaternion_order"]))
                  if quat is not None else None)
@@ -65,16 +86,14 @@ def check_consistency(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> li
     if pos is not None and lin is not None and pos.shape[0] >= 2:
         lin_w = to_world(lin.astype(np.float64), traj["root_lin_vel_frame"])
         if lin_w is not None:
-            derived = np.gradient(pos.astype(np.float64), dt, axis=0)
-            out += _velocity_finding("SKM502", "trajectory.root_lin_vel", "root linear velocity", lin_w, derived,
-                                     ["x", "y", "z"])
+            out += _velocity_finding("SKM502", "trajectory.root_lin_vel", "root linear velocity", lin_w,
+                                     difference_variants(pos.astype(np.float64), dt), ["x", "y", "z"])
     ang = arrays.get("root_ang_vel")
     if quat_wxyz is not None and ang is not None and quat_wxyz.shape[0] >= 2:
         ang_w = to_world(ang.astype(np.float64), traj["root_ang_vel_frame"])
         if ang_w is not None:
-            derived = rotations.angular_velocity_world(quat_wxyz, dt)
             out += _velocity_finding("SKM503", "trajectory.root_ang_vel", "root angular velocity", ang_w,
-                                     derived, ["x", "y", "z"])
+                                     angular_difference_variants(quat_wxyz, dt), ["x", "y", "z"])
     for name, code in (("contacts", "SKM504"), ("contact_confidence", "SKM505")):
         arr = arrays.get(name)
         if arr is not None and (arr.min() < 0.0 or arr.max() > 1.0):

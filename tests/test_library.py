@@ -1,0 +1,116 @@
+"""The library store: scale layout, idempotent writes, crash safety, queries."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from skillmotion_io.errors import LibraryError
+from skillmotion_io.library import store
+from skillmotion_io.library.store import Library
+from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.validation.validator import validate_path
+
+
+def _assets(n: int, prefix: str = "a"):
+    skills = ("wave", "squat", "walk_forward")
+    return [generated_clip(skills[i % 3], seconds=1.0 + i % 4, seed=i, created="2026-01-01T00:00:00Z")
+            .replace(id=f"{prefix}/{i}") for i in range(n)]
+
+
+def test_add_reopen_get_identical(tmp_path):
+    assets = _assets(30)
+    with Library(tmp_path / "lib.skm-lib", mode="a") as lib:
+        assert lib.add_many(assets) == 30
+    lib = Library(tmp_path / "lib.skm-lib")
+    assert len(lib) == 30 and lib.ids() == [a.id for a in assets]
+    for a in assets[::7]:
+        b = lib.get(a.id)
+        assert b.to_metadata() == a.to_metadata()
+        for name, arr in a.trajectory.arrays().items():
+            assert np.array_equal(b.trajectory.arrays()[name], arr)
+    assert len(lib.partitions) == 1
+
+
+def test_rerun_is_idempotent_and_conflicts_are_errors(tmp_path):
+    path = tmp_path / "lib.skm-lib"
+    assets = _assets(5)
+    with Library(path, mode="a") as lib:
+        lib.add_many(assets)
+        gen = lib.generation
+        assert lib.add_many(assets) == 0  # same ids, same content: nothing to do
+        assert lib.generation == gen
+        changed = generated_clip("squat", seconds=2.0, seed=99).replace(id=assets[0].id)
+        with pytest.raises(LibraryError):
+            lib.add(changed)
+        lib.add(changed, replace=True)
+        assert len(lib) == 5
+        assert np.array_equal(lib.get(assets[0].id).trajectory.joint_pos, changed.trajectory.joint_pos)
+        with pytest.raises(LibraryError):
+            lib.add_many([assets[1], assets[1]], replace=True)
+
+
+def test_crash_before_index_commit_keeps_the_library(tmp_path, monkeypatch):
+    path = tmp_path / "lib.skm-lib"
+    first, second = _assets(4, "first"), _assets(6, "second")
+    with Library(path, mode="a") as lib:
+        lib.add_many(first)
+
+    def crash(self, doc):
+        raise OSError("killed before the index was replaced")
+
+    monkeypatch.setattr(store.Library, "_write_index", crash)
+    with Library(path, mode="a") as lib, pytest.raises(OSError):
+        lib.add_many(second)  # rows were written; the commit point was not reached
+    monkeypatch.undo()
+    lib = Library(path)
+    assert lib.ids() == [a.id for a in first]
+    assert all(r.is_valid() for r in validate_path(path))
+    with Library(path, mode="a") as lib:  # a rerun finishes the job over the stray rows
+        assert lib.add_many(second) == 6
+    lib = Library(path)
+    assert len(lib) == 10
+    assert all(r.is_valid() for r in validate_path(path))
+    assert np.array_equal(lib.get(second[5].id).trajectory.joint_pos, second[5].trajectory.joint_pos)
+
+
+def test_query_and_remove(tmp_path):
+    path = tmp_path / "lib.skm-lib"
+    with Library(path, mode="a") as lib:
+        lib.add_many(_assets(9))
+        assert len(lib.query(label="walk forward")) == 3
+        assert len(lib.query(label="WALK_FORWARD")) == 3  # alias, case-insensitive
+        assert len(lib.query(status="admitted")) == 0
+        assert lib.remove(["a/0", "a/1", "nope"]) == 2
+    lib = Library(path)
+    assert "a/0" not in lib and len(lib) == 7
+    with pytest.raises(LibraryError) as err:
+        lib.get("a/0")
+    assert err.value.code == "SKM602"
+
+
+def test_partitions_separate_embodiments(tmp_path):
+    a = generated_clip("wave", seconds=1.0, seed=1)
+    b = generated_clip("wave", seconds=1.0, seed=2, profile_name="unitree_g1_23dof").replace(id="g/23")
+    c = generated_clip("walk_forward", seconds=1.0, seed=3, with_bodies=True, dtype="float32").replace(id="g/b")
+    with Library(tmp_path / "l.skm-lib", mode="a") as lib:
+        lib.add_many([a, b, c])
+        assert len(lib.partitions) == 3
+    lib = Library(tmp_path / "l.skm-lib")
+    assert lib.get("g/23").trajectory.num_joints == 23
+    assert lib.get("g/b").trajectory.body_pos.dtype == np.float32
+    assert lib.get("g/b").trajectory.body_pos.shape[1:] == (3, 3)
+
+
+def test_damaged_index_is_a_coded_error(tmp_path):
+    path = tmp_path / "l.skm-lib"
+    with Library(path, mode="a") as lib:
+        lib.add(generated_clip("wave", seconds=1.0))
+    (path / "index.json").write_text(json.dumps({"kind": "something-else"}))
+    with pytest.raises(LibraryError) as err:
+        Library(path)
+    assert err.value.code == "SKM601"
+    [report] = validate_path(path)
+    assert report.codes == ["SKM601"]
