@@ -29,6 +29,7 @@ class SkillMotionError(Exception):
             self.code = code
         self.path = str(path) if path is not None else None
         self.field = field
+        self.findings: list = []  # validation findings behind this error, when there are any
 
     def __str__(self) -> str:
         where = self.path or "<memory>"
@@ -56,8 +57,9 @@ class InvalidAssetError(SkillMotionError):
 
     code = "SKM201"
 
-    def __init__(self, message: str, *, findings: list | None = None, **kwargs: object) -> None:
-        super().__init__(message, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, message: str, *, findings: list | None = None, code: str | None = None,
+                 path: str | Path | None = None, field: str | None = None) -> None:
+        super().__init__(message, code=code, path=path, field=field)
         self.findings = list(findings or [])
 
 

@@ -28,8 +28,13 @@ class FormatVersion:
         return f"{self.major}.{self.minor}"
 
 
-CURRENT = FormatVersion.parse(FORMAT_VERSION)
-assert CURRENT is not None
+def _current() -> FormatVersion:
+    parsed = FormatVersion.parse(FORMAT_VERSION)
+    assert parsed is not None
+    return parsed
+
+
+CURRENT: FormatVersion = _current()
 
 
 def compatibility(version: FormatVersion) -> str:

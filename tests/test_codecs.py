@@ -11,8 +11,7 @@ import pytest
 import zarr
 from mcap.reader import make_reader
 
-from skillmotion_io.codecs import load_raw, read_asset, write_asset
-from skillmotion_io.codecs import zarr_asset
+from skillmotion_io.codecs import load_raw, read_asset, write_asset, zarr_asset
 from skillmotion_io.codecs.mcap_asset import TOPIC, scan_mcap, write_mcap
 from skillmotion_io.errors import ContainerError, InvalidAssetError, UsageError
 from skillmotion_io.validation.validator import validate_path

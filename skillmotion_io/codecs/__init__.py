@@ -55,7 +55,7 @@ def read_asset(path: str | Path, *, check: str = "structure") -> SkillAsset:
             cls = ContainerError if first.code.startswith("SKM1") else InvalidAssetError
             extra = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
             err = cls(first.message + extra, code=first.code, path=path, field=first.field)
-            err.findings = errors  # type: ignore[attr-defined]
+            err.findings = errors
             raise err
     if raw.metadata is None:
         raise ContainerError("no metadata", path=path)

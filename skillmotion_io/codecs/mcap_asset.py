@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import json
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -93,7 +93,7 @@ class McapScan:
 
     metadata_text: str | None = None
     metadata_records: int = 0
-    frames: list[dict[str, Any]] | None = None
+    frames: list[dict[str, Any]] = field(default_factory=list)
     complete: bool = False
     cut_reason: str | None = None
     bad_messages: int = 0
@@ -105,7 +105,7 @@ def scan_mcap(stream: BinaryIO) -> McapScan:
     Unlike MCAP's own readers this never raises: a cut stream returns the complete
     messages before the cut and says why it stopped.
     """
-    scan = McapScan(frames=[])
+    scan = McapScan()
     channel_ids: set[int] = set()
     try:
         for record in StreamReader(stream, skip_magic=False).records:
@@ -157,7 +157,7 @@ class McapAssetCodec(AssetCodec):
         return raw
 
     def _fill(self, raw: RawAsset, scan: McapScan) -> None:
-        frames = scan.frames or []
+        frames = scan.frames
         if not scan.complete:
             raw.fail("SKM106", "", f"MCAP stream cut after {len(frames)} complete frame messages "
                      f"({scan.cut_reason})", {"recovered_frames": len(frames)})
@@ -178,8 +178,9 @@ class McapAssetCodec(AssetCodec):
             raw.fail("SKM108", TOPIC, "frame messages are not the indices 0..N-1 in order",
                      {"messages": len(frames), "undecodable": scan.bad_messages})
             return
-        traj = meta.get("trajectory") if isinstance(meta.get("trajectory"), dict) else {}
-        dtype = traj.get("dtype", "float64") if traj.get("dtype") in ("float32", "float64") else "float64"
+        traj = meta.get("trajectory")
+        declared = traj.get("dtype") if isinstance(traj, dict) else None
+        dtype = declared if declared in ("float32", "float64") else "float64"
         for name in array_names():
             if not frames or name not in frames[0]:
                 continue

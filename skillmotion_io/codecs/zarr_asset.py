@@ -100,6 +100,7 @@ class ZarrAssetCodec(AssetCodec):
     def write(self, asset: SkillAsset, path: Path) -> None:
         path = Path(path)
         if path.name.endswith(".skm.zip"):
+            path.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(prefix=".skm-", dir=path.parent) as tmp:
                 write_group(asset, Path(tmp))
                 zip_directory_atomic(Path(tmp), path)

@@ -201,7 +201,7 @@ class Library:
         """Metadata and arrays of one asset (one contiguous read)."""
         e = self.entry(asset_id)
         part = self.partitions[e.partition]
-        rows = self._frames(e.partition)[e.offset:e.offset + e.length]
+        rows = np.asarray(self._frames(e.partition)[e.offset:e.offset + e.length])
         traj = e.metadata["trajectory"]
         n = len(traj["joint_names"])
         B = len(traj.get("body_names") or [])

@@ -99,6 +99,7 @@ def check_version_and_schema(meta: dict[str, Any]) -> tuple[list[Finding], bool]
     version = FormatVersion.parse(meta.get("format_version"))
     relation = compatibility(version) if version is not None else None
     if relation == "unsupported-major":
+        assert version is not None
         findings.append(Finding.make(
             "SKM202", "/format_version",
             f"format version {version} has MAJOR {version.major}; this reader implements {CURRENT} "

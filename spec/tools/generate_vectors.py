@@ -25,8 +25,13 @@ from mcap.writer import CompressionType, Writer
 
 from skillmotion_io.build import make_trajectory
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.codecs.mcap_asset import METADATA_NAME, SCHEMA_NAME, TOPIC, _frame_messages, standalone_frame_schema
-from skillmotion_io.codecs.zarr_asset import write_group
+from skillmotion_io.codecs.mcap_asset import (
+    METADATA_NAME,
+    SCHEMA_NAME,
+    TOPIC,
+    _frame_messages,
+    standalone_frame_schema,
+)
 from skillmotion_io.library.store import Library
 from skillmotion_io.model import Admission, Evidence, SkillAsset, TrackerConfig, compute_boundaries
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
