@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import vectors
+from conformance_vectors import vectors
 from skillmotion_io.codecs import read_asset, write_asset
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset

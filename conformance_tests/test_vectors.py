@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import vectors
+from conformance_vectors import vectors
 from skillmotion_io.codecs import load_raw
 from skillmotion_io.spec_resources import fast_validator, validator
 from skillmotion_io.validation import CODES, Severity

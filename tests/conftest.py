@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import pytest
@@ -28,7 +27,3 @@ def shared_motions() -> Path:
     if not (SHARED_MOTIONS / "g1_moves").is_dir():
         pytest.skip(f"real motion data not present at {SHARED_MOTIONS}")
     return SHARED_MOTIONS
-
-
-def cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "skillmotion_io.cli.main", *args]

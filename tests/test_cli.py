@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
-from conftest import cli
 from skillmotion_io.codecs import read_asset, write_asset
 from skillmotion_io.library.store import Library
+
+
+def cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "skillmotion_io.cli.main", *args]
 
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
