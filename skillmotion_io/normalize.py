@@ -63,9 +63,19 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
     pos[:, :2] -= offset
     pos = rotations.quat_rotate(np.broadcast_to(unyaw, (pos.shape[0], 4)), pos)
     quat = rotations.quat_mul(np.broadcast_to(unyaw, quat.shape), quat)
+    body_pos = body_quat = None
+    if clip.body_pos is not None and clip.body_quat_wxyz is not None:
+        body_pos = resample_linear(clip.body_pos, clip.fps, times)
+        body_quat = resample_quat(clip.body_quat_wxyz, clip.fps, times)
+        body_pos[..., :2] -= offset
+        body_pos = rotations.quat_rotate(np.broadcast_to(unyaw, body_pos.shape[:-1] + (4,)), body_pos)
+        body_quat = rotations.quat_mul(np.broadcast_to(unyaw, body_quat.shape), body_quat)
     traj = make_trajectory(fps=target_fps, joint_names=get_profile(CANONICAL_PROFILE).joint_names,
-                           joint_pos=q, root_pos=pos, root_quat_wxyz=quat)
-    auto_label, auto_aliases = label_from_name(clip.source_path.stem)
+                           joint_pos=q, root_pos=pos, root_quat_wxyz=quat, body_names=clip.body_names,
+                           body_pos=body_pos, body_quat_wxyz=body_quat)
+    stem = clip.source_path.stem
+    clip_name = clip.name if clip.name and clip.name != stem else None
+    auto_label, auto_aliases = label_from_name(clip_name or stem)
     prov = Provenance(
         source_kind="motion_library", converter=converter, converter_version=converter_version, dataset=dataset,
         original_file=clip.source_path.name, original_sha256=file_sha256(clip.source_path), licence=licence,
@@ -73,6 +83,7 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
         details={"removed_planar_offset_m": offset.tolist(), "removed_heading_rad": yaw0,
                  "locked_joints_reason": "absent in the source" if locked else None, **clip.facts},
     )
-    return make_asset(asset_id=asset_id or f"{dataset}/{clip.source_path.stem}", trajectory=traj,
+    default_id = f"{dataset}/{stem}" + (f"/{clip_name}" if clip_name else "")
+    return make_asset(asset_id=asset_id or default_id, trajectory=traj,
                       label=label or auto_label, aliases=aliases or auto_aliases, provenance=prov,
                       locked_joints=locked)

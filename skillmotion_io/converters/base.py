@@ -30,6 +30,10 @@ class ConvertedClip:
     root_pos: np.ndarray
     root_quat_wxyz: np.ndarray
     facts: dict[str, object] = field(default_factory=dict)
+    name: str | None = None  # the clip's name when a file holds several
+    body_names: tuple[str, ...] | None = None
+    body_pos: np.ndarray | None = None
+    body_quat_wxyz: np.ndarray | None = None
 
 
 class SourceConverter(abc.ABC):
@@ -56,19 +60,33 @@ def file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def builtin_converters() -> dict[str, type[SourceConverter]]:
+    """The formats of ../shared/motions/README.md, in detection priority order."""
+    from skillmotion_io.converters.kimodo_csv import KimodoCsvConverter
+    from skillmotion_io.converters.npz_formats import (
+        BeyondMimicNpzConverter,
+        HdmiNpzConverter,
+        HolosomaNpzConverter,
+    )
+    from skillmotion_io.converters.pkl_formats import GmrPklConverter, PhcPklConverter
+    from skillmotion_io.converters.unitree_csv import UnitreeCsvConverter
+
+    classes: list[type[SourceConverter]] = [UnitreeCsvConverter, KimodoCsvConverter, HdmiNpzConverter,
+                                            HolosomaNpzConverter, BeyondMimicNpzConverter, PhcPklConverter,
+                                            GmrPklConverter]
+    return {c.format_id: c for c in classes}
+
+
 def available_converters() -> dict[str, type[SourceConverter]]:
-    """Converters registered under the entry-point group, by format id."""
-    out: dict[str, type[SourceConverter]] = {}
+    """Built-in converters, then those registered under the entry-point group, by format id."""
+    out = builtin_converters()
     for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in out:
+            continue
         try:
-            cls = ep.load()
+            out[ep.name] = ep.load()
         except Exception:  # a broken plug-in must not take the built-ins down with it
             continue
-        out[ep.name] = cls
-    if "unitree-csv" not in out:  # running from a source tree without an install
-        from skillmotion_io.converters.unitree_csv import UnitreeCsvConverter
-
-        out["unitree-csv"] = UnitreeCsvConverter
     return out
 
 
@@ -77,6 +95,59 @@ def get_converter(format_id: str) -> SourceConverter:
     if format_id not in converters:
         raise UsageError(f"unknown format {format_id!r}; known: {', '.join(sorted(converters))}", field="--format")
     return converters[format_id]()
+
+
+DOF_TO_PROFILE = {29: "unitree_g1_29dof", 23: "unitree_g1_23dof"}
+
+
+def joint_names_for_dof(path: Path, dof: int) -> tuple[str, ...]:
+    """The G1 joint order for a clip that stores ``dof`` joints without names."""
+    from skillmotion_io.profiles import get_profile
+
+    if dof not in DOF_TO_PROFILE:
+        raise ConversionError(f"{dof} joints; expected 29 or 23 (Unitree G1)", path=path, field="dof")
+    return get_profile(DOF_TO_PROFILE[dof]).joint_names
+
+
+def require_keys(path: Path, data: object, keys: tuple[str, ...]) -> None:
+    missing = [k for k in keys if k not in data]  # type: ignore[operator]
+    if missing:
+        raise ConversionError(f"missing {', '.join(missing)}", path=path, field=missing[0])
+
+
+def check_finite(path: Path, **arrays: np.ndarray) -> None:
+    for name, arr in arrays.items():
+        arr = np.asarray(arr, dtype=np.float64)
+        if not np.isfinite(arr).all():
+            frame = int(np.argwhere(~np.isfinite(arr))[0][0])
+            raise ConversionError(f"non-finite values in {name}, first at frame {frame}", path=path, field=name)
+
+
+def check_frames(path: Path, n: int, **arrays: np.ndarray) -> None:
+    if n < 2:
+        raise ConversionError(f"{n} frames; a clip needs at least 2", path=path)
+    for name, arr in arrays.items():
+        if arr.shape[0] != n:
+            raise ConversionError(f"{name} has {arr.shape[0]} frames, others {n}", path=path, field=name)
+
+
+QUAT_NORM_REJECT = 0.5  # |norm - 1| beyond this is not a rotation with rounding error, it is garbage
+
+
+def unit_quaternions(path: Path, quat: np.ndarray, field: str) -> np.ndarray:
+    """Normalised quaternions; slightly off-norm sources (gmt's reach 0.947) are normalised, not rejected.
+
+    The deviation is recorded by ``quat_norm_deviation`` in the clip's facts.
+    """
+    norms = np.linalg.norm(quat, axis=-1)
+    if np.abs(norms - 1).max() > QUAT_NORM_REJECT:
+        raise ConversionError(f"not unit quaternions (norm {norms.min():.3f}..{norms.max():.3f})", path=path,
+                              field=field)
+    return quat / norms[..., None]
+
+
+def quat_norm_deviation(quat: np.ndarray) -> float:
+    return float(np.abs(np.linalg.norm(np.asarray(quat, dtype=np.float64), axis=-1) - 1.0).max())
 
 
 def conversion_error(path: Path, message: str, field: str | None = None) -> ConversionError:

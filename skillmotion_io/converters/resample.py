@@ -33,4 +33,4 @@ def resample_linear(values: np.ndarray, source_fps: float, times: np.ndarray) ->
 
 def resample_quat(quat_wxyz: np.ndarray, source_fps: float, times: np.ndarray) -> np.ndarray:
     i0, i1, w = _bracket(times, source_fps, quat_wxyz.shape[0])
-    return slerp(quat_wxyz[i0], quat_wxyz[i1], w)
+    return slerp(quat_wxyz[i0], quat_wxyz[i1], w.reshape((-1,) + (1,) * (quat_wxyz.ndim - 2)))

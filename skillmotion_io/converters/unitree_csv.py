@@ -12,7 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io.converters.base import ConvertedClip, SourceConverter, conversion_error
+from skillmotion_io.converters.base import (
+    ConvertedClip,
+    SourceConverter,
+    conversion_error,
+    quat_norm_deviation,
+    unit_quaternions,
+)
 from skillmotion_io.profiles import get_profile
 from skillmotion_io.rotations import to_wxyz
 
@@ -38,6 +44,7 @@ class UnitreeCsvConverter(SourceConverter):
     format_id = "unitree-csv"
     description = "Unitree/LAFAN1 CSV (root xyz, quaternion x,y,z,w, 29 or 23 joints; fps from --fps or a sidecar)"
     quaternion_order = "xyzw"
+    default_fps: float | None = None
 
     def sniff(self, path: Path) -> bool:
         if path.suffix.lower() != ".csv":
@@ -60,14 +67,11 @@ class UnitreeCsvConverter(SourceConverter):
         if not np.isfinite(data).all():
             bad = int(np.argwhere(~np.isfinite(data))[0][0])
             raise conversion_error(path, f"non-finite values, first in frame {bad}", field=f"row {bad}")
-        rate = fps or sidecar_fps(path)
+        rate = fps or sidecar_fps(path) or self.default_fps
         if rate is None or rate <= 0:
             raise conversion_error(path, "the file stores no frame rate: pass --fps or add a sidecar", field="fps")
-        quat = to_wxyz(data[:, 3:7], self.quaternion_order)
-        norms = np.linalg.norm(quat, axis=-1)
-        if np.abs(norms - 1).max() > 0.05:
-            raise conversion_error(path, f"root quaternion columns are not unit quaternions "
-                                   f"(norm {norms.min():.3f}..{norms.max():.3f})", field="root_quat")
+        quat = unit_quaternions(path, to_wxyz(data[:, 3:7], self.quaternion_order), "root_quat")
         return [ConvertedClip(source_path=path, fps=float(rate), joint_names=get_profile(profile_name).joint_names,
-                              joint_pos=data[:, 7:], root_pos=data[:, :3], root_quat_wxyz=quat / norms[:, None],
-                              facts={"source_profile": profile_name, "quaternion_order": self.quaternion_order})]
+                              joint_pos=data[:, 7:], root_pos=data[:, :3], root_quat_wxyz=quat,
+                              facts={"source_profile": profile_name, "quaternion_order": self.quaternion_order,
+                                     "root_quat_norm_deviation": quat_norm_deviation(data[:, 3:7])})]

@@ -1,0 +1,108 @@
+"""Pickle formats: PHC/ASAP (joblib, several clips per file) and GMR-style (plain pickle)."""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from skillmotion_io.converters.base import (
+    ConvertedClip,
+    SourceConverter,
+    check_finite,
+    check_frames,
+    conversion_error,
+    joint_names_for_dof,
+    quat_norm_deviation,
+    require_keys,
+    unit_quaternions,
+)
+from skillmotion_io.converters.safe_pickle import load_joblib, load_pickle
+from skillmotion_io.rotations import to_wxyz
+
+PHC_KEYS = ("root_trans_offset", "root_rot", "dof")
+GMR_KEYS = ("fps", "root_pos", "root_rot", "dof_pos")
+
+
+def _try(loader: Any, path: Path) -> Any:
+    try:
+        return loader(path)
+    except Exception:
+        return None
+
+
+def _read_pickle(loader: Any, path: Path) -> Any:
+    try:
+        return loader(path)
+    except (pickle.UnpicklingError, EOFError, ValueError, KeyError, OSError, IndexError) as exc:
+        raise conversion_error(path, f"unreadable pickle: {type(exc).__name__}: {exc}") from exc
+
+
+class PhcPklConverter(SourceConverter):
+    """``{clip_name: {root_trans_offset, root_rot (x,y,z,w), dof (T,23), fps}}`` through joblib."""
+
+    format_id = "phc-pkl"
+    description = "PHC/ASAP joblib PKL ({clip: {root_trans_offset, root_rot x,y,z,w, dof, fps}}), 23 or 29 DoF"
+
+    def sniff(self, path: Path) -> bool:
+        if path.suffix != ".pkl":
+            return False
+        data = _try(load_joblib, path)
+        return isinstance(data, dict) and bool(data) and all(
+            isinstance(v, dict) and all(k in v for k in PHC_KEYS) for v in data.values())
+
+    def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
+        data = _read_pickle(load_joblib, path)
+        if not isinstance(data, dict) or not data:
+            raise conversion_error(path, "expected {clip_name: motion} in a joblib pickle")
+        clips = []
+        for name, motion in data.items():
+            require_keys(path, motion, PHC_KEYS)
+            q = np.asarray(motion["dof"], dtype=np.float64)
+            pos = np.asarray(motion["root_trans_offset"], dtype=np.float64)
+            quat = np.asarray(motion["root_rot"], dtype=np.float64)
+            check_frames(path, q.shape[0], root_trans_offset=pos, root_rot=quat)
+            check_finite(path, dof=q, root_trans_offset=pos, root_rot=quat)
+            rate = fps or float(motion.get("fps", 0)) or None
+            if not rate:
+                raise conversion_error(path, f"clip {name!r} stores no fps: pass --fps", field="fps")
+            clips.append(ConvertedClip(
+                source_path=path, fps=float(rate), joint_names=joint_names_for_dof(path, q.shape[1]), joint_pos=q,
+                root_pos=pos, root_quat_wxyz=unit_quaternions(path, to_wxyz(quat, "xyzw"), "root_rot"),
+                name=str(name), facts={"clip": str(name), "quaternion_order": "xyzw",
+                                       "root_quat_norm_deviation": quat_norm_deviation(quat)}))
+        return clips
+
+
+class GmrPklConverter(SourceConverter):
+    """``{fps (float), root_pos, root_rot (x,y,z,w), dof_pos (T,23|29), local_body_pos, link_body_list}``."""
+
+    format_id = "gmr-pkl"
+    description = "GMR-style PKL (fps often non-integer, root_pos, root_rot x,y,z,w, dof_pos), 23 or 29 DoF"
+
+    def sniff(self, path: Path) -> bool:
+        if path.suffix != ".pkl":
+            return False
+        data = _try(load_pickle, path)
+        return isinstance(data, dict) and all(k in data for k in GMR_KEYS)
+
+    def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
+        data = _read_pickle(load_pickle, path)
+        if not isinstance(data, dict):
+            raise conversion_error(path, "expected a dict of arrays")
+        require_keys(path, data, GMR_KEYS)
+        q = np.asarray(data["dof_pos"], dtype=np.float64)
+        pos = np.asarray(data["root_pos"], dtype=np.float64)
+        quat = np.asarray(data["root_rot"], dtype=np.float64)
+        check_frames(path, q.shape[0], root_pos=pos, root_rot=quat)
+        check_finite(path, dof_pos=q, root_pos=pos, root_rot=quat)
+        rate = fps or float(data["fps"])
+        if not np.isfinite(rate) or rate <= 0:
+            raise conversion_error(path, f"fps {rate} is not a positive rate", field="fps")
+        return [ConvertedClip(source_path=path, fps=rate, joint_names=joint_names_for_dof(path, q.shape[1]),
+                              joint_pos=q, root_pos=pos,
+                              root_quat_wxyz=unit_quaternions(path, to_wxyz(quat, "xyzw"), "root_rot"),
+                              facts={"quaternion_order": "xyzw", "source_fps_exact": float(data["fps"]),
+                                     "root_quat_norm_deviation": quat_norm_deviation(quat)})]
