@@ -83,7 +83,7 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
         details={"removed_planar_offset_m": offset.tolist(), "removed_heading_rad": yaw0,
                  "locked_joints_reason": "absent in the source" if locked else None, **clip.facts},
     )
-    default_id = f"{dataset}/{stem}" + (f"/{clip_name}" if clip_name else "")
+    default_id = f"{dataset}/{clip.source_path.name}" + (f"/{clip_name}" if clip_name else "")
     return make_asset(asset_id=asset_id or default_id, trajectory=traj,
                       label=label or auto_label, aliases=aliases or auto_aliases, provenance=prov,
                       locked_joints=locked)

@@ -54,6 +54,8 @@ class UnitreeCsvConverter(SourceConverter):
         return len(first.split(",")) in COLUMNS_TO_PROFILE
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
+        if path.stat().st_size == 0:
+            raise conversion_error(path, "empty file: 0 frames; a clip needs at least 2")
         try:
             data = np.loadtxt(path, delimiter=",", ndmin=2)
         except (ValueError, OSError) as exc:

@@ -1,0 +1,130 @@
+"""``skillmotion convert``: source datasets into an admitted SkillMotion library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import Counter
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from skillmotion_io.atomic import write_bytes_atomic
+from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, EXIT_USAGE, error, interactive, print_json
+from skillmotion_io.convert_job import (
+    FileResult,
+    already_converted,
+    convert_file,
+    converted_sources,
+    expand_sources,
+)
+from skillmotion_io.converters import available_converters
+from skillmotion_io.executor import make_executor, map_unordered
+from skillmotion_io.library.store import Library
+
+COMMIT_EVERY = 64  # assets per library commit: what an interrupted job keeps
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    formats = ", ".join(sorted(available_converters()))
+    p = sub.add_parser(
+        "convert", help="convert motion datasets into a SkillMotion library",
+        description="Convert source clips (files, directories, globs) into canonical 30 Hz SkillMotion assets "
+                    "in LIBRARY. Formats are detected by content; --format overrides. Each asset goes through "
+                    "the admission gate: admitted, or quarantined with its reasons (kept, never used for "
+                    f"composition). Files of no known format inside directories are skipped and listed. Formats: "
+                    f"{formats}.",
+        epilog="Exit codes: 0 every input read (some may be quarantined), 1 an input named explicitly could not "
+               "be read, 2 usage error. Rerunning skips files already converted.")
+    p.add_argument("sources", nargs="+", metavar="SRC")
+    p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
+    p.add_argument("--format", choices=sorted(available_converters()), help="skip detection: read every file so")
+    p.add_argument("--fps", type=float, help="source frame rate, for formats that do not store one")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler")
+    p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/convert_report.json)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.fps is not None and args.fps <= 0:
+        error(f"--fps {args.fps}: a frame rate must be positive")
+        return EXIT_USAGE
+    sources, missing = expand_sources(args.sources)
+    for m in missing:
+        error(f"{m}: no such file or directory")
+    started = time.perf_counter()
+    lib = Library(args.library, mode="a")
+    done_sources = converted_sources(lib.entries)
+    todo = [s for s in sources if not already_converted(done_sources, s.path)]
+    unchanged = len(sources) - len(todo)
+    results: list[FileResult] = []
+    pending: list = []
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo), desc="converting", unit="file", file=sys.stderr, disable=not interactive())
+
+    def done(result: FileResult) -> None:
+        results.append(result)
+        pending.extend(result.assets)
+        if len(pending) >= COMMIT_EVERY:
+            lib.add_many(pending, replace=True)
+            pending.clear()
+        bar.update(1)
+
+    try:
+        workers = args.workers if len(todo) > 4 or args.scheduler else 1
+        with make_executor(workers, args.scheduler) as executor:
+            map_unordered(partial(convert_file, format_id=args.format, fps=args.fps), todo, executor,
+                          on_done=done)
+        if pending:
+            lib.add_many(pending, replace=True)
+    finally:
+        bar.close()
+        lib.close()
+    report = _report(results, unchanged, missing, time.perf_counter() - started, args.library)
+    write_bytes_atomic(args.report or args.library / "convert_report.json", json.dumps(report, indent=2).encode())
+    if args.json:
+        print_json(report)
+    else:
+        _print_summary(report)
+    failed_explicit = bool(missing) or any(r["explicit_failure"] for r in report["failed"])
+    return EXIT_INVALID if failed_explicit else EXIT_OK
+
+
+def _report(results: list[FileResult], unchanged: int, missing: list[str], seconds: float,
+            library: Path) -> dict[str, Any]:
+    assets = [a for r in results for a in r.assets]
+    status = Counter(a.status for a in assets)
+    return {
+        "library": str(library), "seconds": round(seconds, 3), "files": len(results) + unchanged,
+        "files_unchanged": unchanged, "assets": len(assets), "admitted": status.get("admitted", 0),
+        "quarantined": status.get("quarantined", 0), "frames": sum(a.trajectory.num_frames for a in assets),
+        "formats": dict(Counter(r.format_id for r in results if r.format_id)),
+        "assets_detail": [{"id": a.id, "status": a.status, "source": a.semantic.provenance.original_file,
+                           "reasons": list(a.execution.admission.reasons)} for a in assets],
+        "failed": [{"path": r.path, "error": r.error, "explicit_failure": not r.skipped} for r in results
+                   if r.error] + [{"path": m, "error": "no such file or directory", "explicit_failure": True}
+                                  for m in missing],
+        "skipped": [{"path": r.path, "reason": r.reason} for r in results if r.skipped],
+    }
+
+
+def _print_summary(report: dict[str, Any]) -> None:
+    print(f"converted {report['files']} files into {report['library']} in {report['seconds']:.1f} s: "
+          f"{report['assets']} assets ({report['admitted']} admitted, {report['quarantined']} quarantined), "
+          f"{report['frames']} frames; {report['files_unchanged']} files already there")
+    if report["formats"]:
+        print("  formats: " + ", ".join(f"{k} {v}" for k, v in sorted(report["formats"].items())))
+    for a in report["assets_detail"]:
+        if a["status"] == "quarantined":
+            print(f"  quarantined {a['id']}: {'; '.join(a['reasons'])[:300]}")
+    for f in report["failed"]:
+        print(f"  failed {f['path']}: {f['error']}")
+    if report["skipped"]:
+        print(f"  skipped {len(report['skipped'])} files of no known format: "
+              + ", ".join(Path(s["path"]).name for s in report["skipped"][:8])
+              + (" ..." if len(report["skipped"]) > 8 else ""))

@@ -1,0 +1,126 @@
+"""Converting many source files into a library: the work of ``skillmotion convert``.
+
+One task per file runs in an executor (local processes or Dask); the parent commits
+results to the library in batches, so an interrupted job keeps what was committed
+and a rerun skips files whose content is already there.
+"""
+
+from __future__ import annotations
+
+import glob
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from skillmotion_io.admission import admit
+from skillmotion_io.converters import get_converter
+from skillmotion_io.converters.base import file_sha256
+from skillmotion_io.converters.detect import detect_format
+from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.model import SkillAsset
+from skillmotion_io.normalize import normalize_clip
+
+SOURCE_SUFFIXES = (".csv", ".npz", ".pkl")
+
+
+@dataclass(frozen=True)
+class SourceFile:
+    path: Path
+    dataset: str
+    explicit: bool  # named on the command line (an unreadable one fails the job)
+    licence: str | None = None
+
+
+@dataclass
+class FileResult:
+    path: str
+    format_id: str | None = None
+    reason: str = ""
+    assets: list[SkillAsset] = field(default_factory=list)
+    error: str | None = None
+    skipped: bool = False
+
+
+def licence_for(path: Path, root: Path) -> str | None:
+    """The licence a dataset folder declares (SOURCE.txt 'license:' line, or LICENSE's first line)."""
+    for d in [path.parent, *path.parents]:
+        source = d / "SOURCE.txt"
+        if source.is_file():
+            m = re.search(r"^licen[cs]e:\s*([^\s(;,]+)", source.read_text(errors="replace"), flags=re.M | re.I)
+            if m:
+                return m.group(1)
+        for name in ("LICENSE", "LICENSE.md", "LICENSE.txt"):
+            lic = d / name
+            if lic.is_file():
+                head = lic.read_text(errors="replace")[:400]
+                for key, spdx in (("MIT License", "MIT"), ("Apache License", "Apache-2.0")):
+                    if key in head:
+                        return spdx
+        if d == root or d == d.parent:
+            break
+    return None
+
+
+def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
+    """Source files named or found under ``specs``, and names that do not exist."""
+    files: list[SourceFile] = []
+    missing: list[str] = []
+    for spec in specs:
+        matches = [Path(m) for m in sorted(glob.glob(spec, recursive=True))] if any(c in spec for c in "*?[") \
+            else [Path(spec)]
+        if not matches or not matches[0].exists():
+            missing.append(spec)
+            continue
+        for p in matches:
+            if p.is_dir():
+                for f in sorted(x for x in p.rglob("*") if x.is_file() and not x.name.startswith(".")):
+                    rel = f.relative_to(p).parts
+                    dataset = rel[0] if len(rel) > 1 else p.name
+                    files.append(SourceFile(path=f, dataset=dataset, explicit=False, licence=licence_for(f, p)))
+            else:
+                files.append(SourceFile(path=p, dataset=p.parent.name, explicit=True,
+                                        licence=licence_for(p, p.parent)))
+    return files, missing
+
+
+def convert_file(source: SourceFile, format_id: str | None = None, fps: float | None = None) -> FileResult:
+    """Detect, read, normalise and admit one file. Never raises for bad input."""
+    result = FileResult(path=str(source.path))
+    try:
+        if format_id is None:
+            detection = detect_format(source.path)
+            if detection.format_id is None:
+                result.skipped = not source.explicit
+                result.reason = detection.reason
+                if source.explicit:
+                    result.error = f"no known format: {detection.reason}"
+                return result
+            format_id, result.reason = detection.format_id, detection.reason
+        else:
+            result.reason = "given with --format"
+        result.format_id = format_id
+        converter = get_converter(format_id)
+        for clip in converter.read(source.path, fps=fps):
+            asset = normalize_clip(clip, dataset=source.dataset, licence=source.licence,
+                                   converter=converter.format_id, converter_version=converter.version)
+            result.assets.append(admit(asset))
+    except SkillMotionError as exc:
+        result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
+    except Exception as exc:  # a reader bug must cost one file, not the batch
+        result.error = f"SKM701 unexpected {type(exc).__name__}: {exc}"
+    return result
+
+
+def converted_sources(entries: dict) -> set[tuple[str, str]]:
+    """(file name, SHA-256) of every source a library's assets were converted from."""
+    out = set()
+    for e in entries.values():
+        prov = e.metadata["semantic"]["provenance"]
+        if prov.get("original_sha256") and prov.get("original_file"):
+            out.add((prov["original_file"], prov["original_sha256"]))
+    return out
+
+
+def already_converted(done: set[tuple[str, str]], source: Path) -> bool:
+    """Whether these exact bytes under this name were converted before."""
+    return bool(done) and (source.name, file_sha256(source)) in done

@@ -1,0 +1,105 @@
+"""``skillmotion convert`` end to end: detection, admission, skipping, reruns, executors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_converters import write_source
+
+from skillmotion_io.library.store import Library
+from skillmotion_io.validation.validator import validate_path
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", *args], capture_output=True, text=True)
+
+
+@pytest.fixture
+def sources(tmp_path: Path) -> Path:
+    d = tmp_path / "src" / "mydata"
+    d.mkdir(parents=True)
+    for fmt in ("unitree-csv", "kimodo-csv", "beyondmimic-npz", "holosoma-npz", "phc-pkl", "gmr-pkl", "hdmi-npz"):
+        write_source(fmt, d)
+    (d / "README.md").write_text("not motion")
+    (d / "LICENSE").write_text("MIT License\n\nCopyright ...")
+    return tmp_path / "src"
+
+
+def test_convert_directory_admits_everything_and_skips_the_rest(sources, tmp_path):
+    lib_path = tmp_path / "lib.skm-lib"
+    res = run("convert", str(sources), "-o", str(lib_path), "--json", "--workers", "2")
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout)
+    assert report["assets"] == 7 and report["admitted"] == 7 and not report["failed"]
+    skipped = sorted(Path(s["path"]).name for s in report["skipped"])
+    assert "README.md" in skipped and "LICENSE" in skipped
+    assert len(report["formats"]) == 7
+    lib = Library(lib_path)
+    assert len(lib) == 7 and all(e.status == "admitted" for e in lib.entries.values())
+    entry = next(iter(lib.entries.values()))
+    assert entry.metadata["semantic"]["provenance"]["licence"] == "MIT"
+    assert entry.metadata["semantic"]["provenance"]["dataset"] == "mydata"
+    assert all(r.is_valid() for r in validate_path(lib_path))
+    assert json.loads((lib_path / "convert_report.json").read_text())["assets"] == 7
+    again = json.loads(run("convert", str(sources), "-o", str(lib_path), "--json").stdout)
+    assert again["assets"] == 0 and again["files_unchanged"] == 7
+    assert Library(lib_path).generation == lib.generation  # nothing rewritten
+
+
+def test_bad_inputs_name_the_file_and_the_batch_goes_on(sources, tmp_path):
+    d = sources / "mydata"
+    (d / "broken.csv").write_text("1,2,3\n")
+    (d / "empty.npz").write_bytes(b"")
+    lib_path = tmp_path / "lib.skm-lib"
+    res = run("convert", str(sources), "-o", str(lib_path), "--json")
+    assert res.returncode == 0  # inside a directory, unknown content is skipped, not an error
+    report = json.loads(res.stdout)
+    assert report["admitted"] == 7
+    explicit = run("convert", str(d / "broken.csv"), "-o", str(lib_path))
+    assert explicit.returncode == 1 and "broken.csv" in explicit.stdout + explicit.stderr
+    assert "Traceback" not in explicit.stderr
+    wrong_fps = run("convert", str(d / "clip_unitree-csv.csv"), "-o", str(lib_path), "--fps", "-3")
+    assert wrong_fps.returncode == 2
+    assert len(Library(lib_path)) == 7  # nothing lost or corrupted
+    assert all(r.is_valid() for r in validate_path(lib_path))
+
+
+def test_interrupted_conversion_resumes(sources, tmp_path):
+    lib_path = tmp_path / "lib.skm-lib"
+    half = tmp_path / "half" / "mydata"
+    half.mkdir(parents=True)
+    for p in sorted((sources / "mydata").glob("clip*"))[:4]:
+        shutil.copy(p, half / p.name)
+    assert run("convert", str(tmp_path / "half"), "-o", str(lib_path)).returncode == 0
+    first = len(Library(lib_path))
+    assert 0 < first < 7
+    res = json.loads(run("convert", str(sources), "-o", str(lib_path), "--json").stdout)
+    assert len(Library(lib_path)) == 7 and res["assets"] == 7 - first
+
+
+def test_dask_cluster_runs_the_same_job(sources, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        res = run("convert", str(sources), "-o", str(tmp_path / "lib.skm-lib"), "--scheduler", c.scheduler_address,
+                  "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["admitted"] == 7
+
+
+def test_convert_all_shared_motions(shared_motions, tmp_path):
+    lib_path = tmp_path / "all.skm-lib"
+    res = run("convert", str(shared_motions), "-o", str(lib_path), "--json")
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout)
+    assert report["assets"] == 135 and not report["failed"]
+    assert report["admitted"] + report["quarantined"] == 135
+    for a in report["assets_detail"]:
+        if a["status"] == "quarantined":
+            assert a["reasons"], a  # never without a stated reason
+    lib = Library(lib_path)
+    assert {e.metadata["semantic"]["provenance"]["source_kind"] for e in lib.entries.values()} == {"motion_library"}
