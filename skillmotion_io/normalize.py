@@ -6,7 +6,9 @@ name, resampling to 30 Hz, starting at the origin facing +x, derived velocities.
 
 from __future__ import annotations
 
+import json
 import re
+from pathlib import Path
 
 import numpy as np
 
@@ -38,14 +40,50 @@ def map_joints(clip: ConvertedClip, profile_name: str = CANONICAL_PROFILE) -> tu
     return q, tuple(locked)
 
 
-def label_from_name(stem: str) -> tuple[str, tuple[str, ...]]:
-    """A readable label and aliases from a file name such as ``J_Dance2_Salsa``."""
-    words = [w for w in re.split(r"[_\-\s]+", re.sub(r"([a-z])([A-Z])", r"\1 \2", stem)) if w]
-    words = [re.sub(r"\d+$", "", w).lower() for w in words if not re.fullmatch(r"[A-Z]|\d+", w)]
-    words = [w for w in words if w]
+# words in the field's file names that name a capture pipeline, a person or a take, not a skill
+NOISE_WORDS = frozenset({
+    "output", "motions", "motion", "raw", "tairantestbed", "smpl", "video", "filter", "amass", "level", "mj",
+    "w", "obj", "sub", "yanjie", "stand", "short", "move", "b", "j", "k", "m", "tairan", "testbed",
+})
+
+
+GENERIC_CATEGORIES = frozenset({"bonus", "misc", "other", "extra"})
+
+
+def label_from_name(stem: str, category: str | None = None) -> tuple[str, tuple[str, ...]]:
+    """A label and aliases from a file name, e.g. ``J_Dance2_Salsa`` -> ``dance`` + ``salsa``, ``salsa dance``.
+
+    With a dataset ``category`` (g1_moves' manifest) the category is the label and the
+    remaining words become aliases.
+    """
+    spaced = re.sub(r"([a-z])([A-Z])", r"\1 \2", stem)
+    words = []
+    for token in re.split(r"[_\-\s]+", spaced):
+        word = re.sub(r"(?<=[a-zA-Z])\d+$", "", token).lower()
+        if word and not word.isdigit() and word not in NOISE_WORDS and word not in words:
+            words.append(word)
+    if category:
+        label = category.lower()
+        rest = [w for w in words if w != label]
+        aliases = [*rest, *( [f"{' '.join(rest)} {label}"] if rest else [])]
+        return label[:64], tuple(dict.fromkeys(a[:64] for a in aliases))
     label = " ".join(words[:3]) or "motion"
-    aliases = tuple(dict.fromkeys(w for w in words if w != label))
+    aliases = tuple(w for w in words if w != label) if len(words) > 1 else ()
     return label[:64], aliases
+
+
+def dataset_category(path: Path) -> str | None:
+    """The clip's category from a dataset manifest (``manifest.json`` with ``clips.NAME.category``)."""
+    for parent in list(path.parents)[:4]:
+        manifest = parent / "manifest.json"
+        if manifest.is_file():
+            try:
+                clip = json.loads(manifest.read_text()).get("clips", {}).get(path.stem)
+            except (json.JSONDecodeError, AttributeError):
+                return None
+            category = clip.get("category") if isinstance(clip, dict) else None
+            return None if category in GENERIC_CATEGORIES else category
+    return None
 
 
 def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, converter: str,
@@ -75,7 +113,7 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
                            body_pos=body_pos, body_quat_wxyz=body_quat)
     stem = clip.source_path.stem
     clip_name = clip.name if clip.name and clip.name != stem else None
-    auto_label, auto_aliases = label_from_name(clip_name or stem)
+    auto_label, auto_aliases = label_from_name(clip_name or stem, dataset_category(clip.source_path))
     prov = Provenance(
         source_kind="motion_library", converter=converter, converter_version=converter_version, dataset=dataset,
         original_file=clip.source_path.name, original_sha256=file_sha256(clip.source_path), licence=licence,

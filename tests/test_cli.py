@@ -135,4 +135,5 @@ def test_demo_on_real_clips(shared_motions, tmp_path):
     assert res.returncode == 0, res.stderr
     summary = json.loads(res.stdout)
     assert summary["library"]["assets"] == 4 and not summary["invalid"]
-    assert all(a["dataset"] == "g1_moves" and a["fps"] == 30.0 for a in summary["assets"])
+    assert {a["dataset"] for a in summary["assets"]} == {"g1_moves", "protomotions_kimodo", "twist2", "asap"}
+    assert all(a["fps"] == 30.0 and a["status"] == "admitted" for a in summary["assets"])

@@ -103,3 +103,20 @@ def test_convert_all_shared_motions(shared_motions, tmp_path):
             assert a["reasons"], a  # never without a stated reason
     lib = Library(lib_path)
     assert {e.metadata["semantic"]["provenance"]["source_kind"] for e in lib.entries.values()} == {"motion_library"}
+
+
+def test_library_ls_show_stats(sources, tmp_path):
+    lib_path = tmp_path / "lib.skm-lib"
+    assert run("convert", str(sources), "-o", str(lib_path)).returncode == 0
+    rows = json.loads(run("library", "ls", str(lib_path), "--json").stdout)
+    assert len(rows) == 7 and all({"id", "label", "status"} <= set(r) for r in rows)
+    some = rows[0]["id"]
+    shown = json.loads(run("library", "show", str(lib_path), some, "--json").stdout)
+    assert shown["id"] == some and shown["evidence"][0]["check"] == "format_validation"
+    stats = json.loads(run("library", "stats", str(lib_path), "--json").stdout)
+    assert stats["assets"] == 7 and stats["status"] == {"admitted": 7}
+    assert json.loads(run("library", "ls", str(lib_path), "--status", "quarantined", "--json").stdout) == []
+    text = run("library", "ls", str(lib_path))
+    assert text.returncode == 0 and "7 assets" in text.stdout
+    missing = run("library", "show", str(lib_path), "nope")
+    assert missing.returncode == 1 and "SKM602" in missing.stderr

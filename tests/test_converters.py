@@ -218,3 +218,15 @@ def test_every_shared_motion_file_is_read(shared_motions):
             assert set(validate_asset(asset).codes) <= {"SKM403", "SKM404"}, path
     assert counts == {"unitree-csv": 45, "kimodo-csv": 5, "beyondmimic-npz": 12, "holosoma-npz": 3,
                       "phc-pkl": 52, "gmr-pkl": 18}
+
+
+@pytest.mark.parametrize(("stem", "category", "label", "aliases"), [
+    ("J_Dance2_Salsa", "dance", "dance", ("salsa", "salsa dance")),
+    ("0807_yanjie_walk_003", None, "walk", ()),
+    ("0-motions_raw_tairantestbed_smpl_video_squat_level1_filter_amass", None, "squat", ()),
+    ("motion_crawl_slope", None, "crawl slope", ("crawl", "slope")),
+])
+def test_labels_from_file_names(stem, category, label, aliases):
+    from skillmotion_io.normalize import label_from_name
+
+    assert label_from_name(stem, category) == (label, aliases)

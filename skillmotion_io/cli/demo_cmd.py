@@ -12,17 +12,24 @@ import argparse
 import os
 from pathlib import Path
 
+from skillmotion_io.admission import admit
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import _print_asset, _print_library, asset_summary, library_summary
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.converters import get_converter
+from skillmotion_io.convert_job import SourceFile, convert_file, licence_for
+from skillmotion_io.errors import ConversionError
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset
-from skillmotion_io.normalize import normalize_clip
 from skillmotion_io.synthetic import SKILLS, generated_clip
 from skillmotion_io.validation.validator import validate_path
 
-DEMO_CLIPS = ("J_Dance2_Salsa", "B_BowKarate", "B_Fence1", "J_ShortDance14_Disco")
+# one clip from each of four datasets, in four formats (unitree-csv, kimodo-csv, gmr-pkl, phc-pkl)
+DEMO_CLIPS = (
+    "g1_moves/dance/J_Dance2_Salsa/retarget/J_Dance2_Salsa.csv",
+    "protomotions_kimodo/g1-kimodo-generated/output_wave.csv",
+    "twist2/example_motions/0807_yanjie_walk_003.pkl",
+    "asap/g1_29dof_anneal_23dof/TairanTestbed/singles/0-motions_raw_tairantestbed_smpl_video_squat_level1_filter_amass.pkl",
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,21 +53,22 @@ def find_motions(explicit: Path | None) -> Path | None:
     here = Path(__file__).resolve()
     candidates += [Path.cwd() / "../shared/motions", here.parents[2] / "../shared/motions"]
     for c in candidates:
-        if c is not None and (c / "g1_moves").is_dir():
+        if c is not None and any((c / rel).is_file() for rel in DEMO_CLIPS):
             return c.resolve()
     return None
 
 
 def real_clips(motions: Path, count: int) -> list[SkillAsset]:
-    converter = get_converter("unitree-csv")
-    csvs = sorted((motions / "g1_moves").glob("*/*/retarget/*.csv"))
-    preferred = [p for name in DEMO_CLIPS for p in csvs if p.stem == name]
-    chosen = (preferred + [p for p in csvs if p not in preferred])[:count]
+    """Convert demo clips through the same pipeline as ``skillmotion convert`` (detect, read, admit)."""
+    chosen = [motions / rel for rel in DEMO_CLIPS if (motions / rel).is_file()][:count]
     assets = []
     for path in chosen:
-        for clip in converter.read(path):
-            assets.append(normalize_clip(clip, dataset="g1_moves", licence="CC-BY-4.0",
-                                         converter=converter.format_id, converter_version=converter.version))
+        source = SourceFile(path=path, dataset=path.relative_to(motions).parts[0], explicit=True,
+                            licence=licence_for(path, motions))
+        result = convert_file(source)
+        if result.error:
+            raise ConversionError(result.error, path=path)
+        assets.extend(result.assets)
     return assets
 
 
@@ -72,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         assets = real_clips(motions, args.clips)
     else:
         source = "generated clips (no ../shared/motions here)"
-        assets = [generated_clip(skill, seconds=6.0, seed=i) for i, skill in enumerate(SKILLS)]
+        assets = [admit(generated_clip(skill, seconds=6.0, seed=i)) for i, skill in enumerate(SKILLS)]
     if not args.json:
         print(f"[1/4] converted {len(assets)} {source}")
     files = []

@@ -1,0 +1,103 @@
+"""``skillmotion library ls|show|stats``: what a library holds."""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from skillmotion_io.cli.common import EXIT_OK, print_json
+from skillmotion_io.cli.info_cmd import _print_asset, asset_summary
+from skillmotion_io.library.store import IndexEntry, Library
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("library", help="list, show and count the assets of a library",
+                       description="Query a library store (*.skm-lib) by label, alias, status and attributes.")
+    lsub = p.add_subparsers(dest="library_command", metavar="ACTION", required=True)
+    ls = lsub.add_parser("ls", help="one line per asset (filters combine)")
+    ls.add_argument("library", type=Path)
+    ls.add_argument("--label", help="label or alias (case-insensitive)")
+    ls.add_argument("--status", choices=["pending", "admitted", "quarantined", "repaired"])
+    ls.add_argument("--motion-type", choices=["locomotion", "stationary"])
+    ls.add_argument("--dataset")
+    ls.add_argument("--json", action="store_true")
+    ls.set_defaults(func=run_ls)
+    show = lsub.add_parser("show", help="the summary of one asset")
+    show.add_argument("library", type=Path)
+    show.add_argument("id")
+    show.add_argument("--json", action="store_true")
+    show.set_defaults(func=run_show)
+    stats = lsub.add_parser("stats", help="counts by status, dataset, source kind and label")
+    stats.add_argument("library", type=Path)
+    stats.add_argument("--json", action="store_true")
+    stats.set_defaults(func=run_stats)
+
+
+def _row(e: IndexEntry) -> dict[str, Any]:
+    meta = e.metadata
+    sem = meta["semantic"]
+    return {"id": e.id, "label": sem["label"], "aliases": sem["aliases"], "status": e.status, "frames": e.length,
+            "duration_s": round(sem["attributes"]["duration_s"], 3), "motion_type": sem["attributes"]["motion_type"],
+            "dataset": sem["provenance"].get("dataset"), "source_kind": sem["provenance"]["source_kind"],
+            "reasons": meta["execution"]["admission"].get("reasons", [])}
+
+
+def run_ls(args: argparse.Namespace) -> int:
+    with Library(args.library) as lib:
+        def keep(e: IndexEntry) -> bool:
+            sem = e.metadata["semantic"]
+            return (args.motion_type is None or sem["attributes"]["motion_type"] == args.motion_type) and \
+                (args.dataset is None or sem["provenance"].get("dataset") == args.dataset)
+
+        rows = [_row(e) for e in lib.query(label=args.label, status=args.status, predicate=keep)]
+    if args.json:
+        print_json(rows)
+        return EXIT_OK
+    width = max([len(r["id"]) for r in rows] + [2])
+    print(f"{'id':<{width}}  {'label':<24} {'status':<11} {'frames':>6} {'seconds':>8}  dataset")
+    for r in rows:
+        print(f"{r['id']:<{width}}  {r['label'][:24]:<24} {r['status']:<11} {r['frames']:>6} "
+              f"{r['duration_s']:>8.2f}  {r['dataset'] or '-'}")
+    print(f"{len(rows)} assets")
+    return EXIT_OK
+
+
+def run_show(args: argparse.Namespace) -> int:
+    with Library(args.library) as lib:
+        asset = lib.get(args.id)
+        summary = asset_summary(asset, f"{args.library}#{args.id}")
+        summary["reasons"] = list(asset.execution.admission.reasons)
+        summary["evidence"] = [e.to_dict() for e in asset.execution.admission.evidence]
+    if args.json:
+        print_json(summary)
+    else:
+        _print_asset(summary)
+        for reason in summary["reasons"]:
+            print(f"  reason     {reason}")
+        for ev in summary["evidence"]:
+            print(f"  evidence   {ev['check']}: {ev['result']} {' '.join(ev.get('codes', []))}")
+    return EXIT_OK
+
+
+def run_stats(args: argparse.Namespace) -> int:
+    with Library(args.library) as lib:
+        rows = [_row(e) for e in lib.entries.values()]
+    stats = {
+        "id": str(args.library), "assets": len(rows), "frames": sum(r["frames"] for r in rows),
+        "duration_s": round(sum(r["duration_s"] for r in rows), 2),
+        "status": dict(Counter(r["status"] for r in rows)),
+        "datasets": dict(Counter(r["dataset"] for r in rows).most_common()),
+        "source_kinds": dict(Counter(r["source_kind"] for r in rows)),
+        "motion_types": dict(Counter(r["motion_type"] for r in rows)),
+        "labels": dict(Counter(r["label"] for r in rows).most_common()),
+    }
+    if args.json:
+        print_json(stats)
+        return EXIT_OK
+    print(f"{stats['id']}: {stats['assets']} assets, {stats['frames']} frames, {stats['duration_s'] / 60:.1f} min")
+    for key in ("status", "datasets", "source_kinds", "motion_types"):
+        print(f"  {key:<13} " + ", ".join(f"{k} {v}" for k, v in stats[key].items()))
+    print(f"  {'labels':<13} " + ", ".join(f"{k} {v}" for k, v in list(stats["labels"].items())[:15]))
+    return EXIT_OK
