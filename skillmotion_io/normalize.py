@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.base import ConvertedClip, file_sha256
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError
+from skillmotion_io.glitches import find_edge_glitches
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
@@ -90,6 +92,14 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
                    converter_version: str, label: str | None = None, aliases: tuple[str, ...] = (),
                    asset_id: str | None = None, target_fps: float = CANONICAL_FPS) -> SkillAsset:
     q_src, locked = map_joints(clip)
+    trim = find_edge_glitches(q_src, clip.root_pos)
+    if trim.trimmed:
+        keep = slice(trim.start, trim.stop)
+        clip = replace(clip, joint_pos=clip.joint_pos[keep], root_pos=clip.root_pos[keep],
+                       root_quat_wxyz=clip.root_quat_wxyz[keep],
+                       body_pos=None if clip.body_pos is None else clip.body_pos[keep],
+                       body_quat_wxyz=None if clip.body_quat_wxyz is None else clip.body_quat_wxyz[keep])
+        q_src = q_src[keep]
     times = target_times(q_src.shape[0], clip.fps, target_fps)
     q = resample_linear(q_src, clip.fps, times)
     pos = resample_linear(clip.root_pos, clip.fps, times)
@@ -117,8 +127,9 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
     prov = Provenance(
         source_kind="motion_library", converter=converter, converter_version=converter_version, dataset=dataset,
         original_file=clip.source_path.name, original_sha256=file_sha256(clip.source_path), licence=licence,
-        created=utc_now(), source_fps=clip.fps, source_frame_range=(0, int(clip.joint_pos.shape[0])),
-        details={"removed_planar_offset_m": offset.tolist(), "removed_heading_rad": yaw0,
+        created=utc_now(), source_fps=clip.fps, source_frame_range=(trim.start, trim.start + q_src.shape[0]),
+        details={"edge_glitches_trimmed": list(trim.reasons), "removed_planar_offset_m": offset.tolist(),
+                 "removed_heading_rad": yaw0,
                  "locked_joints_reason": "absent in the source" if locked else None, **clip.facts},
     )
     default_id = f"{dataset}/{clip.source_path.name}" + (f"/{clip_name}" if clip_name else "")
