@@ -19,6 +19,7 @@ from skillmotion_io.converters.detect import detect_format
 from skillmotion_io.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.normalize import normalize_clip
+from skillmotion_io.segment import segment
 
 SOURCE_SUFFIXES = (".csv", ".npz", ".pkl")
 
@@ -41,9 +42,9 @@ class FileResult:
     skipped: bool = False
 
 
-def licence_for(path: Path, root: Path) -> str | None:
+def licence_for(path: Path) -> str | None:
     """The licence a dataset folder declares (SOURCE.txt 'license:' line, or LICENSE's first line)."""
-    for d in [path.parent, *path.parents]:
+    for d in list(path.parents)[:SEARCH_DEPTH]:
         source = d / "SOURCE.txt"
         if source.is_file():
             m = re.search(r"^licen[cs]e:\s*([^\s(;,]+)", source.read_text(errors="replace"), flags=re.M | re.I)
@@ -56,9 +57,24 @@ def licence_for(path: Path, root: Path) -> str | None:
                 for key, spdx in (("MIT License", "MIT"), ("Apache License", "Apache-2.0")):
                     if key in head:
                         return spdx
-        if d == root or d == d.parent:
-            break
     return None
+
+
+SEARCH_DEPTH = 6
+DATASET_MARKERS = ("SOURCE.txt", "LICENSE", "LICENSE.md", "DATASET_CARD.md", "manifest.json")
+
+
+def dataset_for(path: Path, root: Path) -> str:
+    """The dataset a file belongs to: the nearest folder that describes itself (SOURCE.txt, LICENSE, ...).
+
+    The search goes above ``root`` (a sub-folder of a dataset still belongs to it), at most
+    ``SEARCH_DEPTH`` levels.
+    """
+    for d in list(path.parents)[:SEARCH_DEPTH]:
+        if any((d / m).is_file() for m in DATASET_MARKERS):
+            return d.name
+    rel = path.relative_to(root).parts
+    return rel[0] if len(rel) > 1 else root.name
 
 
 def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
@@ -74,17 +90,20 @@ def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
         for p in matches:
             if p.is_dir():
                 for f in sorted(x for x in p.rglob("*") if x.is_file() and not x.name.startswith(".")):
-                    rel = f.relative_to(p).parts
-                    dataset = rel[0] if len(rel) > 1 else p.name
-                    files.append(SourceFile(path=f, dataset=dataset, explicit=False, licence=licence_for(f, p)))
+                    files.append(SourceFile(path=f, dataset=dataset_for(f, p), explicit=False,
+                                            licence=licence_for(f)))
             else:
-                files.append(SourceFile(path=p, dataset=p.parent.name, explicit=True,
-                                        licence=licence_for(p, p.parent)))
+                files.append(SourceFile(path=p, dataset=dataset_for(p, p.parent), explicit=True,
+                                        licence=licence_for(p)))
     return files, missing
 
 
-def convert_file(source: SourceFile, format_id: str | None = None, fps: float | None = None) -> FileResult:
-    """Detect, read, normalise and admit one file. Never raises for bad input."""
+def convert_file(source: SourceFile, format_id: str | None = None, fps: float | None = None,
+                 segment_range: tuple[float, float] | None = None) -> FileResult:
+    """Detect, read, normalise (and segment, given a (min, max) duration in seconds) and admit one file.
+
+    Never raises for bad input.
+    """
     result = FileResult(path=str(source.path))
     try:
         if format_id is None:
@@ -103,7 +122,8 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
         for clip in converter.read(source.path, fps=fps):
             asset = normalize_clip(clip, dataset=source.dataset, licence=source.licence,
                                    converter=converter.format_id, converter_version=converter.version)
-            result.assets.append(admit(asset))
+            pieces = segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range else [asset]
+            result.assets.extend(admit(piece) for piece in pieces)
     except SkillMotionError as exc:
         result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
     except Exception as exc:  # a reader bug must cost one file, not the batch

@@ -67,11 +67,11 @@ def label_from_name(stem: str, category: str | None = None) -> tuple[str, tuple[
     if category:
         label = category.lower()
         rest = [w for w in words if w != label]
-        aliases = [*rest, *( [f"{' '.join(rest)} {label}"] if rest else [])]
-        return label[:64], tuple(dict.fromkeys(a[:64] for a in aliases))
+        combined = [f"{' '.join(rest)} {label}"] if rest else []
+        return label[:64], tuple(dict.fromkeys(a[:64] for a in [*rest, *combined]))
     label = " ".join(words[:3]) or "motion"
-    aliases = tuple(w for w in words if w != label) if len(words) > 1 else ()
-    return label[:64], aliases
+    plain: tuple[str, ...] = tuple(w for w in words if w != label) if len(words) > 1 else ()
+    return label[:64], plain
 
 
 def dataset_category(path: Path) -> str | None:

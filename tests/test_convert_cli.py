@@ -120,3 +120,22 @@ def test_library_ls_show_stats(sources, tmp_path):
     assert text.returncode == 0 and "7 assets" in text.stdout
     missing = run("library", "show", str(lib_path), "nope")
     assert missing.returncode == 1 and "SKM602" in missing.stderr
+
+
+def test_segmentation_of_long_clips(shared_motions, tmp_path):
+    lib_path = tmp_path / "seg.skm-lib"
+    src = shared_motions / "g1_moves" / "dance" / "J_Dance2_Salsa"
+    res = run("convert", str(src), "-o", str(lib_path), "--segment", "--min-seconds", "3", "--max-seconds", "8",
+              "--json")
+    assert res.returncode == 0, res.stderr
+    lib = Library(lib_path)
+    csv_segments = [e for e in lib.entries.values() if e.id.startswith("g1_moves/J_Dance2_Salsa.csv#")]
+    assert len(csv_segments) >= 4  # a 36 s clip
+    durations = [e.metadata["semantic"]["attributes"]["duration_s"] for e in csv_segments]
+    assert all(d <= 8.0 + 1e-9 for d in durations) and all(d >= 3.0 - 1e-9 for d in durations[:-1])
+    ranges = [e.metadata["semantic"]["provenance"]["source_frame_range"] for e in csv_segments]
+    assert all(a[1] - 1 == b[0] for a, b in zip(ranges, ranges[1:]))  # contiguous, sharing the cut frame
+    for e in csv_segments:
+        assert e.metadata["semantic"]["provenance"]["parents"] == ["g1_moves/J_Dance2_Salsa.csv"]
+        assert e.metadata["semantic"]["provenance"]["dataset"] == "g1_moves"
+    assert all(r.is_valid() for r in validate_path(lib_path))

@@ -42,6 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
     p.add_argument("--format", choices=sorted(available_converters()), help="skip detection: read every file so")
     p.add_argument("--fps", type=float, help="source frame rate, for formats that do not store one")
+    p.add_argument("--segment", action="store_true",
+                   help="split long clips at low-velocity frames into skill-sized assets")
+    p.add_argument("--min-seconds", type=float, default=3.0, help="shortest segment with --segment (default 3)")
+    p.add_argument("--max-seconds", type=float, default=8.0, help="longest segment with --segment (default 8)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler")
     p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/convert_report.json)")
@@ -53,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
     if args.fps is not None and args.fps <= 0:
         error(f"--fps {args.fps}: a frame rate must be positive")
         return EXIT_USAGE
+    if args.segment and not 0 < args.min_seconds < args.max_seconds:
+        error("--min-seconds must be positive and below --max-seconds")
+        return EXIT_USAGE
+    segment_range = (args.min_seconds, args.max_seconds) if args.segment else None
     sources, missing = expand_sources(args.sources)
     for m in missing:
         error(f"{m}: no such file or directory")
@@ -78,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         workers = args.workers if len(todo) > 4 or args.scheduler else 1
         with make_executor(workers, args.scheduler) as executor:
-            map_unordered(partial(convert_file, format_id=args.format, fps=args.fps), todo, executor,
+            map_unordered(partial(convert_file, format_id=args.format, fps=args.fps, segment_range=segment_range),
+                          todo, executor,
                           on_done=done)
         if pending:
             lib.add_many(pending, replace=True)

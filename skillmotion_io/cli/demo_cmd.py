@@ -64,7 +64,7 @@ def real_clips(motions: Path, count: int) -> list[SkillAsset]:
     assets = []
     for path in chosen:
         source = SourceFile(path=path, dataset=path.relative_to(motions).parts[0], explicit=True,
-                            licence=licence_for(path, motions))
+                            licence=licence_for(path))
         result = convert_file(source)
         if result.error:
             raise ConversionError(result.error, path=path)
