@@ -26,6 +26,7 @@ lint: $(BIN)/.installed
 
 bench: $(BIN)/.installed
 	$(BIN)/python bench/bench_io.py
+	$(BIN)/python bench/bench_convert.py
 
 vectors: $(BIN)/.installed
 	$(BIN)/python spec/tools/generate_vectors.py
