@@ -40,6 +40,21 @@ def _read_pickle(loader: Any, path: Path) -> Any:
         raise conversion_error(path, f"unreadable pickle: {type(exc).__name__}: {exc}") from exc
 
 
+def _xyzw_clip(path: Path, motion: dict, *, joints: str, root_pos: str, root_rot: str, fps: float,
+               name: str | None = None, facts: dict | None = None) -> ConvertedClip:
+    """A clip from a dict holding joint positions, a root position and an x,y,z,w root quaternion."""
+    q = np.asarray(motion[joints], dtype=np.float64)
+    pos = np.asarray(motion[root_pos], dtype=np.float64)
+    quat = np.asarray(motion[root_rot], dtype=np.float64)
+    check_frames(path, q.shape[0], **{root_pos: pos, root_rot: quat})
+    check_finite(path, **{joints: q, root_pos: pos, root_rot: quat})
+    return ConvertedClip(source_path=path, fps=float(fps), joint_names=joint_names_for_dof(path, q.shape[1]),
+                         joint_pos=q, root_pos=pos,
+                         root_quat_wxyz=unit_quaternions(path, to_wxyz(quat, "xyzw"), root_rot), name=name,
+                         facts={"quaternion_order": "xyzw", "root_quat_norm_deviation": quat_norm_deviation(quat),
+                                **(facts or {})})
+
+
 class PhcPklConverter(SourceConverter):
     """``{clip_name: {root_trans_offset, root_rot (x,y,z,w), dof (T,23), fps}}`` through joblib."""
 
@@ -60,19 +75,11 @@ class PhcPklConverter(SourceConverter):
         clips = []
         for name, motion in data.items():
             require_keys(path, motion, PHC_KEYS)
-            q = np.asarray(motion["dof"], dtype=np.float64)
-            pos = np.asarray(motion["root_trans_offset"], dtype=np.float64)
-            quat = np.asarray(motion["root_rot"], dtype=np.float64)
-            check_frames(path, q.shape[0], root_trans_offset=pos, root_rot=quat)
-            check_finite(path, dof=q, root_trans_offset=pos, root_rot=quat)
             rate = fps or float(motion.get("fps", 0)) or None
             if not rate:
                 raise conversion_error(path, f"clip {name!r} stores no fps: pass --fps", field="fps")
-            clips.append(ConvertedClip(
-                source_path=path, fps=float(rate), joint_names=joint_names_for_dof(path, q.shape[1]), joint_pos=q,
-                root_pos=pos, root_quat_wxyz=unit_quaternions(path, to_wxyz(quat, "xyzw"), "root_rot"),
-                name=str(name), facts={"clip": str(name), "quaternion_order": "xyzw",
-                                       "root_quat_norm_deviation": quat_norm_deviation(quat)}))
+            clips.append(_xyzw_clip(path, motion, joints="dof", root_pos="root_trans_offset", root_rot="root_rot",
+                                    fps=rate, name=str(name), facts={"clip": str(name)}))
         return clips
 
 
@@ -93,16 +100,8 @@ class GmrPklConverter(SourceConverter):
         if not isinstance(data, dict):
             raise conversion_error(path, "expected a dict of arrays")
         require_keys(path, data, GMR_KEYS)
-        q = np.asarray(data["dof_pos"], dtype=np.float64)
-        pos = np.asarray(data["root_pos"], dtype=np.float64)
-        quat = np.asarray(data["root_rot"], dtype=np.float64)
-        check_frames(path, q.shape[0], root_pos=pos, root_rot=quat)
-        check_finite(path, dof_pos=q, root_pos=pos, root_rot=quat)
         rate = fps or float(data["fps"])
         if not np.isfinite(rate) or rate <= 0:
             raise conversion_error(path, f"fps {rate} is not a positive rate", field="fps")
-        return [ConvertedClip(source_path=path, fps=rate, joint_names=joint_names_for_dof(path, q.shape[1]),
-                              joint_pos=q, root_pos=pos,
-                              root_quat_wxyz=unit_quaternions(path, to_wxyz(quat, "xyzw"), "root_rot"),
-                              facts={"quaternion_order": "xyzw", "source_fps_exact": float(data["fps"]),
-                                     "root_quat_norm_deviation": quat_norm_deviation(quat)})]
+        return [_xyzw_clip(path, data, joints="dof_pos", root_pos="root_pos", root_rot="root_rot", fps=rate,
+                           facts={"source_fps_exact": float(data["fps"])})]
