@@ -1,9 +1,10 @@
 """The admission gate: what may enter a library as usable, with the evidence.
 
-This first gate runs the format's validation layers; every check becomes evidence
-and any error quarantines the asset with its reasons. Motion-consistency checks,
-deterministic repairs and the physical-trackability hook (``TrackabilityCheck``,
-implemented by the runner) extend it.
+This gate runs the format's validation layers; every check becomes evidence. Tiny
+joint-limit violations are repaired deterministically and revalidated; any other
+error quarantines the asset with its reasons. Motion-consistency checks from forward
+kinematics and the physical-trackability hook (``TrackabilityCheck``, implemented by
+the runner) extend it.
 """
 
 from __future__ import annotations
@@ -11,8 +12,13 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Protocol
 
-from skillmotion_io.model import Admission, Evidence, SkillAsset
+import numpy as np
+
+from skillmotion_io import rotations
+from skillmotion_io.build import make_trajectory
+from skillmotion_io.model import Admission, Evidence, SkillAsset, compute_boundaries
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation import Severity
 from skillmotion_io.validation.validator import validate_asset
 from skillmotion_io.version import LIBRARY_VERSION
@@ -24,9 +30,48 @@ class TrackabilityCheck(Protocol):
     def __call__(self, asset: SkillAsset) -> Evidence: ...
 
 
+REPAIRABLE_LIMIT_EXCESS_RAD = 0.05  # beyond this a limit violation is motion, not rounding: quarantine
+
+
+def repair_joint_limits(asset: SkillAsset) -> tuple[SkillAsset, dict]:
+    """Clip joint positions into the profile's limits and re-derive everything that depends on them."""
+    traj = asset.trajectory
+    profile = get_profile(asset.execution.embodiment)
+    q = np.asarray(traj.joint_pos, dtype=np.float64)
+    clipped = np.clip(q, profile.lower, profile.upper)
+    changed = np.abs(clipped - q) > 0
+    fixed = make_trajectory(fps=traj.fps, joint_names=traj.joint_names, joint_pos=clipped, root_pos=traj.root_pos,
+                            root_quat_wxyz=traj.root_quat_wxyz(), contacts=traj.contacts,
+                            contact_confidence=traj.contact_confidence, body_names=traj.body_names,
+                            body_pos=traj.body_pos, body_quat_wxyz=None if traj.body_quat is None else
+                            rotations.to_wxyz(np.asarray(traj.body_quat), traj.quaternion_order), dtype=traj.dtype)
+    measured = {"values_clipped": int(changed.sum()), "frames_affected": int(changed.any(axis=1).sum()),
+                "max_excess_rad": float(np.abs(clipped - q).max()),
+                "joints": sorted({traj.joint_names[j] for j in np.nonzero(changed.any(axis=0))[0]})}
+    return asset.replace(trajectory=fixed, boundary=compute_boundaries(fixed)), measured
+
+
+def _repairable(errors: list) -> bool:
+    return bool(errors) and all(f.code == "SKM403" and isinstance(f.measured, dict)
+                                and f.measured.get("max_excess_rad", np.inf) <= REPAIRABLE_LIMIT_EXCESS_RAD
+                                for f in errors)
+
+
 def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None) -> SkillAsset:
-    """The asset with ``execution.admission`` set to admitted or quarantined, and why."""
+    """The asset with ``execution.admission`` set to admitted, repaired or quarantined, and why.
+
+    Tiny joint-limit violations (at most 0.05 rad) are repaired deterministically by
+    clipping, recorded as evidence, and the result is validated again.
+    """
     report = validate_asset(asset)
+    repairs: list[Evidence] = []
+    first_errors = [f for f in report.findings if f.severity is Severity.ERROR]
+    if _repairable(first_errors):
+        asset, measured = repair_joint_limits(asset)
+        repairs.append(Evidence(check="joint_limit_repair", result="repaired", tool="skillmotion.admission",
+                                tool_version=LIBRARY_VERSION, time=utc_now(), measured=measured,
+                                codes=("SKM403",)))
+        report = validate_asset(asset)
     errors = [f for f in report.findings if f.severity is Severity.ERROR]
     warnings = [f for f in report.findings if f.severity is Severity.WARNING]
     now = utc_now()
@@ -34,12 +79,15 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None) -
                          tool="skillmotion.validate", tool_version=LIBRARY_VERSION, time=now,
                          codes=tuple(sorted({f.code for f in report.findings})),
                          measured={f.code: f.measured for f in report.findings if f.measured is not None})]
+    evidence = repairs + evidence
     reasons = [f"{f.code} {f.field}: {f.message}" for f in errors]
     if trackability is not None and not errors:
         ev = trackability(asset)
         evidence.append(ev)
         if ev.result == "fail":
             reasons.append(f"not trackable: {ev.measured}")
-    status = "quarantined" if reasons else "admitted"
+    status = "quarantined" if reasons else "repaired" if repairs else "admitted"
+    if repairs and not reasons:
+        reasons = [f"repaired: {e.check} {e.measured}" for e in repairs]
     admission = Admission(status=status, evidence=tuple(evidence), reasons=tuple(reasons))
     return asset.replace(execution=replace(asset.execution, admission=admission))

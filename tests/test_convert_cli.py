@@ -97,10 +97,13 @@ def test_convert_all_shared_motions(shared_motions, tmp_path):
     assert res.returncode == 0, res.stderr
     report = json.loads(res.stdout)
     assert report["assets"] == 135 and not report["failed"]
-    assert report["admitted"] + report["quarantined"] == 135
+    assert report["admitted"] + report["repaired"] + report["quarantined"] == 135
     for a in report["assets_detail"]:
-        if a["status"] == "quarantined":
+        if a["status"] != "admitted":
             assert a["reasons"], a  # never without a stated reason
+    # the two Kimodo clips that exceed joint limits by 0.012 and 0.018 rad are clipped, not dropped
+    repaired = {a["id"] for a in report["assets_detail"] if a["status"] == "repaired"}
+    assert repaired == {"protomotions_kimodo/output_dance.csv", "protomotions_kimodo/output_jumpjack.csv"}
     lib = Library(lib_path)
     assert {e.metadata["semantic"]["provenance"]["source_kind"] for e in lib.entries.values()} == {"motion_library"}
 

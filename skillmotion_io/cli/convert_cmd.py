@@ -111,7 +111,7 @@ def _report(results: list[FileResult], unchanged: int, missing: list[str], secon
     return {
         "library": str(library), "seconds": round(seconds, 3), "files": len(results) + unchanged,
         "files_unchanged": unchanged, "assets": len(assets), "admitted": status.get("admitted", 0),
-        "quarantined": status.get("quarantined", 0), "frames": sum(a.trajectory.num_frames for a in assets),
+        "repaired": status.get("repaired", 0), "quarantined": status.get("quarantined", 0), "frames": sum(a.trajectory.num_frames for a in assets),
         "formats": dict(Counter(r.format_id for r in results if r.format_id)),
         "assets_detail": [{"id": a.id, "status": a.status, "source": a.semantic.provenance.original_file,
                            "reasons": list(a.execution.admission.reasons)} for a in assets],
@@ -124,13 +124,14 @@ def _report(results: list[FileResult], unchanged: int, missing: list[str], secon
 
 def _print_summary(report: dict[str, Any]) -> None:
     print(f"converted {report['files']} files into {report['library']} in {report['seconds']:.1f} s: "
-          f"{report['assets']} assets ({report['admitted']} admitted, {report['quarantined']} quarantined), "
+          f"{report['assets']} assets ({report['admitted']} admitted, {report['repaired']} repaired, "
+          f"{report['quarantined']} quarantined), "
           f"{report['frames']} frames; {report['files_unchanged']} files already there")
     if report["formats"]:
         print("  formats: " + ", ".join(f"{k} {v}" for k, v in sorted(report["formats"].items())))
     for a in report["assets_detail"]:
-        if a["status"] == "quarantined":
-            print(f"  quarantined {a['id']}: {'; '.join(a['reasons'])[:300]}")
+        if a["status"] in ("quarantined", "repaired"):
+            print(f"  {a['status']} {a['id']}: {'; '.join(a['reasons'])[:300]}")
     for f in report["failed"]:
         print(f"  failed {f['path']}: {f['error']}")
     if report["skipped"]:
