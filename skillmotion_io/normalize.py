@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io import rotations
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.base import ConvertedClip, file_sha256
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError
+from skillmotion_io.framing import start_at_origin
 from skillmotion_io.glitches import find_edge_glitches
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
@@ -104,23 +104,16 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
     q = resample_linear(q_src, clip.fps, times)
     pos = resample_linear(clip.root_pos, clip.fps, times)
     quat = resample_quat(clip.root_quat_wxyz, clip.fps, times)
+    has_bodies = clip.body_pos is not None and clip.body_quat_wxyz is not None
     # start at the origin facing +x; the removed offset stays in provenance
-    yaw0 = float(rotations.yaw(quat[0]))
-    unyaw = rotations.yaw_quat(-yaw0)
-    offset = pos[0, :2].copy()
-    pos[:, :2] -= offset
-    pos = rotations.quat_rotate(np.broadcast_to(unyaw, (pos.shape[0], 4)), pos)
-    quat = rotations.quat_mul(np.broadcast_to(unyaw, quat.shape), quat)
-    body_pos = body_quat = None
-    if clip.body_pos is not None and clip.body_quat_wxyz is not None:
-        body_pos = resample_linear(clip.body_pos, clip.fps, times)
-        body_quat = resample_quat(clip.body_quat_wxyz, clip.fps, times)
-        body_pos[..., :2] -= offset
-        body_pos = rotations.quat_rotate(np.broadcast_to(unyaw, body_pos.shape[:-1] + (4,)), body_pos)
-        body_quat = rotations.quat_mul(np.broadcast_to(unyaw, body_quat.shape), body_quat)
+    framed = start_at_origin(
+        pos, quat,
+        resample_linear(clip.body_pos, clip.fps, times) if has_bodies else None,  # type: ignore[arg-type]
+        resample_quat(clip.body_quat_wxyz, clip.fps, times) if has_bodies else None)  # type: ignore[arg-type]
     traj = make_trajectory(fps=target_fps, joint_names=get_profile(CANONICAL_PROFILE).joint_names,
-                           joint_pos=q, root_pos=pos, root_quat_wxyz=quat, body_names=clip.body_names,
-                           body_pos=body_pos, body_quat_wxyz=body_quat)
+                           joint_pos=q, root_pos=framed.root_pos, root_quat_wxyz=framed.root_quat_wxyz,
+                           body_names=clip.body_names, body_pos=framed.body_pos,
+                           body_quat_wxyz=framed.body_quat_wxyz)
     stem = clip.source_path.stem
     clip_name = clip.name if clip.name and clip.name != stem else None
     auto_label, auto_aliases = label_from_name(clip_name or stem, dataset_category(clip.source_path))
@@ -128,8 +121,8 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
         source_kind="motion_library", converter=converter, converter_version=converter_version, dataset=dataset,
         original_file=clip.source_path.name, original_sha256=file_sha256(clip.source_path), licence=licence,
         created=utc_now(), source_fps=clip.fps, source_frame_range=(trim.start, trim.start + q_src.shape[0]),
-        details={"edge_glitches_trimmed": list(trim.reasons), "removed_planar_offset_m": offset.tolist(),
-                 "removed_heading_rad": yaw0,
+        details={"edge_glitches_trimmed": list(trim.reasons), "removed_planar_offset_m": framed.removed_offset.tolist(),
+                 "removed_heading_rad": framed.removed_heading,
                  "locked_joints_reason": "absent in the source" if locked else None, **clip.facts},
     )
     default_id = f"{dataset}/{clip.source_path.name}" + (f"/{clip_name}" if clip_name else "")

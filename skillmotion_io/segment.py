@@ -7,12 +7,12 @@ after the previous cut, the frame where the smoothed mean joint speed is lowest.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
 from skillmotion_io import rotations
 from skillmotion_io.build import make_asset, make_trajectory
+from skillmotion_io.framing import start_at_origin
 from skillmotion_io.model import SkillAsset
 
 DEFAULT_MIN_S = 3.0
@@ -49,24 +49,17 @@ def segment(asset: SkillAsset, *, min_s: float = DEFAULT_MIN_S, max_s: float = D
     out = []
     for n, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
         b_incl = min(b + 1, traj.num_frames)  # adjacent segments share their cut frame
-        quat = traj.root_quat_wxyz()[a:b_incl]
-        pos = np.array(traj.root_pos[a:b_incl], dtype=np.float64)
-        unyaw = rotations.yaw_quat(-float(rotations.yaw(quat[0])))
-        pos[:, :2] -= pos[0, :2]
-        pos = rotations.quat_rotate(np.broadcast_to(unyaw, (pos.shape[0], 4)), pos)
-        quat = rotations.quat_mul(np.broadcast_to(unyaw, quat.shape), quat)
-        bodies: dict[str, Any] = {}
-        if traj.body_pos is not None and traj.body_quat is not None and traj.body_names is not None:
-            bp = np.array(traj.body_pos[a:b_incl], dtype=np.float64)
-            bp[..., :2] -= np.array(traj.root_pos[a, :2])
-            bodies = {"body_names": traj.body_names,
-                      "body_pos": rotations.quat_rotate(np.broadcast_to(unyaw, bp.shape[:-1] + (4,)), bp),
-                      "body_quat_wxyz": rotations.quat_mul(
-                          np.broadcast_to(unyaw, traj.body_quat[a:b_incl].shape),
-                          rotations.to_wxyz(np.asarray(traj.body_quat[a:b_incl]), traj.quaternion_order))}
+        has_bodies = traj.body_pos is not None and traj.body_quat is not None
+        framed = start_at_origin(
+            traj.root_pos[a:b_incl], traj.root_quat_wxyz()[a:b_incl],
+            traj.body_pos[a:b_incl] if has_bodies else None,  # type: ignore[index]
+            rotations.to_wxyz(np.asarray(traj.body_quat[a:b_incl]), traj.quaternion_order)  # type: ignore[index]
+            if has_bodies else None)
         piece = make_trajectory(fps=traj.fps, joint_names=traj.joint_names, joint_pos=traj.joint_pos[a:b_incl],
-                                root_pos=pos, root_quat_wxyz=quat, contacts=traj.contacts[a:b_incl],
-                                contact_confidence=traj.contact_confidence[a:b_incl], dtype=traj.dtype, **bodies)
+                                root_pos=framed.root_pos, root_quat_wxyz=framed.root_quat_wxyz,
+                                contacts=traj.contacts[a:b_incl], contact_confidence=traj.contact_confidence[a:b_incl],
+                                dtype=traj.dtype, body_names=traj.body_names if has_bodies else None,
+                                body_pos=framed.body_pos, body_quat_wxyz=framed.body_quat_wxyz)
         seg_prov = replace(prov, parents=(asset.id,),
                            source_frame_range=(base + int(round(a * ratio)), base + int(round((b_incl - 1) * ratio)) + 1),
                            details={**prov.details, "segment": n, "segment_frames_in_parent": [a, b_incl]})
