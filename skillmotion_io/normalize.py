@@ -6,7 +6,6 @@ name, resampling to 30 Hz, starting at the origin facing +x, derived velocities.
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -14,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from skillmotion_io.build import make_asset, make_trajectory
-from skillmotion_io.converters.base import ConvertedClip, file_sha256
+from skillmotion_io.converters.base import ConvertedClip, file_sha256, manifest_clip
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError
 from skillmotion_io.framing import start_at_origin
@@ -76,16 +75,9 @@ def label_from_name(stem: str, category: str | None = None) -> tuple[str, tuple[
 
 def dataset_category(path: Path) -> str | None:
     """The clip's category from a dataset manifest (``manifest.json`` with ``clips.NAME.category``)."""
-    for parent in list(path.parents)[:4]:
-        manifest = parent / "manifest.json"
-        if manifest.is_file():
-            try:
-                clip = json.loads(manifest.read_text()).get("clips", {}).get(path.stem)
-            except (json.JSONDecodeError, AttributeError):
-                return None
-            category = clip.get("category") if isinstance(clip, dict) else None
-            return None if category in GENERIC_CATEGORIES else category
-    return None
+    clip = manifest_clip(path)
+    category = clip.get("category") if clip else None
+    return None if category in GENERIC_CATEGORIES else category
 
 
 def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, converter: str,

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import abc
 import hashlib
+import json
 from dataclasses import dataclass, field
+from functools import cache
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -95,6 +97,29 @@ def get_converter(format_id: str) -> SourceConverter:
     if format_id not in converters:
         raise UsageError(f"unknown format {format_id!r}; known: {', '.join(sorted(converters))}", field="--format")
     return converters[format_id]()
+
+
+@cache
+def _manifest(path: str) -> dict:
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def manifest_clip(path: Path) -> dict | None:
+    """The entry for ``path`` in the nearest dataset ``manifest.json`` (``clips.NAME``), if any.
+
+    g1_moves stores each clip's fps and category there; the file is parsed once per process.
+    """
+    for parent in list(path.parents)[:4]:
+        manifest = parent / "manifest.json"
+        if manifest.is_file():
+            clips = _manifest(str(manifest)).get("clips")
+            clip = clips.get(path.stem) if isinstance(clips, dict) else None
+            return clip if isinstance(clip, dict) else None
+    return None
 
 
 DOF_TO_PROFILE = {29: "unitree_g1_29dof", 23: "unitree_g1_23dof"}

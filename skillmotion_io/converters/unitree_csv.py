@@ -16,6 +16,7 @@ from skillmotion_io.converters.base import (
     ConvertedClip,
     SourceConverter,
     conversion_error,
+    manifest_clip,
     quat_norm_deviation,
     unit_quaternions,
 )
@@ -30,14 +31,8 @@ def sidecar_fps(path: Path) -> float | None:
     if side.is_file():
         fps = json.loads(side.read_text()).get("fps")
         return float(fps) if fps else None
-    for parent in list(path.parents)[:4]:
-        manifest = parent / "manifest.json"
-        if manifest.is_file():
-            clips = json.loads(manifest.read_text()).get("clips", {})
-            clip = clips.get(path.stem)
-            if isinstance(clip, dict) and clip.get("fps"):
-                return float(clip["fps"])
-    return None
+    clip = manifest_clip(path)
+    return float(clip["fps"]) if clip and clip.get("fps") else None
 
 
 class UnitreeCsvConverter(SourceConverter):
