@@ -57,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     except SkillMotionError as exc:
         error(str(exc))
         return EXIT_INVALID
+    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): not an error of ours
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         error("interrupted")
         return 130
