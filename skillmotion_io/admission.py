@@ -14,13 +14,12 @@ from typing import Protocol
 
 import numpy as np
 
-from skillmotion_io import rotations
-from skillmotion_io.build import make_trajectory
+from skillmotion_io.build import rebuild_trajectory
 from skillmotion_io.model import Admission, Evidence, SkillAsset, compute_boundaries
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation import Severity
-from skillmotion_io.validation.validator import validate_asset
+from skillmotion_io.validation.validator import ValidationOptions, validate_asset
 from skillmotion_io.version import LIBRARY_VERSION
 
 
@@ -40,11 +39,7 @@ def repair_joint_limits(asset: SkillAsset) -> tuple[SkillAsset, dict]:
     q = np.asarray(traj.joint_pos, dtype=np.float64)
     clipped = np.clip(q, profile.lower, profile.upper)
     changed = np.abs(clipped - q) > 0
-    fixed = make_trajectory(fps=traj.fps, joint_names=traj.joint_names, joint_pos=clipped, root_pos=traj.root_pos,
-                            root_quat_wxyz=traj.root_quat_wxyz(), contacts=traj.contacts,
-                            contact_confidence=traj.contact_confidence, body_names=traj.body_names,
-                            body_pos=traj.body_pos, body_quat_wxyz=None if traj.body_quat is None else
-                            rotations.to_wxyz(np.asarray(traj.body_quat), traj.quaternion_order), dtype=traj.dtype)
+    fixed = rebuild_trajectory(traj, joint_pos=clipped)
     measured = {"values_clipped": int(changed.sum()), "frames_affected": int(changed.any(axis=1).sum()),
                 "max_excess_rad": float(np.abs(clipped - q).max()),
                 "joints": sorted({traj.joint_names[j] for j in np.nonzero(changed.any(axis=0))[0]})}
@@ -57,13 +52,16 @@ def _repairable(errors: list) -> bool:
                                 for f in errors)
 
 
-def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None) -> SkillAsset:
+def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
+          motion: bool = False) -> SkillAsset:
     """The asset with ``execution.admission`` set to admitted, repaired or quarantined, and why.
 
     Tiny joint-limit violations (at most 0.05 rad) are repaired deterministically by
-    clipping, recorded as evidence, and the result is validated again.
+    clipping, recorded as evidence, and the result is validated again. ``motion`` adds
+    the forward-kinematics layer (ground penetration, foot skating, accelerations).
     """
-    report = validate_asset(asset)
+    options = ValidationOptions(motion=motion)
+    report = validate_asset(asset, options)
     repairs: list[Evidence] = []
     first_errors = [f for f in report.findings if f.severity is Severity.ERROR]
     if _repairable(first_errors):
@@ -71,7 +69,7 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None) -
         repairs.append(Evidence(check="joint_limit_repair", result="repaired", tool="skillmotion.admission",
                                 tool_version=LIBRARY_VERSION, time=utc_now(), measured=measured,
                                 codes=("SKM403",)))
-        report = validate_asset(asset)
+        report = validate_asset(asset, options)
     errors = [f for f in report.findings if f.severity is Severity.ERROR]
     warnings = [f for f in report.findings if f.severity is Severity.WARNING]
     now = utc_now()

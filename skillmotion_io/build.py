@@ -6,6 +6,8 @@ here, once, the way the spec defines it (central differences).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from skillmotion_io import rotations
@@ -59,6 +61,19 @@ def make_trajectory(*, fps: float, joint_names: tuple[str, ...], joint_pos: np.n
         body_pos=None if body_pos is None else np.asarray(body_pos).astype(cast),
         body_quat=None if body_quat_wxyz is None else np.asarray(body_quat_wxyz).astype(cast),
     )
+
+
+def rebuild_trajectory(traj: Trajectory, **changes: Any) -> Trajectory:
+    """``traj`` with some inputs of :func:`make_trajectory` replaced and every derived array re-derived."""
+    inputs: dict[str, Any] = dict(
+        fps=traj.fps, joint_names=traj.joint_names, joint_pos=traj.joint_pos, root_pos=traj.root_pos,
+        root_quat_wxyz=traj.root_quat_wxyz(), contacts=traj.contacts, contact_confidence=traj.contact_confidence,
+        body_names=traj.body_names, body_pos=traj.body_pos,
+        body_quat_wxyz=None if traj.body_quat is None else rotations.to_wxyz(np.asarray(traj.body_quat),
+                                                                            traj.quaternion_order),
+        dtype=traj.dtype)
+    inputs.update(changes)
+    return make_trajectory(**inputs)
 
 
 def describe_motion(traj: Trajectory) -> MotionAttributes:

@@ -17,8 +17,10 @@ from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import detect_format
 from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.normalize import normalize_clip
+from skillmotion_io.profiles import CANONICAL_PROFILE
 from skillmotion_io.segment import segment
 
 SOURCE_SUFFIXES = (".csv", ".npz", ".pkl")
@@ -99,13 +101,16 @@ def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
 
 
 def convert_file(source: SourceFile, format_id: str | None = None, fps: float | None = None,
-                 segment_range: tuple[float, float] | None = None) -> FileResult:
+                 segment_range: tuple[float, float] | None = None, levelling: bool = True) -> FileResult:
     """Detect, read, normalise (and segment, given a (min, max) duration in seconds) and admit one file.
 
-    Never raises for bad input.
+    With ``levelling`` (the default) the embodiment's model levels the clip onto the
+    floor, infers contacts and runs the motion checks at admission. Never raises for
+    bad input.
     """
     result = FileResult(path=str(source.path))
     try:
+        kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
         if format_id is None:
             detection = detect_format(source.path)
             if detection.format_id is None:
@@ -121,9 +126,10 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
         converter = get_converter(format_id)
         for clip in converter.read(source.path, fps=fps):
             asset = normalize_clip(clip, dataset=source.dataset, licence=source.licence,
-                                   converter=converter.format_id, converter_version=converter.version)
+                                   converter=converter.format_id, converter_version=converter.version,
+                                   kinematics=kinematics)
             pieces = segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range else [asset]
-            result.assets.extend(admit(piece) for piece in pieces)
+            result.assets.extend(admit(piece, motion=levelling) for piece in pieces)
     except SkillMotionError as exc:
         result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
     except Exception as exc:  # a reader bug must cost one file, not the batch

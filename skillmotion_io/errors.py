@@ -85,3 +85,9 @@ class UsageError(SkillMotionError):
     """The caller asked for something impossible (exit code 2 in the CLI)."""
 
     code = "SKM000"
+
+
+class AssetError(SkillMotionError):
+    """A pinned third-party asset (robot model, policy) is missing, unreachable or fails its checksum."""
+
+    code = "SKM901"

@@ -12,13 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io.build import make_asset, make_trajectory
+from skillmotion_io.build import make_asset, make_trajectory, rebuild_trajectory
 from skillmotion_io.converters.base import ConvertedClip, file_sha256, manifest_clip
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError
 from skillmotion_io.framing import start_at_origin
 from skillmotion_io.glitches import find_edge_glitches
-from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
+from skillmotion_io.ground import fit_ground, infer_contacts
+from skillmotion_io.kinematics import RobotKinematics
+from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
 
@@ -80,9 +82,38 @@ def dataset_category(path: Path) -> str | None:
     return None if category in GENERIC_CATEGORIES else category
 
 
+def level_and_contacts(traj: Trajectory, kinematics: RobotKinematics,
+                       source_contacts: np.ndarray | None = None) -> tuple[Trajectory, dict]:
+    """The trajectory with its feet resting on z = 0 and contacts filled in, and what was done.
+
+    Contacts the source recorded are kept (confidence 1); otherwise they are inferred
+    from the levelled feet's height and speed.
+    """
+    fk = kinematics.collision_fk(traj)
+    fit = fit_ground(fk, traj.fps)
+    shift = np.zeros((traj.num_frames, 3))
+    shift[:, 2] = -fit.offset_m
+    if source_contacts is not None:
+        contacts, confidence, how = source_contacts, np.ones_like(source_contacts), "source"
+    else:
+        contacts, confidence = infer_contacts(fk.shifted(-fit.offset_m), traj.fps)
+        how = "inferred from forward kinematics (foot height and speed)"
+    body_pos = None if traj.body_pos is None else np.asarray(traj.body_pos, dtype=np.float64) + shift[:, None, :]
+    levelled = rebuild_trajectory(traj, root_pos=np.asarray(traj.root_pos, dtype=np.float64) + shift,
+                                  body_pos=body_pos, contacts=contacts, contact_confidence=confidence)
+    return levelled, {"ground_levelling": fit.to_dict(), "contacts": how}
+
+
 def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, converter: str,
                    converter_version: str, label: str | None = None, aliases: tuple[str, ...] = (),
-                   asset_id: str | None = None, target_fps: float = CANONICAL_FPS) -> SkillAsset:
+                   asset_id: str | None = None, target_fps: float = CANONICAL_FPS,
+                   kinematics: RobotKinematics | None = None) -> SkillAsset:
+    """One converted clip as a canonical asset (not yet admitted).
+
+    With ``kinematics`` the clip is levelled onto the floor and its contacts inferred;
+    without, the source's height is kept and contacts are unknown (confidence 0),
+    which provenance records.
+    """
     q_src, locked = map_joints(clip)
     trim = find_edge_glitches(q_src, clip.root_pos)
     if trim.trimmed:
@@ -105,7 +136,13 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
     traj = make_trajectory(fps=target_fps, joint_names=get_profile(CANONICAL_PROFILE).joint_names,
                            joint_pos=q, root_pos=framed.root_pos, root_quat_wxyz=framed.root_quat_wxyz,
                            body_names=clip.body_names, body_pos=framed.body_pos,
-                           body_quat_wxyz=framed.body_quat_wxyz)
+                           body_quat_wxyz=framed.body_quat_wxyz,
+                           contacts=None if clip.contacts is None else _resampled_contacts(clip.contacts, clip.fps, times),
+                           contact_confidence=None if clip.contacts is None else np.ones((times.shape[0], 2)))
+    ground_facts: dict = {"ground_levelling": None, "contacts": "source" if clip.contacts is not None else "unknown"}
+    if kinematics is not None:
+        traj, ground_facts = level_and_contacts(
+            traj, kinematics, None if clip.contacts is None else np.asarray(traj.contacts, dtype=np.float64))
     stem = clip.source_path.stem
     clip_name = clip.name if clip.name and clip.name != stem else None
     auto_label, auto_aliases = label_from_name(clip_name or stem, dataset_category(clip.source_path))
@@ -115,9 +152,15 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
         created=utc_now(), source_fps=clip.fps, source_frame_range=(trim.start, trim.start + q_src.shape[0]),
         details={"edge_glitches_trimmed": list(trim.reasons), "removed_planar_offset_m": framed.removed_offset.tolist(),
                  "removed_heading_rad": framed.removed_heading,
-                 "locked_joints_reason": "absent in the source" if locked else None, **clip.facts},
+                 "locked_joints_reason": "absent in the source" if locked else None, **ground_facts,
+                 **clip.facts},
     )
     default_id = f"{dataset}/{clip.source_path.name}" + (f"/{clip_name}" if clip_name else "")
     return make_asset(asset_id=asset_id or default_id, trajectory=traj,
                       label=label or auto_label, aliases=aliases or auto_aliases, provenance=prov,
                       locked_joints=locked)
+
+
+def _resampled_contacts(contacts: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
+    """Source contacts at the target times: linear interpolation, rounded back to 0/1 at 0.5."""
+    return (resample_linear(np.asarray(contacts, dtype=np.float64), fps, times) >= 0.5).astype(np.float64)

@@ -11,6 +11,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.assets import robot_model_path
 from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, EXIT_USAGE, error, interactive, print_json
 from skillmotion_io.convert_job import (
@@ -23,6 +24,7 @@ from skillmotion_io.convert_job import (
 from skillmotion_io.converters import available_converters
 from skillmotion_io.executor import make_executor, map_unordered
 from skillmotion_io.library.store import Library
+from skillmotion_io.profiles import CANONICAL_PROFILE
 
 COMMIT_EVERY = 64  # assets per library commit: what an interrupted job keeps
 
@@ -42,6 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
     p.add_argument("--format", choices=sorted(available_converters()), help="skip detection: read every file so")
     p.add_argument("--fps", type=float, help="source frame rate, for formats that do not store one")
+    p.add_argument("--no-levelling", dest="levelling", action="store_false",
+                   help="keep the source's root height and leave contacts unknown (no robot model needed); "
+                        "by default clips are levelled onto the floor, contacts inferred and motion checked "
+                        "with forward kinematics of the G1 model")
     p.add_argument("--segment", action="store_true",
                    help="split long clips at low-velocity frames into skill-sized assets")
     p.add_argument("--min-seconds", type=float, default=3.0, help="shortest segment with --segment (default 3)")
@@ -83,10 +89,13 @@ def run(args: argparse.Namespace) -> int:
             pending.clear()
         bar.update(1)
 
+    if args.levelling and todo:
+        robot_model_path(CANONICAL_PROFILE)  # fetch the model once here, not in every worker
     try:
         workers = args.workers if len(todo) > 4 or args.scheduler else 1
         with make_executor(workers, args.scheduler) as executor:
-            map_unordered(partial(convert_file, format_id=args.format, fps=args.fps, segment_range=segment_range),
+            map_unordered(partial(convert_file, format_id=args.format, fps=args.fps, segment_range=segment_range,
+                                  levelling=args.levelling),
                           todo, executor,
                           on_done=done)
         if pending:

@@ -38,6 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("paths", nargs="+", metavar="PATH", help="asset files, directories (searched) or libraries")
     add_json_flag(p)
     p.add_argument("--strict", action="store_true", help="warnings make a file invalid too")
+    p.add_argument("--motion", action="store_true",
+                   help="also run layer 6: forward kinematics against the floor (ground penetration, foot "
+                        "skating, accelerations); needs the robot model (skillmotion assets fetch mjlab)")
     p.add_argument("--select", metavar="CODES", help="comma-separated codes or prefixes to report (e.g. SKM3,SKM501)")
     p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead")
@@ -65,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         error(str(exc))
         return EXIT_USAGE
-    options = ValidationOptions(select=select, strict=args.strict)
+    options = ValidationOptions(select=select, strict=args.strict, motion=args.motion)
     paths = list(discover(args.paths))
     if not paths:
         error("no SkillMotion assets or libraries found under " + ", ".join(args.paths))

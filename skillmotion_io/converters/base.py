@@ -36,6 +36,7 @@ class ConvertedClip:
     body_names: tuple[str, ...] | None = None
     body_pos: np.ndarray | None = None
     body_quat_wxyz: np.ndarray | None = None
+    contacts: np.ndarray | None = None  # (T, 2) foot contacts in [0, 1] when the source records them
 
 
 class SourceConverter(abc.ABC):

@@ -69,6 +69,9 @@ _TABLE: tuple[tuple[str, Severity, str, str], ...] = (
     ("SKM507", _E, "boundary", "candidate splice frame outside its boundary window"),
     ("SKM508", _W, "boundary", "boundary profile disagrees with the arrays at its frame"),
     # layer 6: libraries
+    ("SKM509", _E, "motion", "collision geometry more than 5 cm below the floor (forward kinematics)"),
+    ("SKM510", _W, "motion", "a foot slides along the floor (foot skating, forward kinematics)"),
+    ("SKM511", _W, "motion", "joint or root acceleration above the plausible bound"),
     ("SKM601", _E, "library", "library index unreadable or inconsistent with its arrays"),
     ("SKM602", _E, "library", "asset id unknown in the library"),
 )

@@ -22,11 +22,13 @@ from skillmotion_io.validation.schema_checks import check_version_and_schema
 
 @dataclass(frozen=True, kw_only=True)
 class ValidationOptions:
-    """``select``: report only these codes or code prefixes; ``structure_only``: layers 1-3."""
+    """``select``: report only these codes or code prefixes; ``structure_only``: layers 1-3;
+    ``motion``: also layer 6 (forward kinematics of the embodiment's model)."""
 
     select: tuple[str, ...] | None = None
     strict: bool = False
     structure_only: bool = False
+    motion: bool = False
 
 
 DEFAULT_OPTIONS = ValidationOptions()
@@ -56,6 +58,11 @@ def _run_layers(raw: RawAsset, options: ValidationOptions) -> Report:
         report.extend(check_embodiment(meta, good, profile))
     report.extend(check_consistency(meta, good))
     report.extend(check_boundaries(meta, good))
+    if options.motion and profile is not None and not report.has_errors():
+        from skillmotion_io.kinematics import kinematics_for  # imports MuJoCo; only this layer needs it
+        from skillmotion_io.validation.motion_checks import check_motion
+
+        report.extend(check_motion(meta, good, kinematics_for(profile.name)))
     return report
 
 

@@ -1,0 +1,122 @@
+"""Forward kinematics of an embodiment's MuJoCo model, for checks that need geometry.
+
+Ground levelling, contact inference and the ground-penetration and foot-skating
+checks all ask the same questions per frame: how low is each foot's collision
+geometry, where is each foot, and how low is any other collision geometry. This
+module answers them with ``mujoco.mj_kinematics`` on the profile's model (meshes
+stripped: collision geometry is primitive).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from skillmotion_io.assets import robot_model_path
+from skillmotion_io.model import Trajectory
+from skillmotion_io.profiles import get_profile
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionFK:
+    """Per-frame geometry of one trajectory (z up, metres, the trajectory's world frame)."""
+
+    foot_low_z: np.ndarray  # (T, 2) lowest point of each contact body's collision geometry, left then right
+    foot_pos: np.ndarray  # (T, 2, 3) position of each contact body
+    other_low_z: np.ndarray  # (T,) lowest point of any collision geometry not on a foot
+    other_low_geom: np.ndarray  # (T,) index into ``geom_names`` of that geometry
+    geom_names: tuple[str, ...]
+
+    def shifted(self, dz: np.ndarray | float) -> CollisionFK:
+        """The same geometry moved up by ``dz`` (a scalar or one value per frame)."""
+        dz = np.broadcast_to(np.asarray(dz, dtype=np.float64), self.other_low_z.shape)
+        pos = self.foot_pos.copy()
+        pos[..., 2] += dz[:, None]
+        return CollisionFK(self.foot_low_z + dz[:, None], pos, self.other_low_z + dz, self.other_low_geom,
+                           self.geom_names)
+
+
+def strip_visuals(spec: mujoco.MjSpec) -> None:
+    """Remove mesh geoms and meshes: kinematics and collision need neither (and compile 10x faster)."""
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+            spec.delete(geom)
+    for mesh in list(spec.meshes):
+        spec.delete(mesh)
+
+
+class RobotKinematics:
+    """Forward kinematics for one embodiment profile; build once, reuse for many trajectories."""
+
+    def __init__(self, profile: str = "unitree_g1_29dof", model_path: Path | None = None) -> None:
+        self.profile = get_profile(profile)
+        path = model_path or robot_model_path(profile)
+        spec = mujoco.MjSpec.from_file(str(path))
+        strip_visuals(spec)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.joint_qpos = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)
+                           if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE}
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self.root_qpos = int(m.jnt_qposadr[free[0]]) if free else None
+        colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
+        foot_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in self.profile.contact_bodies]
+        self.foot_body_ids = np.array(foot_bodies)
+        self.geom_ids = np.array(colliding)
+        self.geom_names = tuple(m.geom(g).name or f"geom{g}" for g in colliding)
+        body_of = m.geom_bodyid[self.geom_ids]
+        self.foot_side = np.full(len(colliding), -1)
+        for side, b in enumerate(foot_bodies):
+            self.foot_side[body_of == b] = side
+        types = m.geom_type[self.geom_ids]
+        self.radius = m.geom_size[self.geom_ids, 0].copy()
+        self.half_length = np.where(types == mujoco.mjtGeom.mjGEOM_CAPSULE, m.geom_size[self.geom_ids, 1], 0.0)
+        # geometry neither sphere nor capsule: bounded by its bounding sphere (conservative)
+        other = (types != mujoco.mjtGeom.mjGEOM_CAPSULE) & (types != mujoco.mjtGeom.mjGEOM_SPHERE)
+        self.radius[other] = m.geom_rbound[self.geom_ids[other]]
+
+    def qpos(self, joint_names: tuple[str, ...], joint_pos: np.ndarray, root_pos: np.ndarray,
+             root_quat_wxyz: np.ndarray) -> np.ndarray:
+        """(T, nq) MuJoCo positions (joints mapped by name; joints the motion lacks stay at 0)."""
+        q = np.zeros((joint_pos.shape[0], self.model.nq))
+        if self.root_qpos is not None:
+            q[:, self.root_qpos:self.root_qpos + 3] = root_pos
+            q[:, self.root_qpos + 3:self.root_qpos + 7] = root_quat_wxyz
+        joint_pos = np.asarray(joint_pos, dtype=np.float64)
+        for j, name in enumerate(joint_names):
+            adr = self.joint_qpos.get(name)
+            if adr is not None:
+                q[:, adr] = joint_pos[:, j]
+        return q
+
+    def collision_fk(self, traj: Trajectory) -> CollisionFK:
+        return self.collision_fk_qpos(self.qpos(traj.joint_names, np.asarray(traj.joint_pos),
+                                                np.asarray(traj.root_pos), traj.root_quat_wxyz()))
+
+    def collision_fk_qpos(self, qpos: np.ndarray) -> CollisionFK:
+        m, d = self.model, self.data
+        n = qpos.shape[0]
+        low = np.empty((n, len(self.geom_ids)))
+        foot_pos = np.empty((n, 2, 3))
+        for t in range(n):
+            d.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, d)
+            axis_z = d.geom_xmat[self.geom_ids, 8]  # z component of each geom's local z axis
+            low[t] = d.geom_xpos[self.geom_ids, 2] - np.abs(axis_z) * self.half_length - self.radius
+            foot_pos[t] = d.xpos[self.foot_body_ids]
+        foot_low = np.stack([low[:, self.foot_side == s].min(axis=1) for s in (0, 1)], axis=1)
+        rest = np.nonzero(self.foot_side < 0)[0]
+        other_idx = rest[np.argmin(low[:, rest], axis=1)]
+        return CollisionFK(foot_low, foot_pos, low[np.arange(n), other_idx], other_idx, self.geom_names)
+
+
+@lru_cache(maxsize=4)
+def kinematics_for(profile: str) -> RobotKinematics:
+    """One cached model per profile and process (compiling takes ~60 ms without meshes)."""
+    return RobotKinematics(profile)
+
