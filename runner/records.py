@@ -1,0 +1,124 @@
+"""What one execution produces: a record per control step and a summary per episode.
+
+Loggers (MCAP, Rerun) consume these; they are plain arrays so that a logger never
+needs the simulator. Angles in rad, positions in m, quaternions w,x,y,z, world frame
+z up, time in seconds from the start of the episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class StepRecord:
+    """The state after one control step, and what produced it."""
+
+    step: int
+    time: float
+    q: np.ndarray  # (J,) joint positions, in ``EpisodeHeader.joint_names`` order
+    qd: np.ndarray  # (J,)
+    target: np.ndarray  # (J,) PD position targets
+    action: np.ndarray  # (J,) the policy's raw output (zeros for policy-free trackers)
+    torque: np.ndarray  # (J,) applied joint torques, mean over the control step's physics steps
+    root_pos: np.ndarray  # (3,)
+    root_quat: np.ndarray  # (4,) w,x,y,z
+    body_pos: np.ndarray  # (B, 3) world positions of ``EpisodeHeader.body_names``
+    body_quat: np.ndarray  # (B, 4) w,x,y,z
+    contacts: np.ndarray  # (2,) 1 where the left / right foot touches the floor
+    ref_frame: int  # index of the reference frame at this time (30 Hz grid)
+    segment: int  # index into ``EpisodeHeader.segments``
+    ref_q: np.ndarray  # (J,) the reference joint positions at this time
+    ref_root_pos: np.ndarray  # (3,)
+    ref_root_quat: np.ndarray  # (4,)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Segment:
+    """A part of the reference: an original skill, a seam or a bridge."""
+
+    name: str
+    kind: str  # "skill", "seam", "bridge", "exit" ...
+    start_frame: int
+    end_frame: int  # exclusive, reference frames
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeHeader:
+    """Known before the first step: who runs what."""
+
+    asset: str
+    tracker: str
+    seed: int
+    control_dt: float
+    physics_dt: float
+    joint_names: tuple[str, ...]
+    body_names: tuple[str, ...]
+    segments: tuple[Segment, ...]
+    reference_fps: float
+    reference_frames: int
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["joint_names"] = list(self.joint_names)
+        d["body_names"] = list(self.body_names)
+        d["segments"] = [s.to_dict() for s in self.segments]
+        return d
+
+
+@dataclass(frozen=True, kw_only=True)
+class Event:
+    time: float
+    kind: str  # "fall", "seam", "segment_start", "physics_failure", "end"
+    text: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SegmentOutcome:
+    name: str
+    kind: str
+    completed: bool
+    mean_joint_error: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeRecord:
+    """The result of one episode; ``to_dict`` is the ``--json`` record."""
+
+    asset: str
+    tracker: str
+    seed: int
+    success: bool
+    fall_time: float | None
+    fall_cause: str | None
+    duration_s: float  # simulated time
+    reference_duration_s: float
+    mean_joint_error: float
+    max_joint_error: float
+    root_drift_m: float  # planar distance between the robot's and the reference's root at the end
+    torque_mean_abs: float
+    torque_max_abs: float
+    torque_saturation: float  # fraction of joint-steps at the effort limit
+    seam_dq_max: float | None  # largest per-control-step jump of the executed joint targets at seams
+    segments: tuple[SegmentOutcome, ...] = ()
+    events: tuple[Event, ...] = ()
+    wall_s: float = 0.0
+    logs: dict[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["segments"] = [s.to_dict() for s in self.segments]
+        d["events"] = [e.to_dict() for e in self.events]
+        return d
