@@ -49,6 +49,34 @@ def strip_visuals(spec: mujoco.MjSpec) -> None:
         spec.delete(mesh)
 
 
+class CollisionGeometry:
+    """The colliding geoms of a compiled model and how low each reaches (capsule and sphere bounds)."""
+
+    def __init__(self, model: mujoco.MjModel, foot_bodies: tuple[str, ...] = (), exclude: tuple[int, ...] = ()) -> None:
+        m = model
+        colliding = [g for g in range(m.ngeom) if (m.geom_contype[g] or m.geom_conaffinity[g]) and g not in exclude
+                     and m.geom_bodyid[g] != 0]
+        self.geom_ids = np.array(colliding)
+        self.geom_names = tuple(m.geom(g).name or f"geom{g}" for g in colliding)
+        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in foot_bodies]
+        self.foot_body_ids = np.array(ids, dtype=np.int64)
+        body_of = m.geom_bodyid[self.geom_ids]
+        self.foot_side = np.full(len(colliding), -1)
+        for side, b in enumerate(ids):
+            self.foot_side[body_of == b] = side
+        types = m.geom_type[self.geom_ids]
+        self.radius = m.geom_size[self.geom_ids, 0].copy()
+        self.half_length = np.where(types == mujoco.mjtGeom.mjGEOM_CAPSULE, m.geom_size[self.geom_ids, 1], 0.0)
+        # geometry neither sphere nor capsule: bounded by its bounding sphere (conservative)
+        other = (types != mujoco.mjtGeom.mjGEOM_CAPSULE) & (types != mujoco.mjtGeom.mjGEOM_SPHERE)
+        self.radius[other] = m.geom_rbound[self.geom_ids[other]]
+
+    def lowest_z(self, data: mujoco.MjData) -> np.ndarray:
+        """Lowest point of each colliding geom after ``mj_kinematics`` (world z)."""
+        axis_z = data.geom_xmat[self.geom_ids, 8]  # z component of each geom's local z axis
+        return data.geom_xpos[self.geom_ids, 2] - np.abs(axis_z) * self.half_length - self.radius
+
+
 class RobotKinematics:
     """Forward kinematics for one embodiment profile; build once, reuse for many trajectories."""
 
@@ -64,21 +92,7 @@ class RobotKinematics:
                            if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE}
         free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
         self.root_qpos = int(m.jnt_qposadr[free[0]]) if free else None
-        colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
-        foot_bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in self.profile.contact_bodies]
-        self.foot_body_ids = np.array(foot_bodies)
-        self.geom_ids = np.array(colliding)
-        self.geom_names = tuple(m.geom(g).name or f"geom{g}" for g in colliding)
-        body_of = m.geom_bodyid[self.geom_ids]
-        self.foot_side = np.full(len(colliding), -1)
-        for side, b in enumerate(foot_bodies):
-            self.foot_side[body_of == b] = side
-        types = m.geom_type[self.geom_ids]
-        self.radius = m.geom_size[self.geom_ids, 0].copy()
-        self.half_length = np.where(types == mujoco.mjtGeom.mjGEOM_CAPSULE, m.geom_size[self.geom_ids, 1], 0.0)
-        # geometry neither sphere nor capsule: bounded by its bounding sphere (conservative)
-        other = (types != mujoco.mjtGeom.mjGEOM_CAPSULE) & (types != mujoco.mjtGeom.mjGEOM_SPHERE)
-        self.radius[other] = m.geom_rbound[self.geom_ids[other]]
+        self.geometry = CollisionGeometry(m, self.profile.contact_bodies)
 
     def qpos(self, joint_names: tuple[str, ...], joint_pos: np.ndarray, root_pos: np.ndarray,
              root_quat_wxyz: np.ndarray) -> np.ndarray:
@@ -99,20 +113,19 @@ class RobotKinematics:
                                                 np.asarray(traj.root_pos), traj.root_quat_wxyz()))
 
     def collision_fk_qpos(self, qpos: np.ndarray) -> CollisionFK:
-        m, d = self.model, self.data
+        m, d, g = self.model, self.data, self.geometry
         n = qpos.shape[0]
-        low = np.empty((n, len(self.geom_ids)))
+        low = np.empty((n, len(g.geom_ids)))
         foot_pos = np.empty((n, 2, 3))
         for t in range(n):
             d.qpos[:] = qpos[t]
             mujoco.mj_kinematics(m, d)
-            axis_z = d.geom_xmat[self.geom_ids, 8]  # z component of each geom's local z axis
-            low[t] = d.geom_xpos[self.geom_ids, 2] - np.abs(axis_z) * self.half_length - self.radius
-            foot_pos[t] = d.xpos[self.foot_body_ids]
-        foot_low = np.stack([low[:, self.foot_side == s].min(axis=1) for s in (0, 1)], axis=1)
-        rest = np.nonzero(self.foot_side < 0)[0]
+            low[t] = g.lowest_z(d)
+            foot_pos[t] = d.xpos[g.foot_body_ids]
+        foot_low = np.stack([low[:, g.foot_side == s].min(axis=1) for s in (0, 1)], axis=1)
+        rest = np.nonzero(g.foot_side < 0)[0]
         other_idx = rest[np.argmin(low[:, rest], axis=1)]
-        return CollisionFK(foot_low, foot_pos, low[np.arange(n), other_idx], other_idx, self.geom_names)
+        return CollisionFK(foot_low, foot_pos, low[np.arange(n), other_idx], other_idx, g.geom_names)
 
 
 @lru_cache(maxsize=4)

@@ -1,0 +1,197 @@
+"""Execute a reference with a tracker in MuJoCo: one episode, measured and logged.
+
+The loop is: the tracker turns proprioception and the reference into PD targets;
+MuJoCo's actuators apply the PD law for ``decimation`` physics steps; the state is
+read back, checked for divergence and falls, and handed to the loggers. NaN or
+diverging physics ends the episode as a failure with its reason, never an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from runner.falls import FallDetector
+from runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES, JOINT_NAMES
+from runner.logs.base import EpisodeLogger
+from runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
+from runner.reference import Reference
+from runner.scene import Scene, build_scene
+from runner.trackers.base import Proprio, Tracker
+from skillmotion_io.kinematics import CollisionGeometry
+
+INITIAL_CLEARANCE_M = 0.001  # the lowest collision geometry starts this far above the floor
+MAX_JOINT_SPEED = 100.0  # rad/s: beyond this the simulation has diverged
+SEAM_KINDS = ("seam", "bridge", "exit")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeConfig:
+    seed: int = 0
+    joint_noise_rad: float = 0.0  # std of Gaussian noise on the initial joint positions
+    extra_time_s: float = 0.0  # keep running (holding the last frame) after the reference ends
+
+
+class _ContactClassifier:
+    """Which bodies touch the floor: feet (fine), knees and hips (briefly fine), anything else (a fall)."""
+
+    def __init__(self, scene: Scene) -> None:
+        m = scene.model
+        ids = lambda names: {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names}  # noqa: E731
+        self.floor = scene.floor_geom
+        self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in FOOT_BODIES]
+        self.allowed = ids(FOOT_CONTACT_BODIES)
+        self.brief = ids(BRIEF_CONTACT_BODIES)
+        self.model = m
+
+    def classify(self, d: mujoco.MjData) -> tuple[np.ndarray, str | None, str | None]:
+        feet = np.zeros(2)
+        bad = brief = None
+        if d.ncon:
+            geoms = d.contact.geom[:d.ncon]
+            touching = geoms[(geoms[:, 0] == self.floor) | (geoms[:, 1] == self.floor)]
+            for g in np.where(touching[:, 0] == self.floor, touching[:, 1], touching[:, 0]):
+                body = int(self.model.geom_bodyid[g])
+                if body in self.feet:
+                    feet[self.feet.index(body)] = 1.0
+                elif body in self.brief:
+                    brief = self.model.body(body).name
+                elif body not in self.allowed:
+                    bad = self.model.body(body).name
+        return feet, bad, brief
+
+
+def _proprio(scene: Scene, d: mujoco.MjData) -> Proprio:
+    return Proprio(q=d.qpos[scene.joint_qpos].copy(), qd=d.qvel[scene.joint_dof].copy(), root_pos=d.qpos[0:3].copy(),
+                   root_quat=d.qpos[3:7].copy(), root_lin_vel=d.qvel[0:3].copy(),
+                   root_ang_vel_body=d.qvel[3:6].copy())  # a free joint's angular velocity is in the body frame
+
+
+def initial_state(scene: Scene, d: mujoco.MjData, reference: Reference, rng: np.random.Generator,
+                  noise: float) -> None:
+    """The reference's first frame at rest, lowered so the lowest geometry clears the floor by 1 mm."""
+    r = reference.at(0.0)
+    d.qpos[:] = scene.model.qpos0
+    d.qpos[0:3] = r.root_pos
+    d.qpos[3:7] = r.root_quat
+    d.qpos[scene.joint_qpos] = r.joint_pos + (rng.normal(0.0, noise, r.joint_pos.shape) if noise > 0 else 0.0)
+    d.qvel[:] = 0.0
+    mujoco.mj_kinematics(scene.model, d)
+    low = float(CollisionGeometry(scene.model, exclude=(scene.floor_geom,)).lowest_z(d).min())
+    d.qpos[2] += INITIAL_CLEARANCE_M - low
+    mujoco.mj_forward(scene.model, d)
+
+
+def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = EpisodeConfig(),
+                loggers: tuple[EpisodeLogger, ...] = ()) -> EpisodeRecord:
+    spec = tracker.spec
+    scene = build_scene(spec.scene_config())
+    m, d = scene.model, scene.new_data()
+    rng = np.random.default_rng(config.seed)
+    dt = spec.control_dt
+    initial_state(scene, d, reference, rng, config.joint_noise_rad)
+    header = EpisodeHeader(asset=reference.name, tracker=spec.name, seed=config.seed, control_dt=dt,
+                           physics_dt=spec.physics_dt, joint_names=JOINT_NAMES, body_names=scene.body_names,
+                           segments=reference.segments, reference_fps=reference.fps,
+                           reference_frames=reference.num_frames)
+    for log in loggers:
+        log.open(header)
+    contacts = _ContactClassifier(scene)
+    falls = FallDetector(control_dt=dt)
+    n_steps = int(np.floor((reference.duration_s + config.extra_time_s) / dt + 1e-9))
+    proprio = _proprio(scene, d)
+    tracker.reset(reference, proprio)
+    errors = np.zeros(n_steps)
+    torque_abs_sum = torque_abs_max = saturated = 0.0
+    limit = np.array(spec.effort_limit)
+    seg_err = np.zeros(len(reference.segments))
+    seg_n = np.zeros(len(reference.segments))
+    seam_dq = None
+    events: list[Event] = []
+    fall: tuple[float, str] | None = None
+    failure: str | None = None
+    last_segment = -1
+    prev_q = proprio.q
+    wall = time.perf_counter()
+    steps_done = 0
+
+    def emit(ev: Event) -> None:
+        events.append(ev)
+        for log in loggers:
+            log.event(ev)
+
+    for k in range(n_steps):
+        t = k * dt
+        target, action = tracker.act(t, proprio)
+        ref = reference.at(t + dt)
+        if spec.kinematic:
+            d.qpos[0:3], d.qpos[3:7], d.qpos[scene.joint_qpos] = ref.root_pos, ref.root_quat, ref.joint_pos
+            d.qvel[:] = 0.0
+            d.qvel[scene.joint_dof] = ref.joint_vel
+            mujoco.mj_forward(m, d)
+        else:
+            d.ctrl[:] = target
+            mujoco.mj_step(m, d, nstep=spec.decimation)
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) or np.abs(d.qvel[6:]).max() > MAX_JOINT_SPEED:
+            failure = "physics diverged (non-finite or runaway state)"
+            emit(Event(time=t + dt, kind="physics_failure", text=failure))
+            break
+        proprio = _proprio(scene, d)
+        feet, bad, brief = contacts.classify(d)
+        torque = d.actuator_force.copy()
+        err = float(np.mean(np.abs(proprio.q - ref.joint_pos)))
+        errors[k] = err
+        steps_done = k + 1
+        torque_abs_sum += float(np.abs(torque).mean())
+        torque_abs_max = max(torque_abs_max, float(np.abs(torque).max()))
+        saturated += float(np.mean(np.abs(torque) >= limit * 0.999))
+        seg = int(reference.segment_of_frame[min(ref.frame, reference.num_frames - 1)])
+        seg_err[seg] += err
+        seg_n[seg] += 1
+        if seg != last_segment:
+            s = reference.segments[seg]
+            emit(Event(time=t + dt, kind="seam" if s.kind in SEAM_KINDS else "segment_start",
+                       text=f"{s.kind} {s.name}"))
+            last_segment = seg
+        if reference.segments[seg].kind in SEAM_KINDS:
+            jump = float(np.abs(proprio.q - prev_q).max())
+            seam_dq = jump if seam_dq is None else max(seam_dq, jump)
+        prev_q = proprio.q
+        record = StepRecord(step=k, time=t + dt, q=proprio.q, qd=proprio.qd, target=np.asarray(target),
+                            action=np.asarray(action), torque=torque, root_pos=proprio.root_pos,
+                            root_quat=proprio.root_quat, body_pos=d.xpos[1:].copy(), body_quat=d.xquat[1:].copy(),
+                            contacts=feet, ref_frame=ref.frame, segment=seg, ref_q=ref.joint_pos,
+                            ref_root_pos=ref.root_pos, ref_root_quat=ref.root_quat)
+        for log in loggers:
+            log.step(record)
+        if not spec.kinematic:
+            fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief))
+            if fall is not None:
+                emit(Event(time=fall[0], kind="fall", text=fall[1]))
+                break
+    wall = time.perf_counter() - wall
+    end_t = steps_done * dt
+    fail_t = fall[0] if fall else (end_t if failure else None)
+    outcomes = []
+    for i, s in enumerate(reference.segments):
+        seg_end_t = (s.end_frame - 1) / reference.fps
+        completed = fail_t is None or fail_t > seg_end_t
+        outcomes.append(SegmentOutcome(name=s.name, kind=s.kind, completed=bool(completed),
+                                       mean_joint_error=float(seg_err[i] / seg_n[i]) if seg_n[i] else None))
+    ran = errors[:steps_done]
+    final_ref = reference.at(end_t)
+    record_out = EpisodeRecord(
+        asset=reference.name, tracker=spec.name, seed=config.seed, success=fall is None and failure is None,
+        fall_time=fail_t, fall_cause=fall[1] if fall else failure, duration_s=end_t,
+        reference_duration_s=reference.duration_s, mean_joint_error=float(ran.mean()) if steps_done else float("nan"),
+        max_joint_error=float(ran.max()) if steps_done else float("nan"),
+        root_drift_m=float(np.linalg.norm(proprio.root_pos[:2] - final_ref.root_pos[:2])),
+        torque_mean_abs=torque_abs_sum / max(steps_done, 1), torque_max_abs=torque_abs_max,
+        torque_saturation=saturated / max(steps_done, 1), seam_dq_max=seam_dq, segments=tuple(outcomes),
+        events=tuple(events), wall_s=wall)
+    for log in loggers:
+        log.close(record_out)
+    return record_out

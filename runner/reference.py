@@ -1,0 +1,70 @@
+"""The reference a tracker follows, sampled at any time from a 30 Hz trajectory.
+
+Joints and positions interpolate linearly, the root orientation by slerp; stored
+velocities (finite differences at the clip's own rate) interpolate linearly, as the
+trackers were trained. Past the end the last frame holds with zero velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from runner.g1_constants import JOINT_NAMES
+from runner.records import Segment
+from skillmotion_io import rotations
+from skillmotion_io.model import Trajectory
+
+
+@dataclass(frozen=True, eq=False)
+class RefState:
+    joint_pos: np.ndarray
+    joint_vel: np.ndarray
+    root_pos: np.ndarray
+    root_quat: np.ndarray  # w,x,y,z
+    root_lin_vel: np.ndarray  # world
+    root_ang_vel: np.ndarray  # world
+    frame: int  # nearest reference frame at or before this time
+
+
+class Reference:
+    """A trajectory in the runner's joint order, with the segments it is made of."""
+
+    def __init__(self, traj: Trajectory, name: str, segments: tuple[Segment, ...] | None = None) -> None:
+        index = {n: i for i, n in enumerate(traj.joint_names)}
+        cols = [index.get(n) for n in JOINT_NAMES]
+        q = np.asarray(traj.joint_pos, dtype=np.float64)
+        qd = np.asarray(traj.joint_vel, dtype=np.float64)
+        self.joint_pos = np.stack([q[:, c] if c is not None else np.zeros(len(q)) for c in cols], axis=1)
+        self.joint_vel = np.stack([qd[:, c] if c is not None else np.zeros(len(q)) for c in cols], axis=1)
+        self.root_pos = np.asarray(traj.root_pos, dtype=np.float64)
+        self.root_quat = traj.root_quat_wxyz()
+        self.root_lin_vel = traj.root_lin_vel_world()
+        self.root_ang_vel = traj.root_ang_vel_world()
+        self.fps = traj.fps
+        self.num_frames = traj.num_frames
+        self.name = name
+        self.segments = segments or (Segment(name=name, kind="skill", start_frame=0, end_frame=traj.num_frames),)
+        self.segment_of_frame = np.zeros(self.num_frames, dtype=np.int64)
+        for i, s in enumerate(self.segments):
+            self.segment_of_frame[s.start_frame:s.end_frame] = i
+
+    @property
+    def duration_s(self) -> float:
+        return (self.num_frames - 1) / self.fps
+
+    def at(self, t: float) -> RefState:
+        x = min(max(t, 0.0), self.duration_s) * self.fps
+        i = min(int(np.floor(x)), self.num_frames - 1)
+        j = min(i + 1, self.num_frames - 1)
+        a = x - i
+        moving = t <= self.duration_s
+        lerp = lambda arr: (1 - a) * arr[i] + a * arr[j]  # noqa: E731
+        quat = rotations.slerp(self.root_quat[i], self.root_quat[j], np.asarray(a)) if j != i else self.root_quat[i]
+        zero = np.zeros(3)
+        return RefState(joint_pos=lerp(self.joint_pos),
+                        joint_vel=lerp(self.joint_vel) if moving else np.zeros(len(JOINT_NAMES)),
+                        root_pos=lerp(self.root_pos), root_quat=np.asarray(quat).reshape(4),
+                        root_lin_vel=lerp(self.root_lin_vel) if moving else zero,
+                        root_ang_vel=lerp(self.root_ang_vel) if moving else zero, frame=i)

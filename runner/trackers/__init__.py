@@ -1,0 +1,35 @@
+"""The registered trackers, by name."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from runner.trackers.base import Proprio, Tracker, TrackerSpec
+
+TRACKERS: dict[str, str] = {
+    "twist2": "TWIST2 general motion tracker (ONNX)",
+    "pd": "joint PD toward the reference, no policy (baseline)",
+    "kinematic": "state set from the reference, no dynamics",
+}
+
+
+def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
+    """A fresh tracker instance (trackers keep per-episode state)."""
+    from skillmotion_io.errors import UsageError
+
+    factories: dict[str, Callable[[], Tracker]] = {}
+    if name == "twist2":
+        from runner.trackers.twist2 import Twist2Tracker
+
+        factories[name] = lambda: Twist2Tracker(policy_path)
+    elif name in ("pd", "kinematic"):
+        from runner.trackers.simple import KinematicTracker, PdTracker
+
+        factories[name] = PdTracker if name == "pd" else KinematicTracker
+    if name not in factories:
+        raise UsageError(f"unknown tracker {name!r}; known: {', '.join(TRACKERS)}", field="tracker")
+    return factories[name]()
+
+
+__all__ = ["TRACKERS", "Proprio", "Tracker", "TrackerSpec", "make_tracker"]

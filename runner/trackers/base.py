@@ -1,0 +1,70 @@
+"""The tracker interface (the paper's Eq. 8): reference adapter, observation adapter, policy, PD.
+
+A tracker declares its physics and PD conventions in a ``TrackerSpec``; at each
+control step it receives the robot's proprioception and the reference (through
+``Reference.at``) and returns PD position targets. Original skills, seams and
+bridges all go through this same interface.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from runner.reference import Reference
+from runner.scene import SceneConfig
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrackerSpec:
+    """Everything about a tracker that is not its policy weights."""
+
+    name: str
+    description: str
+    control_dt: float
+    decimation: int  # physics steps per control step
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    effort_limit: tuple[float, ...]
+    default_pose: tuple[float, ...]
+    kinematic: bool = False  # sets the state from the reference instead of simulating
+    version: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def physics_dt(self) -> float:
+        return self.control_dt / self.decimation
+
+    def scene_config(self) -> SceneConfig:
+        return SceneConfig(physics_dt=self.physics_dt, kp=self.kp, kd=self.kd, effort_limit=self.effort_limit)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "version": self.version, "control_rate_hz": round(1 / self.control_dt, 6),
+                "physics_dt": self.physics_dt, "decimation": self.decimation, **self.extra}
+
+
+@dataclass(frozen=True, eq=False)
+class Proprio:
+    """What the robot's sensors report after a control step (world frame unless noted)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    root_pos: np.ndarray
+    root_quat: np.ndarray  # w,x,y,z
+    root_lin_vel: np.ndarray  # world
+    root_ang_vel_body: np.ndarray  # pelvis frame (the IMU)
+
+
+class Tracker(abc.ABC):
+    spec: TrackerSpec
+
+    @abc.abstractmethod
+    def reset(self, reference: Reference, proprio: Proprio) -> None:
+        """Start an episode on ``reference`` (history buffers, last action, phase...)."""
+
+    @abc.abstractmethod
+    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+        """PD targets (J,) and the raw action (J,) for the control step starting at time ``t``."""
