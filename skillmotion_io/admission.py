@@ -9,13 +9,13 @@ the runner) extend it.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
 
 from skillmotion_io.build import rebuild_trajectory
-from skillmotion_io.model import Admission, Evidence, SkillAsset, compute_boundaries
+from skillmotion_io.model import Admission, Evidence, ExitFeasibility, SkillAsset, compute_boundaries
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation import Severity
@@ -23,10 +23,32 @@ from skillmotion_io.validation.validator import ValidationOptions, validate_asse
 from skillmotion_io.version import LIBRARY_VERSION
 
 
-class TrackabilityCheck(Protocol):
-    """Implemented by the runner: can a tracker execute this asset? Returns evidence."""
+@dataclass(frozen=True)
+class TrackabilityResult:
+    """Evidence that a tracker executed the asset (result pass, warn or fail) and its exit check."""
 
-    def __call__(self, asset: SkillAsset) -> Evidence: ...
+    evidence: Evidence
+    exit_feasibility: ExitFeasibility | None = None
+
+
+class TrackabilityCheck(Protocol):
+    """Implemented by the runner (entry-point group ``skillmotion.trackability``): can a
+    configured tracker execute this asset, and leave it into standing?"""
+
+    def __call__(self, asset: SkillAsset) -> TrackabilityResult: ...
+
+
+def load_trackability_check(name: str) -> TrackabilityCheck:
+    """The check registered under ``name`` in the ``skillmotion.trackability`` entry-point group."""
+    from importlib.metadata import entry_points
+
+    from skillmotion_io.errors import UsageError
+
+    found = {ep.name: ep for ep in entry_points(group="skillmotion.trackability")}
+    if name not in found:
+        raise UsageError(f"no trackability check {name!r} is installed (known: {', '.join(sorted(found)) or 'none'})",
+                         field="trackability")
+    return found[name].load()()
 
 
 REPAIRABLE_LIMIT_EXCESS_RAD = 0.05  # beyond this a limit violation is motion, not rounding: quarantine
@@ -80,10 +102,13 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
     evidence = repairs + evidence
     reasons = [f"{f.code} {f.field}: {f.message}" for f in errors]
     if trackability is not None and not errors:
-        ev = trackability(asset)
-        evidence.append(ev)
-        if ev.result == "fail":
-            reasons.append(f"not trackable: {ev.measured}")
+        result = trackability(asset)
+        evidence.append(result.evidence)
+        if result.evidence.result == "fail":
+            reasons.append(f"not trackable by {result.evidence.tool}: {result.evidence.measured}")
+        if result.exit_feasibility is not None:
+            exit_b = replace(asset.boundary.exit, feasibility=result.exit_feasibility)
+            asset = asset.replace(boundary=replace(asset.boundary, exit=exit_b))
     status = "quarantined" if reasons else "repaired" if repairs else "admitted"
     if repairs and not reasons:
         reasons = [f"repaired: {e.check} {e.measured}" for e in repairs]

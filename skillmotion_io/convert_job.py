@@ -10,9 +10,10 @@ from __future__ import annotations
 import glob
 import re
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
-from skillmotion_io.admission import admit
+from skillmotion_io.admission import TrackabilityCheck, admit, load_trackability_check
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import detect_format
@@ -101,16 +102,19 @@ def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
 
 
 def convert_file(source: SourceFile, format_id: str | None = None, fps: float | None = None,
-                 segment_range: tuple[float, float] | None = None, levelling: bool = True) -> FileResult:
+                 segment_range: tuple[float, float] | None = None, levelling: bool = True,
+                 trackability: str | None = None) -> FileResult:
     """Detect, read, normalise (and segment, given a (min, max) duration in seconds) and admit one file.
 
     With ``levelling`` (the default) the embodiment's model levels the clip onto the
-    floor, infers contacts and runs the motion checks at admission. Never raises for
-    bad input.
+    floor, infers contacts and runs the motion checks at admission; ``trackability``
+    names a registered physical check (e.g. ``twist2``, from the runner) that executes
+    each asset and its exit. Never raises for bad input.
     """
     result = FileResult(path=str(source.path))
     try:
         kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
+        check = _trackability(trackability) if trackability else None
         if format_id is None:
             detection = detect_format(source.path)
             if detection.format_id is None:
@@ -129,12 +133,18 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
                                    converter=converter.format_id, converter_version=converter.version,
                                    kinematics=kinematics)
             pieces = segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range else [asset]
-            result.assets.extend(admit(piece, motion=levelling) for piece in pieces)
+            result.assets.extend(admit(piece, motion=levelling, trackability=check) for piece in pieces)
     except SkillMotionError as exc:
         result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
     except Exception as exc:  # a reader bug must cost one file, not the batch
         result.error = f"SKM701 unexpected {type(exc).__name__}: {exc}"
     return result
+
+
+@lru_cache(maxsize=2)
+def _trackability(name: str) -> TrackabilityCheck:
+    """One check per process (it holds a policy session)."""
+    return load_trackability_check(name)
 
 
 def converted_sources(entries: dict) -> set[tuple[str, str]]:

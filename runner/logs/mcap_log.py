@@ -7,8 +7,9 @@ Why the file looks the way it does:
   A chunked file keeps up to a chunk in memory and loses it when the process dies. The cost is
   size (no compression) and no message index, which the episodes' lengths make irrelevant.
 * The file is written in place, not under a temporary name, and the file object is flushed every
-  ``flush_every`` steps (and after every event): a killed run leaves a readable file with all
-  but the last < ``flush_every`` steps, ending in the event that explains it.
+  ``flush_every`` steps (and after every event): a killed process leaves a readable file with
+  all but at most the last ``flush_every`` steps, and the event that explains it. (Flush, not
+  fsync: this guards against the process dying, not the machine.)
 * Topics (all JSON messages with ``jsonschema`` schemas, so no code generation is needed):
 
   - ``/skillmotion/step`` (``skillmotion.Step``): the full per-step record minus body poses,
@@ -19,7 +20,8 @@ Why the file looks the way it does:
   - ``/joint_states`` (``foxglove.JointStates``): Foxglove does define a joint-state schema
     (``foxglove.JointStates``, a timestamp and ``joints[]`` of name/position/velocity/effort, in
     foxglove-sdk's ``schemas/jsonschema``), so it is used instead of a ROS ``sensor_msgs/JointState``
-    look-alike. Plot e.g. ``/joint_states.joints[:]{name=="left_knee_joint"}.position``.
+    look-alike. Plot e.g. ``/joint_states.joints[:]{name=="left_knee_joint"}.position``. The
+    schema is recent; a Foxglove too old to know it still plots the fields as plain JSON.
   - ``/skillmotion/events`` (``skillmotion.Event``): time, kind, text.
 
 * Metadata: ``skillmotion.episode_header`` on open (``EpisodeHeader.to_dict``, strings as they are
@@ -42,6 +44,7 @@ import orjson
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
+from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 from mcap.writer import CompressionType, IndexType, Writer
 
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
@@ -252,20 +255,23 @@ class McapEpisodeLogger:
             "ref_root_pos": record.ref_root_pos.tolist(),
             "ref_root_quat": record.ref_root_quat.tolist(),
         }
-        writer.add_message(self._step_ch, ns, orjson.dumps(step), ns, seq)
-
         transforms = [_transform(stamp, ROOT_FRAME, root_pos, root_quat)]
         if self._body_idx:
             body_pos = record.body_pos[self._body_idx].tolist()
             body_quat = record.body_quat[self._body_idx].tolist()
             transforms += [_transform(stamp, *b) for b in zip(self._body_frames, body_pos, body_quat)]
-        writer.add_message(self._tf_ch, ns, orjson.dumps({"transforms": transforms}), ns, seq)
-
         joints = [
             {"name": n, "position": p, "velocity": v, "effort": e}
             for n, p, v, e in zip(self._joint_names, q, qd, torque)
         ]
-        writer.add_message(self._js_ch, ns, orjson.dumps({"timestamp": stamp, "joints": joints}), ns, seq)
+        # Serialise all three before writing any, so a bad record logs nothing rather than half a step.
+        payloads = (
+            (self._step_ch, orjson.dumps(step)),
+            (self._tf_ch, orjson.dumps({"transforms": transforms})),
+            (self._js_ch, orjson.dumps({"timestamp": stamp, "joints": joints})),
+        )
+        for channel, data in payloads:
+            writer.add_message(channel, ns, data, ns, seq)
 
         self._unflushed += 1
         if self._unflushed >= self.flush_every:
@@ -378,7 +384,8 @@ def read_episode_mcap(path: Path | str) -> McapEpisode:
     """Read a file written by ``McapEpisodeLogger``, complete or cut anywhere.
 
     Records are read sequentially (no summary section needed); reading stops at the first
-    incomplete record and everything before it is returned with ``truncated=True``.
+    incomplete record and everything before it is returned with ``truncated=True``. Raises
+    ``ValueError`` for a file that does not start like an MCAP file, which no cut produces.
     """
     header: dict[str, Any] | None = None
     summary: dict[str, Any] | None = None
@@ -388,6 +395,9 @@ def read_episode_mcap(path: Path | str) -> McapEpisode:
     topics: dict[int, str] = {}
     truncated = True
     with open(path, "rb") as f:
+        if not MCAP_MAGIC.startswith(f.read(len(MCAP_MAGIC))):  # a prefix is a file cut in the magic
+            raise ValueError(f"{path}: not an MCAP file")
+        f.seek(0)
         try:
             for rec in StreamReader(_StrictReader(f)).records:
                 if isinstance(rec, Message):
@@ -408,7 +418,7 @@ def read_episode_mcap(path: Path | str) -> McapEpisode:
                     elif rec.name == SUMMARY_METADATA:
                         summary = orjson.loads(rec.metadata["record"])
             truncated = False  # the records iterator ends only after the footer and the closing magic
-        except McapError:  # EndOfFile, _Truncated, or bad magic/length where the file was cut
+        except McapError:  # EndOfFile, _Truncated, or a bad length or magic where the file was cut
             pass
     return McapEpisode(
         header=header,

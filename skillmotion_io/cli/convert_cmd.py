@@ -11,6 +11,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.admission import load_trackability_check
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, EXIT_USAGE, error, interactive, print_json
@@ -48,6 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="keep the source's root height and leave contacts unknown (no robot model needed); "
                         "by default clips are levelled onto the floor, contacts inferred and motion checked "
                         "with forward kinematics of the G1 model")
+    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER",
+                   help="admission also executes every asset in MuJoCo with TRACKER (default twist2) and then "
+                        "leaves it into standing; clips the tracker cannot follow are quarantined and the exit's "
+                        "feasibility is recorded in the exit boundary (about 1 s per asset per core)")
     p.add_argument("--segment", action="store_true",
                    help="split long clips at low-velocity frames into skill-sized assets")
     p.add_argument("--min-seconds", type=float, default=3.0, help="shortest segment with --segment (default 3)")
@@ -89,13 +94,15 @@ def run(args: argparse.Namespace) -> int:
             pending.clear()
         bar.update(1)
 
+    if args.check_tracking:
+        load_trackability_check(args.check_tracking)  # an unknown name is a usage error before any work
     if args.levelling and todo:
         robot_model_path(CANONICAL_PROFILE)  # fetch the model once here, not in every worker
     try:
         workers = args.workers if len(todo) > 4 or args.scheduler else 1
         with make_executor(workers, args.scheduler) as executor:
             map_unordered(partial(convert_file, format_id=args.format, fps=args.fps, segment_range=segment_range,
-                                  levelling=args.levelling),
+                                  levelling=args.levelling, trackability=args.check_tracking),
                           todo, executor,
                           on_done=done)
         if pending:

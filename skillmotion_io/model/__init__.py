@@ -1,7 +1,13 @@
 """The typed in-memory model of a SkillMotion asset."""
 
 from skillmotion_io.model.asset import SkillAsset
-from skillmotion_io.model.boundary import Boundary, BoundaryPair, BoundaryProfile, compute_boundaries
+from skillmotion_io.model.boundary import (
+    Boundary,
+    BoundaryPair,
+    BoundaryProfile,
+    ExitFeasibility,
+    compute_boundaries,
+)
 from skillmotion_io.model.execution import (
     Admission,
     Evidence,
@@ -20,6 +26,7 @@ __all__ = [
     "BoundaryProfile",
     "Evidence",
     "ExecutionDescriptor",
+    "ExitFeasibility",
     "InterfaceRequirements",
     "MotionAttributes",
     "Provenance",

@@ -57,21 +57,56 @@ class BoundaryProfile:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ExitFeasibility:
+    """Whether a tracker survives leaving the skill into standing, measured in simulation.
+
+    Some clips pass when run alone only because they stop (a jump's landing); run on
+    into a transition and standing they fall. The composer must not splice out of
+    such a state: it uses ``latest_feasible_frame`` instead of the last frame.
+    """
+
+    feasible: bool  # leaving at the last frame survives
+    latest_feasible_frame: int | None  # the latest frame checked from which leaving survives; None: none did
+    tracker: str
+    transition_s: float
+    stand_s: float
+    checked_frames: tuple[int, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"feasible": self.feasible, "latest_feasible_frame": self.latest_feasible_frame,
+                "tracker": self.tracker, "transition_s": self.transition_s, "stand_s": self.stand_s,
+                "checked_frames": list(self.checked_frames)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ExitFeasibility:
+        latest = d.get("latest_feasible_frame")
+        return cls(feasible=bool(d["feasible"]), latest_feasible_frame=None if latest is None else int(latest),
+                   tracker=str(d["tracker"]), transition_s=float(d["transition_s"]), stand_s=float(d["stand_s"]),
+                   checked_frames=tuple(int(f) for f in d.get("checked_frames", ())))
+
+
+@dataclass(frozen=True, kw_only=True)
 class Boundary:
     """A half-open frame window [start, end) with candidate splice frames inside it."""
 
     window: tuple[int, int]
     candidates: tuple[int, ...]
     profile: BoundaryProfile
+    feasibility: ExitFeasibility | None = None  # exits only, once a trackability check has run
 
     def to_dict(self) -> dict[str, Any]:
-        return {"window": list(self.window), "candidates": list(self.candidates), "profile": self.profile.to_dict()}
+        out = {"window": list(self.window), "candidates": list(self.candidates), "profile": self.profile.to_dict()}
+        if self.feasibility is not None:
+            out["feasibility"] = self.feasibility.to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Boundary:
         w = d["window"]
+        feas = d.get("feasibility")
         return cls(window=(int(w[0]), int(w[1])), candidates=tuple(int(c) for c in d["candidates"]),
-                   profile=BoundaryProfile.from_dict(d["profile"]))
+                   profile=BoundaryProfile.from_dict(d["profile"]),
+                   feasibility=None if feas is None else ExitFeasibility.from_dict(feas))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,0 +1,193 @@
+"""RerunEpisodeLogger: write a synthetic episode with real G1 kinematics, read the .rrd back."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from runner.logs.rerun_log import (
+    RerunEpisodeLogger,
+    rrd_column,
+    rrd_entity_paths,
+    rrd_has_blueprint,
+    rrd_row_counts,
+    rrd_scalars,
+    rrd_static,
+    rrd_transforms,
+)
+from runner.records import EpisodeHeader, EpisodeRecord, Event, Segment, StepRecord
+
+STEPS = 300
+CHUNK = 100
+DT = 0.02
+KNEE = "left_knee_joint"
+
+
+@dataclass
+class Episode:
+    path: Path
+    header: EpisodeHeader
+    records: list[StepRecord]
+    ref_body_pos: np.ndarray  # (T, B, 3) FK of the reference pose, body_names order
+
+
+@pytest.fixture(scope="module")
+def model_path() -> Path:
+    from skillmotion_io.assets import robot_model_path
+    from skillmotion_io.errors import SkillMotionError
+
+    try:
+        return robot_model_path("unitree_g1_29dof")
+    except SkillMotionError as e:  # not cached and not fetchable here
+        pytest.skip(f"G1 model not available: {e}")
+
+
+def _fk(m: mujoco.MjModel, d: mujoco.MjData, qadr: np.ndarray, root_pos: np.ndarray, root_quat: np.ndarray,
+        q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    d.qpos[:] = m.qpos0
+    d.qpos[0:3], d.qpos[3:7] = root_pos, root_quat
+    d.qpos[qadr] = q
+    mujoco.mj_kinematics(m, d)
+    return d.xpos[1:].copy(), d.xquat[1:].copy()
+
+
+def _header(m: mujoco.MjModel) -> EpisodeHeader:
+    joints = tuple(m.joint(j).name for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE)
+    bodies = tuple(m.body(b).name for b in range(1, m.nbody))
+    return EpisodeHeader(asset="synthetic_wave", tracker="test", seed=0, control_dt=DT, physics_dt=0.005,
+                         joint_names=joints, body_names=bodies,
+                         segments=(Segment(name="wave", kind="skill", start_frame=0, end_frame=180),),
+                         reference_fps=30.0, reference_frames=180)
+
+
+def _records(m: mujoco.MjModel, header: EpisodeHeader) -> tuple[list[StepRecord], np.ndarray]:
+    d = mujoco.MjData(m)
+    J = len(header.joint_names)
+    qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in header.joint_names])
+    phase = np.linspace(0, np.pi, J)
+    records, ref_pos_all = [], []
+    for k in range(STEPS):
+        t = k * DT
+        ref_q = 0.4 * np.sin(0.8 * t + phase)
+        q = ref_q + 0.05 * np.sin(2.0 * t + 1.0)  # tracks with a small, varying error
+        ref_root = np.array([0.3 * t, 0.0, 0.78])
+        ref_quat = np.array([np.cos(0.1 * t), 0.0, 0.0, np.sin(0.1 * t)])  # slow yaw
+        root = ref_root + np.array([0.02, -0.01, 0.0])
+        body_pos, body_quat = _fk(m, d, qadr, root, ref_quat, q)
+        ref_body_pos, _ = _fk(m, d, qadr, ref_root, ref_quat, ref_q)
+        ref_pos_all.append(ref_body_pos)
+        records.append(StepRecord(
+            step=k, time=t, q=q, qd=np.zeros(J), target=ref_q, action=np.zeros(J),
+            torque=10.0 * np.sin(t + phase), root_pos=root, root_quat=ref_quat,
+            body_pos=body_pos, body_quat=body_quat, contacts=np.array([k % 2, 1 - k % 2], dtype=np.float64),
+            ref_frame=int(t * 30), segment=0, ref_q=ref_q, ref_root_pos=ref_root, ref_root_quat=ref_quat))
+    return records, np.stack(ref_pos_all)
+
+
+def _summary() -> EpisodeRecord:
+    return EpisodeRecord(asset="synthetic_wave", tracker="test", seed=0, success=True, fall_time=None,
+                         fall_cause=None, duration_s=STEPS * DT, reference_duration_s=6.0, mean_joint_error=0.03,
+                         max_joint_error=0.05, root_drift_m=0.02, torque_mean_abs=6.0, torque_max_abs=10.0,
+                         torque_saturation=0.0, seam_dq_max=None)
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory: pytest.TempPathFactory, model_path: Path) -> Episode:
+    m = mujoco.MjModel.from_xml_path(str(model_path))
+    header = _header(m)
+    records, ref_body_pos = _records(m, header)
+    path = tmp_path_factory.mktemp("rrd") / "episode.rrd"
+    logger = RerunEpisodeLogger(path, model_path=model_path, chunk_steps=CHUNK)
+    logger.open(header)
+    for r in records:
+        logger.step(r)
+        assert logger.buffered_steps < CHUNK  # bounded: a full chunk is sent at once
+        if r.step == 150:
+            logger.event(Event(time=r.time, kind="seam", text="wave -> wave"))
+    logger.close(_summary())
+    return Episode(path=path, header=header, records=records, ref_body_pos=ref_body_pos)
+
+
+def test_file_is_complete_and_has_the_layout(episode: Episode):
+    assert episode.path.stat().st_size > 1_000_000  # the meshes alone are megabytes
+    paths = rrd_entity_paths(episode.path)
+    assert len(episode.header.joint_names) == 29
+    assert "/robot/pelvis" in paths
+    assert any(p.startswith("/robot/left_knee_link/geom_") for p in paths)
+    assert "/reference/left_knee_link" in paths
+    assert any(p.startswith("/reference/left_knee_link/geom_") for p in paths)
+    for p in ("/joints/q/left_knee_joint", "/joints/ref/left_knee_joint", "/metrics/joint_error",
+              "/metrics/torque_abs_max", "/contacts/left", "/metrics/segment", "/events", "/summary", "/floor"):
+        assert p in paths, p
+    assert rrd_has_blueprint(episode.path)
+
+
+def test_every_step_is_logged_once(episode: Episode):
+    counts = rrd_row_counts(episode.path, "step")
+    assert counts["/joints/q/left_knee_joint"] == STEPS
+    assert counts["/robot/pelvis"] == STEPS
+    assert counts["/reference/pelvis"] == STEPS
+    assert counts["/events"] == 1
+
+
+def test_values_round_trip(episode: Episode):
+    j = episode.header.joint_names.index(KNEE)
+    steps, q = rrd_scalars(episode.path, f"joints/q/{KNEE}")
+    assert np.array_equal(steps, np.arange(STEPS))
+    written = np.array([r.q[j] for r in episode.records])
+    np.testing.assert_allclose(q, written, rtol=0, atol=1e-12)  # scalars are float64
+
+    _, err = rrd_scalars(episode.path, "metrics/joint_error")
+    r = episode.records[123]
+    assert err[123] == pytest.approx(np.mean(np.abs(r.q - r.ref_q)), abs=1e-12)
+
+    b = episode.header.body_names.index("left_ankle_roll_link")
+    steps, t, quat = rrd_transforms(episode.path, "robot/left_ankle_roll_link")
+    np.testing.assert_allclose(t[200], episode.records[200].body_pos[b], atol=1e-6)  # float32
+    np.testing.assert_allclose(quat[200], episode.records[200].body_quat[b][[1, 2, 3, 0]], atol=1e-6)
+
+
+def test_ghost_is_forward_kinematics_of_the_reference(episode: Episode):
+    b = episode.header.body_names.index("right_wrist_yaw_link")
+    _, t, _ = rrd_transforms(episode.path, "reference/right_wrist_yaw_link")
+    np.testing.assert_allclose(t, episode.ref_body_pos[:, b], atol=1e-5)
+    # and it is not the robot's pose (the robot is offset from the reference)
+    assert np.abs(t[-1] - episode.records[-1].body_pos[b]).max() > 1e-2
+
+
+def test_event_and_summary(episode: Episode):
+    steps, texts = rrd_column(episode.path, "events", "TextLog:text", "step")
+    _, levels = rrd_column(episode.path, "events", "TextLog:level", "step")
+    ns, _ = rrd_column(episode.path, "events", "TextLog:text", "time")
+    assert steps.tolist() == [150] and texts == [["seam: wave -> wave"]] and levels == [["INFO"]]
+    assert ns.tolist() == [round(150 * DT * 1e9)]
+    summary = rrd_static(episode.path, "summary", "TextDocument:text")
+    assert "## Result" in summary and "| mean_joint_error | 0.03 |" in summary  # close() replaced open()'s
+    assert "| asset | synthetic_wave |" in summary
+
+
+def test_close_is_safe_without_open_twice_and_midway(tmp_path: Path, episode: Episode, model_path: Path):
+    never = RerunEpisodeLogger(tmp_path / "never.rrd", model_path=model_path)
+    never.close(_summary())  # never opened: nothing to do
+    assert not (tmp_path / "never.rrd").exists()
+
+    path = tmp_path / "short.rrd"
+    logger = RerunEpisodeLogger(path, chunk_steps=CHUNK)  # default model: the asset manager's G1
+    logger.open(episode.header)
+    for r in episode.records[:7]:
+        logger.step(r)
+    assert logger.buffered_steps == 7
+    logger.event(Event(time=0.12, kind="fall", text="pelvis below 0.3 m"))
+    assert logger.buffered_steps == 7  # an event does not flush
+    logger.close(_summary())
+    logger.close(_summary())  # second close is a no-op
+    with pytest.raises(RuntimeError, match="closed"):
+        logger.step(episode.records[7])
+    assert rrd_row_counts(path)["/joints/q/left_knee_joint"] == 7  # the partial chunk was flushed
+    _, levels = rrd_column(path, "events", "TextLog:level")
+    assert levels == [["ERROR"]]
+    assert rrd_row_counts(path)["/reference/pelvis"] == 7
