@@ -25,6 +25,10 @@ from skillmotion_io.kinematics import CollisionGeometry
 
 INITIAL_CLEARANCE_M = 0.001  # the lowest collision geometry starts this far above the floor
 MAX_JOINT_SPEED = 100.0  # rad/s: beyond this the simulation has diverged
+# MuJoCo resets the state by itself when it meets a bad qacc, qpos, qvel or ctrl, and only counts a
+# warning: without looking at these counters a diverged episode would carry on from qpos0.
+DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                       mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
 SEAM_KINDS = ("seam", "bridge", "exit")
 
 
@@ -127,6 +131,10 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         t = k * dt
         target, action = tracker.act(t, proprio)
         ref = reference.at(t + dt)
+        if not np.isfinite(target).all():
+            failure = "non-finite PD targets (the reference or the policy produced NaN or infinity)"
+            emit(Event(time=t, kind="physics_failure", text=failure))
+            break
         if spec.kinematic:
             d.qpos[0:3], d.qpos[3:7], d.qpos[scene.joint_qpos] = ref.root_pos, ref.root_quat, ref.joint_pos
             d.qvel[:] = 0.0
@@ -135,6 +143,11 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         else:
             d.ctrl[:] = target
             mujoco.mj_step(m, d, nstep=spec.decimation)
+        warned = [w.name.removeprefix("mjWARN_") for w in DIVERGENCE_WARNINGS if d.warning[int(w)].number > 0]
+        if warned:
+            failure = f"physics diverged (MuJoCo reset the state: {', '.join(warned)})"
+            emit(Event(time=t + dt, kind="physics_failure", text=failure))
+            break
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) or np.abs(d.qvel[6:]).max() > MAX_JOINT_SPEED:
             failure = "physics diverged (non-finite or runaway state)"
             emit(Event(time=t + dt, kind="physics_failure", text=failure))

@@ -1,0 +1,171 @@
+"""``skillmotion run``: execute assets on the simulated G1 with a tracker, logged to Rerun and MCAP."""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import sys
+from collections import defaultdict
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from runner.jobs import LOG_POLICIES, RunJob, run_job
+from runner.trackers import TRACKERS
+from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, interactive, print_json
+from skillmotion_io.errors import UsageError
+from skillmotion_io.executor import make_executor, map_unordered
+
+RUNNABLE = ("admitted", "repaired")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run", help="execute assets in MuJoCo with a tracker and log every run",
+        description="Execute SkillMotion assets on the Unitree G1 in MuJoCo through a tracking controller. "
+                    "One asset: prints its episode summary and writes a Rerun .rrd and an MCAP log (by default "
+                    "under runs/). A library without ids: runs every admitted asset (or those --select picks) "
+                    "in parallel and prints a table per tracker. Trackers: "
+                    + "; ".join(f"{k}: {v}" for k, v in TRACKERS.items()) + ".",
+        epilog="Examples: skillmotion run demo_out/library --select 'twist2/*' --tracker twist2,pd  |  "
+               "skillmotion run g1_moves/J_Dance2_Salsa.csv --library demo_out/library --rrd salsa.rrd")
+    p.add_argument("assets", nargs="*", metavar="ASSET",
+                   help="asset files, asset ids (with --library), or a library (runs all its admitted assets)")
+    p.add_argument("--library", "-L", type=Path, metavar="LIB", help="the library that ASSET ids refer to")
+    p.add_argument("--select", metavar="PATTERN", action="append", default=[],
+                   help="in a library, run assets whose id matches this glob or whose label or alias equals it "
+                        "(repeatable)")
+    p.add_argument("--limit", type=int, help="run at most this many assets")
+    p.add_argument("--tracker", "-t", default="twist2",
+                   help="tracker name, or several separated by commas (default twist2)")
+    p.add_argument("--policy", type=Path, help="policy file for the tracker (default: the asset manager's copy)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (initial joint noise); same seed, same record")
+    p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
+    p.add_argument("--rrd", type=Path, help="write the Rerun recording here (single asset)")
+    p.add_argument("--mcap", type=Path, help="write the MCAP log here (single asset)")
+    p.add_argument("--log-dir", type=Path, default=Path("runs"), help="where logs go by default (default runs/)")
+    p.add_argument("--log", choices=LOG_POLICIES, default=None,
+                   help="which runs keep their logs: all (default for one asset), failures (default for "
+                        "batches), none")
+    p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _library_ids(library: Path, patterns: list[str], limit: int | None) -> list[str]:
+    from skillmotion_io.library.store import Library
+
+    with Library(library) as lib:
+        ids = []
+        for aid in lib.ids():
+            entry = lib.entry(aid)
+            if entry.status not in RUNNABLE:
+                continue  # quarantined assets are never executed in a batch
+            sem = entry.metadata["semantic"]
+            names = {sem.get("label"), *sem.get("aliases", [])}
+            if not patterns or any(fnmatch.fnmatch(aid, pat) or pat in names for pat in patterns):
+                ids.append(aid)
+    return ids[:limit] if limit else ids
+
+
+def _jobs(args: argparse.Namespace) -> list[RunJob]:
+    from skillmotion_io.library.store import is_library
+
+    trackers = [t.strip() for t in args.tracker.split(",") if t.strip()]
+    unknown = [t for t in trackers if t not in TRACKERS]
+    if unknown:
+        raise UsageError(f"unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}", field="tracker")
+    targets: list[tuple[str, str | None]] = []
+    if not args.assets and args.library:
+        targets = [(i, str(args.library)) for i in _library_ids(args.library, args.select, args.limit)]
+    for spec in args.assets:
+        if is_library(spec):
+            targets += [(i, spec) for i in _library_ids(Path(spec), args.select, args.limit)]
+        elif args.library is not None and not Path(spec).exists():
+            targets.append((spec, str(args.library)))
+        elif Path(spec).exists():
+            targets.append((spec, None))
+        else:
+            raise UsageError("no such asset file (to name an asset by id, add --library LIB)", path=spec)
+    if not targets:
+        raise UsageError("nothing to run: name asset files, ids with --library, or a library")
+    single = len(targets) * len(trackers) == 1
+    if (args.rrd or args.mcap) and not single:
+        raise UsageError("--rrd and --mcap name one run's files; for batches use --log-dir")
+    log = args.log or ("all" if single else "failures")
+    return [RunJob(asset=a, library=lib, tracker=t, policy_path=str(args.policy) if args.policy else None,
+                   seed=args.seed, joint_noise_rad=args.noise, log_dir=str(args.log_dir), log=log,
+                   rrd=str(args.rrd) if args.rrd else None, mcap=str(args.mcap) if args.mcap else None)
+            for t in trackers for a, lib in targets]
+
+
+def tracker_table(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per tracker: episodes, successes, success rate, mean joint error (all episodes and successful ones)."""
+    by: dict[str, list[dict]] = defaultdict(list)
+    for r in records:
+        by[r["tracker"]].append(r)
+    rows = []
+    for tracker, recs in by.items():
+        ran = [r for r in recs if r.get("mean_joint_error") is not None]
+        ok = [r for r in ran if r["success"]]
+        mean = lambda rs: sum(r["mean_joint_error"] for r in rs) / len(rs) if rs else None  # noqa: E731
+        rows.append({"tracker": tracker, "episodes": len(recs), "success": len(ok),
+                     "success_rate": len(ok) / len(recs) if recs else 0.0, "mean_joint_error": mean(ran),
+                     "mean_joint_error_success": mean(ok), "errors": len(recs) - len(ran)})
+    return rows
+
+
+def _fmt(x: Any, spec: str = ".3f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def run(args: argparse.Namespace) -> int:
+    jobs = _jobs(args)
+    records: list[dict[str, Any]] = []
+    bar = tqdm(total=len(jobs), desc="running", unit="episode", file=sys.stderr,
+               disable=not interactive() or len(jobs) < 2)
+    workers = args.workers if len(jobs) > 1 or args.scheduler else 1
+    with make_executor(workers, args.scheduler) as executor:
+        map_unordered(partial(run_job), jobs, executor, on_done=lambda r: (records.append(r), bar.update(1)))
+    bar.close()
+    records.sort(key=lambda r: (r["tracker"], r["asset"]))
+    failed_to_run = [r for r in records if r.get("error")]
+    if args.json:
+        print_json(records)
+        return EXIT_INVALID if failed_to_run else EXIT_OK
+    if len(records) == 1:
+        _print_single(records[0])
+    else:
+        print(f"{'asset':52} {'tracker':10} {'ok':3} {'fall_s':>7} {'err_rad':>8}")
+        for r in records:
+            print(f"{r['asset'][-52:]:52} {r['tracker']:10} {'yes' if r['success'] else 'NO':3} "
+                  f"{_fmt(r['fall_time'], '.2f'):>7} {_fmt(r['mean_joint_error']):>8}"
+                  + (f"  {r['error']}" if r.get("error") else ""))
+        print()
+        print(f"{'tracker':10} {'episodes':>8} {'success':>8} {'rate':>6} {'mean err':>9} {'err (ok)':>9}")
+        for row in tracker_table(records):
+            print(f"{row['tracker']:10} {row['episodes']:8d} {row['success']:8d} {row['success_rate']:6.0%} "
+                  f"{_fmt(row['mean_joint_error']):>9} {_fmt(row['mean_joint_error_success']):>9}")
+        kept = sum(bool(r.get("logs")) for r in records)
+        if kept:
+            print(f"logs kept for {kept} runs under {args.log_dir}/")
+    return EXIT_INVALID if failed_to_run else EXIT_OK
+
+
+def _print_single(r: dict[str, Any]) -> None:
+    if r.get("error"):
+        print(f"{r['asset']}: could not run: {r['error']}")
+        return
+    outcome = "completed" if r["success"] else f"FELL at {r['fall_time']:.2f} s ({r['fall_cause']})"
+    print(f"{r['asset']} with {r['tracker']} (seed {r['seed']}): {outcome}")
+    print(f"  simulated {r['duration_s']:.2f} of {r['reference_duration_s']:.2f} s in {r['wall_s']:.2f} s wall "
+          f"({r['duration_s'] / max(r['wall_s'], 1e-9):.1f}x real time)")
+    print(f"  joint error mean {r['mean_joint_error']:.3f} rad, max {r['max_joint_error']:.3f} rad; "
+          f"root drift {r['root_drift_m']:.2f} m")
+    print(f"  torque mean |tau| {r['torque_mean_abs']:.1f} N m, max {r['torque_max_abs']:.1f} N m, "
+          f"{r['torque_saturation']:.1%} of joint-steps at the limit")
+    for kind, path in r.get("logs", {}).items():
+        print(f"  {kind}: {path}")

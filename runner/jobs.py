@@ -1,0 +1,106 @@
+"""One run as a picklable job, so that batches go through the shared executor.
+
+A job names its asset (a file, or an id in a library), the tracker and the logging
+policy; the worker loads everything itself. Results are plain dicts (the episode
+record), so they cross process and Dask boundaries unchanged.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from runner.execute import EpisodeConfig, run_episode
+from runner.logs.base import EpisodeLogger
+from runner.reference import Reference
+from runner.trackers import Tracker, make_tracker
+from skillmotion_io.model import SkillAsset
+
+LOG_POLICIES = ("all", "failures", "none")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunJob:
+    asset: str  # a file path, or an asset id when ``library`` is set
+    library: str | None = None
+    tracker: str = "twist2"
+    policy_path: str | None = None
+    seed: int = 0
+    joint_noise_rad: float = 0.0
+    log_dir: str | None = None  # where logs go when no explicit file is given
+    log: str = "all"  # all | failures | none
+    rrd: str | None = None  # explicit output files (single runs)
+    mcap: str | None = None
+
+
+def safe_name(text: str) -> str:
+    """A file-name-safe version of an asset id (``asap/x.pkl`` -> ``asap__x.pkl``)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text.replace("/", "__")).strip("_") or "asset"
+
+
+@lru_cache(maxsize=4)
+def _tracker(name: str, policy_path: str | None) -> Tracker:
+    """One tracker per process and configuration (an ONNX session is costly to open)."""
+    return make_tracker(name, Path(policy_path) if policy_path else None)
+
+
+def load_job_asset(job: RunJob) -> SkillAsset:
+    from skillmotion_io.codecs import read_asset
+    from skillmotion_io.library.store import Library
+
+    if job.library:
+        with Library(job.library) as lib:
+            return lib.get(job.asset)
+    return read_asset(Path(job.asset))
+
+
+def _log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
+    if job.log == "none" and not (job.rrd or job.mcap):
+        return None, None
+    base = f"{safe_name(asset_id)}.{job.tracker}.s{job.seed}"
+    folder = Path(job.log_dir or "runs")
+    rrd = Path(job.rrd) if job.rrd else (None if job.mcap else folder / f"{base}.rrd")
+    mcap = Path(job.mcap) if job.mcap else (None if job.rrd else folder / f"{base}.mcap")
+    return rrd, mcap
+
+
+def run_job(job: RunJob) -> dict[str, Any]:
+    """Run one episode; never raises for a bad asset (the record says what went wrong)."""
+    from skillmotion_io.errors import SkillMotionError
+
+    try:
+        asset = load_job_asset(job)
+    except SkillMotionError as exc:
+        return {"asset": job.asset, "tracker": job.tracker, "seed": job.seed, "success": False, "fall_time": None,
+                "mean_joint_error": None, "error": f"{exc.code} {exc.message}"}
+    rrd, mcap = _log_paths(job, asset.id)
+    loggers: list[EpisodeLogger] = []
+    if mcap is not None:
+        from runner.logs.mcap_log import McapEpisodeLogger
+
+        mcap.parent.mkdir(parents=True, exist_ok=True)
+        loggers.append(McapEpisodeLogger(mcap))
+    if rrd is not None:
+        from runner.logs.rerun_log import RerunEpisodeLogger
+
+        rrd.parent.mkdir(parents=True, exist_ok=True)
+        loggers.append(RerunEpisodeLogger(rrd))
+    tracker = _tracker(job.tracker, job.policy_path)
+    record = run_episode(Reference(asset.trajectory, asset.id), tracker,
+                         EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad), tuple(loggers))
+    out = record.to_dict()
+    out["logs"] = {}
+    keep = job.log == "all" or (job.log == "failures" and not record.success) or job.rrd or job.mcap
+    for kind, path in (("rrd", rrd), ("mcap", mcap)):
+        if path is None:
+            continue
+        if keep:
+            out["logs"][kind] = str(path)
+        else:
+            path.unlink(missing_ok=True)
+    return out
+
+
