@@ -71,7 +71,8 @@ class _ContactClassifier:
 def _proprio(scene: Scene, d: mujoco.MjData) -> Proprio:
     return Proprio(q=d.qpos[scene.joint_qpos].copy(), qd=d.qvel[scene.joint_dof].copy(), root_pos=d.qpos[0:3].copy(),
                    root_quat=d.qpos[3:7].copy(), root_lin_vel=d.qvel[0:3].copy(),
-                   root_ang_vel_body=d.qvel[3:6].copy())  # a free joint's angular velocity is in the body frame
+                   root_ang_vel_body=d.qvel[3:6].copy(),  # a free joint's angular velocity is in the body frame
+                   torso_quat=d.xquat[scene.torso_body].copy())
 
 
 def initial_state(scene: Scene, d: mujoco.MjData, reference: Reference, rng: np.random.Generator,

@@ -19,6 +19,7 @@ from skillmotion_io.assets import robot_model_path
 from skillmotion_io.kinematics import strip_visuals
 
 FLOOR_NAME = "floor"
+TORSO_BODY = "torso_link"
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class Scene:
     joint_dof: np.ndarray  # (J,) dof addresses
     floor_geom: int
     body_names: tuple[str, ...]
+    torso_body: int
 
     def new_data(self) -> mujoco.MjData:
         return mujoco.MjData(self.model)
@@ -76,7 +78,8 @@ def _build(cfg: SceneConfig) -> Scene:
     jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
     return Scene(model=model, joint_qpos=model.jnt_qposadr[jids].copy(), joint_dof=model.jnt_dofadr[jids].copy(),
                  floor_geom=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_NAME),
-                 body_names=tuple(model.body(b).name for b in range(1, model.nbody)))
+                 body_names=tuple(model.body(b).name for b in range(1, model.nbody)),
+                 torso_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY))
 
 
 @lru_cache(maxsize=8)

@@ -9,6 +9,9 @@ from runner.trackers.base import Proprio, Tracker, TrackerSpec
 
 TRACKERS: dict[str, str] = {
     "twist2": "TWIST2 general motion tracker (ONNX)",
+    "holosoma-wbt-ppo": "holosoma whole-body tracking, PPO (ONNX)",
+    "holosoma-wbt-fastsac": "holosoma whole-body tracking, FastSAC (ONNX)",
+    "holosoma-loco": "holosoma velocity-command walking (ONNX): follows the reference root only",
     "pd": "joint PD toward the reference, no policy (baseline)",
     "kinematic": "state set from the reference, no dynamics",
 }
@@ -23,11 +26,19 @@ def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
         from runner.trackers.twist2 import Twist2Tracker
 
         factories[name] = lambda: Twist2Tracker(policy_path)
+    elif name.startswith("holosoma-wbt-"):
+        from runner.trackers.holosoma import HolosomaWbtTracker
+
+        factories[name] = lambda: HolosomaWbtTracker(name, policy_path)
+    elif name == "holosoma-loco":
+        from runner.trackers.holosoma import HolosomaLocoTracker
+
+        factories[name] = lambda: HolosomaLocoTracker(name, policy_path)
     elif name in ("pd", "kinematic"):
         from runner.trackers.simple import KinematicTracker, PdTracker
 
         factories[name] = PdTracker if name == "pd" else KinematicTracker
-    if name not in factories:
+    if name not in factories or name not in TRACKERS:
         raise UsageError(f"unknown tracker {name!r}; known: {', '.join(TRACKERS)}", field="tracker")
     return factories[name]()
 

@@ -31,6 +31,7 @@ class TrackerSpec:
     effort_limit: tuple[float, ...]
     default_pose: tuple[float, ...]
     kinematic: bool = False  # sets the state from the reference instead of simulating
+    armature: tuple[float, ...] | None = None  # None: the training values in g1_constants.ARMATURE
     version: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -39,7 +40,9 @@ class TrackerSpec:
         return self.control_dt / self.decimation
 
     def scene_config(self) -> SceneConfig:
-        return SceneConfig(physics_dt=self.physics_dt, kp=self.kp, kd=self.kd, effort_limit=self.effort_limit)
+        extra = {} if self.armature is None else {"armature": self.armature}
+        return SceneConfig(physics_dt=self.physics_dt, kp=self.kp, kd=self.kd, effort_limit=self.effort_limit,
+                           **extra)
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "version": self.version, "control_rate_hz": round(1 / self.control_dt, 6),
@@ -56,6 +59,7 @@ class Proprio:
     root_quat: np.ndarray  # w,x,y,z
     root_lin_vel: np.ndarray  # world
     root_ang_vel_body: np.ndarray  # pelvis frame (the IMU)
+    torso_quat: np.ndarray  # w,x,y,z world orientation of torso_link (some trackers anchor on it)
 
 
 class Tracker(abc.ABC):
