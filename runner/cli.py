@@ -13,7 +13,7 @@ from typing import Any
 from tqdm import tqdm
 
 from runner.jobs import LOG_POLICIES, RunJob, run_job
-from runner.trackers import TRACKERS
+from runner.trackers import TRACKERS, is_spec_file
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, interactive, print_json
 from skillmotion_io.errors import UsageError
 from skillmotion_io.executor import make_executor, map_unordered
@@ -39,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(repeatable)")
     p.add_argument("--limit", type=int, help="run at most this many assets")
     p.add_argument("--tracker", "-t", default="twist2",
-                   help="tracker name, or several separated by commas (default twist2)")
+                   help="tracker name or a declarative tracker spec (.json, see runner/trackers/declarative.py), "
+                        "or several separated by commas (default twist2)")
     p.add_argument("--policy", type=Path, help="policy file for the tracker (default: the asset manager's copy)")
     p.add_argument("--seed", type=int, default=0, help="random seed (initial joint noise); same seed, same record")
     p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
@@ -75,7 +76,7 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     from skillmotion_io.library.store import is_library
 
     trackers = [t.strip() for t in args.tracker.split(",") if t.strip()]
-    unknown = [t for t in trackers if t not in TRACKERS]
+    unknown = [t for t in trackers if t not in TRACKERS and not is_spec_file(t)]
     if unknown:
         raise UsageError(f"unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}", field="tracker")
     targets: list[tuple[str, str | None]] = []

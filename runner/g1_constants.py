@@ -24,7 +24,7 @@ BRIEF_CONTACT_BODIES = ("left_knee_link", "right_knee_link", "left_hip_pitch_lin
 def per_joint(leg: tuple[float, ...], waist: tuple[float, ...], left_arm: tuple[float, ...],
               right_arm: tuple[float, ...] | None = None) -> np.ndarray:
     """29 values from one leg (used for both), the waist and the arms (right defaults to left)."""
-    values = np.array([*leg, *leg, *waist, *left_arm, *(right_arm if right_arm is not None else left_arm)])
+    values = np.array([*leg, *leg, *waist, *left_arm, *(right_arm if right_arm is not None else left_arm)], dtype=np.float64)
     assert values.shape == (NUM_JOINTS,)
     return values
 

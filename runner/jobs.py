@@ -60,7 +60,8 @@ def load_job_asset(job: RunJob) -> SkillAsset:
 def _log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
     if job.log == "none" and not (job.rrd or job.mcap):
         return None, None
-    base = f"{safe_name(asset_id)}.{job.tracker}.s{job.seed}"
+    tracker = Path(job.tracker).stem if job.tracker.endswith(".json") else job.tracker
+    base = f"{safe_name(asset_id)}.{safe_name(tracker)}.s{job.seed}"
     folder = Path(job.log_dir or "runs")
     rrd = Path(job.rrd) if job.rrd else (None if job.mcap else folder / f"{base}.rrd")
     mcap = Path(job.mcap) if job.mcap else (None if job.rrd else folder / f"{base}.mcap")

@@ -1,4 +1,4 @@
-"""The registered trackers, by name."""
+"""The registered trackers, by name; a ``.json`` path names a declarative tracker spec."""
 
 from __future__ import annotations
 
@@ -17,11 +17,20 @@ TRACKERS: dict[str, str] = {
 }
 
 
+def is_spec_file(name: str) -> bool:
+    """A tracker named by a declarative spec file (``my_tracker.json``) rather than a built-in name."""
+    return name.endswith(".json")
+
+
 def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
     """A fresh tracker instance (trackers keep per-episode state)."""
     from skillmotion_io.errors import UsageError
 
     factories: dict[str, Callable[[], Tracker]] = {}
+    if is_spec_file(name):
+        from runner.trackers.declarative import DeclarativeTracker
+
+        return DeclarativeTracker(Path(name), policy_path)
     if name == "twist2":
         from runner.trackers.twist2 import Twist2Tracker
 
@@ -43,4 +52,4 @@ def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
     return factories[name]()
 
 
-__all__ = ["TRACKERS", "Proprio", "Tracker", "TrackerSpec", "make_tracker"]
+__all__ = ["TRACKERS", "Proprio", "Tracker", "TrackerSpec", "is_spec_file", "make_tracker"]
