@@ -10,6 +10,10 @@ from skillmotion_io.synthetic import generated_clip
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MOTIONS = Path(os.environ.get("SKILLMOTION_MOTIONS", REPO.parent / "shared" / "motions"))
+TWIST2_DIR = SHARED_MOTIONS.parent / "trackers" / "twist2"
+# the TWIST2 policy is on no package registry: the team's copy serves as the asset manager's mirror
+if TWIST2_DIR.is_dir():
+    os.environ.setdefault("SKILLMOTION_ASSET_MIRROR", str(TWIST2_DIR))
 
 
 @pytest.fixture
@@ -22,8 +26,20 @@ def walk() -> SkillAsset:
     return generated_clip("walk_forward", seconds=3.0, seed=2, created="2026-01-01T00:00:00Z")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def shared_motions() -> Path:
     if not (SHARED_MOTIONS / "g1_moves").is_dir():
         pytest.skip(f"real motion data not present at {SHARED_MOTIONS}")
     return SHARED_MOTIONS
+
+
+@pytest.fixture(scope="session")
+def twist2_policy() -> Path:
+    """The TWIST2 policy through the asset manager (mirror: ../shared/trackers/twist2)."""
+    from skillmotion_io.assets import asset_path
+    from skillmotion_io.errors import AssetError
+
+    try:
+        return asset_path("twist2")
+    except AssetError as exc:
+        pytest.skip(f"TWIST2 policy not available: {exc}")

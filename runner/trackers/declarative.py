@@ -161,23 +161,27 @@ class DeclarativeTracker(Tracker):
         ctx = TermContext(0.0, proprio, reference, self.default, self.last_action)
         self.histories = [deque([self._block(b, ctx)] * b.history, maxlen=b.history) for b in self.blocks]
 
-    def observation(self, t: float, proprio: Proprio) -> np.ndarray:
+    def observation(self, t: float, proprio: Proprio) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The policy's input at time ``t`` and each block's current value (pushed to the histories by act)."""
         ctx = TermContext(t, proprio, self.reference, self.default, self.last_action)
-        parts = []
+        parts, currents = [], []
         for block, history in zip(self.blocks, self.histories):
             current = self._block(block, ctx)
+            currents.append(current)
             if block.history == 0:
                 parts.append(current)
             elif block.history_layout == "current_then_oldest_first":
                 parts.extend([current, *history])
             else:
                 parts.extend([*list(history)[1:], current])
-            if block.history:
-                history.append(current)
-        return np.concatenate(parts)
+        return np.concatenate(parts), currents
 
     def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
-        action = self.policy(self.observation(t, proprio))
+        obs, currents = self.observation(t, proprio)
+        action = self.policy(obs)
+        for block, history, current in zip(self.blocks, self.histories, currents):
+            if block.history:
+                history.append(current)
         self.last_action = action
         clipped = action if self.action_clip is None else np.clip(action, -self.action_clip, self.action_clip)
         return self.default + self.action_scale * clipped, action

@@ -77,9 +77,13 @@ class Twist2Tracker(Tracker):
         first = self.current(0.0, proprio)
         self.history = deque([first] * HISTORY, maxlen=HISTORY)
 
-    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+    def observation(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+        """The 1432 inputs at time ``t`` and the current block (pushed to the history after acting)."""
         cur = self.current(t, proprio)
-        obs = np.concatenate([cur, *self.history, self.reference_block(t)])
+        return np.concatenate([cur, *self.history, self.reference_block(t)]), cur
+
+    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+        obs, cur = self.observation(t, proprio)
         action = self.policy(obs)
         self.history.append(cur)
         self.last_action = action
