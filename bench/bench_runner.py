@@ -257,6 +257,7 @@ def run_memory_child(which: str, args: argparse.Namespace) -> dict:
 KEY_FUNCTIONS = (  # (label, file suffix, function name); None file: a builtin matched by name
     ("mujoco.mj_step", None, "mj_step"),
     ("Twist2Tracker.act", "trackers/twist2.py", "act"),
+    ("  Twist2Tracker.observation", "trackers/twist2.py", "observation"),
     ("  ONNX InferenceSession.run", None, "run' of 'onnxruntime"),
     ("Reference.at (runner + tracker)", "runner/reference.py", "at"),
     ("_proprio", "runner/execute.py", "_proprio"),
@@ -445,7 +446,7 @@ def report(r: dict) -> None:
               f"{w / p['steps'] * 1e6:.0f} us/step)")
         for label, key in (("mj_step x20 (physics + PD actuators)", "mj_step_s"), ("tracker.act", "act_s"),
                            ("  ONNX policy (session.run + casts)", "onnx_s"),
-                           ("  observation (reference.at, concat)", "observation_s"),
+                           ("  observation + action post-processing", "observation_s"),
                            ("Proprio from MjData", "proprio_s"), ("loop / timers", "loop_other_s")):
             print(f"  {label:<40} {p[key]:7.3f} s {p[key] / w * 100:6.1f} %  {p[key] / p['steps'] * 1e6:6.0f} us/step")
         print("  runner wall split with these (same physics and policy work):")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-FORMAT_VERSION = "0.1"
+FORMAT_VERSION = "0.2"
 LIBRARY_VERSION = "0.1.0"  # the version of this implementation (tool_version in evidence)
 
 _VERSION_RE = re.compile(r"^(0|[1-9][0-9]*)\.(0|[1-9][0-9]*)$")

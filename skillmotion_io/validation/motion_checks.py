@@ -20,8 +20,8 @@ from skillmotion_io.validation.findings import Finding
 PENETRATION_LIMIT_M = 0.05  # any collision geometry deeper than this below z = 0
 SKATE_HEIGHT_M = 0.01  # the supporting (lower) foot this close to the floor ...
 SKATE_SPEED_MPS = 0.5  # ... sliding faster than this ...
-SKATE_MIN_S = 0.2  # ... for this long is skating
-SKATE_SINGLE_SUPPORT_M = 0.02  # while the other foot is at least this high (it bears the weight alone)
+SKATE_MIN_S = 0.4  # ... for longer than a swing phase is skating (shorter: a swing foot brushing the floor)
+SKATE_SUPPORT_SPEED_MPS = 0.15  # unless the other foot is also on the floor and this still (it bears the weight)
 JOINT_ACC_LIMIT = 1000.0  # rad/s^2, second differences at the clip's rate
 ROOT_ACC_LIMIT = 100.0  # m/s^2 (about 10 g)
 
@@ -58,12 +58,11 @@ def check_motion(meta: dict[str, Any], arrays: dict[str, np.ndarray], kinematics
              "frames_over_limit": int((depth > PENETRATION_LIMIT_M).sum())}))
 
     speed = foot_speeds(fk, fps)
-    lower = np.argmin(fk.foot_low_z, axis=1)
+    on_floor = fk.foot_low_z < SKATE_HEIGHT_M
     for side, body in enumerate(("left", "right")):
-        # only the lower foot bears weight; a swing foot skimming the floor is not skating
-        alone = fk.foot_low_z[:, 1 - side] - fk.foot_low_z[:, side] >= SKATE_SINGLE_SUPPORT_M
-        sliding = ((lower == side) & alone & (fk.foot_low_z[:, side] < SKATE_HEIGHT_M)
-                   & (speed[:, side] > SKATE_SPEED_MPS))
+        # a foot brushing the floor while the other one stands still is a swing, not a skate
+        other_supports = on_floor[:, 1 - side] & (speed[:, 1 - side] < SKATE_SUPPORT_SPEED_MPS)
+        sliding = on_floor[:, side] & ~other_supports & (speed[:, side] > SKATE_SPEED_MPS)
         run, start = _longest_run(sliding)
         if run / fps >= SKATE_MIN_S:
             findings.append(Finding.make(

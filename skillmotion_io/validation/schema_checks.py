@@ -10,7 +10,7 @@ from skillmotion_io.validation.findings import Finding
 from skillmotion_io.version import CURRENT, FormatVersion, compatibility
 
 Resolver = Any  # referencing's resolver type is not exported publicly
-SCHEMA_BASE = "https://skillmotion.invalid/schemas/0.1/"
+SCHEMA_BASE = "https://skillmotion.invalid/schemas/0.2/"
 
 # A tree of the fields this reader understands: {key: subtree}; None means "any content".
 FieldTree = dict[str, Any]

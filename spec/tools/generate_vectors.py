@@ -23,7 +23,7 @@ import zarr
 import zarr.storage
 from mcap.writer import CompressionType, Writer
 
-from skillmotion_io.build import make_trajectory
+from skillmotion_io.build import make_trajectory, rebuild_trajectory
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.codecs.mcap_asset import (
     METADATA_NAME,
@@ -33,7 +33,15 @@ from skillmotion_io.codecs.mcap_asset import (
     standalone_frame_schema,
 )
 from skillmotion_io.library.store import Library
-from skillmotion_io.model import Admission, Evidence, SkillAsset, TrackerConfig, compute_boundaries
+from skillmotion_io.version import FORMAT_VERSION
+from skillmotion_io.model import (
+    Admission,
+    Evidence,
+    ExitFeasibility,
+    SkillAsset,
+    TrackerConfig,
+    compute_boundaries,
+)
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
 from skillmotion_io.synthetic import generated_clip
 
@@ -134,6 +142,17 @@ def valid_vectors(d: Path) -> dict[str, list[str]]:
     write_meta(p, newer)
     out["newer_minor.skm.zarr"] = ["SKM203"]
 
+    p = d / "older_minor_0_1.skm.zarr"  # a 0.1 asset is a valid 0.2 asset
+    write_asset(base, p)
+    write_meta(p, lambda m: m.__setitem__("format_version", "0.1"))
+    out["older_minor_0_1.skm.zarr"] = []
+
+    exit_b = replace(base.boundary.exit, feasibility=ExitFeasibility(
+        feasible=False, latest_feasible_frame=base.trajectory.num_frames - 16, tracker="twist2", transition_s=0.5,
+        stand_s=1.5, checked_frames=(base.trajectory.num_frames - 1, base.trajectory.num_frames - 16)))
+    write_asset(base.replace(boundary=replace(base.boundary, exit=exit_b)), d / "exit_feasibility.skm.zarr")
+    out["exit_feasibility.skm.zarr"] = []
+
     p = d / "unknown_field.skm.zarr"
     write_asset(base, p)
     write_meta(p, lambda m: m["semantic"].__setitem__("colour", "blue"))
@@ -221,7 +240,7 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
                 edit=lambda m: m.__setitem__("format_version", "1.0"))
 
     def must(m: dict) -> None:
-        m["format_version"] = "0.2"
+        m["format_version"] = "0.3"
         m["execution"]["safety_envelope"] = {"max_height_m": 2.0}
         m["must_understand"] = ["/execution/safety_envelope"]
 
@@ -294,14 +313,48 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
     p = d / "SKM601_broken_index.skm-lib"
     with Library(p, mode="a") as lib:
         lib.add(base)
-    (p / "index.json").write_text('{"format_version": "0.1", "kind": "skillmotion-library", "assets": [')
+    (p / "index.json").write_text(f'{{"format_version": "{FORMAT_VERSION}", "kind": "skillmotion-library", "assets": [')
     out[p.name] = ["SKM601"]
+    return out
+
+
+# ---------------------------------------------------------------------------- motion (layer 6)
+def rebuilt(asset: SkillAsset, **changes: np.ndarray) -> SkillAsset:
+    """The asset with some positions replaced and every derived array and boundary following them."""
+    traj = rebuild_trajectory(asset.trajectory, **changes)
+    return asset.replace(trajectory=traj, boundary=compute_boundaries(traj))
+
+
+def motion_vectors(d: Path) -> dict[str, list[str]]:
+    """Vectors for the forward-kinematics layer (validated with it switched on)."""
+    out: dict[str, list[str]] = {}
+    base = clip("wave")  # feet resting on the floor
+    write_asset(base, d / "standing_on_floor.skm.zarr")
+    out["standing_on_floor.skm.zarr"] = []
+    write_asset(clip("walk_forward", seconds=3.0), d / "walking.mcap")
+    out["walking.mcap"] = []
+
+    sunk = np.array(base.trajectory.root_pos)
+    sunk[:, 2] -= 0.2
+    write_asset(rebuilt(base, root_pos=sunk), d / "SKM509_sunk_20cm.skm.zarr")
+    out["SKM509_sunk_20cm.skm.zarr"] = ["SKM509"]
+
+    dragged = np.array(base.trajectory.root_pos)
+    dragged[:, 0] += np.arange(len(dragged)) / base.trajectory.fps * 1.0  # the standing body slides at 1 m/s
+    write_asset(rebuilt(base, root_pos=dragged), d / "SKM510_feet_dragged.skm.zarr")
+    out["SKM510_feet_dragged.skm.zarr"] = ["SKM510"]
+
+    spiked = np.array(base.trajectory.joint_pos)
+    elbow = base.trajectory.joint_names.index("left_elbow_joint")
+    spiked[30, elbow] += 0.6  # one frame: 2 x 0.6 rad x 30^2 = 1080 rad/s^2
+    write_asset(rebuilt(base, joint_pos=spiked), d / "SKM511_joint_spike.skm.zarr")
+    out["SKM511_joint_spike.skm.zarr"] = ["SKM511"]
     return out
 
 
 def generate(out: Path) -> dict[str, dict[str, list[str]]]:
     result = {}
-    for kind, fn in (("valid", valid_vectors), ("invalid", invalid_vectors)):
+    for kind, fn in (("valid", valid_vectors), ("invalid", invalid_vectors), ("motion", motion_vectors)):
         d = out / kind
         if d.exists():
             shutil.rmtree(d)
@@ -320,7 +373,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
     result = generate(args.out)
-    print(f"wrote {len(result['valid'])} valid and {len(result['invalid'])} invalid vectors under {args.out}")
+    print(f"wrote {len(result['valid'])} valid, {len(result['invalid'])} invalid and {len(result['motion'])} motion "
+          f"vectors under {args.out}")
 
 
 if __name__ == "__main__":
