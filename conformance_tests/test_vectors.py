@@ -13,14 +13,14 @@ from conformance_vectors import vectors
 from skillmotion_io.codecs import load_raw
 from skillmotion_io.spec_resources import fast_validator, validator
 from skillmotion_io.validation import CODES, Severity
-from skillmotion_io.validation.validator import ValidationOptions, validate_path
+from skillmotion_io.validation.validator import DEFAULT_OPTIONS, ValidationOptions, validate_path
 
 VALID = vectors("valid")
 INVALID = vectors("invalid")
 MOTION = vectors("motion")  # validated with layer 6 (forward kinematics) switched on
 
 
-def _codes(path: Path, options: ValidationOptions = ValidationOptions()) -> tuple[list[str], list[bool]]:
+def _codes(path: Path, options: ValidationOptions = DEFAULT_OPTIONS) -> tuple[list[str], list[bool]]:
     reports = validate_path(path, options)
     return sorted({f.code for r in reports for f in r.findings}), [r.is_valid() for r in reports]
 

@@ -33,7 +33,6 @@ from skillmotion_io.codecs.mcap_asset import (
     standalone_frame_schema,
 )
 from skillmotion_io.library.store import Library
-from skillmotion_io.version import FORMAT_VERSION
 from skillmotion_io.model import (
     Admission,
     Evidence,
@@ -44,6 +43,7 @@ from skillmotion_io.model import (
 )
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
 from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.version import FORMAT_VERSION
 
 CREATED = "2026-01-01T00:00:00Z"
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "conformance"
