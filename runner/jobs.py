@@ -90,7 +90,7 @@ def run_job(job: RunJob) -> dict[str, Any]:
         rrd.parent.mkdir(parents=True, exist_ok=True)
         loggers.append(RerunEpisodeLogger(rrd))
     tracker = _tracker(job.tracker, job.policy_path)
-    record = run_episode(Reference(asset.trajectory, asset.id), tracker,
+    record = run_episode(Reference.of_asset(asset), tracker,
                          EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad), tuple(loggers))
     out = record.to_dict()
     out["logs"] = {}

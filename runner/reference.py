@@ -14,7 +14,7 @@ import numpy as np
 from runner.g1_constants import JOINT_NAMES
 from runner.records import Segment
 from skillmotion_io import rotations
-from skillmotion_io.model import Trajectory
+from skillmotion_io.model import SkillAsset, Trajectory
 
 
 @dataclass(frozen=True, eq=False)
@@ -28,8 +28,21 @@ class RefState:
     frame: int  # nearest reference frame at or before this time
 
 
+def segments_of(asset: SkillAsset) -> tuple[Segment, ...] | None:
+    """The segment table of a composed asset (skills, seams, bridges), or None for a plain skill."""
+    comp = asset.semantic.provenance.composition
+    if comp is None:
+        return None
+    return tuple(Segment(name=s.name, kind=s.kind, start_frame=s.start_frame, end_frame=s.end_frame)
+                 for s in comp.segments)
+
+
 class Reference:
     """A trajectory in the runner's joint order, with the segments it is made of."""
+
+    @classmethod
+    def of_asset(cls, asset: SkillAsset) -> Reference:
+        return cls(asset.trajectory, asset.id, segments_of(asset))
 
     def __init__(self, traj: Trajectory, name: str, segments: tuple[Segment, ...] | None = None) -> None:
         index = {n: i for i, n in enumerate(traj.joint_names)}

@@ -10,7 +10,7 @@ import numpy as np
 
 from skillmotion_io import rotations
 from skillmotion_io.build import rebuild_trajectory
-from skillmotion_io.model import Trajectory
+from skillmotion_io.model import SkillAsset, Trajectory
 from skillmotion_io.profiles import get_profile
 
 STANDING_HEIGHT_FALLBACK_M = 0.79
@@ -59,3 +59,33 @@ def append_exit_to_standing(traj: Trajectory, profile: str, *, transition_s: flo
                              root_quat_wxyz=np.concatenate([quat, new_quat]), contacts=contacts,
                              contact_confidence=confidence, body_names=None, body_pos=None, body_quat_wxyz=None)
     return out, end + 1
+
+
+STANDING_ID = "skillmotion/stand"
+
+
+def make_standing_asset(profile: str = "unitree_g1_29dof", *, seconds: float = 3.0, fps: float = 30.0,
+                        asset_id: str = STANDING_ID, level: bool = True) -> SkillAsset:
+    """A standing pose held for ``seconds``: the bridge asset the composer inserts between skills
+    too different to seam directly. Built from the profile's home pose, levelled onto the floor
+    with forward kinematics, and (by the caller) admitted like any other asset."""
+    from skillmotion_io.build import make_asset, make_trajectory
+    from skillmotion_io.model import Provenance
+    from skillmotion_io.model.execution import utc_now
+
+    prof = get_profile(profile)
+    n = max(int(round(seconds * fps)) + 1, 2)
+    q = np.tile(standing_joint_pos(profile, prof.joint_names), (n, 1))
+    pos = np.tile([0.0, 0.0, prof.default_root_height or STANDING_HEIGHT_FALLBACK_M], (n, 1))
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    traj = make_trajectory(fps=fps, joint_names=prof.joint_names, joint_pos=q, root_pos=pos, root_quat_wxyz=quat)
+    facts: dict = {}
+    if level:
+        from skillmotion_io.kinematics import kinematics_for
+        from skillmotion_io.normalize import level_and_contacts
+
+        traj, facts = level_and_contacts(traj, kinematics_for(profile))
+    prov = Provenance(source_kind="synthetic", converter="skillmotion.standing", converter_version="0.1.0",
+                      created=utc_now(), details={"pose": "profile home pose", **facts})
+    return make_asset(asset_id=asset_id, trajectory=traj, label="stand", aliases=("standing", "idle", "stand still"),
+                      provenance=prov, embodiment=profile)

@@ -33,6 +33,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     stats.add_argument("library", type=Path)
     stats.add_argument("--json", action="store_true")
     stats.set_defaults(func=run_stats)
+    stand = lsub.add_parser(
+        "add-standing", help="add the standing asset the composer uses for bridges",
+        description="Build a standing pose held for a few seconds from the embodiment profile's home pose, level "
+                    "it onto the floor with forward kinematics, admit it like any asset (label 'stand') and add it "
+                    "to the library. The composer inserts it between skills too different to seam directly.")
+    stand.add_argument("library", type=Path)
+    stand.add_argument("--profile", default="unitree_g1_29dof")
+    stand.add_argument("--seconds", type=float, default=3.0)
+    stand.add_argument("--json", action="store_true")
+    stand.set_defaults(func=run_add_standing)
 
 
 def _row(e: IndexEntry) -> dict[str, Any]:
@@ -101,3 +111,18 @@ def run_stats(args: argparse.Namespace) -> int:
         print(f"  {key:<13} " + ", ".join(f"{k} {v}" for k, v in stats[key].items()))
     print(f"  {'labels':<13} " + ", ".join(f"{k} {v}" for k, v in list(stats["labels"].items())[:15]))
     return EXIT_OK
+
+
+def run_add_standing(args: argparse.Namespace) -> int:
+    from skillmotion_io.admission import admit
+    from skillmotion_io.standing import make_standing_asset
+
+    asset = admit(make_standing_asset(args.profile, seconds=args.seconds), motion=True)
+    with Library(args.library, mode="a") as lib:
+        lib.add(asset, replace=True)
+    if args.json:
+        print_json({"id": asset.id, "status": asset.status, "frames": asset.trajectory.num_frames})
+    else:
+        print(f"{asset.id}: {asset.status}, {asset.trajectory.duration_s:.1f} s of standing at "
+              f"{float(asset.trajectory.root_pos[0, 2]):.3f} m")
+    return EXIT_OK if asset.status != "quarantined" else 1

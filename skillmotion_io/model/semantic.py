@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from skillmotion_io.jsonutil import to_jsonable
+from skillmotion_io.model.composition import Composition
 
 SOURCE_KINDS = ("motion_library", "rl_policy", "generative", "composed", "synthetic")
 
@@ -24,6 +25,7 @@ class Provenance:
     source_fps: float | None = None
     parents: tuple[str, ...] = ()
     details: dict[str, Any] = field(default_factory=dict)
+    composition: Composition | None = None  # source kind "composed": the segment table and boundary decisions
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"source_kind": self.source_kind, "converter": self.converter,
@@ -38,6 +40,8 @@ class Provenance:
             out["parents"] = list(self.parents)
         if self.details:
             out["details"] = to_jsonable(self.details)
+        if self.composition is not None:
+            out["composition"] = to_jsonable(self.composition.to_dict())
         return out
 
     @classmethod
@@ -50,6 +54,7 @@ class Provenance:
             source_frame_range=(int(sfr[0]), int(sfr[1])) if sfr is not None else None,
             source_fps=d.get("source_fps"), parents=tuple(d.get("parents", ())),
             details=dict(d.get("details", {})),
+            composition=Composition.from_dict(d["composition"]) if d.get("composition") else None,
         )
 
 

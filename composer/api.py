@@ -1,0 +1,44 @@
+"""From a plan and a library to a composed SkillMotion asset (source kind ``composed``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from composer.compose import Composer, ComposeResult
+from composer.config import DEFAULT_CONFIG, ComposerConfig
+from composer.library_source import SkillSource
+from composer.errors import CompositionError
+from composer.metrics import reference_metrics
+from skillmotion_io.build import make_asset
+from skillmotion_io.model import Provenance, SkillAsset
+from skillmotion_io.model.composition import Composition
+from skillmotion_io.model.execution import utc_now
+from skillmotion_io.validation.validator import validate_asset
+from skillmotion_io.version import LIBRARY_VERSION
+
+
+@dataclass(frozen=True)
+class Composed:
+    asset: SkillAsset
+    result: ComposeResult
+    metrics: dict
+
+
+def compose_labels(labels: list[str], source: SkillSource, *, method: str = "choreo",
+                   config: ComposerConfig = DEFAULT_CONFIG, instruction: str | None = None,
+                   asset_id: str | None = None) -> Composed:
+    clips = {label: source.clips_for(label) for label in dict.fromkeys(labels)}
+    composer = Composer(clips, standing=source.standing, profile=source.embodiment, config=config, method=method)
+    result = composer.compose(list(labels))
+    composition = Composition(method=method, plan=tuple(labels), segments=result.segments,
+                              boundaries=result.boundaries, instruction=instruction, config=config.to_dict())
+    prov = Provenance(source_kind="composed", converter=f"skillmotion.composer/{method}", converter_version=LIBRARY_VERSION,
+                      created=utc_now(), parents=tuple(dict.fromkeys(result.chosen)), composition=composition)
+    asset = make_asset(asset_id=asset_id or f"composed/{method}/{'+'.join(labels)}", trajectory=result.trajectory,
+                       label="composed", aliases=tuple(dict.fromkeys(labels)), provenance=prov,
+                       embodiment=source.embodiment)
+    report = validate_asset(asset)
+    if not report.is_valid():
+        raise CompositionError(f"the composed reference is not a valid asset: {report.findings[0].message}",
+                               field=report.findings[0].field)
+    return Composed(asset=asset, result=result, metrics=reference_metrics(asset))

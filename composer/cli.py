@@ -1,0 +1,123 @@
+"""``skillmotion compose``: from an instruction and a library to one executable reference."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from composer.api import compose_labels
+from composer.compose import METHODS
+from composer.config import DEFAULT_CONFIG
+from composer.library_source import SkillSource
+from composer.planner import Vocabulary, make_planner, plan_from_labels
+from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.errors import UsageError
+from skillmotion_io.library.store import Library
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "compose", help="compose skills from a library into one executable reference",
+        description="Plan an instruction into skill labels (offline parser, or an LLM), resolve each to admitted "
+                    "assets, choose splice points and transitions (CHOREO: state-conditioned entry, feasible exits, "
+                    "boundary mismatch d, quintic seam when d < delta, else a standing bridge) and write the "
+                    "composed reference as a SkillMotion asset with its segment table.",
+        epilog='Example: skillmotion compose "walk, then squat, then wave twice" -L demo_out/library '
+               "-o seq.skm.zip --run --rrd seq.rrd")
+    p.add_argument("instruction", nargs="?", default=None, help="what to do, e.g. 'walk forward, then squat'")
+    p.add_argument("--library", "-L", type=Path, required=True, metavar="LIB")
+    p.add_argument("--output", "-o", type=Path, help="write the composed asset here (.skm.zip, .skm.zarr, .mcap, "
+                   "or a library: added to it)")
+    p.add_argument("--plan", help="comma-separated skill labels instead of an instruction")
+    p.add_argument("--method", choices=METHODS, default="choreo", help="transition method (default choreo)")
+    p.add_argument("--planner", choices=("offline", "llm"), default="offline",
+                   help="offline: deterministic parser (default); llm: an OpenAI-compatible endpoint "
+                        "(SKILLMOTION_LLM_BASE_URL, SKILLMOTION_LLM_MODEL, SKILLMOTION_LLM_API_KEY)")
+    p.add_argument("--delta", type=float, default=DEFAULT_CONFIG.delta, help="d threshold: seam below, bridge at "
+                   f"or above (default {DEFAULT_CONFIG.delta})")
+    p.add_argument("--no-continuity", action="store_true", help="ablation: weighted costs do not rank candidates")
+    p.add_argument("--no-compatibility", action="store_true",
+                   help="ablation: the default static entry instead of state-conditioned entry matching")
+    p.add_argument("--no-bridge-validation", action="store_true", help="ablation: do not validate seams and bridges")
+    p.add_argument("--run", action="store_true", help="execute the result with the runner (skillmotion run)")
+    p.add_argument("--tracker", default="twist2", help="tracker for --run (default twist2)")
+    p.add_argument("--rrd", type=Path, help="Rerun recording of the --run execution")
+    p.add_argument("--mcap", type=Path, help="MCAP log of the --run execution")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _print(plan: Any, composed: Any, out: Path | None) -> None:
+    print("plan: " + " -> ".join(f"{s.label}" + (f" ({s.match} '{s.phrase}')" if s.match not in ("exact", "given")
+                                               else "") for s in plan.steps))
+    for w in plan.warnings:
+        print(f"  note: {w}")
+    comp = composed.asset.semantic.provenance.composition
+    for b in comp.boundaries:
+        print(f"  boundary {b.index}: {b.from_asset} @ {b.exit_frame} -> {b.to_asset} @ {b.entry_frame}: "
+              f"d = {b.d:.2f} -> {b.decision}" + (f" ({b.seam_s:.2f} s)" if b.seam_s else "")
+              + (f", {len(b.rejected)} candidates rejected" if b.rejected else ""))
+    m = composed.metrics
+    print(f"composed: {m['frames']} frames, {m['duration_s']:.1f} s; seam dq mean {m['dq_seam_mean']:.3f} rad, "
+          f"max {m['dq_seam_max']:.3f} rad (clip frames p99 {m['dq_clip_p99']:.3f})")
+    if out:
+        print(f"wrote {out}")
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.plan and not (args.instruction or "").strip():
+        raise UsageError("give an instruction or --plan label1,label2,...")
+    cfg = replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
+                  compatibility=not args.no_compatibility, bridge_validation=not args.no_bridge_validation)
+    with Library(args.library) as lib:
+        vocab_source = SkillSource.from_library(lib, set())
+        vocabulary = Vocabulary.from_entries(vocab_source.entries)
+        plan = (plan_from_labels([x.strip() for x in args.plan.split(",")], vocabulary) if args.plan
+                else make_planner(args.planner).plan(args.instruction, vocabulary))
+        source = SkillSource.from_library(lib, set(plan.labels))
+    composed = compose_labels(plan.labels, source, method=args.method, config=cfg, instruction=args.instruction)
+    if args.output:
+        _write(composed.asset, args.output)
+    if args.json:
+        print_json({"plan": plan.to_dict(), "asset": composed.asset.id, "output": str(args.output) if args.output
+                    else None, "composition": composed.asset.semantic.provenance.composition.to_dict(),
+                    "metrics": composed.metrics})
+    else:
+        _print(plan, composed, args.output)
+    if args.run:
+        return _run(args, composed.asset)
+    return EXIT_OK
+
+
+def _write(asset: Any, out: Path) -> None:
+    from skillmotion_io.library.store import is_library
+
+    if is_library(out) or out.suffix == ".skm-lib":
+        with Library(out, mode="a") as lib:
+            lib.add(asset, replace=True)
+    else:
+        write_asset(asset, out)
+
+
+def _run(args: argparse.Namespace, asset: Any) -> int:
+    """Hand the composed reference to ``skillmotion run`` (the runner's own command, at the CLI's edge)."""
+    import tempfile
+
+    from skillmotion_io.cli.main import main as skillmotion
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = args.output if args.output and not args.output.suffix == ".skm-lib" else Path(tmp) / "composed.skm.zip"
+        if path != args.output:
+            write_asset(asset, path)
+        argv = ["run", str(path), "--tracker", args.tracker]
+        for flag, value in (("--rrd", args.rrd), ("--mcap", args.mcap)):
+            if value:
+                argv += [flag, str(value)]
+        if args.json:
+            argv.append("--json")
+        sys.stdout.flush()
+        return skillmotion(argv)

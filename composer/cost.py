@@ -1,0 +1,86 @@
+"""The boundary mismatch d between a predecessor's exit state and a successor's entry state.
+
+d = sum over nu in {q, qd, h, v} of w_nu / (m_nu sigma_nu^2) ||dy_nu||^2 + w_c E_c, with
+the root velocity compared in the aligned (heading) frame and E_c the confidence-weighted
+mean foot-contact difference; a foot whose contact is unknown (confidence 0) on either
+side is left out rather than counted as "no contact".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from composer.config import DEFAULT_COST, CostConfig
+from skillmotion_io import rotations
+from skillmotion_io.model import Trajectory
+
+
+@dataclass(frozen=True, eq=False)
+class BoundaryState:
+    """The motion state at one frame, in a frame-independent form (velocity in the heading frame)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    height: float
+    v_heading: np.ndarray  # (3,) root linear velocity in the heading frame
+    contacts: np.ndarray  # (2,)
+    confidence: np.ndarray  # (2,)
+
+
+def state_at(traj: Trajectory, frame: int) -> BoundaryState:
+    q = np.asarray(traj.joint_pos, dtype=np.float64)
+    qd = np.asarray(traj.joint_vel, dtype=np.float64)
+    lo, hi = max(frame - 1, 0), min(frame + 2, traj.num_frames)
+    qdd = np.gradient(qd[lo:hi], 1.0 / traj.fps, axis=0)[frame - lo] if hi - lo > 1 else np.zeros(q.shape[1])
+    quat = traj.root_quat_wxyz()[frame]
+    heading = rotations.yaw_quat(rotations.yaw(quat))
+    v = rotations.quat_rotate_inverse(heading, traj.root_lin_vel_world()[frame])
+    return BoundaryState(q=q[frame], qd=qd[frame], qdd=qdd, height=float(traj.root_pos[frame, 2]), v_heading=v,
+                         contacts=np.asarray(traj.contacts[frame], dtype=np.float64),
+                         confidence=np.asarray(traj.contact_confidence[frame], dtype=np.float64))
+
+
+def contact_term(a: BoundaryState, b: BoundaryState) -> float:
+    """Confidence-weighted mean |contact difference|; feet unknown on either side are omitted."""
+    weight = a.confidence * b.confidence
+    if weight.sum() <= 0:
+        return 0.0
+    return float(np.sum(weight * np.abs(a.contacts - b.contacts)) / weight.sum())
+
+
+def mismatch(a: BoundaryState, b: BoundaryState, cfg: CostConfig = DEFAULT_COST) -> tuple[float, dict[str, float]]:
+    """d and its terms for leaving at state ``a`` and entering at state ``b``."""
+    n = a.q.shape[0]
+    terms = {
+        "q": cfg.w_q / (n * cfg.sigma_q**2) * float(np.sum((a.q - b.q) ** 2)),
+        "qd": cfg.w_qd / (n * cfg.sigma_qd**2) * float(np.sum((a.qd - b.qd) ** 2)),
+        "h": cfg.w_h / cfg.sigma_h**2 * (a.height - b.height) ** 2,
+        "v": cfg.w_v / (3 * cfg.sigma_v**2) * float(np.sum((a.v_heading - b.v_heading) ** 2)),
+        "c": cfg.w_c * contact_term(a, b),
+    }
+    return float(sum(terms.values())), terms
+
+
+def mismatch_matrix(exits: list[BoundaryState], entries: list[BoundaryState],
+                    cfg: CostConfig = DEFAULT_COST) -> np.ndarray:
+    """d for every (exit, entry) pair, vectorised (the hot path of state-conditioned matching)."""
+    def stack(states: list[BoundaryState], attr: str) -> np.ndarray:
+        return np.stack([np.atleast_1d(getattr(s, attr)) for s in states])
+
+    n = exits[0].q.shape[0]
+    out = np.zeros((len(exits), len(entries)))
+    for attr, w, m, sigma in (("q", cfg.w_q, n, cfg.sigma_q), ("qd", cfg.w_qd, n, cfg.sigma_qd),
+                              ("height", cfg.w_h, 1, cfg.sigma_h), ("v_heading", cfg.w_v, 3, cfg.sigma_v)):
+        ea, eb = stack(exits, attr), stack(entries, attr)
+        sq = (ea**2).sum(1)[:, None] + (eb**2).sum(1)[None, :] - 2 * ea @ eb.T
+        out += w / (m * sigma**2) * np.maximum(sq, 0.0)
+    ca, cb = stack(exits, "contacts"), stack(entries, "contacts")
+    wa, wb = stack(exits, "confidence"), stack(entries, "confidence")
+    weight = wa[:, None, :] * wb[None, :, :]
+    diff = np.abs(ca[:, None, :] - cb[None, :, :])
+    total = weight.sum(-1)
+    out += cfg.w_c * np.where(total > 0, (weight * diff).sum(-1) / np.where(total > 0, total, 1.0), 0.0)
+    return out

@@ -1,0 +1,91 @@
+"""How a composed asset was made: its segment table and each boundary's decision.
+
+A composed reference (source kind ``composed``) is an ordinary asset whose frames
+come from several skills joined by seams and bridges. The runner reads the segment
+table to report each skill and transition separately; the viewer colours it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+SEGMENT_KINDS = ("skill", "seam", "bridge", "blend")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompositionSegment:
+    name: str
+    kind: str  # skill | seam | bridge | blend
+    start_frame: int
+    end_frame: int  # exclusive
+    asset_id: str | None = None  # the library asset a skill or bridge came from
+    source_frames: tuple[int, int] | None = None  # the frames of that asset used, [start, end)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "kind": self.kind, "start_frame": self.start_frame,
+                               "end_frame": self.end_frame}
+        if self.asset_id is not None:
+            out["asset_id"] = self.asset_id
+        if self.source_frames is not None:
+            out["source_frames"] = list(self.source_frames)
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> CompositionSegment:
+        sf = d.get("source_frames")
+        return cls(name=d["name"], kind=d["kind"], start_frame=int(d["start_frame"]), end_frame=int(d["end_frame"]),
+                   asset_id=d.get("asset_id"), source_frames=None if sf is None else (int(sf[0]), int(sf[1])))
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompositionBoundary:
+    """The transition between skill ``index`` and ``index + 1``."""
+
+    index: int
+    from_asset: str
+    to_asset: str
+    d: float  # boundary mismatch at the chosen splice pair
+    terms: dict[str, float]  # its parts: q, qd, h, v, c
+    decision: str  # seam | bridge | direct | hermite | blend
+    seam_s: float
+    exit_frame: int  # splice frame in the predecessor
+    entry_frame: int  # splice frame in the successor
+    rejected: tuple[str, ...] = ()  # candidates rejected by validation, and why
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "from_asset": self.from_asset, "to_asset": self.to_asset, "d": self.d,
+                "terms": dict(self.terms), "decision": self.decision, "seam_s": self.seam_s,
+                "exit_frame": self.exit_frame, "entry_frame": self.entry_frame, "rejected": list(self.rejected)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> CompositionBoundary:
+        return cls(index=int(d["index"]), from_asset=d["from_asset"], to_asset=d["to_asset"], d=float(d["d"]),
+                   terms={k: float(v) for k, v in d["terms"].items()}, decision=d["decision"],
+                   seam_s=float(d["seam_s"]), exit_frame=int(d["exit_frame"]), entry_frame=int(d["entry_frame"]),
+                   rejected=tuple(d.get("rejected", ())))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Composition:
+    method: str
+    plan: tuple[str, ...]  # the skill labels in order
+    segments: tuple[CompositionSegment, ...]
+    boundaries: tuple[CompositionBoundary, ...]
+    instruction: str | None = None
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"method": self.method, "plan": list(self.plan),
+                               "segments": [s.to_dict() for s in self.segments],
+                               "boundaries": [b.to_dict() for b in self.boundaries], "config": dict(self.config)}
+        if self.instruction is not None:
+            out["instruction"] = self.instruction
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Composition:
+        return cls(method=d["method"], plan=tuple(d["plan"]),
+                   segments=tuple(CompositionSegment.from_dict(s) for s in d["segments"]),
+                   boundaries=tuple(CompositionBoundary.from_dict(b) for b in d["boundaries"]),
+                   instruction=d.get("instruction"), config=dict(d.get("config", {})))
