@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from composer.compose import Composer, ComposeResult
 from composer.config import DEFAULT_CONFIG, ComposerConfig
-from composer.library_source import SkillSource
 from composer.errors import CompositionError
+from composer.library_source import SkillSource
 from composer.metrics import reference_metrics
 from skillmotion_io.build import make_asset
 from skillmotion_io.model import Provenance, SkillAsset
