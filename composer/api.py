@@ -24,6 +24,17 @@ class Composed:
     metrics: dict
 
 
+def default_id(method: str, labels: list[str]) -> str:
+    """``composed/METHOD/walk+squat+...``, within the id pattern (long plans end in a digest)."""
+    import hashlib
+    import re
+
+    body = "+".join(re.sub(r"[^A-Za-z0-9._-]+", "_", label) for label in labels)
+    if len(body) > 200:
+        body = body[:180] + "+" + hashlib.sha256(body.encode()).hexdigest()[:12]
+    return f"composed/{method}/{body}"
+
+
 def compose_labels(labels: list[str], source: SkillSource, *, method: str = "choreo",
                    config: ComposerConfig = DEFAULT_CONFIG, instruction: str | None = None,
                    asset_id: str | None = None) -> Composed:
@@ -34,7 +45,7 @@ def compose_labels(labels: list[str], source: SkillSource, *, method: str = "cho
                               boundaries=result.boundaries, instruction=instruction, config=config.to_dict())
     prov = Provenance(source_kind="composed", converter=f"skillmotion.composer/{method}", converter_version=LIBRARY_VERSION,
                       created=utc_now(), parents=tuple(dict.fromkeys(result.chosen)), composition=composition)
-    asset = make_asset(asset_id=asset_id or f"composed/{method}/{'+'.join(labels)}", trajectory=result.trajectory,
+    asset = make_asset(asset_id=asset_id or default_id(method, labels), trajectory=result.trajectory,
                        label="composed", aliases=tuple(dict.fromkeys(labels)), provenance=prov,
                        embodiment=source.embodiment)
     report = validate_asset(asset)
