@@ -1,6 +1,6 @@
 """Runner throughput, logging overhead and memory on a real TWIST2 walk (the runner issue's targets).
 
-    taskset -c 1 python bench/bench_runner.py [--repeats 5] [--json] [--no-memory] [--no-profile]
+    taskset -c 1 python bench/bench_runner.py [--repeats 7] [--json] [--no-memory] [--no-profile]
 
 What is measured, all in one run on one core, on ../shared/motions/twist2/example_motions/
 0807_yanjie_walk_003.pkl converted by the project's pipeline (``convert_file``, 492 frames,
@@ -13,8 +13,12 @@ What is measured, all in one run on one core, on ../shared/motions/twist2/exampl
 * **runner**: ``run_episode`` with no loggers, MCAP only, Rerun only, and MCAP + Rerun (files in a
   temporary directory). Wall time is the whole ``run_episode`` call, loggers' ``open`` and
   ``close`` (file finalisation) included; the in-loop time the record reports (``wall_s``) is
-  printed beside it. Every configuration is run ``--repeats`` times, interleaved, after one
-  untimed warm-up each; the best run counts.
+  printed beside it. Every configuration is run ``--repeats`` times, interleaved (the order
+  rotated each repeat), after one untimed warm-up each; the best run counts. Because a shared
+  virtual machine's speed drifts by tens of per cent from one second to the next, two cross-checks
+  are printed beside the best-of figures: the median over repeats of the ratio between runs made
+  back to back (paired), and process CPU time (which leaves out time the process was not
+  running; background threads, i.e. Rerun's, are counted and shown separately).
 * **memory**: peak traced Python memory (tracemalloc) and peak RSS growth (getrusage maxrss)
   during one episode with MCAP + Rerun logging, for the walk (16 s) and for the walk repeated
   4 times (65 s, each copy turned and moved onto the previous one's end; TWIST2 walks it). Each
@@ -156,7 +160,7 @@ def bare_loop(reference: Reference, tracker: Tracker, phases: bool = False) -> d
         tracker.policy = timed
     t_step = t_act = t_prop = 0.0
     try:
-        wall = time.perf_counter()
+        cpu, main_cpu, wall = time.process_time(), time.thread_time(), time.perf_counter()
         if not phases:
             for k in range(n_steps):
                 target, _ = tracker.act(k * dt, p)
@@ -178,12 +182,14 @@ def bare_loop(reference: Reference, tracker: Tracker, phases: bool = False) -> d
                 t_step += t2 - t1
                 t_prop += t3 - t2
         wall = time.perf_counter() - wall
+        cpu, main_cpu = time.process_time() - cpu, time.thread_time() - main_cpu
     finally:
         if timed is not None:
             tracker.policy = timed.policy
     sim = n_steps * dt
     final_ref = reference.at(sim)
-    out = {"wall_s": wall, "sim_s": sim, "steps": n_steps, "rtf": sim / wall,
+    out = {"wall_s": wall, "cpu_s": cpu, "other_threads_cpu_s": cpu - main_cpu, "sim_s": sim, "steps": n_steps,
+           "rtf": sim / wall,
            "root_drift_m": float(np.linalg.norm(p.root_pos[:2] - final_ref.root_pos[:2])),
            "final_root_z_m": float(p.root_pos[2])}
     if phases:
@@ -203,17 +209,18 @@ LOGGERS: dict[str, Callable[[Path], tuple]] = {
 }
 
 
-def runner_once(reference: Reference, tracker: Tracker, logging: str, work: Path,
-                config: EpisodeConfig = EpisodeConfig()) -> dict:
+def runner_once(reference: Reference, tracker: Tracker, logging: str, work: Path) -> dict:
     out_dir = work / logging
     shutil.rmtree(out_dir, ignore_errors=True)
     out_dir.mkdir(parents=True)
     loggers = LOGGERS[logging](out_dir)
-    t = time.perf_counter()
-    rec = run_episode(reference, tracker, config, loggers)
+    cpu, main_cpu, t = time.process_time(), time.thread_time(), time.perf_counter()
+    rec = run_episode(reference, tracker, EpisodeConfig(), loggers)
     wall = time.perf_counter() - t
+    cpu, main_cpu = time.process_time() - cpu, time.thread_time() - main_cpu
     sizes = {p.suffix.lstrip("."): p.stat().st_size for p in out_dir.iterdir()}
-    return {"wall_s": wall, "loop_wall_s": rec.wall_s, "sim_s": rec.duration_s, "success": rec.success,
+    return {"wall_s": wall, "cpu_s": cpu, "other_threads_cpu_s": cpu - main_cpu, "loop_wall_s": rec.wall_s,
+            "sim_s": rec.duration_s, "success": rec.success,
             "fall_cause": rec.fall_cause, "root_drift_m": rec.root_drift_m, "file_bytes": sizes}
 
 
@@ -285,7 +292,7 @@ def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: 
     total = max(ct for (_, _, fn), (_, _, _, ct, _) in stats.stats.items() if fn == "run_episode")
     rows = sorted(stats.stats.items(), key=lambda kv: kv[1][3], reverse=True)
     top = []
-    for (file, line, fn), (cc, nc, tt, ct, _) in rows:
+    for (file, line, fn), (_, nc, tt, ct, _) in rows:
         if fn in ("run_episode", "profile_runner") or (file == "~" and fn == "<built-in method builtins.exec>"):
             continue
         where = fn if file == "~" else f"{Path(file).parent.name}/{Path(file).name}:{line}({fn})"
@@ -319,7 +326,7 @@ def best(runs: list[dict], key: str = "wall_s") -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="timed runs per configuration (best counts)")
+    parser.add_argument("--repeats", type=int, default=7, help="timed runs per configuration (best counts)")
     parser.add_argument("--motions", type=Path, default=DEFAULT_MOTIONS)
     parser.add_argument("--clip", default=DEFAULT_CLIP, help="a TWIST2 .pkl under --motions")
     parser.add_argument("--no-memory", action="store_true")
@@ -348,24 +355,33 @@ def main() -> None:
         bare_loop(reference, tracker)
         for c in configs:
             runner_once(reference, tracker, c, work)
-        bare_runs: list[dict] = []
-        runs: dict[str, list[dict]] = {c: [] for c in configs}
-        for _ in range(args.repeats):
-            bare_runs.append(bare_loop(reference, tracker))
-            for c in configs:
-                runs[c].append(runner_once(reference, tracker, c, work))
-        bare = best(bare_runs)
-        r["bare"] = {**bare, "all_wall_s": [x["wall_s"] for x in bare_runs]}
-        for c in configs:
+        names = ("bare", *configs)
+        runs: dict[str, list[dict]] = {c: [] for c in names}
+        for i in range(args.repeats):  # interleaved, the order rotated each repeat so no config always follows another
+            for c in names[i % len(names):] + names[:i % len(names)]:
+                runs[c].append(bare_loop(reference, tracker) if c == "bare"
+                               else runner_once(reference, tracker, c, work))
+        for c in names:
             b = best(runs[c])
-            r[f"runner_{c}"] = {**b, "rtf": b["sim_s"] / b["wall_s"], "loop_rtf": b["sim_s"] / best(
-                runs[c], "loop_wall_s")["loop_wall_s"], "ratio_to_bare": (b["sim_s"] / b["wall_s"]) / bare["rtf"],
-                "all_wall_s": [x["wall_s"] for x in runs[c]], "all_success": all(x["success"] for x in runs[c])}
-        off = r["runner_off"]["wall_s"]
+            r[c if c == "bare" else f"runner_{c}"] = {
+                **b, "rtf": b["sim_s"] / b["wall_s"], "best_cpu_s": best(runs[c], "cpu_s")["cpu_s"],
+                "all_wall_s": [x["wall_s"] for x in runs[c]], "all_cpu_s": [x["cpu_s"] for x in runs[c]],
+                "all_success": all(x.get("success", True) for x in runs[c])}
+        bare = r["bare"]
+        for c in configs:
+            x = r[f"runner_{c}"]
+            x["loop_rtf"] = x["sim_s"] / best(runs[c], "loop_wall_s")["loop_wall_s"]
+            x["ratio_to_bare"] = x["rtf"] / bare["rtf"]
+            x["ratio_to_bare_cpu"] = bare["best_cpu_s"] / x["best_cpu_s"]
+            x["ratio_to_bare_paired_median"] = float(np.median([a["wall_s"] / y["wall_s"]
+                                                                for a, y in zip(runs["bare"], runs[c])]))
+        off = r["runner_off"]
         for c in ("mcap", "rerun", "both"):
-            r[f"runner_{c}"]["logging_overhead"] = r[f"runner_{c}"]["wall_s"] / off - 1
-            r[f"runner_{c}"]["loop_logging_overhead"] = (best(runs[c], "loop_wall_s")["loop_wall_s"]
-                                                         / best(runs["off"], "loop_wall_s")["loop_wall_s"] - 1)
+            x = r[f"runner_{c}"]
+            x["logging_overhead"] = x["wall_s"] / off["wall_s"] - 1
+            x["logging_overhead_cpu"] = x["best_cpu_s"] / off["best_cpu_s"] - 1
+            x["logging_overhead_paired_median"] = float(np.median([y["wall_s"] / o["wall_s"] - 1
+                                                                   for y, o in zip(runs[c], runs["off"])]))
         steps = bare["steps"]
         r["per_step_us"] = {"bare": bare["wall_s"] / steps * 1e6,
                             **{c: r[f"runner_{c}"]["wall_s"] / steps * 1e6 for c in configs}}
@@ -387,17 +403,21 @@ def main() -> None:
     # -- verdicts -------------------------------------------------------------------------------
     both = r["runner_both"]
     verdicts = [("runner + logging RTF / bare RTF", f"{both['ratio_to_bare']:.2f}x", f">= {RATIO_TARGET}",
-                 both["ratio_to_bare"] >= RATIO_TARGET),
+                 both["ratio_to_bare"] >= RATIO_TARGET,
+                 f"paired median {both['ratio_to_bare_paired_median']:.2f}x, CPU time {both['ratio_to_bare_cpu']:.2f}x"),
                 ("logging overhead (MCAP + Rerun)", f"{both['logging_overhead'] * 100:+.1f} %",
-                 f"<= {OVERHEAD_TARGET * 100:.0f} %", both["logging_overhead"] <= OVERHEAD_TARGET)]
+                 f"<= {OVERHEAD_TARGET * 100:.0f} %", both["logging_overhead"] <= OVERHEAD_TARGET,
+                 f"paired median {both['logging_overhead_paired_median'] * 100:+.1f} %, "
+                 f"CPU time {both['logging_overhead_cpu'] * 100:+.1f} %")]
     mem = r.get("memory")
     if mem and "error" not in mem["short"] and "error" not in mem["long"]:
         ratio = mem["long"]["tracemalloc_peak_bytes"] / max(mem["short"]["tracemalloc_peak_bytes"], 1)
         mem["tracemalloc_ratio"] = ratio
         mem["peak_rss_ratio"] = mem["long"]["maxrss_after_bytes"] / max(mem["short"]["maxrss_after_bytes"], 1)
         verdicts.append(("memory, 4x longer episode / short", f"{ratio:.2f}x", f"~1 (<= {MEMORY_RATIO_LIMIT})",
-                         ratio <= MEMORY_RATIO_LIMIT))
-    r["verdicts"] = [{"check": a, "value": v, "target": t, "pass": bool(p)} for a, v, t, p in verdicts]
+                         ratio <= MEMORY_RATIO_LIMIT, f"peak RSS {mem['peak_rss_ratio']:.2f}x"))
+    r["verdicts"] = [{"check": a, "value": v, "target": t, "pass": bool(p), "cross_check": x}
+                     for a, v, t, p, x in verdicts]
 
     if args.json:
         print(json.dumps(r, indent=2, default=str))
@@ -412,21 +432,29 @@ def report(r: dict) -> None:
     print(f"  one process, CPU affinity {r['cpu_affinity']}, {r['cpu']}, Python {r['python']}, MuJoCo {r['mujoco']}; "
           f"best of {r['repeats']} after a warm-up")
     b = r["bare"]
-    print("\nThroughput (RTF = simulated s / wall s; wall = the whole run_episode call, open/close included)")
-    print(f"  {'configuration':<28} {'wall s':>7} {'RTF':>7} {'/bare':>6} {'overhead':>9} {'us/step':>8}   "
-          f"{'in-loop RTF':>11} {'overhead':>9}  runs (wall s)")
-    print(f"  {'bare loop (physics+policy)':<28} {b['wall_s']:7.3f} {b['rtf']:7.2f} {1.0:6.2f} {'':>9} "
-          f"{r['per_step_us']['bare']:8.0f}   {'':>11} {'':>9}  {' '.join(f'{x:.3f}' for x in b['all_wall_s'])}")
     labels = {"off": "runner, logging off", "mcap": "runner, MCAP only", "rerun": "runner, Rerun only",
               "both": "runner, MCAP + Rerun"}
+    print("\nThroughput (RTF = simulated s / wall s; wall = the whole run_episode call, open/close included;")
+    print("  /bare and overhead from the best runs; 'paired' = median over repeats of back-to-back ratios)")
+    print(f"  {'configuration':<26} {'wall s':>6} {'RTF':>6} {'/bare':>5} {'paired':>6} {'overhead':>8} "
+          f"{'paired':>7} {'us/step':>7} {'CPU s':>6} {'CPU ovh':>7} {'bg CPU':>6} {'loop RTF':>8}")
+    print(f"  {'bare loop (physics+policy)':<26} {b['wall_s']:6.3f} {b['rtf']:6.2f} {1.0:5.2f} {'':>6} {'':>8} "
+          f"{'':>7} {r['per_step_us']['bare']:7.0f} {b['best_cpu_s']:6.3f} {'':>7} {b['other_threads_cpu_s']:6.3f}")
     for c, label in labels.items():
         x = r[f"runner_{c}"]
-        ov = f"{x['logging_overhead'] * 100:+8.1f}%" if "logging_overhead" in x else ""
-        lov = f"{x['loop_logging_overhead'] * 100:+8.1f}%" if "loop_logging_overhead" in x else ""
+        pct = lambda key, x=x: f"{x[key] * 100:+.1f}%" if key in x else ""  # noqa: E731
         ok = "" if x["all_success"] else f"  (FELL: {x['fall_cause']})"
-        print(f"  {label:<28} {x['wall_s']:7.3f} {x['rtf']:7.2f} {x['ratio_to_bare']:6.2f} {ov:>9} "
-              f"{r['per_step_us'][c]:8.0f}   {x['loop_rtf']:11.2f} {lov:>9}  "
-              f"{' '.join(f'{w:.3f}' for w in x['all_wall_s'])}{ok}")
+        print(f"  {label:<26} {x['wall_s']:6.3f} {x['rtf']:6.2f} {x['ratio_to_bare']:5.2f} "
+              f"{x['ratio_to_bare_paired_median']:6.2f} {pct('logging_overhead'):>8} "
+              f"{pct('logging_overhead_paired_median'):>7} {r['per_step_us'][c]:7.0f} {x['best_cpu_s']:6.3f} "
+              f"{pct('logging_overhead_cpu'):>7} {x['other_threads_cpu_s']:6.3f} {x['loop_rtf']:8.2f}{ok}")
+    print("  all runs, wall s (in the order made):")
+    for c, x in [("bare", b)] + [(c, r[f"runner_{c}"]) for c in labels]:
+        print(f"    {c:<6} {' '.join(f'{w:.3f}' for w in x['all_wall_s'])}")
+    spreads = [max(x) / min(x) - 1 for x in [b["all_wall_s"]] + [r[f"runner_{c}"]["all_wall_s"] for c in labels]]
+    if max(spreads) > 0.2:
+        print(f"  noisy: runs of one configuration differ by up to {max(spreads) * 100:.0f} % (a shared machine); "
+              f"read the best-of figures with the paired and CPU-time ones beside them")
     off = r["runner_off"]
     print(f"  same trajectory: root drift bare {b['root_drift_m']:.6f} m, runner {off['root_drift_m']:.6f} m")
     steps = b["steps"]
@@ -491,7 +519,8 @@ def report(r: dict) -> None:
 
     print(f"\nSummary (benchmark took {r['bench_wall_s']:.0f} s)")
     for v in r["verdicts"]:
-        print(f"  {'PASS' if v['pass'] else 'FAIL'}  {v['check']:<36} {v['value']:>9}  target {v['target']}")
+        print(f"  {'PASS' if v['pass'] else 'FAIL'}  {v['check']:<34} {v['value']:>8}  target {v['target']:<13} "
+              f"({v['cross_check']})")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ MAX_JOINT_SPEED = 100.0  # rad/s: beyond this the simulation has diverged
 # warning: without looking at these counters a diverged episode would carry on from qpos0.
 DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                        mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
+WARNING_INDEX = np.array([int(w) for w in DIVERGENCE_WARNINGS])
 SEAM_KINDS = ("seam", "bridge", "exit")
 
 
@@ -42,29 +43,36 @@ class EpisodeConfig:
 class _ContactClassifier:
     """Which bodies touch the floor: feet (fine), knees and hips (briefly fine), anything else (a fall)."""
 
+    OTHER, LEFT, RIGHT, ALLOWED, BRIEF = 0, 1, 2, 3, 4
+
     def __init__(self, scene: Scene) -> None:
         m = scene.model
-        ids = lambda names: {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in names}  # noqa: E731
+        body = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+        kind = np.zeros(m.nbody, dtype=np.int64)
+        for n in FOOT_CONTACT_BODIES:
+            kind[body(n)] = self.ALLOWED
+        for n in BRIEF_CONTACT_BODIES:
+            kind[body(n)] = self.BRIEF
+        kind[body(FOOT_BODIES[0])], kind[body(FOOT_BODIES[1])] = self.LEFT, self.RIGHT
+        self.geom_kind = kind[m.geom_bodyid]  # per geom, so one lookup classifies a contact
+        self.geom_body = m.geom_bodyid
         self.floor = scene.floor_geom
-        self.feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in FOOT_BODIES]
-        self.allowed = ids(FOOT_CONTACT_BODIES)
-        self.brief = ids(BRIEF_CONTACT_BODIES)
         self.model = m
 
     def classify(self, d: mujoco.MjData) -> tuple[np.ndarray, str | None, str | None]:
         feet = np.zeros(2)
-        bad = brief = None
-        if d.ncon:
-            geoms = d.contact.geom[:d.ncon]
-            touching = geoms[(geoms[:, 0] == self.floor) | (geoms[:, 1] == self.floor)]
-            for g in np.where(touching[:, 0] == self.floor, touching[:, 1], touching[:, 0]):
-                body = int(self.model.geom_bodyid[g])
-                if body in self.feet:
-                    feet[self.feet.index(body)] = 1.0
-                elif body in self.brief:
-                    brief = self.model.body(body).name
-                elif body not in self.allowed:
-                    bad = self.model.body(body).name
+        if not d.ncon:
+            return feet, None, None
+        geoms = d.contact.geom[:d.ncon]
+        on_floor = (geoms[:, 0] == self.floor) | (geoms[:, 1] == self.floor)
+        if not on_floor.any():
+            return feet, None, None
+        g = np.where(geoms[on_floor, 0] == self.floor, geoms[on_floor, 1], geoms[on_floor, 0])
+        kinds = self.geom_kind[g]
+        feet[0], feet[1] = float((kinds == self.LEFT).any()), float((kinds == self.RIGHT).any())
+        name = lambda k: self.model.body(int(self.geom_body[g[kinds == k][0]])).name  # noqa: E731
+        bad = name(self.OTHER) if (kinds == self.OTHER).any() else None
+        brief = name(self.BRIEF) if (kinds == self.BRIEF).any() else None
         return feet, bad, brief
 
 
@@ -144,7 +152,8 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         else:
             d.ctrl[:] = target
             mujoco.mj_step(m, d, nstep=spec.decimation)
-        warned = [w.name.removeprefix("mjWARN_") for w in DIVERGENCE_WARNINGS if d.warning[int(w)].number > 0]
+        counts = d.warning.number[WARNING_INDEX]
+        warned = [w.name.removeprefix("mjWARN_") for w, c in zip(DIVERGENCE_WARNINGS, counts) if c > 0]
         if warned:
             failure = f"physics diverged (MuJoCo reset the state: {', '.join(warned)})"
             emit(Event(time=t + dt, kind="physics_failure", text=failure))
@@ -156,12 +165,13 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         proprio = _proprio(scene, d)
         feet, bad, brief = contacts.classify(d)
         torque = d.actuator_force.copy()
-        err = float(np.mean(np.abs(proprio.q - ref.joint_pos)))
+        err = float(np.abs(proprio.q - ref.joint_pos).mean())
         errors[k] = err
         steps_done = k + 1
-        torque_abs_sum += float(np.abs(torque).mean())
-        torque_abs_max = max(torque_abs_max, float(np.abs(torque).max()))
-        saturated += float(np.mean(np.abs(torque) >= limit * 0.999))
+        abs_torque = np.abs(torque)
+        torque_abs_sum += float(abs_torque.mean())
+        torque_abs_max = max(torque_abs_max, float(abs_torque.max()))
+        saturated += float((abs_torque >= limit * 0.999).mean())
         seg = int(reference.segment_of_frame[min(ref.frame, reference.num_frames - 1)])
         seg_err[seg] += err
         seg_n[seg] += 1
@@ -174,13 +184,14 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
             jump = float(np.abs(proprio.q - prev_q).max())
             seam_dq = jump if seam_dq is None else max(seam_dq, jump)
         prev_q = proprio.q
-        record = StepRecord(step=k, time=t + dt, q=proprio.q, qd=proprio.qd, target=np.asarray(target),
-                            action=np.asarray(action), torque=torque, root_pos=proprio.root_pos,
-                            root_quat=proprio.root_quat, body_pos=d.xpos[1:].copy(), body_quat=d.xquat[1:].copy(),
-                            contacts=feet, ref_frame=ref.frame, segment=seg, ref_q=ref.joint_pos,
-                            ref_root_pos=ref.root_pos, ref_root_quat=ref.root_quat)
-        for log in loggers:
-            log.step(record)
+        if loggers:
+            record = StepRecord(step=k, time=t + dt, q=proprio.q, qd=proprio.qd, target=np.asarray(target),
+                                action=np.asarray(action), torque=torque, root_pos=proprio.root_pos,
+                                root_quat=proprio.root_quat, body_pos=d.xpos[1:].copy(),
+                                body_quat=d.xquat[1:].copy(), contacts=feet, ref_frame=ref.frame, segment=seg,
+                                ref_q=ref.joint_pos, ref_root_pos=ref.root_pos, ref_root_quat=ref.root_quat)
+            for log in loggers:
+                log.step(record)
         if not spec.kinematic:
             fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief))
             if fall is not None:

@@ -17,6 +17,9 @@ from skillmotion_io import rotations
 from skillmotion_io.model import SkillAsset, Trajectory
 
 
+MEMO_SIZE = 8
+
+
 @dataclass(frozen=True, eq=False)
 class RefState:
     joint_pos: np.ndarray
@@ -59,6 +62,7 @@ class Reference:
         self.num_frames = traj.num_frames
         self.name = name
         self.segments = segments or (Segment(name=name, kind="skill", start_frame=0, end_frame=traj.num_frames),)
+        self._memo: dict[int, RefState] = {}
         self.segment_of_frame = np.zeros(self.num_frames, dtype=np.int64)
         for i, s in enumerate(self.segments):
             self.segment_of_frame[s.start_frame:s.end_frame] = i
@@ -68,6 +72,17 @@ class Reference:
         return (self.num_frames - 1) / self.fps
 
     def at(self, t: float) -> RefState:
+        """The reference at time ``t`` (memoised: trackers and the runner ask for the same instants)."""
+        key = round(t * 1e9)
+        hit = self._memo.get(key)
+        if hit is None:
+            hit = self._at(t)
+            if len(self._memo) >= MEMO_SIZE:
+                self._memo.pop(next(iter(self._memo)))
+            self._memo[key] = hit
+        return hit
+
+    def _at(self, t: float) -> RefState:
         x = min(max(t, 0.0), self.duration_s) * self.fps
         i = min(int(np.floor(x)), self.num_frames - 1)
         j = min(i + 1, self.num_frames - 1)

@@ -14,11 +14,13 @@ from typing import Protocol
 
 import numpy as np
 
+from skillmotion_io import rotations
 from skillmotion_io.build import rebuild_trajectory
 from skillmotion_io.model import Admission, Evidence, ExitFeasibility, SkillAsset, compute_boundaries
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation import Severity
+from skillmotion_io.validation.findings import Finding
 from skillmotion_io.validation.validator import ValidationOptions, validate_asset
 from skillmotion_io.version import LIBRARY_VERSION
 
@@ -68,18 +70,60 @@ def repair_joint_limits(asset: SkillAsset) -> tuple[SkillAsset, dict]:
     return asset.replace(trajectory=fixed, boundary=compute_boundaries(fixed)), measured
 
 
+REPAIRABLE_QUAT_NORM_DEVIATION = 0.05  # beyond this a quaternion is garbage, not rounding
+VELOCITY_CODES = ("SKM501", "SKM502", "SKM503")
+
+
+def _is_repairable(f: Finding) -> bool:
+    m = f.measured if isinstance(f.measured, dict) else {}
+    if f.code == "SKM403":
+        return m.get("max_excess_rad", np.inf) <= REPAIRABLE_LIMIT_EXCESS_RAD
+    if f.code == "SKM304":
+        return m.get("max_norm_deviation", np.inf) <= REPAIRABLE_QUAT_NORM_DEVIATION
+    return f.code in VELOCITY_CODES
+
+
 def _repairable(errors: list) -> bool:
-    return bool(errors) and all(f.code == "SKM403" and isinstance(f.measured, dict)
-                                and f.measured.get("max_excess_rad", np.inf) <= REPAIRABLE_LIMIT_EXCESS_RAD
-                                for f in errors)
+    return bool(errors) and all(_is_repairable(f) for f in errors)
+
+
+def repair(asset: SkillAsset, errors: list[Finding]) -> tuple[SkillAsset, list[Evidence]]:
+    """Deterministic repairs for every error (all must be repairable), one piece of evidence each.
+
+    Joint limits: clip. Quaternions slightly off unit norm: normalise. Velocities that
+    are not the derivative of the positions: re-derive them (central differences).
+    """
+    codes = {f.code for f in errors}
+    evidence = []
+    now = utc_now()
+    if "SKM403" in codes:
+        asset, measured = repair_joint_limits(asset)
+        evidence.append(Evidence(check="joint_limit_repair", result="repaired", tool="skillmotion.admission",
+                                 tool_version=LIBRARY_VERSION, time=now, measured=measured, codes=("SKM403",)))
+    if codes & {"SKM304", *VELOCITY_CODES}:
+        traj = asset.trajectory
+        body = None if traj.body_quat is None else rotations.quat_normalize(
+            rotations.to_wxyz(np.asarray(traj.body_quat, dtype=np.float64), traj.quaternion_order))
+        fixed = rebuild_trajectory(traj, body_quat_wxyz=body)  # normalises the root, re-derives velocities
+        asset = asset.replace(trajectory=fixed, boundary=compute_boundaries(fixed))
+        for code in sorted(codes & {"SKM304", *VELOCITY_CODES}):
+            f = next(x for x in errors if x.code == code)
+            check = "quaternion_normalisation" if code == "SKM304" else "velocity_rederivation"
+            evidence.append(Evidence(check=check, result="repaired", tool="skillmotion.admission",
+                                     tool_version=LIBRARY_VERSION, time=now, measured={"field": f.field,
+                                                                                        "before": f.measured},
+                                     codes=(code,)))
+    return asset, evidence
 
 
 def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
           motion: bool = False) -> SkillAsset:
     """The asset with ``execution.admission`` set to admitted, repaired or quarantined, and why.
 
-    Tiny joint-limit violations (at most 0.05 rad) are repaired deterministically by
-    clipping, recorded as evidence, and the result is validated again. ``motion`` adds
+    Repairable errors (joint limits exceeded by at most 0.05 rad, quaternions at most
+    0.05 off unit norm, velocities that are not the derivative of the positions) are
+    repaired deterministically (see :func:`repair`), recorded as evidence, and the result
+    is validated again. ``motion`` adds
     the forward-kinematics layer (ground penetration, foot skating, accelerations).
     """
     options = ValidationOptions(motion=motion)
@@ -87,10 +131,7 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
     repairs: list[Evidence] = []
     first_errors = [f for f in report.findings if f.severity is Severity.ERROR]
     if _repairable(first_errors):
-        asset, measured = repair_joint_limits(asset)
-        repairs.append(Evidence(check="joint_limit_repair", result="repaired", tool="skillmotion.admission",
-                                tool_version=LIBRARY_VERSION, time=utc_now(), measured=measured,
-                                codes=("SKM403",)))
+        asset, repairs = repair(asset, first_errors)
         report = validate_asset(asset, options)
     errors = [f for f in report.findings if f.severity is Severity.ERROR]
     warnings = [f for f in report.findings if f.severity is Severity.WARNING]

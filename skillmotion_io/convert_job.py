@@ -14,6 +14,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from skillmotion_io.admission import TrackabilityCheck, admit, load_trackability_check
+from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import detect_format
@@ -103,13 +104,14 @@ def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
 
 def convert_file(source: SourceFile, format_id: str | None = None, fps: float | None = None,
                  segment_range: tuple[float, float] | None = None, levelling: bool = True,
-                 trackability: str | None = None) -> FileResult:
+                 trackability: str | None = None, alias_file: str | None = None) -> FileResult:
     """Detect, read, normalise (and segment, given a (min, max) duration in seconds) and admit one file.
 
     With ``levelling`` (the default) the embodiment's model levels the clip onto the
     floor, infers contacts and runs the motion checks at admission; ``trackability``
     names a registered physical check (e.g. ``twist2``, from the runner) that executes
-    each asset and its exit. Never raises for bad input.
+    each asset and its exit; ``alias_file`` applies a user's labels and aliases
+    (:mod:`skillmotion_io.aliases`). Never raises for bad input.
     """
     result = FileResult(path=str(source.path))
     try:
@@ -132,6 +134,8 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
             asset = normalize_clip(clip, dataset=source.dataset, licence=source.licence,
                                    converter=converter.format_id, converter_version=converter.version,
                                    kinematics=kinematics)
+            if alias_file:
+                asset = load_alias_file(alias_file).apply(asset, source.path)
             pieces = segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range else [asset]
             result.assets.extend(admit(piece, motion=levelling, trackability=check) for piece in pieces)
     except SkillMotionError as exc:

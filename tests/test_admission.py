@@ -44,3 +44,30 @@ def test_large_violation_is_quarantined_with_reasons(wave):
     assert out.status == "quarantined"
     assert out.execution.admission.reasons[0].startswith("SKM403")
     assert out.execution.admission.evidence[0].result == "fail"
+
+
+def test_slightly_off_quaternions_and_stale_velocities_are_repaired_then_revalidated(walk):
+    import numpy as np
+
+    from skillmotion_io.admission import admit
+
+    t = walk.trajectory
+    bad = t.with_arrays(joint_vel=np.asarray(t.joint_vel) * 2.0, root_quat=np.asarray(t.root_quat) * 1.01)
+    out = admit(walk.replace(trajectory=bad))
+    assert out.status == "repaired"
+    checks = {e.check: e for e in out.execution.admission.evidence}
+    assert checks["quaternion_normalisation"].codes == ("SKM304",)
+    assert checks["velocity_rederivation"].codes == ("SKM501",)
+    assert checks["format_validation"].result == "pass"
+    assert np.allclose(np.linalg.norm(out.trajectory.root_quat, axis=1), 1.0)
+    assert np.allclose(out.trajectory.joint_vel, t.joint_vel)
+
+
+def test_garbage_quaternions_are_quarantined_not_repaired(walk):
+    import numpy as np
+
+    from skillmotion_io.admission import admit
+
+    bad = walk.trajectory.with_arrays(root_quat=np.asarray(walk.trajectory.root_quat) * 1.5)
+    out = admit(walk.replace(trajectory=bad))
+    assert out.status == "quarantined" and out.execution.admission.reasons[0].startswith("SKM304")

@@ -142,3 +142,20 @@ def test_segmentation_of_long_clips(shared_motions, tmp_path):
         assert e.metadata["semantic"]["provenance"]["parents"] == ["g1_moves/J_Dance2_Salsa.csv"]
         assert e.metadata["semantic"]["provenance"]["dataset"] == "g1_moves"
     assert all(r.is_valid() for r in validate_path(lib_path))
+
+
+def test_user_alias_file_sets_labels_and_aliases(sources, tmp_path):
+    aliases = tmp_path / "aliases.json"
+    aliases.write_text(json.dumps({"labels": {"*.csv": "salsa"}, "aliases": {"salsa": ["latin dance"]}}))
+    lib = tmp_path / "lib.skm-lib"
+    res = run("convert", str(sources), "-o", str(lib), "--aliases", str(aliases), "--json")
+    assert res.returncode == 0, res.stderr
+    with Library(lib) as library:
+        labels = {aid: library.get(aid).semantic for aid in library.ids()}
+    csv = [s for aid, s in labels.items() if ".csv" in aid]
+    assert csv and all(s.label == "salsa" and "latin dance" in s.aliases for s in csv)
+    assert all(s.label != "salsa" for aid, s in labels.items() if ".csv" not in aid)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"labels": {"*": "Not A Label"}}))
+    res = run("convert", str(sources), "-o", str(tmp_path / "other.skm-lib"), "--aliases", str(bad))
+    assert res.returncode == 2 and "labels/*" in res.stderr and not (tmp_path / "other.skm-lib").exists()

@@ -42,7 +42,8 @@ def test_single_run_prints_a_summary_and_writes_readable_logs(library, tmp_path)
     episode = read_episode_mcap(mcap)
     assert not episode.truncated and episode.summary["success"] is True
     steps = int(episode.summary["duration_s"] / 0.02 + 0.5)
-    assert len(episode.steps) == steps == episode.tf_messages == episode.joint_state_messages
+    assert len(episode.steps) == steps
+    assert episode.tf_messages == episode.joint_state_messages == (steps + 1) // 2  # Foxglove channels at 25 Hz
     assert episode.header["tracker"] == "twist2"
     paths = rrd_entity_paths(rrd)
     assert "/robot/pelvis" in paths and "/joints/q/left_knee_joint" in paths and "/reference/pelvis" in paths

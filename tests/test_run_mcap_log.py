@@ -98,7 +98,7 @@ EVENTS = [Event(time=0.0, kind="segment_start", text="wave"), Event(time=1.0, ki
 
 
 def write_episode(path, header: EpisodeHeader, steps: list[StepRecord]) -> None:
-    log = McapEpisodeLogger(path)
+    log = McapEpisodeLogger(path, foxglove_every=1)
     log.open(header)
     log.event(EVENTS[0])
     for r in steps:
@@ -193,7 +193,7 @@ def test_foxglove_topics_schemas_and_messages(tmp_path, header):
 def test_killed_run_keeps_flushed_steps(tmp_path, header):
     path = tmp_path / "run.mcap"
     steps = make_steps(200)
-    log = McapEpisodeLogger(path, flush_every=50)
+    log = McapEpisodeLogger(path, flush_every=50, foxglove_every=1)
     log.open(header)
     log.event(EVENTS[0])
     for r in steps:
@@ -257,11 +257,11 @@ def test_reader_rejects_a_file_that_is_not_mcap(tmp_path):
 def test_close_after_failure_and_misuse(tmp_path, header):
     path = tmp_path / "run.mcap"
     steps = make_steps(5)
-    log = McapEpisodeLogger(path)
+    log = McapEpisodeLogger(path, foxglove_every=1)
     log.close(summary())  # never opened: nothing to do, no file
     assert not path.exists()
 
-    log = McapEpisodeLogger(path)
+    log = McapEpisodeLogger(path, foxglove_every=1)
     log.open(header)
     log.step(steps[0])
     bad = StepRecord(**{**steps[1].__dict__, "body_quat": np.zeros((3, 3))})  # unpacking 3 into w,x,y,z

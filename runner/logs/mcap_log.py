@@ -186,11 +186,14 @@ class McapEpisodeLogger:
     Memory stays bounded: an unchunked writer keeps no messages, only per-channel counters.
     """
 
-    def __init__(self, path: Path, flush_every: int = 50) -> None:
+    def __init__(self, path: Path, flush_every: int = 50, foxglove_every: int = 2) -> None:
         if flush_every < 1:
             raise ValueError(f"flush_every must be >= 1, got {flush_every}")
         self.path = Path(path)
         self.flush_every = flush_every
+        # /tf and /joint_states are for looking at in Foxglove: 25 Hz is plenty and halves the cost;
+        # /skillmotion/step keeps every control step
+        self.foxglove_every = max(int(foxglove_every), 1)
         self._file: IO[bytes] | None = None
         self._writer: Writer | None = None
         self._closed = False
@@ -235,41 +238,39 @@ class McapEpisodeLogger:
         ns = _ns(t)
         seq = int(record.step)
         stamp = {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-        q, qd, torque = record.q.tolist(), record.qd.tolist(), record.torque.tolist()
-        root_pos, root_quat = record.root_pos.tolist(), record.root_quat.tolist()
-
         step = {
             "time": t,
             "step": seq,
-            "q": q,
-            "qd": qd,
-            "target": record.target.tolist(),
-            "action": record.action.tolist(),
-            "torque": torque,
-            "root_pos": root_pos,
-            "root_quat": root_quat,
-            "contacts": record.contacts.tolist(),
+            "q": record.q,
+            "qd": record.qd,
+            "target": record.target,
+            "action": record.action,
+            "torque": record.torque,
+            "root_pos": record.root_pos,
+            "root_quat": record.root_quat,
+            "contacts": record.contacts,
             "ref_frame": int(record.ref_frame),
             "segment": int(record.segment),
-            "ref_q": record.ref_q.tolist(),
-            "ref_root_pos": record.ref_root_pos.tolist(),
-            "ref_root_quat": record.ref_root_quat.tolist(),
+            "ref_q": record.ref_q,
+            "ref_root_pos": record.ref_root_pos,
+            "ref_root_quat": record.ref_root_quat,
         }
-        transforms = [_transform(stamp, ROOT_FRAME, root_pos, root_quat)]
-        if self._body_idx:
-            body_pos = record.body_pos[self._body_idx].tolist()
-            body_quat = record.body_quat[self._body_idx].tolist()
-            transforms += [_transform(stamp, *b) for b in zip(self._body_frames, body_pos, body_quat)]
-        joints = [
-            {"name": n, "position": p, "velocity": v, "effort": e}
-            for n, p, v, e in zip(self._joint_names, q, qd, torque)
-        ]
-        # Serialise all three before writing any, so a bad record logs nothing rather than half a step.
-        payloads = (
-            (self._step_ch, orjson.dumps(step)),
-            (self._tf_ch, orjson.dumps({"transforms": transforms})),
-            (self._js_ch, orjson.dumps({"timestamp": stamp, "joints": joints})),
-        )
+        # Serialise everything before writing any, so a bad record logs nothing rather than half a step.
+        # NumPy arrays go to orjson directly (NaN becomes null, as for floats).
+        payloads = [(self._step_ch, orjson.dumps(step, option=orjson.OPT_SERIALIZE_NUMPY))]
+        if seq % self.foxglove_every == 0:
+            root_pos, root_quat = record.root_pos.tolist(), record.root_quat.tolist()
+            transforms = [_transform(stamp, ROOT_FRAME, root_pos, root_quat)]
+            if self._body_idx:
+                body_pos = record.body_pos[self._body_idx].tolist()
+                body_quat = record.body_quat[self._body_idx].tolist()
+                transforms += [_transform(stamp, *b) for b in zip(self._body_frames, body_pos, body_quat)]
+            joints = [
+                {"name": n, "position": p, "velocity": v, "effort": e}
+                for n, p, v, e in zip(self._joint_names, record.q.tolist(), record.qd.tolist(), record.torque.tolist())
+            ]
+            payloads.append((self._tf_ch, orjson.dumps({"transforms": transforms})))
+            payloads.append((self._js_ch, orjson.dumps({"timestamp": stamp, "joints": joints})))
         for channel, data in payloads:
             writer.add_message(channel, ns, data, ns, seq)
 

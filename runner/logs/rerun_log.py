@@ -190,7 +190,7 @@ class RerunEpisodeLogger:
     frames drawn as points and without the ghost, rather than losing the run's plots.
     """
 
-    def __init__(self, path: Path, *, model_path: Path | None = None, chunk_steps: int = 250,
+    def __init__(self, path: Path, *, model_path: Path | None = None, chunk_steps: int = 1000,
                  application_id: str = "skillmotion") -> None:
         if chunk_steps < 1:
             raise ValueError(f"chunk_steps must be >= 1, got {chunk_steps}")

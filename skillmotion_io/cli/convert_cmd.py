@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.admission import load_trackability_check
+from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, EXIT_USAGE, error, interactive, print_json
@@ -53,6 +54,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="admission also executes every asset in MuJoCo with TRACKER (default twist2) and then "
                         "leaves it into standing; clips the tracker cannot follow are quarantined and the exit's "
                         "feasibility is recorded in the exit boundary (about 1 s per asset per core)")
+    p.add_argument("--aliases", type=Path, metavar="FILE",
+                   help="a JSON alias file: {\"labels\": {\"FILE-GLOB\": \"label\"}, \"aliases\": {\"label\": "
+                        "[\"alias\", ...]}} applied on top of the labels guessed from file names")
     p.add_argument("--segment", action="store_true",
                    help="split long clips at low-velocity frames into skill-sized assets")
     p.add_argument("--min-seconds", type=float, default=3.0, help="shortest segment with --segment (default 3)")
@@ -76,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     for m in missing:
         error(f"{m}: no such file or directory")
     started = time.perf_counter()
+    if args.aliases:
+        load_alias_file(str(args.aliases))  # a bad alias file is a usage error before any work
+    if args.check_tracking:
+        load_trackability_check(args.check_tracking)  # an unknown name is a usage error before any work
     lib = Library(args.library, mode="a")
     done_sources = converted_sources(lib.entries)
     todo = [s for s in sources if not already_converted(done_sources, s.path)]
@@ -94,15 +102,14 @@ def run(args: argparse.Namespace) -> int:
             pending.clear()
         bar.update(1)
 
-    if args.check_tracking:
-        load_trackability_check(args.check_tracking)  # an unknown name is a usage error before any work
     if args.levelling and todo:
         robot_model_path(CANONICAL_PROFILE)  # fetch the model once here, not in every worker
     try:
         workers = args.workers if len(todo) > 4 or args.scheduler else 1
         with make_executor(workers, args.scheduler) as executor:
             map_unordered(partial(convert_file, format_id=args.format, fps=args.fps, segment_range=segment_range,
-                                  levelling=args.levelling, trackability=args.check_tracking),
+                                  levelling=args.levelling, trackability=args.check_tracking,
+                                  alias_file=str(args.aliases) if args.aliases else None),
                           todo, executor,
                           on_done=done)
         if pending:
