@@ -16,7 +16,6 @@ from runner.records import Segment
 from skillmotion_io import rotations
 from skillmotion_io.model import SkillAsset, Trajectory
 
-
 MEMO_SIZE = 8
 
 
