@@ -126,7 +126,9 @@ def test_demo_on_generated_clips(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     assert "generated clips" in res.stdout and "0 invalid" in res.stdout
     lib = Library(tmp_path / "out" / "library.skm-lib")
-    assert len(lib) == 3
+    assert len(lib) == 4  # three generated skills and the standing bridge asset
+    assert "completed" in res.stdout or "FELL" in res.stdout  # the composed sequence ran in MuJoCo
+    assert (tmp_path / "out" / "sequence.rrd").stat().st_size > 1_000_000
     assert run("validate", str(tmp_path / "out")).returncode == 0
 
 
@@ -134,6 +136,10 @@ def test_demo_on_real_clips(shared_motions, tmp_path):
     res = run("demo", "--motions", str(shared_motions), "--out", str(tmp_path / "out"), "--json")
     assert res.returncode == 0, res.stderr
     summary = json.loads(res.stdout)
-    assert summary["library"]["assets"] == 4 and not summary["invalid"]
+    assert summary["library"]["assets"] >= 5 and not summary["invalid"]  # segments of 4 clips, and standing
     assert {a["dataset"] for a in summary["assets"]} == {"g1_moves", "protomotions_kimodo", "twist2", "asap"}
     assert all(a["fps"] == 30.0 and a["status"] == "admitted" for a in summary["assets"])
+    assert summary["composed"]["plan"]["labels"] == ["walk", "squat", "wave", "dance"] or [
+        s["label"] for s in summary["composed"]["plan"]["steps"]] == ["walk", "squat", "wave", "dance"]
+    assert summary["run"]["success"] is True and summary["run"]["tracker"] == "twist2"
+    assert (tmp_path / "out" / "sequence.rrd").exists() and (tmp_path / "out" / "sequence.mcap").exists()

@@ -48,12 +48,13 @@ from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 from mcap.writer import CompressionType, IndexType, Writer
 
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
+from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
 
 STEP_TOPIC = "/skillmotion/step"
 TF_TOPIC = "/tf"
 JOINT_STATES_TOPIC = "/joint_states"
 EVENTS_TOPIC = "/skillmotion/events"
-HEADER_METADATA = "skillmotion.episode_header"
+HEADER_METADATA = RUN_LOG_METADATA  # how skillmotion_io tells a run log from an asset MCAP
 SUMMARY_METADATA = "skillmotion.episode_summary"
 WORLD_FRAME = "world"
 ROOT_FRAME = "pelvis"  # the G1's floating base; its pose is StepRecord.root_pos / root_quat

@@ -12,6 +12,7 @@ import orjson
 from tqdm import tqdm
 
 from skillmotion_io.codecs import is_asset_path, read_asset
+from skillmotion_io.codecs.mcap_asset import is_run_log
 from skillmotion_io.errors import UsageError
 from skillmotion_io.library.store import Library, is_library
 from skillmotion_io.model.asset import SkillAsset
@@ -75,7 +76,7 @@ def _walk(directory: Path) -> Iterator[Path]:
     for child in sorted(directory.iterdir()):
         if child.name.startswith("."):
             continue  # temporary names of unfinished atomic writes start with a dot
-        if is_asset_path(child) or is_library(child):
-            yield child
+        if is_library(child) or (is_asset_path(child) and not is_run_log(child)):
+            yield child  # a runner's execution log (.mcap) in the folder is not an asset
         elif child.is_dir():
             yield from _walk(child)

@@ -1,9 +1,12 @@
 """``skillmotion demo``: the quick start's main job on an embedded default.
 
 Converts a few real clips (``../shared/motions`` when present, otherwise generated
-clips), writes each as Zarr and MCAP and into a library, validates everything and
-prints the summaries. Later stages (compose, run in MuJoCo, write .rrd) are added
-by the composer, runner and viewer packages.
+clips), writes each as Zarr and MCAP and into a library, validates everything,
+prints the summaries, then composes them into one sequence and executes it on the
+simulated G1 with a pretrained tracker, writing a Rerun recording and an MCAP log.
+The last two stages go through the ``compose`` and ``run`` commands that the
+composer and runner packages register, so this module imports nothing above
+skillmotion_io (the CLI's edge is where the layers meet).
 """
 
 from __future__ import annotations
@@ -58,54 +61,112 @@ def find_motions(explicit: Path | None) -> Path | None:
     return None
 
 
+DEMO_SEGMENT_S = (3.0, 8.0)  # long clips (the salsa runs 36 s) are cut into skill-sized pieces
+DEMO_PLAN = "walk, then squat, then wave, then dance"
+
+
 def real_clips(motions: Path, count: int) -> list[SkillAsset]:
-    """Convert demo clips through the same pipeline as ``skillmotion convert`` (detect, read, admit)."""
+    """Convert demo clips through the same pipeline as ``skillmotion convert --segment`` (detect, read, admit)."""
     chosen = [motions / rel for rel in DEMO_CLIPS if (motions / rel).is_file()][:count]
     assets = []
     for path in chosen:
         source = SourceFile(path=path, dataset=path.relative_to(motions).parts[0], explicit=True,
                             licence=licence_for(path))
-        result = convert_file(source)
+        result = convert_file(source, segment_range=DEMO_SEGMENT_S)
         if result.error:
             raise ConversionError(result.error, path=path)
         assets.extend(result.assets)
     return assets
 
 
+def _tracker_mirror(motions: Path | None) -> None:
+    """The team's copy of the TWIST2 policy (no registry has it) as the asset manager's mirror."""
+    if motions is not None and (motions.parent / "trackers" / "twist2").is_dir():
+        os.environ.setdefault("SKILLMOTION_ASSET_MIRROR", str(motions.parent / "trackers" / "twist2"))
+
+
+def _pick_tracker() -> str:
+    """twist2 when its policy can be had; otherwise holosoma's whole-body tracker (from PyPI)."""
+    from skillmotion_io.assets import fetch
+    from skillmotion_io.errors import AssetError
+
+    try:
+        fetch("twist2")
+        return "twist2"
+    except AssetError:
+        return "holosoma-wbt-ppo"
+
+
+def _subcommand(argv: list[str], as_json: bool) -> tuple[int, object]:
+    """Run another registered command; with ``as_json`` its JSON output is captured and returned."""
+    import contextlib
+    import io
+    import json
+
+    from skillmotion_io.cli.main import main
+
+    if not as_json:
+        return main(argv), None
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main([*argv, "--json"])
+    text = buf.getvalue().strip()
+    return rc, json.loads(text) if text else None
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     motions = None if args.generated else find_motions(args.motions)
+    _tracker_mirror(motions)
+    steps = 6
     if motions is not None:
         source = f"real clips from {motions}"
         assets = real_clips(motions, args.clips)
     else:
         source = "generated clips (no ../shared/motions here)"
         assets = [admit(generated_clip(skill, seconds=6.0, seed=i)) for i, skill in enumerate(SKILLS)]
-    if not args.json:
-        print(f"[1/4] converted {len(assets)} {source}")
+    say = (lambda text: None) if args.json else print
+    say(f"[1/{steps}] converted {len(assets)} assets from {source}")
     files = []
-    for asset in assets:
-        stem = asset.id.replace("/", "__")
+    for asset in assets[:8]:
+        stem = asset.id.replace("/", "__").replace("#", "_")
         for suffix in (".skm.zarr", ".mcap"):
             files.append(write_asset(asset, out / "assets" / f"{stem}{suffix}"))
     library = out / "library.skm-lib"
+    from skillmotion_io.standing import make_standing_asset
+
+    standing = admit(make_standing_asset(), motion=True)
     with Library(library, mode="a") as lib:
-        added = lib.add_many(assets, replace=True)
-    if not args.json:
-        print(f"[2/4] wrote {len(files)} asset files under {out / 'assets'} and {added} assets into {library}")
+        added = lib.add_many([*assets, standing], replace=True)
+    say(f"[2/{steps}] wrote {len(files)} asset files under {out / 'assets'} and {added} assets (with the standing "
+        f"bridge asset) into {library}")
     reports = [r for p in [*files, library] for r in validate_path(p)]
     invalid = [r for r in reports if not r.is_valid()]
+    say(f"[3/{steps}] validated {len(reports)} assets (files and library entries): "
+        f"{len(reports) - len(invalid)} valid, {len(invalid)} invalid")
     if not args.json:
-        print(f"[3/4] validated {len(reports)} assets (files and library entries): "
-              f"{len(reports) - len(invalid)} valid, {len(invalid)} invalid")
         for r in invalid:
             for f in r.findings:
                 print("      " + f.line(r.path))
-        print("[4/4] skillmotion info:")
+        print(f"[4/{steps}] skillmotion info:")
         _print_library(library_summary(library))
         _print_asset(asset_summary(assets[0], str(files[0])))
-    else:
+    plan = DEMO_PLAN if motions is not None else "wave, then squat, then walk forward"
+    sequence = out / "sequence.skm.zip"
+    say(f'[5/{steps}] skillmotion compose "{plan}"')
+    rc, composed = _subcommand(["compose", plan, "--library", str(library), "--output", str(sequence)], args.json)
+    if rc != 0:
+        return rc
+    tracker = _pick_tracker()
+    rrd, mcap = out / "sequence.rrd", out / "sequence.mcap"
+    say(f"[6/{steps}] skillmotion run {sequence} --tracker {tracker} (MuJoCo), logging to {rrd} and {mcap}")
+    rc, runs = _subcommand(["run", str(sequence), "--tracker", tracker, "--rrd", str(rrd), "--mcap", str(mcap)],
+                           args.json)
+    if args.json:
         print_json({"source": source, "library": library_summary(library),
                     "assets": [asset_summary(a, f"{library}#{a.id}") for a in assets],
-                    "validated": len(reports), "invalid": [r.to_dict() for r in invalid]})
-    return EXIT_INVALID if invalid else EXIT_OK
+                    "validated": len(reports), "invalid": [r.to_dict() for r in invalid],
+                    "composed": composed, "run": runs[0] if isinstance(runs, list) and runs else runs})
+    else:
+        print(f"open the recording with: rerun {rrd}   (or skillmotion view {mcap} --spawn)")
+    return EXIT_INVALID if invalid or rc else EXIT_OK

@@ -99,6 +99,19 @@ class McapScan:
     bad_messages: int = 0
 
 
+RUN_LOG_METADATA = "skillmotion.episode_header"  # the runner's execution logs carry this, not an asset
+
+
+def is_run_log(path: str | Path) -> bool:
+    """An MCAP execution log written by the runner (its header record comes first, in the first KB)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(16384)
+    except OSError:
+        return False
+    return head[:5] == b"\x89MCAP" and RUN_LOG_METADATA.encode() in head
+
+
 def scan_mcap(stream: BinaryIO) -> McapScan:
     """Read records until the footer or the first damaged record.
 
@@ -162,7 +175,9 @@ class McapAssetCodec(AssetCodec):
             raw.fail("SKM106", "", f"MCAP stream cut after {len(frames)} complete frame messages "
                      f"({scan.cut_reason})", {"recovered_frames": len(frames)})
         if scan.metadata_text is None:
-            raw.fail("SKM103", f"metadata/{METADATA_NAME}", "no skillmotion.asset metadata record")
+            hint = (" (this is a SkillMotion run log, not an asset: open it with 'skillmotion view')"
+                    if is_run_log(raw.path) else "")
+            raw.fail("SKM103", f"metadata/{METADATA_NAME}", f"no skillmotion.asset metadata record{hint}")
             return
         try:
             meta = json.loads(scan.metadata_text)
