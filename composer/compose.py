@@ -32,7 +32,6 @@ from skillmotion_io.model.composition import CompositionBoundary, CompositionSeg
 from skillmotion_io.profiles import get_profile
 
 METHODS = ("choreo", "direct", "hermite", "stand-bridge", "motion-matching")
-FIXED_SEAM_S = 0.5  # the baselines' fixed transition length
 MAX_TRIES = 8  # candidate pairs tried before a boundary gives up on seams
 MM_FUTURE_S = (0.33, 0.67, 1.0)  # motion matching's future root samples
 MM_MAX_START = 0.5  # motion matching may enter at most this far (fraction) into a clip
@@ -173,7 +172,8 @@ class Composer:
                 program.add(piece)
                 decision = "hermite"
             else:
-                nxt, pieces, seam_s = self._bridge(placed, exit_frame, nxt_clip, nxt_entry, fixed=FIXED_SEAM_S)
+                nxt, pieces, seam_s = self._bridge(placed, exit_frame, nxt_clip, nxt_entry,
+                                                   fixed=self.cfg.fixed_seam_s)
                 for p in pieces:
                     program.add(p)
                 decision = "bridge"

@@ -61,6 +61,7 @@ class ComposerConfig:
     bridge: BridgeConfig = BridgeConfig()
     bounds: ValidationBounds = ValidationBounds()
     hermite_window_s: float = 0.5  # the fixed-window baseline
+    fixed_seam_s: float = 0.5  # the stand-bridge baseline's quintics into and out of standing
     blend_s: float = 0.2  # motion matching's inertialization blend
     continuity: bool = True  # False: --no-continuity (weighted costs do not rank candidates)
     compatibility: bool = True  # False: --no-compatibility (static default entry)

@@ -17,7 +17,7 @@ import numpy as np
 from runner.falls import FallDetector
 from runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES, JOINT_NAMES
 from runner.logs.base import EpisodeLogger
-from runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
+from runner.records import ENTRY_STEPS, EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
 from runner.reference import Reference
 from runner.scene import Scene, build_scene
 from runner.trackers.base import Proprio, Tracker
@@ -122,6 +122,8 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
     limit = np.array(spec.effort_limit)
     seg_err = np.zeros(len(reference.segments))
     seg_n = np.zeros(len(reference.segments))
+    seg_dq = np.full(len(reference.segments), np.nan)
+    seg_entry_dq = np.full(len(reference.segments), np.nan)
     seam_dq = None
     events: list[Event] = []
     fall: tuple[float, str] | None = None
@@ -175,14 +177,17 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         seg = int(reference.segment_of_frame[min(ref.frame, reference.num_frames - 1)])
         seg_err[seg] += err
         seg_n[seg] += 1
+        jump_now = float(np.abs(proprio.q - prev_q).max())
+        seg_dq[seg] = jump_now if np.isnan(seg_dq[seg]) else max(seg_dq[seg], jump_now)
+        if seg_n[seg] <= ENTRY_STEPS:
+            seg_entry_dq[seg] = jump_now if np.isnan(seg_entry_dq[seg]) else max(seg_entry_dq[seg], jump_now)
         if seg != last_segment:
             s = reference.segments[seg]
             emit(Event(time=t + dt, kind="seam" if s.kind in SEAM_KINDS else "segment_start",
                        text=f"{s.kind} {s.name}"))
             last_segment = seg
         if reference.segments[seg].kind in SEAM_KINDS:
-            jump = float(np.abs(proprio.q - prev_q).max())
-            seam_dq = jump if seam_dq is None else max(seam_dq, jump)
+            seam_dq = jump_now if seam_dq is None else max(seam_dq, jump_now)
         prev_q = proprio.q
         if loggers:
             record = StepRecord(step=k, time=t + dt, q=proprio.q, qd=proprio.qd, target=np.asarray(target),
@@ -202,10 +207,15 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
     fail_t = fall[0] if fall else (end_t if failure else None)
     outcomes = []
     for i, s in enumerate(reference.segments):
+        seg_start_t = s.start_frame / reference.fps
         seg_end_t = (s.end_frame - 1) / reference.fps
         completed = fail_t is None or fail_t > seg_end_t
+        reached = fail_t is None or fail_t > seg_start_t
         outcomes.append(SegmentOutcome(name=s.name, kind=s.kind, completed=bool(completed),
-                                       mean_joint_error=float(seg_err[i] / seg_n[i]) if seg_n[i] else None))
+                                       mean_joint_error=float(seg_err[i] / seg_n[i]) if seg_n[i] else None,
+                                       start_s=seg_start_t, end_s=seg_end_t, reached=bool(reached),
+                                       dq_max=None if np.isnan(seg_dq[i]) else float(seg_dq[i]),
+                                       entry_dq=None if np.isnan(seg_entry_dq[i]) else float(seg_entry_dq[i])))
     ran = errors[:steps_done]
     final_ref = reference.at(end_t)
     record_out = EpisodeRecord(

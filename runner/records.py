@@ -82,12 +82,20 @@ class Event:
         return asdict(self)
 
 
+ENTRY_STEPS = 5  # control steps at a segment's start over which the jump into it is measured
+
+
 @dataclass(frozen=True, kw_only=True)
 class SegmentOutcome:
     name: str
     kind: str
     completed: bool
     mean_joint_error: float | None
+    start_s: float = 0.0  # reference time the segment starts
+    end_s: float = 0.0  # reference time it ends (its last frame)
+    reached: bool = True  # execution got to its first frame
+    dq_max: float | None = None  # largest per-control-step joint jump of the executed robot inside it
+    entry_dq: float | None = None  # the same over its first ENTRY_STEPS steps: the switch into it
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

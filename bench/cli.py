@@ -1,0 +1,55 @@
+"""``skillmotion bench``: the paper's experiments on this project's stack, one command each."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from skillmotion_bench import driver
+from skillmotion_bench.tasks import MANIFEST
+
+EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "all")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench", help="run the paper's experiments end to end and write reports",
+        description="long-horizon: 130 fixed tasks x 5 methods (paper Table 1); ablation: CHOREO without each of "
+                    "its parts (Table 4); trackers: the same 30 admitted trajectories through every tracker "
+                    "(Table 3); sources: import and execution by source kind (Table 2); all: everything. Episodes "
+                    "run in parallel through the shared executor, are recorded as JSON lines and resume when rerun.")
+    p.add_argument("experiment", choices=EXPERIMENTS)
+    p.add_argument("--out", type=Path, default=Path("bench/out"), help="work folder: library, records, failure "
+                   "recordings (default bench/out)")
+    p.add_argument("--results", type=Path, default=driver.RESULTS, help="where reports go (default bench/results)")
+    p.add_argument("--motions", type=Path, default=driver.DEFAULT_MOTIONS)
+    p.add_argument("--manifest", type=Path, default=MANIFEST)
+    p.add_argument("--tracker", default="twist2")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--limit", type=int, default=0, help="at most this many tasks per length (a reduced run)")
+    p.add_argument("--extended", type=int, default=0, metavar="N",
+                   help="N further seeded tasks per length, for comparisons between methods")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    results = {}
+    for exp in (("long-horizon", "ablation", "trackers", "sources") if args.experiment == "all"
+                else (args.experiment,)):
+        if exp == "long-horizon":
+            results[exp] = driver.long_horizon(args)
+        elif exp == "ablation":
+            results[exp] = driver.long_horizon(args, ablation=True)
+        elif exp == "trackers":
+            results[exp] = driver.trackers(args)
+        else:
+            results[exp] = driver.sources(args)
+        if not args.json:
+            print(Path(results[exp]["report"]).read_text())
+    if args.json:
+        print(json.dumps(results, indent=1, default=str))
+    return 0

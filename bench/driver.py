@@ -1,0 +1,265 @@
+"""Running the paper's experiments: the benchmark library, resumable episode batches, reports.
+
+The benchmark library is every file of ../shared/motions converted with segmentation
+(skill-sized pieces) and the physical trackability gate, the standing bridge asset and
+the RL-policy rollouts (gated too), built once under the output folder and reused. Episodes are JSON lines appended as they finish,
+so a killed run resumes where it stopped; each record carries the seed, the tracker
+and the checksums of the composed reference and of every asset in it.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from skillmotion_bench import long_horizon as lh
+from skillmotion_bench import tasks as task_mod
+from skillmotion_bench.report import long_horizon_markdown, plots
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_MOTIONS = REPO.parent / "shared" / "motions"
+RESULTS = REPO / "bench" / "results"
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def ensure_library(out: Path, motions: Path, *, rollouts: bool = True) -> Path:
+    """The benchmark library under ``out`` (built once: conversion is deterministic)."""
+    lib = out / "library.skm-lib"
+    if (lib / "index.json").exists():
+        return lib
+    from skillmotion_io.cli.main import main as skillmotion
+
+    out.mkdir(parents=True, exist_ok=True)
+    # the physical gate (TWIST2 executes every asset and its exit) keeps untrackable clips out, as in the paper
+    if skillmotion(["convert", str(motions), "-o", str(lib), "--segment", "--check-tracking", "--json"]) != 0:
+        raise SystemExit(f"converting {motions} failed")
+    if skillmotion(["library", "add-standing", str(lib), "--json"]) != 0:
+        raise SystemExit("adding the standing asset failed")
+    if rollouts and skillmotion(["rollout", "-o", str(lib), "--check-tracking", "--json"]) != 0:
+        raise SystemExit("the RL-policy rollouts failed")
+    return lib
+
+
+def library_labels(lib: Path) -> tuple[list[str], int]:
+    from skillmotion_io.library.store import Library
+
+    with Library(lib) as library:
+        ids = [i for i in library.ids() if library.entry(i).status in ("admitted", "repaired")]
+        labels = sorted({library.entry(i).metadata["semantic"]["label"] for i in ids})
+    return labels, len(ids)
+
+
+def run_episodes(jobs: list[lh.EpisodeJob], records_path: Path, *, workers: int | None,
+                 scheduler: str | None) -> list[dict]:
+    """Run the jobs not yet recorded; append each record as it finishes; return all records."""
+    from skillmotion_io.executor import make_executor, map_unordered
+
+    done = {r["key"]: r for r in lh.load_records(records_path)}
+    todo = [j for j in jobs if j.key not in done]
+    records_path.parent.mkdir(parents=True, exist_ok=True)
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="episodes", unit="ep", file=sys.stderr,
+               disable=not sys.stderr.isatty())
+    with open(records_path, "a") as fh:
+        def finished(record: dict) -> None:
+            fh.write(json.dumps(record) + "\n")
+            fh.flush()
+            done[record["key"]] = record
+            bar.update(1)
+
+        with make_executor(workers, scheduler) as executor:
+            map_unordered(lh.run_job, todo, executor, on_done=finished)
+    bar.close()
+    wanted = {j.key for j in jobs}
+    return [r for k, r in done.items() if k in wanted]
+
+
+def long_horizon(args: Any, *, ablation: bool = False) -> dict:
+    """Table 1 (methods) or Table 4 (ablation) on the committed manifest."""
+    started = time.perf_counter()
+    out = Path(args.out)
+    lib = ensure_library(out, Path(args.motions))
+    labels, n_assets = library_labels(lib)
+    manifest = Path(args.manifest)
+    if not manifest.exists():
+        task_mod.write_manifest(task_mod.generate(labels), manifest,
+                                generated_from={"library_assets": n_assets, "labels": len(labels)})
+    tasks = task_mod.load_manifest(manifest)
+    if args.limit:
+        tasks = [t for L in sorted({len(t["plan"]) for t in tasks})
+                 for t in [x for x in tasks if len(x["plan"]) == L][:args.limit]]
+    if args.extended:
+        tasks += task_mod.generate(labels, seed=task_mod.SEED + 1,
+                                   counts={k: args.extended for k in task_mod.COUNTS}, prefix="ext")
+    missing = sorted({lab for t in tasks for lab in t["plan"]} - set(labels))
+    if missing:
+        raise SystemExit(f"the manifest asks for labels the library does not serve: {missing[:5]}")
+    name = "ablation" if ablation else "long_horizon"
+    variants = list(lh.VARIANTS) if ablation else list(lh.METHODS)
+    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation else v, variant=v,
+                          library=str(lib), tracker=args.tracker, seed=args.seed,
+                          rrd_dir=str(out / name / "failures"))
+            for v in variants for t in tasks]
+    records = run_episodes(jobs, out / name / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
+    problems = lh.check_records(records, variants, tasks)
+    summary = lh.summarise(records, variants)
+    lengths = sorted({len(t["plan"]) for t in tasks})
+    wall = time.perf_counter() - started
+    meta = {"command": " ".join(["skillmotion", "bench", name.replace("_", "-"), *sys.argv[3:]]),
+            "commit": _git_commit(), "tracker": args.tracker, "seed": args.seed, "tasks": len(tasks),
+            "boundaries": sum(len(t["plan"]) - 1 for t in tasks), "library_assets": n_assets, "wall_s": wall,
+            "workers": args.workers or "all cores", "machine": f"{platform.machine()}, {platform.python_version()}",
+            "record_problems": problems}
+    report_dir = Path(args.results)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    title = "Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)"
+    md = long_horizon_markdown(title, summary, meta, lengths)
+    if problems:
+        md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"
+    pngs = plots(summary, lengths, report_dir, name)
+    md += "\n" + "\n".join(f"![{p.stem}]({p.name})" for p in pngs) + "\n"
+    failures = [r["rrd"] for r in records if r.get("rrd")]
+    if failures:
+        md += f"\nA Rerun recording of each of the {len(failures)} failed episodes is under `{out / name / 'failures'}`.\n"
+    (report_dir / f"{name}.md").write_text(md)
+    (report_dir / f"{name}.json").write_text(json.dumps({"meta": meta, "summary": summary}, indent=1) + "\n")
+    return {"meta": meta, "summary": summary, "report": str(report_dir / f"{name}.md")}
+
+
+# ---------------------------------------------------------------------------- Table 3 and Table 2
+TRACKER_SUBSET = 30
+TRACKER_HORIZON_S = 3.0
+SUBSET_SEED = 20260726
+
+
+def _subset(lib: Path, n: int, source_kind: str = "motion_library") -> list[str]:
+    """A deterministic subset of admitted assets of one source kind (seeded sample, sorted ids)."""
+    import random
+
+    from skillmotion_io.library.store import Library
+
+    with Library(lib) as library:
+        ids = sorted(i for i in library.ids() if library.entry(i).status in ("admitted", "repaired")
+                     and library.entry(i).metadata["semantic"]["provenance"]["source_kind"] == source_kind)
+    rng = random.Random(SUBSET_SEED)
+    return sorted(rng.sample(ids, min(n, len(ids))))
+
+
+def _run_one(job: tuple[str, str, str, float | None, int]) -> dict:
+    """(library, asset id, tracker, horizon, seed) -> a compact episode record."""
+    from runner.execute import EpisodeConfig, run_episode
+    from runner.jobs import _tracker
+    from runner.reference import Reference
+    from skillmotion_io.library.store import Library
+
+    lib, aid, tracker, horizon, seed = job
+    with Library(lib) as library:
+        asset = library.get(aid)
+    traj = asset.trajectory
+    if horizon is not None and traj.duration_s > horizon:
+        n = int(round(horizon * traj.fps)) + 1
+        traj = traj.with_arrays(**{k: v[:n] for k, v in traj.arrays().items()})
+    rec = run_episode(Reference(traj, aid), _tracker(tracker, None), EpisodeConfig(seed=seed))
+    return {"asset": aid, "tracker": tracker, "source_kind": asset.semantic.provenance.source_kind,
+            "success": rec.success, "fall_time": rec.fall_time, "mean_joint_error": rec.mean_joint_error,
+            "asset_sha256": asset.trajectory.content_sha256(), "seed": seed}
+
+
+def _batch(jobs: list, args: Any) -> list[dict]:
+    from skillmotion_io.executor import make_executor, map_unordered
+
+    bar = tqdm(total=len(jobs), desc="episodes", unit="ep", file=sys.stderr, disable=not sys.stderr.isatty())
+    with make_executor(args.workers, args.scheduler) as executor:
+        out = map_unordered(_run_one, jobs, executor, on_done=lambda r: bar.update(1))
+    bar.close()
+    return out
+
+
+def trackers(args: Any) -> dict:
+    """Table 3: the same 30 admitted trajectories, at most 3 s each, through every tracker."""
+    from runner.trackers import TRACKERS
+    from skillmotion_bench.stats import rate
+
+    started = time.perf_counter()
+    lib = ensure_library(Path(args.out), Path(args.motions))
+    ids = _subset(lib, TRACKER_SUBSET)
+    names = list(TRACKERS)
+    records = _batch([(str(lib), aid, t, TRACKER_HORIZON_S, args.seed) for t in names for aid in ids], args)
+    rows = []
+    for t in names:
+        recs = [r for r in records if r["tracker"] == t]
+        errs = [r["mean_joint_error"] for r in recs if r["mean_joint_error"] == r["mean_joint_error"]]
+        rows.append({"tracker": t, "success": rate(sum(r["success"] for r in recs), len(recs)),
+                     "mean_joint_error": sum(errs) / len(errs) if errs else None})
+    wall = time.perf_counter() - started
+    lines = ["# Multi-tracker compatibility (paper Table 3)", "",
+             "Command: `skillmotion bench trackers`  ", f"Commit: `{_git_commit()}`  ",
+             f"{len(ids)} admitted motion-library trajectories (seeded subset), each at most "
+             f"{TRACKER_HORIZON_S:.0f} s, resampled to 50 Hz by each tracker's reference adapter; seed {args.seed}; "
+             f"wall time {wall:.0f} s", "", "| tracker | success | mean joint error (rad) | paper |", "|---|---|---|---|"]
+    for r in rows:
+        s = r["success"]
+        lo, hi = s["ci95"]
+        err = "-" if r["mean_joint_error"] is None else f"{r['mean_joint_error']:.3f}"
+        lines.append(f"| {r['tracker']} | {s['k']}/{s['n']} = {100 * s['rate']:.0f} % [{100 * lo:.0f}, "
+                     f"{100 * hi:.0f}] | {err} | n/a |")
+    lines += ["", "`kinematic` sets the state from the reference (no dynamics): the ceiling, not a tracker. "
+              "`holosoma-loco` follows only the root's velocity, so its joint error is not comparable.", ""]
+    return _write("trackers", lines, {"rows": rows, "assets": ids, "records": records, "wall_s": wall}, args)
+
+
+def sources(args: Any) -> dict:
+    """Table 2: per source kind, how many imported and were admitted, and how many executed."""
+    from skillmotion_bench.stats import rate
+    from skillmotion_io.library.store import Library
+
+    started = time.perf_counter()
+    lib = ensure_library(Path(args.out), Path(args.motions))
+    with Library(lib) as library:
+        entries = [library.entry(i) for i in library.ids()]
+    kinds = ("motion_library", "rl_policy", "generative")
+    rows = []
+    subset = _subset(lib, TRACKER_SUBSET)
+    tested = {k: (subset if k == "motion_library" else _subset(lib, 10**6, k)) for k in kinds}
+    records = _batch([(str(lib), aid, args.tracker, None, args.seed) for k in kinds for aid in tested[k]], args)
+    for k in kinds:
+        mine = [e for e in entries if e.metadata["semantic"]["provenance"]["source_kind"] == k]
+        ok = [e for e in mine if e.status in ("admitted", "repaired")]
+        recs = [r for r in records if r["source_kind"] == k]
+        rows.append({"source": k, "imported": len(mine), "admitted": rate(len(ok), len(mine)),
+                     "executed": rate(sum(r["success"] for r in recs), len(recs))})
+    wall = time.perf_counter() - started
+    lines = ["# Source adaptation (paper Table 2)", "", "Command: `skillmotion bench sources`  ",
+             f"Commit: `{_git_commit()}`  ", f"Tracker {args.tracker}, seed {args.seed}; executed: a seeded subset of "
+             f"{len(subset)} motion-library assets plus every admitted RL-policy and generative asset, whole clips; "
+             f"wall time {wall:.0f} s", "", "| source | imported | admitted | executed successfully | paper |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        a, x = r["admitted"], r["executed"]
+        fmt = (lambda q: "-" if q["rate"] is None else f"{q['k']}/{q['n']} = {100 * q['rate']:.0f} %")  # noqa: E731
+        lines.append(f"| {r['source']} | {r['imported']} | {fmt(a)} | {fmt(x)} | n/a |")
+    if not any(r["imported"] for r in rows if r["source"] == "generative"):
+        lines += ["", "No generative assets yet: the generative source (issue 7) is not built."]
+    return _write("sources", lines, {"rows": rows, "records": records, "wall_s": wall}, args)
+
+
+def _write(name: str, lines: list[str], data: dict, args: Any) -> dict:
+    report_dir = Path(args.results)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    (report_dir / f"{name}.md").write_text("\n".join(lines) + "\n")
+    (report_dir / f"{name}.json").write_text(json.dumps({"commit": _git_commit(), **data}, indent=1,
+                                                        default=str) + "\n")
+    return {"report": str(report_dir / f"{name}.md"), **{k: v for k, v in data.items() if k != "records"}}

@@ -1,0 +1,248 @@
+"""Long-horizon composition (the paper's Table 1) and its ablation (Table 4), end to end.
+
+Each episode: compose a task's fixed plan with one method from the admitted library,
+execute it once with the frozen tracker (same seed, same initial state), and score it
+with the paper's definitions:
+
+* a sequence succeeds only if every skill and transition completes;
+* a boundary is a successful switch when it is reached (its predecessor skill completed),
+  its transition completes, and execution enters the target skill (survives its first
+  ``ENTER_WINDOW_S``); boundaries never attempted because of an earlier failure count as
+  switch failures;
+* a fall is the runner's persistent fall (the failure condition for 25 control frames);
+* delta q is the mean over attempted boundaries of the largest per-control-step joint jump
+  of the executed robot at the seam (inside its transition and entering the target);
+* latency (reported only) is the reference time spent in transition segments.
+
+Every episode stays in the denominator; a composition that fails is an episode failure
+with its reason, never dropped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections import defaultdict
+from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from skillmotion_bench.stats import rate, sign_test
+
+TRANSITION_WINDOW_STEPS = 24  # control frames at 50 Hz: the baselines' fixed transition window
+ENTER_WINDOW_S = TRANSITION_WINDOW_STEPS * 0.02  # surviving this long into the target skill = entered it
+METHODS = ("direct", "hermite", "stand-bridge", "motion-matching", "choreo")
+VARIANTS = {  # the ablation (paper Table 4): CHOREO with one part switched off
+    "choreo": {},
+    "no-continuity": {"continuity": False},
+    "no-compatibility": {"compatibility": False},
+    "no-bridge-validation": {"bridge_validation": False},
+}
+TRANSITION_KINDS = ("seam", "bridge", "blend")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeJob:
+    task_id: str
+    plan: tuple[str, ...]
+    method: str  # composition method
+    variant: str  # "method" for Table 1, an ablation variant name for Table 4
+    library: str
+    tracker: str = "twist2"
+    seed: int = 0
+    rrd_dir: str | None = None  # where an .rrd of a failed episode goes
+
+    @property
+    def key(self) -> str:
+        return f"{self.variant}|{self.task_id}|{self.tracker}|{self.seed}"
+
+
+def bench_config(variant: str):
+    from composer.config import DEFAULT_CONFIG
+
+    window = TRANSITION_WINDOW_STEPS * 0.02
+    cfg = replace(DEFAULT_CONFIG, hermite_window_s=window, fixed_seam_s=window,
+                  seam=replace(DEFAULT_CONFIG.seam, min_s=window))
+    return replace(cfg, **VARIANTS.get(variant, {}))
+
+
+@lru_cache(maxsize=2)
+def _source(library: str):
+    from composer.library_source import SkillSource
+    from skillmotion_io.library.store import Library
+
+    with Library(library) as lib:
+        return SkillSource.from_library(lib)
+
+
+@lru_cache(maxsize=2)
+def _tracker(name: str):
+    from runner.trackers import make_tracker
+
+    return make_tracker(name)
+
+
+def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: float | None) -> list[dict]:
+    """Score each planned boundary from the composition's segment table and the run's segment outcomes."""
+    skills = [i for i, s in enumerate(comp.segments) if s.kind == "skill"]
+    out = []
+    for b in range(len(plan) - 1):
+        if b + 1 >= len(skills):
+            break
+        p, s = skills[b], skills[b + 1]
+        trans = list(range(p + 1, s))
+        pred, succ = segments[p], segments[s]
+        reached = pred["completed"]
+        transition_done = reached and all(segments[i]["completed"] for i in trans)
+        enter_until = min(succ["start_s"] + ENTER_WINDOW_S, succ["end_s"])
+        entered = transition_done and (fail_t is None or fail_t > enter_until)
+        dqs = [segments[i]["dq_max"] for i in trans] + [succ["entry_dq"]] + [segments[i]["entry_dq"] for i in trans]
+        dqs = [d for d in dqs if d is not None]
+        fall_here = (fail_t is not None and reached and not entered)
+        latency = sum(comp.segments[i].end_frame - comp.segments[i].start_frame for i in trans) / 30.0
+        cb = comp.boundaries[b]
+        out.append({"index": b, "decision": cb.decision, "d": cb.d, "reached": bool(reached),
+                    "transition_completed": bool(transition_done), "entered": bool(entered),
+                    "success": bool(entered), "dq_exec": max(dqs) if (dqs and reached) else None,
+                    "latency_s": latency, "fall_attributed": bool(fall_here)})
+    return out
+
+
+def run_job(job: EpisodeJob) -> dict[str, Any]:
+    """One episode's record (never raises: a composition or runtime failure is a recorded failure)."""
+    import time
+
+    from composer.api import compose_labels
+    from runner.execute import EpisodeConfig, run_episode
+    from runner.reference import Reference
+
+    started = time.perf_counter()
+    record: dict[str, Any] = {"key": job.key, "task_id": job.task_id, "plan": list(job.plan), "method": job.method,
+                              "variant": job.variant, "tracker": job.tracker, "seed": job.seed}
+    try:
+        source = _source(job.library)
+        composed = compose_labels(list(job.plan), source, method=job.method, config=bench_config(job.variant))
+    except Exception as exc:  # a plan the method cannot compose is an episode failure, kept in the denominator
+        record.update(success=False, fell=False, error=f"composition failed: {type(exc).__name__}: {exc}",
+                      boundaries=[{"index": i, "reached": i == 0, "transition_completed": False, "entered": False,
+                                   "success": False, "dq_exec": None, "latency_s": None, "fall_attributed": False,
+                                   "decision": None, "d": None} for i in range(len(job.plan) - 1)],
+                      wall_s=time.perf_counter() - started)
+        return record
+    asset = composed.asset
+    comp = asset.semantic.provenance.composition
+    ref = Reference.of_asset(asset)
+    config = EpisodeConfig(seed=job.seed)
+    ep = run_episode(ref, _tracker(job.tracker), config)
+    segments = [asdict(s) for s in ep.segments]
+    fail_t = ep.fall_time
+    runtime = ep.fall_cause if ep.fall_cause and ("diverged" in ep.fall_cause or "non-finite" in ep.fall_cause) \
+        else None
+    record.update(
+        success=bool(ep.success), fell=not ep.success and runtime is None, runtime_failure=runtime,
+        fall_time=ep.fall_time,
+        fall_cause=ep.fall_cause, duration_s=ep.duration_s, reference_duration_s=ep.reference_duration_s,
+        mean_joint_error=ep.mean_joint_error, composed_sha256=asset.trajectory.content_sha256(),
+        assets={aid: _sha(source, aid) for aid in dict.fromkeys(asset.semantic.provenance.parents)},
+        boundaries=_boundaries(job.plan, comp, segments, fail_t), ref_dq_seam_mean=composed.metrics["dq_seam_mean"],
+        wall_s=time.perf_counter() - started)
+    if not ep.success and job.rrd_dir:
+        record["rrd"] = _failure_recording(job, ref, config)
+    return record
+
+
+def _sha(source: Any, asset_id: str) -> str | None:
+    for clips in source.clips.values():
+        for c in clips:
+            if c.id == asset_id:
+                return c.asset.trajectory.content_sha256()
+    return source.standing.asset.trajectory.content_sha256() if source.standing and source.standing.id == asset_id \
+        else None
+
+
+def _failure_recording(job: EpisodeJob, ref: Any, config: Any) -> str:
+    """Run the same (deterministic) episode again with a Rerun logger, for a person to look at."""
+    from runner.execute import run_episode
+    from runner.logs.rerun_log import RerunEpisodeLogger
+
+    name = hashlib.sha256(job.key.encode()).hexdigest()[:10]
+    path = Path(job.rrd_dir) / f"{job.variant}__{job.task_id}__{name}.rrd"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    run_episode(ref, _tracker(job.tracker), config, (RerunEpisodeLogger(path),))
+    return str(path)
+
+
+# ---------------------------------------------------------------------------- aggregation
+def summarise(records: list[dict], variants: list[str]) -> dict[str, Any]:
+    by = defaultdict(list)
+    for r in records:
+        by[r["variant"]].append(r)
+    table = {}
+    for v in variants:
+        recs = by.get(v, [])
+        lengths = sorted({len(r["plan"]) for r in recs})
+        per_len = {str(L): rate(sum(r["success"] for r in recs if len(r["plan"]) == L),
+                                sum(1 for r in recs if len(r["plan"]) == L)) for L in lengths}
+        bounds = [b for r in recs for b in r["boundaries"]]
+        planned = sum(len(r["plan"]) - 1 for r in recs)
+        attempted = [b for b in bounds if b["reached"]]
+        dq = [b["dq_exec"] for b in attempted if b["dq_exec"] is not None]
+        lat = [b["latency_s"] for b in attempted if b["latency_s"] is not None]
+        table[v] = {
+            "episodes": len(recs), "sr": rate(sum(r["success"] for r in recs), len(recs)), "sr_by_length": per_len,
+            "switch_sr": rate(sum(b["success"] for b in bounds), planned),
+            "fall_rate": rate(sum(bool(r.get("fell")) for r in recs), len(recs)),
+            "composition_failures": sum(1 for r in recs if r.get("error")),
+            "runtime_failures": sum(1 for r in recs if r.get("runtime_failure")),
+            "delta_q": sum(dq) / len(dq) if dq else None,
+            "latency_s": sum(lat) / len(lat) if lat else None,
+            "hazard": rate(sum(b["fall_attributed"] for b in attempted), len(attempted)),
+            "wall_s": sum(r.get("wall_s", 0.0) for r in recs),
+        }
+    paired = {}
+    ref_variant = "choreo" if "choreo" in variants else variants[-1]
+    ref_ok = {r["task_id"]: r["success"] for r in by.get(ref_variant, [])}
+    for v in variants:
+        if v == ref_variant:
+            continue
+        other = {r["task_id"]: r["success"] for r in by.get(v, [])}
+        common = set(ref_ok) & set(other)
+        wins = sum(ref_ok[t] and not other[t] for t in common)
+        losses = sum(other[t] and not ref_ok[t] for t in common)
+        paired[v] = {"against": ref_variant, "ref_only": wins, "other_only": losses, "tasks": len(common),
+                     "sign_test_p": sign_test(wins, losses)}
+    return {"table": table, "paired": paired}
+
+
+def check_records(records: list[dict], variants: list[str], tasks: list[dict]) -> list[str]:
+    """Problems with a record set: missing or duplicate (variant, task) pairs, hidden runtime failures."""
+    problems = []
+    seen = defaultdict(int)
+    for r in records:
+        seen[(r["variant"], r["task_id"])] += 1
+    for v in variants:
+        for t in tasks:
+            n = seen.get((v, t["id"]), 0)
+            if n != 1:
+                problems.append(f"{v} {t['id']}: {n} records")
+    for r in records:
+        cause = r.get("fall_cause") or ""
+        if r.get("fell") and ("diverged" in cause or "non-finite" in cause):
+            problems.append(f"{r['variant']} {r['task_id']}: a runtime failure counted as a fall ({cause})")
+        if not r.get("success") and not r.get("fell") and not r.get("runtime_failure") and not r.get("error"):
+            problems.append(f"{r['variant']} {r['task_id']}: a failure with no recorded cause")
+    return problems
+
+
+def load_records(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        if line.strip():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue  # a line cut by a killed run: that episode is simply run again
+    return out

@@ -1,0 +1,101 @@
+"""``skillmotion rollout``: roll a command-driven policy out into an admitted SkillMotion library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from skillmotion_io.atomic import write_bytes_atomic
+from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, interactive, print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "rollout", help="roll out an RL policy under command schedules into a SkillMotion library",
+        description="Run a velocity-command policy (default: the set's, holosoma LOCO) in MuJoCo under each "
+                    "command schedule of a rollout set and store the body-state trajectory it produced as a "
+                    "30 Hz asset (id rl/POLICY/NAME, source kind rl_policy; provenance names the policy file, "
+                    "its SHA-256, the commands and the seed). Every asset goes through the library's admission "
+                    "gate with motion checks; a rollout in which the policy fell is quarantined. The default "
+                    "set is the fixed, seeded LOCO set (runner/sources/loco_rollouts.json).",
+        epilog="Exit codes: 0 every rollout ran (some may be quarantined), 1 a rollout failed to run, 2 usage "
+               "error. Ids are deterministic: a rerun replaces the assets.")
+    p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
+    p.add_argument("--set", dest="rollout_set", type=Path, metavar="FILE",
+                   help="a rollout set file (default: the LOCO set)")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="run only these rollouts (names or globs)")
+    p.add_argument("--tracker", metavar="NAME", help="override the set's policy: a tracker name or a declarative "
+                                                    "spec (.json) whose observation reads the command")
+    p.add_argument("--policy", type=Path, metavar="FILE", help="policy weights for that tracker")
+    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER",
+                   help="admission also executes every asset with TRACKER (default twist2) and leaves it into "
+                        "standing, as 'skillmotion convert --check-tracking' does (about 1 s per asset)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--list", action="store_true", help="list the set's rollouts and exit")
+    p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/rollout_report.json)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def _command_text(commands: list[dict[str, float]]) -> str:
+    parts = []
+    for c in commands:
+        moving = {k: v for k, v in c.items() if k in ("vx", "vy", "yaw_rate") and v}
+        parts.append(("stand" if not moving else " ".join(f"{k}={v:g}" for k, v in moving.items()))
+                     + f" {c['duration_s']:g}s")
+    return ", ".join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from runner.sources.rl_policy import convert_rollouts, load_rollout_set, select_rollouts
+
+    if args.list:
+        rset = load_rollout_set(args.rollout_set)
+        if args.json:
+            print_json({"policy": rset.policy, "rollouts": [
+                {"name": r.name, "seed": r.seed, "duration_s": r.schedule.duration_s,
+                 "commands": r.schedule.to_list()} for r in rset.rollouts]})
+        else:
+            for r in rset.rollouts:
+                print(f"{r.name:34} seed {r.seed:<5} {r.schedule.duration_s:4.1f} s  "
+                      f"{_command_text(r.schedule.to_list())}")
+        return EXIT_OK
+    total = len(select_rollouts(load_rollout_set(args.rollout_set).rollouts, args.only))
+    bar = tqdm(total=total, desc="rollouts", unit="rollout", file=sys.stderr, disable=not interactive())
+    try:
+        report = convert_rollouts(args.rollout_set, args.library, workers=args.workers,
+                                  trackability=args.check_tracking, only=args.only, policy=args.tracker,
+                                  policy_path=args.policy, on_done=lambda _: bar.update(1))
+    finally:
+        bar.close()
+    doc = report.to_dict()
+    write_bytes_atomic(args.report or args.library / "rollout_report.json", json.dumps(doc, indent=2).encode())
+    if args.json:
+        print_json(doc)
+    else:
+        _print_summary(doc)
+    return EXIT_INVALID if doc["failed"] else EXIT_OK
+
+
+def _print_summary(doc: dict[str, Any]) -> None:
+    """One line per moving piece: what was commanded and what the policy achieved (heading frame)."""
+    print(f"{'rollout':30} {'status':11} {'commanded vx vy yaw/s':>22} {'achieved vx vy yaw/s':>22}")
+    for a in doc["assets"]:
+        if a["status"] == "failed":
+            print(f"{a['name'][:30]:30} failed      {a['error']}")
+            continue
+        for i, piece in enumerate(a["achieved"]["pieces"]):
+            cmd, got = piece["commanded"], piece["achieved"]
+            name, status = (a["name"][:30], a["status"]) if i == 0 else ("", "")
+            print(f"{name:30} {status:11} {cmd['vx']:+7.2f}{cmd['vy']:+7.2f}{cmd['yaw_rate']:+8.2f} "
+                  f"{got['vx']:+7.2f}{got['vy']:+7.2f}{got['yaw_rate']:+8.2f}")
+    print(f"\n{doc['rollouts']} rollouts into {doc['library']} in {doc['seconds']:.1f} s: {doc['admitted']} admitted, "
+          f"{doc['repaired']} repaired, {doc['quarantined']} quarantined, {doc['failed']} failed")
+    for a in doc["assets"]:
+        if a["status"] in ("quarantined", "repaired"):
+            print(f"  {a['status']} {a['id']}: {'; '.join(a['reasons'])[:300]}")
