@@ -27,7 +27,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--manifest", type=Path, default=MANIFEST)
     p.add_argument("--tracker", default="twist2")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--library", type=Path, help="use this library instead of building the benchmark library")
     p.add_argument("--limit", type=int, default=0, help="at most this many tasks per length (a reduced run)")
+    p.add_argument("--lengths", help="only tasks of these plan lengths, e.g. 2,3 (a reduced run)")
+    p.add_argument("--subset", type=int, default=30, help="trajectories for the trackers and sources tables "
+                   "(default 30)")
     p.add_argument("--extended", type=int, default=0, metavar="N",
                    help="N further seeded tasks per length, for comparisons between methods")
     p.add_argument("--workers", type=int, default=None)

@@ -36,6 +36,10 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def benchmark_library(args: Any) -> Path:
+    return Path(args.library) if getattr(args, "library", None) else ensure_library(Path(args.out), Path(args.motions))
+
+
 def ensure_library(out: Path, motions: Path, *, rollouts: bool = True) -> Path:
     """The benchmark library under ``out`` (built once: conversion is deterministic)."""
     lib = out / "library.skm-lib"
@@ -91,13 +95,16 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     """Table 1 (methods) or Table 4 (ablation) on the committed manifest."""
     started = time.perf_counter()
     out = Path(args.out)
-    lib = ensure_library(out, Path(args.motions))
+    lib = benchmark_library(args)
     labels, n_assets = library_labels(lib)
     manifest = Path(args.manifest)
     if not manifest.exists():
         task_mod.write_manifest(task_mod.generate(labels), manifest,
                                 generated_from={"library_assets": n_assets, "labels": len(labels)})
     tasks = task_mod.load_manifest(manifest)
+    if getattr(args, "lengths", None):
+        keep = {int(x) for x in str(args.lengths).split(",")}
+        tasks = [t for t in tasks if len(t["plan"]) in keep]
     if args.limit:
         tasks = [t for L in sorted({len(t["plan"]) for t in tasks})
                  for t in [x for x in tasks if len(x["plan"]) == L][:args.limit]]
@@ -194,8 +201,8 @@ def trackers(args: Any) -> dict:
     from skillmotion_bench.stats import rate
 
     started = time.perf_counter()
-    lib = ensure_library(Path(args.out), Path(args.motions))
-    ids = _subset(lib, TRACKER_SUBSET)
+    lib = benchmark_library(args)
+    ids = _subset(lib, getattr(args, "subset", TRACKER_SUBSET))
     names = list(TRACKERS)
     records = _batch([(str(lib), aid, t, TRACKER_HORIZON_S, args.seed) for t in names for aid in ids], args)
     rows = []
@@ -227,12 +234,12 @@ def sources(args: Any) -> dict:
     from skillmotion_io.library.store import Library
 
     started = time.perf_counter()
-    lib = ensure_library(Path(args.out), Path(args.motions))
+    lib = benchmark_library(args)
     with Library(lib) as library:
         entries = [library.entry(i) for i in library.ids()]
     kinds = ("motion_library", "rl_policy", "generative")
     rows = []
-    subset = _subset(lib, TRACKER_SUBSET)
+    subset = _subset(lib, getattr(args, "subset", TRACKER_SUBSET))
     tested = {k: (subset if k == "motion_library" else _subset(lib, 10**6, k)) for k in kinds}
     records = _batch([(str(lib), aid, args.tracker, None, args.seed) for k in kinds for aid in tested[k]], args)
     for k in kinds:

@@ -1,0 +1,100 @@
+"""Reduced versions of the paper's protocols, end to end through ``skillmotion bench``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from skillmotion_bench.long_horizon import check_records, load_records, summarise
+from skillmotion_bench.stats import sign_test, wilson
+from skillmotion_bench.tasks import COUNTS, generate
+
+CLIPS = ("twist2/example_motions/0807_yanjie_walk_008.pkl", "gmt/motions/squat.pkl", "gmt/motions/dance_waltz.pkl")
+
+
+def skillmotion(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", *args], capture_output=True, text=True)
+
+
+def test_wilson_interval_and_sign_test_against_known_values():
+    lo, hi = wilson(8, 10)
+    assert lo == pytest.approx(0.4902, abs=1e-3) and hi == pytest.approx(0.9433, abs=1e-3)
+    assert wilson(0, 5)[0] == 0.0 and wilson(5, 5)[1] == 1.0
+    assert sign_test(7, 0) == pytest.approx(2 / 128)  # the calibration's adaptive vs direct: p ~ 0.016
+    assert sign_test(3, 1) == pytest.approx(0.625)
+
+
+def test_manifest_generation_is_seeded_and_has_the_papers_shape():
+    labels = ["walk", "squat", "dance", "kick", "wave"]
+    a, b = generate(labels), generate(labels)
+    assert a == b
+    assert [len(t["plan"]) for t in a].count(8) == COUNTS[8] and len(a) == sum(COUNTS.values()) == 130
+    assert sum(len(t["plan"]) - 1 for t in a) == 552
+    assert all(x != y for t in a for x, y in zip(t["plan"], t["plan"][1:]))  # every boundary switches skill
+    assert generate(labels, seed=1) != a
+
+
+@pytest.fixture(scope="module")
+def small_library(shared_motions, twist2_policy, tmp_path_factory) -> Path:
+    lib = tmp_path_factory.mktemp("benchlib") / "lib.skm-lib"
+    assert skillmotion("convert", *(str(shared_motions / c) for c in CLIPS), "-o", str(lib), "--segment").returncode == 0
+    assert skillmotion("library", "add-standing", str(lib)).returncode == 0
+    return lib
+
+
+def test_reduced_long_horizon_protocol_end_to_end(small_library, tmp_path):
+    out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
+    res = skillmotion("bench", "long-horizon", "--library", str(small_library), "--manifest", str(manifest),
+                      "--lengths", "2,3", "--limit", "1", "--out", str(out), "--results", str(results),
+                      "--workers", "2", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)["long-horizon"]
+    assert doc["meta"]["tasks"] == 2 and doc["meta"]["boundaries"] == 3
+    tasks = json.loads(manifest.read_text())["tasks"]
+    assert len(tasks) == 130 and json.loads(manifest.read_text())["seed"] == 20260726
+    records = load_records(out / "long_horizon" / "records.jsonl")
+    assert len(records) == 2 * 5  # one per (method, task)
+    chosen = [t for t in tasks if len(t["plan"]) in (2, 3)]
+    chosen = [next(t for t in chosen if len(t["plan"]) == L) for L in (2, 3)]
+    methods = list(doc["summary"]["table"])
+    assert not check_records(records, methods, chosen)
+    for r in records:
+        assert r["seed"] == 0 and r["tracker"] == "twist2" and len(r["boundaries"]) == len(r["plan"]) - 1
+        assert r.get("composed_sha256") or r.get("error")
+    assert set(methods) == {"direct", "hermite", "stand-bridge", "motion-matching", "choreo"}
+    table = doc["summary"]["table"]
+    assert table["direct"]["delta_q"] > table["choreo"]["delta_q"]  # executed seams: direct jumps, CHOREO blends
+    assert [line.startswith("| choreo |") for line in (results / "long_horizon.md").read_text().splitlines()].count(True) == 1
+    assert (results / "long_horizon_success_by_length.png").stat().st_size > 5000
+    # resumable: a second run finds every episode recorded and runs none
+    again = skillmotion("bench", "long-horizon", "--library", str(small_library), "--manifest", str(manifest),
+                        "--lengths", "2,3", "--limit", "1", "--out", str(out), "--results", str(results), "--json")
+    assert again.returncode == 0 and len(load_records(out / "long_horizon" / "records.jsonl")) == 10
+
+
+def test_record_checks_catch_duplicates_and_missing_episodes():
+    tasks = [{"id": "t1", "plan": ["a", "b"]}, {"id": "t2", "plan": ["a", "b"]}]
+    rec = {"variant": "choreo", "task_id": "t1", "plan": ["a", "b"], "success": True, "fell": False, "boundaries": []}
+    problems = check_records([rec, dict(rec)], ["choreo"], tasks)
+    assert any("t1: 2 records" in p for p in problems) and any("t2: 0 records" in p for p in problems)
+    summary = summarise([rec], ["choreo"])
+    assert summary["table"]["choreo"]["sr"]["k"] == 1
+
+
+def test_reduced_tracker_and_source_tables(small_library, tmp_path):
+    res = skillmotion("bench", "trackers", "--library", str(small_library), "--subset", "2", "--out",
+                      str(tmp_path / "o"), "--results", str(tmp_path / "r"), "--workers", "2", "--json")
+    assert res.returncode == 0, res.stderr
+    rows = {r["tracker"]: r for r in json.loads(res.stdout)["trackers"]["rows"]}
+    assert rows["kinematic"]["success"]["k"] == 2 and rows["twist2"]["success"]["n"] == 2
+    assert "holosoma-wbt-ppo" in rows and "pd" in rows
+    res = skillmotion("bench", "sources", "--library", str(small_library), "--subset", "2", "--out",
+                      str(tmp_path / "o"), "--results", str(tmp_path / "r"), "--workers", "1", "--json")
+    assert res.returncode == 0, res.stderr
+    rows = {r["source"]: r for r in json.loads(res.stdout)["sources"]["rows"]}
+    assert rows["motion_library"]["imported"] >= 3 and rows["motion_library"]["executed"]["n"] == 2
+    assert rows["rl_policy"]["imported"] == 0
