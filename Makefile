@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint bench vectors clean
+.PHONY: demo test lint bench vectors clean vulkan
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,7 +15,15 @@ $(BIN)/.installed: pyproject.toml
 demo: $(BIN)/.installed
 	$(BIN)/skillmotion demo --out demo_out
 
-test: $(BIN)/.installed
+# The viewer's picture tests render with Rerun's headless viewer on Mesa's software Vulkan driver.
+# Installed when missing and possible (root, Debian); without it those tests skip with the reason.
+vulkan:
+	@dpkg -s mesa-vulkan-drivers libvulkan1 >/dev/null 2>&1 || \
+	  { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+	    (apt-get update -qq && apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null) || \
+	    echo "note: mesa-vulkan-drivers/libvulkan1 not installed; headless screenshot tests will skip"; }
+
+test: $(BIN)/.installed vulkan
 	$(BIN)/ruff check .
 	$(BIN)/mypy skillmotion_io --ignore-missing-imports
 	$(BIN)/python -m pytest
