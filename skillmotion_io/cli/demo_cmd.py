@@ -37,7 +37,7 @@ DEMO_CLIPS = (
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "demo", help="convert real clips, write Zarr/MCAP/library, validate, summarise",
+        "demo", help="convert real clips, validate, compose them, run the sequence in MuJoCo, write .rrd and MCAP",
         description="Run the SkillMotion pipeline on an embedded default: real G1 clips from "
                     "../shared/motions (or --motions DIR, or $SKILLMOTION_MOTIONS) when present, "
                     "else generated clips.")
