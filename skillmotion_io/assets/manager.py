@@ -10,7 +10,6 @@ either complete or absent.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import subprocess
@@ -21,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from skillmotion_io.assets.packages import PACKAGES, ROBOT_MODELS, AssetPackage
+from skillmotion_io.checksums import file_sha256
 from skillmotion_io.errors import AssetError
 
 STAMP = ".skillmotion-verified"
@@ -36,12 +36,7 @@ def mirror_dirs(extra: list[Path] | tuple[Path, ...] = ()) -> list[Path]:
     return [Path(p).expanduser() for p in [*map(str, extra), *env.split(os.pathsep)] if p]
 
 
-def sha256_of(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+sha256_of = file_sha256  # the name the asset manager's callers know
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import abc
-import hashlib
 import json
 from dataclasses import dataclass, field
 from functools import cache
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from skillmotion_io.checksums import file_sha256  # noqa: F401 - re-exported for converters
 from skillmotion_io.errors import ConversionError, UsageError
 
 ENTRY_POINT_GROUP = "skillmotion.converters"
@@ -53,14 +53,6 @@ class SourceConverter(abc.ABC):
     @abc.abstractmethod
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         """Read the clips of ``path`` (a file may hold several); raise ConversionError."""
-
-
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def builtin_converters() -> dict[str, type[SourceConverter]]:
