@@ -38,6 +38,8 @@ class EpisodeConfig:
     seed: int = 0
     joint_noise_rad: float = 0.0  # std of Gaussian noise on the initial joint positions
     extra_time_s: float = 0.0  # keep running (holding the last frame) after the reference ends
+    initial_qpos: tuple[float, ...] | None = None  # start here (MuJoCo qpos) instead of the first frame
+    initial_qvel: tuple[float, ...] | None = None
 
 
 class _ContactClassifier:
@@ -105,7 +107,12 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
     m, d = scene.model, scene.new_data()
     rng = np.random.default_rng(config.seed)
     dt = spec.control_dt
-    initial_state(scene, d, reference, rng, config.joint_noise_rad)
+    if config.initial_qpos is not None:
+        d.qpos[:] = config.initial_qpos  # a given state, e.g. where a previous episode ended
+        d.qvel[:] = config.initial_qvel if config.initial_qvel is not None else 0.0
+        mujoco.mj_forward(m, d)
+    else:
+        initial_state(scene, d, reference, rng, config.joint_noise_rad)
     header = EpisodeHeader(asset=reference.name, tracker=spec.name, seed=config.seed, control_dt=dt,
                            physics_dt=spec.physics_dt, joint_names=JOINT_NAMES, body_names=scene.body_names,
                            segments=reference.segments, reference_fps=reference.fps,

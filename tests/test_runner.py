@@ -193,3 +193,16 @@ def test_holosoma_trackers_follow_a_squat_and_stand(name, shared_motions):
     rec = run_episode(Reference(asset.trajectory, asset.id), make_tracker(name))
     assert rec.success, rec.fall_cause
     assert rec.mean_joint_error < (0.25 if name == "holosoma-wbt-ppo" else 0.5)
+
+
+def test_an_episode_can_start_from_a_given_state(wave):
+    ref = Reference(wave.trajectory, wave.id)
+    scene = build_scene(TWIST2_SPEC.scene_config())
+    d = scene.new_data()
+    initial_state(scene, d, ref, np.random.default_rng(0), 0.0)
+    start = d.qpos.copy()
+    start[0] += 0.5  # half a metre further along x
+    rec = run_episode(ref, make_tracker("kinematic"), EpisodeConfig(initial_qpos=tuple(start)))
+    assert rec.success
+    pd = run_episode(ref, make_tracker("pd"), EpisodeConfig(initial_qpos=tuple(start)))
+    assert pd.root_drift_m > 0.3  # it started 0.5 m from the reference's root
