@@ -43,3 +43,15 @@ def twist2_policy() -> Path:
         return asset_path("twist2")
     except AssetError as exc:
         pytest.skip(f"TWIST2 policy not available: {exc}")
+
+
+@pytest.fixture(scope="session")
+def model_path() -> Path:
+    """The G1 MJCF (with meshes) through the asset manager; skips where it cannot be fetched."""
+    from skillmotion_io.assets import robot_model_path
+    from skillmotion_io.errors import SkillMotionError
+
+    try:
+        return robot_model_path("unitree_g1_29dof")
+    except SkillMotionError as e:  # not cached and not fetchable here
+        pytest.skip(f"G1 model not available: {e}")

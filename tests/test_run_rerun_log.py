@@ -35,17 +35,6 @@ class Episode:
     ref_body_pos: np.ndarray  # (T, B, 3) FK of the reference pose, body_names order
 
 
-@pytest.fixture(scope="module")
-def model_path() -> Path:
-    from skillmotion_io.assets import robot_model_path
-    from skillmotion_io.errors import SkillMotionError
-
-    try:
-        return robot_model_path("unitree_g1_29dof")
-    except SkillMotionError as e:  # not cached and not fetchable here
-        pytest.skip(f"G1 model not available: {e}")
-
-
 def _fk(m: mujoco.MjModel, d: mujoco.MjData, qadr: np.ndarray, root_pos: np.ndarray, root_quat: np.ndarray,
         q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d.qpos[:] = m.qpos0

@@ -35,17 +35,6 @@ KNEE = "left_knee_joint"
 CREATED = "2026-01-01T00:00:00Z"
 
 
-@pytest.fixture(scope="module")
-def model_path() -> Path:
-    from skillmotion_io.assets import robot_model_path
-    from skillmotion_io.errors import SkillMotionError
-
-    try:
-        return robot_model_path("unitree_g1_29dof")
-    except SkillMotionError as e:  # not cached and not fetchable here
-        pytest.skip(f"G1 model not available: {e}")
-
-
 def view(capsys: pytest.CaptureFixture, *args: str) -> dict:
     """Run the command in this process (the robot's meshes stay cached) and return its --json."""
     capsys.readouterr()
