@@ -91,6 +91,18 @@ def run_episodes(jobs: list[lh.EpisodeJob], records_path: Path, *, workers: int 
     return [r for k, r in done.items() if k in wanted]
 
 
+def _reuse_full_method_episodes(source: Path, target: Path, wanted: set[str]) -> None:
+    """Full CHOREO in the ablation is the same episode as CHOREO in Table 1 (same task, composition,
+    seed and tracker): copy those records instead of running them twice."""
+    have = {r["key"] for r in lh.load_records(target)}
+    reuse = [r for r in lh.load_records(source) if r["key"] in wanted and r["key"] not in have]
+    if reuse:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with open(target, "a") as fh:
+            for r in reuse:
+                fh.write(json.dumps(r) + "\n")
+
+
 def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     """Table 1 (methods) or Table 4 (ablation) on the committed manifest."""
     started = time.perf_counter()
@@ -120,7 +132,10 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
                           library=str(lib), tracker=args.tracker, seed=args.seed,
                           rrd_dir=str(out / name / "failures"))
             for v in variants for t in tasks]
-    records = run_episodes(jobs, out / name / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
+    records_path = out / name / "records.jsonl"
+    if ablation:
+        _reuse_full_method_episodes(out / "long_horizon" / "records.jsonl", records_path, {j.key for j in jobs})
+    records = run_episodes(jobs, records_path, workers=args.workers, scheduler=args.scheduler)
     problems = lh.check_records(records, variants, tasks)
     summary = lh.summarise(records, variants)
     lengths = sorted({len(t["plan"]) for t in tasks})
