@@ -24,7 +24,9 @@ def long_horizon_markdown(title: str, summary: dict, meta: dict[str, Any], lengt
     lines = [f"# {title}", "", f"Command: `{meta['command']}`  ", f"Commit: `{meta['commit']}`  ",
              f"Tracker: {meta['tracker']}, seed {meta['seed']}; tasks: {meta['tasks']} "
              f"({meta['boundaries']} planned boundaries); library: {meta['library_assets']} admitted assets  ",
-             f"Wall time: {meta['wall_s']:.0f} s on {meta['workers']} worker(s) ({meta['machine']})", "",
+             f"Wall time of this invocation: {meta['wall_s']:.0f} s on {meta['workers']} worker(s) ({meta['machine']}); "
+             f"episodes' own wall time summed: {meta.get('episodes_wall_s', 0):.0f} s (episodes recorded by an "
+             "earlier, interrupted or partial invocation are not run again)", "",
              PAPER_NOTE, "", "Rates with 95 % Wilson intervals; every episode is in the denominator.", ""]
     header = "| method | " + " | ".join(f"SR L={L}" for L in lengths) + " | SR all | switch SR | fall rate | " \
              "Δq (rad) | latency (s) | hazard per boundary | paper SR |"

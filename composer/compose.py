@@ -247,6 +247,9 @@ class Composer:
         # the blend replaces the successor's first frames; the caller appends the rest from its entry
         blend = blend_piece(nxt, nxt_entry, min(nxt_entry + int(round(self.cfg.blend_s * c.fps)), nxt_clip.n), a,
                             self.cfg.blend_s)
+        # an offset decaying over the blend can carry a joint past its limit: hold it at the limit, as a
+        # motion-matching runtime would
+        blend.q = np.clip(blend.q, self.profile.lower, self.profile.upper)
         program.add(blend)
         new_entry = nxt_entry + blend.n
         if new_entry >= nxt_clip.n:
