@@ -2,7 +2,8 @@
 
 The benchmark library is every file of ../shared/motions converted with segmentation
 (skill-sized pieces) and the physical trackability gate, the standing bridge asset and
-the RL-policy rollouts (gated too), built once under the output folder and reused. Episodes are JSON lines appended as they finish,
+the RL-policy rollouts and the generative model's samples (gated too), built once under the
+output folder and reused. Episodes are JSON lines appended as they finish,
 so a killed run resumes where it stopped; each record carries the seed, the tracker
 and the checksums of the composed reference and of every asset in it.
 """
@@ -55,6 +56,8 @@ def ensure_library(out: Path, motions: Path, *, rollouts: bool = True) -> Path:
         raise SystemExit("adding the standing asset failed")
     if rollouts and skillmotion(["rollout", "-o", str(lib), "--check-tracking", "--json"]) != 0:
         raise SystemExit("the RL-policy rollouts failed")
+    if rollouts and skillmotion(["generate", "-o", str(lib), "--check-tracking", "--json"]) != 0:
+        raise SystemExit("sampling the generative source failed")
     return lib
 
 

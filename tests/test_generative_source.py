@@ -191,6 +191,9 @@ def test_the_generate_command(tmp_path, two_labels, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["motions"] == 2 and doc["admitted"] + doc["repaired"] + doc["quarantined"] == 2
     assert (lib_path / "generate_report.json").is_file()
+    assert main(["generate", "-o", str(lib_path), "--labels", two_labels[0], "--per-label", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "2 motions into" in out and two_labels[0] in out
     assert main(["generate", "-o", str(lib_path), "--labels", "no such skill"]) == 2
 
 

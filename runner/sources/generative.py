@@ -529,8 +529,10 @@ class GeneratedReport:
                 "motions": len(self.results), "admitted": c.get("admitted", 0), "repaired": c.get("repaired", 0),
                 "quarantined": c.get("quarantined", 0), "failed": len(self.failed),
                 "by_label": {k: dict(v) for k, v in by_label.items()},
-                "reasons": dict(Counter(_reason_key(x) for r in self.results
+                "reasons": dict(Counter(_reason_key(x) for r in self.results if r.asset.status == "quarantined"
                                         for x in r.asset.execution.admission.reasons)),
+                "repairs": dict(Counter(e.check for r in self.results if r.asset.status == "repaired"
+                                        for e in r.asset.execution.admission.evidence if e.result == "repaired")),
                 "warnings": dict(Counter(w for row in rows for w in row["warnings"])),
                 "failures": self.failed, "assets": rows}
 

@@ -56,9 +56,12 @@ SCHEDULE_S = 0.008
 MAX_BETA = 0.999
 STD_FLOOR = 0.01  # features that barely move (wrists absent in a source) must not blow up when normalised
 SAMPLER_STEPS = 20
-GUIDANCE = 2.0
-CHANNELS = (64, 128, 160)
-EMB_DIM = 128
+GUIDANCE = 1.0  # the evaluation below: 2.0 quarantines twice as many motions for little label fidelity
+EVAL_SETTINGS = ((1.0, 10), (1.0, 20), (1.5, 20), (2.0, 20))  # (guidance, DDIM steps) measured into the card
+EVAL_PER_LABEL = 6
+CHANNELS = (48, 64, 96)
+EMB_DIM = 96
+SMOOTH_LOSS = 3.0  # at 800 steps: jitter (2nd differences) 0.92 -> 0.26 (data 0.06), gate passes 6 -> 43 of 48
 
 
 # -- data -----------------------------------------------------------------------------------------
@@ -112,6 +115,13 @@ def load_windows(library: Path, *, window: int = WINDOW_FRAMES, stride: int = WI
             per_label[e.label]["windows"] += len(starts)
     return Windows(features=np.stack(feats), labels=np.asarray(labs, dtype=np.int64), vocabulary=vocab,
                    assets=sorted(assets), per_label=per_label, licences=dict(sorted(licences.items())))
+
+
+def data_hashes(data: Windows, mean: np.ndarray, std: np.ndarray) -> tuple[str, str]:
+    """SHA-256 of the sorted (asset id, content checksum) pairs, and of the normalised windows with labels."""
+    norm = np.ascontiguousarray(((data.features - mean) / std).astype(np.float32))
+    assets = hashlib.sha256(json.dumps(data.assets, separators=(",", ":")).encode()).hexdigest()
+    return assets, hashlib.sha256(norm.tobytes() + data.labels.tobytes()).hexdigest()
 
 
 def normalisation(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -222,8 +232,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
                         max_labels=args.max_labels)
     mean, std = normalisation(data.features)
     norm = ((data.features - mean) / std).astype(np.float32)  # (N, T, F)
-    windows_sha = hashlib.sha256(np.ascontiguousarray(norm).tobytes() + data.labels.tobytes()).hexdigest()
-    assets_sha = hashlib.sha256(json.dumps(data.assets, separators=(",", ":")).encode()).hexdigest()
+    assets_sha, windows_sha = data_hashes(data, mean, std)
     L = len(data.vocabulary)
     print(f"{len(norm)} windows of {len(data.assets)} assets, {L} labels: "
           + ", ".join(f"{k} {v['windows']}" for k, v in data.per_label.items()), file=sys.stderr)
@@ -251,7 +260,7 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         return args.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * (step - warmup) / max(1, args.steps - warmup))))
 
     started = time.perf_counter()
-    losses, curve, stopped_by, step = [], [], "steps", 0
+    losses, v_losses, curve, stopped_by = [], [], [], "steps"
     for step in range(args.steps):
         if args.minutes and time.perf_counter() - started > args.minutes * 60:
             stopped_by = "time"
@@ -266,7 +275,13 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         a = ab[t][:, None, None]
         xt = a.sqrt() * x0 + (1 - a).sqrt() * noise
         v_target = a.sqrt() * noise - (1 - a).sqrt() * x0
-        loss = torch.mean((model(xt, t.float(), cond) - v_target) ** 2)
+        v_hat = model(xt, t.float(), cond)
+        v_loss = torch.mean((v_hat - v_target) ** 2)
+        loss = v_loss
+        if args.smooth_loss:  # the clean estimate's frame-to-frame changes, as MDM's velocity loss
+            x0_hat = a.sqrt() * xt - (1 - a).sqrt() * v_hat
+            loss = loss + args.smooth_loss * (torch.mean((x0_hat.diff(dim=2) - x0.diff(dim=2)) ** 2)
+                                              + torch.mean((x0_hat.diff(n=2, dim=2) - x0.diff(n=2, dim=2)) ** 2))
         for g in opt.param_groups:
             g["lr"] = lr_at(step)
         opt.zero_grad(set_to_none=True)
@@ -277,7 +292,8 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         with torch.no_grad():
             for pe, pm in zip(ema.parameters(), model.parameters()):
                 pe.mul_(decay).add_(pm.detach(), alpha=1 - decay)
-        losses.append(float(loss))
+        losses.append(loss.item())
+        v_losses.append(v_loss.item())
         if (step + 1) % 100 == 0:
             curve.append([step + 1, round(float(np.mean(losses[-100:])), 5)])
             print(f"step {step + 1}/{args.steps} loss {curve[-1][1]:.4f} "
@@ -316,9 +332,13 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             "command": command, "seed": args.seed, "steps": steps_done, "steps_planned": args.steps,
             "stopped_by": stopped_by, "batch": args.batch, "lr": args.lr, "optimiser": "AdamW (wd 1e-4), "
             "warmup then cosine to 0.1 lr, grad clip 1", "ema": args.ema, "p_uncond": args.p_uncond,
+            "smooth_loss": args.smooth_loss,
             "augmentation": "left-right mirror, p 0.5", "label_sampling": "p ~ sqrt(windows per label)",
             "wall_time_s": round(wall, 1), "final_loss": round(float(np.mean(losses[-200:])), 5),
-            "final_loss_definition": "mean v-prediction MSE over the last 200 steps (normalised features)",
+            "final_v_loss": round(float(np.mean(v_losses[-200:])), 5),
+            "final_loss_definition": "mean training loss over the last 200 steps (normalised features): "
+                                     "v-prediction MSE + smooth_loss x (MSE of the clean estimate's first and "
+                                     "second frame differences); final_v_loss is the first term alone",
             "loss_curve": curve, "threads": 1, "deterministic_algorithms": True,
             "torch": torch.__version__, "python": platform.python_version(), "machine": platform.machine(),
             "onnx_max_abs_diff_vs_torch": export_err},
@@ -356,6 +376,45 @@ def export_onnx(model: Any, num_labels: int, path: Path, rng: np.random.Generato
     return float(np.abs(got - ref).max())
 
 
+def evaluate(model_dir: Path, data: Windows, seed: int = 0) -> list[dict[str, Any]]:
+    """What the admission gate makes of samples under a few sampler settings, and whether they look like their label.
+
+    Per setting: ``EVAL_PER_LABEL`` motions per label through ``admit(motion=True)``;
+    label accuracy of a 1-nearest-neighbour classifier (per-feature mean and std over
+    the window, normalised) against the training windows; and jitter, the mean
+    absolute second difference of the normalised features (the data's is recorded).
+    """
+    from runner.sources.generative import DiffusionGenerator, admit_generated, generate_assets
+
+    base = DiffusionGenerator(model_dir)
+
+    def describe(x: np.ndarray) -> np.ndarray:
+        z = (x - base.mean) / base.std
+        return np.concatenate([z.mean(axis=1), z.std(axis=1)], axis=1)
+
+    def jitter(x: np.ndarray) -> float:
+        return float(np.mean(np.abs(np.diff(x, 2, axis=1)) / base.std))
+
+    train_desc = describe(data.features)
+    rows = []
+    for guidance, steps in EVAL_SETTINGS:
+        gen = DiffusionGenerator(model_dir, guidance=guidance, steps=steps)
+        hits, samples = 0, []
+        for k, label in enumerate(gen.labels):
+            s = gen.sample(label, EVAL_PER_LABEL, seed)
+            samples.append(s)
+            d = ((describe(s)[:, None, :] - train_desc[None]) ** 2).sum(axis=-1)
+            hits += int((data.labels[d.argmin(axis=1)] == k).sum())
+        status = Counter(admit_generated(a).status for a in generate_assets(gen, None, EVAL_PER_LABEL, seed))
+        n = EVAL_PER_LABEL * len(gen.labels)
+        rows.append({"guidance": guidance, "steps": steps, "motions": n, "seed": seed,
+                     **{k: status.get(k, 0) for k in ("admitted", "repaired", "quarantined")},
+                     "label_1nn_accuracy": round(hits / n, 3), "jitter": round(jitter(np.concatenate(samples)), 4),
+                     "data_jitter": round(jitter(data.features), 4)})
+        print(f"guidance {guidance} steps {steps}: {rows[-1]}", file=sys.stderr)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = argparse.ArgumentParser(prog="python -m runner.sources.train_diffusion", description=__doc__.split("\n")[0])
@@ -368,17 +427,42 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--ema", type=float, default=0.999)
     p.add_argument("--p-uncond", type=float, default=0.1, help="label dropout for classifier-free guidance")
+    p.add_argument("--smooth-loss", type=float, default=SMOOTH_LOSS,
+                   help=f"weight of the velocity + acceleration loss on the clean estimate (default {SMOOTH_LOSS})")
     p.add_argument("--labels", help="comma-separated labels (default: those with the most windows)")
     p.add_argument("--min-windows", type=int, default=MIN_WINDOWS)
     p.add_argument("--max-labels", type=int, default=MAX_LABELS)
+    p.add_argument("--library-recipe", metavar="COMMAND",
+                   help="how the library was built (recorded in the card; its data hashes check a rebuild)")
+    p.add_argument("--evaluate-only", action="store_true",
+                   help="only measure the model already in --out (sampler settings, gate) into its card")
     p.add_argument("--window", type=int, default=WINDOW_FRAMES, help=argparse.SUPPRESS)
     p.add_argument("--stride", type=int, default=WINDOW_STRIDE)
     args = p.parse_args(argv)
     if args.window != WINDOW_FRAMES:
         p.error("the U-Net halves the window twice and exports at 60 frames: keep --window 60")
     args.argv = argv
-    card = train(args)
-    (args.out / CARD_FILE).write_text(json.dumps(card, indent=1) + "\n")
+    card_path = args.out / CARD_FILE
+    if args.evaluate_only:  # refresh the measurements of a trained model, not its weights
+        card = json.loads(card_path.read_text())
+        data = load_windows(args.library, window=args.window, stride=card["window"]["stride"],
+                            labels=card["labels"])
+        if data_hashes(data, *normalisation(data.features)) != (card["data"]["assets_sha256"],
+                                                                 card["data"]["windows_sha256"]):
+            raise SystemExit(f"{args.library} does not hold the data this model was trained on (data hashes)")
+    else:
+        card = train(args)
+        card_path.write_text(json.dumps(card, indent=1) + "\n")
+        data = load_windows(args.library, window=args.window, stride=args.stride, labels=card["labels"])
+    if args.library_recipe:
+        card["data"]["library_built_by"] = args.library_recipe
+    card["sampler"]["evaluation"] = evaluate(args.out, data, args.seed)
+    card["sampler"]["evaluated_by"] = "python -m runner.sources.train_diffusion " + " ".join(
+        shlex.quote(a) for a in argv)
+    card["sampler"]["evaluation_definition"] = evaluate.__doc__.split("\n\n")[1].replace("\n    ", " ").strip()
+    card_path.write_text(json.dumps(card, indent=1) + "\n")
+    if args.evaluate_only:
+        return 0
     t = card["training"]
     print(f"wrote {args.out / ONNX_FILE} ({(args.out / ONNX_FILE).stat().st_size / 1e6:.2f} MB) and {CARD_FILE}: "
           f"{card['model']['parameters']} parameters, {t['steps']} steps in {t['wall_time_s']:.0f} s, "

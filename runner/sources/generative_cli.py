@@ -1,0 +1,118 @@
+"""``skillmotion generate``: sample a generative model into an admitted SkillMotion library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from skillmotion_io.atomic import write_bytes_atomic
+from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, interactive, print_json
+
+DEFAULT_PER_LABEL = 5  # 12 labels x 5 = 60 motions: enough to see what the gate makes of the model
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "generate", help="sample a generative motion model into a SkillMotion library",
+        description="Sample the label-conditioned motion diffusion model (default: the built-in one in "
+                    "runner/sources/models, ONNX + numpy DDIM) for each label and store every motion as a "
+                    "30 Hz asset (id generative/MODEL/LABEL/seedS-III, source kind generative; provenance "
+                    "names the ONNX file, its SHA-256, the model card, the seed, guidance and steps). Every "
+                    "asset is levelled onto the floor, contacts are inferred, and it goes through the "
+                    "library's admission gate with motion checks: joints slightly beyond the limits are "
+                    "repaired, anything worse, and ground penetration, quarantines it.",
+        epilog="Exit codes: 0 every label generated (some motions may be quarantined), 1 a label failed, "
+               "2 usage error. Ids are deterministic: a rerun with the same seed replaces the assets.")
+    p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
+    p.add_argument("--model", type=Path, metavar="DIR", help="a model directory or card (default: built in)")
+    p.add_argument("--labels", help="comma-separated labels (default: every label the model knows)")
+    p.add_argument("--per-label", type=int, default=DEFAULT_PER_LABEL,
+                   help=f"motions per label (default {DEFAULT_PER_LABEL})")
+    p.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
+    p.add_argument("--guidance", type=float, help="classifier-free guidance scale (default: the card's)")
+    p.add_argument("--steps", type=int, help="DDIM steps (default: the card's)")
+    p.add_argument("--limit", type=int, metavar="N", help="keep only the first N motions (e.g. to track-check a few)")
+    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER",
+                   help="admission also executes every asset with TRACKER (default twist2) and leaves it into "
+                        "standing, as 'skillmotion convert --check-tracking' does (about 1 s per asset)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes for admission (default 1)")
+    p.add_argument("--list-labels", action="store_true", help="print the model's labels and card and exit")
+    p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/generate_report.json)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from runner.sources.generative import convert_generated, load_diffusion
+    from skillmotion_io.errors import UsageError
+
+    gen = load_diffusion(args.model, guidance=args.guidance, steps=args.steps)
+    if args.list_labels:
+        card = gen.card
+        doc = {"id": card["id"], "labels": list(gen.labels), "window": card["window"], "sampler": card["sampler"],
+               "parameters": card["model"]["parameters"], "training": {k: card["training"][k] for k in
+                                                                      ("command", "seed", "final_loss")}}
+        if args.json:
+            print_json(doc)
+        else:
+            print(f"{doc['id']}: {doc['parameters']} parameters, trained by {doc['training']['command']}")
+            print("labels: " + ", ".join(doc["labels"]))
+        return EXIT_OK
+    if args.per_label < 1:
+        raise UsageError("--per-label must be at least 1", field="per_label")
+    labels = [x.strip() for x in args.labels.split(",") if x.strip()] if args.labels else None
+    for label in labels or ():
+        gen.label_index(label)  # an unknown label is a usage error before any work
+    total = len(labels or gen.labels) * args.per_label
+    total = min(total, args.limit) if args.limit is not None else total
+    bar = tqdm(total=total, desc="admitting", unit="motion", file=sys.stderr, disable=not interactive())
+    try:
+        report = convert_generated(args.library, per_label=args.per_label, seed=args.seed,
+                                   trackability=args.check_tracking, workers=args.workers, generator=gen,
+                                   labels=labels, limit=args.limit, on_done=lambda _: bar.update(1))
+    finally:
+        bar.close()
+    doc = report.to_dict()
+    write_bytes_atomic(args.report or args.library / "generate_report.json", json.dumps(doc, indent=2).encode())
+    if args.json:
+        print_json(doc)
+    else:
+        print_summary(doc)
+    return EXIT_INVALID if doc["failed"] else EXIT_OK
+
+
+def print_summary(doc: dict[str, Any]) -> None:
+    """Per label what the gate decided, then why: reasons (quarantine) and warnings (kept) by kind."""
+    g = doc["generator"]
+    print(f"{g['name']} ({g.get('model_card', '?')}), seed {g['seed']}, guidance {g.get('guidance')}, "
+          f"{g.get('steps')} DDIM steps")
+    print(f"{'label':24} {'admitted':>9} {'repaired':>9} {'quarantined':>12}")
+    for label, c in doc["by_label"].items():
+        print(f"{label[:24]:24} {c.get('admitted', 0):9d} {c.get('repaired', 0):9d} {c.get('quarantined', 0):12d}")
+    print(f"\n{doc['motions']} motions into {doc['library']} in {doc['seconds']:.1f} s: {doc['admitted']} admitted, "
+          f"{doc['repaired']} repaired, {doc['quarantined']} quarantined, {doc['failed']} labels failed")
+    if doc["reasons"]:
+        print("quarantined for: " + "; ".join(f"{k} x{v}" for k, v in
+                                              sorted(doc["reasons"].items(), key=lambda kv: -kv[1])))
+    if doc["repairs"]:
+        print("repaired by: " + "; ".join(f"{k} x{v}" for k, v in sorted(doc["repairs"].items())))
+    if doc["warnings"]:
+        from skillmotion_io.validation.codes import CODES
+
+        print("warnings (kept): " + "; ".join(f"{k} {CODES[k].title} x{v}" for k, v in
+                                              sorted(doc["warnings"].items(), key=lambda kv: -kv[1])))
+    for f in doc["failures"]:
+        print(f"  failed {f['label']}: {f['error']}")
+    for a in doc["assets"]:
+        if "tracking" in a:
+            t = a["tracking"]
+            print(f"  tracking {a['id']}: {t['result']} (fall {t.get('fall_time')}, {t.get('fall_cause')}, "
+                  f"joint error {t.get('mean_joint_error')})")
+    for a in doc["assets"]:
+        if a["status"] == "quarantined":
+            print(f"  quarantined {a['id']}: {'; '.join(a['reasons'])[:240]}")
