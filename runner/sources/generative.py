@@ -43,6 +43,7 @@ from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError, SkillMotionError, UsageError
 from skillmotion_io.kinematics import kinematics_for
+from skillmotion_io.library.batch import run_into_library
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.normalize import level_and_contacts
@@ -55,7 +56,6 @@ SOURCE_KIND = "generative"
 DEFAULT_MODEL_DIR = Path(__file__).with_name("models")
 CARD_FILE = "skillmotion-diffusion.json"
 CARD_FORMAT = "skillmotion.diffusion-card"
-COMMIT_EVERY = 64  # assets per library commit
 
 # -- the per-frame representation ------------------------------------------------------------------
 
@@ -550,9 +550,6 @@ def convert_generated(library: str | Path, *, per_label: int = 8, seed: int = 0,
     order, then index), e.g. to track-check a handful. ``workers > 1`` admits in
     processes. Ids are deterministic, so a rerun replaces.
     """
-    from skillmotion_io.executor import make_executor, map_unordered
-    from skillmotion_io.library.store import Library
-
     started = time.perf_counter()
     if trackability:
         load_trackability_check(trackability)  # an unknown name is a usage error before any work
@@ -573,21 +570,8 @@ def convert_generated(library: str | Path, *, per_label: int = 8, seed: int = 0,
     if limit is not None:
         assets = assets[:limit]
     jobs = [AdmitJob(asset=a, trackability=trackability) for a in assets]
-    pending: list[SkillAsset] = []
-    with Library(library, mode="a") as lib:
-        def done(result: GeneratedResult) -> None:
-            report.results.append(result)
-            pending.append(result.asset)
-            if len(pending) >= COMMIT_EVERY:
-                lib.add_many(pending, replace=True)
-                pending.clear()
-            if on_done:
-                on_done(result)
-
-        with make_executor(workers if len(jobs) > 1 else 1) as executor:
-            map_unordered(run_admit_job, jobs, executor, on_done=done)
-        if pending:
-            lib.add_many(pending, replace=True)
+    report.results = run_into_library(library, run_admit_job, jobs, assets_of=lambda r: [r.asset],
+                                      workers=workers, on_done=on_done)
     order = {a.id: i for i, a in enumerate(assets)}
     report.results.sort(key=lambda r: order[r.asset.id])
     report.seconds = time.perf_counter() - started

@@ -46,6 +46,7 @@ from skillmotion_io.converters.resample import resample_linear, resample_quat, t
 from skillmotion_io.errors import ConversionError, SkillMotionError, UsageError
 from skillmotion_io.ground import fit_ground
 from skillmotion_io.kinematics import kinematics_for
+from skillmotion_io.library.batch import run_into_library
 from skillmotion_io.model import CANONICAL_FPS, Admission, Evidence, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
@@ -62,7 +63,6 @@ JOINT_NOISE_RAD = 0.01  # std of the seeded initial joint noise: rollouts differ
 # foot touches after 20 ms, both after 40 ms).
 SETTLE_S = 0.1
 SPEED_SKIP_S = 0.5  # achieved speeds skip the first 0.5 s of each moving piece: the gait starting up
-COMMIT_EVERY = 64  # assets per library commit
 
 
 @dataclass(frozen=True, eq=False)
@@ -512,9 +512,6 @@ def convert_rollouts(path_or_default: str | Path | None, library: str | Path, *,
     command does. ``workers > 1`` runs rollouts in processes
     (``skillmotion_io.executor``). Ids are deterministic, so a rerun replaces.
     """
-    from skillmotion_io.executor import make_executor, map_unordered
-    from skillmotion_io.library.store import Library
-
     started = time.perf_counter()
     rset = load_rollout_set(path_or_default)
     specs = select_rollouts(rset.rollouts, only)
@@ -525,22 +522,9 @@ def convert_rollouts(path_or_default: str | Path | None, library: str | Path, *,
     jobs = [RolloutJob(spec=s, policy=policy_name, policy_path=str(policy_path) if policy_path else None,
                        settle_s=rset.settle_s, trackability=trackability) for s in specs]
     report = RolloutReport(library=str(library), seconds=0.0)
-    pending: list[SkillAsset] = []
-    with Library(library, mode="a") as lib:
-        def done(result: RolloutResult) -> None:
-            report.results.append(result)
-            if result.asset is not None:
-                pending.append(result.asset)
-            if len(pending) >= COMMIT_EVERY:
-                lib.add_many(pending, replace=True)
-                pending.clear()
-            if on_done:
-                on_done(result)
-
-        with make_executor(workers if len(jobs) > 1 else 1) as executor:
-            map_unordered(run_rollout_job, jobs, executor, on_done=done)
-        if pending:
-            lib.add_many(pending, replace=True)
+    report.results = run_into_library(library, run_rollout_job, jobs,
+                                      assets_of=lambda r: [r.asset] if r.asset is not None else [],
+                                      workers=workers, on_done=on_done)
     order = {s.name: i for i, s in enumerate(specs)}
     report.results.sort(key=lambda r: order[r.name])
     report.seconds = time.perf_counter() - started
