@@ -106,10 +106,31 @@ def _vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return (n / np.where(length > 0, length, 1.0)).astype(np.float32)
 
 
-def visual_mesh_geoms(model: mujoco.MjModel, group: int = VISUAL_GROUP) -> list[MeshGeom]:
+MESH_CELL_M = 0.004  # vertex-clustering grid: the G1's STL meshes shrink 4x (197k -> 46k vertices)
+
+
+def simplify_mesh(vertices: np.ndarray, triangles: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex clustering: vertices within one ``cell``-sized grid box merge (to their mean) and
+    triangles that collapse are dropped. Winding is kept. Every recording carries the meshes, so
+    their size is the fixed cost of each episode's log; 4 mm is invisible at robot scale."""
+    if cell <= 0 or len(vertices) == 0:
+        return vertices, triangles
+    keys = np.floor(vertices.astype(np.float64) / cell).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    merged = np.zeros((counts.size, 3))
+    np.add.at(merged, inverse, vertices.astype(np.float64))
+    merged /= counts[:, None]
+    tri = inverse[triangles]
+    keep = (tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])
+    return merged.astype(np.float32), tri[keep].astype(np.uint32)
+
+
+def visual_mesh_geoms(model: mujoco.MjModel, group: int = VISUAL_GROUP, cell: float = MESH_CELL_M) -> list[MeshGeom]:
     """The model's visual mesh geoms (mesh type, ``group``); all mesh geoms if none is in it.
 
-    The fallback keeps models that do not follow mjlab's group convention drawable.
+    The fallback keeps models that do not follow mjlab's group convention drawable. Meshes are
+    simplified by vertex clustering on a ``cell`` grid (0: as they are).
     """
     is_mesh = model.geom_type == mujoco.mjtGeom.mjGEOM_MESH
     ids = np.flatnonzero(is_mesh & (model.geom_group == group))
@@ -120,8 +141,8 @@ def visual_mesh_geoms(model: mujoco.MjModel, group: int = VISUAL_GROUP) -> list[
         mesh = int(model.geom_dataid[g])
         v0, nv = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
         f0, nf = int(model.mesh_faceadr[mesh]), int(model.mesh_facenum[mesh])
-        vertices = np.array(model.mesh_vert[v0:v0 + nv], dtype=np.float32)
-        triangles = np.array(model.mesh_face[f0:f0 + nf], dtype=np.uint32)  # indices local to the mesh
+        vertices, triangles = simplify_mesh(np.array(model.mesh_vert[v0:v0 + nv], dtype=np.float32),
+                                            np.array(model.mesh_face[f0:f0 + nf], dtype=np.uint32), cell)
         mat = int(model.geom_matid[g])
         rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
         w, x, y, z = model.geom_quat[g]
