@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 
 from runner.trackers.base import Proprio, Tracker, TrackerSpec
@@ -23,33 +22,30 @@ def is_spec_file(name: str) -> bool:
 
 
 def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
-    """A fresh tracker instance (trackers keep per-episode state)."""
+    """A fresh tracker instance (trackers keep per-episode state); policies load on first use."""
     from skillmotion_io.errors import UsageError
 
-    factories: dict[str, Callable[[], Tracker]] = {}
     if is_spec_file(name):
         from runner.trackers.declarative import DeclarativeTracker
 
         return DeclarativeTracker(Path(name), policy_path)
+    if name not in TRACKERS:
+        raise UsageError(f"unknown tracker {name!r}; known: {', '.join(TRACKERS)}", field="tracker")
     if name == "twist2":
         from runner.trackers.twist2 import Twist2Tracker
 
-        factories[name] = lambda: Twist2Tracker(policy_path)
-    elif name.startswith("holosoma-wbt-"):
+        return Twist2Tracker(policy_path)
+    if name.startswith("holosoma-wbt-"):
         from runner.trackers.holosoma import HolosomaWbtTracker
 
-        factories[name] = lambda: HolosomaWbtTracker(name, policy_path)
-    elif name == "holosoma-loco":
+        return HolosomaWbtTracker(name, policy_path)
+    if name == "holosoma-loco":
         from runner.trackers.holosoma import HolosomaLocoTracker
 
-        factories[name] = lambda: HolosomaLocoTracker(name, policy_path)
-    elif name in ("pd", "kinematic"):
-        from runner.trackers.simple import KinematicTracker, PdTracker
+        return HolosomaLocoTracker(name, policy_path)
+    from runner.trackers.simple import KinematicTracker, PdTracker
 
-        factories[name] = PdTracker if name == "pd" else KinematicTracker
-    if name not in factories or name not in TRACKERS:
-        raise UsageError(f"unknown tracker {name!r}; known: {', '.join(TRACKERS)}", field="tracker")
-    return factories[name]()
+    return PdTracker() if name == "pd" else KinematicTracker()
 
 
 __all__ = ["TRACKERS", "Proprio", "Tracker", "TrackerSpec", "is_spec_file", "make_tracker"]
