@@ -24,7 +24,7 @@ from runner.trackers.base import Proprio, Tracker
 from skillmotion_io.kinematics import CollisionGeometry
 
 INITIAL_CLEARANCE_M = 0.001  # the lowest collision geometry starts this far above the floor
-MAX_JOINT_SPEED = 100.0  # rad/s: beyond this the simulation has diverged
+MAX_JOINT_SPEED = 100.0  # rad/s (m/s for the root): beyond this the simulation has diverged
 # MuJoCo resets the state by itself when it meets a bad qacc, qpos, qvel or ctrl, and only counts a
 # warning: without looking at these counters a diverged episode would carry on from qpos0.
 DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -126,11 +126,12 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
     tracker.reset(reference, proprio)
     errors = np.zeros(n_steps)
     torque_abs_sum = torque_abs_max = saturated = 0.0
-    limit = np.array(spec.effort_limit)
     seg_err = np.zeros(len(reference.segments))
     seg_n = np.zeros(len(reference.segments))
-    seg_dq = np.full(len(reference.segments), np.nan)
-    seg_entry_dq = np.full(len(reference.segments), np.nan)
+    seg_dq = [-1.0] * len(reference.segments)  # -1: no step in that segment yet
+    seg_entry_dq = [-1.0] * len(reference.segments)
+    is_seam = [s.kind in SEAM_KINDS for s in reference.segments]
+    saturation_level = np.array(spec.effort_limit) * 0.999
     seam_dq = None
     events: list[Event] = []
     fall: tuple[float, str] | None = None
@@ -162,12 +163,13 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
             d.ctrl[:] = target
             mujoco.mj_step(m, d, nstep=spec.decimation)
         counts = d.warning.number[WARNING_INDEX]
-        warned = [w.name.removeprefix("mjWARN_") for w, c in zip(DIVERGENCE_WARNINGS, counts) if c > 0]
-        if warned:
+        if counts.any():
+            warned = [w.name.removeprefix("mjWARN_") for w, c in zip(DIVERGENCE_WARNINGS, counts) if c > 0]
             failure = f"physics diverged (MuJoCo reset the state: {', '.join(warned)})"
             emit(Event(time=t + dt, kind="physics_failure", text=failure))
             break
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) or np.abs(d.qvel[6:]).max() > MAX_JOINT_SPEED:
+        # written so that NaN fails it too (comparisons with NaN are false)
+        if not (np.abs(d.qvel).max() <= MAX_JOINT_SPEED and np.isfinite(d.qpos[:7]).all()):
             failure = "physics diverged (non-finite or runaway state)"
             emit(Event(time=t + dt, kind="physics_failure", text=failure))
             break
@@ -180,20 +182,20 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         abs_torque = np.abs(torque)
         torque_abs_sum += float(abs_torque.mean())
         torque_abs_max = max(torque_abs_max, float(abs_torque.max()))
-        saturated += float((abs_torque >= limit * 0.999).mean())
+        saturated += float((abs_torque >= saturation_level).mean())
         seg = int(reference.segment_of_frame[min(ref.frame, reference.num_frames - 1)])
         seg_err[seg] += err
         seg_n[seg] += 1
         jump_now = float(np.abs(proprio.q - prev_q).max())
-        seg_dq[seg] = jump_now if np.isnan(seg_dq[seg]) else max(seg_dq[seg], jump_now)
+        seg_dq[seg] = max(seg_dq[seg], jump_now)
         if seg_n[seg] <= ENTRY_STEPS:
-            seg_entry_dq[seg] = jump_now if np.isnan(seg_entry_dq[seg]) else max(seg_entry_dq[seg], jump_now)
+            seg_entry_dq[seg] = max(seg_entry_dq[seg], jump_now)
         if seg != last_segment:
             s = reference.segments[seg]
             emit(Event(time=t + dt, kind="seam" if s.kind in SEAM_KINDS else "segment_start",
                        text=f"{s.kind} {s.name}"))
             last_segment = seg
-        if reference.segments[seg].kind in SEAM_KINDS:
+        if is_seam[seg]:
             seam_dq = jump_now if seam_dq is None else max(seam_dq, jump_now)
         prev_q = proprio.q
         if loggers:
@@ -221,8 +223,8 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
         outcomes.append(SegmentOutcome(name=s.name, kind=s.kind, completed=bool(completed),
                                        mean_joint_error=float(seg_err[i] / seg_n[i]) if seg_n[i] else None,
                                        start_s=seg_start_t, end_s=seg_end_t, reached=bool(reached),
-                                       dq_max=None if np.isnan(seg_dq[i]) else float(seg_dq[i]),
-                                       entry_dq=None if np.isnan(seg_entry_dq[i]) else float(seg_entry_dq[i])))
+                                       dq_max=seg_dq[i] if seg_dq[i] >= 0 else None,
+                                       entry_dq=seg_entry_dq[i] if seg_entry_dq[i] >= 0 else None))
     ran = errors[:steps_done]
     final_ref = reference.at(end_t)
     record_out = EpisodeRecord(
