@@ -44,8 +44,7 @@ class SkillSource:
         others: dict[str, set[str]] = defaultdict(set)
         emb = embodiment
         for label, ids in wanted.items():
-            for aid in ids:
-                asset = lib.get(aid)
+            for asset in lib.get_many(ids):
                 emb = emb or asset.execution.embodiment
                 if asset.execution.embodiment != emb:
                     others[label].add(asset.execution.embodiment)  # cannot share a reference

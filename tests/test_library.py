@@ -114,3 +114,21 @@ def test_damaged_index_is_a_coded_error(tmp_path):
     assert err.value.code == "SKM601"
     [report] = validate_path(path)
     assert report.codes == ["SKM601"]
+
+
+def test_get_many_reads_the_same_assets_in_the_order_asked(tmp_path):
+    from skillmotion_io.synthetic import generated_clip
+
+    assets = [generated_clip(skill, seconds=1.0 + i / 3, seed=i) for i, skill in
+              enumerate(["wave", "squat", "walk_forward", "wave", "squat"])]
+    assets = [a.replace(id=f"clip/{i}") for i, a in enumerate(assets)]
+    with Library(tmp_path / "lib.skm-lib", mode="a") as lib:
+        lib.add_many(assets)
+    with Library(tmp_path / "lib.skm-lib") as lib:
+        ids = ["clip/3", "clip/0", "clip/4"]
+        many = lib.get_many(ids)
+        assert [a.id for a in many] == ids
+        for a in many:
+            one = lib.get(a.id)
+            assert a.trajectory.content_sha256() == one.trajectory.content_sha256()
+            assert a.to_metadata() == one.to_metadata()

@@ -197,11 +197,9 @@ class Library:
             self._arrays[pid] = arr
         return arr
 
-    def read_arrays(self, asset_id: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-        """Metadata and arrays of one asset (one contiguous read)."""
-        e = self.entry(asset_id)
+    def _split(self, e: IndexEntry, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """An asset's packed rows back into its named arrays."""
         part = self.partitions[e.partition]
-        rows = np.asarray(self._frames(e.partition)[e.offset:e.offset + e.length])
         traj = e.metadata["trajectory"]
         n = len(traj["joint_names"])
         B = len(traj.get("body_names") or [])
@@ -213,11 +211,43 @@ class Library:
             elif name.startswith("joint_"):
                 block = block.reshape(e.length, n)
             arrays[name] = np.ascontiguousarray(block)
-        return e.metadata, arrays
+        return arrays
+
+    def read_arrays(self, asset_id: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """Metadata and arrays of one asset (one contiguous read)."""
+        e = self.entry(asset_id)
+        rows = np.asarray(self._frames(e.partition)[e.offset:e.offset + e.length])
+        return e.metadata, self._split(e, rows)
 
     def get(self, asset_id: str) -> SkillAsset:
         meta, arrays = self.read_arrays(asset_id)
         return SkillAsset.from_parts(meta, arrays)
+
+    def get_many(self, asset_ids: Iterable[str]) -> list[SkillAsset]:
+        """Several assets, in the order asked, with one read per partition where that pays.
+
+        Reading assets one by one is bound by Zarr's per-call overhead (about 3 ms an
+        asset); when the requested rows fill at least half of their covering span, the
+        span is read once and sliced.
+        """
+        ids = list(asset_ids)
+        by_part: dict[str, list[IndexEntry]] = {}
+        for aid in ids:
+            e = self.entry(aid)
+            by_part.setdefault(e.partition, []).append(e)
+        out: dict[str, SkillAsset] = {}
+        for pid, entries in by_part.items():
+            lo = min(e.offset for e in entries)
+            hi = max(e.offset + e.length for e in entries)
+            if 2 * sum(e.length for e in entries) >= hi - lo:
+                block = np.asarray(self._frames(pid)[lo:hi])
+                for e in entries:
+                    rows = block[e.offset - lo:e.offset - lo + e.length]
+                    out[e.id] = SkillAsset.from_parts(e.metadata, self._split(e, rows))
+            else:
+                for e in entries:
+                    out[e.id] = self.get(e.id)
+        return [out[aid] for aid in ids]
 
     def __iter__(self) -> Iterator[SkillAsset]:
         for asset_id in self.entries:
