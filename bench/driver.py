@@ -187,7 +187,7 @@ def _subset(lib: Path, n: int, source_kind: str = "motion_library") -> list[str]
 def _run_one(job: tuple[str, str, str, float | None, int]) -> dict:
     """(library, asset id, tracker, horizon, seed) -> a compact episode record."""
     from runner.execute import EpisodeConfig, run_episode
-    from runner.jobs import _tracker
+    from runner.jobs import tracker_for
     from runner.reference import Reference
     from skillmotion_io.library.store import Library
 
@@ -198,7 +198,7 @@ def _run_one(job: tuple[str, str, str, float | None, int]) -> dict:
     if horizon is not None and traj.duration_s > horizon:
         n = int(round(horizon * traj.fps)) + 1
         traj = traj.with_arrays(**{k: v[:n] for k, v in traj.arrays().items()})
-    rec = run_episode(Reference(traj, aid), _tracker(tracker, None), EpisodeConfig(seed=seed))
+    rec = run_episode(Reference(traj, aid), tracker_for(tracker), EpisodeConfig(seed=seed))
     return {"asset": aid, "tracker": tracker, "source_kind": asset.semantic.provenance.source_kind,
             "success": rec.success, "fall_time": rec.fall_time, "mean_joint_error": rec.mean_joint_error,
             "asset_sha256": asset.trajectory.content_sha256(), "seed": seed}

@@ -76,13 +76,6 @@ def _source(library: str):
         return SkillSource.from_library(lib)
 
 
-@lru_cache(maxsize=2)
-def _tracker(name: str):
-    from runner.trackers import make_tracker
-
-    return make_tracker(name)
-
-
 def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: float | None) -> list[dict]:
     """Score each planned boundary from the composition's segment table and the run's segment outcomes."""
     skills = [i for i, s in enumerate(comp.segments) if s.kind == "skill"]
@@ -115,6 +108,7 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
 
     from composer.api import compose_labels
     from runner.execute import EpisodeConfig, run_episode
+    from runner.jobs import tracker_for
     from runner.reference import Reference
 
     started = time.perf_counter()
@@ -134,7 +128,7 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
     comp = asset.semantic.provenance.composition
     ref = Reference.of_asset(asset)
     config = EpisodeConfig(seed=job.seed)
-    ep = run_episode(ref, _tracker(job.tracker), config)
+    ep = run_episode(ref, tracker_for(job.tracker), config)
     segments = [asdict(s) for s in ep.segments]
     fail_t = ep.fall_time
     runtime = ep.fall_cause if ep.fall_cause and ("diverged" in ep.fall_cause or "non-finite" in ep.fall_cause) \
@@ -164,12 +158,13 @@ def _sha(source: Any, asset_id: str) -> str | None:
 def _failure_recording(job: EpisodeJob, ref: Any, config: Any) -> str:
     """Run the same (deterministic) episode again with a Rerun logger, for a person to look at."""
     from runner.execute import run_episode
+    from runner.jobs import tracker_for
     from runner.logs.rerun_log import RerunEpisodeLogger
 
     name = hashlib.sha256(job.key.encode()).hexdigest()[:10]
     path = Path(job.rrd_dir) / f"{job.variant}__{job.task_id}__{name}.rrd"
     path.parent.mkdir(parents=True, exist_ok=True)
-    run_episode(ref, _tracker(job.tracker), config, (RerunEpisodeLogger(path),))
+    run_episode(ref, tracker_for(job.tracker), config, (RerunEpisodeLogger(path),))
     return str(path)
 
 

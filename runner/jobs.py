@@ -42,7 +42,7 @@ def safe_name(text: str) -> str:
 
 
 @lru_cache(maxsize=4)
-def _tracker(name: str, policy_path: str | None) -> Tracker:
+def tracker_for(name: str, policy_path: str | None = None) -> Tracker:
     """One tracker per process and configuration (an ONNX session is costly to open)."""
     return make_tracker(name, Path(policy_path) if policy_path else None)
 
@@ -89,7 +89,7 @@ def run_job(job: RunJob) -> dict[str, Any]:
 
         rrd.parent.mkdir(parents=True, exist_ok=True)
         loggers.append(RerunEpisodeLogger(rrd))
-    tracker = _tracker(job.tracker, job.policy_path)
+    tracker = tracker_for(job.tracker, job.policy_path)
     record = run_episode(Reference.of_asset(asset), tracker,
                          EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad), tuple(loggers))
     out = record.to_dict()
