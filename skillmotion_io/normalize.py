@@ -49,30 +49,119 @@ NOISE_WORDS = frozenset({
     "w", "obj", "sub", "yanjie", "stand", "short", "move", "b", "j", "k", "m", "tairan", "testbed",
 })
 
+# words that number a take, a trial or a performer when a number follows, attached ("subject1",
+# "s02", "take2") or as the next word ("trial 3", "subject_1"); without a number they are kept
+ID_WORDS = frozenset({
+    "subject", "subj", "sub", "s", "take", "tk", "trial", "tr", "participant", "person", "performer", "actor",
+    "p", "seq", "sequence", "rep", "clip", "version", "v", "id",
+})
+
+# words that join the words of a skill ("fall and get up"): kept inside a label, never an alias on
+# their own, not counted towards the label's word limit and dropped at its ends
+JOIN_WORDS = frozenset({"and", "or", "then", "the", "a", "an", "of", "to", "with"})
+
+# singular motion words a plural in a file name is folded onto ("jumps" -> "jump", "airkicks" ->
+# "airkick"); a plural whose singular is not one of these stays as it is ("sports", "stairs")
+MOTION_WORDS = frozenset({
+    "walk", "run", "jog", "sprint", "step", "sidestep", "march", "skip", "hop", "jump", "leap", "bounce",
+    "kick", "punch", "chop", "strike", "jab", "hook", "block", "throw", "swing", "shoot", "dribble",
+    "squat", "lunge", "crouch", "crawl", "roll", "flip", "cartwheel", "handstand", "pushup", "situp",
+    "crunch", "stretch", "twist", "turn", "spin", "pivot", "bow", "nod", "wave", "clap", "salute", "point",
+    "reach", "grab", "lift", "carry", "push", "pull", "climb", "sit", "kneel", "lie", "fall", "dance",
+    "shuffle", "stomp", "wiggle", "shake", "slide", "skate", "swim", "fight", "fence", "box", "dodge",
+})
+
+LABEL_WORDS = 3  # at most this many words (join words not counted) make a label
 
 GENERIC_CATEGORIES = frozenset({"bonus", "misc", "other", "extra"})
+
+
+def singular(word: str) -> str:
+    """``word`` with a plural ``s``/``es`` removed where the singular is a motion word.
+
+    Only a word whose singular is in :data:`MOTION_WORDS`, or ends with one of at least four
+    letters (a compound such as "airkicks"), is folded; words ending in "ss", "us" or "is"
+    ("cross", "bus", "basis") never are, and no other word is guessed at.
+    """
+    if len(word) < 4 or not word.endswith("s") or word.endswith(("ss", "us", "is")):
+        return word
+    for cand in ((word[:-1], word[:-2]) if word.endswith("es") else (word[:-1],)):
+        if cand in MOTION_WORDS or any(cand.endswith(m) for m in MOTION_WORDS if len(m) >= 4):
+            return cand
+    return word
+
+
+def name_words(stem: str) -> list[str]:
+    """The skill words of a file name, lower case and in order, each once.
+
+    camelCase is split ("fallAndGetUp" -> fall and get up), numbers go (alone or at a word's end:
+    "walk1", "003"), as do take and performer identifiers ("subject1", "sub3", "s02", "take2",
+    "trial 3"), capture-pipeline words (:data:`NOISE_WORDS`) and plural ``s`` on motion words.
+    """
+    spaced = re.sub(r"([a-z])([A-Z])", r"\1 \2", stem)
+    spaced = re.sub(r"([A-Z]+)([A-Z][a-z])", r"\1 \2", spaced)  # "DWGDance" -> DWG Dance
+    spaced = re.sub(r"(\d)([A-Z])", r"\1 \2", spaced)  # "walk1Subject1" -> walk1 Subject1
+    tokens = [t.lower() for t in re.split(r"[_\-\s.]+", spaced) if t]
+    words: list[str] = []
+    i = 0
+    while i < len(tokens):
+        token = tokens[i]
+        i += 1
+        m = re.fullmatch(r"([a-z]+)(\d+)", token)
+        if m and m.group(1) in ID_WORDS:
+            continue  # "subject1", "s02"
+        if token in ID_WORDS and i < len(tokens) and tokens[i].isdigit():
+            i += 1  # "trial 3", "subject_1"
+            continue
+        word = singular(re.sub(r"(?<=[a-z])\d+$", "", token))
+        if word and not word.isdigit() and word not in NOISE_WORDS and word not in words:
+            words.append(word)
+    return words
+
+
+def _label_words(words: list[str]) -> list[str]:
+    """The first :data:`LABEL_WORDS` skill words with the join words between them."""
+    out: list[str] = []
+    content = 0
+    for word in words:
+        if word not in JOIN_WORDS:
+            if content == LABEL_WORDS:
+                break
+            content += 1
+        out.append(word)
+    while out and out[0] in JOIN_WORDS:
+        out.pop(0)
+    while out and out[-1] in JOIN_WORDS:
+        out.pop()
+    return out
+
+
+def _alias_word(word: str) -> bool:
+    """Whether one word of a name is worth an alias of its own: not a join word, three letters or more."""
+    return word not in JOIN_WORDS and len(word) >= 3
 
 
 def label_from_name(stem: str, category: str | None = None) -> tuple[str, tuple[str, ...]]:
     """A label and aliases from a file name, e.g. ``J_Dance2_Salsa`` -> ``dance`` + ``salsa``, ``salsa dance``.
 
-    With a dataset ``category`` (g1_moves' manifest) the category is the label and the
-    remaining words become aliases.
+    ``walk1_subject1`` -> ``walk``, ``fallAndGetUp1_subject1`` -> ``fall and get up``, ``jumps1`` ->
+    ``jump`` (see :func:`name_words`). A label of several words has each of them as an alias (join
+    words and words under three letters excepted). With a dataset ``category`` (g1_moves' manifest) the category is the label and
+    the remaining words become aliases. The name itself is the last alias where it differs from the
+    label and fits the spec's 64 characters (the file name is always in provenance).
     """
-    spaced = re.sub(r"([a-z])([A-Z])", r"\1 \2", stem)
-    words = []
-    for token in re.split(r"[_\-\s]+", spaced):
-        word = re.sub(r"(?<=[a-zA-Z])\d+$", "", token).lower()
-        if word and not word.isdigit() and word not in NOISE_WORDS and word not in words:
-            words.append(word)
+    words = name_words(stem)
+    own = (stem,) if len(stem) <= 64 else ()
     if category:
         label = category.lower()
         rest = [w for w in words if w != label]
         combined = [f"{' '.join(rest)} {label}"] if rest else []
-        return label[:64], tuple(dict.fromkeys(a[:64] for a in [*rest, *combined]))
-    label = " ".join(words[:3]) or "motion"
-    plain: tuple[str, ...] = tuple(w for w in words if w != label) if len(words) > 1 else ()
-    return label[:64], plain
+        singles = [w for w in rest if _alias_word(w)]
+        aliases = [a[:64] for a in [*singles, *combined, *own] if a.lower() != label]
+        return label[:64], tuple(dict.fromkeys(aliases))
+    label = " ".join(_label_words(words)) or "motion"
+    plain = [w for w in words if w != label and _alias_word(w)] if len(words) > 1 else []
+    return label[:64], tuple(dict.fromkeys(a for a in [*plain, *own] if a.lower() != label))
 
 
 def dataset_category(path: Path) -> str | None:

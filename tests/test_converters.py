@@ -221,10 +221,13 @@ def test_every_shared_motion_file_is_read(shared_motions):
 
 
 @pytest.mark.parametrize(("stem", "category", "label", "aliases"), [
-    ("J_Dance2_Salsa", "dance", "dance", ("salsa", "salsa dance")),
-    ("0807_yanjie_walk_003", None, "walk", ()),
-    ("0-motions_raw_tairantestbed_smpl_video_squat_level1_filter_amass", None, "squat", ()),
-    ("motion_crawl_slope", None, "crawl slope", ("crawl", "slope")),
+    ("J_Dance2_Salsa", "dance", "dance", ("salsa", "salsa dance", "J_Dance2_Salsa")),
+    ("0807_yanjie_walk_003", None, "walk", ("0807_yanjie_walk_003",)),
+    ("0-motions_raw_tairantestbed_smpl_video_squat_level1_filter_amass", None, "squat",
+     ("0-motions_raw_tairantestbed_smpl_video_squat_level1_filter_amass",)),
+    ("0-motions_raw_tairantestbed_smpl_video_jump_forward_level1_filter_amass", None, "jump forward",
+     ("jump", "forward")),  # a name over 64 characters is no alias (provenance keeps the file name)
+    ("motion_crawl_slope", None, "crawl slope", ("crawl", "slope", "motion_crawl_slope")),
 ])
 def test_labels_from_file_names(stem, category, label, aliases):
     from skillmotion_io.normalize import label_from_name
