@@ -9,7 +9,7 @@ from pathlib import Path
 from skillmotion_bench import driver
 from skillmotion_bench.tasks import MANIFEST
 
-EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "all")
+EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "all")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,7 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "bench", help="run the paper's experiments end to end and write reports",
         description="long-horizon: 130 fixed tasks x 5 methods (paper Table 1); ablation: CHOREO without each of "
                     "its parts (Table 4); trackers: the same 30 admitted trajectories through every tracker "
-                    "(Table 3); sources: import and execution by source kind (Table 2); all: everything. Episodes "
+                    "(Table 3); sources: import and execution by source kind (Table 2); ungated: 200 seeded five-action "
+                    "plans on a library converted with --segment and no physical check, every method composed, "
+                    "direct and CHOREO executed; all: everything. Episodes "
                     "run in parallel through the shared executor, are recorded as JSON lines and resume when rerun.")
     p.add_argument("experiment", choices=EXPERIMENTS)
     p.add_argument("--out", type=Path, default=Path("bench/out"), help="work folder: library, records, failure "
@@ -42,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     results = {}
-    for exp in (("long-horizon", "ablation", "trackers", "sources") if args.experiment == "all"
+    for exp in (("long-horizon", "ablation", "trackers", "sources", "ungated") if args.experiment == "all"
                 else (args.experiment,)):
         if exp == "long-horizon":
             results[exp] = driver.long_horizon(args)
@@ -50,6 +52,10 @@ def run(args: argparse.Namespace) -> int:
             results[exp] = driver.long_horizon(args, ablation=True)
         elif exp == "trackers":
             results[exp] = driver.trackers(args)
+        elif exp == "ungated":
+            from skillmotion_bench import ungated
+
+            results[exp] = ungated.run(args)
         else:
             results[exp] = driver.sources(args)
         if not args.json:

@@ -34,7 +34,7 @@ class Clip:
         self.contacts = np.asarray(traj.contacts, dtype=np.float64)
         self.confidence = np.asarray(traj.contact_confidence, dtype=np.float64)
         self._states: dict[int, BoundaryState] = {}
-        self._cache: dict[tuple, np.ndarray] = {}
+        self.cache: dict[tuple, np.ndarray] = {}
 
     @property
     def id(self) -> str:
@@ -56,7 +56,7 @@ class Clip:
     def future_features(self, horizons: tuple[float, ...]) -> np.ndarray:
         """(n, 2 len(horizons)) future planar root offsets in each frame's heading frame (motion matching)."""
         key = ("future", horizons)
-        if key not in self._cache:
+        if key not in self.cache:
             frames = np.arange(self.n)
             out = []
             c, s = np.cos(self.yaw), np.sin(self.yaw)
@@ -64,8 +64,8 @@ class Clip:
                 k = np.minimum(frames + int(round(h * self.fps)), self.n - 1)
                 d = self.pos[k, :2] - self.pos[:, :2]
                 out.append(np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1))
-            self._cache[key] = np.concatenate(out, axis=1)
-        return self._cache[key]
+            self.cache[key] = np.concatenate(out, axis=1)
+        return self.cache[key]
 
     @cached_property
     def entry_frames(self) -> tuple[int, ...]:

@@ -3,11 +3,14 @@
 For each boundary the method chooses the splice pair (exit frame of the predecessor,
 asset and entry frame of the successor) and the transition:
 
-* ``choreo``: state-conditioned entry matching over every asset with the label and
-  every feasible exit x entry candidate, ranked by the boundary mismatch d; d < delta:
-  a quintic seam whose length grows with the gap, else a standing bridge (quintic into
-  standing, stand, quintic out); constructed transitions are validated and the next
-  candidate tried when one breaks a bound.
+* ``choreo``: state-conditioned entry matching over every asset with the label, every
+  feasible exit and every supported entry frame, ranked by the boundary mismatch d plus
+  the execution evidence for the configured tracker; d < delta: a quintic seam whose
+  length grows with the gap, else a standing bridge (quintic into standing, stand,
+  quintic out); transitions are built for hundreds of candidates at once and judged by
+  what they add beyond their endpoints (``composer.choreo``). It never refuses a plan
+  that plain concatenation composes: failing everything, it takes the least-violating
+  candidate and records a warning.
 * ``direct``: plain concatenation (last frame, then first frame).
 * ``hermite``: a cubic Hermite seam over a fixed window at every boundary.
 * ``stand-bridge``: a standing bridge with fixed 0.5 s quintics at every boundary.
@@ -21,18 +24,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from composer.choreo import BoundarySearch, Choice
 from composer.clip import Clip
 from composer.config import DEFAULT_CONFIG, ComposerConfig
-from composer.cost import mismatch, mismatch_matrix
+from composer.cost import mismatch
 from composer.errors import CompositionError
+from composer.evidence import asset_penalty
 from composer.program import Placed, Program, blend_piece, place_after, place_first, seam_piece, skill_piece
 from composer.seams import seam_duration
-from composer.validation import check_frames
+from composer.validation import JointBounds, saturate, widened_limits
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
 from skillmotion_io.profiles import get_profile
 
 METHODS = ("choreo", "direct", "hermite", "stand-bridge", "motion-matching")
-MAX_TRIES = 8  # candidate pairs tried before a boundary gives up on seams
 MM_FUTURE_S = (0.33, 0.67, 1.0)  # motion matching's future root samples
 MM_MAX_START = 0.5  # motion matching may enter at most this far (fraction) into a clip
 
@@ -55,45 +59,39 @@ class Composer:
         self.profile = get_profile(profile)
         self.cfg = config
         self.method = method
+        self._search: BoundarySearch | None = None
+
+    def search(self, names: tuple[str, ...]) -> BoundarySearch:
+        if self._search is None:
+            self._search = BoundarySearch(self.cfg, JointBounds.of(self.profile, names), self.standing)
+        return self._search
 
     # ------------------------------------------------------------------ selection
-    def _first(self, label: str) -> tuple[Clip, int]:
+    def _first(self, label: str, names: tuple[str, ...]) -> tuple[Clip, int]:
+        """The first skill's asset: the easiest for the tracker, and the closest to standing when there is
+        a standing asset; entered at its first frame (the robot starts at rest there)."""
         clips = self.clips[label]
-        if not (self.cfg.compatibility and self.method == "choreo") or self.standing is None:
+        if not (self.cfg.compatibility and self.method == "choreo"):
             return clips[0], clips[0].entry_frames[0]
-        stand = self.standing.state(0)
-        best = min(((mismatch(stand, c.state(b), self.cfg.cost)[0], c.id, b, c) for c in clips
-                    for b in c.entry_frames), key=lambda x: (x[0], x[1], x[2]))
-        return best[3], best[2]
+        search = self.search(names)
+        stand = self.standing.state(0) if self.standing is not None else None
 
-    def _exits(self, placed: Placed, entry: int) -> list[int]:
+        def cost(c: Clip) -> float:
+            pen = sum(asset_penalty(search.evidence(c), self.cfg.evidence).values())
+            return pen + (mismatch(stand, c.state(c.entry_frames[0]), self.cfg.cost)[0] if stand else 0.0)
+
+        best = min(clips, key=lambda c: (cost(c), c.id))
+        return best, best.entry_frames[0]
+
+    def _exits(self, placed: Placed, entry: int) -> tuple[list[int], tuple[str, ...]]:
+        """Feasible exit frames after ``entry``; with none, the last frame (as plain concatenation) and a warning."""
         c = placed.clip
         frames = [a for a in c.exit_frames if a > entry + 1]
-        if not frames:
-            raise CompositionError(
-                f"{c.id} cannot be left: no feasible exit frame after its entry frame {entry}"
-                + (" (its exit check found no survivable exit)" if c.asset.boundary.exit.feasibility else ""),
-                field="boundary.exit")
-        return frames
-
-    def _pairs(self, placed: Placed, entry: int, label: str) -> list[tuple[float, dict, int, Clip, int]]:
-        """Candidate (d, terms, exit, clip, entry) pairs, best first."""
-        exits = self._exits(placed, entry)
-        clips = self.clips[label] if self.cfg.compatibility else self.clips[label][:1]
-        entries = [(c, b) for c in clips for b in (c.entry_frames if self.cfg.compatibility else c.entry_frames[:1])]
-        ex_states = [placed.clip.state(a) for a in exits]
-        d = mismatch_matrix(ex_states, [c.state(b) for c, b in entries], self.cfg.cost)
-        if self.cfg.continuity:
-            order = np.argsort(d, axis=None, kind="stable")
-        else:  # ranking without the weighted costs: latest exit, default entry, in order
-            order = np.array([i * len(entries) + j for i in reversed(range(len(exits))) for j in range(len(entries))])
-        out = []
-        for flat in order[:MAX_TRIES * 4]:
-            i, j = divmod(int(flat), len(entries))
-            c, b = entries[j]
-            val, terms = mismatch(ex_states[i], c.state(b), self.cfg.cost)
-            out.append((val, terms, exits[i], c, b))
-        return out
+        if frames:
+            return frames, ()
+        why = " (its exit check found no survivable exit)" if c.asset.boundary.exit.feasibility else ""
+        return [c.n - 1], (f"{c.id} has no feasible exit frame after its entry frame {entry}{why}: "
+                           "left at its last frame",)
 
     # ------------------------------------------------------------------ transitions
     def _seam_length(self, a: dict, b: dict) -> float:
@@ -102,13 +100,6 @@ class Composer:
                              min_s=s.min_s, max_s=s.max_s, joint_speed=s.joint_speed, height_speed=s.height_speed,
                              planar_speed=s.planar_speed)
 
-    def _validate(self, before: np.ndarray, seam_q: np.ndarray, after: np.ndarray, fps: float,
-                  names: tuple[str, ...]) -> list[str]:
-        if not self.cfg.bridge_validation:
-            return []
-        return check_frames(np.concatenate([before[None], seam_q, after[None]]), fps, self.profile, names,
-                            self.cfg.bounds)
-
     def _seam(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *, fixed: float | None,
               kind: str = "quintic") -> tuple[Placed, object, float]:
         a = placed.world_state(exit_frame)
@@ -116,19 +107,27 @@ class Composer:
         nxt = place_after(placed, exit_frame, clip, entry, T)
         b = nxt.world_state(entry)
         piece = seam_piece(a, b, T, clip.fps, f"seam into {clip.label}", kind)
+        if piece.n:  # a seam may not go past a joint limit further than its endpoints do
+            ends = np.stack([a["q"], b["q"]])[None]
+            lo, hi = widened_limits(self.search(placed.clip.asset.trajectory.joint_names).bounds, ends, 0.0)
+            if self.method == "choreo":  # bent smoothly towards the stop
+                piece.q = saturate(piece.q[None], ends, lo, hi, self.cfg.search.saturation_knee)[0]
+            else:  # held at the stop, as a baseline's runtime would
+                piece.q = np.clip(piece.q, lo[0], hi[0])
         return nxt, piece, T
 
     def _bridge(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *,
-                fixed: float | None) -> tuple[Placed, list, float]:
+                fixed: float | tuple[float, float] | None) -> tuple[Placed, list, float]:
         if self.standing is None:
             raise CompositionError("the library has no standing asset for bridges (label 'stand'): add one with "
                                    "'skillmotion library add-standing LIB'", field="bridge")
         stand = self.standing
         n_stand = min(max(int(round(self.cfg.bridge.stand_s * stand.fps)), 1), stand.n)
-        placed_stand, seam_in, t_in = self._seam(placed, exit_frame, stand, 0, fixed=fixed)
+        f_in, f_out = fixed if isinstance(fixed, tuple) else (fixed, fixed)
+        placed_stand, seam_in, t_in = self._seam(placed, exit_frame, stand, 0, fixed=f_in)
         stand_piece = skill_piece(placed_stand, 0, n_stand, kind="bridge")
         stand_piece.name = "standing bridge"
-        nxt, seam_out, t_out = self._seam(placed_stand, n_stand - 1, clip, entry, fixed=fixed)
+        nxt, seam_out, t_out = self._seam(placed_stand, n_stand - 1, clip, entry, fixed=f_out)
         seam_in.name = f"seam into standing (before {clip.label})"
         return nxt, [seam_in, stand_piece, seam_out], t_in + self.cfg.bridge.stand_s + t_out
 
@@ -139,8 +138,8 @@ class Composer:
         missing = [lab for lab in labels if not self.clips.get(lab)]
         if missing:
             raise CompositionError(f"no admitted asset carries the label {missing[0]!r}", field="plan")
-        first, entry = self._first(labels[0])
-        names = first.asset.trajectory.joint_names
+        names = self.clips[labels[0]][0].asset.trajectory.joint_names
+        first, entry = self._first(labels[0], names)
         program = Program(fps=first.fps, joint_names=names)
         placed = place_first(first, entry)
         chosen, boundaries = [first.id], []
@@ -185,39 +184,28 @@ class Composer:
     def _choreo(self, program: Program, placed: Placed, entry: int, label: str, index: int,
                 names: tuple[str, ...]) -> tuple[Placed, int, CompositionBoundary]:
         c = placed.clip
-        rejected: list[str] = []
-        pairs = self._pairs(placed, entry, label)
-        for d, terms, exit_frame, nxt_clip, nxt_entry in pairs[:MAX_TRIES]:
-            if d >= self.cfg.delta:
-                break  # pairs are ranked: from here on only bridges
-            nxt, piece, seam_s = self._seam(placed, exit_frame, nxt_clip, nxt_entry, fixed=None)
-            problems = self._validate(c.q[exit_frame], piece.q, nxt_clip.q[nxt_entry], c.fps, names)
-            if problems:
-                rejected.append(f"seam {c.id}@{exit_frame} -> {nxt_clip.id}@{nxt_entry}: {problems[0]}")
-                continue
-            program.add(skill_piece(placed, entry, exit_frame + 1))
-            program.add(piece)
-            return nxt, nxt_entry, CompositionBoundary(index=index, from_asset=c.id, to_asset=nxt_clip.id, d=d,
-                                                       terms=terms, decision="seam", seam_s=seam_s,
-                                                       exit_frame=exit_frame, entry_frame=nxt_entry,
-                                                       rejected=tuple(rejected))
-        for d, terms, exit_frame, nxt_clip, nxt_entry in pairs[:MAX_TRIES]:
-            nxt, pieces, seam_s = self._bridge(placed, exit_frame, nxt_clip, nxt_entry, fixed=None)
-            stand = pieces[1]
-            problems = (self._validate(c.q[exit_frame], pieces[0].q, stand.q[0], c.fps, names)
-                        + self._validate(stand.q[-1], pieces[2].q, nxt_clip.q[nxt_entry], c.fps, names))
-            if problems:
-                rejected.append(f"bridge {c.id}@{exit_frame} -> {nxt_clip.id}@{nxt_entry}: {problems[0]}")
-                continue
-            program.add(skill_piece(placed, entry, exit_frame + 1))
-            for p in pieces:
-                program.add(p)
-            return nxt, nxt_entry, CompositionBoundary(index=index, from_asset=c.id, to_asset=nxt_clip.id, d=d,
-                                                       terms=terms, decision="bridge", seam_s=seam_s,
-                                                       exit_frame=exit_frame, entry_frame=nxt_entry,
-                                                       rejected=tuple(rejected))
-        raise CompositionError(f"no valid transition from {c.id} to {label!r}: " + "; ".join(rejected[:3]),
-                               field="plan")
+        exits, exit_warnings = self._exits(placed, entry)
+        clips = self.clips[label] if self.cfg.compatibility else self.clips[label][:1]
+        entries = [(k, b) for k in clips for b in (k.entry_frames if self.cfg.compatibility else k.entry_frames[:1])]
+        choice = self.search(names).choose(c, exits, entries)
+        return self._apply(program, placed, entry, choice, index, exit_warnings)
+
+    def _apply(self, program: Program, placed: Placed, entry: int, ch: Choice, index: int,
+               warnings: tuple[str, ...]) -> tuple[Placed, int, CompositionBoundary]:
+        if ch.decision == "seam":
+            nxt, piece, seam_s = self._seam(placed, ch.exit_frame, ch.clip, ch.entry_frame, fixed=ch.seam_s[0])
+            pieces = [piece]
+        else:
+            nxt, pieces, seam_s = self._bridge(placed, ch.exit_frame, ch.clip, ch.entry_frame,
+                                               fixed=(ch.seam_s[0], ch.seam_s[1]))
+        program.add(skill_piece(placed, entry, ch.exit_frame + 1))
+        for p in pieces:
+            program.add(p)
+        return nxt, ch.entry_frame, CompositionBoundary(
+            index=index, from_asset=placed.clip.id, to_asset=ch.clip.id, d=ch.d, terms=ch.terms,
+            decision=ch.decision, seam_s=seam_s, exit_frame=ch.exit_frame, entry_frame=ch.entry_frame,
+            rejected=ch.rejected, score=ch.score, evidence=ch.evidence, tracker=self.cfg.tracker,
+            warnings=warnings + ch.warnings)
 
     # ------------------------------------------------------------------ motion matching
     def _motion_match(self, program: Program, placed: Placed, entry: int, label: str,

@@ -8,6 +8,7 @@ The boundary-mismatch scales are those of the calibration run in
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -54,12 +55,67 @@ class ValidationBounds:
 
 
 @dataclass(frozen=True, kw_only=True)
+class EvidenceConfig:
+    """Controller compatibility: how the execution evidence recorded for the configured tracker
+    enters the ranking of (exit, asset, entry) candidates, in units of d (delta = 4.8).
+
+    The penalty of entering asset A at frame b is
+        missing                                    if A has no trackability evidence for the tracker,
+        failed                                     if that evidence failed (such assets are normally quarantined),
+      + exit_infeasible                            if leaving A at its last frame was not survivable,
+      + w_mean * max(0, mean_err - mean_ref) / mean_scale
+      + w_peak * max(0, peak_err - peak_ref) / peak_scale
+      + w_offstart * (seconds between b and the nearest frame a check started from) / 0.5 s.
+    The references are TWIST2's typical figures on admitted clips (mean joint error about
+    0.07 rad): a typical asset pays nothing, a hard one pays about a delta.
+    """
+
+    missing: float = 1.0
+    failed: float = 10.0
+    exit_infeasible: float = 1.0
+    w_mean: float = 1.0
+    mean_ref: float = 0.08  # rad
+    mean_scale: float = 0.02  # rad
+    w_peak: float = 0.5
+    peak_ref: float = 0.25  # rad
+    peak_scale: float = 0.15  # rad
+    w_offstart: float = 0.5
+    verify: int = 0  # candidates per boundary to verify by simulation (0: none; needs a verifier)
+    verify_margin: float = 1.0  # verify when the runner-up's score is within this of the best, or evidence is missing
+
+
+@dataclass(frozen=True, kw_only=True)
+class EntryConfig:
+    """Which frames state-conditioned entry may enter: supported ones (a foot in contact, moderate
+    root and joint speeds), unless the exit state is itself unsupported (a flight into a flight)."""
+
+    contact: float = 0.5  # a foot counts as in contact at or above this (where its confidence > 0)
+    max_vertical_speed: float = 0.6  # m/s of the root
+    max_root_speed: float = 2.5  # m/s
+    max_joint_speed: float = 2.0  # rad/s, mean over joints
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchConfig:
+    """How many candidates a CHOREO boundary builds and checks (vectorised)."""
+
+    seam_candidates: int = 256  # best-ranked (exit, asset, entry) pairs whose seams are built and checked
+    bridge_candidates: int = 32
+    stretch: tuple[float, ...] = (1.0, 1.5, 2.0)  # seam durations tried, as factors of the nominal one
+    saturation_knee: float = 0.05  # rad: seams bend towards a joint stop instead of crossing it
+
+
+@dataclass(frozen=True, kw_only=True)
 class ComposerConfig:
     delta: float = 4.8  # d below this: a quintic seam; at or above: a standing bridge
     cost: CostConfig = CostConfig()
     seam: SeamConfig = SeamConfig()
     bridge: BridgeConfig = BridgeConfig()
     bounds: ValidationBounds = ValidationBounds()
+    evidence: EvidenceConfig = EvidenceConfig()
+    entry: EntryConfig = EntryConfig()
+    search: SearchConfig = SearchConfig()
+    tracker: str = "twist2"  # the tracker whose execution evidence ranks candidates
     hermite_window_s: float = 0.5  # the fixed-window baseline
     fixed_seam_s: float = 0.5  # the stand-bridge baseline's quintics into and out of standing
     blend_s: float = 0.2  # motion matching's inertialization blend
@@ -68,7 +124,7 @@ class ComposerConfig:
     bridge_validation: bool = True  # False: --no-bridge-validation
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        return json.loads(json.dumps(asdict(self)))  # JSON types (tuples as lists), as stored
 
 
 DEFAULT_CONFIG = ComposerConfig()

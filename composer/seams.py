@@ -53,5 +53,27 @@ def hermite_seam(x0: np.ndarray, v0: np.ndarray, x1: np.ndarray, v1: np.ndarray,
 def seam_duration(dq_max: float, dh: float, dxy: float, *, min_s: float, max_s: float, joint_speed: float,
                   height_speed: float, planar_speed: float) -> float:
     """Long enough that the quintic's peak speed (1.875 x gap / T) stays under each bound."""
-    need = max(1.875 * dq_max / joint_speed, 1.875 * abs(dh) / height_speed, 1.875 * dxy / planar_speed, min_s)
-    return float(min(need, max_s))
+    return float(seam_durations(np.array(dq_max), np.array(dh), np.array(dxy), min_s=min_s, max_s=max_s,
+                                joint_speed=joint_speed, height_speed=height_speed, planar_speed=planar_speed))
+
+
+def quintic_seams(x0: np.ndarray, v0: np.ndarray, a0: np.ndarray, x1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
+                  n: int, fps: float) -> np.ndarray:
+    """Interior frames (P, n - 1, D) of P quintic seams of ``n`` frame intervals each, at once.
+
+    The same operator as ``quintic_seam`` (its inputs stacked to (P, D)): the hot path of
+    checking hundreds of candidate transitions in one go.
+    """
+    T = n / fps
+    c = quintic_coefficients(x0.ravel(), v0.ravel(), a0.ravel(), x1.ravel(), v1.ravel(), a1.ravel(), T)  # (6, P*D)
+    t = np.arange(1, n) / fps
+    powers = np.power.outer(t, np.arange(6))  # (n - 1, 6)
+    return (powers @ c).reshape(len(t), *x0.shape).transpose(1, 0, 2)
+
+
+def seam_durations(dq_max: np.ndarray, dh: np.ndarray, dxy: np.ndarray, *, min_s: float, max_s: float,
+                   joint_speed: float, height_speed: float, planar_speed: float) -> np.ndarray:
+    """``seam_duration`` for many gaps at once."""
+    need = np.maximum.reduce([1.875 * dq_max / joint_speed, 1.875 * np.abs(dh) / height_speed,
+                              1.875 * np.abs(dxy) / planar_speed, np.full(np.shape(dq_max), min_s)])
+    return np.minimum(need, max_s)

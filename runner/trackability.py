@@ -53,7 +53,9 @@ class ExitTrackabilityCheck:
         last = asset.trajectory.num_frames - 1
         clip_end_s = last / asset.trajectory.fps
         record, _ = self._leave_at(asset, last)
-        measured: dict = {"tracker": cfg.tracker, "mean_joint_error": round(record.mean_joint_error, 4),
+        measured: dict = {"tracker": cfg.tracker, "start_frame": 0,
+                          "mean_joint_error": round(record.mean_joint_error, 4),
+                          "peak_joint_error": round(record.max_joint_error, 4),
                           "fall_time": record.fall_time, "fall_cause": record.fall_cause,
                           "clip_duration_s": round(clip_end_s, 3)}
         checked = [last]

@@ -179,23 +179,30 @@ def test_an_exit_the_gate_found_unsurvivable_is_never_used(real_source):
     never = replace(feas, latest_feasible_frame=None)
     asset2 = asset.replace(boundary=replace(asset.boundary, exit=replace(asset.boundary.exit, feasibility=never)))
     composer = Composer({**clips, "kick": [Clip(asset2)]}, standing=real_source.standing, profile="unitree_g1_29dof")
-    with pytest.raises(CompositionError, match="cannot be left"):
-        composer.compose(["kick", "walk"])
+    # plain concatenation composes this plan, so CHOREO does too: from the last frame, and says so
+    left = composer.compose(["kick", "walk"]).boundaries[0]
+    assert left.exit_frame == kick.n - 1 and any("no feasible exit" in w for w in left.warnings)
     assert composer.compose(["walk", "kick"]).chosen[-1] == asset2.id  # as the last skill it is fine
 
 
-def test_a_seam_that_breaks_a_bound_is_rejected_and_recorded(real_source):
+def test_when_every_transition_breaks_a_bound_the_least_violating_is_used_and_recorded(real_source):
     strict = replace(DEFAULT_CONFIG, bounds=replace(DEFAULT_CONFIG.bounds, joint_acc=1e-6))
-    with pytest.raises(CompositionError, match="no valid transition"):
-        compose_labels(["walk", "squat"], real_source, config=strict)
+    b = compose_labels(["walk", "squat"], real_source, config=strict).asset.semantic.provenance.composition.boundaries[0]
+    assert b.rejected and all("acceleration" in r for r in b.rejected)
+    assert any("least-violating" in w for w in b.warnings)
     loose = compose_labels(["walk", "squat"], real_source, config=replace(strict, bridge_validation=False))
-    assert loose.asset.semantic.provenance.composition.boundaries[0].decision == "seam"
+    lb = loose.asset.semantic.provenance.composition.boundaries[0]
+    assert lb.decision == "seam" and not lb.warnings and not lb.rejected
 
 
-def test_bridges_need_a_standing_asset(real_source):
+def test_without_a_standing_asset_a_bridge_becomes_a_seam_and_says_how_to_enable_bridges(real_source):
     no_stand = replace(real_source, standing=None)
-    with pytest.raises(CompositionError, match="standing asset"):
-        compose_labels(["walk", "squat"], no_stand, config=replace(DEFAULT_CONFIG, delta=0.0))
+    comp = compose_labels(["walk", "squat"], no_stand, config=replace(DEFAULT_CONFIG, delta=0.0)
+                          ).asset.semantic.provenance.composition
+    assert [b.decision for b in comp.boundaries] == ["seam"]
+    assert "add-standing" in comp.boundaries[0].warnings[-1]
+    with pytest.raises(CompositionError, match="standing asset"):  # the stand-bridge baseline needs one
+        compose_labels(["walk", "squat"], no_stand, method="stand-bridge")
 
 
 def test_assets_of_another_embodiment_are_a_clear_error(wave, tmp_path):

@@ -52,18 +52,33 @@ class CompositionBoundary:
     exit_frame: int  # splice frame in the predecessor
     entry_frame: int  # splice frame in the successor
     rejected: tuple[str, ...] = ()  # candidates rejected by validation, and why
+    score: float | None = None  # the ranking score: d plus the execution-evidence penalty
+    evidence: dict[str, float] = field(default_factory=dict)  # that penalty's terms (tracker in ``tracker``)
+    tracker: str | None = None  # the tracker whose evidence ranked the candidates
+    warnings: tuple[str, ...] = ()  # what the composer had to settle for (least-violating transition, no bridge)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"index": self.index, "from_asset": self.from_asset, "to_asset": self.to_asset, "d": self.d,
-                "terms": dict(self.terms), "decision": self.decision, "seam_s": self.seam_s,
-                "exit_frame": self.exit_frame, "entry_frame": self.entry_frame, "rejected": list(self.rejected)}
+        out: dict[str, Any] = {"index": self.index, "from_asset": self.from_asset, "to_asset": self.to_asset,
+                               "d": float(self.d), "terms": {k: float(v) for k, v in self.terms.items()},
+                               "decision": self.decision, "seam_s": float(self.seam_s), "exit_frame": self.exit_frame, "entry_frame": self.entry_frame,
+                               "rejected": list(self.rejected)}
+        if self.score is not None:
+            out["score"] = float(self.score)
+            out["evidence"] = {k: float(v) for k, v in self.evidence.items()}
+        if self.tracker is not None:
+            out["tracker"] = self.tracker
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
+        return out
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> CompositionBoundary:
         return cls(index=int(d["index"]), from_asset=d["from_asset"], to_asset=d["to_asset"], d=float(d["d"]),
                    terms={k: float(v) for k, v in d["terms"].items()}, decision=d["decision"],
                    seam_s=float(d["seam_s"]), exit_frame=int(d["exit_frame"]), entry_frame=int(d["entry_frame"]),
-                   rejected=tuple(d.get("rejected", ())))
+                   rejected=tuple(d.get("rejected", ())), score=None if d.get("score") is None else float(d["score"]),
+                   evidence={k: float(v) for k, v in d.get("evidence", {}).items()}, tracker=d.get("tracker"),
+                   warnings=tuple(d.get("warnings", ())))
 
 
 @dataclass(frozen=True, kw_only=True)

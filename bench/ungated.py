@@ -1,0 +1,104 @@
+"""Composition on a library with no physical gate: the setting a new user starts in.
+
+A user converts their clips with ``--segment`` and no ``--check-tracking`` (so no
+asset carries execution evidence), adds the standing asset, and composes seeded
+five-action plans. Every method must compose every plan (a refusal is a failure);
+CHOREO and direct switching are then executed with the tracker and compared on the
+same tasks (paired sign test). The other methods are composed only, which is cheap
+and shows that none refuses a plan.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from skillmotion_bench import long_horizon as lh
+from skillmotion_bench import tasks as task_mod
+
+SEED = 20261215
+TASKS = 200
+LENGTH = 5
+EXECUTED = ("direct", "choreo")
+
+
+def build_library(out: Path, motions: Path, workers: int | None, scheduler: str | None) -> Path:
+    """``skillmotion convert MOTIONS --segment`` and ``library add-standing``, through the Python API."""
+    from functools import partial
+
+    from skillmotion_io.admission import admit
+    from skillmotion_io.convert_job import convert_file, expand_sources
+    from skillmotion_io.executor import make_executor, map_unordered
+    from skillmotion_io.library.store import Library
+    from skillmotion_io.standing import make_standing_asset
+
+    lib = out / "ungated.skm-lib"
+    if (lib / "index.json").exists():
+        return lib
+    files, _ = expand_sources([str(motions)])
+    with make_executor(workers, scheduler) as ex:
+        results = map_unordered(partial(convert_file, segment_range=(3.0, 8.0)), files, ex)
+    with Library(lib, mode="a") as store:
+        for r in sorted(results, key=lambda r: r.path):
+            if r.assets:
+                store.add_many(r.assets)
+        store.add(admit(make_standing_asset(), motion=True), replace=True)
+    return lib
+
+
+def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...]) -> dict[str, dict]:
+    """Per method: how many plans composed, and the first refusals' reasons."""
+    from composer.api import compose_labels
+
+    source = lh._source(str(lib))
+    out = {}
+    for m in methods:
+        failures = []
+        for t in tasks:
+            try:
+                compose_labels(list(t["plan"]), source, method=m, config=lh.bench_config(m))
+            except Exception as exc:  # a refusal is the measured failure
+                failures.append(f"{t['id']}: {type(exc).__name__}: {exc}")
+        out[m] = {"composed": len(tasks) - len(failures), "tasks": len(tasks), "failures": failures[:5]}
+    return out
+
+
+def run(args: Any) -> dict:
+    from skillmotion_bench.driver import RESULTS, _git_commit, library_labels, run_episodes
+    from skillmotion_bench.report import long_horizon_markdown
+
+    started = time.perf_counter()
+    out = Path(args.out)
+    lib = Path(args.library) if getattr(args, "library", None) else build_library(
+        out, Path(args.motions), args.workers, args.scheduler)
+    labels, n_assets = library_labels(lib)
+    n = args.limit or TASKS
+    tasks = task_mod.generate(labels, seed=SEED, counts={LENGTH: n}, prefix="ug")
+    composed = compose_only(tasks, lib, lh.METHODS)
+    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method=m, variant=m, library=str(lib),
+                          tracker=args.tracker, seed=args.seed, rrd_dir=None) for m in EXECUTED for t in tasks]
+    records = run_episodes(jobs, out / "ungated" / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
+    summary = lh.summarise(records, list(EXECUTED))
+    meta = {"command": " ".join(["skillmotion", "bench", "ungated", *sys.argv[3:]]), "commit": _git_commit(),
+            "tracker": args.tracker, "seed": args.seed, "tasks": len(tasks), "boundaries": len(tasks) * (LENGTH - 1),
+            "library_assets": n_assets, "wall_s": time.perf_counter() - started,
+            "workers": args.workers or "all cores", "machine": sys.platform,
+            "episodes_wall_s": sum(r.get("wall_s", 0.0) for r in records),
+            "record_problems": lh.check_records(records, list(EXECUTED), tasks)}
+    md = long_horizon_markdown(f"Composition without the physical gate ({n} seeded {LENGTH}-action plans)",
+                               summary, meta, [LENGTH])
+    md += ("\nThe library: every file of the motion folder converted with `--segment` (3-8 s pieces) and no "
+           "physical check, so no asset carries execution evidence, plus the standing asset. Plans drawn with "
+           f"seed {SEED} from its labels.\n\nComposition alone, every method (a refusal counts as a failure):\n\n"
+           "| method | composed | first refusals |\n|---|---|---|\n")
+    for m, c in composed.items():
+        md += f"| {m} | {c['composed']}/{c['tasks']} | {'; '.join(c['failures'][:2]) or '-'} |\n"
+    report_dir = Path(getattr(args, "results", RESULTS))
+    report_dir.mkdir(parents=True, exist_ok=True)
+    (report_dir / "ungated.md").write_text(md)
+    (report_dir / "ungated.json").write_text(json.dumps({"meta": meta, "summary": summary, "composed": composed},
+                                                        indent=1) + "\n")
+    return {"meta": meta, "summary": summary, "composed": composed, "report": str(report_dir / "ungated.md")}

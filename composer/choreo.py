@@ -1,0 +1,239 @@
+"""One CHOREO boundary: rank every (exit, asset, entry) candidate, build and check the best in bulk.
+
+Candidates are ranked by the boundary mismatch d plus the execution evidence the
+successor carries for the configured tracker (``composer.evidence``), over entry
+frames where the robot is supported (``composer.entry``). The paper's rule then picks
+the transition of each candidate in ranked order: a quintic seam when d < delta, else
+a standing bridge. Seams are built for hundreds of candidates at once, at several
+durations, bent smoothly away from joint stops, and judged by what they add beyond
+their endpoints (``composer.validation``). The first candidate whose transition passes
+wins. When none passes, the least-violating one is used and the boundary says so: a
+plan that plain concatenation can compose is never refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from composer.clip import Clip
+from composer.config import ComposerConfig
+from composer.cost import mismatch, mismatch_matrix
+from composer.entry import supported_frames
+from composer.evidence import ExecutionEvidence, asset_penalty, offstart_penalty
+from composer.seams import quintic_seams, seam_durations
+from composer.validation import JointBounds, check_batch, saturate, widened_limits
+
+MAX_REJECTED_RECORDED = 8
+
+
+@dataclass(frozen=True)
+class SeamPlan:
+    """A checked joint-space seam: its duration and what it breaks (0: nothing)."""
+
+    duration_s: float
+    excess: float
+    problems: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The transition chosen for one boundary, with why."""
+
+    exit_frame: int
+    clip: Clip
+    entry_frame: int
+    d: float
+    terms: dict[str, float]
+    decision: str  # seam | bridge
+    score: float
+    evidence: dict[str, float]
+    seam_s: tuple[float, ...]  # seam: (T,); bridge: (T_in, T_out)
+    warnings: tuple[str, ...] = ()
+    rejected: tuple[str, ...] = field(default=())
+
+
+class SeamChecker:
+    """Builds and checks joint-space quintics between many endpoint pairs at once."""
+
+    def __init__(self, bounds: JointBounds, cfg: ComposerConfig, fps: float) -> None:
+        self.bounds, self.cfg, self.fps = bounds, cfg, fps
+
+    def durations(self, qa: np.ndarray, qb: np.ndarray, ha: np.ndarray, hb: np.ndarray) -> np.ndarray:
+        s = self.cfg.seam
+        return seam_durations(np.abs(qa - qb).max(axis=1), ha - hb, np.zeros(len(qa)), min_s=s.min_s, max_s=s.max_s,
+                              joint_speed=s.joint_speed, height_speed=s.height_speed, planar_speed=s.planar_speed)
+
+    def frames(self, a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], n: int) -> np.ndarray:
+        """(P, n + 1, J) seam frames with both endpoints, saturated at the widened joint limits."""
+        (qa, qda, qdda), (qb, qdb, qddb) = a, b
+        inner = quintic_seams(qa, qda, qdda, qb, qdb, qddb, n, self.fps)
+        ends = np.stack([qa, qb], axis=1)
+        lo, hi = widened_limits(self.bounds, ends, 0.0)
+        inner = saturate(inner, ends, lo, hi, self.cfg.search.saturation_knee)
+        return np.concatenate([qa[:, None], inner, qb[:, None]], axis=1)
+
+    def check(self, a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], heights: tuple[np.ndarray, np.ndarray]
+              ) -> list[SeamPlan]:
+        """For each pair, the first duration (nominal, then stretched) whose seam passes, else the least bad."""
+        P = len(a[0])
+        nominal = self.durations(a[0], b[0], *heights)
+        best: list[SeamPlan | None] = [None] * P
+        if not self.cfg.bridge_validation:
+            return [SeamPlan(float(t), 0.0, ()) for t in nominal]
+        qd_ends = np.stack([a[1], b[1]], axis=1)
+        qdd_ends = np.stack([a[2], b[2]], axis=1)
+        todo = np.arange(P)
+        for factor in self.cfg.search.stretch:
+            if not len(todo):
+                break
+            n_frames = np.maximum(np.round(nominal[todo] * factor * self.fps).astype(int), 1)
+            still = []
+            for n in np.unique(n_frames):
+                idx = todo[n_frames == n]
+                q = self.frames(tuple(x[idx] for x in a), tuple(x[idx] for x in b), int(n))
+                for p, res in zip(idx, check_batch(q, qd_ends[idx], qdd_ends[idx], self.fps, self.bounds,
+                                                   self.cfg.bounds)):
+                    plan = SeamPlan(float(n) / self.fps, res.excess, res.problems)
+                    cur = best[p]
+                    if cur is None or plan.excess < cur.excess:
+                        best[p] = plan
+                    if not res.ok:
+                        still.append(p)
+            todo = np.array(sorted(still), dtype=int)
+        return [b for b in best if b is not None]
+
+
+def _joint_state(clip: Clip, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return clip.q[frames], clip.qd[frames], clip.qdd[frames]
+
+
+class BoundarySearch:
+    """Chooses the transition out of ``placed`` (its clip left at one of ``exits``) into ``label``."""
+
+    def __init__(self, cfg: ComposerConfig, bounds: JointBounds, standing: Clip | None) -> None:
+        self.cfg, self.bounds, self.standing = cfg, bounds, standing
+        self._evidence: dict[str, ExecutionEvidence] = {}
+
+    def evidence(self, clip: Clip) -> ExecutionEvidence:
+        if clip.id not in self._evidence:
+            self._evidence[clip.id] = ExecutionEvidence.of(clip.asset, self.cfg.tracker)
+        return self._evidence[clip.id]
+
+    def entry_penalties(self, entries: list[tuple[Clip, int]]) -> tuple[np.ndarray, list[dict[str, float]]]:
+        """Evidence penalty of each (clip, entry frame), with its terms."""
+        out, terms = np.zeros(len(entries)), []
+        for k, (c, b) in enumerate(entries):
+            ev = self.evidence(c)
+            t = asset_penalty(ev, self.cfg.evidence)
+            off = offstart_penalty(ev, b, c.fps, self.cfg.evidence)
+            if off > 0:
+                t = {**t, "off_start": off}
+            out[k] = sum(t.values())
+            terms.append(t)
+        return out, terms
+
+    def rank(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]]
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
+        """Candidate order (flat indices over exits x entries), d and score matrices, entry penalty terms."""
+        cfg = self.cfg
+        d = mismatch_matrix([prev.state(a) for a in exits], [c.state(b) for c, b in entries], cfg.cost)
+        if not cfg.continuity:  # ranking without the weighted costs: latest exit, default entry, in order
+            order = np.array([i * len(entries) + j for i in reversed(range(len(exits))) for j in range(len(entries))])
+            return order, d, d.copy(), [{} for _ in entries]
+        pen, pen_terms = self.entry_penalties(entries)
+        score = d + pen[None, :]
+        sup_exit = supported_frames(prev, cfg.entry)[exits]
+        sup_entry = np.array([supported_frames(c, cfg.entry)[b] or b == c.entry_frames[0] for c, b in entries])
+        allowed = sup_entry[None, :] | ~sup_exit[:, None]  # unsupported entries only from unsupported exits
+        masked = np.where(allowed, score, np.inf)
+        if not np.isfinite(masked).any():
+            masked = score
+        order = np.argsort(masked, axis=None, kind="stable")
+        order = order[np.isfinite(masked.ravel()[order])]
+        return order, d, score, pen_terms
+
+    def choose(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]]) -> Choice:
+        """The first ranked candidate whose transition passes, else the least-violating one."""
+        cfg = self.cfg
+        order, d, score, pen_terms = self.rank(prev, exits, entries)
+        n_e = len(entries)
+        k_seam = order[:cfg.search.seam_candidates]
+        pairs = [divmod(int(f), n_e) for f in k_seam]
+        ex = np.array([exits[i] for i, _ in pairs])
+        seam_plans = self._seams(prev, ex, [entries[j] for _, j in pairs])
+        bridge_in, bridge_out = self._bridges(prev, exits, entries, {j for _, j in pairs[:cfg.search.bridge_candidates]})
+        rejected: list[str] = []
+        fallback: tuple[float, int, str, tuple[float, ...]] | None = None
+        for rank, (i, j) in enumerate(pairs):
+            c, b = entries[j]
+            wants_bridge = d[i, j] >= cfg.delta and self.standing is not None
+            if wants_bridge:
+                if rank >= cfg.search.bridge_candidates:
+                    continue
+                pin, pout = bridge_in[i], bridge_out[j]
+                excess, problems, times = pin.excess + pout.excess, pin.problems + pout.problems, \
+                    (pin.duration_s, pout.duration_s)
+            else:
+                plan = seam_plans[rank]
+                excess, problems, times = plan.excess, plan.problems, (plan.duration_s,)
+            decision = "bridge" if wants_bridge else "seam"
+            if not problems:
+                return self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
+                                    rejected)
+            if len(rejected) < MAX_REJECTED_RECORDED:
+                rejected.append(f"{decision} {prev.id}@{exits[i]} -> {c.id}@{b}: {problems[0]}")
+            if fallback is None or excess < fallback[0]:
+                fallback = (excess, rank, decision, times)
+        assert fallback is not None, "a boundary always has at least one candidate"
+        excess, rank, decision, times = fallback
+        i, j = pairs[rank]
+        c, b = entries[j]
+        warning = (f"no candidate transition passed validation ({len(pairs)} checked); using the least-violating "
+                   f"{decision} (violation score {excess:.3f})")
+        return self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
+                            rejected, (warning,))
+
+    def _choice(self, prev: Clip, exit_frame: int, c: Clip, b: int, d: float, score: float, pen: dict[str, float],
+                decision: str, times: tuple[float, ...], rejected: list[str],
+                warnings: tuple[str, ...] = ()) -> Choice:
+        if decision == "seam" and d >= self.cfg.delta and self.standing is None:
+            warnings = warnings + (f"d = {d:.2f} >= delta calls for a standing bridge, but the library has no "
+                                   "standing asset: a seam was used ('skillmotion library add-standing LIB' "
+                                   "enables bridges)",)
+        return Choice(exit_frame=exit_frame, clip=c, entry_frame=b, d=float(d), terms=mismatch(prev.state(exit_frame), c.state(b), self.cfg.cost)[1],
+                      decision=decision, score=float(score), evidence=dict(pen), seam_s=times, warnings=warnings,
+                      rejected=tuple(rejected))
+
+    def _seams(self, prev: Clip, exits: np.ndarray, entries: list[tuple[Clip, int]]) -> list[SeamPlan]:
+        if not entries:
+            return []
+        a = _joint_state(prev, exits)
+        b = tuple(np.stack(x) for x in zip(*(( c.q[f], c.qd[f], c.qdd[f]) for c, f in entries)))
+        hb = np.array([c.pos[f, 2] for c, f in entries])
+        return SeamChecker(self.bounds, self.cfg, prev.fps).check(a, b, (prev.pos[exits, 2], hb))
+
+    def _bridges(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]], wanted: set[int]
+                 ) -> tuple[dict[int, SeamPlan], dict[int, SeamPlan]]:
+        """Seams into standing from each exit, and out of standing into each wanted entry."""
+        stand = self.standing
+        if stand is None:
+            return {}, {}
+        checker = SeamChecker(self.bounds, self.cfg, prev.fps)
+        ex = np.array(exits)
+        s0 = np.zeros(len(ex), dtype=int)
+        into = checker.check(_joint_state(prev, ex), _joint_state(stand, s0), (prev.pos[ex, 2], stand.pos[s0, 2]))
+        js = sorted(wanted)
+        last = np.full(len(js), self.stand_frames() - 1)
+        b = tuple(np.stack(x) for x in zip(*((entries[j][0].q[entries[j][1]], entries[j][0].qd[entries[j][1]],
+                                              entries[j][0].qdd[entries[j][1]]) for j in js))) if js else ()
+        out = checker.check(_joint_state(stand, last), b,
+                            (stand.pos[last, 2], np.array([entries[j][0].pos[entries[j][1], 2] for j in js]))) \
+            if js else []
+        return dict(enumerate(into)), dict(zip(js, out))
+
+    def stand_frames(self) -> int:
+        stand = self.standing
+        assert stand is not None
+        return min(max(int(round(self.cfg.bridge.stand_s * stand.fps)), 1), stand.n)

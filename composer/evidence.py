@@ -1,0 +1,77 @@
+"""Controller compatibility: the execution evidence an asset carries for one tracker, as a cost.
+
+The admission gate's physical check (``physical_trackability`` evidence, SPEC.md
+"Execution evidence read by composers") executes each asset with a tracker from a
+start frame and then leaves it into standing. What it measured says how hard the
+asset is for that tracker: whether it passed, its mean and peak joint tracking error,
+whether its exit was survivable, and where the rollout started. Ranking candidates by
+the kinematic mismatch d alone chooses hard assets as readily as easy ones; this adds
+what the tracker has shown it can follow.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from composer.config import EvidenceConfig
+from skillmotion_io.model import SkillAsset
+
+CHECK = "physical_trackability"
+
+
+@dataclass(frozen=True)
+class ExecutionEvidence:
+    """What the gate measured for one asset and one tracker (None: not measured)."""
+
+    tracker: str
+    result: str | None  # pass | warn | fail; None: no evidence for this tracker
+    mean_joint_error: float | None
+    peak_joint_error: float | None
+    exit_feasible: bool | None
+    start_frames: tuple[int, ...]
+
+    @classmethod
+    def of(cls, asset: SkillAsset, tracker: str) -> ExecutionEvidence:
+        found: Any = None
+        for ev in asset.execution.admission.evidence:
+            if ev.check == CHECK and ev.measured.get("tracker", ev.tool.rsplit("/", 1)[-1]) == tracker:
+                found = ev  # the latest evidence for this tracker wins
+        if found is None:
+            return cls(tracker, None, None, None, None, ())
+        m = found.measured
+        feas = asset.boundary.exit.feasibility
+        exit_ok = feas.feasible if feas is not None and feas.tracker == tracker else None
+        start = m.get("start_frames", m.get("start_frame", 0))
+        starts = tuple(int(f) for f in (start if isinstance(start, (list, tuple)) else [start]))
+        return cls(tracker, str(found.result), _float(m.get("mean_joint_error")), _float(m.get("peak_joint_error")),
+                   exit_ok, starts)
+
+
+def _float(v: Any) -> float | None:
+    try:
+        return None if v is None else float(v)
+    except (TypeError, ValueError):
+        return None
+
+
+def asset_penalty(ev: ExecutionEvidence, cfg: EvidenceConfig) -> dict[str, float]:
+    """The asset's part of the penalty, by term (zeros omitted)."""
+    if ev.result is None:
+        return {"missing": cfg.missing}
+    terms: dict[str, float] = {}
+    if ev.result == "fail":
+        terms["failed"] = cfg.failed
+    if ev.exit_feasible is False or ev.result == "warn":
+        terms["exit_infeasible"] = cfg.exit_infeasible
+    if ev.mean_joint_error is not None and ev.mean_joint_error > cfg.mean_ref:
+        terms["mean_error"] = cfg.w_mean * (ev.mean_joint_error - cfg.mean_ref) / cfg.mean_scale
+    if ev.peak_joint_error is not None and ev.peak_joint_error > cfg.peak_ref:
+        terms["peak_error"] = cfg.w_peak * (ev.peak_joint_error - cfg.peak_ref) / cfg.peak_scale
+    return terms
+
+
+def offstart_penalty(ev: ExecutionEvidence, frame: int, fps: float, cfg: EvidenceConfig) -> float:
+    """Entering away from every frame a check started from is less proven (no evidence: from frame 0)."""
+    starts = ev.start_frames or (0,)
+    return cfg.w_offstart * min(abs(frame - s) for s in starts) / fps / 0.5
