@@ -13,7 +13,7 @@ from composer.compose import METHODS
 from composer.config import DEFAULT_CONFIG
 from composer.library_source import SkillSource
 from composer.planner import Vocabulary, make_planner, plan_from_labels
-from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
+from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, print_json
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.errors import UsageError
 from skillmotion_io.library.store import Library
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _print(plan: Any, composed: Any, out: Path | None) -> None:
+def _print(plan: Any, composed: Any, out: Path | None, written: Any) -> None:
     print("plan: " + " -> ".join(f"{s.label}" + (f" ({s.match} '{s.phrase}')" if s.match not in ("exact", "given")
                                                else "") for s in plan.steps))
     for w in plan.warnings:
@@ -64,8 +64,14 @@ def _print(plan: Any, composed: Any, out: Path | None) -> None:
     m = composed.metrics
     print(f"composed: {m['frames']} frames, {m['duration_s']:.1f} s; seam dq mean {m['dq_seam_mean']:.3f} rad, "
           f"max {m['dq_seam_max']:.3f} rad (clip frames p99 {m['dq_clip_p99']:.3f})")
-    if out:
+    if out and written.status == "pending":
         print(f"wrote {out}")
+    elif out:
+        adm = written.execution.admission
+        print(f"wrote {written.id} into {out}: {written.status}"
+              + (f" ({'; '.join(adm.reasons)})" if adm.reasons else "")
+              + (f"; run it with: skillmotion run {out} --select '{written.id}'" if written.status != "quarantined"
+                 else ""))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,27 +86,35 @@ def run(args: argparse.Namespace) -> int:
                 else make_planner(args.planner).plan(args.instruction, vocabulary))
         source = SkillSource.from_library(lib, set(plan.labels))
     composed = compose_labels(plan.labels, source, method=args.method, config=cfg, instruction=args.instruction)
-    if args.output:
-        _write(composed.asset, args.output)
+    written = _write(composed.asset, args.output) if args.output else composed.asset
     if args.json:
         print_json({"plan": plan.to_dict(), "asset": composed.asset.id, "output": str(args.output) if args.output
-                    else None, "composition": composed.asset.semantic.provenance.composition.to_dict(),
+                    else None, "status": written.status,
+                    "composition": composed.asset.semantic.provenance.composition.to_dict(),
                     "metrics": composed.metrics})
     else:
-        _print(plan, composed, args.output)
+        _print(plan, composed, args.output, written)
     if args.run:
         return _run(args, composed.asset)
-    return EXIT_OK
+    return EXIT_INVALID if written.status == "quarantined" else EXIT_OK
 
 
-def _write(asset: Any, out: Path) -> None:
+def _write(asset: Any, out: Path) -> Any:
+    """Write the composed asset; into a library it goes through the admission gate first.
+
+    An admitted composed reference is one ``skillmotion run LIB`` runs like any other asset; the
+    asset as written (with its admission) is returned.
+    """
+    from skillmotion_io.admission import admit_composed
     from skillmotion_io.library.store import is_library
 
     if is_library(out) or out.suffix == ".skm-lib":
+        asset = admit_composed(asset)
         with Library(out, mode="a") as lib:
             lib.add(asset, replace=True)
     else:
         write_asset(asset, out)
+    return asset
 
 
 def _run(args: argparse.Namespace, asset: Any) -> int:
@@ -108,12 +122,17 @@ def _run(args: argparse.Namespace, asset: Any) -> int:
     import tempfile
 
     from skillmotion_io.cli.main import main as skillmotion
+    from skillmotion_io.library.store import is_library
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = args.output if args.output and not args.output.suffix == ".skm-lib" else Path(tmp) / "composed.skm.zip"
-        if path != args.output:
-            write_asset(asset, path)
-        argv = ["run", str(path), "--tracker", args.tracker]
+        if args.output and (is_library(args.output) or args.output.suffix == ".skm-lib"):
+            argv = ["run", asset.id, "--library", str(args.output)]  # by id, as written there
+        else:
+            path = args.output if args.output else Path(tmp) / "composed.skm.zip"
+            if path != args.output:
+                write_asset(asset, path)
+            argv = ["run", str(path)]
+        argv += ["--tracker", args.tracker]
         for flag, value in (("--rrd", args.rrd), ("--mcap", args.mcap)):
             if value:
                 argv += [flag, str(value)]

@@ -56,20 +56,55 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _library_ids(library: Path, patterns: list[str], limit: int | None) -> list[str]:
+def _library_ids(library: Path, patterns: list[str], limit: int | None,
+                 skipped: dict[str, list[str]] | None = None) -> list[str]:
+    """The runnable (admitted or repaired) assets of ``library`` that ``patterns`` select.
+
+    Selected assets left out for their status go into ``skipped`` (status -> ids), so that an
+    empty selection can say why.
+    """
     from skillmotion_io.library.store import Library
 
     with Library(library) as lib:
         ids = []
         for aid in lib.ids():
             entry = lib.entry(aid)
-            if entry.status not in RUNNABLE:
-                continue  # quarantined assets are never executed in a batch
             sem = entry.metadata["semantic"]
             names = {sem.get("label"), *sem.get("aliases", [])}
-            if not patterns or any(fnmatch.fnmatch(aid, pat) or pat in names for pat in patterns):
-                ids.append(aid)
+            if patterns and not any(fnmatch.fnmatch(aid, pat) or pat in names for pat in patterns):
+                continue
+            if entry.status not in RUNNABLE:  # pending and quarantined assets are never executed in a batch
+                if skipped is not None:
+                    skipped.setdefault(entry.status, []).append(aid)
+                continue
+            ids.append(aid)
     return ids[:limit] if limit else ids
+
+
+def _nothing_to_run(libraries: list[str], skipped: dict[str, list[str]], patterns: list[str]) -> UsageError:
+    """The error for an empty run, saying which selected assets were left out and what to do."""
+    where = libraries[0] if len(libraries) == 1 else None
+    if not skipped:
+        if libraries and patterns:
+            return UsageError(f"nothing to run: no asset matches --select {' '.join(patterns)} (an id glob, a "
+                              "label or an alias)", path=where)
+        if libraries:
+            return UsageError("nothing to run: the library holds no assets", path=where)
+        return UsageError("nothing to run: name asset files, ids with --library, or a library")
+    parts = []
+    for status, ids in sorted(skipped.items()):
+        shown = ", ".join(ids[:3]) + (f" and {len(ids) - 3} more" if len(ids) > 3 else "")
+        parts.append(f"{len(ids)} {status} ({shown})")
+    first = next(iter(sorted(skipped.items())))[1][0]
+    hints = []
+    if "pending" in skipped:
+        hints.append("pending assets have not been through the admission gate; composing a reference into the "
+                     "library (again) admits it when it validates")
+    if "quarantined" in skipped:
+        hints.append(f"skillmotion library show {where or 'LIB'} ID prints why an asset was quarantined")
+    hints.append(f"to run one anyway, name it: skillmotion run '{first}' --library {where or 'LIB'}")
+    return UsageError("nothing to run: a library run executes only admitted and repaired assets, and the "
+                      f"selected ones are {', '.join(parts)}; " + "; ".join(hints), path=where)
 
 
 def _jobs(args: argparse.Namespace) -> list[RunJob]:
@@ -80,11 +115,15 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     if unknown:
         raise UsageError(f"unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}", field="tracker")
     targets: list[tuple[str, str | None]] = []
+    libraries: list[str] = []
+    skipped: dict[str, list[str]] = {}
     if not args.assets and args.library:
-        targets = [(i, str(args.library)) for i in _library_ids(args.library, args.select, args.limit)]
+        libraries.append(str(args.library))
+        targets = [(i, str(args.library)) for i in _library_ids(args.library, args.select, args.limit, skipped)]
     for spec in args.assets:
         if is_library(spec):
-            targets += [(i, spec) for i in _library_ids(Path(spec), args.select, args.limit)]
+            libraries.append(spec)
+            targets += [(i, spec) for i in _library_ids(Path(spec), args.select, args.limit, skipped)]
         elif args.library is not None and not Path(spec).exists():
             targets.append((spec, str(args.library)))
         elif Path(spec).exists():
@@ -92,7 +131,7 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
         else:
             raise UsageError("no such asset file (to name an asset by id, add --library LIB)", path=spec)
     if not targets:
-        raise UsageError("nothing to run: name asset files, ids with --library, or a library")
+        raise _nothing_to_run(libraries, skipped, args.select)
     single = len(targets) * len(trackers) == 1
     if (args.rrd or args.mcap) and not single:
         raise UsageError("--rrd and --mcap name one run's files; for batches use --log-dir")

@@ -155,3 +155,32 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
         reasons = [f"repaired: {e.check} {e.measured}" for e in repairs]
     admission = Admission(status=status, evidence=tuple(evidence), reasons=tuple(reasons))
     return asset.replace(execution=replace(asset.execution, admission=admission))
+
+
+def admit_composed(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None) -> SkillAsset:
+    """A composed reference through the gate every library asset passes, before it enters a library.
+
+    The same checks as :func:`admit` with the motion layer (as converted clips on the floor and
+    the standing asset get), plus one piece of evidence from the composition itself: its
+    boundaries' decisions and the warnings the composer recorded there (``warn`` when there
+    are any). A reference that passes is ``admitted``, so ``skillmotion run LIB`` runs it like
+    any other asset; one that fails is ``quarantined`` with its reasons.
+    """
+    comp = asset.semantic.provenance.composition
+    admitted = admit(asset, trackability=trackability, motion=True)
+    if comp is None:
+        return admitted
+    decisions: dict[str, int] = {}
+    warnings: list[str] = []
+    for b in comp.boundaries:
+        decisions[b.decision] = decisions.get(b.decision, 0) + 1
+        warnings += [f"boundary {b.index}: {w}" for w in getattr(b, "warnings", ())]
+    measured: dict = {"method": comp.method, "plan": list(comp.plan), "boundaries": len(comp.boundaries),
+                      "decisions": decisions, "parents": list(asset.semantic.provenance.parents)}
+    if warnings:
+        measured["warnings"] = warnings
+    evidence = Evidence(check="composition", result="warn" if warnings else "pass", tool="skillmotion.composer",
+                        tool_version=LIBRARY_VERSION, time=utc_now(), measured=measured)
+    adm = admitted.execution.admission
+    return admitted.replace(execution=replace(admitted.execution,
+                                              admission=replace(adm, evidence=(*adm.evidence, evidence))))
