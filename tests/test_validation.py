@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from skillmotion_io.build import make_trajectory
 from skillmotion_io.converters import get_converter
-from skillmotion_io.model import compute_boundaries
+from skillmotion_io.model import Admission, Evidence, compute_boundaries
 from skillmotion_io.normalize import normalize_clip
 from skillmotion_io.validation import validate_asset
 from skillmotion_io.validation.validator import ValidationOptions
@@ -67,3 +69,61 @@ def test_real_unitree_csv_clips_convert_to_valid_assets(shared_motions):
         assert validate_asset(asset).findings == [], path.name
         # the resampled joints reproduce the source at the shared instants (every other source frame)
         assert np.allclose(asset.trajectory.joint_pos[:, :], clip.joint_pos[::2][: asset.trajectory.num_frames])
+
+
+
+_DROP = object()  # remove the member
+
+
+def _with_evidence(asset, result="pass", check="physical_trackability", **measured):
+    """``asset`` admitted with one evidence entry of ``check`` that measured ``measured``."""
+    ev = Evidence(check=check, result=result, tool="skillmotion.runner/twist2", tool_version="0.1.0",
+                  time="2026-01-01T00:00:00Z", measured=measured)
+    return asset.replace(execution=replace(asset.execution, admission=Admission(status="admitted", evidence=(ev,))))
+
+
+def test_physical_trackability_evidence(wave):
+    """SPEC.md section 7.1: the fields composers rank by are checked (SKM512-SKM514)."""
+    T = wave.trajectory.num_frames
+    gate = {"tracker": "twist2", "start_frame": 0, "mean_joint_error": 0.0901, "peak_joint_error": 0.2691,
+            "fall_time": None, "fall_cause": None, "clip_duration_s": 3.0, "checked_exit_frames": [T - 1]}
+
+    def codes(result="pass", **change):
+        m = {k: v for k, v in {**gate, **change}.items() if v is not _DROP}
+        return validate_asset(_with_evidence(wave, result, **m)).codes
+
+    assert codes() == []  # what the admission gate writes
+    assert codes(start_frame=_DROP, peak_joint_error=_DROP) == []  # what it wrote before (both optional)
+    assert codes(peak_joint_error=0.0901) == []  # equal is fine
+    assert codes(peak_joint_error=0.0901 - 1e-9) == []  # a mean of equal values may exceed their peak by rounding
+    assert codes(start_frame=_DROP, start_frames=[0, T - 1]) == []
+    assert codes(start_frame=3.0) == []  # an integer as JSON Schema counts it
+    assert codes("fail", mean_joint_error=None, peak_joint_error=None, fall_time=0.0, fall_cause="diverged") == []
+    assert codes("skip", mean_joint_error=_DROP, peak_joint_error=_DROP) == []  # did not run: nothing measured
+
+    assert codes(tracker=_DROP) == ["SKM512"]
+    assert codes(tracker="") == ["SKM512"]
+    assert codes(tracker=7) == ["SKM512"]
+    assert codes(mean_joint_error=_DROP) == ["SKM512"]  # required when the rollout ran
+    assert codes("warn", mean_joint_error=None) == ["SKM512"]  # only a fail without a control step may lack it
+    assert codes(mean_joint_error=True) == ["SKM512"]
+    assert codes(mean_joint_error="0.09") == ["SKM512"]
+    assert codes(peak_joint_error=-0.1) == ["SKM512"]
+    assert codes(fall_time=-1.0) == ["SKM512"]
+    assert codes(fall_cause=3) == ["SKM512"]
+    assert codes(start_frame=2.5) == ["SKM512"]
+    assert codes(start_frames=[0]) == ["SKM512"]  # at most one of start_frame and start_frames
+    assert codes(start_frame=_DROP, start_frames=[]) == ["SKM512"]
+    assert codes(checked_exit_frames=T - 1) == ["SKM512"]
+
+    assert codes(peak_joint_error=0.05) == ["SKM513"]
+    assert codes(start_frame=-1) == ["SKM514"]
+    assert codes(start_frame=T) == ["SKM514"]
+    assert codes(start_frame=_DROP, start_frames=[0, T]) == ["SKM514"]
+    assert codes(checked_exit_frames=[T]) == ["SKM514"]
+
+    report = validate_asset(_with_evidence(wave, **{**gate, "tracker": None, "mean_joint_error": -1}))
+    assert sorted(f.field for f in report.findings) == ["execution.admission.evidence[0].measured.mean_joint_error",
+                                                        "execution.admission.evidence[0].measured.tracker"]
+    # other checks' measured objects are free-form
+    assert validate_asset(_with_evidence(wave, check="rollout_outcome", tracker=1, start_frame=-5)).codes == []

@@ -1,7 +1,7 @@
 """The registry of stable finding codes.
 
 Codes never change meaning once published; a retired code is never reused.
-SPEC.md section 8 documents each of them (a test keeps the two in step).
+SPEC.md section 11 documents each of them (a test keeps the two in step).
 """
 
 from __future__ import annotations
@@ -68,10 +68,15 @@ _TABLE: tuple[tuple[str, Severity, str, str], ...] = (
     ("SKM506", _E, "boundary", "boundary window outside the clip, empty, or exit before entry"),
     ("SKM507", _E, "boundary", "candidate splice frame outside its boundary window"),
     ("SKM508", _W, "boundary", "boundary profile disagrees with the arrays at its frame"),
-    # layer 6: libraries
+    # layer 6: motion
     ("SKM509", _E, "motion", "collision geometry more than 5 cm below the floor (forward kinematics)"),
     ("SKM510", _W, "motion", "a foot slides along the floor (foot skating, forward kinematics)"),
     ("SKM511", _W, "motion", "joint or root acceleration above the plausible bound"),
+    # layer 5: the execution evidence composers read (section 7.1)
+    ("SKM512", _E, "execution", "physical_trackability evidence field missing, or not of its type or range"),
+    ("SKM513", _E, "execution", "physical_trackability evidence: peak joint error below the mean joint error"),
+    ("SKM514", _E, "execution", "physical_trackability evidence names a frame outside the clip"),
+    # libraries
     ("SKM601", _E, "library", "library index unreadable or inconsistent with its arrays"),
     ("SKM602", _E, "library", "asset id unknown in the library"),
 )

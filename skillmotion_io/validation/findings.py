@@ -43,7 +43,7 @@ class Finding:
 
 @dataclass(kw_only=True)
 class Report:
-    """All findings for one path; ``valid`` follows the severity rule of SPEC.md section 8."""
+    """All findings for one path; ``valid`` follows the severity rule of SPEC.md section 11."""
 
     path: str
     asset_id: str | None = None

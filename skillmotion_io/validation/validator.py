@@ -1,4 +1,4 @@
-"""Runs the validation layers in order (SPEC.md section 8).
+"""Runs the validation layers in order (SPEC.md section 11).
 
 A layer runs only on what the previous layers accepted, so one defect yields one
 finding instead of a cascade: a container error stops everything, a schema error
@@ -16,6 +16,7 @@ from skillmotion_io.validation.array_checks import check_arrays, check_checksum
 from skillmotion_io.validation.codes import matches
 from skillmotion_io.validation.consistency_checks import check_boundaries, check_consistency
 from skillmotion_io.validation.embodiment_checks import check_embodiment, load_profile
+from skillmotion_io.validation.evidence_checks import check_evidence
 from skillmotion_io.validation.findings import Report
 from skillmotion_io.validation.schema_checks import check_version_and_schema
 
@@ -58,6 +59,7 @@ def _run_layers(raw: RawAsset, options: ValidationOptions) -> Report:
         report.extend(check_embodiment(meta, good, profile))
     report.extend(check_consistency(meta, good))
     report.extend(check_boundaries(meta, good))
+    report.extend(check_evidence(meta))
     if options.motion and profile is not None and not report.has_errors():
         from skillmotion_io.kinematics import kinematics_for  # imports MuJoCo; only this layer needs it
         from skillmotion_io.validation.motion_checks import check_motion

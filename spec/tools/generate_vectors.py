@@ -46,6 +46,7 @@ from skillmotion_io.synthetic import generated_clip
 from skillmotion_io.version import FORMAT_VERSION
 
 CREATED = "2026-01-01T00:00:00Z"
+_DROP = object()  # a metadata edit's marker: remove the member
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / "conformance"
 
 
@@ -92,6 +93,28 @@ def admitted(asset: SkillAsset) -> SkillAsset:
     execution = replace(asset.execution, admission=Admission(status="admitted", evidence=ev),
                         tracker=TrackerConfig(name="twist2", version="1017_20k", config={"control_rate_hz": 50}))
     return asset.replace(execution=execution)
+
+
+def trackability(tracker: str, result: str, **measured: object) -> Evidence:
+    """A ``physical_trackability`` entry as the admission gate writes it (SPEC.md section 7.1)."""
+    return Evidence(check="physical_trackability", result=result, tool=f"skillmotion.runner/{tracker}",
+                    tool_version="0.1.0", time=CREATED, measured={"tracker": tracker, **measured})
+
+
+def with_evidence(asset: SkillAsset, *entries: Evidence) -> SkillAsset:
+    """``admitted(asset)`` with ``entries`` appended to its admission evidence."""
+    asset = admitted(asset)
+    adm = asset.execution.admission
+    return asset.replace(execution=replace(asset.execution,
+                                           admission=replace(adm, evidence=(*adm.evidence, *entries))))
+
+
+def tracked_pass(asset: SkillAsset) -> SkillAsset:
+    """The asset admitted with a passing TWIST2 rollout from frame 0 (the evidence is entry 2)."""
+    last = asset.trajectory.num_frames - 1
+    return with_evidence(asset, trackability(
+        "twist2", "pass", start_frame=0, mean_joint_error=0.0712, peak_joint_error=0.2315, fall_time=None,
+        fall_cause=None, clip_duration_s=round(last / asset.trajectory.fps, 3), checked_exit_frames=[last]))
 
 
 # ---------------------------------------------------------------------------- valid
@@ -152,6 +175,24 @@ def valid_vectors(d: Path) -> dict[str, list[str]]:
         stand_s=1.5, checked_frames=(base.trajectory.num_frames - 1, base.trajectory.num_frames - 16)))
     write_asset(base.replace(boundary=replace(base.boundary, exit=exit_b)), d / "exit_feasibility.skm.zarr")
     out["exit_feasibility.skm.zarr"] = []
+
+    # execution evidence as composers read it: TWIST2 tracked the clip but fell leaving at its last frame
+    # (warn, matching the exit feasibility); a second tracker passed from two start frames
+    last, fps = base.trajectory.num_frames - 1, base.trajectory.fps
+    warn_exit = replace(base.boundary.exit, feasibility=ExitFeasibility(
+        feasible=False, latest_feasible_frame=last - 15, tracker="twist2", transition_s=0.5, stand_s=1.5,
+        checked_frames=(last, last - 15)))
+    evidenced = with_evidence(
+        base.replace(boundary=replace(base.boundary, exit=warn_exit)),
+        trackability("twist2", "warn", start_frame=0, mean_joint_error=0.0712, peak_joint_error=0.2315,
+                     fall_time=round(last / fps + 0.84, 3), fall_cause="pelvis at 0.31 m",
+                     clip_duration_s=round(last / fps, 3), checked_exit_frames=[last, last - 15],
+                     exit_falls_after_clip_s=0.84),
+        trackability("holosoma-wbt-ppo", "pass", start_frames=[0, 30], mean_joint_error=0.0538,
+                     peak_joint_error=0.142, fall_time=None, fall_cause=None,
+                     clip_duration_s=round(last / fps, 3), checked_exit_frames=[last]))
+    write_asset(evidenced, d / "execution_evidence.skm.zarr")
+    out["execution_evidence.skm.zarr"] = []
 
     p = d / "unknown_field.skm.zarr"
     write_asset(base, p)
@@ -309,6 +350,30 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
         m["boundary"]["entry"]["candidates"] = [0, 3, T - 1]
 
     zarr_vector("SKM507_candidate_outside_window.skm.zarr", ["SKM507"], edit=cand)
+
+    # physical_trackability evidence (SPEC.md section 7.1): entry 2 of a passing TWIST2 rollout, damaged once
+    tracked = tracked_pass(base)
+
+    def measured(**change: object) -> Callable[[dict], None]:
+        def edit(m: dict) -> None:
+            entry = m["execution"]["admission"]["evidence"][2]["measured"]
+            for key, value in change.items():
+                if value is _DROP:
+                    entry.pop(key)
+                else:
+                    entry[key] = value
+        return edit
+
+    zarr_vector("SKM512_evidence_missing_tracker.skm.zarr", ["SKM512"], asset=tracked,
+                edit=measured(tracker=_DROP))
+    zarr_vector("SKM512_evidence_negative_mean_error.skm.zarr", ["SKM512"], asset=tracked,
+                edit=measured(mean_joint_error=-0.0712))
+    zarr_vector("SKM512_evidence_peak_error_not_a_number.skm.zarr", ["SKM512"], asset=tracked,
+                edit=measured(peak_joint_error="0.2315"))
+    zarr_vector("SKM513_evidence_peak_below_mean.skm.zarr", ["SKM513"], asset=tracked,
+                edit=measured(peak_joint_error=0.05))
+    zarr_vector("SKM514_evidence_start_frame_outside_clip.skm.zarr", ["SKM514"], asset=tracked,
+                edit=measured(start_frame=T))
 
     p = d / "SKM601_broken_index.skm-lib"
     with Library(p, mode="a") as lib:
