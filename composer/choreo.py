@@ -21,7 +21,7 @@ from composer.clip import Clip
 from composer.config import ComposerConfig
 from composer.cost import mismatch, mismatch_matrix
 from composer.entry import supported_frames
-from composer.evidence import ExecutionEvidence, asset_penalty, offstart_penalty
+from composer.evidence import ExecutionEvidence, asset_penalty, offstart_penalty, predicted_error
 from composer.seams import quintic_seams, seam_durations
 from composer.validation import JointBounds, check_batch, saturate, widened_limits
 
@@ -115,19 +115,27 @@ class BoundarySearch:
     def __init__(self, cfg: ComposerConfig, bounds: JointBounds, standing: Clip | None) -> None:
         self.cfg, self.bounds, self.standing = cfg, bounds, standing
         self._evidence: dict[str, ExecutionEvidence] = {}
+        self._penalty: dict[str, dict[str, float]] = {}
 
     def evidence(self, clip: Clip) -> ExecutionEvidence:
         if clip.id not in self._evidence:
             self._evidence[clip.id] = ExecutionEvidence.of(clip.asset, self.cfg.tracker)
         return self._evidence[clip.id]
 
+    def asset_terms(self, clip: Clip) -> dict[str, float]:
+        """The asset's evidence penalty by term (the kinematic prior where it has no evidence)."""
+        if clip.id not in self._penalty:
+            ev = self.evidence(clip)
+            prior = predicted_error(clip, self.cfg.evidence) if ev.result is None else None
+            self._penalty[clip.id] = asset_penalty(ev, self.cfg.evidence, prior)
+        return self._penalty[clip.id]
+
     def entry_penalties(self, entries: list[tuple[Clip, int]]) -> tuple[np.ndarray, list[dict[str, float]]]:
         """Evidence penalty of each (clip, entry frame), with its terms."""
         out, terms = np.zeros(len(entries)), []
         for k, (c, b) in enumerate(entries):
-            ev = self.evidence(c)
-            t = asset_penalty(ev, self.cfg.evidence)
-            off = offstart_penalty(ev, b, c.fps, self.cfg.evidence)
+            t = self.asset_terms(c)
+            off = offstart_penalty(self.evidence(c), b, c.fps, self.cfg.evidence)
             if off > 0:
                 t = {**t, "off_start": off}
             out[k] = sum(t.values())

@@ -29,7 +29,6 @@ from composer.clip import Clip
 from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.cost import mismatch
 from composer.errors import CompositionError
-from composer.evidence import asset_penalty
 from composer.program import Placed, Program, blend_piece, place_after, place_first, seam_piece, skill_piece
 from composer.seams import seam_duration
 from composer.validation import JointBounds, saturate, widened_limits
@@ -77,7 +76,7 @@ class Composer:
         stand = self.standing.state(0) if self.standing is not None else None
 
         def cost(c: Clip) -> float:
-            pen = sum(asset_penalty(search.evidence(c), self.cfg.evidence).values())
+            pen = sum(search.asset_terms(c).values())
             return pen + (mismatch(stand, c.state(c.entry_frames[0]), self.cfg.cost)[0] if stand else 0.0)
 
         best = min(clips, key=lambda c: (cost(c), c.id))

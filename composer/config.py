@@ -68,6 +68,13 @@ class EvidenceConfig:
       + w_offstart * (seconds between b and the nearest frame a check started from) / 0.5 s.
     The references are TWIST2's typical figures on admitted clips (mean joint error about
     0.07 rad): a typical asset pays nothing, a hard one pays about a delta.
+
+    An asset without evidence pays ``missing`` plus a kinematic prior,
+        w_prior * max(0, e_hat - prior_ref) / prior_scale,
+        e_hat = prior_intercept + prior_joint_speed * (95th percentile of the mean joint speed, rad/s)
+                + prior_vertical_speed * (95th percentile of the root's vertical speed, m/s),
+    a least-squares fit of TWIST2's measured mean joint error on 500 gated motion-library assets
+    (correlation 0.6), so that unproven hard variants (a level-5 jump, a fast dance) rank below easy ones.
     """
 
     missing: float = 1.0
@@ -80,6 +87,12 @@ class EvidenceConfig:
     peak_ref: float = 0.25  # rad
     peak_scale: float = 0.15  # rad
     w_offstart: float = 0.5
+    w_prior: float = 1.0
+    prior_ref: float = 0.05  # rad
+    prior_scale: float = 0.01  # rad
+    prior_intercept: float = 0.052  # rad
+    prior_joint_speed: float = 0.015  # rad per rad/s
+    prior_vertical_speed: float = 0.012  # rad per m/s
     verify: int = 0  # candidates per boundary to verify by simulation (0: none; needs a verifier)
     verify_margin: float = 1.0  # verify when the runner-up's score is within this of the best, or evidence is missing
 

@@ -14,10 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from composer.clip import Clip
 from composer.config import EvidenceConfig
 from skillmotion_io.model import SkillAsset
 
 CHECK = "physical_trackability"
+RESULTS = ("pass", "warn", "fail")  # a "skip" is no evidence
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,7 @@ class ExecutionEvidence:
     def of(cls, asset: SkillAsset, tracker: str) -> ExecutionEvidence:
         found: Any = None
         for ev in asset.execution.admission.evidence:
-            if ev.check == CHECK and ev.measured.get("tracker", ev.tool.rsplit("/", 1)[-1]) == tracker:
+            if ev.check == CHECK and ev.result in RESULTS and ev.measured.get("tracker") == tracker:
                 found = ev  # the latest evidence for this tracker wins
         if found is None:
             return cls(tracker, None, None, None, None, ())
@@ -55,10 +59,22 @@ def _float(v: Any) -> float | None:
         return None
 
 
-def asset_penalty(ev: ExecutionEvidence, cfg: EvidenceConfig) -> dict[str, float]:
-    """The asset's part of the penalty, by term (zeros omitted)."""
+def predicted_error(clip: Clip, cfg: EvidenceConfig) -> float:
+    """A kinematic prior for the mean joint tracking error, for assets never executed with the tracker:
+    fast joints and fast vertical root motion (jumps, drops) are what trackers follow worst."""
+    joint_speed = float(np.percentile(np.abs(clip.qd).mean(axis=1), 95))
+    vertical_speed = float(np.percentile(np.abs(clip.vel[:, 2]), 95))
+    return cfg.prior_intercept + cfg.prior_joint_speed * joint_speed + cfg.prior_vertical_speed * vertical_speed
+
+
+def asset_penalty(ev: ExecutionEvidence, cfg: EvidenceConfig, predicted: float | None = None) -> dict[str, float]:
+    """The asset's part of the penalty, by term (zeros omitted); ``predicted``: the kinematic prior's
+    error, used only where there is no evidence."""
     if ev.result is None:
-        return {"missing": cfg.missing}
+        terms = {"missing": cfg.missing}
+        if predicted is not None and predicted > cfg.prior_ref:
+            terms["predicted_error"] = cfg.w_prior * (predicted - cfg.prior_ref) / cfg.prior_scale
+        return terms
     terms: dict[str, float] = {}
     if ev.result == "fail":
         terms["failed"] = cfg.failed

@@ -122,4 +122,5 @@ def saturate(q: np.ndarray, ends: np.ndarray, lower: np.ndarray, upper: np.ndarr
     over = (q > upper[:, None]).any(axis=1, keepdims=True)
     under = (q < lower[:, None]).any(axis=1, keepdims=True)
     out = np.where(over & (q > hs), hs + k_hi * np.tanh((q - hs) / k_hi), q)
-    return np.where(under & (out < ls), ls - k_lo * np.tanh((ls - out) / k_lo), out)
+    out = np.where(under & (out < ls), ls - k_lo * np.tanh((ls - out) / k_lo), out)
+    return np.clip(out, lower[:, None], upper[:, None])  # where the knee collapsed onto an endpoint at the stop

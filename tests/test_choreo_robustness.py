@@ -1,0 +1,178 @@
+"""CHOREO's robustness: relative bounds, seams at joint stops, evidence-aware ranking, supported entries,
+composition without a standing asset."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from composer.choreo import SeamChecker
+from composer.clip import Clip
+from composer.compose import Composer
+from composer.config import DEFAULT_CONFIG, EntryConfig
+from composer.entry import supported_frames
+from composer.evidence import ExecutionEvidence, asset_penalty
+from composer.validation import JointBounds, check_frames
+from skillmotion_io.admission import admit
+from skillmotion_io.cli.main import main as skillmotion
+from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.model import Evidence
+from skillmotion_io.profiles import get_profile
+
+PROFILE = "unitree_g1_29dof"
+WALKS = ["twist2/example_motions/0807_yanjie_walk_003.pkl", "twist2/example_motions/0807_yanjie_walk_008.pkl"]
+SQUAT = "gmt/motions/squat.pkl"
+
+
+def _real(shared_motions, rel: str, label: str):
+    res = convert_file(SourceFile(path=shared_motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
+    assert res.error is None, res.error
+    return [a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets]
+
+
+@pytest.fixture(scope="module")
+def walks(shared_motions):
+    return [a for rel in WALKS for a in _real(shared_motions, rel, "walk")]
+
+
+@pytest.fixture(scope="module")
+def squat(shared_motions):
+    return _real(shared_motions, SQUAT, "squat")[0]
+
+
+def _bounds(asset) -> JointBounds:
+    return JointBounds.of(get_profile(PROFILE), asset.trajectory.joint_names)
+
+
+def test_a_seam_between_endpoints_at_a_joint_limit_passes_and_stays_inside(squat):
+    """Endpoints already at an ankle's stop: the absolute rule rejected every such seam; a seam that
+    adds nothing beyond its endpoints passes, and one that would overshoot is bent back to the stop."""
+    b = _bounds(squat)
+    j = b.names.index("left_ankle_roll_joint")
+    q0 = np.asarray(squat.trajectory.joint_pos[0], dtype=np.float64).copy()
+    q1 = np.asarray(squat.trajectory.joint_pos[-1], dtype=np.float64).copy()
+    q0[j], q1[j] = b.upper[j], b.upper[j] - 0.02  # the exit sits exactly at the stop
+    qd0 = np.zeros_like(q0)
+    qd0[j] = 1.5  # and still moves into it: an unconstrained quintic overshoots
+    z = np.zeros_like(q0)
+    checker = SeamChecker(b, DEFAULT_CONFIG, 30.0)
+    frames = checker.frames((q0[None], qd0[None], z[None]), (q1[None], z[None], z[None]), 15)[0]
+    assert frames[:, j].max() <= b.upper[j] + 1e-12  # never past the stop
+    assert frames[0, j] == b.upper[j] and frames[-1, j] == q1[j]  # endpoints untouched
+    plans = checker.check((q0[None], qd0[None], z[None]), (q1[None], z[None], z[None]),
+                          (np.array([0.75]), np.array([0.75])))
+    assert plans[0].excess == 0.0 and not plans[0].problems
+    # the same frames judged against their endpoints pass; pushed 0.05 rad further past the stop, they do not
+    assert check_frames(frames, 30.0, b, DEFAULT_CONFIG.bounds).ok
+    worse = frames.copy()
+    worse[5:10, j] = b.upper[j] + 0.05
+    res = check_frames(worse, 30.0, b, DEFAULT_CONFIG.bounds)
+    assert not res.ok and "left_ankle_roll_joint" in res.problems[0] and res.excess == pytest.approx(
+        (0.05 - DEFAULT_CONFIG.bounds.limit_tolerance) / 0.1)
+
+
+def _with_evidence(asset, *, mean: float, peak: float, result: str = "pass", tracker: str = "twist2"):
+    ev = Evidence(check="physical_trackability", result=result, tool=f"skillmotion.runner/{tracker}",
+                  tool_version="test", time="2026-01-01T00:00:00Z",
+                  measured={"tracker": tracker, "start_frame": 0, "mean_joint_error": mean, "peak_joint_error": peak})
+    adm = replace(asset.execution.admission, evidence=asset.execution.admission.evidence + (ev,))
+    return asset.replace(execution=replace(asset.execution, admission=adm))
+
+
+def test_execution_evidence_changes_which_asset_is_chosen(walks, squat):
+    """Two walks; whichever the tracker followed badly is passed over, and the boundary records why."""
+    clips = lambda a, b: {"squat": [Clip(squat)], "walk": [Clip(a), Clip(b)]}  # noqa: E731
+    w0, w1 = walks[0], walks[1]
+    plain = Composer(clips(w0, w1), standing=None, profile=PROFILE).compose(["squat", "walk"])
+    picked = plain.chosen[1]
+    bad = [w for w in (w0, w1) if w.id == picked][0]
+    good = [w for w in (w0, w1) if w.id != picked][0]
+    informed = Composer(clips(_with_evidence(bad, mean=0.16, peak=0.5), _with_evidence(good, mean=0.06, peak=0.12)),
+                        standing=None, profile=PROFILE).compose(["squat", "walk"])
+    assert informed.chosen[1] == good.id != picked
+    b = informed.boundaries[0]
+    assert b.tracker == "twist2" and b.score is not None and b.score >= b.d
+    # evidence for another tracker is no evidence for this one: both walks are equally unproven again
+    other = Composer(clips(_with_evidence(bad, mean=0.16, peak=0.5, tracker="holosoma-wbt-ppo"), good),
+                     standing=None, profile=PROFILE).compose(["squat", "walk"])
+    assert other.chosen[1] == picked and "missing" in other.boundaries[0].evidence
+
+
+def test_evidence_penalty_terms():
+    cfg = DEFAULT_CONFIG.evidence
+    none = ExecutionEvidence("twist2", None, None, None, None, ())
+    assert asset_penalty(none, cfg) == {"missing": cfg.missing}
+    easy = ExecutionEvidence("twist2", "pass", 0.05, 0.1, True, (0,))
+    assert asset_penalty(easy, cfg) == {}
+    hard = ExecutionEvidence("twist2", "warn", 0.12, 0.4, False, (0,))
+    terms = asset_penalty(hard, cfg)
+    assert terms["exit_infeasible"] == cfg.exit_infeasible
+    assert terms["mean_error"] == pytest.approx((0.12 - cfg.mean_ref) / cfg.mean_scale)
+    assert terms["peak_error"] == pytest.approx(cfg.w_peak * (0.4 - cfg.peak_ref) / cfg.peak_scale)
+
+
+def test_entry_is_restricted_to_supported_frames(walks, squat):
+    """A walk whose opening frames are made airborne (no foot contact, falling at 1 m/s) may be entered
+    only at its first frame, however well the pose there matches."""
+    walk = walks[0]
+    traj = walk.trajectory
+    contacts = np.asarray(traj.contacts, dtype=np.float32).copy()
+    conf = np.ones_like(contacts)
+    k = walk.boundary.entry.candidates
+    contacts[1:k[-1] + 1] = 0.0
+    airborne = walk.replace(trajectory=traj.with_arrays(contacts=contacts, contact_confidence=conf))
+    clip = Clip(airborne)
+    clip.vel = clip.vel.copy()
+    clip.vel[1:k[-1] + 1, 2] = -1.0
+    sup = supported_frames(clip, EntryConfig())
+    assert not sup[list(k[1:])].any()
+    result = Composer({"squat": [Clip(squat)], "walk": [clip]}, standing=None, profile=PROFILE).compose(
+        ["squat", "walk"])
+    assert result.boundaries[0].entry_frame == 0
+    unrestricted = replace(DEFAULT_CONFIG, entry=EntryConfig(contact=0.0, max_vertical_speed=1e9))
+    free = Composer({"squat": [Clip(squat)], "walk": [Clip(airborne)]}, standing=None, profile=PROFILE,
+                    config=unrestricted).compose(["squat", "walk"])
+    assert free.boundaries[0].score <= result.boundaries[0].score  # the restriction costs match quality, by design
+
+
+def test_composing_a_freshly_converted_library_needs_no_standing_asset(shared_motions, tmp_path, capsys):
+    lib = tmp_path / "lib.skm-lib"
+    files = [str(shared_motions / WALKS[0]), str(shared_motions / SQUAT)]
+    assert skillmotion(["convert", *files, "-o", str(lib), "--json"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "out.skm.zip"
+    labels = sorted({a.semantic.label for rel in (WALKS[0], SQUAT)
+                     for a in convert_file(SourceFile(path=shared_motions / rel, dataset="x", licence=None,
+                                                      explicit=True)).assets})
+    assert skillmotion(["compose", "--plan", ",".join(labels), "-L", str(lib), "-o", str(out), "--json"]) == 0
+    assert out.exists()
+    capsys.readouterr()
+    # a bridge is called for (delta 0) and there is no standing asset: a seam, and the boundary says how to fix it
+    assert skillmotion(["compose", "--plan", ",".join(labels), "-L", str(lib), "-o", str(out), "--delta", "0"]) == 0
+    from skillmotion_io.codecs import read_asset
+
+    b = read_asset(out).semantic.provenance.composition.boundaries[0]
+    assert b.decision == "seam" and any("add-standing" in w for w in b.warnings)
+
+
+def test_an_empty_library_is_reported_as_empty_with_what_to_do(tmp_path, capsys):
+    from skillmotion_io.library.store import Library
+
+    lib = tmp_path / "empty.skm-lib"
+    with Library(lib, mode="a"):
+        pass
+    assert skillmotion(["compose", "--plan", "walk,squat", "-L", str(lib), "-o", str(tmp_path / "x.skm.zip")]) == 1
+    err = capsys.readouterr().err
+    assert "SKM802" in err and "no admitted assets" in err and "skillmotion convert" in err
+
+
+def test_hundreds_of_candidates_are_checked_in_one_pass(walks, squat):
+    """Every walk entry x every squat exit, checked at once; at least the 256 best are built."""
+    stand = admit(squat)
+    many = [Clip(w.replace(id=f"{w.id}/{i}")) for i in range(30) for w in walks]
+    comp = Composer({"squat": [Clip(stand)], "walk": many}, standing=None, profile=PROFILE)
+    result = comp.compose(["squat", "walk"])
+    n_pairs = len(Clip(stand).exit_frames) * sum(len(c.entry_frames) for c in many)
+    assert n_pairs >= 256 and result.boundaries[0].decision in ("seam", "bridge")
