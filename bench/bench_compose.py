@@ -114,8 +114,9 @@ def main() -> None:
         print(f"  open library + vocabulary   {r['open_and_vocabulary_s'] * 1e3:8.1f} ms")
         print(f"  plan (offline parser)       {r['plan_s'] * 1e3:8.1f} ms")
         print(f"  load the plan's assets      {r['load_plan_assets_s'] * 1e3:8.1f} ms")
-        print(f"  compose, CHOREO             {r['compose_ms']:8.1f} ms   (target < 100 ms at 500 assets: "
-              f"{'PASS' if r['compose_ms'] < 100 or r['assets'] > 500 else 'FAIL'})")
+        verdict = ("n/a at this size" if r["assets"] > 600 else "PASS" if r["compose_ms"] < 100
+                   else f"FAIL by {r['compose_ms'] - 100:.0f} ms")
+        print(f"  compose, CHOREO             {r['compose_ms']:8.1f} ms   (target < 100 ms at 500 assets: {verdict})")
         print(f"    of which matching+seams   {r['compose_core_ms']:8.1f} ms (without metrics and validation "
               f"of the result)")
         print(f"  compose, direct (baseline)  {r['direct_ms']:8.1f} ms   ratio {r['compose_ms'] / r['direct_ms']:.1f}x")

@@ -19,7 +19,7 @@ import numpy as np
 
 from composer.clip import Clip
 from composer.config import ComposerConfig
-from composer.cost import mismatch, mismatch_matrix
+from composer.cost import mismatch, mismatch_matrix, stack_states
 from composer.entry import supported_frames
 from composer.evidence import ExecutionEvidence, asset_penalty, offstart_penalty, predicted_error
 from composer.seams import quintic_seams, seam_durations
@@ -142,11 +142,27 @@ class BoundarySearch:
             terms.append(t)
         return out, terms
 
+    def _stacked(self, entries: list[tuple[Clip, int]]) -> dict[str, np.ndarray]:
+        """The entry states stacked, from per-clip stacks cached on the clips."""
+        groups: list[dict[str, np.ndarray]] = []
+        k = 0
+        while k < len(entries):
+            c = entries[k][0]
+            frames = []
+            while k < len(entries) and entries[k][0] is c:
+                frames.append(entries[k][1])
+                k += 1
+            key = ("entry_states", tuple(frames))
+            if key not in c.cache:
+                c.cache[key] = stack_states([c.state(b) for b in frames])
+            groups.append(c.cache[key])
+        return {f: np.concatenate([g[f] for g in groups]) for f in groups[0]}
+
     def rank(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]]
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
         """Candidate order (flat indices over exits x entries), d and score matrices, entry penalty terms."""
         cfg = self.cfg
-        d = mismatch_matrix([prev.state(a) for a in exits], [c.state(b) for c, b in entries], cfg.cost)
+        d = mismatch_matrix([prev.state(a) for a in exits], self._stacked(entries), cfg.cost)
         if not cfg.continuity:  # ranking without the weighted costs: latest exit, default entry, in order
             order = np.array([i * len(entries) + j for i in reversed(range(len(exits))) for j in range(len(entries))])
             return order, d, d.copy(), [{} for _ in entries]

@@ -8,6 +8,7 @@ feasible one are offered; when none was, the clip cannot be left at all.
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,7 @@ class Clip:
         self.contacts = np.asarray(traj.contacts, dtype=np.float64)
         self.confidence = np.asarray(traj.contact_confidence, dtype=np.float64)
         self._states: dict[int, BoundaryState] = {}
-        self.cache: dict[tuple, np.ndarray] = {}
+        self.cache: dict[tuple, Any] = {}  # derived per-clip arrays (composer modules fill it)
 
     @property
     def id(self) -> str:

@@ -93,8 +93,6 @@ class EvidenceConfig:
     prior_intercept: float = 0.052  # rad
     prior_joint_speed: float = 0.015  # rad per rad/s
     prior_vertical_speed: float = 0.012  # rad per m/s
-    verify: int = 0  # candidates per boundary to verify by simulation (0: none; needs a verifier)
-    verify_margin: float = 1.0  # verify when the runner-up's score is within this of the best, or evidence is missing
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -64,21 +64,33 @@ def mismatch(a: BoundaryState, b: BoundaryState, cfg: CostConfig = DEFAULT_COST)
     return float(sum(terms.values())), terms
 
 
-def mismatch_matrix(exits: list[BoundaryState], entries: list[BoundaryState],
-                    cfg: CostConfig = DEFAULT_COST) -> np.ndarray:
-    """d for every (exit, entry) pair, vectorised (the hot path of state-conditioned matching)."""
-    def stack(states: list[BoundaryState], attr: str) -> np.ndarray:
-        return np.stack([np.atleast_1d(getattr(s, attr)) for s in states])
+STATE_FIELDS = ("q", "qd", "height", "v_heading", "contacts", "confidence")
 
-    n = exits[0].q.shape[0]
-    out = np.zeros((len(exits), len(entries)))
+
+def stack_states(states: list[BoundaryState]) -> dict[str, np.ndarray]:
+    """The states' fields stacked row by row (what ``mismatch_matrix`` compares)."""
+    return {f: np.stack([np.atleast_1d(getattr(s, f)) for s in states]) for f in STATE_FIELDS}
+
+
+def mismatch_matrix(exits: list[BoundaryState] | dict[str, np.ndarray],
+                    entries: list[BoundaryState] | dict[str, np.ndarray],
+                    cfg: CostConfig = DEFAULT_COST) -> np.ndarray:
+    """d for every (exit, entry) pair, vectorised (the hot path of state-conditioned matching).
+
+    Either side may be given already stacked (``stack_states``), so that a label's entry
+    states are stacked once per library rather than once per boundary.
+    """
+    ea_all = exits if isinstance(exits, dict) else stack_states(exits)
+    eb_all = entries if isinstance(entries, dict) else stack_states(entries)
+    n = ea_all["q"].shape[1]
+    out = np.zeros((ea_all["q"].shape[0], eb_all["q"].shape[0]))
     for attr, w, m, sigma in (("q", cfg.w_q, n, cfg.sigma_q), ("qd", cfg.w_qd, n, cfg.sigma_qd),
                               ("height", cfg.w_h, 1, cfg.sigma_h), ("v_heading", cfg.w_v, 3, cfg.sigma_v)):
-        ea, eb = stack(exits, attr), stack(entries, attr)
+        ea, eb = ea_all[attr], eb_all[attr]
         sq = (ea**2).sum(1)[:, None] + (eb**2).sum(1)[None, :] - 2 * ea @ eb.T
         out += w / (m * sigma**2) * np.maximum(sq, 0.0)
-    ca, cb = stack(exits, "contacts"), stack(entries, "contacts")
-    wa, wb = stack(exits, "confidence"), stack(entries, "confidence")
+    ca, cb = ea_all["contacts"], eb_all["contacts"]
+    wa, wb = ea_all["confidence"], eb_all["confidence"]
     weight = wa[:, None, :] * wb[None, :, :]
     diff = np.abs(ca[:, None, :] - cb[None, :, :])
     total = weight.sum(-1)

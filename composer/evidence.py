@@ -62,8 +62,11 @@ def _float(v: Any) -> float | None:
 def predicted_error(clip: Clip, cfg: EvidenceConfig) -> float:
     """A kinematic prior for the mean joint tracking error, for assets never executed with the tracker:
     fast joints and fast vertical root motion (jumps, drops) are what trackers follow worst."""
-    joint_speed = float(np.percentile(np.abs(clip.qd).mean(axis=1), 95))
-    vertical_speed = float(np.percentile(np.abs(clip.vel[:, 2]), 95))
+    key = ("speed_p95",)
+    if key not in clip.cache:  # a property of the clip: computed once per loaded library, not per plan
+        clip.cache[key] = np.array([np.percentile(np.abs(clip.qd).mean(axis=1), 95),
+                                    np.percentile(np.abs(clip.vel[:, 2]), 95)])
+    joint_speed, vertical_speed = (float(v) for v in clip.cache[key])
     return cfg.prior_intercept + cfg.prior_joint_speed * joint_speed + cfg.prior_vertical_speed * vertical_speed
 
 
