@@ -9,6 +9,7 @@ from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.errors import CompositionError
 from composer.library_source import SkillSource
 from composer.metrics import reference_metrics
+from composer.verify import TransitionVerifier
 from skillmotion_io.build import make_asset
 from skillmotion_io.model import Provenance, SkillAsset
 from skillmotion_io.model.composition import Composition
@@ -37,9 +38,12 @@ def default_id(method: str, labels: list[str]) -> str:
 
 def compose_labels(labels: list[str], source: SkillSource, *, method: str = "choreo",
                    config: ComposerConfig = DEFAULT_CONFIG, instruction: str | None = None,
-                   asset_id: str | None = None) -> Composed:
+                   asset_id: str | None = None, verifier: TransitionVerifier | None = None) -> Composed:
+    """Compose ``labels`` from ``source``; with ``config.verify.candidates`` > 0 and a ``verifier``
+    (``composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation."""
     clips = {label: source.clips_for(label) for label in dict.fromkeys(labels)}
-    composer = Composer(clips, standing=source.standing, profile=source.embodiment, config=config, method=method)
+    composer = Composer(clips, standing=source.standing, profile=source.embodiment, config=config, method=method,
+                        verifier=verifier)
     result = composer.compose(list(labels))
     composition = Composition(method=method, plan=tuple(labels), segments=result.segments,
                               boundaries=result.boundaries, instruction=instruction, config=config.to_dict())

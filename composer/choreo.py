@@ -178,8 +178,9 @@ class BoundarySearch:
         order = order[np.isfinite(masked.ravel()[order])]
         return order, d, score, pen_terms
 
-    def choose(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]]) -> Choice:
-        """The first ranked candidate whose transition passes, else the least-violating one."""
+    def choose(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]], want: int = 1) -> list[Choice]:
+        """The first ``want`` ranked candidates whose transitions pass (distinct successor assets), else
+        the least-violating one alone."""
         cfg = self.cfg
         order, d, score, pen_terms = self.rank(prev, exits, entries)
         n_e = len(entries)
@@ -190,8 +191,11 @@ class BoundarySearch:
         bridge_in, bridge_out = self._bridges(prev, exits, entries, {j for _, j in pairs[:cfg.search.bridge_candidates]})
         rejected: list[str] = []
         fallback: tuple[float, int, str, tuple[float, ...]] | None = None
+        found: list[Choice] = []
         for rank, (i, j) in enumerate(pairs):
             c, b = entries[j]
+            if any(f.clip is c for f in found):
+                continue
             wants_bridge = d[i, j] >= cfg.delta and self.standing is not None
             if wants_bridge:
                 if rank >= cfg.search.bridge_candidates:
@@ -204,20 +208,25 @@ class BoundarySearch:
                 excess, problems, times = plan.excess, plan.problems, (plan.duration_s,)
             decision = "bridge" if wants_bridge else "seam"
             if not problems:
-                return self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
-                                    rejected)
+                found.append(self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
+                                          list(rejected)))
+                if len(found) >= want:
+                    break
+                continue
             if len(rejected) < MAX_REJECTED_RECORDED:
                 rejected.append(f"{decision} {prev.id}@{exits[i]} -> {c.id}@{b}: {problems[0]}")
             if fallback is None or excess < fallback[0]:
                 fallback = (excess, rank, decision, times)
+        if found:
+            return found
         assert fallback is not None, "a boundary always has at least one candidate"
         excess, rank, decision, times = fallback
         i, j = pairs[rank]
         c, b = entries[j]
         warning = (f"no candidate transition passed validation ({len(pairs)} checked); using the least-violating "
                    f"{decision} (violation score {excess:.3f})")
-        return self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
-                            rejected, (warning,))
+        return [self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
+                             rejected, (warning,))]
 
     def _choice(self, prev: Clip, exit_frame: int, c: Clip, b: int, d: float, score: float, pen: dict[str, float],
                 decision: str, times: tuple[float, ...], rejected: list[str],

@@ -20,7 +20,7 @@ asset and entry frame of the successor) and the transition:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -32,6 +32,7 @@ from composer.errors import CompositionError
 from composer.program import Placed, Program, blend_piece, place_after, place_first, seam_piece, skill_piece
 from composer.seams import seam_duration
 from composer.validation import JointBounds, saturate, widened_limits
+from composer.verify import TransitionVerifier
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
 from skillmotion_io.profiles import get_profile
 
@@ -50,7 +51,8 @@ class ComposeResult:
 
 class Composer:
     def __init__(self, clips: dict[str, list[Clip]], *, standing: Clip | None, profile: str,
-                 config: ComposerConfig = DEFAULT_CONFIG, method: str = "choreo") -> None:
+                 config: ComposerConfig = DEFAULT_CONFIG, method: str = "choreo",
+                 verifier: TransitionVerifier | None = None) -> None:
         if method not in METHODS:
             raise CompositionError(f"unknown method {method!r}; known: {', '.join(METHODS)}", field="method")
         self.clips = {label: sorted(cs, key=lambda c: c.id) for label, cs in clips.items()}
@@ -59,6 +61,7 @@ class Composer:
         self.cfg = config
         self.method = method
         self._search: BoundarySearch | None = None
+        self.verifier = verifier if config.verify.candidates > 0 else None
 
     def search(self, names: tuple[str, ...]) -> BoundarySearch:
         if self._search is None:
@@ -186,17 +189,54 @@ class Composer:
         exits, exit_warnings = self._exits(placed, entry)
         clips = self.clips[label] if self.cfg.compatibility else self.clips[label][:1]
         entries = [(k, b) for k in clips for b in (k.entry_frames if self.cfg.compatibility else k.entry_frames[:1])]
-        choice = self.search(names).choose(c, exits, entries)
-        return self._apply(program, placed, entry, choice, index, exit_warnings)
+        search = self.search(names)
+        choices = search.choose(c, exits, entries, want=max(self.cfg.verify.candidates, 1) if self.verifier else 1)
+        verification = None
+        if self.verifier is not None and self._worth_verifying(choices, search):
+            choices, verification = self._verified(placed, entry, choices)
+        return self._apply(program, placed, entry, choices[0], index, exit_warnings, verification)
 
-    def _apply(self, program: Program, placed: Placed, entry: int, ch: Choice, index: int,
-               warnings: tuple[str, ...]) -> tuple[Placed, int, CompositionBoundary]:
+    def _transition(self, placed: Placed, ch: Choice) -> tuple[Placed, list, float]:
         if ch.decision == "seam":
             nxt, piece, seam_s = self._seam(placed, ch.exit_frame, ch.clip, ch.entry_frame, fixed=ch.seam_s[0])
-            pieces = [piece]
-        else:
-            nxt, pieces, seam_s = self._bridge(placed, ch.exit_frame, ch.clip, ch.entry_frame,
-                                               fixed=(ch.seam_s[0], ch.seam_s[1]))
+            return nxt, [piece], seam_s
+        return self._bridge(placed, ch.exit_frame, ch.clip, ch.entry_frame, fixed=(ch.seam_s[0], ch.seam_s[1]))
+
+    def _worth_verifying(self, choices: list[Choice], search: BoundarySearch) -> bool:
+        """Verify where the best has no evidence for the tracker, or the runner-up is within the margin."""
+        if search.evidence(choices[0].clip).result is None:
+            return True
+        return len(choices) > 1 and choices[1].score - choices[0].score < self.cfg.verify.margin
+
+    def _verified(self, placed: Placed, entry: int, choices: list[Choice]) -> tuple[list[Choice], dict]:
+        """Execute each candidate briefly (predecessor's end, transition, successor's start); the first
+        that survives goes first. None surviving: the ranking stands, with a warning."""
+        assert self.verifier is not None
+        v = self.cfg.verify
+        c = placed.clip
+        survived, wall = [], 0.0
+        for ch in choices:
+            nxt, pieces, _ = self._transition(placed, ch)
+            mini = Program(fps=c.fps, joint_names=c.asset.trajectory.joint_names)
+            mini.add(skill_piece(placed, max(entry, ch.exit_frame - int(round(v.lead_s * c.fps))), ch.exit_frame + 1))
+            for p in pieces:
+                mini.add(p)
+            mini.add(skill_piece(nxt, ch.entry_frame, min(ch.clip.n, ch.entry_frame + int(round(v.follow_s * c.fps)))))
+            res = self.verifier(mini.render()[0], tracker=self.cfg.tracker, name=f"verify {c.id} -> {ch.clip.id}")
+            wall += res.wall_s
+            survived.append(bool(res.survived))
+            if res.survived:
+                break
+        k = survived.index(True) if True in survived else -1
+        record = {"tried": len(survived), "survived": int(sum(survived)), "chosen": k, "wall_s": round(wall, 4)}
+        if k < 0:
+            warn = f"none of the {len(survived)} candidates verified by simulation survived; the ranking stands"
+            return [replace(choices[0], warnings=choices[0].warnings + (warn,))], record
+        return [choices[k]], record
+
+    def _apply(self, program: Program, placed: Placed, entry: int, ch: Choice, index: int,
+               warnings: tuple[str, ...], verification: dict | None = None) -> tuple[Placed, int, CompositionBoundary]:
+        nxt, pieces, seam_s = self._transition(placed, ch)
         program.add(skill_piece(placed, entry, ch.exit_frame + 1))
         for p in pieces:
             program.add(p)
@@ -204,7 +244,7 @@ class Composer:
             index=index, from_asset=placed.clip.id, to_asset=ch.clip.id, d=ch.d, terms=ch.terms,
             decision=ch.decision, seam_s=seam_s, exit_frame=ch.exit_frame, entry_frame=ch.entry_frame,
             rejected=ch.rejected, score=ch.score, evidence=ch.evidence, tracker=self.cfg.tracker,
-            warnings=warnings + ch.warnings)
+            warnings=warnings + ch.warnings, verification=verification)
 
     # ------------------------------------------------------------------ motion matching
     def _motion_match(self, program: Program, placed: Placed, entry: int, label: str,

@@ -117,6 +117,18 @@ class SearchConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class VerifyConfig:
+    """Simulation check of candidates (``composer.verify``): off unless ``candidates`` > 0 and a
+    verifier is given. Runs when the best candidate's successor has no evidence for the tracker,
+    or the runner-up scores within ``margin`` of it."""
+
+    candidates: int = 0  # distinct successor assets executed per boundary, best first
+    margin: float = 1.0
+    lead_s: float = 1.0  # of the predecessor before the splice
+    follow_s: float = 1.0  # of the successor after the entry
+
+
+@dataclass(frozen=True, kw_only=True)
 class ComposerConfig:
     delta: float = 4.8  # d below this: a quintic seam; at or above: a standing bridge
     cost: CostConfig = CostConfig()
@@ -126,6 +138,7 @@ class ComposerConfig:
     evidence: EvidenceConfig = EvidenceConfig()
     entry: EntryConfig = EntryConfig()
     search: SearchConfig = SearchConfig()
+    verify: VerifyConfig = VerifyConfig()
     tracker: str = "twist2"  # the tracker whose execution evidence ranks candidates
     hermite_window_s: float = 0.5  # the fixed-window baseline
     fixed_seam_s: float = 0.5  # the stand-bridge baseline's quintics into and out of standing

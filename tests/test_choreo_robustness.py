@@ -176,3 +176,24 @@ def test_hundreds_of_candidates_are_checked_in_one_pass(walks, squat):
     result = comp.compose(["squat", "walk"])
     n_pairs = len(Clip(stand).exit_frames) * sum(len(c.entry_frames) for c in many)
     assert n_pairs >= 256 and result.boundaries[0].decision in ("seam", "bridge")
+
+
+def test_candidates_without_evidence_are_verified_by_simulation(walks, squat, twist2_policy):
+    """The runner's MuJoCo verifier (an entry point the composer loads) executes the top candidates
+    briefly; TWIST2 survives the first one; a PD controller with no policy survives none, and the
+    boundary says the ranking stood."""
+    from composer.verify import load_verifier
+
+    verifier = load_verifier()
+    clips = {"squat": [Clip(squat)], "walk": [Clip(w) for w in walks]}
+    cfg = replace(DEFAULT_CONFIG, verify=replace(DEFAULT_CONFIG.verify, candidates=2))
+    b = Composer(clips, standing=None, profile=PROFILE, config=cfg, verifier=verifier).compose(
+        ["squat", "walk"]).boundaries[0]
+    assert b.verification is not None and b.verification["tried"] == 1 and b.verification["chosen"] == 0
+    assert b.verification["wall_s"] > 0
+    pd = Composer(clips, standing=None, profile=PROFILE, config=replace(cfg, tracker="pd"), verifier=verifier)
+    bp = pd.compose(["squat", "walk"]).boundaries[0]
+    assert bp.verification == {**bp.verification, "tried": 2, "survived": 0, "chosen": -1}
+    assert any("verified by simulation survived" in w for w in bp.warnings)
+    off = Composer(clips, standing=None, profile=PROFILE, verifier=verifier).compose(["squat", "walk"]).boundaries[0]
+    assert off.verification is None  # candidates = 0: no simulation

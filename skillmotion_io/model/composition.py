@@ -56,6 +56,7 @@ class CompositionBoundary:
     evidence: dict[str, float] = field(default_factory=dict)  # that penalty's terms (tracker in ``tracker``)
     tracker: str | None = None  # the tracker whose evidence ranked the candidates
     warnings: tuple[str, ...] = ()  # what the composer had to settle for (least-violating transition, no bridge)
+    verification: dict[str, float] | None = None  # simulation check: tried, survived, chosen (rank; -1), wall_s
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"index": self.index, "from_asset": self.from_asset, "to_asset": self.to_asset,
@@ -69,6 +70,8 @@ class CompositionBoundary:
             out["tracker"] = self.tracker
         if self.warnings:
             out["warnings"] = list(self.warnings)
+        if self.verification is not None:
+            out["verification"] = {k: float(v) if k == "wall_s" else int(v) for k, v in self.verification.items()}
         return out
 
     @classmethod
@@ -78,7 +81,8 @@ class CompositionBoundary:
                    seam_s=float(d["seam_s"]), exit_frame=int(d["exit_frame"]), entry_frame=int(d["entry_frame"]),
                    rejected=tuple(d.get("rejected", ())), score=None if d.get("score") is None else float(d["score"]),
                    evidence={k: float(v) for k, v in d.get("evidence", {}).items()}, tracker=d.get("tracker"),
-                   warnings=tuple(d.get("warnings", ())))
+                   warnings=tuple(d.get("warnings", ())),
+                   verification=None if d.get("verification") is None else dict(d["verification"]))
 
 
 @dataclass(frozen=True, kw_only=True)

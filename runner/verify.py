@@ -1,0 +1,42 @@
+"""The composer's transition verifier, implemented with the runner (``composer.verify``).
+
+The runner implements the composer's protocol structurally and imports nothing from the
+composer: it is registered as the entry point ``mujoco`` of ``skillmotion.transition_verifiers``.
+
+A short reference (the predecessor's end, the transition, the successor's start) is
+executed from rest at its first frame with the tracker; the candidate survives when the
+episode ends without a fall. Starting ``lead_s`` before the splice lets the tracker
+settle into the predecessor as it would be during the real sequence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from runner.execute import EpisodeConfig, run_episode
+from runner.jobs import tracker_for
+from runner.reference import Reference
+from skillmotion_io.model import Trajectory
+
+
+@dataclass(frozen=True)
+class TransitionRun:
+    """What ``composer.verify.Verification`` reads."""
+
+    survived: bool
+    mean_joint_error: float | None
+    fall_time: float | None
+    wall_s: float
+
+
+class MujocoTransitionVerifier:
+    """``TransitionVerifier``: one episode in MuJoCo per candidate."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = seed
+
+    def __call__(self, reference: Trajectory, *, tracker: str, name: str) -> TransitionRun:
+        rec = run_episode(Reference(reference, name), tracker_for(tracker), EpisodeConfig(seed=self.seed))
+        mean = rec.mean_joint_error if rec.mean_joint_error == rec.mean_joint_error else None
+        return TransitionRun(survived=bool(rec.success), mean_joint_error=mean, fall_time=rec.fall_time,
+                             wall_s=rec.wall_s)
