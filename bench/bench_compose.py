@@ -86,10 +86,37 @@ def measure(path: Path, repeats: int) -> dict:
                 no_metrics.append(time.perf_counter() - s)
             best["choreo_core"] = min(no_metrics)
             frames = composed.asset.trajectory.num_frames
+            best["seam_check"] = _seam_check_ms(source, repeats)
     return {"assets": len(Library(path).ids()), "plan": plan.labels, "assets_per_label": served,
             "open_and_vocabulary_s": t1 - t0, "plan_s": t2 - t1, "load_plan_assets_s": t3 - t2,
             "compose_ms": best["choreo"] * 1e3, "compose_core_ms": best["choreo_core"] * 1e3,
-            "direct_ms": best["direct"] * 1e3, "frames": frames}
+            "direct_ms": best["direct"] * 1e3, "frames": frames, "seam_check_256_ms": best["seam_check"]}
+
+
+def _seam_check_ms(source, repeats: int, pairs: int = 256) -> float:
+    """Building and checking ``pairs`` candidate quintic seams at once (all three durations each)."""
+    import numpy as np
+
+    from composer.choreo import SeamChecker
+    from composer.config import DEFAULT_CONFIG
+    from composer.validation import JointBounds
+    from skillmotion_io.profiles import get_profile
+
+    clips = [c for cs in source.clips.values() for c in cs]
+    names = clips[0].asset.trajectory.joint_names
+    checker = SeamChecker(JointBounds.of(get_profile(source.embodiment), names), DEFAULT_CONFIG, clips[0].fps)
+    rng = np.random.default_rng(0)
+    a = [clips[i] for i in rng.integers(0, len(clips), pairs)]
+    b = [clips[i] for i in rng.integers(0, len(clips), pairs)]
+    ends = (tuple(np.stack([getattr(c, f)[-1] for c in a]) for f in ("q", "qd", "qdd")),
+            tuple(np.stack([getattr(c, f)[0] for c in b]) for f in ("q", "qd", "qdd")))
+    heights = (np.array([c.pos[-1, 2] for c in a]), np.array([c.pos[0, 2] for c in b]))
+    times = []
+    for _ in range(repeats):
+        s = time.perf_counter()
+        checker.check(*ends, heights)
+        times.append(time.perf_counter() - s)
+    return min(times) * 1e3
 
 
 def main() -> None:
@@ -121,6 +148,7 @@ def main() -> None:
               f"of the result)")
         print(f"  compose, direct (baseline)  {r['direct_ms']:8.1f} ms   ratio {r['compose_ms'] / r['direct_ms']:.1f}x")
         print(f"  composed frames             {r['frames']:8d}")
+        print(f"  build + check 256 seams     {r['seam_check_256_ms']:8.1f} ms (one boundary's candidate batch)")
 
 
 if __name__ == "__main__":

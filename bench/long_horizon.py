@@ -40,6 +40,8 @@ VARIANTS = {  # the ablation (paper Table 4): CHOREO with one part switched off
     "no-bridge-validation": {"bridge_validation": False},
 }
 TRANSITION_KINDS = ("seam", "bridge", "blend")
+VERIFIED = "choreo+verify"  # CHOREO checking close or unproven candidates by simulation (up to VERIFY_CANDIDATES)
+VERIFY_CANDIDATES = 3
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -64,6 +66,8 @@ def bench_config(variant: str):
     window = TRANSITION_WINDOW_STEPS * 0.02
     cfg = replace(DEFAULT_CONFIG, hermite_window_s=window, fixed_seam_s=window,
                   seam=replace(DEFAULT_CONFIG.seam, min_s=window))
+    if variant == VERIFIED:
+        cfg = replace(cfg, verify=replace(cfg.verify, candidates=VERIFY_CANDIDATES))
     return replace(cfg, **VARIANTS.get(variant, {}))
 
 
@@ -116,7 +120,13 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
                               "variant": job.variant, "tracker": job.tracker, "seed": job.seed}
     try:
         source = _source(job.library)
-        composed = compose_labels(list(job.plan), source, method=job.method, config=bench_config(job.variant))
+        config = replace(bench_config(job.variant), tracker=job.tracker)
+        verifier = None
+        if config.verify.candidates > 0:
+            from composer.verify import load_verifier
+
+            verifier = load_verifier()
+        composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier)
     except Exception as exc:  # a plan the method cannot compose is an episode failure, kept in the denominator
         record.update(success=False, fell=False, error=f"composition failed: {type(exc).__name__}: {exc}",
                       boundaries=[{"index": i, "reached": i == 0, "transition_completed": False, "entered": False,

@@ -4,8 +4,9 @@ A user converts their clips with ``--segment`` and no ``--check-tracking`` (so n
 asset carries execution evidence), adds the standing asset, and composes seeded
 five-action plans. Every method must compose every plan (a refusal is a failure);
 CHOREO and direct switching are then executed with the tracker and compared on the
-same tasks (paired sign test). The other methods are composed only, which is cheap
-and shows that none refuses a plan.
+same tasks (paired sign test), and so is CHOREO verifying unproven or close
+candidates by simulation (``choreo+verify``). The other methods are composed only,
+which is cheap and shows that none refuses a plan.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from skillmotion_bench import tasks as task_mod
 SEED = 20261215
 TASKS = 200
 LENGTH = 5
-EXECUTED = ("direct", "choreo")
+EXECUTED = ("direct", "choreo", lh.VERIFIED)
 
 
 def build_library(out: Path, motions: Path, workers: int | None, scheduler: str | None) -> Path:
@@ -78,7 +79,7 @@ def run(args: Any) -> dict:
     n = args.limit or TASKS
     tasks = task_mod.generate(labels, seed=SEED, counts={LENGTH: n}, prefix="ug")
     composed = compose_only(tasks, lib, lh.METHODS)
-    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method=m, variant=m, library=str(lib),
+    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method=m.split("+")[0], variant=m, library=str(lib),
                           tracker=args.tracker, seed=args.seed, rrd_dir=None) for m in EXECUTED for t in tasks]
     records = run_episodes(jobs, out / "ungated" / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
     summary = lh.summarise(records, list(EXECUTED))
