@@ -4,17 +4,20 @@ The loop is: the tracker turns proprioception and the reference into PD targets;
 MuJoCo's actuators apply the PD law for ``decimation`` physics steps; the state is
 read back, checked for divergence and falls, and handed to the loggers. NaN or
 diverging physics ends the episode as a failure with its reason, never an exception.
+Falls are judged against the reference (``runner.falls``): a contact or a low pelvis
+the reference itself has is none, so a kinematic replay is checked too and never falls.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import mujoco
 import numpy as np
 
-from runner.falls import FallDetector
+from runner.falls import FallDetector, Touch
 from runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES, JOINT_NAMES
 from runner.logs.base import EpisodeLogger
 from runner.records import ENTRY_STEPS, EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
@@ -43,7 +46,13 @@ class EpisodeConfig:
 
 
 class _ContactClassifier:
-    """Which bodies touch the floor: feet (fine), knees and hips (briefly fine), anything else (a fall)."""
+    """Which bodies touch the floor: feet (fine), knees and hips (briefly fine), anything else (a fall).
+
+    Whether a knee, hip or other body on the floor is a fall depends on the reference: the
+    classifier names the geoms touching it, ``FallDetector.condition`` compares them with the
+    reference's (geoms, not bodies: a knee link's lowest part is a brace by the ankle, about 4 cm
+    up whenever the foot is flat, while the knee itself is the shin capsule at the joint).
+    """
 
     OTHER, LEFT, RIGHT, ALLOWED, BRIEF = 0, 1, 2, 3, 4
 
@@ -57,25 +66,25 @@ class _ContactClassifier:
             kind[body(n)] = self.BRIEF
         kind[body(FOOT_BODIES[0])], kind[body(FOOT_BODIES[1])] = self.LEFT, self.RIGHT
         self.geom_kind = kind[m.geom_bodyid]  # per geom, so one lookup classifies a contact
-        self.geom_body = m.geom_bodyid
         self.floor = scene.floor_geom
-        self.model = m
+        self.touch = tuple(Touch(m.body(int(m.geom_bodyid[g])).name, m.geom(g).name) for g in range(m.ngeom))
 
-    def classify(self, d: mujoco.MjData) -> tuple[np.ndarray, str | None, str | None]:
+    def classify(self, d: mujoco.MjData) -> tuple[np.ndarray, tuple[Touch, ...], tuple[Touch, ...]]:
+        """Foot contacts (left, right: 0/1), and the other geoms on the floor: never allowed, briefly allowed."""
         feet = np.zeros(2)
         if not d.ncon:
-            return feet, None, None
+            return feet, (), ()
         geoms = d.contact.geom[:d.ncon]
         on_floor = (geoms[:, 0] == self.floor) | (geoms[:, 1] == self.floor)
         if not on_floor.any():
-            return feet, None, None
+            return feet, (), ()
         g = np.where(geoms[on_floor, 0] == self.floor, geoms[on_floor, 1], geoms[on_floor, 0])
         kinds = self.geom_kind[g]
         feet[0], feet[1] = float((kinds == self.LEFT).any()), float((kinds == self.RIGHT).any())
-        name = lambda k: self.model.body(int(self.geom_body[g[kinds == k][0]])).name  # noqa: E731
-        bad = name(self.OTHER) if (kinds == self.OTHER).any() else None
-        brief = name(self.BRIEF) if (kinds == self.BRIEF).any() else None
-        return feet, bad, brief
+        return feet, self._touches(g[kinds == self.OTHER]), self._touches(g[kinds == self.BRIEF])
+
+    def _touches(self, geoms: np.ndarray) -> tuple[Touch, ...]:
+        return tuple(self.touch[i] for i in np.unique(geoms)) if geoms.size else ()
 
 
 def _proprio(scene: Scene, d: mujoco.MjData) -> Proprio:
@@ -206,11 +215,12 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
                                 ref_q=ref.joint_pos, ref_root_pos=ref.root_pos, ref_root_quat=ref.root_quat)
             for log in loggers:
                 log.step(record)
-        if not spec.kinematic:
-            fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief))
-            if fall is not None:
-                emit(Event(time=fall[0], kind="fall", text=fall[1]))
-                break
+        cause = falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief,
+                                ref_low_z=partial(reference.lowest_z, ref.frame))
+        fall = falls.update(t + dt, cause)
+        if fall is not None:
+            emit(Event(time=fall[0], kind="fall", text=fall[1]))
+            break
     wall = time.perf_counter() - wall
     end_t = steps_done * dt
     fail_t = fall[0] if fall else (end_t if failure else None)

@@ -3,17 +3,24 @@
 Joints and positions interpolate linearly, the root orientation by slerp; stored
 velocities (finite differences at the clip's own rate) interpolate linearly, as the
 trackers were trained. Past the end the last frame holds with zero velocity.
+
+How low each collision geometry reaches in every frame (for the fall check: which
+parts the reference itself puts on the floor) comes from one forward-kinematics pass
+over the clip, run on first use: about 7.5 us a frame (1.6 ms for 219 frames, 4.3 ms
+for 575, measured), and never in an episode where only the feet touch the floor.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from runner.g1_constants import JOINT_NAMES
+from runner.g1_constants import JOINT_NAMES, PROFILE
 from runner.records import Segment
 from skillmotion_io import rotations
+from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset, Trajectory
 
 MEMO_SIZE = 8
@@ -69,6 +76,18 @@ class Reference:
     @property
     def duration_s(self) -> float:
         return (self.num_frames - 1) / self.fps
+
+    @cached_property
+    def _geom_low_z(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """(T, G) lowest point of each collision geom (the clip's world z) and the G geom names."""
+        kin = kinematics_for(PROFILE)
+        low, _ = kin.sweep(kin.qpos(JOINT_NAMES, self.joint_pos, self.root_pos, self.root_quat))
+        return low, kin.geometry.geom_names
+
+    def lowest_z(self, frame: int) -> dict[str, float]:
+        """Each collision geom's lowest point (by geom name) at ``frame`` or the next, whichever is lower."""
+        low, names = self._geom_low_z
+        return dict(zip(names, low[frame:frame + 2].min(axis=0).tolist()))
 
     def at(self, t: float) -> RefState:
         """The reference at time ``t`` (memoised: trackers and the runner ask for the same instants)."""

@@ -2,9 +2,10 @@
 
 Ground levelling, contact inference and the ground-penetration and foot-skating
 checks all ask the same questions per frame: how low is each foot's collision
-geometry, where is each foot, and how low is any other collision geometry. This
-module answers them with ``mujoco.mj_kinematics`` on the profile's model (meshes
-stripped: collision geometry is primitive).
+geometry, where is each foot, and how low is any other collision geometry. The
+runner's fall check asks how low every collision geometry is (which parts a reference
+puts on the floor). This module answers them with ``mujoco.mj_kinematics``
+on the profile's model (meshes stripped: collision geometry is primitive).
 """
 
 from __future__ import annotations
@@ -112,7 +113,8 @@ class RobotKinematics:
         return self.collision_fk_qpos(self.qpos(traj.joint_names, np.asarray(traj.joint_pos),
                                                 np.asarray(traj.root_pos), traj.root_quat_wxyz()))
 
-    def collision_fk_qpos(self, qpos: np.ndarray) -> CollisionFK:
+    def sweep(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, G) lowest point of each colliding geom and (T, 2, 3) contact-body positions, per frame."""
         m, d, g = self.model, self.data, self.geometry
         n = qpos.shape[0]
         low = np.empty((n, len(g.geom_ids)))
@@ -122,6 +124,12 @@ class RobotKinematics:
             mujoco.mj_kinematics(m, d)
             low[t] = g.lowest_z(d)
             foot_pos[t] = d.xpos[g.foot_body_ids]
+        return low, foot_pos
+
+    def collision_fk_qpos(self, qpos: np.ndarray) -> CollisionFK:
+        g = self.geometry
+        low, foot_pos = self.sweep(qpos)
+        n = qpos.shape[0]
         foot_low = np.stack([low[:, g.foot_side == s].min(axis=1) for s in (0, 1)], axis=1)
         rest = np.nonzero(g.foot_side < 0)[0]
         other_idx = rest[np.argmin(low[:, rest], axis=1)]

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from runner.execute import EpisodeConfig, initial_state, run_episode
-from runner.falls import PERSIST_STEPS, FallDetector
+from runner.falls import PERSIST_STEPS, FallDetector, Touch
 from runner.g1_constants import JOINT_NAMES
 from runner.reference import Reference
 from runner.scene import build_scene
@@ -87,10 +87,10 @@ def test_a_fall_is_a_condition_that_persists():
     for k in range(PERSIST_STEPS - 1):
         assert det.update(2.0 + k * 0.02, "pelvis low") is None
     assert det.update(3.0, "pelvis low") == (2.0, "pelvis low")
-    assert det.condition(0.2, 0.7, None, None) is not None
-    assert det.condition(0.35, 0.7, None, None) is not None  # low while the reference stands
-    assert det.condition(0.35, 0.35, None, None) is None  # low because the reference crouches
-    assert "touches" in det.condition(0.7, 0.7, "torso_link", None)
+    assert det.condition(0.2, 0.7) is not None
+    assert det.condition(0.35, 0.7) is not None  # low while the reference stands
+    assert det.condition(0.35, 0.35) is None  # low because the reference crouches
+    assert det.condition(0.7, 0.7, (Touch("torso_link", "torso_collision"),)) == "torso_link touches the floor"
 
 
 def test_initial_state_starts_just_above_the_floor(wave):
