@@ -50,20 +50,41 @@ def build_library(out: Path, motions: Path, workers: int | None, scheduler: str 
     return lib
 
 
-def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...]) -> dict[str, dict]:
-    """Per method: how many plans composed, and the first refusals' reasons."""
+def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker: str = "twist2") -> dict[str, dict]:
+    """Per method: how many plans composed, the first refusals' reasons, the composition time per
+    boundary, and for ``choreo+verify`` what its simulation checks cost."""
+    from dataclasses import replace
+
     from composer.api import compose_labels
 
     source = lh._source(str(lib))
     out = {}
     for m in methods:
-        failures = []
+        failures, seconds, checks = [], 0.0, []
+        config = replace(lh.bench_config(m), tracker=tracker)
+        verifier = None
+        if config.verify.candidates > 0:
+            from composer.verify import load_verifier
+
+            verifier = load_verifier()
         for t in tasks:
+            started = time.perf_counter()
             try:
-                compose_labels(list(t["plan"]), source, method=m, config=lh.bench_config(m))
+                c = compose_labels(list(t["plan"]), source, method=m.split("+")[0], config=config, verifier=verifier)
+                checks += [b.verification for b in c.asset.semantic.provenance.composition.boundaries]
             except Exception as exc:  # a refusal is the measured failure
                 failures.append(f"{t['id']}: {type(exc).__name__}: {exc}")
-        out[m] = {"composed": len(tasks) - len(failures), "tasks": len(tasks), "failures": failures[:5]}
+            seconds += time.perf_counter() - started
+        n_b = sum(len(t["plan"]) - 1 for t in tasks)
+        out[m] = {"composed": len(tasks) - len(failures), "tasks": len(tasks), "failures": failures[:5],
+                  "ms_per_boundary": 1e3 * seconds / max(n_b, 1)}
+        if verifier is not None:
+            done = [v for v in checks if v]
+            out[m]["verified_boundaries"] = len(done)
+            out[m]["boundaries"] = n_b
+            out[m]["candidates_run"] = sum(v["tried"] for v in done)
+            out[m]["none_survived"] = sum(v["chosen"] < 0 for v in done)
+            out[m]["verify_s_per_verified_boundary"] = (sum(v["wall_s"] for v in done) / len(done)) if done else 0.0
     return out
 
 
@@ -78,7 +99,7 @@ def run(args: Any) -> dict:
     labels, n_assets = library_labels(lib)
     n = args.limit or TASKS
     tasks = task_mod.generate(labels, seed=SEED, counts={LENGTH: n}, prefix="ug")
-    composed = compose_only(tasks, lib, lh.METHODS)
+    composed = compose_only(tasks, lib, (*lh.METHODS, lh.VERIFIED), args.tracker)
     jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method=m.split("+")[0], variant=m, library=str(lib),
                           tracker=args.tracker, seed=args.seed, rrd_dir=None) for m in EXECUTED for t in tasks]
     records = run_episodes(jobs, out / "ungated" / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
@@ -94,9 +115,16 @@ def run(args: Any) -> dict:
     md += ("\nThe library: every file of the motion folder converted with `--segment` (3-8 s pieces) and no "
            "physical check, so no asset carries execution evidence, plus the standing asset. Plans drawn with "
            f"seed {SEED} from its labels.\n\nComposition alone, every method (a refusal counts as a failure):\n\n"
-           "| method | composed | first refusals |\n|---|---|---|\n")
+           "| method | composed | ms per boundary | first refusals |\n|---|---|---|---|\n")
     for m, c in composed.items():
-        md += f"| {m} | {c['composed']}/{c['tasks']} | {'; '.join(c['failures'][:2]) or '-'} |\n"
+        md += (f"| {m} | {c['composed']}/{c['tasks']} | {c['ms_per_boundary']:.0f} | "
+               f"{'; '.join(c['failures'][:2]) or '-'} |\n")
+    v = composed.get(lh.VERIFIED)
+    if v:
+        md += (f"\n`{lh.VERIFIED}` verified {v['verified_boundaries']} of {v['boundaries']} boundaries by simulation "
+               f"(up to {lh.VERIFY_CANDIDATES} candidates each; {v['candidates_run']} candidate runs, "
+               f"{v['verify_s_per_verified_boundary']:.2f} s per verified boundary; at {v['none_survived']} "
+               "boundaries no candidate survived and the ranking stood).\n")
     report_dir = Path(getattr(args, "results", RESULTS))
     report_dir.mkdir(parents=True, exist_ok=True)
     (report_dir / "ungated.md").write_text(md)
