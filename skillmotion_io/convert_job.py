@@ -17,8 +17,8 @@ from skillmotion_io.admission import TrackabilityCheck, admit, load_trackability
 from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
-from skillmotion_io.converters.detect import detect_format
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.converters.detect import damaged_file_error, detect_format
+from skillmotion_io.errors import ConversionError, SkillMotionError
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.normalize import normalize_clip
@@ -42,8 +42,10 @@ class FileResult:
     format_id: str | None = None
     reason: str = ""
     assets: list[SkillAsset] = field(default_factory=list)
-    error: str | None = None
-    skipped: bool = False
+    error: str | None = None  # "SKMxxx message [field]"
+    code: str | None = None  # the error's code
+    skipped: bool = False  # of no known format, inside a directory: listed, not an error
+    named: bool = False  # given on the command line rather than found in a directory
 
 
 def licence_for(path: Path) -> str | None:
@@ -107,23 +109,31 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
                  trackability: str | None = None, alias_file: str | None = None) -> FileResult:
     """Detect, read, normalise (and segment, given a (min, max) duration in seconds) and admit one file.
 
+    A file that no format detects is skipped when a directory walk found it and its name
+    and leading bytes claim no format either (a README, a LICENSE); one that they claim for
+    a format is a damaged file of it and fails with the parsers' reasons, as does any file
+    named on the command line.
+
     With ``levelling`` (the default) the embodiment's model levels the clip onto the
     floor, infers contacts and runs the motion checks at admission; ``trackability``
     names a registered physical check (e.g. ``twist2``, from the runner) that executes
     each asset and its exit; ``alias_file`` applies a user's labels and aliases
     (:mod:`skillmotion_io.aliases`). Never raises for bad input.
     """
-    result = FileResult(path=str(source.path))
+    result = FileResult(path=str(source.path), named=source.explicit)
     try:
         kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
         check = _trackability(trackability) if trackability else None
         if format_id is None:
             detection = detect_format(source.path)
             if detection.format_id is None:
-                result.skipped = not source.explicit
                 result.reason = detection.reason
+                if detection.claimed:
+                    raise damaged_file_error(source.path, detection, fps)
+                result.skipped = not source.explicit
                 if source.explicit:
-                    result.error = f"no known format: {detection.reason}"
+                    result.code = ConversionError.code
+                    result.error = f"{result.code} no known format: {detection.reason}"
                 return result
             format_id, result.reason = detection.format_id, detection.reason
         else:
@@ -139,9 +149,11 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
             pieces = segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range else [asset]
             result.assets.extend(admit(piece, motion=levelling, trackability=check) for piece in pieces)
     except SkillMotionError as exc:
+        result.code = exc.code
         result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
     except Exception as exc:  # a reader bug must cost one file, not the batch
-        result.error = f"SKM701 unexpected {type(exc).__name__}: {exc}"
+        result.code = ConversionError.code
+        result.error = f"{result.code} unexpected {type(exc).__name__}: {exc}"
     return result
 
 

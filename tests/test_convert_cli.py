@@ -57,9 +57,15 @@ def test_bad_inputs_name_the_file_and_the_batch_goes_on(sources, tmp_path):
     (d / "empty.npz").write_bytes(b"")
     lib_path = tmp_path / "lib.skm-lib"
     res = run("convert", str(sources), "-o", str(lib_path), "--json")
-    assert res.returncode == 0  # inside a directory, unknown content is skipped, not an error
+    assert res.returncode == 1  # a file that claims a format by its extension but does not parse fails the job
     report = json.loads(res.stdout)
-    assert report["admitted"] == 7
+    assert report["admitted"] == 7  # ... and the others are converted all the same
+    failed = {Path(f["path"]).name: f for f in report["failed"]}
+    assert set(failed) == {"broken.csv", "empty.npz"}
+    assert all(f["code"] == "SKM701" and f["error"].startswith("SKM701 damaged") for f in failed.values())
+    assert "1 frames" in failed["broken.csv"]["error"]
+    skipped = {Path(s["path"]).name for s in report["skipped"]}
+    assert {"LICENSE", "README.md"} <= skipped and not skipped & set(failed)
     explicit = run("convert", str(d / "broken.csv"), "-o", str(lib_path))
     assert explicit.returncode == 1 and "broken.csv" in explicit.stdout + explicit.stderr
     assert "Traceback" not in explicit.stderr

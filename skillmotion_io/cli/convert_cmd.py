@@ -24,6 +24,7 @@ from skillmotion_io.convert_job import (
     expand_sources,
 )
 from skillmotion_io.converters import available_converters
+from skillmotion_io.errors import ConversionError
 from skillmotion_io.executor import make_executor, map_unordered
 from skillmotion_io.library.store import Library
 from skillmotion_io.profiles import CANONICAL_PROFILE
@@ -38,10 +39,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Convert source clips (files, directories, globs) into canonical 30 Hz SkillMotion assets "
                     "in LIBRARY. Formats are detected by content; --format overrides. Each asset goes through "
                     "the admission gate: admitted, or quarantined with its reasons (kept, never used for "
-                    f"composition). Files of no known format inside directories are skipped and listed. Formats: "
-                    f"{formats}.",
-        epilog="Exit codes: 0 every input read (some may be quarantined), 1 an input named explicitly could not "
-               "be read, 2 usage error. Rerunning skips files already converted.")
+                    "composition). Inside directories, files whose name and leading bytes claim no format "
+                    "(README, LICENSE) are skipped and listed; a file whose extension (.csv, .npz, .pkl) or "
+                    "leading bytes (a zip of .npy arrays, a binary pickle) claim a format but which does not "
+                    "parse is a damaged file: it is listed as failed with the parser's reason and its code. "
+                    f"Formats: {formats}.",
+        epilog="Exit codes: 0 every file of a known format converted (quarantined assets count as converted; "
+               "skipped files do not count), 1 any file failed (a damaged file found in a directory, a file "
+               "named on the command line that could not be read, a missing path), even when the others "
+               "converted: they are committed to the library all the same, 2 usage error. The report (--json, "
+               "and LIBRARY/convert_report.json) lists each failed file with its path, code and error. "
+               "Rerunning skips files already converted and retries the failed ones.")
     p.add_argument("sources", nargs="+", metavar="SRC")
     p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
     p.add_argument("--format", choices=sorted(available_converters()), help="skip detection: read every file so")
@@ -123,8 +131,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(report)
     else:
         _print_summary(report)
-    failed_explicit = bool(missing) or any(r["explicit_failure"] for r in report["failed"])
-    return EXIT_INVALID if failed_explicit else EXIT_OK
+    return EXIT_INVALID if report["failed"] else EXIT_OK
 
 
 def _report(results: list[FileResult], unchanged: int, missing: list[str], seconds: float,
@@ -138,8 +145,9 @@ def _report(results: list[FileResult], unchanged: int, missing: list[str], secon
         "formats": dict(Counter(r.format_id for r in results if r.format_id)),
         "assets_detail": [{"id": a.id, "status": a.status, "source": a.semantic.provenance.original_file,
                            "reasons": list(a.execution.admission.reasons)} for a in assets],
-        "failed": [{"path": r.path, "error": r.error, "explicit_failure": not r.skipped} for r in results
-                   if r.error] + [{"path": m, "error": "no such file or directory", "explicit_failure": True}
+        "failed": [{"path": r.path, "code": r.code, "error": r.error, "named": r.named} for r in results
+                   if r.error] + [{"path": m, "code": ConversionError.code,
+                                   "error": f"{ConversionError.code} no such file or directory", "named": True}
                                   for m in missing],
         "skipped": [{"path": r.path, "reason": r.reason} for r in results if r.skipped],
     }
@@ -149,7 +157,8 @@ def _print_summary(report: dict[str, Any]) -> None:
     print(f"converted {report['files']} files into {report['library']} in {report['seconds']:.1f} s: "
           f"{report['assets']} assets ({report['admitted']} admitted, {report['repaired']} repaired, "
           f"{report['quarantined']} quarantined), "
-          f"{report['frames']} frames; {report['files_unchanged']} files already there")
+          f"{report['frames']} frames; {report['files_unchanged']} files already there"
+          + (f"; {len(report['failed'])} failed" if report["failed"] else ""))
     if report["formats"]:
         print("  formats: " + ", ".join(f"{k} {v}" for k, v in sorted(report["formats"].items())))
     for a in report["assets_detail"]:

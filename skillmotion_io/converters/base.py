@@ -45,14 +45,44 @@ class SourceConverter(abc.ABC):
     format_id: str
     description: str
     version: str = "0.1.0"
+    suffixes: tuple[str, ...] = ()  # file-name endings of the format, lower case (".csv")
 
     @abc.abstractmethod
     def sniff(self, path: Path) -> bool:
         """Cheap content check: could ``path`` be in this format?"""
 
+    def claims(self, path: Path, head: bytes) -> bool:
+        """Whether the file's name or its leading bytes ``head`` say it is meant to be in this format.
+
+        A file that a converter claims but does not ``sniff`` is a damaged file of the
+        format, not an unknown one: a directory walk reports it as failed instead of
+        skipping it. The default claims the format's ``suffixes``.
+        """
+        return path.suffix.lower() in self.suffixes
+
     @abc.abstractmethod
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         """Read the clips of ``path`` (a file may hold several); raise ConversionError."""
+
+
+ZIP_MAGIC = b"PK\x03\x04"
+
+
+def npz_signature(head: bytes) -> bool:
+    """Leading bytes of a zip whose first member is a ``.npy`` array (what ``numpy.savez`` writes).
+
+    The first local header sits at the start of the file, so a cut or a damaged central
+    directory keeps it; a torch ``.motion`` zip or a ``.skm.zip`` asset starts with other names.
+    """
+    if len(head) < 30 or not head.startswith(ZIP_MAGIC):
+        return False
+    n = int.from_bytes(head[26:28], "little")
+    return head[30:30 + n].endswith(b".npy")
+
+
+def pickle_signature(head: bytes) -> bool:
+    """Leading bytes of a binary pickle (protocol 2 to 5: PROTO opcode 0x80 and the protocol)."""
+    return len(head) >= 2 and head[0] == 0x80 and 2 <= head[1] <= 5
 
 
 def builtin_converters() -> dict[str, type[SourceConverter]]:

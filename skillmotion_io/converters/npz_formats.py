@@ -15,6 +15,7 @@ from skillmotion_io.converters.base import (
     check_frames,
     conversion_error,
     joint_names_for_dof,
+    npz_signature,
     require_keys,
     unit_quaternions,
 )
@@ -59,6 +60,10 @@ class BeyondMimicNpzConverter(SourceConverter):
 
     format_id = "beyondmimic-npz"
     description = "BeyondMimic/mjlab NPZ (fps, joint_pos, body_pos_w, body_quat_w w,x,y,z; body 0 = pelvis)"
+    suffixes = (".npz",)
+
+    def claims(self, path: Path, head: bytes) -> bool:
+        return super().claims(path, head) or npz_signature(head)
 
     def sniff(self, path: Path) -> bool:
         keys = _keys(path)
@@ -89,6 +94,10 @@ class HolosomaNpzConverter(SourceConverter):
 
     format_id = "holosoma-npz"
     description = "holosoma NPZ (qpos/qvel layout, joint_names, body_names; 'world' body dropped)"
+    suffixes = (".npz",)
+
+    def claims(self, path: Path, head: bytes) -> bool:
+        return super().claims(path, head) or npz_signature(head)
 
     def sniff(self, path: Path) -> bool:
         keys = _keys(path)
@@ -127,6 +136,10 @@ class HdmiNpzConverter(SourceConverter):
             if candidate.is_file():
                 return candidate
         return None
+
+    def claims(self, path: Path, head: bytes) -> bool:
+        """An NPZ with a meta.json beside it (other damaged NPZs are BeyondMimic's or holosoma's)."""
+        return (path.suffix.lower() == ".npz" or npz_signature(head)) and self.meta_path(path) is not None
 
     def sniff(self, path: Path) -> bool:
         return path.suffix == ".npz" and self.meta_path(path) is not None and \

@@ -15,6 +15,7 @@ from skillmotion_io.converters.base import (
     check_frames,
     conversion_error,
     joint_names_for_dof,
+    pickle_signature,
     quat_norm_deviation,
     require_keys,
     unit_quaternions,
@@ -37,7 +38,8 @@ def _read_pickle(loader: Any, path: Path) -> Any:
     try:
         return loader(path)
     except (pickle.UnpicklingError, EOFError, ValueError, KeyError, OSError, IndexError) as exc:
-        raise conversion_error(path, f"unreadable pickle: {type(exc).__name__}: {exc}") from exc
+        detail = str(exc) or ("the data ends early (truncated)" if isinstance(exc, EOFError) else "no detail")
+        raise conversion_error(path, f"unreadable pickle: {type(exc).__name__}: {detail}") from exc
 
 
 def _xyzw_clip(path: Path, motion: dict, *, joints: str, root_pos: str, root_rot: str, fps: float,
@@ -60,6 +62,10 @@ class PhcPklConverter(SourceConverter):
 
     format_id = "phc-pkl"
     description = "PHC/ASAP joblib PKL ({clip: {root_trans_offset, root_rot x,y,z,w, dof, fps}}), 23 or 29 DoF"
+    suffixes = (".pkl",)
+
+    def claims(self, path: Path, head: bytes) -> bool:
+        return super().claims(path, head) or pickle_signature(head)
 
     def sniff(self, path: Path) -> bool:
         if path.suffix != ".pkl":
@@ -88,6 +94,10 @@ class GmrPklConverter(SourceConverter):
 
     format_id = "gmr-pkl"
     description = "GMR-style PKL (fps often non-integer, root_pos, root_rot x,y,z,w, dof_pos), 23 or 29 DoF"
+    suffixes = (".pkl",)
+
+    def claims(self, path: Path, head: bytes) -> bool:
+        return super().claims(path, head) or pickle_signature(head)
 
     def sniff(self, path: Path) -> bool:
         if path.suffix != ".pkl":

@@ -26,6 +26,11 @@ from skillmotion_io.rotations import to_wxyz
 COLUMNS_TO_PROFILE = {36: "unitree_g1_29dof", 30: "unitree_g1_23dof"}
 
 
+def numpy_text_error(exc: Exception) -> str:
+    """NumPy's text-parsing error without its advice on ``usecols`` (which means nothing to a user)."""
+    return str(exc).split("; use `usecols`")[0]
+
+
 def sidecar_fps(path: Path) -> float | None:
     side = path.with_suffix(".json")
     if side.is_file():
@@ -40,6 +45,7 @@ class UnitreeCsvConverter(SourceConverter):
     description = "Unitree/LAFAN1 CSV (root xyz, quaternion x,y,z,w, 29 or 23 joints; fps from --fps or a sidecar)"
     quaternion_order = "xyzw"
     default_fps: float | None = None
+    suffixes = (".csv",)
 
     def sniff(self, path: Path) -> bool:
         if path.suffix.lower() != ".csv":
@@ -54,7 +60,7 @@ class UnitreeCsvConverter(SourceConverter):
         try:
             data = np.loadtxt(path, delimiter=",", ndmin=2)
         except (ValueError, OSError) as exc:
-            raise conversion_error(path, f"not a numeric CSV: {exc}") from exc
+            raise conversion_error(path, f"not a numeric CSV: {numpy_text_error(exc)}") from exc
         if data.shape[0] < 2:
             raise conversion_error(path, f"{data.shape[0]} frames; a clip needs at least 2")
         profile_name = COLUMNS_TO_PROFILE.get(data.shape[1])
