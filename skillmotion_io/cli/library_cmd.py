@@ -1,4 +1,4 @@
-"""``skillmotion library ls|show|stats``: what a library holds."""
+"""``skillmotion library ls|show|stats|add-standing|rm|compact``: what a library holds, and its upkeep."""
 
 from __future__ import annotations
 
@@ -9,12 +9,14 @@ from typing import Any
 
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import _print_asset, asset_summary
-from skillmotion_io.library.store import IndexEntry, Library
+from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.store import IndexEntry, Library, is_library
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("library", help="list, show and count the assets of a library",
-                       description="Query a library store (*.skm-lib) by label, alias, status and attributes.")
+    p = sub.add_parser("library", help="list, show, count, remove and compact the assets of a library",
+                       description="Query a library store (*.skm-lib) by label, alias, status and attributes; "
+                                   "remove assets and compact the store.")
     lsub = p.add_subparsers(dest="library_command", metavar="ACTION", required=True)
     ls = lsub.add_parser("ls", help="one line per asset (filters combine)")
     ls.add_argument("library", type=Path)
@@ -43,6 +45,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     stand.add_argument("--seconds", type=float, default=3.0)
     stand.add_argument("--json", action="store_true")
     stand.set_defaults(func=run_add_standing)
+    rm = lsub.add_parser(
+        "rm", help="remove assets by id (their rows stay until 'library compact')",
+        description="Remove the assets ID... from LIB in one atomic commit: the index is replaced in one rename, "
+                    "so a reader sees all of them or none of them, and each removal is recorded under the index's "
+                    "'removed' (id, partition, rows, generation). If any ID is not in the library, nothing is "
+                    "removed and the command fails with SKM602. The rows stay on disk until 'skillmotion library "
+                    "compact LIB' frees them.",
+        epilog="Exit codes: 0 removed, 1 an unknown id (SKM602) or an unreadable library (SKM601), 2 usage error.")
+    rm.add_argument("library", type=Path)
+    rm.add_argument("ids", nargs="+", metavar="ID")
+    rm.add_argument("--json", action="store_true", help="print {library, removed, generation, dead_rows} as JSON")
+    rm.set_defaults(func=run_rm)
+    compact = lsub.add_parser(
+        "compact", help="rewrite partitions without the rows of removed or replaced assets",
+        description="Free the rows that no asset refers to any more (removed with 'library rm', or replaced by a "
+                    "rerun). Each partition with such rows is copied, live rows only, into a new array beside the "
+                    "old one; once the new arrays are on disk the index is replaced in one rename, and only then "
+                    "are the old arrays deleted. A kill at any point leaves either the old library or the compacted "
+                    "one, never a mix; the next compaction deletes what a killed one left. It holds the library's "
+                    "writer lock (other writers wait). A library without dead rows is left untouched.",
+        epilog="Exit codes: 0 compacted (or nothing to do), 1 an unreadable library (SKM601), 2 usage error.")
+    compact.add_argument("library", type=Path)
+    compact.add_argument("--json", action="store_true",
+                         help="print the figures as JSON: generation before and after, rows and bytes before and "
+                              "after, partitions rewritten and dropped, arrays removed, seconds")
+    compact.set_defaults(func=run_compact)
 
 
 def _row(e: IndexEntry) -> dict[str, Any]:
@@ -92,10 +120,14 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_stats(args: argparse.Namespace) -> int:
+    from skillmotion_io.library.compact import dead_rows
+
     with Library(args.library) as lib:
         rows = [_row(e) for e in lib.entries.values()]
+        dead, removed = sum(dead_rows(lib).values()), len(lib.removed)
     stats = {
         "id": str(args.library), "assets": len(rows), "frames": sum(r["frames"] for r in rows),
+        "dead_rows": dead, "removed_since_compaction": removed,
         "duration_s": round(sum(r["duration_s"] for r in rows), 2),
         "status": dict(Counter(r["status"] for r in rows)),
         "datasets": dict(Counter(r["dataset"] for r in rows).most_common()),
@@ -106,7 +138,8 @@ def run_stats(args: argparse.Namespace) -> int:
     if args.json:
         print_json(stats)
         return EXIT_OK
-    print(f"{stats['id']}: {stats['assets']} assets, {stats['frames']} frames, {stats['duration_s'] / 60:.1f} min")
+    print(f"{stats['id']}: {stats['assets']} assets, {stats['frames']} frames, {stats['duration_s'] / 60:.1f} min"
+          + (f"; {dead} rows of removed or replaced assets ('skillmotion library compact' frees them)" if dead else ""))
     for key in ("status", "datasets", "source_kinds", "motion_types"):
         print(f"  {key:<13} " + ", ".join(f"{k} {v}" for k, v in stats[key].items()))
     print(f"  {'labels':<13} " + ", ".join(f"{k} {v}" for k, v in list(stats["labels"].items())[:15]))
@@ -126,3 +159,38 @@ def run_add_standing(args: argparse.Namespace) -> int:
         print(f"{asset.id}: {asset.status}, {asset.trajectory.duration_s:.1f} s of standing at "
               f"{float(asset.trajectory.root_pos[0, 2]):.3f} m")
     return EXIT_OK if asset.status != "quarantined" else 1
+
+
+def run_rm(args: argparse.Namespace) -> int:
+    from skillmotion_io.library.compact import dead_rows
+
+    if not is_library(args.library):
+        raise LibraryError("not a SkillMotion library (no index.json)", path=args.library, code="SKM601")
+    removed = list(dict.fromkeys(args.ids))
+    with Library(args.library, mode="a") as lib:
+        lib.remove(removed, missing_ok=False)
+        doc = {"library": str(args.library), "removed": removed, "generation": lib.generation,
+               "assets": len(lib), "dead_rows": sum(dead_rows(lib).values())}
+    if args.json:
+        print_json(doc)
+    else:
+        print(f"removed {len(removed)} assets from {doc['library']} (generation {doc['generation']}); "
+              f"{doc['assets']} remain; {doc['dead_rows']} rows await 'skillmotion library compact'")
+    return EXIT_OK
+
+
+def run_compact(args: argparse.Namespace) -> int:
+    from skillmotion_io.library.compact import compact_library
+
+    doc = compact_library(args.library).to_dict()
+    if args.json:
+        print_json(doc)
+    elif doc["generation"] == doc["generation_before"]:
+        print(f"{doc['library']}: nothing to compact ({doc['rows_after']} rows, all live)"
+              + (f"; removed {len(doc['arrays_removed'])} stray arrays" if doc["arrays_removed"] else ""))
+    else:
+        print(f"compacted {doc['library']} in {doc['seconds']:.2f} s: {doc['rows_before']} -> {doc['rows_after']} "
+              f"rows, {doc['bytes_before'] / 1e6:.1f} -> {doc['bytes_after'] / 1e6:.1f} MB; "
+              f"{len(doc['partitions_rewritten'])} partitions rewritten, {len(doc['partitions_dropped'])} dropped "
+              f"(generation {doc['generation']})")
+    return EXIT_OK

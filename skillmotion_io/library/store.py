@@ -10,7 +10,10 @@ clip index write in under a second. Layout (SPEC.md section 5.3):
 Assets whose joint names, body names and dtype agree share a partition. ``index.json``
 is the commit point: rows are written first, then the index is replaced atomically,
 so a crash leaves the previous library intact (rows past ``num_rows`` are ignored
-and overwritten by the next write).
+and overwritten by the next write). Removing assets drops their entries and records
+them under ``removed``; their rows stay until :mod:`skillmotion_io.library.compact`
+rewrites the partitions (a compacted partition's rows live at the path its ``array``
+names).
 """
 
 from __future__ import annotations
@@ -19,7 +22,6 @@ import fcntl
 import hashlib
 import json
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +33,7 @@ import zarr.storage
 from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.codecs.base import RawAsset
 from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.validation.findings import Report
 from skillmotion_io.version import FORMAT_VERSION, FormatVersion, compatibility
@@ -45,50 +48,6 @@ KIND = "skillmotion-library"
 def is_library(path: str | Path) -> bool:
     p = Path(path)
     return p.is_dir() and ((p / INDEX_FILE).is_file() or p.name.endswith(LIBRARY_SUFFIX))
-
-
-@dataclass(frozen=True, kw_only=True)
-class Partition:
-    """Column layout of one partition: name -> [start, stop) within a row."""
-
-    pid: str
-    dtype: str
-    columns: dict[str, tuple[int, int]]
-    num_rows: int
-
-    @property
-    def width(self) -> int:
-        return max(stop for _, stop in self.columns.values())
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"dtype": self.dtype, "num_rows": self.num_rows,
-                "columns": {k: list(v) for k, v in self.columns.items()}}
-
-    @classmethod
-    def from_dict(cls, pid: str, d: dict[str, Any]) -> Partition:
-        return cls(pid=pid, dtype=d["dtype"], num_rows=int(d["num_rows"]),
-                   columns={k: (int(v[0]), int(v[1])) for k, v in d["columns"].items()})
-
-
-@dataclass(frozen=True, kw_only=True)
-class IndexEntry:
-    id: str
-    partition: str
-    offset: int
-    length: int
-    metadata: dict[str, Any]
-
-    @property
-    def label(self) -> str:
-        return self.metadata["semantic"]["label"]
-
-    @property
-    def status(self) -> str:
-        return self.metadata["execution"]["admission"]["status"]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "partition": self.partition, "offset": self.offset, "length": self.length,
-                "metadata": self.metadata}
 
 
 def _layout(asset: SkillAsset) -> tuple[str, dict[str, tuple[int, int]]]:
@@ -162,7 +121,11 @@ class Library:
             raise LibraryError(f"library format {version} has an unsupported MAJOR version",
                                path=index_path, code="SKM202")
         self.generation = int(doc.get("generation", 0))
-        self.partitions = {pid: Partition.from_dict(pid, p) for pid, p in doc["partitions"].items()}
+        self.removed: list[dict[str, Any]] = list(doc.get("removed", []))
+        try:
+            self.partitions = {pid: Partition.from_dict(pid, p) for pid, p in doc["partitions"].items()}
+        except LibraryError as exc:
+            raise LibraryError(exc.message, path=index_path, code=exc.code, field=exc.field) from None
         self.entries: dict[str, IndexEntry] = {}
         for a in doc["assets"]:
             self.entries[a["id"]] = IndexEntry(id=a["id"], partition=a["partition"], offset=int(a["offset"]),
@@ -185,15 +148,19 @@ class Library:
         try:
             return self.entries[asset_id]
         except KeyError:
-            near = [i for i in self.entries if asset_id.lower() in i.lower()][:5]
-            hint = f"; similar: {', '.join(near)}" if near else ""
-            raise LibraryError(f"no asset {asset_id!r} in the library{hint}", path=self.path,
+            raise LibraryError(f"no asset {asset_id!r} in the library{self._similar(asset_id)}", path=self.path,
                                code="SKM602", field="id") from None
+
+    def _similar(self, asset_id: str) -> str:
+        near = [i for i in self.entries if asset_id.lower() in i.lower()][:5]
+        return f"; similar: {', '.join(near)}" if near else ""
 
     def _frames(self, pid: str) -> zarr.Array:
         arr = self._arrays.get(pid)
         if arr is None:
-            arr = zarr.open_array(self._store, path=f"parts/{pid}/frames", mode="r" if self.mode == "r" else "r+")
+            part = self.partitions.get(pid)
+            path = part.array_path if part is not None else default_array_path(pid)
+            arr = zarr.open_array(self._store, path=path, mode="r" if self.mode == "r" else "r+")
             self._arrays[pid] = arr
         return arr
 
@@ -317,20 +284,34 @@ class Library:
                 new_entries[asset.id] = IndexEntry(id=asset.id, partition=pid, offset=offset, length=rows.shape[0],
                                                    metadata=asset.to_metadata())
                 offset += rows.shape[0]
-            new_parts[pid] = Partition(pid=pid, dtype=str(block.dtype), columns=layouts[pid], num_rows=offset)
+            new_parts[pid] = Partition(pid=pid, dtype=str(block.dtype), columns=layouts[pid], num_rows=offset,
+                                       array=part.array if part else None)
         self._commit(new_parts, new_entries)
         return sum(len(v) for v in pending.values())
 
-    def remove(self, asset_ids: Iterable[str]) -> int:
-        """Drop assets from the index (their rows stay until the library is compacted)."""
+    def remove(self, asset_ids: Iterable[str], *, missing_ok: bool = True) -> int:
+        """Drop assets in one commit, recorded under the index's ``removed``; returns how many.
+
+        Their rows stay until the library is compacted. Unknown ids are ignored, or with
+        ``missing_ok=False`` an SKM602 error before anything changes.
+        """
+        if self.mode != "a":
+            raise LibraryError("library opened read-only", path=self.path, code="SKM601")
+        ids = list(dict.fromkeys(asset_ids))
+        unknown = [i for i in ids if i not in self.entries]
+        if unknown and not missing_ok:
+            raise LibraryError(f"no asset {', '.join(map(repr, unknown))} in the library{self._similar(unknown[0])}; "
+                               "nothing removed", path=self.path, code="SKM602", field="id")
         new_entries = dict(self.entries)
-        removed = sum(1 for i in asset_ids if new_entries.pop(i, None) is not None)
-        if removed:
-            self._commit(dict(self.partitions), new_entries)
-        return removed
+        gone = [new_entries.pop(i) for i in ids if i in new_entries]
+        if gone:
+            records = [{"id": e.id, "partition": e.partition, "offset": e.offset, "length": e.length,
+                        "generation": self.generation + 1} for e in gone]
+            self._commit(dict(self.partitions), new_entries, removed=self.removed + records)
+        return len(gone)
 
     def _ensure_frames(self, pid: str, width: int, dtype: np.dtype, rows: int) -> zarr.Array:
-        path = f"parts/{pid}/frames"
+        path = default_array_path(pid)
         if pid not in self.partitions and pid not in self._arrays:
             arr = zarr.create_array(self._store, name=path, shape=(rows, width), dtype=dtype,
                                     chunks=(CHUNK_ROWS, width), zarr_format=3, overwrite=True)
@@ -341,13 +322,18 @@ class Library:
             arr.resize((rows, width))
         return arr
 
-    def _commit(self, parts: dict[str, Partition], entries: dict[str, IndexEntry]) -> None:
-        doc = {"format_version": FORMAT_VERSION, "kind": KIND, "generation": self.generation + 1,
-               "partitions": {pid: p.to_dict() for pid, p in parts.items()},
-               "assets": [e.to_dict() for e in entries.values()]}
+    def _commit(self, parts: dict[str, Partition], entries: dict[str, IndexEntry], *,
+                removed: list[dict[str, Any]] | None = None) -> None:
+        """Replace the index (the commit point); ``removed`` replaces the removal records."""
+        removed = self.removed if removed is None else removed
+        doc: dict[str, Any] = {"format_version": FORMAT_VERSION, "kind": KIND, "generation": self.generation + 1,
+                               "partitions": {pid: p.to_dict() for pid, p in parts.items()},
+                               "assets": [e.to_dict() for e in entries.values()]}
+        if removed:
+            doc["removed"] = removed
         self._write_index(doc)
         self.generation += 1
-        self.partitions, self.entries = parts, entries
+        self.partitions, self.entries, self.removed = parts, entries, removed
 
 
 def open_library(path: str | Path, mode: str = "r") -> Library:
