@@ -294,6 +294,35 @@ def test_usage_errors_are_one_line(args, message, squat, capsys, tmp_path):
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
+def test_a_screenshot_writes_its_png_and_nothing_else(squat, capsys, tmp_path, monkeypatch):
+    """The recording a screenshot renders from lives in a temporary directory that is removed afterwards.
+
+    Where the headless viewer cannot start, the command fails with SKM902 and must still leave nothing.
+    """
+    import tempfile
+
+    path, _ = squat
+    cwd, scratch = tmp_path / "cwd", tmp_path / "scratch"
+    cwd.mkdir()
+    scratch.mkdir()
+    monkeypatch.chdir(cwd)
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    capsys.readouterr()
+    code = main(["view", str(path), "--screenshot", "shot.png", "--scene-only", "--window-size", "400x300", "--json"])
+    out = capsys.readouterr()
+    assert not list(scratch.iterdir())  # the temporary recording and its directory are gone
+    if code == 0:
+        doc = json.loads(out.out)
+        assert doc["rrd"] is None and doc["screenshot"]["png"] == "shot.png"
+        assert sorted(p.name for p in cwd.iterdir()) == ["shot.png"]
+    else:
+        assert code == 1 and "SKM902" in out.err and "Traceback" not in out.err, out.err
+        assert not list(cwd.iterdir())
+    assert main(["view", str(path), "--json"]) == 0  # plain view: the recording where its help says
+    assert json.loads(capsys.readouterr().out)["rrd"] == str(cwd / "squat.rrd")
+    assert sorted(p.name for p in cwd.iterdir()) == (["shot.png", "squat.rrd"] if code == 0 else ["squat.rrd"])
+
+
 # -- pictures --------------------------------------------------------------------------------------
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -26,13 +28,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "segment table and each boundary's d and decision; a run's MCAP log (skillmotion run "
                     "--mcap) shows the executed robot with the reference as a translucent ghost, tracking "
                     "error, torques, events (a fall) and the run's summary. Open the file with 'rerun FILE.rrd', "
-                    "or use --spawn.",
+                    "or use --spawn. What it writes: the recording, at --rrd OUT or else PATH's stem + .rrd in "
+                    "the current directory (an existing file of that name is replaced); with --screenshot and "
+                    "neither --rrd nor --spawn, only the PNG: the recording it renders from goes to a temporary "
+                    "directory that is removed afterwards, whether the picture succeeds or not.",
         epilog="Examples: skillmotion view seq.skm.zip  |  skillmotion view run.mcap --compare other.mcap  |  "
                "skillmotion view squat.skm.zip --screenshot squat.png --frame 75")
     p.add_argument("path", metavar="PATH", help="asset file, LIB#ID, an id with --library, or a run's .mcap log")
     p.add_argument("--library", "-L", type=Path, metavar="LIB", help="the library that PATH (and OTHER) ids refer to")
     p.add_argument("--rrd", type=Path, metavar="OUT",
-                   help="write the recording here (default: PATH's stem + .rrd in the current directory)")
+                   help="write the recording here (default: PATH's stem + .rrd in the current directory; with "
+                        "--screenshot alone, a temporary file that is removed afterwards)")
     p.add_argument("--compare", metavar="OTHER",
                    help="a second asset or run, shown side by side (1.5 m to the left) on the same timeline: "
                         "entities under /a and /b")
@@ -73,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     if args.screenshot is not None and args.screenshot.suffix.lower() != ".png":
         raise UsageError("--screenshot writes a PNG: name it *.png", path=str(args.screenshot))
     size = _window(args.window_size)
-    from viewer.build import COMPARE_OFFSET_M, write_view
+    from viewer.build import write_view
     from viewer.sources import resolve
 
     t0 = time.monotonic()
@@ -81,25 +87,21 @@ def run(args: argparse.Namespace) -> int:
     if args.compare:
         sources.append(resolve(args.compare, args.library))
     stem = sources[0].stem if len(sources) == 1 else f"{sources[0].stem}_vs_{sources[1].stem}"
-    out = args.rrd or Path.cwd() / f"{stem}.rrd"
-    if out.suffix != ".rrd":
-        raise UsageError("--rrd writes a Rerun recording: name it *.rrd", path=str(out))
-    result = write_view(out, sources)
-    summary: dict[str, Any] = {**result.to_dict(), "write_s": round(time.monotonic() - t0, 3), "screenshot": None}
-
-    if args.screenshot is not None:
-        from viewer.screenshot import render
-
-        first = result.logged[0]
-        frame = 0 if args.frame is None else args.frame
-        t = _frame_time(first.times, frame, first.frames, args.path)
-        look = first.root_xy[frame]
-        if len(result.logged) == 2:
-            look = look + np.array([0.0, COMPARE_OFFSET_M / 2])  # between the two robots
-        shot = render(out, args.screenshot, time_s=t, look_xy=look, size=size, scene_only=args.scene_only)
-        summary["screenshot"] = {"png": str(shot.path), "frame": frame % first.frames, "time_s": round(t, 4),
-                                 "width": shot.width, "height": shot.height, "view": shot.view,
-                                 "render_s": round(shot.wall_s, 3)}
+    if args.rrd is not None and args.rrd.suffix != ".rrd":
+        raise UsageError("--rrd writes a Rerun recording: name it *.rrd", path=str(args.rrd))
+    keep = args.screenshot is None or args.rrd is not None or args.spawn  # else only the PNG was asked for
+    with contextlib.ExitStack() as scratch:
+        if keep:
+            out = args.rrd or Path.cwd() / f"{stem}.rrd"
+        else:
+            out = Path(scratch.enter_context(tempfile.TemporaryDirectory(prefix="skillmotion-view-"))) / "view.rrd"
+        result = write_view(out, sources)
+        summary: dict[str, Any] = {**result.to_dict(), "write_s": round(time.monotonic() - t0, 3),
+                                   "screenshot": None}
+        if not keep:
+            summary["rrd"] = None  # rendered from a temporary recording, removed below
+        if args.screenshot is not None:
+            summary["screenshot"] = _screenshot(args, result, out, size)
     if args.spawn:
         from viewer.screenshot import rerun_executable
 
@@ -112,10 +114,26 @@ def run(args: argparse.Namespace) -> int:
         where = f" under /{s['prefix'].strip('/')}" if s["prefix"] != "/" else ""
         print(f"{s['kind']} {s['name']}{where}: {s['frames']} {'steps' if s['kind'] == 'run' else 'frames'}, "
               f"{s['duration_s']:.2f} s  [{s['path']}]")
-    print(f"wrote {summary['rrd']} ({summary['entities']} entities) in {summary['write_s']:.2f} s; "
-          f"open it with: rerun {summary['rrd']}")
+    if summary["rrd"] is not None:
+        print(f"wrote {summary['rrd']} ({summary['entities']} entities) in {summary['write_s']:.2f} s; "
+              f"open it with: rerun {summary['rrd']}")
     if summary["screenshot"]:
         sh = summary["screenshot"]
         print(f"screenshot {sh['png']}: {sh['width']}x{sh['height']}, frame {sh['frame']} ({sh['time_s']:.2f} s), "
               f"{sh['view']}, rendered in {sh['render_s']:.1f} s")
     return EXIT_OK
+
+
+def _screenshot(args: argparse.Namespace, result: Any, rrd: Path, size: tuple[int, int]) -> dict[str, Any]:
+    from viewer.build import COMPARE_OFFSET_M
+    from viewer.screenshot import render
+
+    first = result.logged[0]
+    frame = 0 if args.frame is None else args.frame
+    t = _frame_time(first.times, frame, first.frames, args.path)
+    look = first.root_xy[frame]
+    if len(result.logged) == 2:
+        look = look + np.array([0.0, COMPARE_OFFSET_M / 2])  # between the two robots
+    shot = render(rrd, args.screenshot, time_s=t, look_xy=look, size=size, scene_only=args.scene_only)
+    return {"png": str(shot.path), "frame": frame % first.frames, "time_s": round(t, 4), "width": shot.width,
+            "height": shot.height, "view": shot.view, "render_s": round(shot.wall_s, 3)}
