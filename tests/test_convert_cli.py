@@ -88,13 +88,32 @@ def test_interrupted_conversion_resumes(sources, tmp_path):
     assert len(Library(lib_path)) == 7 and res["assets"] == 7 - first
 
 
-def test_dask_cluster_runs_the_same_job(sources, tmp_path):
+def test_dask_cluster_runs_the_same_job(sources, tmp_path, capsys):
+    """An in-process Dask cluster (no worker processes to start, nothing timed) converts what the local path does."""
+    import logging
+
+    dask = pytest.importorskip("dask")
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-        res = run("convert", str(sources), "-o", str(tmp_path / "lib.skm-lib"), "--scheduler", c.scheduler_address,
-                  "--json")
-    assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout)["admitted"] == 7
+    from skillmotion_io.cli.main import main
+
+    def convert(lib: Path, *extra: str) -> dict:
+        capsys.readouterr()
+        assert main(["convert", str(sources), "-o", str(lib), "--json", *extra]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    local = convert(tmp_path / "local.skm-lib", "--workers", "1")
+    with dask.config.set({"distributed.comm.timeouts.connect": "600s", "distributed.comm.timeouts.tcp": "600s"}), \
+            distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, memory_limit=0,
+                                     dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+        on_dask = convert(tmp_path / "dask.skm-lib", "--scheduler", cluster.scheduler_address)
+    assert on_dask["admitted"] == local["admitted"] == 7
+    assert sorted(on_dask["assets_detail"], key=lambda a: a["id"]) == sorted(local["assets_detail"],
+                                                                            key=lambda a: a["id"])
+    a, b = Library(tmp_path / "local.skm-lib"), Library(tmp_path / "dask.skm-lib")
+    assert sorted(a.ids()) == sorted(b.ids())
+    for aid in a.ids():
+        assert a.entry(aid).metadata["trajectory"]["content_sha256"] == b.entry(aid).metadata["trajectory"][
+            "content_sha256"]
 
 
 def test_convert_all_shared_motions(shared_motions, tmp_path):

@@ -105,11 +105,33 @@ def test_a_killed_run_leaves_a_recoverable_mcap(shared_motions, twist2_policy, t
     assert [s["step"] for s in episode.steps] == list(range(len(episode.steps)))
 
 
-def test_dask_scheduler_runs_the_same_batch(library):
+def test_dask_scheduler_returns_the_local_executors_records(library, capsys):
+    """The Dask path against an in-process cluster: no worker processes to start, nothing timed.
+
+    The scheduler and one single-threaded worker run in this process (``processes=False``, in-process
+    transport), with connect timeouts far beyond any load and no memory limit to pause the worker;
+    records of a noisy start with a fixed seed match the local executor's field for field except
+    ``wall_s``.
+    """
+    import logging
+
+    dask = pytest.importorskip("dask")
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-        res = skillmotion("run", str(library), "--tracker", "kinematic", "--log", "none", "--scheduler",
-                          c.scheduler_address, "--json")
-    assert res.returncode == 0, res.stderr
-    records = json.loads(res.stdout)
-    assert len(records) == 2 and all(r["success"] and r["mean_joint_error"] < 1e-9 for r in records)
+    from skillmotion_io.cli.main import main
+
+    argv = ["run", str(library), "--tracker", "kinematic,pd", "--seed", "3", "--noise", "0.02", "--log", "none",
+            "--json"]
+
+    def records(*extra: str) -> list[dict]:
+        capsys.readouterr()
+        assert main([*argv, *extra]) == 0
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in json.loads(capsys.readouterr().out)]
+
+    local = records("--workers", "1")
+    with dask.config.set({"distributed.comm.timeouts.connect": "600s", "distributed.comm.timeouts.tcp": "600s"}), \
+            distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, memory_limit=0,
+                                     dashboard_address=None, silence_logs=logging.ERROR) as cluster:
+        on_dask = records("--scheduler", cluster.scheduler_address)
+    assert len(local) == 4 and all(r["seed"] == 3 for r in local)
+    assert on_dask == local
+    assert all(r["mean_joint_error"] > 1e-3 for r in local if r["tracker"] == "pd")  # physics, from a noisy start
