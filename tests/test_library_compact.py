@@ -204,3 +204,25 @@ def test_an_array_path_outside_the_partition_is_refused(prepared, tmp_path):
         Library(path)
     assert err.value.code == "SKM601" and err.value.field == f"partitions.{pid}.array"
     assert [r.codes for r in validate_path(path)] == [["SKM601"]]
+
+
+def test_a_reader_open_across_a_compaction_keeps_reading_its_rows(prepared, tmp_path):
+    """Superseded arrays outlive the readers that may use them; the next compaction deletes them."""
+    src, keep = prepared
+    path = tmp_path / "lib.skm-lib"
+    shutil.copytree(src, path)
+    old = _old(path)
+    reader = Library(path)
+    first = reader.get("a/2")  # its arrays are open (and cached) now
+    result = compact_library(path)
+    assert result.generation == result.generation_before + 1 and result.arrays_kept and not result.arrays_removed
+    assert all((path / a).is_dir() for a in result.arrays_kept)
+    for aid in ("a/2", "a/19", "c/2"):  # the reader's index still names the old arrays, and they are there
+        got = reader.get(aid)
+        assert np.array_equal(got.trajectory.joint_pos, keep[aid].trajectory.joint_pos), aid
+    assert np.array_equal(first.trajectory.root_pos, keep["a/2"].trajectory.root_pos)
+    assert _state(path, keep, old) == "new"
+    reader.close()
+    again = compact_library(path)
+    assert sorted(again.arrays_removed) == result.arrays_kept and not again.arrays_kept
+    assert again.generation == result.generation  # nothing rewritten, only the leftovers deleted

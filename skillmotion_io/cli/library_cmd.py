@@ -62,14 +62,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Free the rows that no asset refers to any more (removed with 'library rm', or replaced by a "
                     "rerun). Each partition with such rows is copied, live rows only, into a new array beside the "
                     "old one; once the new arrays are on disk the index is replaced in one rename, and only then "
-                    "are the old arrays deleted. A kill at any point leaves either the old library or the compacted "
-                    "one, never a mix; the next compaction deletes what a killed one left. It holds the library's "
-                    "writer lock (other writers wait). A library without dead rows is left untouched.",
+                    "are the old arrays deleted (while a reader has the library open, they are kept for the next "
+                    "compaction: that reader may still use them). A kill at any point leaves either the old "
+                    "library or the compacted one, never a mix; the next compaction deletes what a killed one "
+                    "left. It holds the library's writer lock (other writers wait). A library without dead rows "
+                    "is left untouched.",
         epilog="Exit codes: 0 compacted (or nothing to do), 1 an unreadable library (SKM601), 2 usage error.")
     compact.add_argument("library", type=Path)
     compact.add_argument("--json", action="store_true",
                          help="print the figures as JSON: generation before and after, rows and bytes before and "
-                              "after, partitions rewritten and dropped, arrays removed, seconds")
+                              "after, partitions rewritten and dropped, arrays removed and kept, seconds")
     compact.set_defaults(func=run_compact)
 
 
@@ -193,4 +195,7 @@ def run_compact(args: argparse.Namespace) -> int:
               f"rows, {doc['bytes_before'] / 1e6:.1f} -> {doc['bytes_after'] / 1e6:.1f} MB; "
               f"{len(doc['partitions_rewritten'])} partitions rewritten, {len(doc['partitions_dropped'])} dropped "
               f"(generation {doc['generation']})")
+    if doc["arrays_kept"] and not args.json:
+        print(f"  kept {len(doc['arrays_kept'])} superseded arrays: a reader has the library open; the next "
+              "compaction deletes them")
     return EXIT_OK

@@ -6,18 +6,22 @@ copies the live rows of each such partition into a new array beside the old one
 ``index.json``, whose partitions name the new arrays: that rename is the only commit
 point. Until it, the index names only the old arrays, which compaction never writes;
 after it, only the new ones. A kill at any moment therefore leaves the old library or
-the new one, never a mix. Arrays no committed index names (the new ones of a killed
-compaction, the old ones of a compaction killed after its commit) are deleted at the
-start and the end of the next compaction, under the writer's lock.
+the new one, never a mix. Arrays the committed index does not name (the old ones; the new
+ones of a killed compaction) are deleted after the commit and at the start of the next
+compaction, under the writer's lock, and only while no reader holds the library open (a
+reader's shared lock on the directory, :func:`~skillmotion_io.library.store.reader_lock`):
+a reader may still be using an index that names them.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import re
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -45,6 +49,7 @@ class CompactionResult:
     partitions_rewritten: list[str] = field(default_factory=list)
     partitions_dropped: list[str] = field(default_factory=list)  # no live rows left
     arrays_removed: list[str] = field(default_factory=list)  # the old arrays, and any no committed index named
+    arrays_kept: list[str] = field(default_factory=list)  # such arrays left while a reader has the library open
     seconds: float = 0.0
 
     @property
@@ -78,7 +83,7 @@ def compact_library(path: str | Path, *, on_step: Callable[[str], None] | None =
         result = CompactionResult(library=str(path), generation_before=lib.generation, generation=lib.generation,
                                   assets=len(lib), rows_before=sum(p.num_rows for p in lib.partitions.values()),
                                   rows_after=0, bytes_before=_disk_bytes(lib.path / "parts"), bytes_after=0)
-        result.arrays_removed += _remove_strays(lib)
+        _remove_strays(lib, result)
         dead = dead_rows(lib)
         # dead rows, or rows past num_rows that an interrupted write left in the array
         todo = [pid for pid, n in dead.items() if n > 0 or lib._frames(pid).shape[0] > lib.partitions[pid].num_rows]
@@ -107,7 +112,7 @@ def compact_library(path: str | Path, *, on_step: Callable[[str], None] | None =
             lib._commit(parts, entries, removed=[])
             lib._arrays.clear()
             step("committed")
-            result.arrays_removed += _remove_strays(lib)
+            _remove_strays(lib, result)
             step("cleaned")
         result.generation = lib.generation
         result.rows_after = sum(p.num_rows for p in lib.partitions.values())
@@ -148,24 +153,47 @@ def _rewrite(lib: Library, part: Partition, array_path: str, block_rows: int,
     return replace(part, num_rows=total, array=array_path), offsets
 
 
-def _remove_strays(lib: Library) -> list[str]:
-    """Delete partition arrays and index temporaries that the committed index does not name."""
-    named = {p.array_path for p in lib.partitions.values()}
-    removed = []
-    parts_dir = lib.path / "parts"
-    for pid_dir in sorted(parts_dir.iterdir()) if parts_dir.is_dir() else []:
-        if not pid_dir.is_dir():
-            continue
-        for arr in sorted(pid_dir.iterdir()):
-            rel = f"parts/{pid_dir.name}/{arr.name}"
-            if arr.is_dir() and ARRAY_NAME.match(arr.name) and rel not in named:
-                shutil.rmtree(arr)
-                removed.append(rel)
-        if pid_dir.name not in lib.partitions and not any(p.is_dir() for p in pid_dir.iterdir()):
-            shutil.rmtree(pid_dir)
+def _remove_strays(lib: Library, result: CompactionResult) -> None:
+    """Delete partition arrays and index temporaries that the committed index does not name.
+
+    Arrays are deleted only while no reader holds the library open (its shared lock on the
+    directory): a reader may hold an older index that names them. Otherwise they are listed
+    in ``arrays_kept`` and the next compaction deletes them.
+    """
     for tmp in lib.path.glob(f".{INDEX_FILE}.tmp-*"):
         tmp.unlink(missing_ok=True)
-    return removed
+    named = {p.array_path for p in lib.partitions.values()}
+    parts_dir = lib.path / "parts"
+    strays = sorted(arr for pid_dir in (parts_dir.iterdir() if parts_dir.is_dir() else []) if pid_dir.is_dir()
+                    for arr in pid_dir.iterdir()
+                    if arr.is_dir() and ARRAY_NAME.match(arr.name) and f"parts/{pid_dir.name}/{arr.name}" not in named)
+    rel = [f"parts/{a.parent.name}/{a.name}" for a in strays]
+    with _no_readers(lib.path) as free:
+        if not free:
+            result.arrays_kept = sorted(set(result.arrays_kept) | set(rel))
+            return
+        for arr, name in zip(strays, rel):
+            shutil.rmtree(arr)
+            result.arrays_removed.append(name)
+        result.arrays_kept = []
+        for pid_dir in parts_dir.iterdir() if parts_dir.is_dir() else []:
+            if pid_dir.is_dir() and pid_dir.name not in lib.partitions and not any(p.is_dir() for p in pid_dir.iterdir()):
+                shutil.rmtree(pid_dir)
+
+
+@contextlib.contextmanager
+def _no_readers(path: Path) -> Iterator[bool]:
+    """Whether no reader holds the library open; while True, none can open it (they wait)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        yield True
+    finally:
+        os.close(fd)
 
 
 def _fsync_tree(root: Path, *, files: bool = True) -> None:

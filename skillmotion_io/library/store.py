@@ -21,6 +21,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import json
+import os
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,25 @@ def is_library(path: str | Path) -> bool:
     return p.is_dir() and ((p / INDEX_FILE).is_file() or p.name.endswith(LIBRARY_SUFFIX))
 
 
+def reader_lock(path: Path) -> int | None:
+    """A shared lock on the library's directory, held while a reader has it open.
+
+    Compaction deletes superseded arrays only when it can take this lock exclusively, so a
+    reader holding an index from before a compaction never finds its arrays gone (Zarr would
+    read a deleted chunk as fill values). A directory needs no write access to be locked.
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+    except OSError:  # a file system without flock: no protection, as before
+        os.close(fd)
+        return None
+    return fd
+
+
 def _layout(asset: SkillAsset) -> tuple[str, dict[str, tuple[int, int]]]:
     traj = asset.trajectory
     key = json.dumps([list(traj.joint_names), list(traj.body_names or []), traj.dtype])
@@ -76,13 +96,20 @@ class Library:
         self.path = Path(path)
         self.mode = mode
         self._lock_fh: Any = None
+        self._reader_fd: int | None = None
         if mode == "a":
             self._create_if_missing()
             self._lock_fh = open(self.path / ".lock", "w")
             fcntl.flock(self._lock_fh, fcntl.LOCK_EX)
         elif not is_library(self.path):
             raise LibraryError("not a SkillMotion library (no index.json)", path=self.path, code="SKM601")
-        self._load_index()
+        else:
+            self._reader_fd = reader_lock(self.path)
+        try:
+            self._load_index()
+        except BaseException:
+            self.close()
+            raise
         self._arrays: dict[str, zarr.Array] = {}
         self._store = zarr.storage.LocalStore(self.path, read_only=mode == "r")
 
@@ -98,6 +125,13 @@ class Library:
             fcntl.flock(self._lock_fh, fcntl.LOCK_UN)
             self._lock_fh.close()
             self._lock_fh = None
+        fd = getattr(self, "_reader_fd", None)
+        if fd is not None:
+            os.close(fd)  # closing releases the shared lock
+            self._reader_fd = None
+
+    def __del__(self) -> None:  # a reader nobody closed must not hold back compaction for ever
+        self.close()
 
     def _create_if_missing(self) -> None:
         if (self.path / INDEX_FILE).is_file():
