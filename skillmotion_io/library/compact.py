@@ -15,13 +15,11 @@ a reader may still be using an index that names them.
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import os
 import re
 import shutil
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -30,6 +28,7 @@ import numpy as np
 import zarr
 
 from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.locks import no_readers
 from skillmotion_io.library.store import CHUNK_ROWS, INDEX_FILE, IndexEntry, Library, Partition, is_library
 
 BLOCK_ROWS = CHUNK_ROWS * 16  # rows copied per write (whole chunks)
@@ -168,7 +167,7 @@ def _remove_strays(lib: Library, result: CompactionResult) -> None:
                     for arr in pid_dir.iterdir()
                     if arr.is_dir() and ARRAY_NAME.match(arr.name) and f"parts/{pid_dir.name}/{arr.name}" not in named)
     rel = [f"parts/{a.parent.name}/{a.name}" for a in strays]
-    with _no_readers(lib.path) as free:
+    with no_readers(lib.path) as free:
         if not free:
             result.arrays_kept = sorted(set(result.arrays_kept) | set(rel))
             return
@@ -179,21 +178,6 @@ def _remove_strays(lib: Library, result: CompactionResult) -> None:
         for pid_dir in parts_dir.iterdir() if parts_dir.is_dir() else []:
             if pid_dir.is_dir() and pid_dir.name not in lib.partitions and not any(p.is_dir() for p in pid_dir.iterdir()):
                 shutil.rmtree(pid_dir)
-
-
-@contextlib.contextmanager
-def _no_readers(path: Path) -> Iterator[bool]:
-    """Whether no reader holds the library open; while True, none can open it (they wait)."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            yield False
-            return
-        yield True
-    finally:
-        os.close(fd)
 
 
 def _fsync_tree(root: Path, *, files: bool = True) -> None:

@@ -35,6 +35,7 @@ from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.codecs.base import RawAsset
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
+from skillmotion_io.library.locks import reader_lock
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.validation.findings import Report
 from skillmotion_io.version import FORMAT_VERSION, FormatVersion, compatibility
@@ -49,25 +50,6 @@ KIND = "skillmotion-library"
 def is_library(path: str | Path) -> bool:
     p = Path(path)
     return p.is_dir() and ((p / INDEX_FILE).is_file() or p.name.endswith(LIBRARY_SUFFIX))
-
-
-def reader_lock(path: Path) -> int | None:
-    """A shared lock on the library's directory, held while a reader has it open.
-
-    Compaction deletes superseded arrays only when it can take this lock exclusively, so a
-    reader holding an index from before a compaction never finds its arrays gone (Zarr would
-    read a deleted chunk as fill values). A directory needs no write access to be locked.
-    """
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH)
-    except OSError:  # a file system without flock: no protection, as before
-        os.close(fd)
-        return None
-    return fd
 
 
 def _layout(asset: SkillAsset) -> tuple[str, dict[str, tuple[int, int]]]:
@@ -98,9 +80,11 @@ class Library:
         self._lock_fh: Any = None
         self._reader_fd: int | None = None
         if mode == "a":
-            self._create_if_missing()
+            self._refuse_foreign()
+            self.path.mkdir(parents=True, exist_ok=True)
             self._lock_fh = open(self.path / ".lock", "w")
             fcntl.flock(self._lock_fh, fcntl.LOCK_EX)
+            self._create_if_missing()  # under the lock: two writers creating one library make it once
         elif not is_library(self.path):
             raise LibraryError("not a SkillMotion library (no index.json)", path=self.path, code="SKM601")
         else:
@@ -133,12 +117,27 @@ class Library:
     def __del__(self) -> None:  # a reader nobody closed must not hold back compaction for ever
         self.close()
 
+    def _refuse_foreign(self) -> None:
+        """A library is created only where nothing else is: a missing or empty directory (or our own start)."""
+        if self.path.exists() and not self.path.is_dir():
+            raise LibraryError("exists and is not a directory: cannot hold a library", path=self.path,
+                               code="SKM601")
+        if not self.path.is_dir() or (self.path / INDEX_FILE).is_file():
+            return
+        other = sorted(p.name for p in self.path.iterdir()
+                       if p.name not in (".lock", "zarr.json") and not p.name.startswith(f".{INDEX_FILE}.tmp-"))
+        if other:
+            raise LibraryError(f"not a SkillMotion library (no index.json) and not empty ({', '.join(other[:3])}"
+                               f"{' ...' if len(other) > 3 else ''}): refusing to create a library over it",
+                               path=self.path, code="SKM601")
+
     def _create_if_missing(self) -> None:
         if (self.path / INDEX_FILE).is_file():
             return
-        self.path.mkdir(parents=True, exist_ok=True)
-        zarr.create_group(zarr.storage.LocalStore(self.path), zarr_format=3, overwrite=True,
-                          attributes={GROUP_KEY: {"format_version": FORMAT_VERSION, "kind": KIND}})
+        self._refuse_foreign()  # again, under the lock
+        if not (self.path / "zarr.json").is_file():  # never overwrite=True: it deletes the directory's content
+            zarr.create_group(zarr.storage.LocalStore(self.path), zarr_format=3,
+                              attributes={GROUP_KEY: {"format_version": FORMAT_VERSION, "kind": KIND}})
         self._write_index({"format_version": FORMAT_VERSION, "kind": KIND, "generation": 0,
                            "partitions": {}, "assets": []})
 
