@@ -1,9 +1,10 @@
 """The composer's settings, with the defaults documented where they came from.
 
-The boundary-mismatch scales are those of the calibration run in
-../shared/notes/composition-calibration.md: d = mean((dq/0.3)^2) + mean((dqd/2)^2)
-+ (dh/0.05)^2 + mean((dv/0.5)^2), whose median over real cross-clip boundaries
-(delta = 4.8) split seams from bridges about evenly.
+The boundary-mismatch scales come from a calibration run that composed 123 real clip
+segments (asap, gmt, twist2, kimodo; 2.5-5 s each) into 40 seeded sequences and ran
+them through TWIST2: d = mean((dq/0.3)^2) + mean((dqd/2)^2) + (dh/0.05)^2
++ mean((dv/0.5)^2), root velocity in the heading frame. The median d over those real
+boundaries, delta = 4.8, bridged 49 % of them, splitting seams from bridges about evenly.
 """
 
 from __future__ import annotations

@@ -1,1 +1,13 @@
-"""runner: reserved for its issue; see README.md."""
+"""runner: executes SkillMotion assets on a simulated Unitree G1 in MuJoCo through pretrained trackers.
+
+An episode (:mod:`runner.execute`) builds the G1 scene with a floor and PD actuators
+(:mod:`runner.scene`), turns the asset into a reference (:mod:`runner.reference`) and lets a tracker
+(:mod:`runner.trackers`: TWIST2, the holosoma policies, declarative specs, PD and kinematic
+baselines) produce joint targets at the control rate, judging falls against the reference (:mod:`runner.falls`) and recording
+metrics, events and the executed state to MCAP and Rerun (:mod:`runner.logs`). Runs go through
+picklable jobs (:mod:`runner.jobs`) so batches share the project's executor, and ``skillmotion run``
+(:mod:`runner.cli`) is the command. The runner also implements, through entry points, the admission
+gate's trackability check (:mod:`runner.trackability`) and the composer's transition verifier
+(:mod:`runner.verify`), and holds the RL-policy and generative motion sources
+(:mod:`runner.sources`). It imports nothing from the composer.
+"""

@@ -1,6 +1,7 @@
 """When has the robot fallen? A condition that must persist, not a single bad frame.
 
-Failure condition at a control step (measured with TWIST2, ../shared/trackers/twist2):
+Failure condition at a control step (the one TWIST2 was measured against: under it,
+TWIST2 survives all 10 TWIST2 example walks, 8 of 8 GMT clips and 49-50 of 52 ASAP clips):
 pelvis below 0.25 m; or below 0.4 m while the reference pelvis is above 0.5 m; or a
 body other than the feet, shins, knees or hips touching the floor; or knee or hip
 contact lasting over 0.5 s. A fall is that condition holding for 25 consecutive

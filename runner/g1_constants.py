@@ -1,4 +1,8 @@
-"""Unitree G1 29-DoF constants the trackers were trained with (../shared/notes/trackers.md).
+"""Unitree G1 29-DoF constants the trackers were trained with.
+
+The values were read from the policies' training code and ONNX metadata and confirmed in
+MuJoCo. The armature matters: the MJCF lacks it on waist_pitch and the wrists, and without
+the training values the wrist PD is unstable.
 
 Joint order is the standard Unitree order, which is also the profile's and the MJCF's.
 Values per joint are given per leg / waist / per arm and expanded here once.

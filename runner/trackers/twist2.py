@@ -1,6 +1,7 @@
-"""TWIST2 general motion tracker (ONNX, MIT), with the conventions measured in
-../shared/trackers/twist2/README.md. Each convention was ablated there: getting any
-one wrong makes the robot fall.
+"""TWIST2 general motion tracker (ONNX, MIT), with conventions read from TWIST2's
+training code and confirmed in MuJoCo. Each was ablated on 75 short clips, of which
+the right conventions survive 72: ankle velocities not zeroed survive 0, the
+quaternion read in the wrong order 7, action scale 0.25 2, a 100 Hz policy 57.
 
 Observation (1432) = current (127) + 10 previous currents, oldest first (1270) +
 future (35). current = reference block (35, at t + 0.02 s) + proprioception (92):

@@ -86,7 +86,7 @@ def pickle_signature(head: bytes) -> bool:
 
 
 def builtin_converters() -> dict[str, type[SourceConverter]]:
-    """The formats of ../shared/motions/README.md, in detection priority order."""
+    """The built-in source formats (those of the public G1 datasets), in detection priority order."""
     from skillmotion_io.converters.kimodo_csv import KimodoCsvConverter
     from skillmotion_io.converters.npz_formats import (
         BeyondMimicNpzConverter,

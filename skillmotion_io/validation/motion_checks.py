@@ -2,8 +2,9 @@
 
 Needs the embodiment's MuJoCo model (forward kinematics), so it runs only when asked
 (``skillmotion validate --motion``) and always in the admission gate. Thresholds
-were chosen against the public clips in ../shared/motions after ground levelling:
-every admitted clip stays below them, the known glitches exceed them.
+were chosen against the 135 public G1 clips of six datasets (g1_moves, ProtoMotions
+Kimodo, TWIST2, GMT, ASAP, holosoma) after ground levelling: every admitted clip
+stays below them, the known glitches exceed them.
 """
 
 from __future__ import annotations
