@@ -4,8 +4,10 @@ Ground levelling, contact inference and the ground-penetration and foot-skating
 checks all ask the same questions per frame: how low is each foot's collision
 geometry, where is each foot, and how low is any other collision geometry. The
 runner's fall check asks how low every collision geometry is (which parts a reference
-puts on the floor). This module answers them with ``mujoco.mj_kinematics``
-on the profile's model (meshes stripped: collision geometry is primitive).
+puts on the floor). Exporters ask where every body is and how fast it moves
+(:meth:`RobotKinematics.body_states`). This module answers them with
+``mujoco.mj_kinematics`` on the profile's model (meshes stripped: collision geometry
+is primitive).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.model import Trajectory
 from skillmotion_io.profiles import get_profile
+from skillmotion_io.rotations import quat_rotate_inverse
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +137,76 @@ class RobotKinematics:
         rest = np.nonzero(g.foot_side < 0)[0]
         other_idx = rest[np.argmin(low[:, rest], axis=1)]
         return CollisionFK(foot_low, foot_pos, low[np.arange(n), other_idx], other_idx, g.geom_names)
+
+
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        """The model's bodies after the world, in MuJoCo's depth-first order (body 0 is the root)."""
+        return tuple(self.model.body(b).name for b in range(1, self.model.nbody))
+
+    @property
+    def joint_order(self) -> tuple[str, ...]:
+        """The model's hinge and slide joints in qpos order (the order mjlab stores ``joint_pos`` in)."""
+        return tuple(sorted(self.joint_qpos, key=self.joint_qpos.__getitem__))
+
+    def qvel(self, joint_names: tuple[str, ...], joint_vel: np.ndarray, root_quat_wxyz: np.ndarray,
+             root_lin_vel_world: np.ndarray, root_ang_vel_world: np.ndarray) -> np.ndarray:
+        """(T, nv) MuJoCo velocities: the free joint's linear velocity in the world frame and its
+        angular velocity in the root's own frame (MuJoCo's convention), joints mapped by name."""
+        m = self.model
+        v = np.zeros((joint_vel.shape[0], m.nv))
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        if free:
+            adr = int(m.jnt_dofadr[free[0]])
+            v[:, adr:adr + 3] = root_lin_vel_world
+            v[:, adr + 3:adr + 6] = quat_rotate_inverse(np.asarray(root_quat_wxyz, dtype=np.float64),
+                                                        np.asarray(root_ang_vel_world, dtype=np.float64))
+        dof = {m.joint(j).name: int(m.jnt_dofadr[j]) for j in range(m.njnt)
+               if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE}
+        joint_vel = np.asarray(joint_vel, dtype=np.float64)
+        for j, name in enumerate(joint_names):
+            if name in dof:
+                v[:, dof[name]] = joint_vel[:, j]
+        return v
+
+    def body_states(self, qpos: np.ndarray, qvel: np.ndarray | None = None) -> BodyStates:
+        """World pose of every body (and with ``qvel`` the velocity of its frame origin) per frame.
+
+        Bodies are those of :attr:`body_names`. Velocities are those of each body frame's origin
+        (not of its centre of mass), world-aligned: ``mj_comVel``'s spatial velocities moved from
+        the subtree centre of mass to the body origin.
+        """
+        m, d = self.model, self.data
+        n, nb = qpos.shape[0], m.nbody - 1
+        pos, quat = np.empty((n, nb, 3)), np.empty((n, nb, 4))
+        lin = np.empty((n, nb, 3)) if qvel is not None else None
+        ang = np.empty((n, nb, 3)) if qvel is not None else None
+        root_of = m.body_rootid[1:]
+        for t in range(n):
+            d.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, d)
+            pos[t] = d.xpos[1:]
+            quat[t] = d.xquat[1:]
+            if qvel is not None:
+                assert lin is not None and ang is not None
+                d.qvel[:] = qvel[t]
+                mujoco.mj_comPos(m, d)
+                mujoco.mj_comVel(m, d)
+                w = d.cvel[1:, :3]
+                ang[t] = w
+                lin[t] = d.cvel[1:, 3:] + np.cross(w, d.xpos[1:] - d.subtree_com[root_of])
+        return BodyStates(self.body_names, pos, quat, lin, ang)
+
+
+@dataclass(frozen=True, eq=False)
+class BodyStates:
+    """Per-frame world states of a model's bodies (quaternions w,x,y,z)."""
+
+    names: tuple[str, ...]
+    pos: np.ndarray  # (T, B, 3)
+    quat_wxyz: np.ndarray  # (T, B, 4)
+    lin_vel: np.ndarray | None = None  # (T, B, 3) of each body frame's origin, world frame
+    ang_vel: np.ndarray | None = None  # (T, B, 3) world frame
 
 
 @lru_cache(maxsize=4)

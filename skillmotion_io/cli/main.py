@@ -16,7 +16,8 @@ from skillmotion_io.cli.common import EXIT_INVALID, EXIT_USAGE, error
 from skillmotion_io.errors import SkillMotionError, UsageError
 from skillmotion_io.version import FORMAT_VERSION, LIBRARY_VERSION
 
-BUILTIN = ("convert_cmd", "validate_cmd", "info_cmd", "library_cmd", "convert_codec_cmd", "demo_cmd", "assets_cmd")
+BUILTIN = ("convert_cmd", "validate_cmd", "info_cmd", "library_cmd", "convert_codec_cmd", "demo_cmd", "assets_cmd",
+           "export_cmd")
 
 
 def build_parser() -> argparse.ArgumentParser:
