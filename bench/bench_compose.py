@@ -1,4 +1,4 @@
-"""Composition speed: an 8-skill program over a 500-asset and a 3,000-asset library (issue 5's target:
+"""Composition speed: an 8-skill program over a 500-asset and a 3,000-asset library (target:
 under 100 ms for 500 assets).
 
     python bench/bench_compose.py [--motions DIR] [--repeats N] [--json]

@@ -1,4 +1,4 @@
-"""Conversion throughput on ../shared/motions (issue 3's target: all of it in under 60 s on 2 cores).
+"""Conversion throughput on ../shared/motions (target: all of it in under 60 s on 2 cores).
 
     python bench/bench_convert.py [--motions DIR] [--json]
 

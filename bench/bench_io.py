@@ -1,4 +1,4 @@
-"""I/O and validation benchmarks for skillmotion_io (issue 2's targets).
+"""I/O and validation benchmarks for skillmotion_io, against the targets below.
 
     python bench/bench_io.py [--assets 1000] [--json] [--save bench/results/io.json]
 

@@ -1,4 +1,4 @@
-"""Runner throughput, logging overhead and memory on a real TWIST2 walk (the runner issue's targets).
+"""Runner throughput, logging overhead and memory on a real TWIST2 walk, against the targets below.
 
     taskset -c 1 python bench/bench_runner.py [--repeats 7] [--json] [--no-memory] [--no-profile]
 

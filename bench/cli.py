@@ -1,4 +1,4 @@
-"""``skillmotion bench``: the paper's experiments on this project's stack, one command each."""
+"""``skillmotion bench``: the CHOREO paper's experiments on this project's stack, one command each."""
 
 from __future__ import annotations
 

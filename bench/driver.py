@@ -1,4 +1,4 @@
-"""Running the paper's experiments: the benchmark library, resumable episode batches, reports.
+"""Running the CHOREO paper's experiments: the benchmark library, resumable episode batches, reports.
 
 The benchmark library is every file of ../shared/motions converted with segmentation
 (skill-sized pieces) and the physical trackability gate, the standing bridge asset and
@@ -49,7 +49,7 @@ def ensure_library(out: Path, motions: Path, *, rollouts: bool = True) -> Path:
     from skillmotion_io.cli.main import main as skillmotion
 
     out.mkdir(parents=True, exist_ok=True)
-    # the physical gate (TWIST2 executes every asset and its exit) keeps untrackable clips out, as in the paper
+    # the physical gate (TWIST2 executes every asset and its exit) keeps untrackable clips out, as in the CHOREO paper
     if skillmotion(["convert", str(motions), "-o", str(lib), "--segment", "--check-tracking", "--json"]) != 0:
         raise SystemExit(f"converting {motions} failed")
     if skillmotion(["library", "add-standing", str(lib), "--json"]) != 0:

@@ -1,8 +1,8 @@
-"""Long-horizon composition (the paper's Table 1) and its ablation (Table 4), end to end.
+"""Long-horizon composition (the CHOREO paper's Table 1) and its ablation (Table 4), end to end.
 
 Each episode: compose a task's fixed plan with one method from the admitted library,
 execute it once with the frozen tracker (same seed, same initial state), and score it
-with the paper's definitions:
+with that paper's definitions:
 
 * a sequence succeeds only if every skill and transition completes;
 * a boundary is a successful switch when it is reached (its predecessor skill completed),
@@ -33,7 +33,7 @@ from skillmotion_bench.stats import rate, sign_test
 TRANSITION_WINDOW_STEPS = 24  # control frames at 50 Hz: the baselines' fixed transition window
 ENTER_WINDOW_S = TRANSITION_WINDOW_STEPS * 0.02  # surviving this long into the target skill = entered it
 METHODS = ("direct", "hermite", "stand-bridge", "motion-matching", "choreo")
-VARIANTS = {  # the ablation (paper Table 4): CHOREO with one part switched off
+VARIANTS = {  # the ablation (the CHOREO paper's Table 4): CHOREO with one part switched off
     "choreo": {},
     "no-continuity": {"continuity": False},
     "no-compatibility": {"compatibility": False},

@@ -2,7 +2,7 @@
 
 Candidates are ranked by the boundary mismatch d plus the execution evidence the
 successor carries for the configured tracker (``composer.evidence``), over entry
-frames where the robot is supported (``composer.entry``). The paper's rule then picks
+frames where the robot is supported (``composer.entry``). The CHOREO paper's rule then picks
 the transition of each candidate in ranked order: a quintic seam when d < delta, else
 a standing bridge. Seams are built for hundreds of candidates at once, at several
 durations, bent smoothly away from joint stops, and judged by what they add beyond

@@ -1,4 +1,4 @@
-"""Seam operators: the quintic (C2) seam of the paper's Eqs. 4-6, and the cubic Hermite baseline.
+"""Seam operators: the quintic (C2) seam of the CHOREO paper's Eqs. 4-6, and the cubic Hermite baseline.
 
 A quintic per coordinate matches position, velocity and acceleration at both ends:
 x(t) = c0 + c1 t + ... + c5 t^5 with six coefficients from the two end states.

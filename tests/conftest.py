@@ -11,7 +11,7 @@ from skillmotion_io.synthetic import generated_clip
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MOTIONS = Path(os.environ.get("SKILLMOTION_MOTIONS", REPO.parent / "shared" / "motions"))
 TWIST2_DIR = SHARED_MOTIONS.parent / "trackers" / "twist2"
-# the TWIST2 policy is on no package registry: the team's copy serves as the asset manager's mirror
+# the TWIST2 policy is on no package registry: the copy beside the motions serves as the asset manager's mirror
 if TWIST2_DIR.is_dir():
     os.environ.setdefault("SKILLMOTION_ASSET_MIRROR", str(TWIST2_DIR))
 

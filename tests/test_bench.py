@@ -1,4 +1,4 @@
-"""Reduced versions of the paper's protocols, end to end through ``skillmotion bench``."""
+"""Reduced versions of the CHOREO paper's protocols, end to end through ``skillmotion bench``."""
 
 from __future__ import annotations
 

@@ -1,4 +1,9 @@
-"""Edge-glitch trimming on constructed clips and on the real clips the issue names."""
+"""Edge-glitch trimming on constructed clips and on the real clips known to have edge glitches.
+
+TWIST2 example walks 001, 002, 005, 006, 007 start with a one-frame joint jump of 0.25-0.8 rad and
+walks 004, 009, 010 with a 1.2-5 m root jump; ASAP single_foot_balance_level2 ends with a 0.24 m
+root jump. A tracker started inside such a glitch falls at once.
+"""
 
 from __future__ import annotations
 

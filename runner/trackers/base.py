@@ -1,4 +1,4 @@
-"""The tracker interface (the paper's Eq. 8): reference adapter, observation adapter, policy, PD.
+"""The tracker interface (the CHOREO paper's Eq. 8): reference adapter, observation adapter, policy, PD.
 
 A tracker declares its physics and PD conventions in a ``TrackerSpec``; at each
 control step it receives the robot's proprioception and the reference (through

@@ -80,7 +80,7 @@ def real_clips(motions: Path, count: int) -> list[SkillAsset]:
 
 
 def _tracker_mirror(motions: Path | None) -> None:
-    """The team's copy of the TWIST2 policy (no registry has it) as the asset manager's mirror."""
+    """The copy of the TWIST2 policy beside the motions folder (no registry has it) as the asset manager's mirror."""
     if motions is not None and (motions.parent / "trackers" / "twist2").is_dir():
         os.environ.setdefault("SKILLMOTION_ASSET_MIRROR", str(motions.parent / "trackers" / "twist2"))
 
