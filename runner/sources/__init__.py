@@ -3,6 +3,11 @@
 ``rl_policy``: a pretrained RL policy rolled out in MuJoCo under a command schedule
 (``schedule``); ``loco_rollouts.json`` is the fixed, seeded set for the holosoma LOCO
 walking policy; ``skillmotion rollout`` (``cli``) runs a set into a library.
+
+``generative``: a small label-conditioned motion diffusion model (``models/``, sampled
+with onnxruntime; trained by ``train_diffusion``, which needs torch), whose samples go
+through the same gate; ``skillmotion generate`` (``generative_cli``) writes them into a
+library. This package re-exports only the RL-policy names.
 """
 
 from runner.sources.rl_policy import (
