@@ -22,7 +22,7 @@ def test_g1_profiles():
     assert (p29.lower < p29.upper).all()
     assert p29.joint_names[3] == "left_knee_joint" and p29.joint_names[12] == "waist_yaw_joint"
     assert ((p29.default_pose >= p29.lower) & (p29.default_pose <= p29.upper)).all()
-    # the trackers' measured effort limit (shared/notes/trackers.md): hip_roll 139 N m
+    # the effort limit the trackers were trained with: hip_roll 139 N m (one MJCF caps it at 88)
     assert {j.name: j.effort_limit for j in p29.joints}["left_hip_roll_joint"] == 139.0
 
 
