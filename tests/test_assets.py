@@ -29,7 +29,13 @@ def test_a_tampered_mirror_file_is_refused_and_nothing_is_cached(cache, tmp_path
     assert not is_fetched("twist2") and not package_dir("twist2").exists()
 
 
-def test_a_file_no_registry_has_needs_a_mirror(cache):
+def test_a_file_no_registry_has_needs_a_mirror_when_its_download_fails(cache, monkeypatch):
+    from dataclasses import replace
+
+    from skillmotion_io.assets import PACKAGES
+
+    # no network in the tests: the upstream URL points at a local port nothing listens on
+    monkeypatch.setitem(PACKAGES, "twist2", replace(PACKAGES["twist2"], urls=("http://127.0.0.1:9/t.onnx",)))
     with pytest.raises(AssetError, match="mirror"):
         fetch("twist2")
 
