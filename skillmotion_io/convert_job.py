@@ -164,12 +164,14 @@ def _trackability(name: str) -> TrackabilityCheck:
 
 
 def converted_sources(entries: dict) -> set[tuple[str, str]]:
-    """(file name, SHA-256) of every source a library's assets were converted from."""
+    """(file name, SHA-256) of every source a library's assets were converted from, the duplicates
+    merged into them (``provenance.also_from``) included."""
     out = set()
     for e in entries.values():
         prov = e.metadata["semantic"]["provenance"]
-        if prov.get("original_sha256") and prov.get("original_file"):
-            out.add((prov["original_file"], prov["original_sha256"]))
+        for src in (prov, *prov.get("also_from", ())):
+            if src.get("original_sha256") and src.get("original_file"):
+                out.add((src["original_file"], src["original_sha256"]))
     return out
 
 

@@ -23,8 +23,10 @@ def run(*args: str) -> subprocess.CompletedProcess:
 def sources(tmp_path: Path) -> Path:
     d = tmp_path / "src" / "mydata"
     d.mkdir(parents=True)
-    for fmt in ("unitree-csv", "kimodo-csv", "beyondmimic-npz", "holosoma-npz", "phc-pkl", "gmr-pkl", "hdmi-npz"):
-        write_source(fmt, d)
+    # seven different clips (their lengths 5 frames apart): one motion in seven files would be one asset
+    for i, fmt in enumerate(("unitree-csv", "kimodo-csv", "beyondmimic-npz", "holosoma-npz", "phc-pkl", "gmr-pkl",
+                             "hdmi-npz")):
+        write_source(fmt, d, T=90 + 5 * i)
     (d / "README.md").write_text("not motion")
     (d / "LICENSE").write_text("MIT License\n\nCopyright ...")
     return tmp_path / "src"

@@ -97,8 +97,10 @@ def test_damaged_files_are_reported_with_a_code_and_the_library_validates(shared
           f"{sorted({f['code'] for f in failed.values()})}")
 
     lib = Library(lib_path)
-    assert {Path(e.metadata["semantic"]["provenance"]["original_file"]).name for e in lib.entries.values()} \
-        == converted
+    # every converted file is in the library: as an asset, or (a copy whose damage left the clip as it
+    # was) merged into the asset it repeats, under provenance.also_from
+    provs = [e.metadata["semantic"]["provenance"] for e in lib.entries.values()]
+    assert {Path(src["original_file"]).name for p in provs for src in (p, *p.get("also_from", ()))} == converted
     reports = validate_path(lib_path)
     assert len(reports) == len(lib) and all(r.is_valid() for r in reports), \
         [(r.path, r.codes) for r in reports if not r.is_valid()]

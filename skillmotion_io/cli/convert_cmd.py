@@ -26,6 +26,7 @@ from skillmotion_io.convert_job import (
 from skillmotion_io.converters import available_converters
 from skillmotion_io.errors import ConversionError
 from skillmotion_io.executor import make_executor, map_unordered
+from skillmotion_io.fingerprint import Deduplicator
 from skillmotion_io.library.store import Library
 from skillmotion_io.profiles import CANONICAL_PROFILE
 
@@ -71,6 +72,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-seconds", type=float, default=8.0, help="longest segment with --segment (default 8)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler")
+    p.add_argument("--keep-duplicates", action="store_true",
+                   help="keep every file as its own asset; by default a file whose normalised trajectory is "
+                        "one already converted (the same clip in another format) is recorded in that asset's "
+                        "provenance.also_from instead")
     p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/convert_report.json)")
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     p.set_defaults(func=run)
@@ -93,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
     if args.check_tracking:
         load_trackability_check(args.check_tracking)  # an unknown name is a usage error before any work
     lib = Library(args.library, mode="a")
+    dedup = Deduplicator(lib)
+    add = (lambda batch: lib.add_many(batch, replace=True)) if args.keep_duplicates else dedup.add
     done_sources = converted_sources(lib.entries)
     todo = [s for s in sources if not already_converted(done_sources, s.path)]
     unchanged = len(sources) - len(todo)
@@ -106,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         results.append(result)
         pending.extend(result.assets)
         if len(pending) >= COMMIT_EVERY:
-            lib.add_many(pending, replace=True)
+            add(pending)
             pending.clear()
         bar.update(1)
 
@@ -121,11 +128,12 @@ def run(args: argparse.Namespace) -> int:
                           todo, executor,
                           on_done=done)
         if pending:
-            lib.add_many(pending, replace=True)
+            add(pending)
     finally:
         bar.close()
         lib.close()
     report = _report(results, unchanged, missing, time.perf_counter() - started, args.library)
+    report["duplicates_merged"] = dedup.merges
     write_bytes_atomic(args.report or args.library / "convert_report.json", json.dumps(report, indent=2).encode())
     if args.json:
         print_json(report)
@@ -158,7 +166,9 @@ def _print_summary(report: dict[str, Any]) -> None:
           f"{report['assets']} assets ({report['admitted']} admitted, {report['repaired']} repaired, "
           f"{report['quarantined']} quarantined), "
           f"{report['frames']} frames; {report['files_unchanged']} files already there"
-          + (f"; {len(report['failed'])} failed" if report["failed"] else ""))
+          + (f"; {len(report['failed'])} failed" if report["failed"] else "")
+          + (f"; {len(report['duplicates_merged'])} duplicates merged into the assets they repeat (provenance."
+             "also_from)" if report.get("duplicates_merged") else ""))
     if report["formats"]:
         print("  formats: " + ", ".join(f"{k} {v}" for k, v in sorted(report["formats"].items())))
     for a in report["assets_detail"]:

@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     show.add_argument("id")
     show.add_argument("--json", action="store_true")
     show.set_defaults(func=run_show)
-    stats = lsub.add_parser("stats", help="counts by status, dataset, source kind and label")
+    stats = lsub.add_parser("stats", help="counts by status, dataset, source kind and label, and how many "
+                                          "duplicate source files were merged")
     stats.add_argument("library", type=Path)
     stats.add_argument("--json", action="store_true")
     stats.set_defaults(func=run_stats)
@@ -122,14 +123,16 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_stats(args: argparse.Namespace) -> int:
+    from skillmotion_io.fingerprint import duplicates_merged
     from skillmotion_io.library.compact import dead_rows
 
     with Library(args.library) as lib:
         rows = [_row(e) for e in lib.entries.values()]
         dead, removed = sum(dead_rows(lib).values()), len(lib.removed)
+        merged = duplicates_merged(lib.entries)
     stats = {
         "id": str(args.library), "assets": len(rows), "frames": sum(r["frames"] for r in rows),
-        "dead_rows": dead, "removed_since_compaction": removed,
+        "dead_rows": dead, "removed_since_compaction": removed, "duplicates_merged": merged,
         "duration_s": round(sum(r["duration_s"] for r in rows), 2),
         "status": dict(Counter(r["status"] for r in rows)),
         "datasets": dict(Counter(r["dataset"] for r in rows).most_common()),
@@ -141,7 +144,9 @@ def run_stats(args: argparse.Namespace) -> int:
         print_json(stats)
         return EXIT_OK
     print(f"{stats['id']}: {stats['assets']} assets, {stats['frames']} frames, {stats['duration_s'] / 60:.1f} min"
-          + (f"; {dead} rows of removed or replaced assets ('skillmotion library compact' frees them)" if dead else ""))
+          + (f"; {dead} rows of removed or replaced assets ('skillmotion library compact' frees them)" if dead else "")
+          + (f"; {merged} duplicate source files merged into the assets they repeat (provenance.also_from)"
+             if merged else ""))
     for key in ("status", "datasets", "source_kinds", "motion_types"):
         print(f"  {key:<13} " + ", ".join(f"{k} {v}" for k, v in stats[key].items()))
     print(f"  {'labels':<13} " + ", ".join(f"{k} {v}" for k, v in list(stats["labels"].items())[:15]))

@@ -26,6 +26,9 @@ class Provenance:
     parents: tuple[str, ...] = ()
     details: dict[str, Any] = field(default_factory=dict)
     composition: Composition | None = None  # source kind "composed": the segment table and boundary decisions
+    # other source files found to hold the same clip (SPEC.md section 5): each {original_file,
+    # original_sha256, dataset, converter, ...} as it would have been the asset's own
+    also_from: tuple[dict[str, Any], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"source_kind": self.source_kind, "converter": self.converter,
@@ -42,6 +45,8 @@ class Provenance:
             out["details"] = to_jsonable(self.details)
         if self.composition is not None:
             out["composition"] = to_jsonable(self.composition.to_dict())
+        if self.also_from:
+            out["also_from"] = [to_jsonable(r) for r in self.also_from]
         return out
 
     @classmethod
@@ -55,6 +60,7 @@ class Provenance:
             source_fps=d.get("source_fps"), parents=tuple(d.get("parents", ())),
             details=dict(d.get("details", {})),
             composition=Composition.from_dict(d["composition"]) if d.get("composition") else None,
+            also_from=tuple(dict(r) for r in d.get("also_from", ())),
         )
 
 
