@@ -28,7 +28,7 @@ from skillmotion_io.errors import AssetError
 
 STAMP = ".skillmotion-verified"
 MIRROR_HINT = "--mirror DIR or SKILLMOTION_ASSET_MIRROR=DIR"
-DOWNLOAD_TIMEOUT_S = 20.0  # per connection attempt and per read: a firewalled network fails in seconds
+DOWNLOAD_TIMEOUT_S = 20.0  # per connection attempt and per read, so a firewalled network fails within it
 CHUNK = 1 << 20
 
 
