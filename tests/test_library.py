@@ -132,3 +132,20 @@ def test_get_many_reads_the_same_assets_in_the_order_asked(tmp_path):
             one = lib.get(a.id)
             assert a.trajectory.content_sha256() == one.trajectory.content_sha256()
             assert a.to_metadata() == one.to_metadata()
+
+
+def test_atomic_writes_get_the_permissions_of_a_plain_write(tmp_path):
+    import os
+    import stat
+
+    from skillmotion_io.atomic import atomic_directory, write_bytes_atomic
+
+    old = os.umask(0o022)
+    try:
+        write_bytes_atomic(tmp_path / "a.bin", b"x")
+        with atomic_directory(tmp_path / "d") as d:
+            (d / "f").write_bytes(b"y")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.bin").stat().st_mode) == 0o644
+    assert stat.S_IMODE((tmp_path / "d").stat().st_mode) == 0o755
