@@ -8,6 +8,6 @@ metrics, events and the executed state to MCAP and Rerun (:mod:`runner.logs`). R
 picklable jobs (:mod:`runner.jobs`) so batches share the project's executor, and ``skillmotion run``
 (:mod:`runner.cli`) is the command. The runner also implements, through entry points, the admission
 gate's trackability check (:mod:`runner.trackability`) and the composer's transition verifier
-(:mod:`runner.verify`), and holds the RL-policy and generative motion sources
-(:mod:`runner.sources`). It imports nothing from the composer.
+(:mod:`runner.verify`). It imports nothing from the composer, nor from the motion sources
+(``sources``), which use it through its public names.
 """

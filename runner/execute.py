@@ -45,7 +45,7 @@ class EpisodeConfig:
     initial_qvel: tuple[float, ...] | None = None
 
 
-class _ContactClassifier:
+class ContactClassifier:
     """Which bodies touch the floor: feet (fine), knees and hips (briefly fine), anything else (a fall).
 
     Whether a knee, hip or other body on the floor is a fall depends on the reference: the
@@ -87,7 +87,8 @@ class _ContactClassifier:
         return tuple(self.touch[i] for i in np.unique(geoms)) if geoms.size else ()
 
 
-def _proprio(scene: Scene, d: mujoco.MjData) -> Proprio:
+def proprio_of(scene: Scene, d: mujoco.MjData) -> Proprio:
+    """What a tracker observes of the simulated robot: joint and root state, read from ``d``."""
     return Proprio(q=d.qpos[scene.joint_qpos].copy(), qd=d.qvel[scene.joint_dof].copy(), root_pos=d.qpos[0:3].copy(),
                    root_quat=d.qpos[3:7].copy(), root_lin_vel=d.qvel[0:3].copy(),
                    root_ang_vel_body=d.qvel[3:6].copy(),  # a free joint's angular velocity is in the body frame
@@ -128,10 +129,10 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
                            reference_frames=reference.num_frames)
     for log in loggers:
         log.open(header)
-    contacts = _ContactClassifier(scene)
+    contacts = ContactClassifier(scene)
     falls = FallDetector(control_dt=dt)
     n_steps = int(np.floor((reference.duration_s + config.extra_time_s) / dt + 1e-9))
-    proprio = _proprio(scene, d)
+    proprio = proprio_of(scene, d)
     tracker.reset(reference, proprio)
     errors = np.zeros(n_steps)
     torque_abs_sum = torque_abs_max = saturated = 0.0
@@ -182,7 +183,7 @@ def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = 
             failure = "physics diverged (non-finite or runaway state)"
             emit(Event(time=t + dt, kind="physics_failure", text=failure))
             break
-        proprio = _proprio(scene, d)
+        proprio = proprio_of(scene, d)
         feet, bad, brief = contacts.classify(d)
         torque = d.actuator_force.copy()
         err = float(np.abs(proprio.q - ref.joint_pos).mean())

@@ -10,6 +10,7 @@ the runner) extend it.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -51,6 +52,13 @@ def load_trackability_check(name: str) -> TrackabilityCheck:
         raise UsageError(f"no trackability check {name!r} is installed (known: {', '.join(sorted(found)) or 'none'})",
                          field="trackability")
     return found[name].load()()
+
+
+@lru_cache(maxsize=2)
+def cached_trackability_check(name: str) -> TrackabilityCheck:
+    """The check named ``name``, built once per process: it holds a policy session, and every worker
+    converting files, rolling out a policy or admitting generated motion reuses it for each asset."""
+    return load_trackability_check(name)
 
 
 REPAIRABLE_LIMIT_EXCESS_RAD = 0.05  # beyond this a limit violation is motion, not rounding: quarantine

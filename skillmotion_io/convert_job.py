@@ -10,10 +10,9 @@ from __future__ import annotations
 import glob
 import re
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
-from skillmotion_io.admission import TrackabilityCheck, admit, load_trackability_check
+from skillmotion_io.admission import admit, cached_trackability_check
 from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
@@ -123,7 +122,7 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
     result = FileResult(path=str(source.path), named=source.explicit)
     try:
         kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
-        check = _trackability(trackability) if trackability else None
+        check = cached_trackability_check(trackability) if trackability else None
         if format_id is None:
             detection = detect_format(source.path)
             if detection.format_id is None:
@@ -155,12 +154,6 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
         result.code = ConversionError.code
         result.error = f"{result.code} unexpected {type(exc).__name__}: {exc}"
     return result
-
-
-@lru_cache(maxsize=2)
-def _trackability(name: str) -> TrackabilityCheck:
-    """One check per process (it holds a policy session)."""
-    return load_trackability_check(name)
 
 
 def converted_sources(entries: dict) -> set[tuple[str, str]]:

@@ -8,7 +8,7 @@ import pytest
 from test_runner import converted
 
 from runner import falls
-from runner.execute import EpisodeConfig, _ContactClassifier, run_episode
+from runner.execute import ContactClassifier, EpisodeConfig, run_episode
 from runner.falls import PELVIS_LOW_M, REF_FLOOR_TOLERANCE_M, FallDetector, Touch, pelvis_limit_m
 from runner.g1_constants import JOINT_NAMES, PROFILE
 from runner.reference import Reference
@@ -155,7 +155,7 @@ def test_classifier_names_every_body_on_the_floor():
     d.qpos[:] = _lying_qpos()
     d.qpos[2] -= 0.02  # the pelvis rests 1.4 cm above the floor, the torso on it: both go into it
     mujoco.mj_forward(scene.model, d)
-    feet, bad, brief = _ContactClassifier(scene).classify(d)
+    feet, bad, brief = ContactClassifier(scene).classify(d)
     assert {TORSO, Touch("pelvis", "pelvis_collision")} <= set(bad)
     assert len(set(bad)) == len(bad) and not feet.any()
     assert all(t.body.endswith(("hip_roll_link", "hip_yaw_link", "knee_link")) for t in brief)

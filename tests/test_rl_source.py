@@ -1,4 +1,4 @@
-"""RL-policy rollouts as SkillMotion assets (runner.sources): the holosoma LOCO policy under command schedules.
+"""RL-policy rollouts as SkillMotion assets (sources.rl_policy): the holosoma LOCO policy under command schedules.
 
 Each rollout here is 1-3 s of simulation (about 50x real time), so the file runs in seconds.
 """
@@ -12,23 +12,23 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from runner.sources import (
+from runner.trackers.base import Tracker
+from skillmotion_io import rotations
+from skillmotion_io.validation.validator import validate_asset
+from sources.rl_policy import (
     DEFAULT_SET,
     Command,
     CommandReference,
     CommandSchedule,
     PolicySource,
     admit_rollout,
+    cached_source,
     convert_rollouts,
     describe,
     kind_of,
     load_rollout_set,
     rollout,
 )
-from runner.sources.rl_policy import cached_source
-from runner.trackers.base import Tracker
-from skillmotion_io import rotations
-from skillmotion_io.validation.validator import validate_asset
 
 DEFAULT_POSE = np.zeros(29)
 

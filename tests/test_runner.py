@@ -152,9 +152,9 @@ def test_declarative_spec_reproduces_twist2(walk8, twist2_policy):
     scene = build_scene(TWIST2_SPEC.scene_config())
     d = scene.new_data()
     initial_state(scene, d, ref, np.random.default_rng(0), 0.02)
-    from runner.execute import _proprio
+    from runner.execute import proprio_of
 
-    p = _proprio(scene, d)
+    p = proprio_of(scene, d)
     a.reset(ref, p)
     b.reset(ref, p)
     for k in range(12):  # past the 10-frame history
@@ -167,7 +167,7 @@ def test_declarative_spec_reproduces_twist2(walk8, twist2_policy):
         assert np.array_equal(ta, tb)
         d.ctrl[:] = ta
         mujoco.mj_step(scene.model, d, nstep=20)
-        p = _proprio(scene, d)
+        p = proprio_of(scene, d)
 
 
 def test_twist2_observation_zeroes_ankle_velocities(walk8, twist2_policy):
@@ -176,9 +176,9 @@ def test_twist2_observation_zeroes_ankle_velocities(walk8, twist2_policy):
     scene = build_scene(TWIST2_SPEC.scene_config())
     d = scene.new_data()
     initial_state(scene, d, ref, np.random.default_rng(0), 0.0)
-    from runner.execute import _proprio
+    from runner.execute import proprio_of
 
-    p = _proprio(scene, d)
+    p = proprio_of(scene, d)
     p = dataclasses.replace(p, qd=np.ones(29))
     tracker.reset(ref, p)
     obs, cur = tracker.observation(0.0, p)

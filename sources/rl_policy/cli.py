@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "30 Hz asset (id rl/POLICY/NAME, source kind rl_policy; provenance names the policy file, "
                     "its SHA-256, the commands and the seed). Every asset goes through the library's admission "
                     "gate with motion checks; a rollout in which the policy fell is quarantined. The default "
-                    "set is the fixed, seeded LOCO set (runner/sources/loco_rollouts.json).",
+                    "set is the fixed, seeded LOCO set (sources/rl_policy/loco_rollouts.json).",
         epilog="Exit codes: 0 every rollout ran (some may be quarantined), 1 a rollout failed to run, 2 usage "
                "error. Ids are deterministic: a rerun replaces the assets.")
     p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
@@ -52,7 +52,8 @@ def _command_text(commands: list[dict[str, float]]) -> str:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from runner.sources.rl_policy import convert_rollouts, load_rollout_set, select_rollouts
+    from sources.rl_policy.convert import convert_rollouts
+    from sources.rl_policy.rollout_set import load_rollout_set, select_rollouts
 
     if args.list:
         rset = load_rollout_set(args.rollout_set)

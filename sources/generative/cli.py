@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "generate", help="sample a generative motion model into a SkillMotion library",
         description="Sample the label-conditioned motion diffusion model (default: the built-in one in "
-                    "runner/sources/models, ONNX + numpy DDIM) for each label and store every motion as a "
+                    "sources/generative/models, ONNX + numpy DDIM) for each label and store every motion as a "
                     "30 Hz asset (id generative/MODEL/LABEL/seedS-III, source kind generative; provenance "
                     "names the ONNX file, its SHA-256, the model card, the seed, guidance and steps). Every "
                     "asset is levelled onto the floor, contacts are inferred, and it goes through the "
@@ -48,8 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from runner.sources.generative import convert_generated, load_diffusion
     from skillmotion_io.errors import UsageError
+    from sources.generative.convert import convert_generated
+    from sources.generative.diffusion import load_diffusion
 
     gen = load_diffusion(args.model, guidance=args.guidance, steps=args.steps)
     if args.list_labels:

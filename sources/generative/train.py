@@ -1,13 +1,14 @@
-"""Train the label-conditioned motion diffusion model of ``runner.sources.generative`` on a library.
+"""Train the label-conditioned motion diffusion model of :mod:`sources.generative` on a library.
 
-    python -m runner.sources.train_diffusion --library LIB --out runner/sources/models [--steps N]
+    python -m sources.generative.train --library LIB --out sources/generative/models [--steps N]
         [--minutes M] [--seed S]
 
-Needs torch (``pip install 'skillmotion[torch]'``, CPU build) and is the only module
-that does: the result is an ONNX denoiser plus a JSON card, sampled at run time with
-onnxruntime and numpy. Training data are fixed-length windows cut from the library's
-admitted and repaired assets, so the model only learns from motion that passed the
-gate; the labels with the most windows form the vocabulary.
+Needs torch (the ``gen`` extra: ``pip install 'skillmotion[gen]'``, CPU build; it pins
+torch 2.13.0 and adds onnx for the export). Training, with the network in
+:mod:`~sources.generative.denoiser`, is the only part of the package that does: the
+result is an ONNX denoiser plus a JSON card, sampled at run time with onnxruntime and
+numpy. The data (:mod:`~sources.generative.training_data`) are windows of the library's
+admitted and repaired assets.
 
 Reproducibility: one thread, deterministic algorithms and seeded generators for
 everything random (batches, mirroring, label dropout, noise, timesteps), and a fixed
@@ -21,7 +22,6 @@ parameter needed to sample.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import math
 import platform
@@ -29,188 +29,38 @@ import shlex
 import sys
 import time
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from runner.sources.generative import (
-    CARD_FILE,
-    CARD_FORMAT,
-    FEATURE_NAMES,
-    NUM_FEATURES,
-    cosine_alphas_cumprod,
-    file_sha256,
-    mirror_features,
-    trajectory_features,
+from skillmotion_io.checksums import file_sha256
+from sources.generative.assets import admit_generated, generate_assets
+from sources.generative.denoiser import CHANNELS, EMB_DIM, build_model
+from sources.generative.diffusion import CARD_FILE, CARD_FORMAT, DiffusionGenerator, cosine_alphas_cumprod
+from sources.generative.features import FEATURE_NAMES, NUM_FEATURES, mirror_features
+from sources.generative.training_data import (
+    MAX_LABELS,
+    MIN_WINDOWS,
+    STD_FLOOR,
+    WINDOW_FRAMES,
+    WINDOW_STRIDE,
+    Windows,
+    data_hashes,
+    load_windows,
+    normalisation,
 )
 
+MODULE = "sources.generative.train"
 ONNX_FILE = "skillmotion-diffusion.onnx"
-WINDOW_FRAMES = 60  # 2 s at 30 Hz
-WINDOW_STRIDE = 10
-MIN_WINDOWS = 25  # a label with fewer windows is too little to learn from
-MAX_LABELS = 12
 NUM_TRAIN_STEPS = 100
 SCHEDULE_S = 0.008
 MAX_BETA = 0.999
-STD_FLOOR = 0.01  # features that barely move (wrists absent in a source) must not blow up when normalised
 SAMPLER_STEPS = 20
 GUIDANCE = 1.0  # the evaluation below: 2.0 quarantines twice as many motions for little label fidelity
 EVAL_SETTINGS = ((1.0, 10), (1.0, 20), (1.5, 20), (2.0, 20))  # (guidance, DDIM steps) measured into the card
 EVAL_PER_LABEL = 6
-CHANNELS = (48, 64, 96)
-EMB_DIM = 96
 SMOOTH_LOSS = 3.0  # at 800 steps: jitter (2nd differences) 0.92 -> 0.26 (data 0.06), gate passes 6 -> 43 of 48
-
-
-# -- data -----------------------------------------------------------------------------------------
-
-
-@dataclass
-class Windows:
-    features: np.ndarray  # (N, T, F) float64, not normalised
-    labels: np.ndarray  # (N,) int64 into vocabulary
-    vocabulary: tuple[str, ...]
-    assets: list[tuple[str, str]]  # sorted (asset id, content sha256) of the assets windows were cut from
-    per_label: dict[str, dict[str, int]]
-    licences: dict[str, str | None]  # dataset -> licence
-
-
-def load_windows(library: Path, *, window: int = WINDOW_FRAMES, stride: int = WINDOW_STRIDE,
-                 labels: list[str] | None = None, min_windows: int = MIN_WINDOWS,
-                 max_labels: int = MAX_LABELS) -> Windows:
-    """Windows of every admitted or repaired asset of the chosen labels (default: the most windows)."""
-    from skillmotion_io.library.store import Library
-
-    with Library(library) as lib:
-        usable = sorted(i for i in lib.ids() if lib.entry(i).status in ("admitted", "repaired"))
-        count: Counter = Counter()
-        for i in usable:
-            e = lib.entry(i)
-            count[e.label] += max(0, (e.length - window) // stride + 1)
-        if labels:
-            unknown = [x for x in labels if not count.get(x)]
-            if unknown:
-                raise SystemExit(f"no windows of label(s) {unknown} in {library}")
-            vocab = tuple(labels)
-        else:  # most windows first, ties by name: a deterministic vocabulary
-            ranked = sorted(count.items(), key=lambda kv: (-kv[1], kv[0]))
-            vocab = tuple(k for k, v in ranked if v >= min_windows)[:max_labels]
-        feats, labs, assets, licences = [], [], [], {}
-        per_label: dict[str, dict[str, int]] = {k: {"assets": 0, "windows": 0} for k in vocab}
-        for i in usable:
-            e = lib.entry(i)
-            if e.label not in vocab or e.length < window:
-                continue
-            asset = lib.get(i)
-            f = trajectory_features(asset.trajectory)
-            starts = range(0, f.shape[0] - window + 1, stride)
-            feats += [f[s:s + window] for s in starts]
-            labs += [vocab.index(e.label)] * len(starts)
-            assets.append((i, asset.trajectory.content_sha256()))
-            prov = asset.semantic.provenance
-            licences[prov.dataset or "?"] = prov.licence
-            per_label[e.label]["assets"] += 1
-            per_label[e.label]["windows"] += len(starts)
-    return Windows(features=np.stack(feats), labels=np.asarray(labs, dtype=np.int64), vocabulary=vocab,
-                   assets=sorted(assets), per_label=per_label, licences=dict(sorted(licences.items())))
-
-
-def data_hashes(data: Windows, mean: np.ndarray, std: np.ndarray) -> tuple[str, str]:
-    """SHA-256 of the sorted (asset id, content checksum) pairs, and of the normalised windows with labels."""
-    norm = np.ascontiguousarray(((data.features - mean) / std).astype(np.float32))
-    assets = hashlib.sha256(json.dumps(data.assets, separators=(",", ":")).encode()).hexdigest()
-    return assets, hashlib.sha256(norm.tobytes() + data.labels.tobytes()).hexdigest()
-
-
-def normalisation(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-feature mean and std over the windows and their mirror images (training sees both)."""
-    both = np.concatenate([features, mirror_features(features)]).reshape(-1, NUM_FEATURES)
-    return both.mean(axis=0), np.maximum(both.std(axis=0), STD_FLOOR)
-
-
-# -- the denoiser ---------------------------------------------------------------------------------
-
-
-def build_model(num_labels: int, channels: tuple[int, ...] = CHANNELS, emb_dim: int = EMB_DIM) -> Any:
-    """A 1-D temporal U-Net (60 -> 30 -> 15 frames, self-attention at 15) with FiLM conditioning.
-
-    Conditioning is the sum of a sinusoidal timestep embedding and a learned label
-    embedding; index ``num_labels`` is "no label" (classifier-free guidance).
-    """
-    import torch
-    from torch import nn
-    from torch.nn import functional as F
-
-    class ResBlock(nn.Module):
-        def __init__(self, cin: int, cout: int) -> None:
-            super().__init__()
-            self.n1, self.c1 = nn.GroupNorm(8, cin), nn.Conv1d(cin, cout, 3, padding=1)
-            self.film = nn.Linear(emb_dim, 2 * cout)
-            self.n2, self.c2 = nn.GroupNorm(8, cout), nn.Conv1d(cout, cout, 3, padding=1)
-            self.skip = nn.Conv1d(cin, cout, 1) if cin != cout else nn.Identity()
-            nn.init.zeros_(self.c2.weight)
-            nn.init.zeros_(self.c2.bias)
-
-        def forward(self, x: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
-            h = self.c1(F.silu(self.n1(x)))
-            scale, shift = self.film(emb).unsqueeze(-1).chunk(2, dim=1)
-            h = self.c2(F.silu(self.n2(h) * (1 + scale) + shift))
-            return self.skip(x) + h
-
-    class Attention(nn.Module):
-        """Plain self-attention over frames (written out: exports to any ONNX runtime)."""
-
-        def __init__(self, c: int, heads: int = 4) -> None:
-            super().__init__()
-            self.heads = heads
-            self.norm, self.qkv, self.out = nn.GroupNorm(8, c), nn.Conv1d(c, 3 * c, 1), nn.Conv1d(c, c, 1)
-            nn.init.zeros_(self.out.weight)
-            nn.init.zeros_(self.out.bias)
-
-        def forward(self, x: torch.Tensor) -> torch.Tensor:
-            B, C, T = x.shape
-            q, k, v = self.qkv(self.norm(x)).reshape(B, 3, self.heads, C // self.heads, T).unbind(1)
-            w = torch.softmax(torch.einsum("bhdt,bhds->bhts", q, k) / math.sqrt(C // self.heads), dim=-1)
-            return x + self.out(torch.einsum("bhts,bhds->bhdt", w, v).reshape(B, C, T))
-
-    class UNet(nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            c0, c1, c2 = channels
-            self.time_mlp = nn.Sequential(nn.Linear(64, emb_dim), nn.SiLU(), nn.Linear(emb_dim, emb_dim))
-            self.label_emb = nn.Embedding(num_labels + 1, emb_dim)
-            self.inp = nn.Conv1d(NUM_FEATURES, c0, 3, padding=1)
-            self.d0, self.ds0 = ResBlock(c0, c0), nn.Conv1d(c0, c0, 3, stride=2, padding=1)
-            self.d1, self.ds1 = ResBlock(c0, c1), nn.Conv1d(c1, c1, 3, stride=2, padding=1)
-            self.d2 = ResBlock(c1, c2)
-            self.m1, self.attn, self.m2 = ResBlock(c2, c2), Attention(c2), ResBlock(c2, c2)
-            self.u2, self.us2 = ResBlock(2 * c2, c2), nn.Conv1d(c2, c2, 3, padding=1)
-            self.u1, self.us1 = ResBlock(c2 + c1, c1), nn.Conv1d(c1, c1, 3, padding=1)
-            self.u0 = ResBlock(c1 + c0, c0)
-            self.out_norm, self.out = nn.GroupNorm(8, c0), nn.Conv1d(c0, NUM_FEATURES, 3, padding=1)
-            nn.init.zeros_(self.out.weight)
-            nn.init.zeros_(self.out.bias)
-
-        def forward(self, x: torch.Tensor, t: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
-            half = 32
-            freqs = torch.exp(-math.log(1000.0) * torch.arange(half, dtype=torch.float32) / half)
-            arg = t.float()[:, None] * freqs[None, :]
-            emb = self.time_mlp(torch.cat([torch.sin(arg), torch.cos(arg)], dim=1)) + self.label_emb(label)
-            emb = F.silu(emb)
-            h0 = self.d0(self.inp(x), emb)
-            h1 = self.d1(self.ds0(h0), emb)
-            h2 = self.d2(self.ds1(h1), emb)
-            h = self.m2(self.attn(self.m1(h2, emb)), emb)
-            h = self.u2(torch.cat([h, h2], dim=1), emb)
-            h = self.us2(F.interpolate(h, scale_factor=2.0, mode="nearest"))
-            h = self.u1(torch.cat([h, h1], dim=1), emb)
-            h = self.us1(F.interpolate(h, scale_factor=2.0, mode="nearest"))
-            h = self.u0(torch.cat([h, h0], dim=1), emb)
-            return self.out(F.silu(self.out_norm(h)))
-
-    return UNet()
 
 
 # -- training -------------------------------------------------------------------------------------
@@ -305,12 +155,12 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     onnx_path = args.out / ONNX_FILE
     export_err = export_onnx(ema, L, onnx_path, rng)
     onnx_sha = file_sha256(onnx_path)
-    command = "python -m runner.sources.train_diffusion " + " ".join(shlex.quote(a) for a in args.argv)
+    command = f"python -m {MODULE} " + " ".join(shlex.quote(a) for a in args.argv)
     return {
         "format": CARD_FORMAT, "version": 1, "id": f"skillmotion-diffusion-g1@{onnx_sha[:12]}",
         "dataset": "skillmotion-diffusion", "licence": None,
         "description": "Label-conditioned motion diffusion over 2 s windows of canonical Unitree G1 motion "
-                       "(runner.sources.generative). Outputs go through the admission gate like any source.",
+                       "(sources.generative). Outputs go through the admission gate like any source.",
         "files": {"onnx": ONNX_FILE, "onnx_sha256": onnx_sha, "onnx_opset": 17},
         "labels": list(data.vocabulary), "unconditional_index": L,
         "window": {"frames": args.window, "fps": 30.0, "stride": args.stride},
@@ -384,8 +234,6 @@ def evaluate(model_dir: Path, data: Windows, seed: int = 0) -> list[dict[str, An
     the window, normalised) against the training windows; and jitter, the mean
     absolute second difference of the normalised features (the data's is recorded).
     """
-    from runner.sources.generative import DiffusionGenerator, admit_generated, generate_assets
-
     base = DiffusionGenerator(model_dir)
 
     def describe(x: np.ndarray) -> np.ndarray:
@@ -415,9 +263,18 @@ def evaluate(model_dir: Path, data: Windows, seed: int = 0) -> list[dict[str, An
     return rows
 
 
+def require_torch() -> None:
+    """Training needs torch; without it, name the extra that installs it (exit 2) rather than fail mid-way."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        print("training the diffusion model needs torch: pip install 'skillmotion[gen]'", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    p = argparse.ArgumentParser(prog="python -m runner.sources.train_diffusion", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog=f"python -m {MODULE}", description=__doc__.split("\n")[0])
     p.add_argument("--library", type=Path, required=True, help="a library (admitted/repaired assets are used)")
     p.add_argument("--out", type=Path, required=True, help="directory for the ONNX denoiser and its card")
     p.add_argument("--steps", type=int, default=4000, help="optimiser steps (default 4000)")
@@ -451,15 +308,16 @@ def main(argv: list[str] | None = None) -> int:
                                                                  card["data"]["windows_sha256"]):
             raise SystemExit(f"{args.library} does not hold the data this model was trained on (data hashes)")
     else:
+        require_torch()
         card = train(args)
         card_path.write_text(json.dumps(card, indent=1) + "\n")
         data = load_windows(args.library, window=args.window, stride=args.stride, labels=card["labels"])
     if args.library_recipe:
         card["data"]["library_built_by"] = args.library_recipe
     card["sampler"]["evaluation"] = evaluate(args.out, data, args.seed)
-    card["sampler"]["evaluated_by"] = "python -m runner.sources.train_diffusion " + " ".join(
+    card["sampler"]["evaluated_by"] = f"python -m {MODULE} " + " ".join(
         shlex.quote(a) for a in argv)
-    card["sampler"]["evaluation_definition"] = evaluate.__doc__.split("\n\n")[1].replace("\n    ", " ").strip()
+    card["sampler"]["evaluation_definition"] = (evaluate.__doc__ or "").split("\n\n")[1].replace("\n    ", " ").strip()
     card_path.write_text(json.dumps(card, indent=1) + "\n")
     if args.evaluate_only:
         return 0

@@ -1,0 +1,71 @@
+"""The one way a source's assets enter a library: job, admit, report.
+
+A source describes its work as picklable jobs. Each job runs in a worker process
+when there are several (a rollout is simulated; with ``--check-tracking`` every asset
+is also executed by a tracker, about 1 s each), makes its asset, sends it through the
+admission gate and returns a result holding it (:class:`IngestResult`). The parent
+commits what comes back in batches (:func:`skillmotion_io.library.batch.run_into_library`, the
+writer ``skillmotion convert`` uses too), so an interrupted run keeps what was
+committed and ids are deterministic, so a rerun replaces. The reports count
+outcomes with the helpers below; what stays in each source is how a job makes its
+asset, which extra facts the gate records, and the per-asset rows.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
+
+from skillmotion_io.admission import TrackabilityCheck, cached_trackability_check, load_trackability_check
+from skillmotion_io.library.batch import run_into_library
+from skillmotion_io.model import SkillAsset
+
+
+class IngestResult(Protocol):
+    """What a job returns: its gated asset, or None when the job failed (its error costs that job, not the batch)."""
+
+    @property
+    def asset(self) -> SkillAsset | None: ...
+
+
+R = TypeVar("R", bound=IngestResult)
+
+
+def check_trackability_name(name: str | None) -> None:
+    """Load the named check once in the parent, so an unknown name is a usage error before any work."""
+    if name:
+        load_trackability_check(name)
+
+
+def trackability_for(name: str | None) -> TrackabilityCheck | None:
+    """The named check in a worker, one per process (it holds a policy session); None for no name."""
+    return cached_trackability_check(name) if name else None
+
+
+def ingest(library: str | Path, run_job: Callable[[Any], R], jobs: Iterable[Any], *, workers: int = 1,
+           on_done: Callable[[R], None] | None = None) -> list[R]:
+    """Run every job (in ``workers`` processes), commit each result's asset to ``library``; results in job order."""
+    return run_into_library(library, run_job, jobs, assets_of=lambda r: [r.asset] if r.asset is not None else [],
+                            workers=workers, on_done=on_done)
+
+
+def status_counts(results: Iterable[IngestResult]) -> Counter:
+    """Results by the gate's status; a job that produced no asset counts as ``failed``."""
+    return Counter(r.asset.status if r.asset is not None else "failed" for r in results)
+
+
+def reason_key(reason: str) -> str:
+    """A reason without its measurements, to count alike ones (``SKM509 trajectory.root_pos``)."""
+    return reason.split(":", 1)[0]
+
+
+def tracking_row(asset: SkillAsset) -> dict[str, Any] | None:
+    """The physical-trackability evidence of an asset for a report row (None when not checked)."""
+    tracking = [e for e in asset.execution.admission.evidence if e.check == "physical_trackability"]
+    return {"result": tracking[0].result, **tracking[0].measured} if tracking else None
+
+
+__all__ = ["IngestResult", "check_trackability_name", "ingest", "reason_key", "status_counts",
+           "tracking_row", "trackability_for"]

@@ -1,0 +1,36 @@
+"""RL-policy rollouts as SkillMotion assets: a policy is a motion source like a dataset.
+
+A pretrained policy (:mod:`~sources.rl_policy.policy`, any runner tracker that reads a
+velocity command; default holosoma LOCO) is rolled out in MuJoCo under a command
+schedule (:mod:`~sources.rl_policy.schedule`) by :mod:`~sources.rl_policy.simulate`;
+:mod:`~sources.rl_policy.assets` makes the recording a canonical asset and gates it;
+:mod:`~sources.rl_policy.rollout_set` reads named, seeded sets (``loco_rollouts.json``
+is the fixed LOCO set); :mod:`~sources.rl_policy.convert` runs a set into a library
+through :mod:`sources.ingest`; ``skillmotion rollout`` (:mod:`~sources.rl_policy.cli`)
+is the command. Importing this package loads MuJoCo (the runner's scene).
+"""
+
+from sources.rl_policy.assets import CONVERTER, SOURCE_KIND, admit_rollout, rollout, to_asset
+from sources.rl_policy.convert import (
+           RolloutJob,
+           RolloutReport,
+           RolloutResult,
+           convert_rollouts,
+           run_rollout_job,
+)
+from sources.rl_policy.policy import DEFAULT_POLICY, PolicySource, cached_source
+from sources.rl_policy.rollout_set import (
+           DEFAULT_SET,
+           RolloutSet,
+           RolloutSpec,
+           load_rollout_set,
+           select_rollouts,
+)
+from sources.rl_policy.schedule import Command, CommandReference, CommandSchedule, describe, kind_of
+from sources.rl_policy.simulate import Recording, achieved_velocity, simulate
+
+__all__ = ["CONVERTER", "DEFAULT_POLICY", "DEFAULT_SET", "SOURCE_KIND", "Command", "CommandReference",
+           "CommandSchedule", "PolicySource", "Recording", "RolloutJob", "RolloutReport", "RolloutResult",
+           "RolloutSet", "RolloutSpec", "achieved_velocity", "admit_rollout", "cached_source", "convert_rollouts",
+           "describe", "kind_of", "load_rollout_set", "rollout", "run_rollout_job", "select_rollouts", "simulate",
+           "to_asset"]

@@ -1,0 +1,135 @@
+"""A rollout set into a library: one job per rollout through the sources' ingest pipeline."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.model import SkillAsset
+from sources.ingest import (
+    check_trackability_name,
+    ingest,
+    reason_key,
+    status_counts,
+    trackability_for,
+    tracking_row,
+)
+from sources.rl_policy.assets import admit_rollout, rollout
+from sources.rl_policy.policy import DEFAULT_POLICY, cached_source
+from sources.rl_policy.rollout_set import RolloutSpec, load_rollout_set, select_rollouts
+from sources.rl_policy.simulate import SETTLE_S
+
+
+@dataclass(frozen=True)
+class RolloutJob:
+    """One rollout to run in a worker: everything picklable (the policy is rebuilt there)."""
+
+    spec: RolloutSpec
+    policy: str = DEFAULT_POLICY
+    policy_path: str | None = None
+    settle_s: float = SETTLE_S
+    trackability: str | None = None
+
+
+@dataclass
+class RolloutResult:
+    """One rollout's gated asset, or the error it failed to run with."""
+
+    name: str
+    asset: SkillAsset | None = None
+    error: str | None = None
+    seconds: float = 0.0
+
+
+def run_rollout_job(job: RolloutJob) -> RolloutResult:
+    """Roll out, convert and admit one rollout; never raises for a rollout's own failure."""
+    started = time.perf_counter()
+    result = RolloutResult(name=job.spec.name)
+    try:
+        source = cached_source(job.policy, job.policy_path)
+        s = job.spec
+        asset = rollout(s.schedule, s.seed, source=source, name=s.name, joint_noise_rad=s.joint_noise_rad,
+                        settle_s=job.settle_s, label=s.label, aliases=s.aliases)
+        result.asset = admit_rollout(asset, trackability_for(job.trackability))
+    except SkillMotionError as exc:
+        result.error = f"{exc.code} {exc.message}"
+    except Exception as exc:  # a policy or physics bug must cost one rollout, not the set
+        result.error = f"SKM701 unexpected {type(exc).__name__}: {exc}"
+    result.seconds = time.perf_counter() - started
+    return result
+
+
+def _reason_key(reason: str) -> str:
+    """A reason without its measurements, to count alike ones (``SKM510 trajectory.joint_pos``, ``fell``)."""
+    if reason.startswith("the policy fell"):
+        return "the policy fell"
+    return reason_key(reason)
+
+
+@dataclass
+class RolloutReport:
+    """What :func:`convert_rollouts` did: counts, and per rollout its status, reasons and speeds."""
+
+    library: str
+    seconds: float
+    results: list[RolloutResult] = field(default_factory=list)
+
+    def counts(self) -> Counter:
+        return status_counts(self.results)
+
+    def to_dict(self) -> dict[str, Any]:
+        c = self.counts()
+        rows = []
+        for r in self.results:
+            row: dict[str, Any] = {"name": r.name, "seconds": round(r.seconds, 3)}
+            if r.asset is None:
+                row.update(status="failed", error=r.error)
+            else:
+                details = r.asset.semantic.provenance.details
+                row.update(id=r.asset.id, status=r.asset.status, label=r.asset.semantic.label,
+                           reasons=list(r.asset.execution.admission.reasons),
+                           duration_s=round(r.asset.trajectory.duration_s, 3), fell=details["fell"],
+                           commands=[{k: v for k, v in p.items() if k != "start_s" and (v or k == "duration_s")}
+                                     for p in details["command_schedule"]],
+                           achieved=details["achieved"])
+                tracking = tracking_row(r.asset)
+                if tracking:
+                    row["tracking"] = tracking
+            rows.append(row)
+        return {"library": self.library, "seconds": round(self.seconds, 3), "rollouts": len(self.results),
+                "admitted": c.get("admitted", 0), "repaired": c.get("repaired", 0),
+                "quarantined": c.get("quarantined", 0), "failed": c.get("failed", 0),
+                "reasons": dict(Counter(_reason_key(reason) for r in self.results if r.asset
+                                        for reason in r.asset.execution.admission.reasons)),
+                "assets": rows}
+
+
+def convert_rollouts(path_or_default: str | Path | None, library: str | Path, *, workers: int = 1,
+                     trackability: str | None = None, only: Iterable[str] | None = None,
+                     policy: str | None = None, policy_path: str | Path | None = None,
+                     on_done: Callable[[RolloutResult], None] | None = None) -> RolloutReport:
+    """Run a rollout set (``None``: the fixed LOCO set), admit each asset and add it to ``library``.
+
+    Every asset goes through :func:`admit_rollout` (the library gate with motion checks,
+    plus the fall check; ``trackability`` names a registered physical check such as
+    ``twist2``). Quarantined assets are stored too, with their reasons, as the convert
+    command does. ``workers > 1`` runs rollouts in processes
+    (:func:`sources.ingest.ingest`). Ids are deterministic, so a rerun replaces.
+    """
+    started = time.perf_counter()
+    rset = load_rollout_set(path_or_default)
+    specs = select_rollouts(rset.rollouts, only)
+    policy_name = policy or rset.policy
+    check_trackability_name(trackability)
+    cached_source(policy_name, str(policy_path) if policy_path else None)  # fetch the policy once, here
+    jobs = [RolloutJob(spec=s, policy=policy_name, policy_path=str(policy_path) if policy_path else None,
+                       settle_s=rset.settle_s, trackability=trackability) for s in specs]
+    report = RolloutReport(library=str(library), seconds=0.0)
+    report.results = ingest(library, run_rollout_job, jobs, workers=workers, on_done=on_done)  # in set order
+    report.seconds = time.perf_counter() - started
+    return report

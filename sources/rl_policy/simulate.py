@@ -1,0 +1,160 @@
+"""Rolling a policy out in MuJoCo: the body-state trajectory it produces under a command schedule.
+
+The physics is the runner's: its scene, initial state, PD actuators, divergence
+limits, contact classifier and fall detector (public names of ``runner.execute``,
+``runner.scene`` and ``runner.falls``), so a rollout is an episode of the same
+physics as ``skillmotion run``. Only the loop is this module's own: it records the
+state at the control rate and reads the command from a schedule rather than a clip.
+
+Simulation knows some things exactly that clips must infer: contacts come from
+MuJoCo's floor contacts (confidence 1) and the floor is z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from runner.execute import DIVERGENCE_WARNINGS, MAX_JOINT_SPEED, ContactClassifier, initial_state, proprio_of
+from runner.falls import FallDetector
+from runner.scene import build_scene
+from skillmotion_io import rotations
+from skillmotion_io.errors import ConversionError, UsageError
+from sources.rl_policy.policy import PolicySource
+from sources.rl_policy.schedule import CommandReference, CommandSchedule
+
+JOINT_NOISE_RAD = 0.01  # std of the seeded initial joint noise: rollouts differ by seed, not by chance
+# The initial state hangs 1 mm above the floor (runner.execute.initial_state); the policy
+# stands this long, unrecorded, so the first frame has both feet loaded (measured: one
+# foot touches after 20 ms, both after 40 ms).
+SETTLE_S = 0.1
+SPEED_SKIP_S = 0.5  # achieved speeds skip the first 0.5 s of each moving piece: the gait starting up
+
+
+@dataclass(frozen=True, eq=False)
+class Recording:
+    """What one rollout produced, at the control rate (frame 0 is the settled standing state)."""
+
+    control_dt: float
+    root_pos: np.ndarray  # (N, 3) world
+    root_quat: np.ndarray  # (N, 4) w,x,y,z
+    joint_pos: np.ndarray  # (N, J) in runner.g1_constants.JOINT_NAMES order
+    contacts: np.ndarray  # (N, 2) left, right foot touching the floor
+    fell: bool = False
+    fall_time_s: float | None = None  # on the recording's clock
+    fall_cause: str | None = None
+    failure: str | None = None  # physics divergence or non-finite targets
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.root_pos.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return (self.num_frames - 1) * self.control_dt
+
+    @property
+    def ok(self) -> bool:
+        return not self.fell and self.failure is None
+
+
+def simulate(source: PolicySource, schedule: CommandSchedule, seed: int = 0, *,
+             joint_noise_rad: float = JOINT_NOISE_RAD, settle_s: float = SETTLE_S) -> Recording:
+    """Roll ``source``'s policy out under ``schedule`` from the default standing pose.
+
+    The loop is the runner's (``runner.execute.run_episode``): same scene, initial state
+    (default pose plus seeded joint noise, lowest geometry 1 mm above the floor), PD
+    actuators, divergence and fall checks, so a rollout is an episode of the same
+    physics. A fall or divergence ends it; what was recorded is kept and marked.
+    """
+    spec = source.spec
+    if spec.kinematic:
+        raise UsageError(f"{spec.name} sets the state kinematically: it is not a policy to roll out",
+                         field="policy")
+    scene = build_scene(spec.scene_config())
+    m, d = scene.model, scene.new_data()
+    dt = spec.control_dt
+    settle_steps = int(round(settle_s / dt))
+    reference = CommandReference(schedule, np.array(spec.default_pose), standing_height_m=1.0,
+                                 offset_s=settle_steps * dt)
+    initial_state(scene, d, reference, np.random.default_rng(seed), joint_noise_rad)  # type: ignore[arg-type]
+    reference.standing_height_m = float(d.qpos[2])  # what ref_root_height terms and the fall check see
+    contacts = ContactClassifier(scene)
+    falls = FallDetector(control_dt=dt)
+    proprio = proprio_of(scene, d)
+    source.policy.reset(reference, proprio)  # type: ignore[arg-type]  # duck-types runner.reference.Reference
+    pos, quat, q, feet_log = [], [], [], []
+
+    def record(feet: np.ndarray) -> None:
+        pos.append(d.qpos[0:3].copy())
+        quat.append(d.qpos[3:7].copy())
+        q.append(d.qpos[scene.joint_qpos].copy())
+        feet_log.append(feet)
+
+    if settle_steps == 0:
+        record(contacts.classify(d)[0])
+    n_steps = settle_steps + int(round(schedule.duration_s / dt))
+    fall: tuple[float, str] | None = None
+    failure = None
+    for k in range(n_steps):
+        t = k * dt
+        target, _ = source.policy.act(t, proprio)
+        if not np.isfinite(target).all():
+            failure = "non-finite PD targets"
+            break
+        d.ctrl[:] = target
+        mujoco.mj_step(m, d, nstep=spec.decimation)
+        warned = [w.name.removeprefix("mjWARN_") for w in DIVERGENCE_WARNINGS if d.warning[int(w)].number > 0]
+        if warned or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) \
+                or np.abs(d.qvel[6:]).max() > MAX_JOINT_SPEED:
+            failure = "physics diverged" + (f" ({', '.join(warned)})" if warned else "")
+            break
+        proprio = proprio_of(scene, d)
+        feet, bad, brief = contacts.classify(d)
+        if k + 1 >= settle_steps:
+            record(feet)
+        fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), reference.standing_height_m,
+                                                    bad, brief))
+        if fall is not None:
+            break
+    if not pos:
+        raise ConversionError(f"rollout ended during the {settle_s} s settle: {failure or fall}")
+    return Recording(control_dt=dt, root_pos=np.array(pos), root_quat=np.array(quat), joint_pos=np.array(q),
+                     contacts=np.array(feet_log, dtype=np.float64), fell=fall is not None,
+                     fall_time_s=None if fall is None else round(fall[0] - settle_steps * dt, 6),
+                     fall_cause=None if fall is None else fall[1], failure=failure)
+
+
+def achieved_velocity(rec: Recording, schedule: CommandSchedule) -> dict[str, Any]:
+    """Mean heading-frame velocity and yaw rate achieved per moving piece, and their time-weighted mean.
+
+    Each piece counts after its first ``SPEED_SKIP_S`` (the gait starting up); a schedule
+    with no moving piece is measured over the whole recording (its drift). Velocities
+    are the root's planar steps rotated into its own heading, so sway averages out.
+    """
+    dt = rec.control_dt
+    windows = [(a, b, p.vector) for a, b, p in schedule.moving_windows()] or [(0.0, rec.duration_s, np.zeros(3))]
+    yaw = np.unwrap(rotations.yaw(rec.root_quat))
+    step_v = np.diff(rec.root_pos[:, :2], axis=0) / dt
+    c, s = np.cos(yaw[:-1]), np.sin(yaw[:-1])
+    local = np.stack([c * step_v[:, 0] + s * step_v[:, 1], -s * step_v[:, 0] + c * step_v[:, 1]], axis=1)
+    pieces: list[dict[str, Any]] = []
+    for a, b, cmd in windows:
+        skip = SPEED_SKIP_S if b - a > 2 * SPEED_SKIP_S and cmd.any() else 0.0
+        i0, i1 = int(round((a + skip) / dt)), min(int(round(b / dt)), rec.num_frames - 1)
+        if i1 <= i0:
+            continue  # the rollout ended (fell) before this piece
+        span = (i1 - i0) * dt
+        got = [*local[i0:i1].mean(axis=0), (yaw[i1] - yaw[i0]) / span]
+        pieces.append({"start_s": round(a, 6), "end_s": round(b, 6), "window_s": round(span, 6),
+                       "commanded": dict(zip(("vx", "vy", "yaw_rate"), (float(x) for x in cmd))),
+                       "achieved": dict(zip(("vx", "vy", "yaw_rate"), (round(float(x), 4) for x in got)))})
+    total = sum(p["window_s"] for p in pieces)
+    mean = {k: (round(sum(p["achieved"][k] * p["window_s"] for p in pieces) / total, 4) if total else None)
+            for k in ("vx", "vy", "yaw_rate")}
+    return {**mean, "window_s": round(total, 3), "pieces": pieces,
+            "total_yaw_change_rad": round(float(yaw[-1] - yaw[0]), 4)}
+
