@@ -1,14 +1,23 @@
-"""Asset codecs, chosen by file name: ``*.skm.zarr``/``*.skm.zip`` (Zarr v3) and ``*.mcap``."""
+"""Asset codecs, chosen by file name: ``*.skm.zarr``/``*.skm.zip`` (Zarr v3) and ``*.mcap``.
+
+Codecs only load (tolerantly, into a :class:`RawAsset` whose findings say what was wrong
+with the container) and write; they never validate. Reading with validation is
+:func:`skillmotion_io.io.read_asset`, above both the codecs and validation.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from skillmotion_io.codecs.base import AssetCodec, RawAsset
 from skillmotion_io.codecs.mcap_asset import McapAssetCodec
 from skillmotion_io.codecs.zarr_asset import ZarrAssetCodec
-from skillmotion_io.errors import ContainerError, InvalidAssetError, UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.model.asset import SkillAsset
+
+if TYPE_CHECKING:
+    from skillmotion_io.io import read_asset
 
 CODECS: tuple[AssetCodec, ...] = (ZarrAssetCodec(), McapAssetCodec())
 ASSET_SUFFIXES = tuple(s for c in CODECS for s in c.suffixes)
@@ -39,34 +48,20 @@ def load_raw(path: str | Path) -> RawAsset:
     return codec.load_raw(p)
 
 
-def read_asset(path: str | Path, *, check: str = "structure") -> SkillAsset:
-    """Read and check an asset; ``check`` is 'structure' (layers 1-3), 'full' or 'none'.
-
-    Raises InvalidAssetError (with every error finding) when the checks fail.
-    """
-    from skillmotion_io.validation.validator import ValidationOptions, validate_raw
-
-    raw = load_raw(path)
-    if check != "none":
-        report = validate_raw(raw, ValidationOptions(structure_only=check == "structure"))
-        errors = [f for f in report.findings if f.severity == "error"]
-        if errors:
-            first = errors[0]
-            cls = ContainerError if first.code.startswith("SKM1") else InvalidAssetError
-            extra = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-            err = cls(first.message + extra, code=first.code, path=path, field=first.field)
-            err.findings = errors
-            raise err
-    if raw.metadata is None:
-        raise ContainerError("no metadata", path=path)
-    return SkillAsset.from_parts(raw.metadata, raw.arrays)
-
-
 def write_asset(asset: SkillAsset, path: str | Path) -> Path:
     """Write atomically with the codec the file name selects."""
     p = Path(path)
     codec_for(p).write(asset, p)
     return p
+
+
+def __getattr__(name: str) -> Any:
+    """``read_asset`` stays importable from here, where it was first defined; it lives in skillmotion_io.io."""
+    if name == "read_asset":
+        from skillmotion_io.io import read_asset
+
+        return read_asset
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["ASSET_SUFFIXES", "CODECS", "AssetCodec", "RawAsset", "codec_for", "is_asset_path", "load_raw",

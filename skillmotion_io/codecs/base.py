@@ -3,36 +3,14 @@
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
+from skillmotion_io.core.raw import RawAsset
 from skillmotion_io.model.asset import SkillAsset
-from skillmotion_io.validation.findings import Finding
 
 METADATA_KEY = "skillmotion"
 
-
-@dataclass(kw_only=True)
-class RawAsset:
-    """What a container held, before any judgement about it.
-
-    Readers never raise on bad content: problems become ``findings`` and whatever
-    could be read is kept, so validation can report everything at once.
-    """
-
-    path: str
-    container: str
-    metadata: dict[str, Any] | None = None
-    arrays: dict[str, np.ndarray] = field(default_factory=dict)
-    findings: list[Finding] = field(default_factory=list)
-    # arrays whose bytes could not be decoded: validation must not call them missing
-    unreadable: set[str] = field(default_factory=set)
-
-    def fail(self, code: str, field_: str, message: str, measured: Any = None) -> None:
-        self.findings.append(Finding.make(code, field_, message, measured))
+__all__ = ["METADATA_KEY", "AssetCodec", "RawAsset"]
 
 
 class AssetCodec(abc.ABC):

@@ -1,4 +1,8 @@
-"""The converter interface and its registry."""
+"""The converter interface, and helpers the format modules share.
+
+The registry of converters is ``converters.registry`` (built from the entry-point group);
+this module imports no format.
+"""
 
 from __future__ import annotations
 
@@ -6,15 +10,15 @@ import abc
 import json
 from dataclasses import dataclass, field
 from functools import cache
-from importlib.metadata import entry_points
 from pathlib import Path
 
 import numpy as np
 
 from skillmotion_io.checksums import file_sha256  # noqa: F401 - re-exported for converters
-from skillmotion_io.errors import ConversionError, UsageError
+from skillmotion_io.core.errors import ConversionError
 
 ENTRY_POINT_GROUP = "skillmotion.converters"
+DEFAULT_PRIORITY = 100
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -46,6 +50,9 @@ class SourceConverter(abc.ABC):
     description: str
     version: str = "0.1.0"
     suffixes: tuple[str, ...] = ()  # file-name endings of the format, lower case (".csv")
+    # detection order when several converters sniff one file: lower first; a format that refines
+    # another goes before it (the built-ins use 10 to 70)
+    priority: int = DEFAULT_PRIORITY
 
     @abc.abstractmethod
     def sniff(self, path: Path) -> bool:
@@ -83,43 +90,6 @@ def npz_signature(head: bytes) -> bool:
 def pickle_signature(head: bytes) -> bool:
     """Leading bytes of a binary pickle (protocol 2 to 5: PROTO opcode 0x80 and the protocol)."""
     return len(head) >= 2 and head[0] == 0x80 and 2 <= head[1] <= 5
-
-
-def builtin_converters() -> dict[str, type[SourceConverter]]:
-    """The built-in source formats (those of the public G1 datasets), in detection priority order."""
-    from skillmotion_io.converters.kimodo_csv import KimodoCsvConverter
-    from skillmotion_io.converters.npz_formats import (
-        BeyondMimicNpzConverter,
-        HdmiNpzConverter,
-        HolosomaNpzConverter,
-    )
-    from skillmotion_io.converters.pkl_formats import GmrPklConverter, PhcPklConverter
-    from skillmotion_io.converters.unitree_csv import UnitreeCsvConverter
-
-    classes: list[type[SourceConverter]] = [UnitreeCsvConverter, KimodoCsvConverter, HdmiNpzConverter,
-                                            HolosomaNpzConverter, BeyondMimicNpzConverter, PhcPklConverter,
-                                            GmrPklConverter]
-    return {c.format_id: c for c in classes}
-
-
-def available_converters() -> dict[str, type[SourceConverter]]:
-    """Built-in converters, then those registered under the entry-point group, by format id."""
-    out = builtin_converters()
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name in out:
-            continue
-        try:
-            out[ep.name] = ep.load()
-        except Exception:  # a broken plug-in must not take the built-ins down with it
-            continue
-    return out
-
-
-def get_converter(format_id: str) -> SourceConverter:
-    converters = available_converters()
-    if format_id not in converters:
-        raise UsageError(f"unknown format {format_id!r}; known: {', '.join(sorted(converters))}", field="--format")
-    return converters[format_id]()
 
 
 @cache

@@ -59,6 +59,7 @@ class BeyondMimicNpzConverter(SourceConverter):
     """joint_pos/joint_vel (T,29) and body_* over 30 bodies in MuJoCo depth-first order, body 0 the root."""
 
     format_id = "beyondmimic-npz"
+    priority = 50
     description = "BeyondMimic/mjlab NPZ (fps, joint_pos, body_pos_w, body_quat_w w,x,y,z; body 0 = pelvis)"
     suffixes = (".npz",)
 
@@ -93,6 +94,7 @@ class HolosomaNpzConverter(SourceConverter):
     """joint_pos is the MuJoCo qpos (root xyz, root quat w,x,y,z, joints); bodies looked up by name."""
 
     format_id = "holosoma-npz"
+    priority = 40
     description = "holosoma NPZ (qpos/qvel layout, joint_names, body_names; 'world' body dropped)"
     suffixes = (".npz",)
 
@@ -128,6 +130,7 @@ class HdmiNpzConverter(SourceConverter):
     """BeyondMimic's keys plus object_contact; fps, joint_names and body_names in a meta.json beside it."""
 
     format_id = "hdmi-npz"
+    priority = 30  # BeyondMimic's arrays plus a meta.json: tried before BeyondMimic and holosoma
     description = "HDMI NPZ with meta.json (fps, joint_names, body_names), body 0 = pelvis"
 
     @staticmethod

@@ -61,6 +61,7 @@ class PhcPklConverter(SourceConverter):
     """``{clip_name: {root_trans_offset, root_rot (x,y,z,w), dof (T,23), fps}}`` through joblib."""
 
     format_id = "phc-pkl"
+    priority = 60
     description = "PHC/ASAP joblib PKL ({clip: {root_trans_offset, root_rot x,y,z,w, dof, fps}}), 23 or 29 DoF"
     suffixes = (".pkl",)
 
@@ -93,6 +94,7 @@ class GmrPklConverter(SourceConverter):
     """``{fps (float), root_pos, root_rot (x,y,z,w), dof_pos (T,23|29), local_body_pos, link_body_list}``."""
 
     format_id = "gmr-pkl"
+    priority = 70
     description = "GMR-style PKL (fps often non-integer, root_pos, root_rot x,y,z,w, dof_pos), 23 or 29 DoF"
     suffixes = (".pkl",)
 

@@ -42,6 +42,7 @@ def sidecar_fps(path: Path) -> float | None:
 
 class UnitreeCsvConverter(SourceConverter):
     format_id = "unitree-csv"
+    priority = 10
     description = "Unitree/LAFAN1 CSV (root xyz, quaternion x,y,z,w, 29 or 23 joints; fps from --fps or a sidecar)"
     quaternion_order = "xyzw"
     default_fps: float | None = None

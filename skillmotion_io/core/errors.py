@@ -1,6 +1,6 @@
 """One error hierarchy for everything skillmotion_io raises.
 
-Every error carries a stable finding code (see ``validation.codes``), the file and
+Every error carries a stable finding code (see ``core.codes``), the file and
 the field it concerns, so the CLI can print one readable line and scripts can match
 on the code instead of the message.
 """

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from skillmotion_io.core.codes import CODES, Severity
 from skillmotion_io.jsonutil import to_jsonable
-from skillmotion_io.validation.codes import CODES, Severity
 
 
 @dataclass(frozen=True, kw_only=True)

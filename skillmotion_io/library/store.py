@@ -32,12 +32,12 @@ import zarr
 import zarr.storage
 
 from skillmotion_io.atomic import write_bytes_atomic
-from skillmotion_io.codecs.base import RawAsset
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
+from skillmotion_io.core.findings import Report
+from skillmotion_io.core.raw import RawAsset
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
 from skillmotion_io.library.locks import reader_lock
 from skillmotion_io.model.asset import SkillAsset
-from skillmotion_io.validation.findings import Report
 from skillmotion_io.version import FORMAT_VERSION, FormatVersion, compatibility
 
 INDEX_FILE = "index.json"

@@ -1,23 +1,12 @@
 """Layered validation of SkillMotion assets: every finding has a stable code.
 
-The validator functions are loaded lazily: codecs import ``findings`` from here,
-and the validator imports the codecs.
+The codes and findings are defined in ``skillmotion_io.core`` (codecs and the library
+store report container problems with them too); the layers run in ``validator``.
 """
 
-from typing import Any
+from skillmotion_io.core.codes import CODES, CodeInfo, Severity
+from skillmotion_io.core.findings import Finding, Report
+from skillmotion_io.validation.validator import ValidationOptions, validate_asset, validate_path, validate_raw
 
-from skillmotion_io.validation.codes import CODES, CodeInfo, Severity
-from skillmotion_io.validation.findings import Finding, Report
-
-_LAZY = ("ValidationOptions", "validate_asset", "validate_path", "validate_raw")
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        from skillmotion_io.validation import validator
-
-        return getattr(validator, name)
-    raise AttributeError(name)
-
-
-__all__ = ["CODES", "CodeInfo", "Finding", "Report", "Severity", *_LAZY]
+__all__ = ["CODES", "CodeInfo", "Finding", "Report", "Severity", "ValidationOptions", "validate_asset",
+           "validate_path", "validate_raw"]

@@ -3,6 +3,10 @@
 A layer runs only on what the previous layers accepted, so one defect yields one
 finding instead of a cascade: a container error stops everything, a schema error
 stops the array layers, an array that fails its shape is left out of later checks.
+
+Validation sits above the codecs and the library store: it judges raw assets (what a
+codec or the store loaded, see ``core.raw``) and in-memory assets, and ``validate_path``
+loads a file or every asset of a library through them.
 """
 
 from __future__ import annotations
@@ -10,14 +14,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from skillmotion_io.codecs.base import RawAsset
+from skillmotion_io.codecs import load_raw
+from skillmotion_io.core.codes import matches
+from skillmotion_io.core.findings import Report
+from skillmotion_io.core.raw import RawAsset
+from skillmotion_io.library.store import is_library, validate_library
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.validation.array_checks import check_arrays, check_checksum
-from skillmotion_io.validation.codes import matches
 from skillmotion_io.validation.consistency_checks import check_boundaries, check_consistency
 from skillmotion_io.validation.embodiment_checks import check_embodiment, load_profile
 from skillmotion_io.validation.evidence_checks import check_evidence
-from skillmotion_io.validation.findings import Report
 from skillmotion_io.validation.schema_checks import check_version_and_schema
 
 
@@ -88,9 +94,6 @@ def validate_asset(asset: SkillAsset, options: ValidationOptions = DEFAULT_OPTIO
 
 def validate_path(path: str | Path, options: ValidationOptions = DEFAULT_OPTIONS) -> list[Report]:
     """Reports for an asset file, or one report per asset of a library store."""
-    from skillmotion_io.codecs import load_raw
-    from skillmotion_io.library.store import is_library, validate_library
-
     path = Path(path)
     if is_library(path):
         return [_select(r, options) for r in validate_library(path, lambda raw: _run_layers(raw, options))]
