@@ -30,7 +30,10 @@ def add_library_flag(parser: argparse.ArgumentParser) -> None:
 
 
 def print_json(obj: Any) -> None:
-    sys.stdout.write(orjson.dumps(obj, option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY).decode() + "\n")
+    """``obj`` as one JSON document on stdout; keys that are not strings (a dataset of None in a count
+    by dataset, an integer) are written as ``json.dumps`` writes them (``"null"``, ``"3"``)."""
+    option = orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
+    sys.stdout.write(orjson.dumps(obj, option=option).decode() + "\n")
 
 
 def interactive() -> bool:
