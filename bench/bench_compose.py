@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -27,13 +25,14 @@ INSTRUCTION = "walk, then squat, then kick, then dance, then walk, then jump for
 
 
 def build(motions: Path, root: Path, sizes: list[int]) -> dict[int, Path]:
+    from skillmotion.pipeline import convert_into_library
     from skillmotion_io.admission import admit
     from skillmotion_io.library.store import Library
     from skillmotion_io.standing import make_standing_asset
 
     base = root / "base.skm-lib"
-    subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", "convert", str(motions), "-o", str(base),
-                    "--segment", "--workers", "2"], check=True, capture_output=True)
+    if convert_into_library([motions], base, segment=True, workers=2)["failed"]:
+        raise SystemExit(f"converting {motions} failed")
     with Library(base) as lib:
         real = [lib.get(i) for i in lib.ids() if lib.entry(i).status in ("admitted", "repaired")]
     out = {}

@@ -23,7 +23,7 @@ DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "motions"
 def convert(motions: Path, workers: int, segment: bool) -> dict:
     out = Path(tempfile.mkdtemp(prefix="skm-convert-bench-"))
     try:
-        args = [sys.executable, "-m", "skillmotion_io.cli.main", "convert", str(motions), "-o",
+        args = [sys.executable, "-m", "skillmotion", "convert", str(motions), "-o",
                 str(out / "lib.skm-lib"), "--workers", str(workers), "--json"] + (["--segment"] if segment else [])
         started = time.perf_counter()
         res = subprocess.run(args, capture_output=True, text=True, check=True)

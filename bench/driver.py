@@ -42,21 +42,24 @@ def benchmark_library(args: Any) -> Path:
 
 
 def ensure_library(out: Path, motions: Path, *, rollouts: bool = True) -> Path:
-    """The benchmark library under ``out`` (built once: conversion is deterministic)."""
+    """The benchmark library under ``out`` (built once: conversion is deterministic), through the
+    application layer's pipeline: every file of ``motions`` converted with segmentation and the
+    physical gate, the standing asset, and (with ``rollouts``) the RL-policy rollouts and the
+    generative model's samples, gated too."""
+    from skillmotion.pipeline import add_generated, add_rollouts, add_standing, convert_into_library
+
     lib = out / "library.skm-lib"
     if (lib / "index.json").exists():
         return lib
-    from skillmotion_io.cli.main import main as skillmotion
-
     out.mkdir(parents=True, exist_ok=True)
     # the physical gate (TWIST2 executes every asset and its exit) keeps untrackable clips out, as in the CHOREO paper
-    if skillmotion(["convert", str(motions), "-o", str(lib), "--segment", "--check-tracking", "--json"]) != 0:
+    if convert_into_library([motions], lib, segment=True, trackability="twist2")["failed"]:
         raise SystemExit(f"converting {motions} failed")
-    if skillmotion(["library", "add-standing", str(lib), "--json"]) != 0:
+    if add_standing(lib).status == "quarantined":
         raise SystemExit("adding the standing asset failed")
-    if rollouts and skillmotion(["rollout", "-o", str(lib), "--check-tracking", "--json"]) != 0:
+    if rollouts and add_rollouts(lib, trackability="twist2")["failed"]:
         raise SystemExit("the RL-policy rollouts failed")
-    if rollouts and skillmotion(["generate", "-o", str(lib), "--check-tracking", "--json"]) != 0:
+    if rollouts and add_generated(lib, trackability="twist2")["failed"]:
         raise SystemExit("sampling the generative source failed")
     return lib
 

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from composer.compose import Composer, ComposeResult
 from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.errors import CompositionError
 from composer.library_source import SkillSource
 from composer.metrics import reference_metrics
+from composer.plan import Plan
 from composer.verify import TransitionVerifier
 from skillmotion_io.build import make_asset
 from skillmotion_io.model import Provenance, SkillAsset
@@ -57,3 +60,55 @@ def compose_labels(labels: list[str], source: SkillSource, *, method: str = "cho
         raise CompositionError(f"the composed reference is not a valid asset: {report.findings[0].message}",
                                field=report.findings[0].field)
     return Composed(asset=asset, result=result, metrics=reference_metrics(asset))
+
+
+@dataclass(frozen=True)
+class ComposeOutcome:
+    """What one composition did: the plan, the composed reference, where it went and the asset as written."""
+
+    plan: Plan
+    composed: Composed
+    output: Path | None
+    written: SkillAsset  # with its admission when written into a library; else the composed asset
+
+
+def plan_and_compose(library: Path, *, instruction: str | None = None, labels: Sequence[str] | None = None,
+                     planner: str = "offline", method: str = "choreo", config: ComposerConfig = DEFAULT_CONFIG,
+                     verifier: TransitionVerifier | None = None, output: Path | None = None) -> ComposeOutcome:
+    """Plan ``instruction`` (with ``planner``), or resolve ``labels``, against ``library``'s vocabulary,
+    compose the plan from its admitted assets and, given ``output``, write the result there
+    (:func:`write_composed`): what ``skillmotion compose`` does."""
+    from composer.planner import Vocabulary, make_planner, plan_from_labels
+    from skillmotion_io.errors import UsageError
+    from skillmotion_io.library.store import Library
+
+    if not labels and not (instruction or "").strip():
+        raise UsageError("give an instruction or --plan label1,label2,...")
+    with Library(library) as lib:
+        vocabulary = Vocabulary.from_entries(SkillSource.from_library(lib, set()).entries)
+        plan = (plan_from_labels(list(labels), vocabulary) if labels
+                else make_planner(planner).plan(instruction or "", vocabulary))
+        source = SkillSource.from_library(lib, set(plan.labels))
+    composed = compose_labels(plan.labels, source, method=method, config=config, instruction=instruction,
+                              verifier=verifier)
+    written = write_composed(composed.asset, output) if output else composed.asset
+    return ComposeOutcome(plan=plan, composed=composed, output=output, written=written)
+
+
+def write_composed(asset: SkillAsset, out: Path) -> SkillAsset:
+    """Write a composed asset; into a library (an existing one, or a ``.skm-lib`` path) it goes through
+    the admission gate first, so that ``skillmotion run LIB`` runs it like any other asset.
+
+    Returns the asset as written (with its admission when written into a library).
+    """
+    from skillmotion_io.admission import admit_composed
+    from skillmotion_io.codecs import write_asset
+    from skillmotion_io.library.store import Library, is_library
+
+    if is_library(out) or out.suffix == ".skm-lib":
+        asset = admit_composed(asset)
+        with Library(out, mode="a") as lib:
+            lib.add(asset, replace=True)
+    else:
+        write_asset(asset, out)
+    return asset

@@ -1,26 +1,27 @@
-"""``skillmotion compose``: from an instruction and a library to one executable reference."""
+"""``skillmotion compose``: from an instruction and a library to one executable reference.
+
+The parser, the composition step and its output live here; the command that users run
+is registered by the application layer (``skillmotion.compose_cmd``), which adds
+``--run`` (executing the result needs the runner, which the composer never imports).
+"""
 
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from composer.api import compose_labels
+from composer.api import ComposeOutcome, plan_and_compose
 from composer.compose import METHODS
-from composer.config import DEFAULT_CONFIG
-from composer.library_source import SkillSource
-from composer.planner import Vocabulary, make_planner, plan_from_labels
+from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.verify import load_verifier
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, print_json
-from skillmotion_io.codecs import write_asset
 from skillmotion_io.errors import UsageError
-from skillmotion_io.library.store import Library
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``compose`` with every composition option; returns its parser (for a caller to extend)."""
     p = sub.add_parser(
         "compose", help="compose skills from a library into one executable reference",
         description="Plan an instruction into skill labels (offline parser, or an LLM), resolve each to admitted "
@@ -47,7 +48,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-compatibility", action="store_true",
                    help="ablation: the default static entry instead of state-conditioned entry matching")
     p.add_argument("--no-bridge-validation", action="store_true", help="ablation: do not validate seams and bridges")
-    p.add_argument("--run", action="store_true", help="execute the result with the runner (skillmotion run)")
     p.add_argument("--tracker", default="twist2", help="the tracker whose execution evidence ranks candidates, and "
                    "that --run and --verify use (default twist2)")
     p.add_argument("--verify", type=int, default=0, metavar="N",
@@ -55,10 +55,42 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "predecessor's last second, the transition, the successor's first second) where the best "
                         "has no evidence for the tracker or the runner-up is close, and keep the first that survives "
                         "(default 0: off; costs about 0.1-0.3 s per candidate)")
-    p.add_argument("--rrd", type=Path, help="Rerun recording of the --run execution")
-    p.add_argument("--mcap", type=Path, help="MCAP log of the --run execution")
     add_json_flag(p)
     p.set_defaults(func=run)
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> ComposerConfig:
+    return replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
+                   compatibility=not args.no_compatibility, bridge_validation=not args.no_bridge_validation,
+                   tracker=args.tracker, verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)))
+
+
+def compose_from_args(args: argparse.Namespace) -> ComposeOutcome:
+    """Plan, compose and (with ``--output``) write, as the parsed ``compose`` options say."""
+    if not args.plan and not (args.instruction or "").strip():
+        raise UsageError("give an instruction or --plan label1,label2,...")
+    return plan_and_compose(args.library, instruction=args.instruction,
+                            labels=[x.strip() for x in args.plan.split(",")] if args.plan else None,
+                            planner=args.planner, method=args.method, config=config_from_args(args),
+                            verifier=load_verifier() if args.verify > 0 else None, output=args.output)
+
+
+def outcome_dict(outcome: ComposeOutcome) -> dict[str, Any]:
+    """The ``--json`` document of a composition."""
+    composed = outcome.composed
+    return {"plan": outcome.plan.to_dict(), "asset": composed.asset.id,
+            "output": str(outcome.output) if outcome.output else None, "status": outcome.written.status,
+            "composition": composed.asset.semantic.provenance.composition.to_dict(), "metrics": composed.metrics}
+
+
+def print_outcome(outcome: ComposeOutcome) -> None:
+    """The readable summary of a composition: plan, boundaries, metrics, where it was written."""
+    _print(outcome.plan, outcome.composed, outcome.output, outcome.written)
+
+
+def exit_code(outcome: ComposeOutcome) -> int:
+    return EXIT_INVALID if outcome.written.status == "quarantined" else EXIT_OK
 
 
 def _print(plan: Any, composed: Any, out: Path | None, written: Any) -> None:
@@ -89,71 +121,9 @@ def _print(plan: Any, composed: Any, out: Path | None, written: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.plan and not (args.instruction or "").strip():
-        raise UsageError("give an instruction or --plan label1,label2,...")
-    cfg = replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
-                  compatibility=not args.no_compatibility, bridge_validation=not args.no_bridge_validation,
-                  tracker=args.tracker, verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)))
-    verifier = load_verifier() if args.verify > 0 else None
-    with Library(args.library) as lib:
-        vocab_source = SkillSource.from_library(lib, set())
-        vocabulary = Vocabulary.from_entries(vocab_source.entries)
-        plan = (plan_from_labels([x.strip() for x in args.plan.split(",")], vocabulary) if args.plan
-                else make_planner(args.planner).plan(args.instruction, vocabulary))
-        source = SkillSource.from_library(lib, set(plan.labels))
-    composed = compose_labels(plan.labels, source, method=args.method, config=cfg, instruction=args.instruction,
-                              verifier=verifier)
-    written = _write(composed.asset, args.output) if args.output else composed.asset
+    outcome = compose_from_args(args)
     if args.json:
-        print_json({"plan": plan.to_dict(), "asset": composed.asset.id, "output": str(args.output) if args.output
-                    else None, "status": written.status,
-                    "composition": composed.asset.semantic.provenance.composition.to_dict(),
-                    "metrics": composed.metrics})
+        print_json(outcome_dict(outcome))
     else:
-        _print(plan, composed, args.output, written)
-    if args.run:
-        return _run(args, composed.asset)
-    return EXIT_INVALID if written.status == "quarantined" else EXIT_OK
-
-
-def _write(asset: Any, out: Path) -> Any:
-    """Write the composed asset; into a library it goes through the admission gate first.
-
-    An admitted composed reference is one ``skillmotion run LIB`` runs like any other asset; the
-    asset as written (with its admission) is returned.
-    """
-    from skillmotion_io.admission import admit_composed
-    from skillmotion_io.library.store import is_library
-
-    if is_library(out) or out.suffix == ".skm-lib":
-        asset = admit_composed(asset)
-        with Library(out, mode="a") as lib:
-            lib.add(asset, replace=True)
-    else:
-        write_asset(asset, out)
-    return asset
-
-
-def _run(args: argparse.Namespace, asset: Any) -> int:
-    """Hand the composed reference to ``skillmotion run`` (the runner's own command, at the CLI's edge)."""
-    import tempfile
-
-    from skillmotion_io.cli.main import main as skillmotion
-    from skillmotion_io.library.store import is_library
-
-    with tempfile.TemporaryDirectory() as tmp:
-        if args.output and (is_library(args.output) or args.output.suffix == ".skm-lib"):
-            argv = ["run", asset.id, "--library", str(args.output)]  # by id, as written there
-        else:
-            path = args.output if args.output else Path(tmp) / "composed.skm.zip"
-            if path != args.output:
-                write_asset(asset, path)
-            argv = ["run", str(path)]
-        argv += ["--tracker", args.tracker]
-        for flag, value in (("--rrd", args.rrd), ("--mcap", args.mcap)):
-            if value:
-                argv += [flag, str(value)]
-        if args.json:
-            argv.append("--json")
-        sys.stdout.flush()
-        return skillmotion(argv)
+        print_outcome(outcome)
+    return exit_code(outcome)

@@ -177,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(records)
         return EXIT_INVALID if failed_to_run else EXIT_OK
     if len(records) == 1:
-        _print_single(records[0])
+        print_single(records[0])
     else:
         print(f"{'asset':52} {'tracker':10} {'ok':3} {'fall_s':>7} {'err_rad':>8}")
         for r in records:
@@ -195,7 +195,8 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_INVALID if failed_to_run else EXIT_OK
 
 
-def _print_single(r: dict[str, Any]) -> None:
+def print_single(r: dict[str, Any]) -> None:
+    """The readable summary of one episode record (what ``skillmotion run ASSET`` prints)."""
     if r.get("error"):
         print(f"{r['asset']}: could not run: {r['error']}")
         return

@@ -77,6 +77,12 @@ def run_job(job: RunJob) -> dict[str, Any]:
     except SkillMotionError as exc:
         return {"asset": job.asset, "tracker": job.tracker, "seed": job.seed, "success": False, "fall_time": None,
                 "mean_joint_error": None, "error": f"{exc.code} {exc.message}"}
+    return run_asset(asset, job)
+
+
+def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
+    """Run one episode of an asset already in memory, with ``job``'s tracker, seed and logging
+    (``job.asset`` and ``job.library`` are not read)."""
     rrd, mcap = _log_paths(job, asset.id)
     loggers: list[EpisodeLogger] = []
     if mcap is not None:

@@ -3,34 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import time
-from collections import Counter
-from functools import partial
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.admission import load_trackability_check
-from skillmotion_io.aliases import load_alias_file
-from skillmotion_io.assets import robot_model_path
-from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, EXIT_USAGE, error, interactive, print_json
-from skillmotion_io.convert_job import (
-    FileResult,
-    already_converted,
-    convert_file,
-    converted_sources,
-    expand_sources,
-)
+from skillmotion_io.convert_job import expand_sources
+from skillmotion_io.convert_library import convert_sources
 from skillmotion_io.converters import available_converters
-from skillmotion_io.errors import ConversionError
-from skillmotion_io.executor import make_executor, map_unordered
-from skillmotion_io.fingerprint import Deduplicator
-from skillmotion_io.library.store import Library
-from skillmotion_io.profiles import CANONICAL_PROFILE
-
-COMMIT_EVERY = 64  # assets per library commit: what an interrupted job keeps
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -88,77 +68,27 @@ def run(args: argparse.Namespace) -> int:
     if args.segment and not 0 < args.min_seconds < args.max_seconds:
         error("--min-seconds must be positive and below --max-seconds")
         return EXIT_USAGE
-    segment_range = (args.min_seconds, args.max_seconds) if args.segment else None
     sources, missing = expand_sources(args.sources)
     for m in missing:
         error(f"{m}: no such file or directory")
-    started = time.perf_counter()
-    if args.aliases:
-        load_alias_file(str(args.aliases))  # a bad alias file is a usage error before any work
-    if args.check_tracking:
-        load_trackability_check(args.check_tracking)  # an unknown name is a usage error before any work
-    lib = Library(args.library, mode="a")
-    dedup = Deduplicator(lib)
-    add = (lambda batch: lib.add_many(batch, replace=True)) if args.keep_duplicates else dedup.add
-    done_sources = converted_sources(lib.entries)
-    todo = [s for s in sources if not already_converted(done_sources, s.path)]
-    unchanged = len(sources) - len(todo)
-    results: list[FileResult] = []
-    pending: list = []
     from tqdm import tqdm
 
-    bar = tqdm(total=len(todo), desc="converting", unit="file", file=sys.stderr, disable=not interactive())
-
-    def done(result: FileResult) -> None:
-        results.append(result)
-        pending.extend(result.assets)
-        if len(pending) >= COMMIT_EVERY:
-            add(pending)
-            pending.clear()
-        bar.update(1)
-
-    if args.levelling and todo:
-        robot_model_path(CANONICAL_PROFILE)  # fetch the model once here, not in every worker
+    bar = tqdm(total=0, desc="converting", unit="file", file=sys.stderr, disable=not interactive())
     try:
-        workers = args.workers if len(todo) > 4 or args.scheduler else 1
-        with make_executor(workers, args.scheduler) as executor:
-            map_unordered(partial(convert_file, format_id=args.format, fps=args.fps, segment_range=segment_range,
-                                  levelling=args.levelling, trackability=args.check_tracking,
-                                  alias_file=str(args.aliases) if args.aliases else None),
-                          todo, executor,
-                          on_done=done)
-        if pending:
-            add(pending)
+        report = convert_sources(
+            sources, args.library, missing=missing, format_id=args.format, fps=args.fps,
+            segment_range=(args.min_seconds, args.max_seconds) if args.segment else None,
+            levelling=args.levelling, trackability=args.check_tracking,
+            alias_file=str(args.aliases) if args.aliases else None, keep_duplicates=args.keep_duplicates,
+            workers=args.workers, scheduler=args.scheduler, report_path=args.report,
+            on_start=lambda total: bar.reset(total=total), on_done=lambda _: bar.update(1))
     finally:
         bar.close()
-        lib.close()
-    report = _report(results, unchanged, missing, time.perf_counter() - started, args.library)
-    report["duplicates_merged"] = dedup.merges
-    write_bytes_atomic(args.report or args.library / "convert_report.json", json.dumps(report, indent=2).encode())
     if args.json:
         print_json(report)
     else:
         _print_summary(report)
     return EXIT_INVALID if report["failed"] else EXIT_OK
-
-
-def _report(results: list[FileResult], unchanged: int, missing: list[str], seconds: float,
-            library: Path) -> dict[str, Any]:
-    assets = [a for r in results for a in r.assets]
-    status = Counter(a.status for a in assets)
-    return {
-        "library": str(library), "seconds": round(seconds, 3), "files": len(results) + unchanged,
-        "files_unchanged": unchanged, "assets": len(assets), "admitted": status.get("admitted", 0),
-        "repaired": status.get("repaired", 0), "quarantined": status.get("quarantined", 0), "frames": sum(a.trajectory.num_frames for a in assets),
-        "formats": dict(Counter(r.format_id for r in results if r.format_id)),
-        "assets_detail": [{"id": a.id, "status": a.status, "source": a.semantic.provenance.original_file,
-                           "reasons": list(a.execution.admission.reasons)} for a in assets],
-        "failed": [{"path": r.path, "code": r.code, "error": r.error, "named": r.named} for r in results
-                   if r.error] + [{"path": m, "code": ConversionError.code,
-                                   "error": f"{ConversionError.code} no such file or directory", "named": True}
-                                  for m in missing],
-        "skipped": [{"path": r.path, "reason": r.reason} for r in results if r.skipped],
-    }
 
 
 def _print_summary(report: dict[str, Any]) -> None:

@@ -56,7 +56,7 @@ def library_summary(path: Path) -> dict[str, Any]:
         }
 
 
-def _print_asset(s: dict[str, Any]) -> None:
+def print_asset(s: dict[str, Any]) -> None:
     aliases = f" (aliases: {', '.join(s['aliases'])})" if s["aliases"] else ""
     locked = f", locked: {', '.join(s['locked_joints'])}" if s["locked_joints"] else ""
     speed = f" at {s['speed_mps']:.2f} m/s" if s["speed_mps"] is not None else ""
@@ -70,7 +70,7 @@ def _print_asset(s: dict[str, Any]) -> None:
     print(f"  source     {s['source_kind']}: {s['dataset']} / {s['original_file']} ({s['licence']})")
 
 
-def _print_library(s: dict[str, Any]) -> None:
+def print_library(s: dict[str, Any]) -> None:
     print(f"{s['path']}: library of {s['assets']} assets, {s['frames']} frames ({s['duration_s']:.1f} s)")
     print(f"  status  {', '.join(f'{k} {v}' for k, v in s['status'].items()) or '-'}")
     print(f"  rates   {', '.join(f'{k} Hz: {v}' for k, v in s['rates_hz'].items()) or '-'}")
@@ -90,5 +90,5 @@ def run(args: argparse.Namespace) -> int:
         print_json(summaries if len(summaries) > 1 else summaries[0])
     else:
         for s in summaries:
-            (_print_library if s.get("kind") == "library" else _print_asset)(s)
+            (print_library if s.get("kind") == "library" else print_asset)(s)
     return EXIT_OK

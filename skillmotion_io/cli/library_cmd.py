@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.cli.common import EXIT_OK, print_json
-from skillmotion_io.cli.info_cmd import _print_asset, asset_summary
+from skillmotion_io.cli.info_cmd import asset_summary, print_asset
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library.store import IndexEntry, Library, is_library
 
@@ -114,7 +114,7 @@ def run_show(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
     else:
-        _print_asset(summary)
+        print_asset(summary)
         for reason in summary["reasons"]:
             print(f"  reason     {reason}")
         for ev in summary["evidence"]:

@@ -1,75 +1,28 @@
-"""Entry point of the ``skillmotion`` command.
+"""The ``skillmotion`` command under its former module name (``python -m skillmotion_io.cli.main``).
 
-Subcommands come from the ``skillmotion.commands`` entry-point group: each package
-(composer, runner, viewer, plug-ins) registers its own, so this module imports
-nothing above skillmotion_io.
+The command belongs to the application layer (:mod:`skillmotion.cli`), which loads every
+subcommand from the ``skillmotion.commands`` entry-point group. This module finds it
+through the ``skillmotion`` console-script entry point, as the CLI finds its commands,
+so that skillmotion_io imports nothing above itself.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
-import traceback
 from importlib.metadata import entry_points
 
-from skillmotion_io.cli.common import EXIT_INVALID, EXIT_USAGE, error
-from skillmotion_io.errors import SkillMotionError, UsageError
-from skillmotion_io.version import FORMAT_VERSION, LIBRARY_VERSION
+from skillmotion_io.cli.common import EXIT_USAGE, error
 
-BUILTIN = ("convert_cmd", "validate_cmd", "info_cmd", "library_cmd", "convert_codec_cmd", "demo_cmd", "assets_cmd",
-           "export_cmd")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="skillmotion",
-        description="Store, check, compose and execute humanoid skills in the SkillMotion format "
-                    f"(format {FORMAT_VERSION}).",
-        epilog="Exit codes: 0 success, 1 invalid input or failed job, 2 usage error. "
-               "Run 'skillmotion COMMAND --help' for each command.",
-    )
-    parser.add_argument("--version", action="version", version=f"skillmotion {LIBRARY_VERSION} (format {FORMAT_VERSION})")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks for unexpected errors")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    registered = set()
-    for ep in sorted(entry_points(group="skillmotion.commands"), key=lambda e: e.name):
-        try:
-            ep.load()(sub)
-            registered.add(ep.value.split(":")[0].rsplit(".", 1)[-1])
-        except Exception as exc:  # a broken plug-in must not break the other commands
-            error(f"warning: command plug-in {ep.name!r} failed to load: {exc}")
-    for module in BUILTIN:  # running from a source tree without an installed distribution
-        if module not in registered:
-            __import__(f"skillmotion_io.cli.{module}", fromlist=["register"]).register(sub)
-    return parser
+CONSOLE_SCRIPT = "skillmotion"
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help(sys.stderr)
+    found = list(entry_points(group="console_scripts", name=CONSOLE_SCRIPT))
+    if not found:
+        error("the skillmotion distribution is not installed (pip install -e .): its commands come from its "
+              "entry points")
         return EXIT_USAGE
-    try:
-        return int(args.func(args) or 0)
-    except UsageError as exc:
-        error(str(exc))
-        return EXIT_USAGE
-    except SkillMotionError as exc:
-        error(str(exc))
-        return EXIT_INVALID
-    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): not an error of ours
-        sys.stderr.close()
-        return 0
-    except KeyboardInterrupt:
-        error("interrupted")
-        return 130
-    except Exception as exc:
-        if args.debug:
-            traceback.print_exc()
-        else:
-            error(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for a traceback)")
-        return EXIT_INVALID
+    return int(found[0].load()(argv))
 
 
 if __name__ == "__main__":

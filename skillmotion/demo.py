@@ -4,9 +4,9 @@ Converts a few real clips (``../shared/motions`` when present, otherwise generat
 clips), writes each as Zarr and MCAP and into a library, validates everything,
 prints the summaries, then composes them into one sequence and executes it on the
 simulated G1 with a pretrained tracker, writing a Rerun recording and an MCAP log.
-The last two stages go through the ``compose`` and ``run`` commands that the
-composer and runner packages register, so this module imports nothing above
-skillmotion_io (the CLI's edge is where the layers meet).
+The last two stages are the pipeline's :func:`~skillmotion.pipeline.compose_into` and
+:func:`~skillmotion.pipeline.run_reference`, shown as the ``compose`` and ``run``
+commands show them.
 """
 
 from __future__ import annotations
@@ -15,9 +15,12 @@ import argparse
 import os
 from pathlib import Path
 
+from composer.cli import exit_code, outcome_dict, print_outcome
+from runner.cli import print_single
+from skillmotion.pipeline import compose_into, run_reference
 from skillmotion_io.admission import admit
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
-from skillmotion_io.cli.info_cmd import _print_asset, _print_library, asset_summary, library_summary
+from skillmotion_io.cli.info_cmd import asset_summary, library_summary, print_asset, print_library
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.convert_job import SourceFile, convert_file, licence_for
 from skillmotion_io.errors import ConversionError
@@ -54,7 +57,7 @@ def find_motions(explicit: Path | None) -> Path | None:
     if os.environ.get("SKILLMOTION_MOTIONS"):
         candidates.append(Path(os.environ["SKILLMOTION_MOTIONS"]))
     here = Path(__file__).resolve()
-    candidates += [Path.cwd() / "../shared/motions", here.parents[2] / "../shared/motions"]
+    candidates += [Path.cwd() / "../shared/motions", here.parents[1] / "../shared/motions"]
     for c in candidates:
         if c is not None and any((c / rel).is_file() for rel in DEMO_CLIPS):
             return c.resolve()
@@ -97,23 +100,6 @@ def _pick_tracker() -> str:
         return "holosoma-wbt-ppo"
 
 
-def _subcommand(argv: list[str], as_json: bool) -> tuple[int, object]:
-    """Run another registered command; with ``as_json`` its JSON output is captured and returned."""
-    import contextlib
-    import io
-    import json
-
-    from skillmotion_io.cli.main import main
-
-    if not as_json:
-        return main(argv), None
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = main([*argv, "--json"])
-    text = buf.getvalue().strip()
-    return rc, json.loads(text) if text else None
-
-
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     motions = None if args.generated else find_motions(args.motions)
@@ -149,24 +135,27 @@ def run(args: argparse.Namespace) -> int:
             for f in r.findings:
                 print("      " + f.line(r.path))
         print(f"[4/{steps}] skillmotion info:")
-        _print_library(library_summary(library))
-        _print_asset(asset_summary(assets[0], str(files[0])))
+        print_library(library_summary(library))
+        print_asset(asset_summary(assets[0], str(files[0])))
     plan = DEMO_PLAN if motions is not None else "wave, then squat, then walk forward"
     sequence = out / "sequence.skm.zip"
     say(f'[5/{steps}] skillmotion compose "{plan}"')
-    rc, composed = _subcommand(["compose", plan, "--library", str(library), "--output", str(sequence)], args.json)
+    outcome = compose_into(library, instruction=plan, output=sequence)
+    if not args.json:
+        print_outcome(outcome)
+    rc = exit_code(outcome)
     if rc != 0:
         return rc
     tracker = _pick_tracker()
     rrd, mcap = out / "sequence.rrd", out / "sequence.mcap"
     say(f"[6/{steps}] skillmotion run {sequence} --tracker {tracker} (MuJoCo), logging to {rrd} and {mcap}")
-    rc, runs = _subcommand(["run", str(sequence), "--tracker", tracker, "--rrd", str(rrd), "--mcap", str(mcap)],
-                           args.json)
+    record = run_reference(outcome.written, tracker, rrd=rrd, mcap=mcap)
     if args.json:
         print_json({"source": source, "library": library_summary(library),
                     "assets": [asset_summary(a, f"{library}#{a.id}") for a in assets],
                     "validated": len(reports), "invalid": [r.to_dict() for r in invalid],
-                    "composed": composed, "run": runs[0] if isinstance(runs, list) and runs else runs})
+                    "composed": outcome_dict(outcome), "run": record})
     else:
+        print_single(record)
         print(f"open the recording with: rerun {rrd}   (or skillmotion view {mcap} --spawn)")
-    return EXIT_INVALID if invalid or rc else EXIT_OK
+    return EXIT_INVALID if invalid or record.get("error") else EXIT_OK

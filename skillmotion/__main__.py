@@ -1,0 +1,7 @@
+"""``python -m skillmotion``: the ``skillmotion`` command."""
+
+import sys
+
+from skillmotion.cli import main
+
+sys.exit(main())
