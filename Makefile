@@ -35,6 +35,7 @@ lint: $(BIN)/.installed
 bench: $(BIN)/.installed
 	$(BIN)/python bench/bench_io.py
 	$(BIN)/python bench/bench_convert.py
+	$(BIN)/python bench/bench_memory.py
 
 vectors: $(BIN)/.installed
 	$(BIN)/python spec/tools/generate_vectors.py

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -180,3 +182,32 @@ def test_close_is_safe_without_open_twice_and_midway(tmp_path: Path, episode: Ep
     _, levels = rrd_column(path, "events", "TextLog:level")
     assert levels == [["ERROR"]]
     assert rrd_row_counts(path)["/reference/pelvis"] == 7
+
+
+def _sdk_threads() -> int:
+    """OS threads of this process that belong to Rerun recording streams (Linux names them)."""
+    names = []
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            names.append(Path(f"/proc/self/task/{tid}/comm").read_text())
+        except OSError:  # the thread ended while listing
+            pass
+    return sum(n.startswith(("RecordingStream", "ChunkBatcher")) for n in names)
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="thread names are read from /proc")
+def test_close_releases_the_sdk_streams(tmp_path: Path, episode: Episode, model_path: Path):
+    """A closed logger leaves no recording-stream thread behind (rerun-sdk kept two per episode)."""
+    before = _sdk_threads()
+    for i in range(3):
+        logger = RerunEpisodeLogger(tmp_path / f"{i}.rrd", model_path=model_path, chunk_steps=CHUNK)
+        logger.open(episode.header)
+        assert _sdk_threads() > before  # the stream's threads exist while it is open
+        for r in episode.records[:3]:
+            logger.step(r)
+        logger.close(_summary())
+        assert rrd_has_blueprint(tmp_path / f"{i}.rrd")
+    deadline = time.monotonic() + 5.0
+    while _sdk_threads() > before and time.monotonic() < deadline:  # threads end as they are joined
+        time.sleep(0.05)
+    assert _sdk_threads() <= before

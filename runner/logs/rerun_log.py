@@ -4,6 +4,11 @@ Why the recording looks the way it does:
 
 * A dedicated ``rr.RecordingStream`` (never the global one) with a file sink, so several loggers
   can run in one process (parallel episodes, tests) and nothing ever spawns a viewer.
+* ``close`` gives the SDK's resources back: the blueprint is sent through a stream that is
+  disconnected afterwards (``send_blueprint``) and the closed stream's native state is freed
+  (``release_orphaned_streams``). Without both, rerun-sdk 0.41 kept two threads and about one
+  ``.rrd``'s worth of memory per episode for the life of the process (measured: 626 -> 1563 MiB
+  RSS over 200 short episodes; ``bench/bench_memory.py``).
 * Per-step data is buffered for ``chunk_steps`` steps and sent with ``send_columns``: one arrow
   chunk per entity and chunk instead of one ``rr.log`` per entity and step, which was measured
   about 200x slower. Only the current chunk is held, so memory does not grow with the episode.
@@ -34,6 +39,7 @@ from typing import TypeAlias
 import mujoco
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
 from runner.logs.rerun_meshes import (
     DEFAULT_PROFILE,
@@ -73,6 +79,49 @@ from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 _RobotModel: TypeAlias = RobotModel
 _EVENT_LEVELS = EVENT_LEVELS
 _cell, _is_scalar, _load_robot, _rgba8, _table = cell, is_scalar, load_robot, rgba8, table
+
+
+def send_blueprint(stream: rr.RecordingStream, blueprint: rrb.Blueprint) -> None:
+    """``stream.send_blueprint(blueprint, make_active=True, make_default=True)``, without its leak.
+
+    rerun-sdk 0.41's ``send_blueprint`` logs the blueprint into a private blueprint stream with a
+    memory sink and never disconnects it: the sink and the stream keep each other alive, so every
+    call leaves a ``RecordingStream`` thread, a batcher thread and the blueprint's data behind for
+    the life of the process. This does the same steps (the same messages reach ``stream``) and
+    disconnects the blueprint stream afterwards, which breaks the cycle. If the SDK's internals
+    are not the ones this was written against, it falls back to the public call.
+    """
+    try:
+        new_blueprint = rr.bindings.new_blueprint
+        from_native = rr.RecordingStream._from_native
+        send = rr.bindings.send_blueprint
+        log_to_stream = blueprint.to_blueprint()._log_to_stream
+    except AttributeError:  # pragma: no cover - another SDK version
+        stream.send_blueprint(blueprint, make_active=True, make_default=True)
+        return
+    application_id = stream.get_application_id()
+    bp_stream = from_native(new_blueprint(application_id=application_id, make_default=False,
+                                          make_thread_default=False, default_enabled=True))
+    try:
+        bp_stream.set_time("blueprint", sequence=0)
+        log_to_stream(bp_stream)
+        storage = bp_stream.memory_recording().storage
+        send(storage, True, True, recording=stream.to_native())
+    finally:
+        bp_stream.disconnect()
+        del bp_stream
+
+
+def release_orphaned_streams() -> None:
+    """Free the SDK's state of every recording stream no Python object refers to any more.
+
+    Dropping the last reference to a ``RecordingStream`` (after ``disconnect``) does not end its
+    threads or free its buffers in rerun-sdk 0.41: the native stream waits in a queue that only
+    ``rr.init`` empties. Streams still referenced (other loggers running) are untouched.
+    """
+    cleanup = getattr(rr.bindings, "flush_and_cleanup_orphaned_recordings", None)
+    if cleanup is not None:
+        cleanup()
 
 
 def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
@@ -117,7 +166,7 @@ class RerunEpisodeLogger:
         stream.save(self.path)
         self._stream = stream  # from here on close() finalises the file, whatever fails below
         stream.send_recording_name(f"{header.asset} · {header.tracker} · seed {header.seed}")
-        stream.send_blueprint(default_blueprint(header), make_active=True, make_default=True)
+        send_blueprint(stream, default_blueprint(header))
         self._prepare_kinematics(header)
         self._log_static(stream, header)
 
@@ -162,6 +211,8 @@ class RerunEpisodeLogger:
             finally:
                 stream.disconnect()
                 self._data = None
+                del stream
+                release_orphaned_streams()
 
     # -- introspection -------------------------------------------------------------------------
 
