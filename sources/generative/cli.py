@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.atomic import write_bytes_atomic
-from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, interactive, print_json
+from skillmotion_io.cli.common import EXIT_OK, print_json
+from sources.ingest import finish_command
 
 DEFAULT_PER_LABEL = 5  # 12 labels x 5 = 60 motions: enough to see what the gate makes of the model
 
@@ -46,7 +44,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
 
     from skillmotion_io.errors import UsageError
     from sources.generative.convert import convert_generated
@@ -71,20 +68,12 @@ def run(args: argparse.Namespace) -> int:
         gen.label_index(label)  # an unknown label is a usage error before any work
     total = len(labels or gen.labels) * args.per_label
     total = min(total, args.limit) if args.limit is not None else total
-    bar = tqdm(total=total, desc="admitting", unit="motion", file=sys.stderr, disable=not interactive())
-    try:
-        report = convert_generated(args.library, per_label=args.per_label, seed=args.seed,
-                                   trackability=args.check_tracking, workers=args.workers, generator=gen,
-                                   labels=labels, limit=args.limit, on_done=lambda _: bar.update(1))
-    finally:
-        bar.close()
-    doc = report.to_dict()
-    write_bytes_atomic(args.report or args.library / "generate_report.json", json.dumps(doc, indent=2).encode())
-    if args.json:
-        print_json(doc)
-    else:
-        print_summary(doc)
-    return EXIT_INVALID if doc["failed"] else EXIT_OK
+    return finish_command(
+        lambda on_done: convert_generated(args.library, per_label=args.per_label, seed=args.seed,
+                                          trackability=args.check_tracking, workers=args.workers, generator=gen,
+                                          labels=labels, limit=args.limit, on_done=on_done),
+        total, desc="admitting", unit="motion", report_path=args.report or args.library / "generate_report.json",
+        as_json=args.json, summary=print_summary)
 
 
 def print_summary(doc: dict[str, Any]) -> None:

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.atomic import write_bytes_atomic
-from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, interactive, print_json
+from skillmotion_io.cli.common import EXIT_OK, print_json
+from sources.ingest import finish_command
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,7 +48,6 @@ def _command_text(commands: list[dict[str, float]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
 
     from sources.rl_policy.convert import convert_rollouts
     from sources.rl_policy.rollout_set import load_rollout_set, select_rollouts
@@ -67,20 +64,12 @@ def run(args: argparse.Namespace) -> int:
                       f"{_command_text(r.schedule.to_list())}")
         return EXIT_OK
     total = len(select_rollouts(load_rollout_set(args.rollout_set).rollouts, args.only))
-    bar = tqdm(total=total, desc="rollouts", unit="rollout", file=sys.stderr, disable=not interactive())
-    try:
-        report = convert_rollouts(args.rollout_set, args.library, workers=args.workers,
-                                  trackability=args.check_tracking, only=args.only, policy=args.tracker,
-                                  policy_path=args.policy, on_done=lambda _: bar.update(1))
-    finally:
-        bar.close()
-    doc = report.to_dict()
-    write_bytes_atomic(args.report or args.library / "rollout_report.json", json.dumps(doc, indent=2).encode())
-    if args.json:
-        print_json(doc)
-    else:
-        _print_summary(doc)
-    return EXIT_INVALID if doc["failed"] else EXIT_OK
+    return finish_command(
+        lambda on_done: convert_rollouts(args.rollout_set, args.library, workers=args.workers,
+                                         trackability=args.check_tracking, only=args.only, policy=args.tracker,
+                                         policy_path=args.policy, on_done=on_done),
+        total, desc="rollouts", unit="rollout", report_path=args.report or args.library / "rollout_report.json",
+        as_json=args.json, summary=_print_summary)
 
 
 def _print_summary(doc: dict[str, Any]) -> None:
