@@ -197,6 +197,7 @@ class BoundarySearch:
             if any(f.clip is c for f in found):
                 continue
             wants_bridge = d[i, j] >= cfg.delta and self.standing is not None
+            times: tuple[float, ...]
             if wants_bridge:
                 if rank >= cfg.search.bridge_candidates:
                     continue

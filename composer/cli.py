@@ -79,9 +79,11 @@ def compose_from_args(args: argparse.Namespace) -> ComposeOutcome:
 def outcome_dict(outcome: ComposeOutcome) -> dict[str, Any]:
     """The ``--json`` document of a composition."""
     composed = outcome.composed
+    comp = composed.asset.semantic.provenance.composition
+    assert comp is not None  # a composed asset always carries its composition
     return {"plan": outcome.plan.to_dict(), "asset": composed.asset.id,
             "output": str(outcome.output) if outcome.output else None, "status": outcome.written.status,
-            "composition": composed.asset.semantic.provenance.composition.to_dict(), "metrics": composed.metrics}
+            "composition": comp.to_dict(), "metrics": composed.metrics}
 
 
 def print_outcome(outcome: ComposeOutcome) -> None:

@@ -29,10 +29,20 @@ from composer.clip import Clip
 from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.cost import mismatch
 from composer.errors import CompositionError
-from composer.program import Placed, Program, blend_piece, place_after, place_first, seam_piece, skill_piece
+from composer.program import (
+    Piece,
+    Placed,
+    Program,
+    blend_piece,
+    place_after,
+    place_first,
+    seam_piece,
+    skill_piece,
+)
 from composer.seams import seam_duration
 from composer.validation import JointBounds, saturate, widened_limits
 from composer.verify import TransitionVerifier
+from skillmotion_io.model import Trajectory
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
 from skillmotion_io.profiles import get_profile
 
@@ -43,7 +53,7 @@ MM_MAX_START = 0.5  # motion matching may enter at most this far (fraction) into
 
 @dataclass(frozen=True)
 class ComposeResult:
-    trajectory: object
+    trajectory: Trajectory
     segments: tuple[CompositionSegment, ...]
     boundaries: tuple[CompositionBoundary, ...]
     chosen: tuple[str, ...]  # asset ids, one per plan step
@@ -103,7 +113,7 @@ class Composer:
                              planar_speed=s.planar_speed)
 
     def _seam(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *, fixed: float | None,
-              kind: str = "quintic") -> tuple[Placed, object, float]:
+              kind: str = "quintic") -> tuple[Placed, Piece, float]:
         a = placed.world_state(exit_frame)
         T = fixed if fixed is not None else self._seam_length(a, {"q": clip.q[entry], "pos": clip.pos[entry]})
         nxt = place_after(placed, exit_frame, clip, entry, T)

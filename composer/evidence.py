@@ -73,12 +73,12 @@ def predicted_error(clip: Clip, cfg: EvidenceConfig) -> float:
 def asset_penalty(ev: ExecutionEvidence, cfg: EvidenceConfig, predicted: float | None = None) -> dict[str, float]:
     """The asset's part of the penalty, by term (zeros omitted); ``predicted``: the kinematic prior's
     error, used only where there is no evidence."""
+    terms: dict[str, float] = {}
     if ev.result is None:
-        terms = {"missing": cfg.missing}
+        terms["missing"] = cfg.missing
         if predicted is not None and predicted > cfg.prior_ref:
             terms["predicted_error"] = cfg.w_prior * (predicted - cfg.prior_ref) / cfg.prior_scale
         return terms
-    terms: dict[str, float] = {}
     if ev.result == "fail":
         terms["failed"] = cfg.failed
     if ev.exit_feasible is False or ev.result == "warn":

@@ -47,7 +47,7 @@ def reference_metrics(asset: SkillAsset, *, skating: bool = True) -> dict[str, A
                                "start_frame": seg.start_frame,
                                "dq_max": float(steps[lo:hi].max()) if hi > lo else 0.0,
                                "jerk_mean": _jerk(q[max(lo - 1, 0):hi + 2], fps)}
-        if foot_speed is not None:
+        if foot_speed is not None and foot_on_floor is not None:
             window = slice(lo, hi + 1)
             sliding = np.where(foot_on_floor[window], foot_speed[window], 0.0)
             row["skate_max_mps"] = float(sliding.max()) if sliding.size else 0.0

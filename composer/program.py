@@ -108,8 +108,8 @@ def seam_piece(a: dict[str, np.ndarray], b: dict[str, np.ndarray], T: float, fps
     n = q.shape[0] + 1
     s = np.arange(1, n) / n
     blend = s**3 * (10 - 15 * s + 6 * s**2)
-    tilt = rotations.slerp(np.broadcast_to(_tilt(a["quat"], a["yaw"]), (len(s), 4)),
-                           np.broadcast_to(_tilt(b["quat"], yaw_b), (len(s), 4)), blend)
+    tilt = rotations.slerp(np.broadcast_to(_tilt(a["quat"], float(a["yaw"])), (len(s), 4)),
+                           np.broadcast_to(_tilt(b["quat"], float(yaw_b)), (len(s), 4)), blend)
     quat = rotations.quat_mul(rotations.yaw_quat(yaw), tilt)
     unknown = np.zeros((len(s), 2))
     return Piece(kind="seam", name=name, q=q, pos=pos, quat=quat, contacts=unknown, confidence=unknown.copy())
