@@ -16,6 +16,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from runner.logs.rerun_log import release_orphaned_streams, send_blueprint
 from viewer import blueprints
 from viewer.asset_view import log_asset
 from viewer.recorder import Logged, Recorder
@@ -90,13 +91,16 @@ def write_view(out: Path, sources: Sequence[Source], scene: RobotScene | None = 
         root = Recorder(stream)
         logged, prefixes, bp, name = _log_all(root, sources, scene)
         stream.send_recording_name(name)
-        stream.send_blueprint(bp, make_active=True, make_default=True)
+        send_blueprint(stream, bp)
         stream.flush()
     except BaseException:
         stream.disconnect()
         tmp.unlink(missing_ok=True)
         raise
     stream.disconnect()
+    entities = len(root.entities)
+    del root, stream
+    release_orphaned_streams()  # the SDK keeps a dropped stream's threads and data until asked
     os.replace(tmp, out)
-    return ViewResult(path=out, logged=logged, entities=len(root.entities), prefixes=prefixes,
+    return ViewResult(path=out, logged=logged, entities=entities, prefixes=prefixes,
                       sources=tuple(sources))
