@@ -21,6 +21,7 @@ from typing import Any
 from tqdm import tqdm
 
 from skillmotion_bench import long_horizon as lh
+from skillmotion_bench import paper
 from skillmotion_bench import tasks as task_mod
 from skillmotion_bench.report import long_horizon_markdown, plots
 
@@ -155,7 +156,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)
     title = "Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)"
-    md = long_horizon_markdown(title, summary, meta, lengths)
+    md = long_horizon_markdown(title, summary, meta, lengths, "ablation" if ablation else "long_horizon")
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"
     pngs = plots(summary, lengths, report_dir, name)
@@ -238,14 +239,16 @@ def trackers(args: Any) -> dict:
              "Command: `skillmotion bench trackers`  ", f"Commit: `{_git_commit()}`  ",
              f"{len(ids)} admitted motion-library trajectories (seeded subset), each at most "
              f"{TRACKER_HORIZON_S:.0f} s, resampled to 50 Hz by each tracker's reference adapter; seed {args.seed}; "
-             f"wall time {wall:.0f} s", "", "| tracker | success | mean joint error (rad) | paper |", "|---|---|---|---|"]
+             f"wall time {wall:.0f} s", "", paper.note("trackers"), "",
+             "| tracker | success | mean joint error (rad) | paper (GMT) |", "|---|---|---|---|"]
     for r in rows:
         s = r["success"]
         lo, hi = s["ci95"]
         err = "-" if r["mean_joint_error"] is None else f"{r['mean_joint_error']:.3f}"
         lines.append(f"| {r['tracker']} | {s['k']}/{s['n']} = {100 * s['rate']:.0f} % [{100 * lo:.0f}, "
-                     f"{100 * hi:.0f}] | {err} | n/a |")
-    lines += ["", "`kinematic` sets the state from the reference (no dynamics): the ceiling, not a tracker. "
+                     f"{100 * hi:.0f}] | {err} | {paper.tracker_cell(r['tracker'])} |")
+    lines += ["", "The paper's trackers with no counterpart here: " + ", ".join(paper.trackers_not_run(names)) + ".",
+              "", "`kinematic` sets the state from the reference (no dynamics): the ceiling, not a tracker. "
               "`holosoma-loco` follows only the root's velocity, so its joint error is not comparable.", ""]
     return _write("trackers", lines, {"rows": rows, "assets": ids, "records": records, "wall_s": wall}, args)
 
@@ -274,12 +277,16 @@ def sources(args: Any) -> dict:
     lines = ["# Source adaptation (paper Table 2)", "", "Command: `skillmotion bench sources`  ",
              f"Commit: `{_git_commit()}`  ", f"Tracker {args.tracker}, seed {args.seed}; executed: a seeded subset of "
              f"{len(subset)} motion-library assets plus every admitted RL-policy and generative asset, whole clips; "
-             f"wall time {wall:.0f} s", "", "| source | imported | admitted | executed successfully | paper |",
+             f"wall time {wall:.0f} s", "", paper.note("sources"), "",
+             "| source | imported | admitted | executed successfully | paper (GMT) |",
              "|---|---|---|---|---|"]
     for r in rows:
         a, x = r["admitted"], r["executed"]
         fmt = (lambda q: "-" if q["rate"] is None else f"{q['k']}/{q['n']} = {100 * q['rate']:.0f} %")  # noqa: E731
-        lines.append(f"| {r['source']} | {r['imported']} | {fmt(a)} | {fmt(x)} | n/a |")
+        lines.append(f"| {r['source']} | {r['imported']} | {fmt(a)} | {fmt(x)} | {paper.source_cell(r['source'])} |")
+    total = {q: rate(sum(r[q]["k"] for r in rows), sum(r[q]["n"] for r in rows)) for q in ("admitted", "executed")}
+    lines.append(f"| total | {sum(r['imported'] for r in rows)} | {fmt(total['admitted'])} | "
+                 f"{fmt(total['executed'])} | {paper.source_cell('total')} |")
     if not any(r["imported"] for r in rows if r["source"] == "generative"):
         lines += ["", "No generative assets yet: the generative source (issue 7) is not built."]
     return _write("sources", lines, {"rows": rows, "records": records, "wall_s": wall}, args)

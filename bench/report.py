@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-PAPER_NOTE = ("The CHOREO paper's own figures are not available in this workplace, so the 'paper' columns "
-              "are left empty rather than guessed; the protocol follows its definitions.")
+from skillmotion_bench import paper
 
 
 def _pct(r: dict | None) -> str:
@@ -20,22 +19,29 @@ def _num(x: float | None, fmt: str = ".3f") -> str:
     return "-" if x is None else format(x, fmt)
 
 
-def long_horizon_markdown(title: str, summary: dict, meta: dict[str, Any], lengths: list[int]) -> str:
+def long_horizon_markdown(title: str, summary: dict, meta: dict[str, Any], lengths: list[int],
+                          paper_table: str | None = "long_horizon",
+                          extra: tuple[str, dict[str, str]] | None = None) -> str:
+    """``extra``: an optional further column, (header, cell per row), e.g. the broken bounds."""
     lines = [f"# {title}", "", f"Command: `{meta['command']}`  ", f"Commit: `{meta['commit']}`  ",
              f"Tracker: {meta['tracker']}, seed {meta['seed']}; tasks: {meta['tasks']} "
              f"({meta['boundaries']} planned boundaries); library: {meta['library_assets']} admitted assets  ",
              f"Wall time of this invocation: {meta['wall_s']:.0f} s on {meta['workers']} worker(s) ({meta['machine']}); "
              f"episodes' own wall time summed: {meta.get('episodes_wall_s', 0):.0f} s (episodes recorded by an "
              "earlier, interrupted or partial invocation are not run again)", "",
-             PAPER_NOTE, "", "Rates with 95 % Wilson intervals; every episode is in the denominator.", ""]
+             paper.note(paper_table) if paper_table else "The CHOREO paper has no counterpart of this table.", "",
+             "Rates with 95 % Wilson intervals; every episode is in the denominator.", ""]
     header = "| method | " + " | ".join(f"SR L={L}" for L in lengths) + " | SR all | switch SR | fall rate | " \
-             "Δq (rad) | latency (s) | hazard per boundary | paper SR |"
+             "Δq (rad) | latency (s) | hazard per boundary | " \
+             + (f"{extra[0]} | " if extra else "") + ("paper (GMT) |" if paper_table else "")
     lines += [header, "|" + "---|" * (header.count("|") - 1)]
     for name, row in summary["table"].items():
         cells = [_pct(row["sr_by_length"].get(str(L))) for L in lengths]
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {_pct(row['sr'])} | {_pct(row['switch_sr'])} | "
                      f"{_pct(row['fall_rate'])} | {_num(row['delta_q'])} | {_num(row['latency_s'], '.2f')} | "
-                     f"{_pct(row['hazard'])} | n/a |")
+                     f"{_pct(row['hazard'])} | "
+                     + (f"{extra[1].get(name, '-')} | " if extra else "")
+                     + (f"{paper.sequence_cell(paper_table, name)} |" if paper_table else ""))
     lines += ["", "Failures that were not falls: "
               + ", ".join(f"{n}: {row['composition_failures']} composition, {row['runtime_failures']} runtime"
                           for n, row in summary["table"].items()), ""]

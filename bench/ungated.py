@@ -111,7 +111,7 @@ def run(args: Any) -> dict:
             "episodes_wall_s": sum(r.get("wall_s", 0.0) for r in records),
             "record_problems": lh.check_records(records, list(EXECUTED), tasks)}
     md = long_horizon_markdown(f"Composition without the physical gate ({n} seeded {LENGTH}-action plans)",
-                               summary, meta, [LENGTH])
+                               summary, meta, [LENGTH], None)
     md += ("\nThe library: every file of the motion folder converted with `--segment` (3-8 s pieces) and no "
            "physical check, so no asset carries execution evidence, plus the standing asset. Plans drawn with "
            f"seed {SEED} from its labels.\n\nComposition alone, every method (a refusal counts as a failure):\n\n"
