@@ -25,12 +25,12 @@ vulkan:
 
 test: $(BIN)/.installed vulkan
 	$(BIN)/ruff check .
-	$(BIN)/mypy skillmotion_io --ignore-missing-imports
+	$(BIN)/mypy skillmotion_io composer runner sources skillmotion viewer --ignore-missing-imports
 	$(BIN)/python -m pytest
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check .
-	$(BIN)/mypy skillmotion_io --ignore-missing-imports
+	$(BIN)/mypy skillmotion_io composer runner sources skillmotion viewer --ignore-missing-imports
 
 bench: $(BIN)/.installed
 	$(BIN)/python bench/bench_io.py

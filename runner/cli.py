@@ -169,7 +169,11 @@ def run(args: argparse.Namespace) -> int:
                disable=not interactive() or len(jobs) < 2)
     workers = args.workers if len(jobs) > 1 or args.scheduler else 1
     with make_executor(workers, args.scheduler) as executor:
-        map_unordered(partial(run_job), jobs, executor, on_done=lambda r: (records.append(r), bar.update(1)))
+        def done(record: dict[str, Any]) -> None:
+            records.append(record)
+            bar.update(1)
+
+        map_unordered(partial(run_job), jobs, executor, on_done=done)
     bar.close()
     records.sort(key=lambda r: (r["tracker"], r["asset"]))
     failed_to_run = [r for r in records if r.get("error")]

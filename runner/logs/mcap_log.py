@@ -38,7 +38,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, cast
 
 import orjson
 from mcap.exceptions import McapError
@@ -401,7 +401,7 @@ def read_episode_mcap(path: Path | str) -> McapEpisode:
             raise ValueError(f"{path}: not an MCAP file")
         f.seek(0)
         try:
-            for rec in StreamReader(_StrictReader(f)).records:
+            for rec in StreamReader(cast(IO[bytes], _StrictReader(f))).records:  # reads like a file
                 if isinstance(rec, Message):
                     topic = topics.get(rec.channel_id)
                     if topic == STEP_TOPIC:

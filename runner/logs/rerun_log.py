@@ -99,7 +99,7 @@ def send_blueprint(stream: rr.RecordingStream, blueprint: rrb.Blueprint) -> None
     except AttributeError:  # pragma: no cover - another SDK version
         stream.send_blueprint(blueprint, make_active=True, make_default=True)
         return
-    application_id = stream.get_application_id()
+    application_id = rr.get_application_id(recording=stream) or "skillmotion"
     bp_stream = from_native(new_blueprint(application_id=application_id, make_default=False,
                                           make_thread_default=False, default_enabled=True))
     try:

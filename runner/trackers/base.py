@@ -9,7 +9,7 @@ bridges all go through this same interface.
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -40,9 +40,8 @@ class TrackerSpec:
         return self.control_dt / self.decimation
 
     def scene_config(self) -> SceneConfig:
-        extra = {} if self.armature is None else {"armature": self.armature}
-        return SceneConfig(physics_dt=self.physics_dt, kp=self.kp, kd=self.kd, effort_limit=self.effort_limit,
-                           **extra)
+        base = SceneConfig(physics_dt=self.physics_dt, kp=self.kp, kd=self.kd, effort_limit=self.effort_limit)
+        return base if self.armature is None else replace(base, armature=self.armature)
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "version": self.version, "control_rate_hz": round(1 / self.control_dt, 6),

@@ -132,7 +132,8 @@ def _parse(doc: dict[str, Any], where: str) -> tuple[TrackerSpec, tuple[BlockSpe
     spec = TrackerSpec(name=str(need("name")), description=str(doc.get("description", f"declarative tracker {where}")),
                        control_dt=float(need("control_dt")), decimation=int(need("decimation")),
                        armature=None if armature is None else tuple(float(a) for a in armature),
-                       version=str(doc.get("version", "")), extra={"spec_file": where}, **values)
+                       version=str(doc.get("version", "")), extra={"spec_file": where}, kp=values["kp"],
+                       kd=values["kd"], effort_limit=values["effort_limit"], default_pose=values["default_pose"])
     return spec, tuple(blocks), dict(doc.get("action", {}))
 
 
