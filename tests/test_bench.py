@@ -70,6 +70,8 @@ def test_reduced_long_horizon_protocol_end_to_end(small_library, tmp_path):
     assert table["direct"]["delta_q"] > table["choreo"]["delta_q"]  # executed seams: direct jumps, CHOREO blends
     assert [line.startswith("| choreo |") for line in (results / "long_horizon.md").read_text().splitlines()].count(True) == 1
     assert (results / "long_horizon_success_by_length.png").stat().st_size > 5000
+    md = (results / "long_horizon.md").read_text()
+    assert "paper (GMT)" in md and "75.0/61.5/58.3/14.6 %" in md and "SR 95.4 % (124/130)" in md
     # resumable: a second run finds every episode recorded and runs none
     again = skillmotion("bench", "long-horizon", "--library", str(small_library), "--manifest", str(manifest),
                         "--lengths", "2,3", "--limit", "1", "--out", str(out), "--results", str(results), "--json")
@@ -92,9 +94,29 @@ def test_reduced_tracker_and_source_tables(small_library, tmp_path):
     rows = {r["tracker"]: r for r in json.loads(res.stdout)["trackers"]["rows"]}
     assert rows["kinematic"]["success"]["k"] == 2 and rows["twist2"]["success"]["n"] == 2
     assert "holosoma-wbt-ppo" in rows and "pd" in rows
+    md = (tmp_path / "r" / "trackers.md").read_text()
+    assert "| TWIST2: 26/30 |" in md and "OpenTrack 14/30" in md and "n/a" not in md
     res = skillmotion("bench", "sources", "--library", str(small_library), "--subset", "2", "--out",
                       str(tmp_path / "o"), "--results", str(tmp_path / "r"), "--workers", "1", "--json")
     assert res.returncode == 0, res.stderr
     rows = {r["source"]: r for r in json.loads(res.stdout)["sources"]["rows"]}
     assert rows["motion_library"]["imported"] >= 3 and rows["motion_library"]["executed"]["n"] == 2
     assert rows["rl_policy"]["imported"] == 0
+    md = (tmp_path / "r" / "sources.md").read_text()
+    assert "execution 253/256 = 98.8 %" in md and "| total |" in md and "n/a" not in md
+
+
+def test_paper_figures_load_and_give_every_table_its_column():
+    from skillmotion_bench import paper
+
+    doc = paper.figures()
+    assert doc["citation"] == "the CHOREO paper" and doc["tracker"] == "GMT"
+    for table in ("long_horizon", "ablation", "trackers", "sources"):
+        assert "GMT" in paper.note(table) and doc[table]["rows"]
+    for method in ("direct", "hermite", "stand-bridge", "motion-matching", "choreo"):
+        assert "switch" in paper.sequence_cell("long_horizon", method)
+    for variant in ("choreo", "no-continuity", "no-compatibility", "no-bridge-validation"):
+        assert "SR L=5/8" in paper.sequence_cell("ablation", variant)
+    assert paper.sequence_cell("ablation", "choreo+verify") == "not in the paper"
+    assert paper.tracker_cell("twist2") == "TWIST2: 26/30" and paper.tracker_cell("pd") == "not in the paper"
+    assert paper.source_cell("generative").startswith("diffusion")
