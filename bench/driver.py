@@ -156,7 +156,13 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)
     title = "Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)"
-    md = long_horizon_markdown(title, summary, meta, lengths, "ablation" if ablation else "long_horizon")
+    extra = None
+    if ablation:
+        from skillmotion_bench import bounds
+
+        summary["broken_bounds"] = bounds.summarise(records)
+        extra = ("references breaking a bound", bounds.cells(summary["broken_bounds"]))
+    md = long_horizon_markdown(title, summary, meta, lengths, "ablation" if ablation else "long_horizon", extra)
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"
     pngs = plots(summary, lengths, report_dir, name)

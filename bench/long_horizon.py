@@ -126,7 +126,10 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
             from composer.verify import load_verifier
 
             verifier = load_verifier()
-        composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier)
+        # the ablation's unvalidated variant executes whatever is built, invalid or not, and records what broke
+        unvalidated = not config.bridge_validation
+        composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier,
+                                  validate=not unvalidated)
     except Exception as exc:  # a plan the method cannot compose is an episode failure, kept in the denominator
         record.update(success=False, fell=False, error=f"composition failed: {type(exc).__name__}: {exc}",
                       boundaries=[{"index": i, "reached": i == 0, "transition_completed": False, "entered": False,
@@ -136,6 +139,10 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
         return record
     asset = composed.asset
     comp = asset.semantic.provenance.composition
+    if unvalidated:
+        from skillmotion_bench.bounds import broken_bounds
+
+        record["broken_bounds"] = broken_bounds(composed, config, source.embodiment)
     ref = Reference.of_asset(asset)
     config = EpisodeConfig(seed=job.seed)
     ep = run_episode(ref, tracker_for(job.tracker), config)

@@ -26,6 +26,7 @@ class Composed:
     asset: SkillAsset
     result: ComposeResult
     metrics: dict
+    findings: tuple = ()  # the validator's error findings, kept when ``validate=False`` let them through
 
 
 def default_id(method: str, labels: list[str]) -> str:
@@ -41,9 +42,14 @@ def default_id(method: str, labels: list[str]) -> str:
 
 def compose_labels(labels: list[str], source: SkillSource, *, method: str = "choreo",
                    config: ComposerConfig = DEFAULT_CONFIG, instruction: str | None = None,
-                   asset_id: str | None = None, verifier: TransitionVerifier | None = None) -> Composed:
+                   asset_id: str | None = None, verifier: TransitionVerifier | None = None,
+                   validate: bool = True) -> Composed:
     """Compose ``labels`` from ``source``; with ``config.verify.candidates`` > 0 and a ``verifier``
-    (``composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation."""
+    (``composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation.
+
+    The composed asset is validated and refused (``CompositionError``) when invalid; ``validate=False``
+    (the benchmark's "without bridge validation" ablation only) returns it anyway, with the
+    validator's error findings in ``Composed.findings``."""
     clips = {label: source.clips_for(label) for label in dict.fromkeys(labels)}
     composer = Composer(clips, standing=source.standing, profile=source.embodiment, config=config, method=method,
                         verifier=verifier)
@@ -56,10 +62,11 @@ def compose_labels(labels: list[str], source: SkillSource, *, method: str = "cho
                        label="composed", aliases=tuple(dict.fromkeys(labels)), provenance=prov,
                        embodiment=source.embodiment)
     report = validate_asset(asset)
-    if not report.is_valid():
+    if not report.is_valid() and validate:
         raise CompositionError(f"the composed reference is not a valid asset: {report.findings[0].message}",
                                field=report.findings[0].field)
-    return Composed(asset=asset, result=result, metrics=reference_metrics(asset))
+    errors = tuple(f for f in report.findings if f.severity.name == "ERROR")
+    return Composed(asset=asset, result=result, metrics=reference_metrics(asset), findings=errors)
 
 
 @dataclass(frozen=True)
