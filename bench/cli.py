@@ -36,6 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(default 30)")
     p.add_argument("--extended", type=int, default=0, metavar="N",
                    help="N further seeded tasks per length, for comparisons between methods")
+    p.add_argument("--assets", choices=("default", "fixed"), default="default",
+                   help="default: each method chooses its assets; fixed: each task's assets drawn once (seeded) "
+                   "and recorded in a version-2 manifest beside the plan, every method composing those same "
+                   "assets (CHOREO still chooses exits and entries within them); reports get a _fixed suffix")
+    p.add_argument("--manifest-v2", type=Path, help="the fixed-asset manifest (default "
+                   "bench/long_horizon_manifest_v2.json)")
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler")
     p.add_argument("--json", action="store_true")

@@ -134,13 +134,19 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     if missing:
         raise SystemExit(f"the manifest asks for labels the library does not serve: {missing[:5]}")
     name = "ablation" if ablation else "long_horizon"
+    fixed = getattr(args, "assets", "default") == "fixed"
+    if fixed:
+        from skillmotion_bench import fixed_assets
+
+        tasks = fixed_assets.attach(tasks, str(lib), Path(getattr(args, "manifest_v2", None) or fixed_assets.MANIFEST_V2))
+        name += "_fixed"
     variants = list(lh.VARIANTS) if ablation else list(lh.METHODS)
     jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation else v, variant=v,
                           library=str(lib), tracker=args.tracker, seed=args.seed,
-                          rrd_dir=str(out / name / "failures"))
+                          rrd_dir=str(out / name / "failures"), assets=tuple(t["assets"]) if fixed else None)
             for v in variants for t in tasks]
     records_path = out / name / "records.jsonl"
-    if ablation:
+    if ablation and not fixed:
         _reuse_full_method_episodes(out / "long_horizon" / "records.jsonl", records_path, {j.key for j in jobs})
     records = run_episodes(jobs, records_path, workers=args.workers, scheduler=args.scheduler)
     problems = lh.check_records(records, variants, tasks)
@@ -155,7 +161,8 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
             "record_problems": problems}
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)
-    title = "Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)"
+    title = ("Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)") \
+        + (", fixed-asset protocol" if fixed else "")
     extra = None
     if ablation:
         from skillmotion_bench import bounds
@@ -165,6 +172,9 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     md = long_horizon_markdown(title, summary, meta, lengths, "ablation" if ablation else "long_horizon", extra)
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"
+    if fixed:
+        md += "\n" + fixed_assets.__doc__.split("\n\n")[1].replace("\n", " ") + "\n\n" \
+            + fixed_assets.beside_default(summary, report_dir / f"{name.removesuffix('_fixed')}.json")
     pngs = plots(summary, lengths, report_dir, name)
     md += "\n" + "\n".join(f"![{p.stem}]({p.name})" for p in pngs) + "\n"
     failures = [r["rrd"] for r in records if r.get("rrd")]

@@ -54,10 +54,12 @@ class EpisodeJob:
     tracker: str = "twist2"
     seed: int = 0
     rrd_dir: str | None = None  # where an .rrd of a failed episode goes
+    assets: tuple[str, ...] | None = None  # the fixed-asset protocol: one asset id per plan step
 
     @property
     def key(self) -> str:
-        return f"{self.variant}|{self.task_id}|{self.tracker}|{self.seed}"
+        key = f"{self.variant}|{self.task_id}|{self.tracker}|{self.seed}"
+        return key + "|fixed" if self.assets else key
 
 
 def bench_config(variant: str):
@@ -118,6 +120,8 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
     started = time.perf_counter()
     record: dict[str, Any] = {"key": job.key, "task_id": job.task_id, "plan": list(job.plan), "method": job.method,
                               "variant": job.variant, "tracker": job.tracker, "seed": job.seed}
+    if job.assets:
+        record["fixed_assets"] = list(job.assets)
     try:
         source = _source(job.library)
         config = replace(bench_config(job.variant), tracker=job.tracker)
@@ -129,7 +133,8 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
         # the ablation's unvalidated variant executes whatever is built, invalid or not, and records what broke
         unvalidated = not config.bridge_validation
         composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier,
-                                  validate=not unvalidated)
+                                  validate=not unvalidated,
+                                  fixed_assets=dict(zip(job.plan, job.assets)) if job.assets else None)
     except Exception as exc:  # a plan the method cannot compose is an episode failure, kept in the denominator
         record.update(success=False, fell=False, error=f"composition failed: {type(exc).__name__}: {exc}",
                       boundaries=[{"index": i, "reached": i == 0, "transition_completed": False, "entered": False,

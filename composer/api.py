@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,14 +43,21 @@ def default_id(method: str, labels: list[str]) -> str:
 def compose_labels(labels: list[str], source: SkillSource, *, method: str = "choreo",
                    config: ComposerConfig = DEFAULT_CONFIG, instruction: str | None = None,
                    asset_id: str | None = None, verifier: TransitionVerifier | None = None,
-                   validate: bool = True) -> Composed:
+                   validate: bool = True, fixed_assets: Mapping[str, str] | None = None) -> Composed:
     """Compose ``labels`` from ``source``; with ``config.verify.candidates`` > 0 and a ``verifier``
     (``composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation.
 
     The composed asset is validated and refused (``CompositionError``) when invalid; ``validate=False``
     (the benchmark's "without bridge validation" ablation only) returns it anyway, with the
-    validator's error findings in ``Composed.findings``."""
+    validator's error findings in ``Composed.findings``. ``fixed_assets`` (label -> asset id) narrows a
+    label's assets to that one (the benchmark's fixed-asset protocol): the method still chooses exits
+    and entries within it."""
     clips = {label: source.clips_for(label) for label in dict.fromkeys(labels)}
+    for label, aid in (fixed_assets or {}).items():
+        if label in clips:
+            clips[label] = [c for c in clips[label] if c.id == aid]
+            if not clips[label]:
+                raise CompositionError(f"asset {aid!r} does not serve {label!r}", field="fixed_assets")
     composer = Composer(clips, standing=source.standing, profile=source.embodiment, config=config, method=method,
                         verifier=verifier)
     result = composer.compose(list(labels))

@@ -120,3 +120,98 @@ def test_paper_figures_load_and_give_every_table_its_column():
     assert paper.sequence_cell("ablation", "choreo+verify") == "not in the paper"
     assert paper.tracker_cell("twist2") == "TWIST2: 26/30" and paper.tracker_cell("pd") == "not in the paper"
     assert paper.source_cell("generative").startswith("diffusion")
+
+
+def test_unvalidated_composition_is_returned_with_its_findings_and_bounds_recorded(wave, walk, monkeypatch):
+    """The ablation's no-validation path: an invalid composed reference is executed, not refused, and the
+    broken bounds are recorded; every other caller keeps the refusal."""
+    from dataclasses import replace
+
+    import composer.api as api
+    from composer.clip import Clip
+    from composer.errors import CompositionError
+    from composer.library_source import SkillSource
+    from skillmotion_bench import bounds
+    from skillmotion_bench.long_horizon import bench_config
+    from skillmotion_io.admission import admit
+    from skillmotion_io.standing import make_standing_asset
+
+    src = SkillSource(clips={"wave": [Clip(admit(wave))], "walk": [Clip(admit(walk))]},
+                      standing=Clip(admit(make_standing_asset(level=False))), embodiment="unitree_g1_29dof",
+                      entries=[], other_embodiments={})
+    real_validate = api.validate_asset
+
+    def invalid(asset):
+        report = real_validate(asset)
+        report.add("SKM107", "trajectory", "planted for the test")
+        return report
+
+    monkeypatch.setattr(api, "validate_asset", invalid)
+    cfg = bench_config("no-bridge-validation")
+    with pytest.raises(CompositionError):
+        api.compose_labels(["wave", "walk"], src, config=cfg)
+    composed = api.compose_labels(["wave", "walk"], src, config=cfg, validate=False)
+    assert [f.code for f in composed.findings] == ["SKM107"]
+    # a seam pushed past a joint stop is a broken transition bound
+    q = composed.asset.trajectory.joint_pos.copy()
+    seg = next(s for s in composed.asset.semantic.provenance.composition.segments if s.kind != "skill")
+    q[(seg.start_frame + seg.end_frame) // 2, 0] += 3.0
+    pushed = replace(composed, asset=composed.asset.replace(
+        trajectory=composed.asset.trajectory.with_arrays(joint_pos=q.astype(composed.asset.trajectory.joint_pos.dtype))))
+    bb = bounds.broken_bounds(pushed, cfg, "unitree_g1_29dof")
+    assert "asset SKM107" in bb["broken"] and "joint limit" in bb["broken"] and bb["transitions"]
+    recs = [{"variant": "no-bridge-validation", "broken_bounds": bb},
+            {"variant": "no-bridge-validation", "broken_bounds": {"broken": [], "transitions": []}},
+            {"variant": "choreo"}]
+    summary = bounds.summarise(recs)
+    assert set(summary) == {"no-bridge-validation"} and summary["no-bridge-validation"]["broken"] == 1
+    assert bounds.cells(summary)["no-bridge-validation"].startswith("1/2 references (")
+
+
+def test_reduced_ablation_executes_the_unvalidated_variant(small_library, tmp_path):
+    out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
+    res = skillmotion("bench", "ablation", "--library", str(small_library), "--manifest", str(manifest),
+                      "--lengths", "2", "--limit", "1", "--out", str(out), "--results", str(results),
+                      "--workers", "2", "--json")
+    assert res.returncode == 0, res.stderr
+    records = load_records(out / "ablation" / "records.jsonl")
+    unvalidated = [r for r in records if r["variant"] == "no-bridge-validation"]
+    assert len(unvalidated) == 1 and not unvalidated[0].get("error")
+    assert set(unvalidated[0]["broken_bounds"]) == {"asset_codes", "transitions", "broken"}
+    assert all("broken_bounds" not in r for r in records if r["variant"] != "no-bridge-validation")
+    md = (results / "ablation.md").read_text()
+    assert "references breaking a bound" in md and ("| 0/1 references |" in md or "1/1 references" in md)
+    assert "SR L=5/8: 88.9/95.8 %" in md
+
+
+def test_fixed_asset_draw_is_seeded_per_task():
+    from skillmotion_bench.fixed_assets import draw
+
+    tasks = [{"id": "t1", "plan": ["walk", "squat", "walk"]}, {"id": "t2", "plan": ["squat", "walk"]}]
+    served = {"walk": ["w3", "w1", "w2"], "squat": ["s1", "s2"]}
+    a, b = draw(tasks, served), draw(list(reversed(tasks)), served)
+    assert a == list(reversed(b))  # each task's draw depends on its id, not on its place
+    assert a[0]["assets"][0] == a[0]["assets"][2] and all(x in ("w1", "w2", "w3") for x in a[0]["assets"][::2])
+
+
+def test_reduced_fixed_asset_protocol_composes_the_same_assets_with_every_method(small_library, tmp_path):
+    out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
+    v2 = tmp_path / "manifest_v2.json"
+    common = ["--library", str(small_library), "--manifest", str(manifest), "--manifest-v2", str(v2),
+              "--lengths", "2,3", "--limit", "1", "--out", str(out), "--results", str(results), "--workers", "2"]
+    res = skillmotion("bench", "long-horizon", "--assets", "fixed", *common, "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(v2.read_text())
+    assert doc["version"] == 2 and all(len(t["assets"]) == len(t["plan"]) for t in doc["tasks"])
+    records = load_records(out / "long_horizon_fixed" / "records.jsonl")
+    assert len(records) == 2 * 5 and all(r["key"].endswith("|fixed") for r in records)
+    fixed = {t["id"]: t["assets"] for t in doc["tasks"]}
+    for r in records:
+        assert r["fixed_assets"] == fixed[r["task_id"]] and not r.get("error")
+        used = set(r["assets"]) - {"standing"} - {a for a in r["assets"] if "stand" in a}
+        assert used <= set(fixed[r["task_id"]])  # every method composed only the drawn assets
+    md = (results / "long_horizon_fixed.md").read_text()
+    assert "fixed-asset protocol" in md and "paper (GMT)" in md
+    again = skillmotion("bench", "long-horizon", "--assets", "fixed", *common, "--json")
+    assert again.returncode == 0 and len(load_records(out / "long_horizon_fixed" / "records.jsonl")) == 10
+    assert json.loads(v2.read_text()) == doc  # the manifest is reused, not redrawn
