@@ -153,7 +153,8 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     summary = lh.summarise(records, variants)
     lengths = sorted({len(t["plan"]) for t in tasks})
     wall = time.perf_counter() - started
-    meta = {"command": " ".join(["skillmotion", "bench", name.replace("_", "-"), *sys.argv[3:]]),
+    experiment = "ablation" if ablation else "long-horizon"  # the command's name, whatever the report's
+    meta = {"command": " ".join(["skillmotion", "bench", experiment, *sys.argv[3:]]),
             "commit": _git_commit(), "tracker": args.tracker, "seed": args.seed, "tasks": len(tasks),
             "boundaries": sum(len(t["plan"]) - 1 for t in tasks), "library_assets": n_assets, "wall_s": wall,
             "workers": args.workers or "all cores", "machine": f"{platform.machine()}, {platform.python_version()}",
