@@ -23,7 +23,7 @@ from composer.cost import mismatch, mismatch_matrix, stack_states
 from composer.entry import supported_frames
 from composer.evidence import ExecutionEvidence, asset_penalty, offstart_penalty, predicted_error
 from composer.seams import quintic_seams, seam_durations
-from composer.validation import JointBounds, check_batch, saturate, widened_limits
+from composer.validation import JointBounds, bend_into_limits, check_batch
 
 MAX_REJECTED_RECORDED = 8
 
@@ -69,9 +69,7 @@ class SeamChecker:
         """(P, n + 1, J) seam frames with both endpoints, saturated at the widened joint limits."""
         (qa, qda, qdda), (qb, qdb, qddb) = a, b
         inner = quintic_seams(qa, qda, qdda, qb, qdb, qddb, n, self.fps)
-        ends = np.stack([qa, qb], axis=1)
-        lo, hi = widened_limits(self.bounds, ends, 0.0)
-        inner = saturate(inner, ends, lo, hi, self.cfg.search.saturation_knee)
+        inner = bend_into_limits(inner, np.stack([qa, qb], axis=1), self.bounds, self.cfg.search.saturation_knee)
         return np.concatenate([qa[:, None], inner, qb[:, None]], axis=1)
 
     def check(self, a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], heights: tuple[np.ndarray, np.ndarray]
@@ -107,6 +105,17 @@ class SeamChecker:
 
 def _joint_state(clip: Clip, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return clip.q[frames], clip.qd[frames], clip.qdd[frames]
+
+
+def _entry_states(entries: list[tuple[Clip, int]]) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Joint position, velocity and acceleration (each (P, J)) and root height (P,) at each entry."""
+    joints = tuple(np.stack(x) for x in zip(*((c.q[f], c.qd[f], c.qdd[f]) for c, f in entries)))
+    return joints, np.array([c.pos[f, 2] for c, f in entries])
+
+
+def standing_frames(cfg: ComposerConfig, stand: Clip) -> int:
+    """Frames of the standing asset a bridge holds (``bridge.stand_s``, within the asset)."""
+    return min(max(int(round(cfg.bridge.stand_s * stand.fps)), 1), stand.n)
 
 
 class BoundarySearch:
@@ -243,10 +252,8 @@ class BoundarySearch:
     def _seams(self, prev: Clip, exits: np.ndarray, entries: list[tuple[Clip, int]]) -> list[SeamPlan]:
         if not entries:
             return []
-        a = _joint_state(prev, exits)
-        b = tuple(np.stack(x) for x in zip(*(( c.q[f], c.qd[f], c.qdd[f]) for c, f in entries)))
-        hb = np.array([c.pos[f, 2] for c, f in entries])
-        return SeamChecker(self.bounds, self.cfg, prev.fps).check(a, b, (prev.pos[exits, 2], hb))
+        b, hb = _entry_states(entries)
+        return SeamChecker(self.bounds, self.cfg, prev.fps).check(_joint_state(prev, exits), b, (prev.pos[exits, 2], hb))
 
     def _bridges(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]], wanted: set[int]
                  ) -> tuple[dict[int, SeamPlan], dict[int, SeamPlan]]:
@@ -259,15 +266,9 @@ class BoundarySearch:
         s0 = np.zeros(len(ex), dtype=int)
         into = checker.check(_joint_state(prev, ex), _joint_state(stand, s0), (prev.pos[ex, 2], stand.pos[s0, 2]))
         js = sorted(wanted)
-        last = np.full(len(js), self.stand_frames() - 1)
-        b = tuple(np.stack(x) for x in zip(*((entries[j][0].q[entries[j][1]], entries[j][0].qd[entries[j][1]],
-                                              entries[j][0].qdd[entries[j][1]]) for j in js))) if js else ()
-        out = checker.check(_joint_state(stand, last), b,
-                            (stand.pos[last, 2], np.array([entries[j][0].pos[entries[j][1], 2] for j in js]))) \
-            if js else []
+        if not js:
+            return dict(enumerate(into)), {}
+        last = np.full(len(js), standing_frames(self.cfg, stand) - 1)
+        b, hb = _entry_states([entries[j] for j in js])
+        out = checker.check(_joint_state(stand, last), b, (stand.pos[last, 2], hb))
         return dict(enumerate(into)), dict(zip(js, out))
-
-    def stand_frames(self) -> int:
-        stand = self.standing
-        assert stand is not None
-        return min(max(int(round(self.cfg.bridge.stand_s * stand.fps)), 1), stand.n)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from composer.choreo import BoundarySearch, Choice
+from composer.choreo import BoundarySearch, Choice, standing_frames
 from composer.clip import Clip
 from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.cost import mismatch
@@ -39,8 +39,7 @@ from composer.program import (
     seam_piece,
     skill_piece,
 )
-from composer.seams import seam_duration
-from composer.validation import JointBounds, saturate, widened_limits
+from composer.validation import JointBounds, bend_into_limits, widened_limits
 from composer.verify import TransitionVerifier
 from skillmotion_io.model import Trajectory
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
@@ -106,35 +105,31 @@ class Composer:
                            "left at its last frame",)
 
     # ------------------------------------------------------------------ transitions
-    def _seam_length(self, a: dict, b: dict) -> float:
-        s = self.cfg.seam
-        return seam_duration(float(np.abs(a["q"] - b["q"]).max()), float(a["pos"][2] - b["pos"][2]), 0.0,
-                             min_s=s.min_s, max_s=s.max_s, joint_speed=s.joint_speed, height_speed=s.height_speed,
-                             planar_speed=s.planar_speed)
-
-    def _seam(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *, fixed: float | None,
+    def _seam(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *, fixed: float,
               kind: str = "quintic") -> tuple[Placed, Piece, float]:
+        """A seam of ``fixed`` seconds (CHOREO's duration comes from its candidate check)."""
         a = placed.world_state(exit_frame)
-        T = fixed if fixed is not None else self._seam_length(a, {"q": clip.q[entry], "pos": clip.pos[entry]})
+        T = fixed
         nxt = place_after(placed, exit_frame, clip, entry, T)
         b = nxt.world_state(entry)
         piece = seam_piece(a, b, T, clip.fps, f"seam into {clip.label}", kind)
         if piece.n:  # a seam may not go past a joint limit further than its endpoints do
             ends = np.stack([a["q"], b["q"]])[None]
-            lo, hi = widened_limits(self.search(placed.clip.asset.trajectory.joint_names).bounds, ends, 0.0)
+            bounds = self.search(placed.clip.asset.trajectory.joint_names).bounds
             if self.method == "choreo":  # bent smoothly towards the stop
-                piece.q = saturate(piece.q[None], ends, lo, hi, self.cfg.search.saturation_knee)[0]
+                piece.q = bend_into_limits(piece.q[None], ends, bounds, self.cfg.search.saturation_knee)[0]
             else:  # held at the stop, as a baseline's runtime would
+                lo, hi = widened_limits(bounds, ends, 0.0)
                 piece.q = np.clip(piece.q, lo[0], hi[0])
         return nxt, piece, T
 
     def _bridge(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *,
-                fixed: float | tuple[float, float] | None) -> tuple[Placed, list, float]:
+                fixed: float | tuple[float, float]) -> tuple[Placed, list, float]:
         if self.standing is None:
             raise CompositionError("the library has no standing asset for bridges (label 'stand'): add one with "
                                    "'skillmotion library add-standing LIB'", field="bridge")
         stand = self.standing
-        n_stand = min(max(int(round(self.cfg.bridge.stand_s * stand.fps)), 1), stand.n)
+        n_stand = standing_frames(self.cfg, stand)
         f_in, f_out = fixed if isinstance(fixed, tuple) else (fixed, fixed)
         placed_stand, seam_in, t_in = self._seam(placed, exit_frame, stand, 0, fixed=f_in)
         stand_piece = skill_piece(placed_stand, 0, n_stand, kind="bridge")

@@ -106,6 +106,12 @@ def widened_limits(bounds: JointBounds, ends: np.ndarray, tolerance: float) -> t
             np.maximum(bounds.upper[None], ends.max(axis=1)) + tolerance)
 
 
+def bend_into_limits(inner: np.ndarray, ends: np.ndarray, bounds: JointBounds, knee: float) -> np.ndarray:
+    """Seam interiors (P, F, J) kept inside the joint limits widened to their endpoints ``ends`` (P, 2, J)."""
+    lower, upper = widened_limits(bounds, ends, 0.0)
+    return saturate(inner, ends, lower, upper, knee)
+
+
 def saturate(q: np.ndarray, ends: np.ndarray, lower: np.ndarray, upper: np.ndarray, knee: float) -> np.ndarray:
     """Seam frames ``q`` (P, F, J) kept inside [lower, upper] (P, J) smoothly.
 
