@@ -73,6 +73,16 @@ def bench_config(variant: str):
     return replace(cfg, **VARIANTS.get(variant, {}))
 
 
+def bench_composer(variant: str, tracker: str):
+    """The variant's composer settings for ``tracker``, and the simulation verifier it asks for (or None)."""
+    config = replace(bench_config(variant), tracker=tracker)
+    if config.verify.candidates <= 0:
+        return config, None
+    from composer.verify import load_verifier
+
+    return config, load_verifier()
+
+
 @lru_cache(maxsize=2)
 def _source(library: str):
     from composer.library_source import SkillSource
@@ -124,12 +134,7 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
         record["fixed_assets"] = list(job.assets)
     try:
         source = _source(job.library)
-        config = replace(bench_config(job.variant), tracker=job.tracker)
-        verifier = None
-        if config.verify.candidates > 0:
-            from composer.verify import load_verifier
-
-            verifier = load_verifier()
+        config, verifier = bench_composer(job.variant, job.tracker)
         # the ablation's unvalidated variant executes whatever is built, invalid or not, and records what broke
         unvalidated = not config.bridge_validation
         composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier,

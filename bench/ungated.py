@@ -53,7 +53,6 @@ def build_library(out: Path, motions: Path, workers: int | None, scheduler: str 
 def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker: str = "twist2") -> dict[str, dict]:
     """Per method: how many plans composed, the first refusals' reasons, the composition time per
     boundary, and for ``choreo+verify`` what its simulation checks cost."""
-    from dataclasses import replace
 
     from composer.api import compose_labels
 
@@ -61,12 +60,7 @@ def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker
     out = {}
     for m in methods:
         failures, seconds, checks = [], 0.0, []
-        config = replace(lh.bench_config(m), tracker=tracker)
-        verifier = None
-        if config.verify.candidates > 0:
-            from composer.verify import load_verifier
-
-            verifier = load_verifier()
+        config, verifier = lh.bench_composer(m, tracker)
         for t in tasks:
             started = time.perf_counter()
             try:
