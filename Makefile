@@ -6,10 +6,18 @@ BIN := $(VENV)/bin
 
 .PHONY: demo test lint bench vectors clean vulkan
 
+# mypy over every package under the name it is installed as: spec/ and bench/ install as
+# skillmotion_spec and skillmotion_bench, so they are checked through links of those names.
+TYPECHECK := build/typecheck
+MYPY = mkdir -p $(TYPECHECK) && ln -sfn ../../spec $(TYPECHECK)/skillmotion_spec && \
+  ln -sfn ../../bench $(TYPECHECK)/skillmotion_bench && \
+  MYPYPATH=$(TYPECHECK) $(BIN)/mypy -p skillmotion_spec -p skillmotion_io -p composer -p runner -p viewer \
+  -p sources -p skillmotion -p skillmotion_bench --ignore-missing-imports
+
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
 	touch $@
 
 demo: $(BIN)/.installed
@@ -25,12 +33,12 @@ vulkan:
 
 test: $(BIN)/.installed vulkan
 	$(BIN)/ruff check .
-	$(BIN)/mypy skillmotion_io composer runner sources skillmotion viewer --ignore-missing-imports
+	$(MYPY)
 	$(BIN)/python -m pytest
 
 lint: $(BIN)/.installed
 	$(BIN)/ruff check .
-	$(BIN)/mypy skillmotion_io composer runner sources skillmotion viewer --ignore-missing-imports
+	$(MYPY)
 
 bench: $(BIN)/.installed
 	$(BIN)/python bench/bench_io.py
