@@ -92,3 +92,11 @@ class ExitTrackabilityCheck:
 
 def twist2_check() -> ExitTrackabilityCheck:
     return ExitTrackabilityCheck(ExitCheckConfig(tracker="twist2"))
+
+
+def holosoma_wbt_ppo_check() -> ExitTrackabilityCheck:
+    return ExitTrackabilityCheck(ExitCheckConfig(tracker="holosoma-wbt-ppo"))
+
+
+def holosoma_loco_check() -> ExitTrackabilityCheck:
+    return ExitTrackabilityCheck(ExitCheckConfig(tracker="holosoma-loco"))

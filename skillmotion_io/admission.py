@@ -9,6 +9,7 @@ the runner) extend it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Protocol
@@ -54,11 +55,35 @@ def load_trackability_check(name: str) -> TrackabilityCheck:
     return found[name].load()()
 
 
-@lru_cache(maxsize=2)
+@lru_cache(maxsize=8)
 def cached_trackability_check(name: str) -> TrackabilityCheck:
     """The check named ``name``, built once per process: it holds a policy session, and every worker
     converting files, rolling out a policy or admitting generated motion reuses it for each asset."""
     return load_trackability_check(name)
+
+
+def trackability_names(names: str) -> tuple[str, ...]:
+    """``twist2,holosoma-loco`` as check names, in the order given (each once)."""
+    from skillmotion_io.errors import UsageError
+
+    parts = [n.strip() for n in names.split(",")]
+    if not all(parts):
+        raise UsageError(f"empty tracker name in {names!r} (give NAME[,NAME...])", field="trackability")
+    return tuple(dict.fromkeys(parts))
+
+
+def load_trackability_checks(names: str) -> tuple[TrackabilityCheck, ...]:
+    """One check per comma-separated name (``--check-tracking twist2,holosoma-loco``); an unknown name
+    is a usage error."""
+    return tuple(load_trackability_check(n) for n in trackability_names(names))
+
+
+def cached_trackability_checks(names: str) -> tuple[TrackabilityCheck, ...]:
+    """:func:`load_trackability_checks`, each check built once per process."""
+    return tuple(cached_trackability_check(n) for n in trackability_names(names))
+
+
+Trackability = TrackabilityCheck | Sequence[TrackabilityCheck]
 
 
 REPAIRABLE_LIMIT_EXCESS_RAD = 0.05  # beyond this a limit violation is motion, not rounding: quarantine
@@ -124,7 +149,7 @@ def repair(asset: SkillAsset, errors: list[Finding]) -> tuple[SkillAsset, list[E
     return asset, evidence
 
 
-def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
+def admit(asset: SkillAsset, *, trackability: Trackability | None = None,
           motion: bool = False) -> SkillAsset:
     """The asset with ``execution.admission`` set to admitted, repaired or quarantined, and why.
 
@@ -133,6 +158,11 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
     repaired deterministically (see :func:`repair`), recorded as evidence, and the result
     is validated again. ``motion`` adds
     the forward-kinematics layer (ground penetration, foot skating, accelerations).
+
+    ``trackability`` is one physical check or several (one per tracker): each records its
+    ``physical_trackability`` evidence. The asset is quarantined only when every tracker failed
+    it (a composer routing skills between trackers can still give it to one that passed); the exit
+    feasibility recorded is the first tracker's that produced one, in the order given.
     """
     options = ValidationOptions(motion=motion)
     report = validate_asset(asset, options)
@@ -151,13 +181,7 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
     evidence = repairs + evidence
     reasons = [f"{f.code} {f.field}: {f.message}" for f in errors]
     if trackability is not None and not errors:
-        result = trackability(asset)
-        evidence.append(result.evidence)
-        if result.evidence.result == "fail":
-            reasons.append(f"not trackable by {result.evidence.tool}: {result.evidence.measured}")
-        if result.exit_feasibility is not None:
-            exit_b = replace(asset.boundary.exit, feasibility=result.exit_feasibility)
-            asset = asset.replace(boundary=replace(asset.boundary, exit=exit_b))
+        asset = _check_trackability(asset, trackability, evidence, reasons)
     status = "quarantined" if reasons else "repaired" if repairs else "admitted"
     if repairs and not reasons:
         reasons = [f"repaired: {e.check} {e.measured}" for e in repairs]
@@ -165,7 +189,22 @@ def admit(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None,
     return asset.replace(execution=replace(asset.execution, admission=admission))
 
 
-def admit_composed(asset: SkillAsset, *, trackability: TrackabilityCheck | None = None) -> SkillAsset:
+def _check_trackability(asset: SkillAsset, trackability: Trackability, evidence: list[Evidence],
+                        reasons: list[str]) -> SkillAsset:
+    """Run every check, appending its evidence; reasons to quarantine only when all of them failed."""
+    checks = tuple(trackability) if isinstance(trackability, Sequence) else (trackability,)
+    results = [check(asset) for check in checks]
+    evidence.extend(r.evidence for r in results)
+    if results and all(r.evidence.result == "fail" for r in results):
+        reasons.extend(f"not trackable by {r.evidence.tool}: {r.evidence.measured}" for r in results)
+    feasibility = next((r.exit_feasibility for r in results if r.exit_feasibility is not None), None)
+    if feasibility is not None:
+        asset = asset.replace(boundary=replace(asset.boundary, exit=replace(asset.boundary.exit,
+                                                                            feasibility=feasibility)))
+    return asset
+
+
+def admit_composed(asset: SkillAsset, *, trackability: Trackability | None = None) -> SkillAsset:
     """A composed reference through the gate every library asset passes, before it enters a library.
 
     The same checks as :func:`admit` with the motion layer (as converted clips on the floor and

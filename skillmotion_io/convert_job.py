@@ -12,7 +12,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from skillmotion_io.admission import admit, cached_trackability_check
+from skillmotion_io.admission import admit, cached_trackability_checks
 from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
@@ -115,14 +115,14 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
 
     With ``levelling`` (the default) the embodiment's model levels the clip onto the
     floor, infers contacts and runs the motion checks at admission; ``trackability``
-    names a registered physical check (e.g. ``twist2``, from the runner) that executes
-    each asset and its exit; ``alias_file`` applies a user's labels and aliases
+    names registered physical checks (e.g. ``twist2`` or ``twist2,holosoma-loco``, from the runner)
+    that execute each asset and its exit, one piece of evidence per tracker; ``alias_file`` applies a user's labels and aliases
     (:mod:`skillmotion_io.aliases`). Never raises for bad input.
     """
     result = FileResult(path=str(source.path), named=source.explicit)
     try:
         kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
-        check = cached_trackability_check(trackability) if trackability else None
+        check = cached_trackability_checks(trackability) if trackability else None
         if format_id is None:
             detection = detect_format(source.path)
             if detection.format_id is None:

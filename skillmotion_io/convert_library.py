@@ -18,7 +18,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.admission import load_trackability_check
+from skillmotion_io.admission import load_trackability_checks
 from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.atomic import write_bytes_atomic
@@ -56,7 +56,7 @@ def convert_sources(files: Sequence[SourceFile], library: Path, *, missing: Sequ
     if alias_file:
         load_alias_file(alias_file)  # a bad alias file is a usage error before any work
     if trackability:
-        load_trackability_check(trackability)  # an unknown name is a usage error before any work
+        load_trackability_checks(trackability)  # an unknown name is a usage error before any work
     lib = Library(library, mode="a")
     dedup = Deduplicator(lib)
     add = (lambda batch: lib.add_many(batch, replace=True)) if keep_duplicates else dedup.add

@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from skillmotion_io.admission import TrackabilityCheck, cached_trackability_check, load_trackability_check
+from skillmotion_io.admission import Trackability, cached_trackability_checks, load_trackability_checks
 from skillmotion_io.library.batch import run_into_library
 from skillmotion_io.model import SkillAsset
 
@@ -34,14 +34,15 @@ R = TypeVar("R", bound=IngestResult)
 
 
 def check_trackability_name(name: str | None) -> None:
-    """Load the named check once in the parent, so an unknown name is a usage error before any work."""
+    """Load the named checks (``twist2`` or ``twist2,holosoma-loco``) once in the parent, so an unknown
+    name is a usage error before any work."""
     if name:
-        load_trackability_check(name)
+        load_trackability_checks(name)
 
 
-def trackability_for(name: str | None) -> TrackabilityCheck | None:
-    """The named check in a worker, one per process (it holds a policy session); None for no name."""
-    return cached_trackability_check(name) if name else None
+def trackability_for(name: str | None) -> Trackability | None:
+    """The named checks in a worker, one per process (each holds a policy session); None for no name."""
+    return cached_trackability_checks(name) if name else None
 
 
 def ingest(library: str | Path, run_job: Callable[[Any], R], jobs: Iterable[Any], *, workers: int = 1,

@@ -62,3 +62,30 @@ def test_twist2_check_is_registered_and_records_feasibility_in_the_library(walk,
         lib.add(admitted)
     with Library(tmp_path / "lib.skm-lib") as lib:
         assert lib.get(walk.id).boundary.exit.feasibility == feas
+
+
+def test_several_trackers_each_record_evidence_and_only_all_failing_quarantines(walk):
+    pd = ExitTrackabilityCheck(ExitCheckConfig(tracker="pd"))
+    kinematic = ExitTrackabilityCheck(ExitCheckConfig(tracker="kinematic"))
+    admitted = admit(walk, trackability=(pd, kinematic))  # pd falls within the 3 s walk; a replay does not
+    entries = [e for e in admitted.execution.admission.evidence if e.check == "physical_trackability"]
+    assert [(e.measured["tracker"], e.result) for e in entries] == [("pd", "fail"), ("kinematic", "pass")]
+    assert admitted.status == "admitted"
+    assert admitted.boundary.exit.feasibility is not None
+    assert admitted.boundary.exit.feasibility.tracker == "kinematic"  # the first tracker that gave one
+    assert admit(walk, trackability=(pd, pd)).status == "quarantined"
+
+
+def test_check_tracking_names_several_registered_trackers():
+    from skillmotion_io.admission import load_trackability_checks, trackability_names
+    from skillmotion_io.errors import UsageError
+
+    assert trackability_names("twist2, holosoma-loco,twist2") == ("twist2", "holosoma-loco")
+    checks = load_trackability_checks("twist2,holosoma-wbt-ppo,holosoma-loco")
+    assert [c.config.tracker for c in checks] == ["twist2", "holosoma-wbt-ppo", "holosoma-loco"]
+    import pytest
+
+    with pytest.raises(UsageError, match="no trackability check 'gmt'"):
+        load_trackability_checks("twist2,gmt")
+    with pytest.raises(UsageError, match="empty tracker name"):
+        trackability_names("twist2,")

@@ -39,10 +39,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="keep the source's root height and leave contacts unknown (no robot model needed); "
                         "by default clips are levelled onto the floor, contacts inferred and motion checked "
                         "with forward kinematics of the G1 model")
-    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER",
-                   help="admission also executes every asset in MuJoCo with TRACKER (default twist2) and then "
-                        "leaves it into standing; clips the tracker cannot follow are quarantined and the exit's "
-                        "feasibility is recorded in the exit boundary (about 1 s per asset per core)")
+    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER[,TRACKER...]",
+                   help="admission also executes every asset in MuJoCo with each TRACKER (default twist2; e.g. "
+                        "twist2,holosoma-loco) and then leaves it into standing, recording evidence per tracker; "
+                        "clips no tracker can follow are quarantined and the first tracker's exit feasibility is "
+                        "recorded in the exit boundary (about 1 s per asset, tracker and core)")
     p.add_argument("--aliases", type=Path, metavar="FILE",
                    help="a JSON alias file: {\"labels\": {\"FILE-GLOB\": \"label\"}, \"aliases\": {\"label\": "
                         "[\"alias\", ...]}} applied on top of the labels guessed from file names")

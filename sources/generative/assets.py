@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_io.admission import TrackabilityCheck, admit
+from skillmotion_io.admission import Trackability, admit
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError, UsageError
@@ -134,7 +134,7 @@ def generate_assets(generator: Generator | Callable | str | Path | None = None, 
     return assets
 
 
-def admit_generated(asset: SkillAsset, trackability: TrackabilityCheck | None = None) -> SkillAsset:
+def admit_generated(asset: SkillAsset, trackability: Trackability | None = None) -> SkillAsset:
     """The library's gate with motion checks: ground penetration, limits beyond repair quarantine; skating warns."""
     return admit(asset, motion=True, trackability=trackability)
 

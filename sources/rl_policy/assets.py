@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from runner.g1_constants import JOINT_NAMES
-from skillmotion_io.admission import TrackabilityCheck, admit
+from skillmotion_io.admission import Trackability, admit
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError
@@ -88,7 +88,7 @@ def rollout(schedule: CommandSchedule, seed: int = 0, *, source: PolicySource | 
                     settle_s=settle_s, label=label, aliases=aliases)
 
 
-def admit_rollout(asset: SkillAsset, trackability: TrackabilityCheck | None = None) -> SkillAsset:
+def admit_rollout(asset: SkillAsset, trackability: Trackability | None = None) -> SkillAsset:
     """The library's gate (``admit(..., motion=True)``) plus the one fact the trajectory cannot show.
 
     A rollout in which the policy fell or the physics diverged is a valid trajectory of a
