@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.cli.common import EXIT_OK, print_json
+from skillmotion_io.errors import UsageError
 from sources.ingest import finish_command
 
 
@@ -24,6 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
     p.add_argument("--set", dest="rollout_set", type=Path, metavar="FILE",
                    help="a rollout set file (default: the LOCO set)")
+    p.add_argument("--plan", choices=("wide",), help="instead of a set, a plan of --count schedules drawn "
+                   "(seeded, deterministic) from the named grammar: speeds, turns in place and while walking, curves, "
+                   "stop-and-go, side steps, backwards, diagonals")
+    p.add_argument("--count", type=int, default=1000, help="rollouts in the plan (default 1000)")
+    p.add_argument("--seed", type=int, default=0, help="the plan's seed (default 0)")
     p.add_argument("--only", nargs="+", metavar="NAME", help="run only these rollouts (names or globs)")
     p.add_argument("--tracker", metavar="NAME", help="override the set's policy: a tracker name or a declarative "
                                                     "spec (.json) whose observation reads the command")
@@ -51,9 +57,13 @@ def run(args: argparse.Namespace) -> int:
 
     from sources.rl_policy.convert import convert_rollouts
     from sources.rl_policy.rollout_set import load_rollout_set, select_rollouts
+    from sources.rl_policy.schedule_plan import RolloutPlan
 
+    if args.plan and args.rollout_set:
+        raise UsageError("give a rollout set (--set) or a plan (--plan), not both", field="plan")
+    rset = (RolloutPlan(args.plan, count=args.count, seed=args.seed).rollout_set() if args.plan
+            else load_rollout_set(args.rollout_set))
     if args.list:
-        rset = load_rollout_set(args.rollout_set)
         if args.json:
             print_json({"policy": rset.policy, "rollouts": [
                 {"name": r.name, "seed": r.seed, "duration_s": r.schedule.duration_s,
@@ -63,9 +73,9 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{r.name:34} seed {r.seed:<5} {r.schedule.duration_s:4.1f} s  "
                       f"{_command_text(r.schedule.to_list())}")
         return EXIT_OK
-    total = len(select_rollouts(load_rollout_set(args.rollout_set).rollouts, args.only))
+    total = len(select_rollouts(rset.rollouts, args.only))
     return finish_command(
-        lambda on_done: convert_rollouts(args.rollout_set, args.library, workers=args.workers,
+        lambda on_done: convert_rollouts(rset, args.library, workers=args.workers,
                                          trackability=args.check_tracking, only=args.only, policy=args.tracker,
                                          policy_path=args.policy, on_done=on_done),
         total, desc="rollouts", unit="rollout", report_path=args.report or args.library / "rollout_report.json",

@@ -21,7 +21,7 @@ from sources.ingest import (
 )
 from sources.rl_policy.assets import admit_rollout, rollout
 from sources.rl_policy.policy import DEFAULT_POLICY, cached_source
-from sources.rl_policy.rollout_set import RolloutSpec, load_rollout_set, select_rollouts
+from sources.rl_policy.rollout_set import RolloutSet, RolloutSpec, load_rollout_set, select_rollouts
 from sources.rl_policy.simulate import SETTLE_S
 
 
@@ -109,11 +109,12 @@ class RolloutReport:
                 "assets": rows}
 
 
-def convert_rollouts(path_or_default: str | Path | None, library: str | Path, *, workers: int = 1,
+def convert_rollouts(path_or_default: str | Path | RolloutSet | None, library: str | Path, *, workers: int = 1,
                      trackability: str | None = None, only: Iterable[str] | None = None,
                      policy: str | None = None, policy_path: str | Path | None = None,
                      on_done: Callable[[RolloutResult], None] | None = None) -> RolloutReport:
-    """Run a rollout set (``None``: the fixed LOCO set), admit each asset and add it to ``library``.
+    """Run a rollout set (a file, a :class:`RolloutSet` such as a plan's, or ``None``: the fixed LOCO
+    set), admit each asset and add it to ``library``.
 
     Every asset goes through :func:`admit_rollout` (the library gate with motion checks,
     plus the fall check; ``trackability`` names a registered physical check such as
@@ -122,7 +123,7 @@ def convert_rollouts(path_or_default: str | Path | None, library: str | Path, *,
     (:func:`sources.ingest.ingest`). Ids are deterministic, so a rerun replaces.
     """
     started = time.perf_counter()
-    rset = load_rollout_set(path_or_default)
+    rset = path_or_default if isinstance(path_or_default, RolloutSet) else load_rollout_set(path_or_default)
     specs = select_rollouts(rset.rollouts, only)
     policy_name = policy or rset.policy
     check_trackability_name(trackability)

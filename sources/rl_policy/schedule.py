@@ -185,7 +185,9 @@ def describe(schedule: CommandSchedule) -> tuple[str, tuple[str, ...], tuple[str
     Several different moving pieces are joined with "into" (not "then" or "and": a
     planner reads those as sequencing words, and one rollout is one skill). A standing start and stop
     add the aliases "... from standing" and tags ``starts_standing`` / ``ends_standing``,
-    which tell the composer the clip may be entered and left at rest.
+    which tell the composer the clip may be entered and left at rest. A standing pause
+    between moving pieces (stop-and-go) leaves the label as it is (the pause is not a skill
+    of its own) and adds the tag ``stops_midway`` and the alias "stop and go".
     """
     moving = [p for p in schedule.timeline if p.moving]
     if not moving:
@@ -207,6 +209,10 @@ def describe(schedule: CommandSchedule) -> tuple[str, tuple[str, ...], tuple[str
         tags.append("ends_standing")
     if schedule.stand_start_s > 0 and schedule.stand_end_s > 0:
         aliases += [f"{parts[0]} from standing", "start and stop"]
+    moving_at = [i for i, p in enumerate(schedule.pieces) if p.moving]  # not empty: ``moving`` is not
+    if any(not p.moving for p in schedule.pieces[moving_at[0]:moving_at[-1]]):
+        tags.append("stops_midway")
+        aliases.append("stop and go")
     aliases = [a for a in dict.fromkeys(aliases) if a != label and len(a) <= LABEL_MAX]
     return label, tuple(aliases), tuple(tags)
 
