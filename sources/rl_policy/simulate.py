@@ -1,10 +1,11 @@
 """Rolling a policy out in MuJoCo: the body-state trajectory it produces under a command schedule.
 
-The physics is the runner's: its scene, initial state, PD actuators, divergence
-limits, contact classifier and fall detector (public names of ``runner.execute``,
-``runner.scene`` and ``runner.falls``), so a rollout is an episode of the same
-physics as ``skillmotion run``. Only the loop is this module's own: it records the
-state at the control rate and reads the command from a schedule rather than a clip.
+The physics is the runner's stepping core (``runner.stepping.Episode``): its scene,
+initial state, PD actuators, divergence limits, contact classifier and fall detector,
+so a rollout is an episode of the same physics as ``skillmotion run``. This module
+only records the state at the control rate and reads the command from a schedule
+rather than a clip (``start_rollout`` and ``recording_of`` let the batch driver run
+many rollouts together).
 
 Simulation knows some things exactly that clips must infer: contacts come from
 MuJoCo's floor contacts (confidence 1) and the floor is z = 0.
@@ -15,19 +16,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from runner.execute import DIVERGENCE_WARNINGS, MAX_JOINT_SPEED, ContactClassifier, initial_state, proprio_of
-from runner.falls import FallDetector
-from runner.scene import build_scene
+from runner.execute import EpisodeConfig
+from runner.records import Event
+from runner.stepping import Episode
+from runner.trackers.base import Proprio, Tracker
 from skillmotion_io import rotations
 from skillmotion_io.errors import ConversionError, UsageError
 from sources.rl_policy.policy import PolicySource
 from sources.rl_policy.schedule import CommandReference, CommandSchedule
 
 JOINT_NOISE_RAD = 0.01  # std of the seeded initial joint noise: rollouts differ by seed, not by chance
-# The initial state hangs 1 mm above the floor (runner.execute.initial_state); the policy
+# The initial state hangs 1 mm above the floor (runner.stepping.initial_state); the policy
 # stands this long, unrecorded, so the first frame has both feet loaded (measured: one
 # foot touches after 20 ms, both after 40 ms).
 SETTLE_S = 0.1
@@ -61,71 +62,81 @@ class Recording:
         return not self.fell and self.failure is None
 
 
+class _Recorder:
+    """The stepping core's observer for a rollout: the state after each control step past the settle."""
+
+    def __init__(self, settle_steps: int) -> None:
+        self.settle_steps = settle_steps
+        self.pos: list[np.ndarray] = []
+        self.quat: list[np.ndarray] = []
+        self.q: list[np.ndarray] = []
+        self.feet: list[np.ndarray] = []
+
+    def record(self, proprio: Proprio, feet: np.ndarray) -> None:
+        self.pos.append(proprio.root_pos)
+        self.quat.append(proprio.root_quat)
+        self.q.append(proprio.q)
+        self.feet.append(feet)
+
+    def step(self, ep: Episode, feet: np.ndarray) -> None:
+        if ep.k >= self.settle_steps:
+            self.record(ep.proprio, feet)
+
+    def event(self, ev: Event) -> None:
+        pass
+
+
 def simulate(source: PolicySource, schedule: CommandSchedule, seed: int = 0, *,
              joint_noise_rad: float = JOINT_NOISE_RAD, settle_s: float = SETTLE_S) -> Recording:
     """Roll ``source``'s policy out under ``schedule`` from the default standing pose.
 
-    The loop is the runner's (``runner.execute.run_episode``): same scene, initial state
-    (default pose plus seeded joint noise, lowest geometry 1 mm above the floor), PD
-    actuators, divergence and fall checks, so a rollout is an episode of the same
+    The steps are the runner's stepping core (``runner.stepping.Episode``): same scene,
+    initial state (default pose plus seeded joint noise, lowest geometry 1 mm above the
+    floor), PD actuators, divergence and fall checks, so a rollout is an episode of the same
     physics. A fall or divergence ends it; what was recorded is kept and marked.
     """
+    ep, recorder, reference = start_rollout(source, schedule, seed, joint_noise_rad=joint_noise_rad,
+                                            settle_s=settle_s)
+    policy = source.policy
+    while not ep.done:
+        ep.apply(*policy.act(ep.t, ep.observation))
+        if ep.needs_physics:
+            ep.physics()
+        ep.after_physics()
+    return recording_of(ep, recorder, settle_s)
+
+
+def start_rollout(source: PolicySource, schedule: CommandSchedule, seed: int = 0, *,
+                  joint_noise_rad: float = JOINT_NOISE_RAD, settle_s: float = SETTLE_S,
+                  policy: Tracker | None = None) -> tuple[Episode, _Recorder, CommandReference]:
+    """A rollout's episode at its first step, with ``policy`` (default: the source's) reset on it."""
     spec = source.spec
     if spec.kinematic:
         raise UsageError(f"{spec.name} sets the state kinematically: it is not a policy to roll out",
                          field="policy")
-    scene = build_scene(spec.scene_config())
-    m, d = scene.model, scene.new_data()
     dt = spec.control_dt
     settle_steps = int(round(settle_s / dt))
     reference = CommandReference(schedule, np.array(spec.default_pose), standing_height_m=1.0,
                                  offset_s=settle_steps * dt)
-    initial_state(scene, d, reference, np.random.default_rng(seed), joint_noise_rad)  # type: ignore[arg-type]
-    reference.standing_height_m = float(d.qpos[2])  # what ref_root_height terms and the fall check see
-    contacts = ContactClassifier(scene)
-    falls = FallDetector(control_dt=dt)
-    proprio = proprio_of(scene, d)
-    source.policy.reset(reference, proprio)  # type: ignore[arg-type]  # duck-types runner.reference.Reference
-    pos, quat, q, feet_log = [], [], [], []
-
-    def record(feet: np.ndarray) -> None:
-        pos.append(d.qpos[0:3].copy())
-        quat.append(d.qpos[3:7].copy())
-        q.append(d.qpos[scene.joint_qpos].copy())
-        feet_log.append(feet)
-
+    recorder = _Recorder(settle_steps)
+    ep = Episode(reference, spec, EpisodeConfig(seed=seed, joint_noise_rad=joint_noise_rad), observer=recorder,
+                 n_steps=settle_steps + int(round(schedule.duration_s / dt)))
+    reference.standing_height_m = float(ep.data.qpos[2])  # what ref_root_height terms and the fall check see
+    (policy or source.policy).reset(reference, ep.observation)  # type: ignore[arg-type]  # duck-types a Reference
     if settle_steps == 0:
-        record(contacts.classify(d)[0])
-    n_steps = settle_steps + int(round(schedule.duration_s / dt))
-    fall: tuple[float, str] | None = None
-    failure = None
-    for k in range(n_steps):
-        t = k * dt
-        target, _ = source.policy.act(t, proprio)
-        if not np.isfinite(target).all():
-            failure = "non-finite PD targets"
-            break
-        d.ctrl[:] = target
-        mujoco.mj_step(m, d, nstep=spec.decimation)
-        warned = [w.name.removeprefix("mjWARN_") for w in DIVERGENCE_WARNINGS if d.warning[int(w)].number > 0]
-        if warned or not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) \
-                or np.abs(d.qvel[6:]).max() > MAX_JOINT_SPEED:
-            failure = "physics diverged" + (f" ({', '.join(warned)})" if warned else "")
-            break
-        proprio = proprio_of(scene, d)
-        feet, bad, brief = contacts.classify(d)
-        if k + 1 >= settle_steps:
-            record(feet)
-        fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), reference.standing_height_m,
-                                                    bad, brief))
-        if fall is not None:
-            break
-    if not pos:
-        raise ConversionError(f"rollout ended during the {settle_s} s settle: {failure or fall}")
-    return Recording(control_dt=dt, root_pos=np.array(pos), root_quat=np.array(quat), joint_pos=np.array(q),
-                     contacts=np.array(feet_log, dtype=np.float64), fell=fall is not None,
-                     fall_time_s=None if fall is None else round(fall[0] - settle_steps * dt, 6),
-                     fall_cause=None if fall is None else fall[1], failure=failure)
+        recorder.record(ep.proprio, ep.contacts.classify(ep.data)[0])
+    return ep, recorder, reference
+
+
+def recording_of(ep: Episode, recorder: _Recorder, settle_s: float = SETTLE_S) -> Recording:
+    """What a finished rollout recorded."""
+    if not recorder.pos:
+        raise ConversionError(f"rollout ended during the {settle_s} s settle: {ep.failure or ep.fall}")
+    fall, settle = ep.fall, recorder.settle_steps * ep.dt
+    return Recording(control_dt=ep.dt, root_pos=np.array(recorder.pos), root_quat=np.array(recorder.quat),
+                     joint_pos=np.array(recorder.q), contacts=np.array(recorder.feet, dtype=np.float64),
+                     fell=fall is not None, fall_time_s=None if fall is None else round(fall[0] - settle, 6),
+                     fall_cause=None if fall is None else fall[1], failure=ep.failure)
 
 
 def achieved_velocity(rec: Recording, schedule: CommandSchedule) -> dict[str, Any]:
