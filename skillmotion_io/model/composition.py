@@ -2,7 +2,9 @@
 
 A composed reference (source kind ``composed``) is an ordinary asset whose frames
 come from several skills joined by seams and bridges. The runner reads the segment
-table to report each skill and transition separately; the viewer colours it.
+table to report each skill and transition separately, and, where segments name their
+tracker (a routed composition: the CHOREO paper's k_i per skill), to hand over between
+trackers; the viewer colours it.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ class CompositionSegment:
     end_frame: int  # exclusive
     asset_id: str | None = None  # the library asset a skill or bridge came from
     source_frames: tuple[int, int] | None = None  # the frames of that asset used, [start, end)
+    tracker: str | None = None  # the tracker that executes it (routed compositions); None: the executor's own
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"name": self.name, "kind": self.kind, "start_frame": self.start_frame,
@@ -29,13 +32,16 @@ class CompositionSegment:
             out["asset_id"] = self.asset_id
         if self.source_frames is not None:
             out["source_frames"] = list(self.source_frames)
+        if self.tracker is not None:
+            out["tracker"] = self.tracker
         return out
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> CompositionSegment:
         sf = d.get("source_frames")
         return cls(name=d["name"], kind=d["kind"], start_frame=int(d["start_frame"]), end_frame=int(d["end_frame"]),
-                   asset_id=d.get("asset_id"), source_frames=None if sf is None else (int(sf[0]), int(sf[1])))
+                   asset_id=d.get("asset_id"), source_frames=None if sf is None else (int(sf[0]), int(sf[1])),
+                   tracker=d.get("tracker"))
 
 
 @dataclass(frozen=True, kw_only=True)

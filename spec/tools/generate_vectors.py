@@ -41,6 +41,7 @@ from skillmotion_io.model import (
     TrackerConfig,
     compute_boundaries,
 )
+from skillmotion_io.model.composition import Composition, CompositionBoundary, CompositionSegment
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
 from skillmotion_io.synthetic import generated_clip
 from skillmotion_io.version import FORMAT_VERSION
@@ -107,6 +108,27 @@ def with_evidence(asset: SkillAsset, *entries: Evidence) -> SkillAsset:
     adm = asset.execution.admission
     return asset.replace(execution=replace(asset.execution,
                                            admission=replace(adm, evidence=(*adm.evidence, *entries))))
+
+
+def routed(asset: SkillAsset) -> SkillAsset:
+    """The asset as a routed composition (SPEC.md section 5): a walk for holosoma-loco, a seam and a
+    wave for TWIST2, the seam carrying the incoming skill's tracker."""
+    T = asset.trajectory.num_frames
+    a, b = T // 2 - 5, T // 2 + 5
+    segments = (
+        CompositionSegment(name="walk", kind="skill", start_frame=0, end_frame=a, asset_id="generated/walk",
+                           source_frames=(0, a), tracker="holosoma-loco"),
+        CompositionSegment(name="seam into wave", kind="seam", start_frame=a, end_frame=b, tracker="twist2"),
+        CompositionSegment(name="wave", kind="skill", start_frame=b, end_frame=T, asset_id="generated/wave",
+                           source_frames=(0, T - b), tracker="twist2"))
+    boundary = CompositionBoundary(index=0, from_asset="generated/walk", to_asset="generated/wave", d=1.25,
+                                   terms={"q": 0.75, "qd": 0.5}, decision="seam", seam_s=round((b - a) / 30, 6),
+                                   exit_frame=a - 1, entry_frame=0, score=1.25, evidence={}, tracker="twist2")
+    comp = Composition(method="choreo", plan=("walk", "wave"), segments=segments, boundaries=(boundary,),
+                       config={"routing": {"trackers": ["twist2", "holosoma-loco"]}})
+    prov = replace(asset.semantic.provenance, source_kind="composed", parents=("generated/walk", "generated/wave"),
+                   composition=comp)
+    return asset.replace(semantic=replace(asset.semantic, provenance=prov))
 
 
 def tracked_pass(asset: SkillAsset) -> SkillAsset:
@@ -193,6 +215,9 @@ def valid_vectors(d: Path) -> dict[str, list[str]]:
                      clip_duration_s=round(last / fps, 3), checked_exit_frames=[last]))
     write_asset(evidenced, d / "execution_evidence.skm.zarr")
     out["execution_evidence.skm.zarr"] = []
+
+    write_asset(routed(base), d / "routed_composition.skm.zarr")  # segments naming their trackers
+    out["routed_composition.skm.zarr"] = []
 
     p = d / "unknown_field.skm.zarr"
     write_asset(base, p)
@@ -374,6 +399,12 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
                 edit=measured(peak_joint_error=0.05))
     zarr_vector("SKM514_evidence_start_frame_outside_clip.skm.zarr", ["SKM514"], asset=tracked,
                 edit=measured(start_frame=T))
+
+    def tracker_not_a_string(m: dict) -> None:
+        m["semantic"]["provenance"]["composition"]["segments"][0]["tracker"] = 7
+
+    zarr_vector("SKM201_segment_tracker_not_a_string.skm.zarr", ["SKM201"], asset=routed(base),
+                edit=tracker_not_a_string)
 
     p = d / "SKM601_broken_index.skm-lib"
     with Library(p, mode="a") as lib:
