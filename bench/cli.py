@@ -9,7 +9,7 @@ from pathlib import Path
 from skillmotion_bench import driver
 from skillmotion_bench.tasks import MANIFEST
 
-EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "all")
+EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "all")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +19,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "its parts (Table 4); trackers: the same 30 admitted trajectories through every tracker "
                     "(Table 3); sources: import and execution by source kind (Table 2); ungated: 200 seeded five-action "
                     "plans on a library converted with --segment and no physical check, every method composed, "
-                    "direct and CHOREO executed; all: everything. Episodes "
+                    "direct and CHOREO executed; library: build the benchmark library at --scale (paper: at least 3,000 "
+                    "admitted assets from the motion clips, LOCO rollouts of the fixed set and the wide plan, and "
+                    "generative samples, all through the TWIST2 gate; resumable; use it with --library); all: every "
+                    "experiment but library. Episodes "
                     "run in parallel through the shared executor, are recorded as JSON lines and resume when rerun.")
     p.add_argument("experiment", choices=EXPERIMENTS)
     p.add_argument("--out", type=Path, default=Path("bench/out"), help="work folder: library, records, failure "
@@ -42,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "assets (CHOREO still chooses exits and entries within them); reports get a _fixed suffix")
     p.add_argument("--manifest-v2", type=Path, help="the fixed-asset manifest (default "
                    "bench/long_horizon_manifest_v2.json)")
+    p.add_argument("--scale", choices=("paper", "small"), default="paper",
+                   help="library: paper (>= 3,000 admitted assets, the CHOREO paper's scale) or small (~100 assets, "
+                   "a measurement); built under OUT/library_SCALE (default paper)")
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler")
     p.add_argument("--json", action="store_true")
@@ -58,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
             results[exp] = driver.long_horizon(args, ablation=True)
         elif exp == "trackers":
             results[exp] = driver.trackers(args)
+        elif exp == "library":
+            from skillmotion_bench import library_build
+
+            results[exp] = library_build.run(args)
         elif exp == "ungated":
             from skillmotion_bench import ungated
 
