@@ -1,0 +1,122 @@
+"""Calibrate the fall predictor: pushed TWIST2 episodes (falls) and plain runs of real clips (false alarms).
+
+A push is a horizontal force on the pelvis (``MjData.xfrc_applied``) for ``push_s`` seconds.
+For each episode the script records when the predictor first warned, when the persistent-fall
+rule's condition began (the episode record's fall time) and when the rule fired (25 steps later),
+and the largest value of each sign. Prints one JSON document.
+
+    python -m bench.fall_prediction --clips twist2/example_motions/0807_yanjie_walk_008.pkl \
+        --forces 0,200,300,400 --directions 0,90,180
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from runner.execute import ContactClassifier, initial_state, proprio_of
+from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, measure
+from runner.falls import PERSIST_STEPS, FallDetector
+from runner.reference import Reference
+from runner.scene import build_scene
+from runner.trackers import make_tracker
+from runner.trackers.base import Tracker
+
+DEFAULT_MOTIONS = Path(__file__).resolve().parents[2] / "shared" / "motions"
+
+
+@dataclass(frozen=True)
+class Push:
+    force_n: float  # horizontal force on the pelvis
+    direction_deg: float  # in the world frame, 0 = +x
+    start_s: float
+    duration_s: float
+
+    def wrench(self, t: float) -> np.ndarray:
+        if not self.start_s <= t < self.start_s + self.duration_s:
+            return np.zeros(6)
+        a = np.radians(self.direction_deg)
+        return np.array([self.force_n * np.cos(a), self.force_n * np.sin(a), 0.0, 0.0, 0.0, 0.0])
+
+
+def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
+                   config: PredictorConfig = DEFAULT_PREDICTOR, with_series: bool = False) -> dict:
+    """One episode with an optional push: first warning, fall, and the largest value of each sign."""
+    spec = tracker.spec
+    scene = build_scene(spec.scene_config())
+    m, d = scene.model, scene.new_data()
+    initial_state(scene, d, reference, np.random.default_rng(0), 0.0)
+    dt = spec.control_dt
+    contacts, falls = ContactClassifier(scene), FallDetector(control_dt=dt)
+    predictor = FallPredictor(scene, dt, config)
+    proprio = proprio_of(scene, d)
+    tracker.reset(reference, proprio)
+    warned: dict | None = None
+    fall = None
+    peak: dict[str, float] = {}
+    series: list[list[float]] = []
+    for k in range(int(np.floor(reference.duration_s / dt + 1e-9))):
+        t = k * dt
+        target, _ = tracker.act(t, proprio)
+        d.xfrc_applied[1] = push.wrench(t) if push else 0.0
+        d.ctrl[:] = target
+        mujoco.mj_step(m, d, nstep=spec.decimation)
+        proprio = proprio_of(scene, d)
+        ref = reference.at(t + dt)
+        feet, bad, brief = contacts.classify(d)
+        low = partial(reference.lowest_z, ref.frame)
+        pred = predictor.update(t + dt, measure(m, d, feet), ref, low)
+        if pred is not None and warned is None:
+            warned = {"time": pred.time, "cause": pred.cause}
+        series.append([round(t + dt, 3), *(round(v, 4) for v in predictor.last_values.values())])
+        for key, v in predictor.last_values.items():
+            peak[key] = max(peak.get(key, -np.inf), v)
+        fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief,
+                                                    ref_low_z=low))
+        if fall is not None:
+            break
+    return {"asset": reference.name, "push": push.__dict__ if push else None, "warned": warned,
+            "fall_time": fall[0] if fall else None, "fall_cause": fall[1] if fall else None,
+            "rule_fired": fall[0] + (PERSIST_STEPS - 1) * dt if fall else None,
+            "peak": {k: round(v, 4) for k, v in peak.items()},
+            **({"series": {"columns": ["t", *predictor.last_values], "rows": series}} if with_series else {})}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from skillmotion_io.convert_job import SourceFile, convert_file
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--motions", type=Path, default=DEFAULT_MOTIONS)
+    ap.add_argument("--clips", required=True, help="comma-separated paths under --motions")
+    ap.add_argument("--forces", default="0", help="comma-separated push forces (N); 0: a plain run")
+    ap.add_argument("--directions", default="0", help="comma-separated push directions (deg)")
+    ap.add_argument("--push-start", type=float, default=1.0)
+    ap.add_argument("--push-s", type=float, default=0.2)
+    ap.add_argument("--tracker", default="twist2")
+    ap.add_argument("--series", action="store_true", help="record every step's signs (for calibration)")
+    args = ap.parse_args(argv)
+    out = []
+    for rel in args.clips.split(","):
+        res = convert_file(SourceFile(path=args.motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
+        if res.error is not None:
+            print(f"{rel}: {res.error}", file=sys.stderr)
+            return 1
+        for asset in res.assets:
+            ref = Reference.of_asset(asset)
+            for f in (float(x) for x in args.forces.split(",")):
+                for a in ([0.0] if f == 0 else [float(x) for x in args.directions.split(",")]):
+                    push = Push(f, a, args.push_start, args.push_s) if f > 0 else None
+                    out.append(pushed_episode(ref, make_tracker(args.tracker), push, with_series=args.series))
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

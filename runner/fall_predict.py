@@ -1,0 +1,201 @@
+"""Will the robot fall? Early signs, before the persistent-fall rule of ``runner.falls`` fires.
+
+The fall rule waits for its condition (pelvis low, a body on the floor) to hold 0.5 s, and the
+condition itself only arises once the robot is on its way down: too late to catch it. A
+recovery controller needs warning while the feet can still be placed. The predictor watches
+four signs, each judged against the reference so that a squat, a lean or a hop is no alarm:
+
+* the pelvis below the reference's (counted at most ``ref_height_cap_m`` high: a jump the
+  robot does not make is no fall) by ``height_drop_m``;
+* the pelvis tilted (angle of its z axis from vertical) beyond the reference's by ``tilt_excess_rad``;
+* the whole-body angular momentum about the centre of mass (MuJoCo ``subtree_angmom`` of the
+  pelvis subtree) minus the reference's own, horizontal part, beyond ``angmom`` (kg m^2/s): the
+  robot rotating as a whole in a way the motion does not;
+* a milder tilt (``joint_tilt_rad``) and a milder rotation (``joint_angmom``) together;
+* no foot on the floor for ``unsupported_s`` while the reference keeps one there.
+
+A sign must hold ``persist_steps`` consecutive control steps (0.1 s at 50 Hz). Calibration
+(``python -m bench.fall_prediction --series``, TWIST2): 60 pushed episodes (300-1000 N for 0.2 s on
+the pelvis, four directions, on a TWIST2 walk, a GMT waltz and a GMT walk) of which 41 fell, and 34
+plain runs of real clips (10 TWIST2 walks, 8 GMT clips, 16 ASAP clips) of which none fell. With these
+thresholds every one of the 41 falls was predicted before the fall condition began, by 0.42 s
+(median; least 0.12 s), i.e. 0.90 s before the persistent rule fires; 2 of the 34 plain runs were
+warned (two ASAP jumps with turns the robot does not make); of the 19 pushes that did not end in
+a fall, 3 were warned.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from runner.falls import REF_FLOOR_TOLERANCE_M
+from runner.reference import RefState
+from runner.scene import Scene
+
+PELVIS_BODY = 1  # the floating base: its subtree is the whole robot
+FOOT_GEOM_MARK = "_foot"  # the foot collision geoms: left_foot1_collision ... right_foot7_collision
+
+
+@dataclass(frozen=True, kw_only=True)
+class PredictorConfig:
+    """Thresholds of the fall predictor (module docstring); ``to_dict``/``from_dict`` for records."""
+
+    height_drop_m: float = 0.15
+    ref_height_cap_m: float = 0.75  # the reference pelvis counts at most this high (a jump the robot skips is no fall)
+    tilt_excess_rad: float = 0.45
+    angmom: float = 8.0  # kg m^2/s, horizontal centroidal angular momentum beyond the reference's
+    joint_tilt_rad: float = 0.2  # together with joint_angmom
+    joint_angmom: float = 5.0
+    unsupported_s: float = 0.3
+    persist_steps: int = 5
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> PredictorConfig:
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(doc) - known)
+        if unknown:
+            raise ValueError(f"fall predictor config: unknown field {unknown[0]!r}")
+        return cls(**{k: (int(v) if k == "persist_steps" else float(v)) for k, v in doc.items()})
+
+
+DEFAULT_PREDICTOR = PredictorConfig()
+
+
+@dataclass(frozen=True, eq=False)
+class Measured:
+    """The signs the predictor reads from the simulated robot after a control step."""
+
+    pelvis_z: float
+    pelvis_quat: np.ndarray  # w,x,y,z
+    angmom: np.ndarray  # (3,) world-frame angular momentum about the centre of mass, kg m^2/s
+    feet: np.ndarray  # (2,) left, right foot on the floor (0/1)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """A predicted fall: when its sign began, which sign, and the values that step."""
+
+    time: float
+    cause: str
+    values: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"time": self.time, "cause": self.cause, "values": dict(self.values)}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> Prediction:
+        return cls(time=float(doc["time"]), cause=str(doc["cause"]),
+                   values={str(k): float(v) for k, v in doc.get("values", {}).items()})
+
+
+def measure(model: mujoco.MjModel, data: mujoco.MjData, feet: np.ndarray) -> Measured:
+    """The signs of ``data`` (``feet``: the contact classifier's foot contacts)."""
+    mujoco.mj_subtreeVel(model, data)
+    return Measured(pelvis_z=float(data.qpos[2]), pelvis_quat=data.qpos[3:7].copy(),
+                    angmom=data.subtree_angmom[PELVIS_BODY].copy(), feet=np.asarray(feet, dtype=np.float64))
+
+
+def tilt(quat_wxyz: np.ndarray) -> float:
+    """Angle (rad) between a body's z axis and the world's vertical."""
+    _, x, y, _ = quat_wxyz
+    return float(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+
+
+def reference_feet_down(ref_low_z: Mapping[str, float]) -> int:
+    """How many feet the reference has on the floor (a foot is down when one of its geoms is)."""
+    down = {name.split("_", 1)[0] for name, z in ref_low_z.items()
+            if FOOT_GEOM_MARK in name and z <= REF_FLOOR_TOLERANCE_M}
+    return len(down)
+
+
+class ReferenceMomentum:
+    """The reference's own angular momentum about its centre of mass, from its joint and root velocities."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.model, self.data, self.qpos_adr = scene.model, scene.new_data(), scene.joint_qpos
+        self.dof_adr = scene.joint_dof
+
+    def __call__(self, ref: RefState) -> np.ndarray:
+        m, d = self.model, self.data
+        d.qpos[0:3], d.qpos[3:7], d.qpos[self.qpos_adr] = ref.root_pos, ref.root_quat, ref.joint_pos
+        d.qvel[0:3] = ref.root_lin_vel
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, ref.root_quat)
+        d.qvel[3:6] = rot.reshape(3, 3).T @ ref.root_ang_vel  # a free joint's angular velocity is in the body frame
+        d.qvel[self.dof_adr] = ref.joint_vel
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        return d.subtree_angmom[PELVIS_BODY].copy()
+
+
+class FallPredictor:
+    """Stateful: one per episode, ``update`` once per control step."""
+
+    def __init__(self, scene: Scene, control_dt: float, config: PredictorConfig = DEFAULT_PREDICTOR) -> None:
+        self.control_dt, self.config = control_dt, config
+        self.reference_momentum = ReferenceMomentum(scene)
+        self.reset()
+
+    def reset(self) -> None:
+        self._run = 0
+        self._run_start = 0.0
+        self._run_cause = ""
+        self._unsupported_s = 0.0
+        self.last_values: dict[str, float] = {}
+
+    def signs(self, measured: Measured, reference: RefState,
+              ref_low_z: Callable[[], Mapping[str, float]] | None = None) -> tuple[str | None, dict[str, float]]:
+        """The first sign present (None: none) and the values it was judged on."""
+        cfg = self.config
+        drop = min(float(reference.root_pos[2]), cfg.ref_height_cap_m) - measured.pelvis_z
+        excess = tilt(measured.pelvis_quat) - tilt(reference.root_quat)
+        dl = measured.angmom - self.reference_momentum(reference)
+        spin = float(np.hypot(dl[0], dl[1]))
+        own = float(np.hypot(measured.angmom[0], measured.angmom[1]))
+        if measured.feet.any():
+            self._unsupported_s = 0.0
+        elif ref_low_z is None or reference_feet_down(ref_low_z()) > 0:
+            self._unsupported_s += self.control_dt
+        values = {"height_drop_m": drop, "tilt_excess_rad": excess, "angmom": spin, "angmom_abs": own,
+                  "unsupported_s": self._unsupported_s}
+        self.last_values = values
+        if drop > cfg.height_drop_m:
+            return f"pelvis {drop:.2f} m below the reference", values
+        if excess > cfg.tilt_excess_rad:
+            return f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference", values
+        if spin > cfg.angmom:
+            return f"angular momentum {spin:.1f} kg m^2/s", values
+        if excess > cfg.joint_tilt_rad and spin > cfg.joint_angmom:
+            return (f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference while rotating at "
+                    f"{spin:.1f} kg m^2/s"), values
+        if self._unsupported_s > cfg.unsupported_s:
+            return f"no foot on the floor for {self._unsupported_s:.2f} s", values
+        return None, values
+
+    def update(self, t: float, measured: Measured, reference: RefState,
+               ref_low_z: Callable[[], Mapping[str, float]] | None = None) -> Prediction | None:
+        """The prediction once a sign has held ``persist_steps`` steps (every step after, too), else None.
+
+        ``ref_low_z`` (as for ``FallDetector.condition``) tells whether the reference has a foot
+        down; without it, a robot with no foot on the floor is always unsupported.
+        """
+        cause, values = self.signs(measured, reference, ref_low_z)
+        if cause is None:
+            self._run = 0
+            return None
+        if self._run == 0:
+            self._run_start, self._run_cause = t, cause
+        self._run += 1
+        if self._run < self.config.persist_steps:
+            return None
+        return Prediction(time=self._run_start, cause=self._run_cause, values=values)
