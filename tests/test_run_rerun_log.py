@@ -14,6 +14,7 @@ import pytest
 from runner.logs.rerun_log import (
     RerunEpisodeLogger,
     rrd_column,
+    rrd_component_rows,
     rrd_entity_paths,
     rrd_has_blueprint,
     rrd_row_counts,
@@ -110,7 +111,7 @@ def test_file_is_complete_and_has_the_layout(episode: Episode):
     assert "/robot/pelvis" in paths
     assert any(p.startswith("/robot/left_knee_link/geom_") for p in paths)
     assert "/reference/left_knee_link" in paths
-    assert any(p.startswith("/reference/left_knee_link/geom_") for p in paths)
+    assert "/reference/left_knee_link/shape" in paths  # the ghost's tint; its meshes are the robot's
     for p in ("/joints/q/left_knee_joint", "/joints/ref/left_knee_joint", "/metrics/joint_error",
               "/metrics/torque_abs_max", "/contacts/left", "/metrics/segment", "/events", "/summary", "/floor"):
         assert p in paths, p
@@ -211,3 +212,82 @@ def test_close_releases_the_sdk_streams(tmp_path: Path, episode: Episode, model_
     while _sdk_threads() > before and time.monotonic() < deadline:  # threads end as they are joined
         time.sleep(0.05)
     assert _sdk_threads() <= before
+
+
+MESH = "Mesh3D:vertex_positions"
+
+
+def _write(path: Path, episode: Episode, model_path: Path, steps: int = 20, **kw) -> Path:
+    logger = RerunEpisodeLogger(path, model_path=model_path, chunk_steps=CHUNK, **kw)
+    logger.open(episode.header)
+    for r in episode.records[:steps]:
+        logger.step(r)
+    logger.close(_summary())
+    return path
+
+
+def test_ghost_reuses_the_robot_meshes(episode: Episode, model_path: Path):
+    """Each mesh is in the file once, under /robot; the ghost is its second instance, posed as the reference."""
+    from runner.logs.rerun_meshes import load_robot
+    from skillmotion_io.rotations import quat_mul, quat_rotate
+
+    robot = load_robot(str(model_path))
+    meshes = rrd_component_rows(episode.path, MESH)
+    assert len(robot.meshes) == 35 and meshes == {f"/robot/{m.body}/geom_{m.geom}": 1 for m in robot.meshes}
+    m = next(g for g in robot.meshes if g.body == "right_wrist_yaw_link")
+    entity = f"robot/{m.body}/geom_{m.geom}"
+    steps, trans = rrd_column(episode.path, entity, "InstancePoses3D:translations")
+    _, quats = rrd_column(episode.path, entity, "InstancePoses3D:quaternions")
+    assert np.array_equal(steps, np.arange(STEPS)) and {len(t) for t in trans} == {2}
+    b = episode.header.body_names.index(m.body)
+    k = 250
+    rec = episode.records[k]
+    wxyz = lambda xyzw: np.asarray(xyzw, dtype=np.float64)[..., [3, 0, 1, 2]]  # noqa: E731
+    # world pose of the ghost's copy = robot body pose, then the geom in its body, then instance 1
+    q_geom = quat_mul(rec.body_quat[b], wxyz(m.quat_xyzw))
+    p_geom = rec.body_pos[b] + quat_rotate(rec.body_quat[b], m.pos)
+    np.testing.assert_allclose(trans[k][0], 0.0, atol=1e-7)  # instance 0: the robot itself
+    p_ghost = p_geom + quat_rotate(q_geom, np.asarray(trans[k][1], dtype=np.float64))
+    q_ghost = quat_mul(q_geom, wxyz(quats[k][1]))
+    # ... equals the reference's body pose (forward kinematics), then the geom in its body
+    _, ref_t, ref_q = rrd_transforms(episode.path, f"reference/{m.body}")
+    q_ref = wxyz(ref_q[k])
+    np.testing.assert_allclose(p_ghost, ref_t[k] + quat_rotate(q_ref, m.pos), atol=1e-5)
+    assert abs(abs(np.dot(q_ghost, quat_mul(q_ref, wxyz(m.quat_xyzw)))) - 1.0) < 1e-5
+    np.testing.assert_allclose(ref_t[k], episode.ref_body_pos[k, b], atol=1e-5)
+
+
+def test_mesh_detail_and_ghost_options(tmp_path: Path, episode: Episode, model_path: Path):
+    sizes = {}
+    for detail in ("full", "simplified", "none"):
+        path = _write(tmp_path / f"{detail}.rrd", episode, model_path, meshes=detail)
+        sizes[detail] = path.stat().st_size
+        meshes = rrd_component_rows(path, MESH)
+        shapes = rrd_component_rows(path, "Ellipsoids3D:half_sizes")
+        assert "/reference/pelvis/shape" in shapes  # the ghost is drawn at every detail
+        if detail == "none":
+            assert meshes == {} and "/robot/pelvis/shape" in shapes  # no mesh, yet a visible robot
+            assert rrd_component_rows(path, "InstancePoses3D:translations") == {}
+        else:
+            assert len(meshes) == 35 and all(e.startswith("/robot/") for e in meshes)
+            assert "/robot/pelvis/shape" not in shapes
+    assert sizes["full"] > sizes["simplified"] > sizes["none"], sizes  # a sanity check of what each carries
+
+    bare = _write(tmp_path / "no_ghost.rrd", episode, model_path, ghost=False)
+    assert not any(p.startswith("/reference") for p in rrd_entity_paths(bare))
+    assert rrd_component_rows(bare, "InstancePoses3D:translations") == {}
+    assert len(rrd_component_rows(bare, MESH)) == 35
+    assert bare.stat().st_size < sizes["simplified"]
+    with pytest.raises(ValueError, match="unknown mesh detail 'fine'"):
+        RerunEpisodeLogger(tmp_path / "x.rrd", meshes="fine")
+
+
+def test_full_meshes_are_the_models_own(model_path: Path):
+    from runner.logs.rerun_meshes import load_robot
+
+    full, simplified = load_robot(str(model_path), "full"), load_robot(str(model_path), "simplified")
+    assert full.model is simplified.model  # one compiled model for every detail
+    verts = {r.detail: sum(len(m.vertices) for m in r.meshes) for r in (full, simplified)}
+    assert verts["full"] == sum(int(full.model.mesh_vertnum[full.model.geom_dataid[m.geom]]) for m in full.meshes)
+    assert verts["full"] > 3 * verts["simplified"]
+    assert load_robot(str(model_path), "none").meshes == ()

@@ -12,14 +12,15 @@ Why the recording looks the way it does:
 * Per-step data is buffered for ``chunk_steps`` steps and sent with ``send_columns``: one arrow
   chunk per entity and chunk instead of one ``rr.log`` per entity and step, which was measured
   about 200x slower. Only the current chunk is held, so memory does not grow with the episode.
-* The robot is drawn from the model's own visual meshes (``rerun_meshes``), logged once (static)
-  under ``robot/<body>/geom_<i>`` with the geom's pose in its body; the time-varying
-  ``Transform3D`` on ``robot/<body>`` is the world pose of the body from ``StepRecord.body_pos /
-  body_quat``. Bodies are flat children of ``robot`` because records carry world poses, not
-  parent-relative ones.
-* The reference is the same meshes, translucent, under ``reference/<body>/geom_<i>``. Records do
+* The robot is drawn from the model's own visual meshes at the detail asked for (``meshes``:
+  ``full``, ``simplified`` (default), ``none``; ``rerun_meshes``), each mesh logged once (static)
+  under ``robot/<body>/geom_<i>``; the time-varying ``Transform3D`` on ``robot/<body>`` is the
+  world pose of the body from ``StepRecord.body_pos / body_quat``.
+* The reference is drawn as a ghost that reuses the robot's meshes (an instance pose per geom
+  and step, plus a translucent blue tint per body: the layout is ``rerun_figure``'s). Records do
   not carry the reference's body poses, so they are recomputed here by forward kinematics
   (``mj_kinematics`` on a private ``MjData``) of ``ref_root_pos / ref_root_quat / ref_q``.
+  ``ghost=False`` leaves it out.
 * Scalars (``joints/q/<joint>``, ``joints/ref/<joint>``, ``metrics/*``, ``contacts/*``) are on
   two timelines, ``time`` (a duration, s) and ``step`` (a sequence); events are ``TextLog``s
   under ``events``; the episode summary is a static markdown ``TextDocument`` under ``summary``
@@ -41,8 +42,11 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from runner.logs.rerun_figure import BodyPoses, log_figure, send_figure
 from runner.logs.rerun_meshes import (
+    DEFAULT_MESHES,
     DEFAULT_PROFILE,
+    MESH_DETAILS,
     MeshGeom,
     RobotModel,
     load_robot,
@@ -66,6 +70,7 @@ from runner.logs.rerun_style import (
 )
 from runner.logs.testing import (
     rrd_column,
+    rrd_component_rows,
     rrd_entity_paths,
     rrd_has_blueprint,
     rrd_row_counts,
@@ -132,15 +137,20 @@ class RerunEpisodeLogger:
     """An ``EpisodeLogger`` that streams one episode into a Rerun recording at ``path``.
 
     ``model_path`` is the MJCF whose visual meshes draw the robot and whose kinematics place the
-    reference ghost; by default the G1 model of the asset manager. If no model can be loaded
+    reference ghost; by default the G1 model of the asset manager. ``meshes`` is their detail
+    (``MESH_DETAILS``), ``ghost`` whether the reference is drawn. If no model can be loaded
     (``model_path=None`` and the asset is not available) the episode is still logged, with body
     frames drawn as points and without the ghost, rather than losing the run's plots.
     """
 
     def __init__(self, path: Path, *, model_path: Path | None = None, chunk_steps: int = 1000,
-                 application_id: str = "skillmotion") -> None:
+                 application_id: str = "skillmotion", meshes: str = DEFAULT_MESHES, ghost: bool = True) -> None:
         if chunk_steps < 1:
             raise ValueError(f"chunk_steps must be >= 1, got {chunk_steps}")
+        if meshes not in MESH_DETAILS:
+            raise ValueError(f"unknown mesh detail {meshes!r}; expected one of {', '.join(MESH_DETAILS)}")
+        self.meshes = meshes
+        self.ghost = ghost
         self.path = Path(path)
         self.model_path = None if model_path is None else Path(model_path)
         self.chunk_steps = chunk_steps
@@ -231,17 +241,17 @@ class RerunEpisodeLogger:
 
     def _resolve_robot(self) -> RobotModel | None:
         if self.model_path is not None:
-            return load_robot(str(self.model_path))  # an explicit model that fails to load is an error
+            return load_robot(str(self.model_path), self.meshes)  # an explicit model that fails to load is an error
         try:
             from skillmotion_io.assets import robot_model_path
 
-            return load_robot(str(robot_model_path(DEFAULT_PROFILE)))
+            return load_robot(str(robot_model_path(DEFAULT_PROFILE)), self.meshes)
         except Exception:  # no model means no meshes, not no recording
             return None
 
     def _prepare_kinematics(self, header: EpisodeHeader) -> None:
         robot = self._robot
-        if robot is None:
+        if robot is None or not self.ghost:
             return
         self._data = mujoco.MjData(robot.model)
         pairs = [(i, robot.joint_qpos[n]) for i, n in enumerate(header.joint_names) if n in robot.joint_qpos]
@@ -256,20 +266,10 @@ class RerunEpisodeLogger:
                                        colors=[rgba8(FLOOR_RGBA)], fill_mode=rr.components.FillMode.Solid),
                    static=True)
         robot = self._robot
-        tracked = set(header.body_names)
         if robot is not None:
-            ghost = rgba8(GHOST_RGBA)
-            for m in robot.meshes:
-                local = rr.Transform3D(translation=m.pos, quaternion=rr.Quaternion(xyzw=m.quat_xyzw))
-                # The robot's meshes only where the record has the body's pose; the ghost's
-                # poses come from kinematics, so it has every body.
-                for root, color in (("robot", m.rgba), ("reference", ghost)):
-                    if root == "robot" and m.body not in tracked:
-                        continue
-                    entity = f"{root}/{part(m.body)}/geom_{m.geom}"
-                    stream.log(entity, local, static=True)
-                    stream.log(entity, rr.Mesh3D(vertex_positions=m.vertices, triangle_indices=m.triangles,
-                                                 vertex_normals=m.normals, albedo_factor=color), static=True)
+            # The robot's meshes only where the record has the body's pose; the ghost's poses come
+            # from kinematics, so it has every body.
+            log_figure(stream.log, robot, bodies=header.body_names, ghost=self._data is not None)
         else:
             for body in header.body_names:
                 stream.log(f"robot/{part(body)}", rr.Points3D([[0.0, 0.0, 0.0]], radii=0.02), static=True)
@@ -334,18 +334,13 @@ class RerunEpisodeLogger:
         steps = rr.TimeColumn("step", sequence=np.array([r.step for r in records], dtype=np.int64))
         idx = [times, steps]
 
-        body_pos = np.stack([r.body_pos for r in records]).astype(np.float32, copy=False)
-        body_quat = _wxyz_to_xyzw(np.stack([r.body_quat for r in records])).astype(np.float32, copy=False)
-        for b, name in enumerate(header.body_names):
-            send(f"robot/{part(name)}", idx,
-                 rr.Transform3D.columns(translation=body_pos[:, b], quaternion=body_quat[:, b]))
-
-        if self._robot is not None:
+        body_pos = np.stack([r.body_pos for r in records])
+        body_quat = _wxyz_to_xyzw(np.stack([r.body_quat for r in records]))
+        ghost = None
+        if self._data is not None and self._robot is not None:
             ref_pos, ref_quat = self._reference_poses(records)
-            ref_quat = _wxyz_to_xyzw(ref_quat)
-            for b, name in enumerate(self._robot.body_names):
-                send(f"reference/{part(name)}", idx,
-                     rr.Transform3D.columns(translation=ref_pos[:, b], quaternion=ref_quat[:, b]))
+            ghost = BodyPoses(self._robot.body_names, ref_pos, _wxyz_to_xyzw(ref_quat))
+        send_figure(send, idx, self._robot, BodyPoses(header.body_names, body_pos, body_quat), ghost)
 
         q = np.stack([r.q for r in records]).astype(np.float64, copy=False)
         ref_q = np.stack([r.ref_q for r in records]).astype(np.float64, copy=False)
@@ -369,7 +364,7 @@ class RerunEpisodeLogger:
             send(entity, idx, rr.Scalars.columns(scalars=values))
 
 
-__all__ = ["DEFAULT_PROFILE", "FLOOR_HALF_SIZE", "FLOOR_RGBA", "GHOST_RGBA", "KEY_JOINTS", "Q_COLOR", "REF_COLOR",
-           "MeshGeom", "RerunEpisodeLogger", "default_blueprint", "rrd_column", "rrd_entity_paths",
-           "rrd_has_blueprint", "rrd_row_counts", "rrd_scalars", "rrd_static", "rrd_transforms", "simplify_mesh",
-           "visual_mesh_geoms"]
+__all__ = ["DEFAULT_MESHES", "DEFAULT_PROFILE", "FLOOR_HALF_SIZE", "FLOOR_RGBA", "GHOST_RGBA", "KEY_JOINTS",
+           "MESH_DETAILS", "Q_COLOR", "REF_COLOR", "MeshGeom", "RerunEpisodeLogger", "default_blueprint",
+           "rrd_column", "rrd_component_rows", "rrd_entity_paths", "rrd_has_blueprint", "rrd_row_counts",
+           "rrd_scalars", "rrd_static", "rrd_transforms", "simplify_mesh", "visual_mesh_geoms"]

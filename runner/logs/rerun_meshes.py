@@ -1,10 +1,12 @@
-"""The robot's visual meshes, read from its MuJoCo model and simplified for logging.
+"""The robot's visual meshes, read from its MuJoCo model at the detail a recording asks for.
 
-The robot is drawn from the model's own visual meshes: each logger logs them once (static)
-under ``robot/<body>/geom_<i>`` with the geom's pose in its body, and again, translucent, as
-the reference ghost. Every recording carries the meshes, so their size is the fixed cost of
-each episode's log: they are simplified by vertex clustering (``MESH_CELL_M``) and given smooth
-normals (Rerun draws meshes unlit without).
+Every recording carries the meshes, so their size is the fixed cost of each episode's log. The
+detail (``MESH_DETAILS``) is the user's trade between that cost and the picture: ``full`` is the
+model's own meshes, ``simplified`` (the default, what every recording carried before the choice
+existed) merges vertices by clustering on a ``MESH_CELL_M`` grid, and ``none`` logs no mesh at
+all: each body is drawn as an ellipsoid fitted to its meshes' box (``BodyShape``). Meshes get
+smooth normals because Rerun draws meshes unlit without. How they are logged (once per
+recording, the reference ghost an instance of them) is ``rerun_figure``'s.
 """
 
 from __future__ import annotations
@@ -16,10 +18,16 @@ import mujoco
 import numpy as np
 
 from runner.logs.rerun_style import rgba8
+from skillmotion_io.rotations import quat_rotate
 
 DEFAULT_PROFILE = "unitree_g1_29dof"  # the embodiment whose model is used when none is given
 VISUAL_GROUP = 2  # mjlab's g1.xml puts its visual meshes in geom group 2 (collision: group 3)
 MESH_CELL_M = 0.004  # vertex-clustering grid: the G1's STL meshes shrink 4x (197k -> 46k vertices)
+MESH_DETAILS = ("full", "simplified", "none")
+DEFAULT_MESHES = "simplified"
+# The grid each detail clusters on (0: the model's meshes as they are). ``none`` keeps no mesh, but
+# its body shapes are fitted to the simplified ones (the box of a body barely moves).
+_DETAIL_CELL_M = {"full": 0.0, "simplified": MESH_CELL_M, "none": MESH_CELL_M}
 
 # int(), not the enums: ``numpy_int in (enum, ...)`` is False even where ``numpy_int == enum`` holds.
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
@@ -40,14 +48,26 @@ class MeshGeom:
 
 
 @dataclass(frozen=True, eq=False)
+class BodyShape:
+    """A body drawn without its meshes (and the ghost's tint): the ellipsoid inscribed in their box."""
+
+    body: str
+    center: np.ndarray  # (3,) in the body frame
+    half_size: np.ndarray  # (3,) along the body's axes
+    rgba: np.ndarray  # (4,) uint8, the colour of the body's largest mesh
+
+
+@dataclass(frozen=True, eq=False)
 class RobotModel:
-    """A loaded MJCF with what logging needs of it."""
+    """A loaded MJCF with what logging needs of it, at one mesh detail."""
 
     model: mujoco.MjModel
-    meshes: tuple[MeshGeom, ...]
+    meshes: tuple[MeshGeom, ...]  # empty for detail "none"
     body_names: tuple[str, ...]  # bodies 1..nbody-1 (without "world")
     joint_qpos: dict[str, int]  # hinge/slide joint name -> qpos address
     root_qpos: int | None  # qpos address of the free joint, None for a fixed base
+    detail: str = DEFAULT_MESHES
+    shapes: tuple[BodyShape, ...] = ()  # one per body that has visual meshes
 
 
 def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -113,21 +133,49 @@ def visual_mesh_geoms(model: mujoco.MjModel, group: int = VISUAL_GROUP, cell: fl
     return out
 
 
-@lru_cache(maxsize=4)
-def load_robot(path: str) -> RobotModel:
-    """The MJCF at ``path`` with its simplified visual meshes, cached per path.
+def body_shapes(meshes: tuple[MeshGeom, ...] | list[MeshGeom]) -> tuple[BodyShape, ...]:
+    """Per body, the ellipsoid inscribed in the box (in the body frame) around all its meshes."""
+    by_body: dict[str, list[MeshGeom]] = {}
+    for m in meshes:
+        by_body.setdefault(m.body, []).append(m)
+    out = []
+    for body, geoms in by_body.items():
+        points = np.concatenate([
+            quat_rotate(np.broadcast_to(m.quat_xyzw[[3, 0, 1, 2]], (len(m.vertices), 4)),
+                        m.vertices.astype(np.float64)) + m.pos
+            for m in geoms])
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        largest = max(geoms, key=lambda m: len(m.vertices))
+        out.append(BodyShape(body=body, center=(lo + hi) / 2, half_size=np.maximum((hi - lo) / 2, 0.005),
+                             rgba=largest.rgba))
+    return tuple(out)
+
+
+@lru_cache(maxsize=2)
+def _compiled(path: str) -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(path)
+
+
+@lru_cache(maxsize=8)
+def load_robot(path: str, meshes: str = DEFAULT_MESHES) -> RobotModel:
+    """The MJCF at ``path`` with its visual meshes at detail ``meshes``, cached per path and detail.
 
     Cached: a batch of episodes would otherwise reparse ~200k vertices and recompute normals each
-    time. The MjModel is only read; every logger makes its own MjData.
+    time. The MjModel (shared by the details) is only read; every logger makes its own MjData.
     """
-    model = mujoco.MjModel.from_xml_path(path)
+    if meshes not in MESH_DETAILS:
+        raise ValueError(f"unknown mesh detail {meshes!r}; expected one of {', '.join(MESH_DETAILS)}")
+    model = _compiled(path)
     free = [j for j in range(model.njnt) if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
     joints = {model.joint(j).name: int(model.jnt_qposadr[j]) for j in range(model.njnt)
               if int(model.jnt_type[j]) in _SCALAR_JOINTS}
+    geoms = visual_mesh_geoms(model, cell=_DETAIL_CELL_M[meshes])
     return RobotModel(
         model=model,
-        meshes=tuple(visual_mesh_geoms(model)),
+        meshes=() if meshes == "none" else tuple(geoms),
         body_names=tuple(model.body(b).name for b in range(1, model.nbody)),
         joint_qpos=joints,
         root_qpos=int(model.jnt_qposadr[free[0]]) if free else None,
+        detail=meshes,
+        shapes=body_shapes(geoms),
     )

@@ -92,10 +92,23 @@ def rrd_transforms(path: Path | str, entity: str,
     return ids, t, q
 
 
+def rrd_component_rows(path: Path | str, component: str) -> dict[str, int]:
+    """Rows (static and temporal) that carry ``component`` (e.g. ``"Mesh3D:vertex_positions"``), per entity.
+
+    What a recording holds of a kind of data: a mesh logged twice is two rows, wherever it is.
+    """
+    rows: dict[str, int] = defaultdict(int)
+    for c in _chunks(path):
+        batch = c.to_record_batch()
+        if component in batch.schema.names:
+            rows[c.entity_path] += sum(v is not None for v in batch.column(component).to_pylist())
+    return dict(rows)
+
+
 def rrd_has_blueprint(path: Path | str) -> bool:
     """Whether the file carries a blueprint store (the layout the viewer opens with)."""
     return bool(RrdReader(path).blueprints())
 
 
-__all__ = ["rrd_column", "rrd_entity_paths", "rrd_has_blueprint", "rrd_row_counts", "rrd_scalars", "rrd_static",
+__all__ = ["rrd_column", "rrd_component_rows", "rrd_entity_paths", "rrd_has_blueprint", "rrd_row_counts", "rrd_scalars", "rrd_static",
            "rrd_transforms"]

@@ -1,0 +1,134 @@
+"""The robot and its reference ghost in a Rerun recording: each mesh logged once, the ghost an instance of it.
+
+The episode logger and the viewer both draw through here, so a run's recording and its replay
+have one layout (under the caller's prefix):
+
+* ``robot/<body>``: a ``Transform3D`` per step, the body's world pose (bodies are flat children
+  of ``robot`` because records carry world poses, not parent-relative ones).
+* ``robot/<body>/geom_<i>``: the geom's static pose in its body and its static ``Mesh3D``, the
+  recording's only copy of that mesh. With a ghost it also gets an ``InstancePoses3D`` per step:
+  instance 0 is the robot (identity), instance 1 the reference's pose of the same geom expressed
+  in this entity's frame. Rerun's mesh visualizer draws the mesh once per instance pose, so the
+  ghost costs two poses per geom and step instead of a second copy of the meshes (the meshes are
+  the bulk of a short recording; the poses grow with its length: see the README's figures).
+* ``reference/<body>``: a ``Transform3D`` per step, the reference's world pose, carrying a static
+  translucent blue ellipsoid ``reference/<body>/shape``. Instancing shares the mesh's material
+  (Rerun 0.41 has no per-instance colour for meshes and no way for one entity to draw another's
+  mesh data), so the ghost's meshes have the robot's colours and the blue tint tells it apart.
+* mesh detail ``none``: no mesh at all; ``robot/<body>/shape`` is a solid ellipsoid fitted to the
+  body's meshes (``rerun_meshes.BodyShape``) and the ghost is its tinted ellipsoids alone.
+
+A body the robot has no pose for (a record that tracks fewer bodies than the model has) keeps its
+ghost meshes as their own copy under ``reference/<body>/geom_<i>``, tinted: nothing to instance.
+The Rerun archetypes of a model's meshes are built once per process (``mesh_batches``) and
+logged into every recording a process writes, so a batch does not re-encode them per episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Collection, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from runner.logs.rerun_meshes import BodyShape, MeshGeom, RobotModel
+from runner.logs.rerun_style import GHOST_RGBA, part, rgba8
+from skillmotion_io.rotations import quat_conj, quat_mul, quat_rotate
+
+LogFn = Callable[..., None]  # (entity, *archetypes, static=bool): RecordingStream.log or Recorder.log
+SendFn = Callable[[str, Sequence[rr.TimeColumn], Any], None]  # (entity, index, columns)
+ROBOT, GHOST = "robot", "reference"
+TINT_SCALE = 1.15  # the ghost's ellipsoids slightly larger than the body's box: a halo around its meshes
+
+
+@dataclass(frozen=True, eq=False)
+class BodyPoses:
+    """World poses of bodies over T frames: ``names[b]`` is at ``pos[:, b]`` turned by ``quat_xyzw[:, b]``."""
+
+    names: tuple[str, ...]
+    pos: np.ndarray  # (T, B, 3)
+    quat_xyzw: np.ndarray  # (T, B, 4), Rerun's order
+
+    def of(self, body: str) -> tuple[np.ndarray, np.ndarray]:
+        b = self.names.index(body)
+        return self.pos[:, b], self.quat_xyzw[:, b]
+
+
+@lru_cache(maxsize=8)
+def mesh_batches(robot: RobotModel) -> tuple[tuple[MeshGeom, rr.Transform3D, rr.Mesh3D], ...]:
+    """Each mesh geom with its pose in its body and its ``Mesh3D``, encoded once per process and model."""
+    return tuple((m, rr.Transform3D(translation=m.pos, quaternion=rr.Quaternion(xyzw=m.quat_xyzw)),
+                  rr.Mesh3D(vertex_positions=m.vertices, triangle_indices=m.triangles, vertex_normals=m.normals,
+                            albedo_factor=m.rgba))
+                 for m in robot.meshes)
+
+
+def _ellipsoid(shape: BodyShape, rgba: np.ndarray, scale: float = 1.0) -> rr.Ellipsoids3D:
+    return rr.Ellipsoids3D(centers=[shape.center], half_sizes=[shape.half_size * scale], colors=[rgba],
+                           fill_mode=rr.components.FillMode.Solid)
+
+
+def log_figure(log: LogFn, robot: RobotModel, *, bodies: Collection[str] | None = None, ghost: bool = True,
+               root: str = ROBOT, ghost_root: str = GHOST) -> None:
+    """The static part: meshes (or shapes) of the robot's ``bodies`` (None: all) and the ghost's tint."""
+    drawn = set(robot.body_names if bodies is None else bodies)
+    for m, local, mesh in mesh_batches(robot):
+        if m.body in drawn:
+            log(f"{root}/{part(m.body)}/geom_{m.geom}", local, mesh, static=True)
+        elif ghost:  # nothing of the robot's to instance: the ghost's own copy, tinted
+            log(f"{ghost_root}/{part(m.body)}/geom_{m.geom}", local,
+                rr.Mesh3D(vertex_positions=m.vertices, triangle_indices=m.triangles, vertex_normals=m.normals,
+                          albedo_factor=rgba8(GHOST_RGBA)), static=True)
+    if not robot.meshes:
+        for s in robot.shapes:
+            if s.body in drawn:
+                log(f"{root}/{part(s.body)}/shape", _ellipsoid(s, s.rgba), static=True)
+    if ghost:
+        for s in robot.shapes:
+            log(f"{ghost_root}/{part(s.body)}/shape", _ellipsoid(s, rgba8(GHOST_RGBA), TINT_SCALE), static=True)
+
+
+def ghost_instances(robot_pos: np.ndarray, robot_quat_xyzw: np.ndarray, ghost_pos: np.ndarray,
+                    ghost_quat_xyzw: np.ndarray, geom: MeshGeom) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 3) translations and (T, 4) x,y,z,w rotations of the ghost's copy of ``geom`` in the frame
+    of the robot's (its entity's frame: the robot body's pose, then the geom's pose in the body).
+
+    With R the robot body's world pose, F the ghost body's and G the geom's in its body, the
+    instance pose P satisfies R G P = F G, so P = G^-1 (R^-1 F) G.
+    """
+    qr, qf = robot_quat_xyzw[:, [3, 0, 1, 2]], ghost_quat_xyzw[:, [3, 0, 1, 2]]
+    qg = np.broadcast_to(geom.quat_xyzw[[3, 0, 1, 2]], qr.shape)
+    pg = np.broadcast_to(geom.pos, robot_pos.shape)
+    q_d = quat_mul(quat_conj(qr), qf)
+    p_d = quat_rotate(quat_conj(qr), ghost_pos - robot_pos)
+    q_p = quat_mul(quat_mul(quat_conj(qg), q_d), qg)
+    p_p = quat_rotate(quat_conj(qg), p_d + quat_rotate(q_d, pg) - pg)
+    return p_p, q_p[:, [1, 2, 3, 0]]
+
+
+def send_figure(send: SendFn, index: Sequence[rr.TimeColumn], robot: RobotModel | None, poses: BodyPoses,
+                ghost: BodyPoses | None = None, *, root: str = ROBOT, ghost_root: str = GHOST) -> None:
+    """The per-step part, columnar: body transforms of the robot (and the ghost) and the ghost's instances."""
+    for b, name in enumerate(poses.names):
+        send(f"{root}/{part(name)}", index, rr.Transform3D.columns(
+            translation=poses.pos[:, b].astype(np.float32), quaternion=poses.quat_xyzw[:, b].astype(np.float32)))
+    if ghost is None or robot is None:
+        return
+    for b, name in enumerate(ghost.names):
+        send(f"{ghost_root}/{part(name)}", index, rr.Transform3D.columns(
+            translation=ghost.pos[:, b].astype(np.float32), quaternion=ghost.quat_xyzw[:, b].astype(np.float32)))
+    robot_at = {n: i for i, n in enumerate(poses.names)}
+    ghost_at = {n: i for i, n in enumerate(ghost.names)}
+    T = poses.pos.shape[0]
+    identity_t, identity_q = np.zeros((T, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (T, 1))
+    for m, _, _ in mesh_batches(robot):
+        r, g = robot_at.get(m.body), ghost_at.get(m.body)
+        if r is None or g is None:
+            continue
+        t, q = ghost_instances(poses.pos[:, r], poses.quat_xyzw[:, r], ghost.pos[:, g], ghost.quat_xyzw[:, g], m)
+        send(f"{root}/{part(m.body)}/geom_{m.geom}", index, rr.InstancePoses3D.columns(
+            translations=np.stack([identity_t, t], axis=1).reshape(-1, 3).astype(np.float32),
+            quaternions=np.stack([identity_q, q], axis=1).reshape(-1, 4).astype(np.float32)).partition([2] * T))
