@@ -13,6 +13,7 @@ from typing import Any
 from tqdm import tqdm
 
 from runner.jobs import LOG_POLICIES, RunJob, run_job
+from runner.perturb import PROFILES, perturbation_profile
 from runner.trackers import TRACKERS, is_spec_file
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, interactive, print_json
 from skillmotion_io.errors import UsageError
@@ -44,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--policy", type=Path, help="policy file for the tracker (default: the asset manager's copy)")
     p.add_argument("--seed", type=int, default=0, help="random seed (initial joint noise); same seed, same record")
     p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
+    p.add_argument("--perturb", default="nominal", metavar="PROFILE",
+                   help="perturbation profile, drawn per episode from --seed: "
+                        + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()) + " (default nominal)")
     p.add_argument("--rrd", type=Path, help="write the Rerun recording here (single asset)")
     p.add_argument("--mcap", type=Path, help="write the MCAP log here (single asset)")
     p.add_argument("--log-dir", type=Path, default=Path("runs"), help="where logs go by default (default runs/)")
@@ -114,6 +118,7 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     unknown = [t for t in trackers if t not in TRACKERS and not is_spec_file(t)]
     if unknown:
         raise UsageError(f"unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}", field="tracker")
+    perturbation_profile(args.perturb)  # an unknown profile is a usage error naming the profiles
     targets: list[tuple[str, str | None]] = []
     libraries: list[str] = []
     skipped: dict[str, list[str]] = {}
@@ -137,7 +142,7 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
         raise UsageError("--rrd and --mcap name one run's files; for batches use --log-dir")
     log = args.log or ("all" if single else "failures")
     return [RunJob(asset=a, library=lib, tracker=t, policy_path=str(args.policy) if args.policy else None,
-                   seed=args.seed, joint_noise_rad=args.noise, log_dir=str(args.log_dir), log=log,
+                   seed=args.seed, joint_noise_rad=args.noise, perturb=args.perturb, log_dir=str(args.log_dir), log=log,
                    rrd=str(args.rrd) if args.rrd else None, mcap=str(args.mcap) if args.mcap else None)
             for t in trackers for a, lib in targets]
 

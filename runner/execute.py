@@ -37,6 +37,7 @@ class EpisodeConfig:
     extra_time_s: float = 0.0  # keep running (holding the last frame) after the reference ends
     initial_qpos: tuple[float, ...] | None = None  # start here (MuJoCo qpos) instead of the first frame
     initial_qvel: tuple[float, ...] | None = None
+    perturb: str = "nominal"  # a runner.perturb profile, drawn per episode from ``seed``
 
 
 def start_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig,
@@ -45,13 +46,13 @@ def start_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig,
     metrics = EpisodeMetrics(reference, loggers)
     ep = Episode(reference, tracker.spec, config, observer=metrics)
     metrics.open(ep)
-    tracker.reset(reference, ep.proprio)
+    tracker.reset(reference, ep.observation)  # perturbation hook: what the tracker observes
     return ep, metrics
 
 
 def advance(ep: Episode, tracker: Tracker) -> None:
     """One control step of one episode: policy, PD targets, physics, judgement."""
-    ep.apply(*tracker.act(ep.t, ep.proprio))
+    ep.apply(*tracker.act(ep.t, ep.observation))  # perturbation hook: what the tracker observes
     if ep.needs_physics:
         ep.physics()
     ep.after_physics()

@@ -30,6 +30,7 @@ class RunJob:
     policy_path: str | None = None
     seed: int = 0
     joint_noise_rad: float = 0.0
+    perturb: str = "nominal"  # a runner.perturb profile
     log_dir: str | None = None  # where logs go when no explicit file is given
     log: str = "all"  # all | failures | none
     rrd: str | None = None  # explicit output files (single runs)
@@ -61,7 +62,7 @@ def _log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
     if job.log == "none" and not (job.rrd or job.mcap):
         return None, None
     tracker = Path(job.tracker).stem if job.tracker.endswith(".json") else job.tracker
-    base = f"{safe_name(asset_id)}.{safe_name(tracker)}.s{job.seed}"
+    base = f"{safe_name(asset_id)}.{safe_name(tracker)}.s{job.seed}" + ("" if job.perturb == "nominal" else f".{job.perturb}")
     folder = Path(job.log_dir or "runs")
     rrd = Path(job.rrd) if job.rrd else (None if job.mcap else folder / f"{base}.rrd")
     mcap = Path(job.mcap) if job.mcap else (None if job.rrd else folder / f"{base}.mcap")
@@ -97,7 +98,7 @@ def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
         loggers.append(RerunEpisodeLogger(rrd))
     tracker = tracker_for(job.tracker, job.policy_path)
     record = run_episode(Reference.of_asset(asset), tracker,
-                         EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad), tuple(loggers))
+                         EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb), tuple(loggers))
     out = record.to_dict()
     out["logs"] = {}
     keep = job.log == "all" or (job.log == "failures" and not record.success) or job.rrd or job.mcap

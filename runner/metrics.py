@@ -17,6 +17,7 @@ from runner.g1_constants import JOINT_NAMES
 from runner.logs.base import EpisodeLogger
 from runner.records import ENTRY_STEPS, EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
 from runner.reference import Reference
+from runner.safety import SafetyMeter
 from runner.stepping import Episode
 
 SEAM_KINDS = ("seam", "bridge", "exit")
@@ -48,11 +49,13 @@ class EpisodeMetrics:
         self.last_segment = -1
         self.prev_q: np.ndarray | None = None
         self.saturation_level: np.ndarray | None = None
+        self.safety: SafetyMeter | None = None
         self.started = 0.0
 
     def open(self, ep: Episode) -> None:
         """Before the first step: loggers get the header; the wall clock starts."""
-        self.saturation_level = np.array(ep.spec.effort_limit) * 0.999
+        self.saturation_level = ep.model.actuator_forcerange[:, 1] * 0.999  # the spec's limits unless perturbed
+        self.safety = SafetyMeter.for_scene(ep.scene, len(self.reference.segments), ep.dt)  # safety hook
         self.prev_q = ep.proprio.q
         header = episode_header(ep, self.reference)
         for log in self.loggers:
@@ -81,6 +84,8 @@ class EpisodeMetrics:
         self.seg_dq[seg] = max(self.seg_dq[seg], jump_now)
         if self.seg_n[seg] <= ENTRY_STEPS:
             self.seg_entry_dq[seg] = max(self.seg_entry_dq[seg], jump_now)
+        if self.safety is not None:  # safety hook
+            self.safety.update(seg, self.seg_n[seg] <= ENTRY_STEPS, d, feet)
         if seg != self.last_segment:
             s = reference.segments[seg]
             ep.emit(Event(time=t_end, kind="seam" if s.kind in SEAM_KINDS else "segment_start",
@@ -110,7 +115,9 @@ class EpisodeMetrics:
                                       mean_joint_error=float(self.seg_err[i] / n) if n else None,
                                       start_s=seg_start_t, end_s=seg_end_t, reached=bool(reached),
                                       dq_max=self.seg_dq[i] if self.seg_dq[i] >= 0 else None,
-                                      entry_dq=self.seg_entry_dq[i] if self.seg_entry_dq[i] >= 0 else None))
+                                      entry_dq=self.seg_entry_dq[i] if self.seg_entry_dq[i] >= 0 else None,
+                                      safety=self.safety.segment(i) if self.safety else None,  # safety hook
+                                      entry_safety=self.safety.entry(i) if self.safety else None))
         return tuple(out)
 
     def finish(self, ep: Episode) -> EpisodeRecord:

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from runner.safety import SafetyMetrics
+
 
 @dataclass(frozen=True, eq=False)
 class StepRecord:
@@ -75,11 +77,15 @@ class EpisodeHeader:
 @dataclass(frozen=True, kw_only=True)
 class Event:
     time: float
-    kind: str  # "fall", "seam", "segment_start", "physics_failure", "end"
+    kind: str  # "fall", "seam", "segment_start", "physics_failure", "end", "perturbation", "push"
     text: str
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Event:
+        return cls(time=d["time"], kind=d["kind"], text=d["text"])
 
 
 ENTRY_STEPS = 5  # control steps at a segment's start over which the jump into it is measured
@@ -96,9 +102,20 @@ class SegmentOutcome:
     reached: bool = True  # execution got to its first frame
     dq_max: float | None = None  # largest per-control-step joint jump of the executed robot inside it
     entry_dq: float | None = None  # the same over its first ENTRY_STEPS steps: the switch into it
+    safety: SafetyMetrics | None = None  # hardware-safety measures over the segment (runner.safety)
+    entry_safety: SafetyMetrics | None = None  # the same over its first ENTRY_STEPS steps
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SegmentOutcome:
+        """A segment outcome from its ``to_dict``; fields a record predates take their defaults."""
+        known = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
+        for k in ("safety", "entry_safety"):
+            if k in known:
+                known[k] = SafetyMetrics.from_dict(known[k])
+        return cls(**known)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -130,3 +147,11 @@ class EpisodeRecord:
         d["segments"] = [s.to_dict() for s in self.segments]
         d["events"] = [e.to_dict() for e in self.events]
         return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EpisodeRecord:
+        """An episode record from its ``to_dict`` (older records, without the newer fields, too)."""
+        known = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
+        known["segments"] = tuple(SegmentOutcome.from_dict(s) for s in d.get("segments", ()))
+        known["events"] = tuple(Event.from_dict(e) for e in d.get("events", ()))
+        return cls(**known)

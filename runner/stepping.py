@@ -30,6 +30,7 @@ import numpy as np
 
 from runner.falls import FallDetector, Touch
 from runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES
+from runner.perturb import Perturbation
 from runner.records import Event
 from runner.reference import RefState
 from runner.scene import Scene, build_scene
@@ -161,6 +162,8 @@ class Episode:
                  observer: StepObserver | None = None, n_steps: int | None = None, scene: Scene | None = None) -> None:
         self.reference, self.spec, self.config, self.observer = reference, spec, config, observer
         self.scene = scene or build_scene(spec.scene_config())
+        self.perturb = Perturbation(config.perturb, config.seed, self.scene, spec.control_dt)  # perturbation hook
+        self.scene = self.perturb.scene  # perturbation hook: the episode's own model when dynamics change
         self.model, self.data = self.scene.model, self.scene.new_data()
         self.dt = spec.control_dt
         self.rng = np.random.default_rng(config.seed)
@@ -170,6 +173,7 @@ class Episode:
         self.ref_low_z = getattr(reference, "lowest_z", None)
         self.n_steps = episode_steps(reference, self.dt, config.extra_time_s) if n_steps is None else n_steps
         self.proprio = proprio_of(self.scene, self.data)
+        self.observation = self.perturb.observe(self.proprio)  # perturbation hook: what the tracker sees
         self.k = 0
         self.fall: tuple[float, str] | None = None
         self.failure: str | None = None
@@ -209,6 +213,9 @@ class Episode:
     def apply(self, target: np.ndarray, action: np.ndarray) -> None:
         """Hand the control step's PD targets (and the policy's raw action, for the record) to the robot."""
         t = self.t
+        for ev in self.perturb.before_physics(self.data, self.k):  # perturbation hook: start events, pushes
+            self.emit(ev)
+        target = self.perturb.target(target)  # perturbation hook: action delay
         self.target, self.action = target, action
         self.ref = ref = self.reference.at(t + self.dt)
         if not np.isfinite(target).all():
@@ -238,6 +245,7 @@ class Episode:
             return
         d, ref = self.data, self.ref
         self.proprio = proprio_of(self.scene, d)
+        self.observation = self.perturb.observe(self.proprio)  # perturbation hook: what the tracker sees
         feet, bad, brief = self.contacts.classify(d)
         self.k += 1
         if self.observer is not None:
