@@ -9,6 +9,7 @@ bridges all go through this same interface.
 from __future__ import annotations
 
 import abc
+import copy
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -71,3 +72,31 @@ class Tracker(abc.ABC):
     @abc.abstractmethod
     def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
         """PD targets (J,) and the raw action (J,) for the control step starting at time ``t``."""
+
+    def fork(self) -> Tracker:
+        """Another tracker of the same kind sharing this one's policy (its weights, its session), for one
+        more episode in flight at the same time; ``reset`` gives it its own per-episode state."""
+        return copy.copy(self)
+
+
+PolicyInput = tuple[np.ndarray, dict[str, np.ndarray]]
+"""One episode's policy input: the observation (D,) and any further named inputs (e.g. a step counter)."""
+
+
+class PolicyTracker(Tracker):
+    """A tracker whose step is observation -> policy -> PD targets, split so that a batch driver can run
+    the policy once for many episodes (``runner.batch``): ``act`` is ``finish(policy(*observe(...)))``."""
+
+    policy: Any  # callable (obs, **extra) -> action; OnnxPolicy also has ``batched`` and ``run_batch``
+
+    @abc.abstractmethod
+    def observe(self, t: float, proprio: Proprio) -> PolicyInput:
+        """The policy's input for the control step starting at ``t`` (state it needs to finish is kept)."""
+
+    @abc.abstractmethod
+    def finish(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """PD targets (J,) and the raw action from the policy's ``action`` for the step ``observe`` began."""
+
+    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+        obs, extra = self.observe(t, proprio)
+        return self.finish(self.policy(obs, **extra))

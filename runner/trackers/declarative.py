@@ -33,7 +33,7 @@ import numpy as np
 
 from runner.g1_constants import NUM_JOINTS
 from runner.reference import Reference, RefState
-from runner.trackers.base import Proprio, Tracker, TrackerSpec
+from runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
 from runner.trackers.twist2 import roll_pitch
 from skillmotion_io import rotations
 from skillmotion_io.errors import UsageError
@@ -137,7 +137,7 @@ def _parse(doc: dict[str, Any], where: str) -> tuple[TrackerSpec, tuple[BlockSpe
     return spec, tuple(blocks), dict(doc.get("action", {}))
 
 
-class DeclarativeTracker(Tracker):
+class DeclarativeTracker(PolicyTracker):
     def __init__(self, spec_path: Path, policy_path: Path | None = None) -> None:
         spec_path = Path(spec_path)
         try:
@@ -177,10 +177,12 @@ class DeclarativeTracker(Tracker):
                 parts.extend([*list(history)[1:], current])
         return np.concatenate(parts), currents
 
-    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
-        obs, currents = self.observation(t, proprio)
-        action = self.policy(obs)
-        for block, history, current in zip(self.blocks, self.histories, currents):
+    def observe(self, t: float, proprio: Proprio) -> PolicyInput:
+        obs, self._currents = self.observation(t, proprio)
+        return obs, {}
+
+    def finish(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        for block, history, current in zip(self.blocks, self.histories, self._currents):
             if block.history:
                 history.append(current)
         self.last_action = action
@@ -198,6 +200,7 @@ class TorchScriptPolicy:
             raise UsageError("TorchScript policies need torch: pip install 'skillmotion[torch]'",
                              path=str(path)) from None
         torch.set_num_threads(1)
+        self.batched = False  # batch results are not guaranteed row-identical: one episode per call
         self.torch = torch
         self.module = torch.jit.load(str(path), map_location="cpu").eval()
 

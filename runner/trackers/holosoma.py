@@ -21,7 +21,7 @@ import numpy as np
 
 from runner.g1_constants import EFFORT_LIMIT, JOINT_NAMES, per_joint
 from runner.reference import Reference
-from runner.trackers.base import Proprio, Tracker, TrackerSpec
+from runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
 from runner.trackers.onnx_policy import OnnxPolicy
 from skillmotion_io import rotations
 
@@ -67,7 +67,7 @@ def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
     return m.reshape(3, 3)
 
 
-class HolosomaWbtTracker(Tracker):
+class HolosomaWbtTracker(PolicyTracker):
     """Whole-body tracking: the reference goes in through obs[90:148] and the anchor error obs[148:154].
 
     The policy embeds its own 131 s dance (indexed by ``time_step``), but its actions do
@@ -104,15 +104,16 @@ class HolosomaWbtTracker(Tracker):
         self.ref_yaw0 = float(rotations.yaw(self._ref_torso_quat(r.root_pos, r.root_quat, r.joint_pos)))
         self.robot_yaw0 = float(rotations.yaw(proprio.torso_quat))
 
-    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+    def observe(self, t: float, proprio: Proprio) -> PolicyInput:
         r = self.reference.at(t)
         q_ref = _remove_yaw(self._ref_torso_quat(r.root_pos, r.root_quat, r.joint_pos), self.ref_yaw0)
         q_rob = _remove_yaw(proprio.torso_quat, self.robot_yaw0)
         rel = _quat_to_matrix(rotations.quat_mul(rotations.quat_conj(q_rob), q_ref))
         obs = np.concatenate([self.last_action, proprio.root_ang_vel_body, proprio.q - self.default, proprio.qd,
                               r.joint_pos, r.joint_vel, rel[:, :2].reshape(-1)])
-        obs = np.clip(obs, -OBS_CLIP, OBS_CLIP)
-        action = self.policy(obs, time_step=np.array([[float(self.step)]]))
+        return np.clip(obs, -OBS_CLIP, OBS_CLIP), {"time_step": np.array([[float(self.step)]])}
+
+    def finish(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         self.step += 1
         self.last_action = action
         return self.default + action * self.action_scale, action
@@ -122,7 +123,7 @@ LOCO_STAND_EPS = 0.05  # |command| below this (m/s, rad/s) means stand: the gait
 LOCO_COMMAND_LIMIT = np.array([1.0, 1.0, 1.0])  # vx, vy (m/s), yaw rate (rad/s)
 
 
-class HolosomaLocoTracker(Tracker):
+class HolosomaLocoTracker(PolicyTracker):
     """Velocity-command walking; the reference adapter turns the reference root's motion
     into (vx, vy, yaw rate) commands in its heading frame. Only the root is tracked."""
 
@@ -144,7 +145,7 @@ class HolosomaLocoTracker(Tracker):
         self.phase = np.array([0.0, np.pi])
         self.walking = False
 
-    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
+    def observe(self, t: float, proprio: Proprio) -> PolicyInput:
         cmd = self.command(t)
         moving = bool(np.abs(cmd).max() > LOCO_STAND_EPS)
         if moving and not self.walking:
@@ -154,8 +155,11 @@ class HolosomaLocoTracker(Tracker):
         gravity = rotations.quat_rotate_inverse(proprio.root_quat, np.array([0.0, 0.0, -1.0]))
         obs = np.concatenate([self.last_action, proprio.root_ang_vel_body * 0.25, [cmd[2]], cmd[:2], np.cos(phase),
                               proprio.q - self.default, proprio.qd * 0.05, gravity, np.sin(phase)])
-        action = self.policy(np.clip(obs, -OBS_CLIP, OBS_CLIP))
-        if moving:
+        self._moving = moving
+        return np.clip(obs, -OBS_CLIP, OBS_CLIP), {}
+
+    def finish(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._moving:
             self.phase = np.mod(self.phase + 2 * np.pi * self.spec.control_dt, 2 * np.pi)
         self.last_action = action
         return self.default + 0.25 * action, action

@@ -20,7 +20,7 @@ import numpy as np
 
 from runner.g1_constants import EFFORT_LIMIT, per_joint
 from runner.reference import Reference
-from runner.trackers.base import Proprio, Tracker, TrackerSpec
+from runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
 from runner.trackers.onnx_policy import OnnxPolicy
 from skillmotion_io import rotations
 
@@ -46,7 +46,7 @@ def roll_pitch(quat_wxyz: np.ndarray) -> tuple[float, float]:
     return float(roll), float(pitch)
 
 
-class Twist2Tracker(Tracker):
+class Twist2Tracker(PolicyTracker):
     def __init__(self, policy_path: Path | None = None) -> None:
         from skillmotion_io.assets import asset_path
 
@@ -83,9 +83,11 @@ class Twist2Tracker(Tracker):
         cur = self.current(t, proprio)
         return np.concatenate([cur, *self.history, self.reference_block(t)]), cur
 
-    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
-        obs, cur = self.observation(t, proprio)
-        action = self.policy(obs)
-        self.history.append(cur)
+    def observe(self, t: float, proprio: Proprio) -> PolicyInput:
+        obs, self._current = self.observation(t, proprio)
+        return obs, {}
+
+    def finish(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.history.append(self._current)
         self.last_action = action
         return self.default + 0.5 * np.clip(action, -10.0, 10.0), action

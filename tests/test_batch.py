@@ -1,0 +1,98 @@
+"""Batched lockstep execution (runner.batch) against single episodes: same seed, same record.
+
+The comparison is bit-identical (``EpisodeRecord.to_dict()`` equal apart from ``wall_s``):
+ONNX Runtime's CPU kernels give each row of a batch the float32 result that row gets alone,
+and every episode keeps its own MjData, tracker state and random generator.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from runner.batch import PER_EPISODE_NOTE, BatchStats, EpisodeJob, policy_batch, run_episodes
+from runner.execute import EpisodeConfig, run_episode
+from runner.reference import Reference
+from runner.trackers import make_tracker
+from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.model import Trajectory
+
+CLIPS = ("twist2/example_motions/0807_yanjie_walk_002.pkl", "gmt/motions/airkick_stand.pkl",
+         "gmt/motions/dance.pkl")
+
+
+def _head(traj: Trajectory, seconds: float) -> Trajectory:
+    n = int(round(seconds * traj.fps)) + 1
+    return traj.with_arrays(**{k: v[:n] for k, v in traj.arrays().items()})
+
+
+@pytest.fixture(scope="module")
+def references(shared_motions: Path) -> list[Reference]:
+    """Three real clips cut to different lengths, so the batch's episodes end at different steps."""
+    out = []
+    for rel, seconds in zip(CLIPS, (1.5, 2.5, 2.0)):
+        res = convert_file(SourceFile(path=shared_motions / rel, dataset=rel.split("/")[0], licence=None,
+                                      explicit=True))
+        assert res.error is None, res.error
+        out.append(Reference(_head(res.assets[0].trajectory, seconds), res.assets[0].id))
+    return out
+
+
+def _jobs(references: list[Reference]) -> list[EpisodeJob]:
+    return [EpisodeJob(ref, EpisodeConfig(seed=seed, joint_noise_rad=0.03 * seed))
+            for ref in references for seed in (0, 2)]
+
+
+def _record(rec) -> dict:
+    d = rec.to_dict()
+    d.pop("wall_s")
+    return d
+
+
+@pytest.mark.parametrize("tracker_name", ["twist2", "pd"])
+def test_batch_gives_the_single_episode_records(references, twist2_policy, tracker_name):
+    tracker = make_tracker(tracker_name)
+    jobs = _jobs(references)
+    single = [run_episode(j.reference, tracker, j.config) for j in jobs]
+    stats = BatchStats()
+    done: list[int] = []
+    batch = run_episodes(jobs, tracker, slots=4, threads=2, stats=stats, on_done=lambda i, r: done.append(i))
+    assert [_record(r) for r in batch] == [_record(r) for r in single]
+    assert sorted(done) == list(range(len(jobs)))
+    lengths = {r.duration_s for r in single}
+    assert len(lengths) > 1  # ragged: slots were refilled while others ran
+    assert stats.episode_steps == sum(round(r.duration_s / tracker.spec.control_dt) for r in single)
+    assert stats.control_steps < stats.episode_steps
+    if tracker_name == "twist2":
+        assert stats.policy_calls == stats.control_steps  # one ONNX call per control step for the whole batch
+        assert stats.notes == []
+    else:
+        assert not any(r.success for r in single)  # pd falls: episodes that end early free their slot
+
+
+def test_batch_one_policy_call_for_many_rows_equals_the_rows_alone(twist2_policy):
+    policy = make_tracker("twist2").policy
+    assert policy.batched
+    rng = np.random.default_rng(5)
+    for n in (2, 3, 7, 16):
+        obs = [(rng.normal(size=1432), {}) for _ in range(n)]
+        together = policy_batch(policy, obs)
+        assert all(np.array_equal(a, policy(o)) for a, (o, _) in zip(together, obs))
+
+
+def test_a_batch_one_policy_runs_per_episode_and_says_so(references):
+    from skillmotion_io.errors import AssetError
+
+    try:
+        tracker = make_tracker("holosoma-wbt-ppo")
+    except AssetError as exc:
+        pytest.skip(f"holosoma policy not available: {exc}")
+    assert not tracker.policy.batched
+    jobs = _jobs(references)[:3]
+    stats = BatchStats()
+    batch = run_episodes(jobs, tracker, slots=3, threads=1, stats=stats)
+    assert [_record(r) for r in batch] == [_record(run_episode(j.reference, tracker, j.config)) for j in jobs]
+    assert stats.notes == [PER_EPISODE_NOTE]
+    assert stats.policy_calls == stats.episode_steps
