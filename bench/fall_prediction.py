@@ -24,6 +24,7 @@ import numpy as np
 from runner.execute import ContactClassifier, initial_state, proprio_of
 from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, measure
 from runner.falls import PERSIST_STEPS, FallDetector
+from runner.recovery import RecoveryController
 from runner.reference import Reference
 from runner.scene import build_scene
 from runner.trackers import make_tracker
@@ -46,8 +47,22 @@ class Push:
         return np.array([self.force_n * np.cos(a), self.force_n * np.sin(a), 0.0, 0.0, 0.0, 0.0])
 
 
+def recover(controller: RecoveryController, d: mujoco.MjData, m: mujoco.MjModel, t: float, push: Push | None
+            ) -> dict:
+    """The recovery controller takes over at ``t`` (the push goes on while it lasts) until stable or failed."""
+    controller.takeover(d, t)
+    while True:
+        controller.data.xfrc_applied[1] = push.wrench(controller.t) if push else 0.0
+        status = controller.step()
+        if status.state != "running":
+            break
+    controller.hand_back(d, m)
+    return status.to_dict()
+
+
 def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
-                   config: PredictorConfig = DEFAULT_PREDICTOR, with_series: bool = False) -> dict:
+                   config: PredictorConfig = DEFAULT_PREDICTOR, with_series: bool = False,
+                   recovery: RecoveryController | None = None) -> dict:
     """One episode with an optional push: first warning, fall, and the largest value of each sign."""
     spec = tracker.spec
     scene = build_scene(spec.scene_config())
@@ -74,7 +89,10 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
         low = partial(reference.lowest_z, ref.frame)
         pred = predictor.update(t + dt, measure(m, d, feet), ref, low)
         if pred is not None and warned is None:
-            warned = {"time": pred.time, "cause": pred.cause}
+            warned = {"time": pred.time, "issued": round(t + dt, 4), "cause": pred.cause}
+            if recovery is not None:
+                warned["recovery"] = recover(recovery, d, m, t + dt, push)
+                break
         series.append([round(t + dt, 3), *(round(v, 4) for v in predictor.last_values.values())])
         for key, v in predictor.last_values.items():
             peak[key] = max(peak.get(key, -np.inf), v)
@@ -101,8 +119,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--push-s", type=float, default=0.2)
     ap.add_argument("--tracker", default="twist2")
     ap.add_argument("--series", action="store_true", help="record every step's signs (for calibration)")
+    ap.add_argument("--recover", action="store_true", help="on a prediction, LOCO standing takes over")
     args = ap.parse_args(argv)
     out = []
+    controller = RecoveryController() if args.recover else None
     for rel in args.clips.split(","):
         res = convert_file(SourceFile(path=args.motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
         if res.error is not None:
@@ -113,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             for f in (float(x) for x in args.forces.split(",")):
                 for a in ([0.0] if f == 0 else [float(x) for x in args.directions.split(",")]):
                     push = Push(f, a, args.push_start, args.push_s) if f > 0 else None
-                    out.append(pushed_episode(ref, make_tracker(args.tracker), push, with_series=args.series))
+                    out.append(pushed_episode(ref, make_tracker(args.tracker), push, with_series=args.series,
+                                              recovery=controller))
     print(json.dumps(out))
     return 0
 

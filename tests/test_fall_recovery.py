@@ -1,0 +1,103 @@
+"""Fall prediction and LOCO recovery on real clips with real pushes (TWIST2, holosoma LOCO, MuJoCo)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bench.fall_prediction import Push, pushed_episode
+from runner.execute import initial_state
+from runner.fall_predict import DEFAULT_PREDICTOR, Prediction, PredictorConfig, reference_feet_down, tilt
+from runner.falls import PERSIST_STEPS
+from runner.recovery import (
+    DEFAULT_RECOVERY,
+    MeasuredState,
+    RecoveryConfig,
+    RecoveryController,
+    measured_state,
+)
+from runner.reference import Reference
+from runner.scene import build_scene
+from runner.trackers import make_tracker
+from runner.trackers.twist2 import TWIST2_SPEC
+from skillmotion_io import rotations
+from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.standing import make_standing_asset
+
+WALK = "twist2/example_motions/0807_yanjie_walk_008.pkl"
+
+
+def reference(shared, rel: str) -> Reference:
+    res = convert_file(SourceFile(path=shared / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
+    assert res.error is None, res.error
+    return Reference.of_asset(res.assets[0])
+
+
+def test_tilt_and_reference_support():
+    assert tilt(np.array([1.0, 0, 0, 0])) == pytest.approx(0.0)
+    q = rotations.quat_mul(rotations.yaw_quat(1.0), np.array([np.cos(0.15), np.sin(0.15), 0, 0]))
+    assert tilt(q) == pytest.approx(0.3)  # yaw does not count
+    low = {"left_foot1_collision": 0.01, "left_foot2_collision": 0.2, "right_foot1_collision": 0.3, "pelvis": 0.0}
+    assert reference_feet_down(low) == 1
+
+
+def test_configs_and_predictions_round_trip():
+    assert PredictorConfig.from_dict(DEFAULT_PREDICTOR.to_dict()) == DEFAULT_PREDICTOR
+    assert RecoveryConfig.from_dict(DEFAULT_RECOVERY.to_dict()) == DEFAULT_RECOVERY
+    with pytest.raises(ValueError, match="angmomm"):
+        PredictorConfig.from_dict({"angmomm": 1.0})
+    p = Prediction(time=1.2, cause="angular momentum 9.0 kg m^2/s", values={"angmom": 9.0})
+    assert Prediction.from_dict(p.to_dict()) == p
+
+
+def test_a_pushed_walk_is_predicted_before_the_fall_rule_and_a_plain_one_is_not(shared_motions, twist2_policy):
+    ref = reference(shared_motions, WALK)
+    plain = pushed_episode(ref, make_tracker("twist2"), None)
+    assert plain["fall_time"] is None and plain["warned"] is None, plain
+    pushed = pushed_episode(ref, make_tracker("twist2"), Push(700.0, 0.0, 1.0, 0.2))
+    assert pushed["fall_time"] is not None, "a 700 N push for 0.2 s makes TWIST2 fall"
+    warned = pushed["warned"]
+    assert warned is not None and 1.0 < warned["issued"] < pushed["fall_time"], pushed
+    assert pushed["rule_fired"] == pytest.approx(pushed["fall_time"] + (PERSIST_STEPS - 1) * 0.02)
+
+
+def _standing_twist2():
+    ref = Reference.of_asset(make_standing_asset())
+    scene = build_scene(TWIST2_SPEC.scene_config())
+    d = scene.new_data()
+    initial_state(scene, d, ref, np.random.default_rng(0), 0.0)
+    return scene, d
+
+
+def _pushed_recovery(force_n: float) -> tuple[RecoveryController, str, float]:
+    scene, d = _standing_twist2()
+    controller = RecoveryController()
+    assert controller.scene.model.opt.timestep == pytest.approx(0.005)  # LOCO's physics, not TWIST2's 1 ms
+    controller.takeover(d, 3.0)
+    status = None
+    for _ in range(int(DEFAULT_RECOVERY.timeout_s / 0.02) + 1):
+        pushing = 0.3 <= controller.t - controller.t0 < 0.5
+        controller.data.xfrc_applied[1, 0] = force_n if pushing else 0.0
+        status = controller.step()
+        if status.state != "running" and not pushing and controller.t - controller.t0 > 0.5:
+            break
+    assert status is not None
+    back = controller.hand_back(d, scene.model)
+    assert np.allclose(d.qpos[scene.joint_qpos], back.joint_pos) and np.allclose(d.qpos[:3], back.root_pos)
+    return controller, status.state + ":" + status.reason, status.elapsed_s
+
+
+def test_loco_catches_a_pushed_robot_and_a_push_too_strong_fails():
+    controller, outcome, elapsed = _pushed_recovery(200.0)
+    assert outcome == "stable:", outcome
+    assert 0.5 < elapsed < DEFAULT_RECOVERY.timeout_s
+    assert controller.t == pytest.approx(3.0 + elapsed)
+    _, outcome, _ = _pushed_recovery(1000.0)
+    assert outcome.startswith("failed:fell"), outcome
+
+
+def test_measured_state_round_trips():
+    scene, d = _standing_twist2()
+    s = measured_state(scene, d)
+    back = MeasuredState.from_dict(s.to_dict())
+    assert np.allclose(back.joint_pos, s.joint_pos) and back.joint_names == s.joint_names
