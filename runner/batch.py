@@ -171,16 +171,19 @@ def _control_step(lanes: Sequence[_Lane[Any]], stats: BatchStats) -> None:
 
 @dataclass(frozen=True)
 class EpisodeJob:
-    """One episode for ``run_episodes``: a reference, its configuration and loggers."""
+    """One episode for ``run_episodes``: a reference, its configuration and loggers (or what makes them when
+    the episode starts, so that a long list of jobs does not hold every log file open at once)."""
 
     reference: Reference
     config: EpisodeConfig = EpisodeConfig()
     loggers: tuple[EpisodeLogger, ...] = ()
+    make_loggers: Callable[[], tuple[EpisodeLogger, ...]] | None = None
 
 
 def episode_start(job: EpisodeJob) -> Start[EpisodeRecord]:
     def start(tracker: Tracker) -> tuple[Episode, Callable[[], EpisodeRecord]]:
-        ep, metrics = start_episode(job.reference, tracker, job.config, job.loggers)
+        loggers = job.loggers if job.make_loggers is None else job.make_loggers()
+        ep, metrics = start_episode(job.reference, tracker, job.config, loggers)
         return ep, lambda: metrics.finish(ep)
 
     return start

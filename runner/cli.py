@@ -6,7 +6,6 @@ import argparse
 import fnmatch
 import sys
 from collections import defaultdict
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ from runner.perturb import PROFILES, perturbation_profile
 from runner.trackers import TRACKERS, is_spec_file
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, interactive, print_json
 from skillmotion_io.errors import UsageError
-from skillmotion_io.executor import make_executor, map_unordered
+from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 
 RUNNABLE = ("admitted", "repaired")
 
@@ -178,7 +177,8 @@ def run(args: argparse.Namespace) -> int:
             records.append(record)
             bar.update(1)
 
-        map_unordered(partial(run_job), jobs, executor, on_done=done)
+        # each worker runs a lockstep batch of jobs (runner.batch); results in job order
+        map_batched(run_jobs, jobs, executor, batch_size_for(len(jobs), executor, workers), on_done=done)
     bar.close()
     records.sort(key=lambda r: (r["tracker"], r["asset"]))
     failed_to_run = [r for r in records if r.get("error")]

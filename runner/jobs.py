@@ -35,6 +35,7 @@ class RunJob:
     log: str = "all"  # all | failures | none
     rrd: str | None = None  # explicit output files (single runs)
     mcap: str | None = None
+    meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (runner.logs.rerun_meshes.MESH_DETAILS)
 
 
 def safe_name(text: str) -> str:
@@ -95,7 +96,7 @@ def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
         from runner.logs.rerun_log import RerunEpisodeLogger
 
         rrd.parent.mkdir(parents=True, exist_ok=True)
-        loggers.append(RerunEpisodeLogger(rrd))
+        loggers.append(RerunEpisodeLogger(rrd, meshes=job.meshes))
     tracker = tracker_for(job.tracker, job.policy_path)
     record = run_episode(Reference.of_asset(asset), tracker,
                          EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb), tuple(loggers))

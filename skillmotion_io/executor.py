@@ -60,3 +60,28 @@ def map_unordered(fn: Callable[..., T], items: Iterable[Any], executor: Executor
         if on_done:
             on_done(results[futures[fut]])
     return results
+
+
+def batch_size_for(n_items: int, executor: Executor | None, workers: int | None = None, most: int = 16) -> int:
+    """Items per batch: all of them in this process, else spread over the workers, at most ``most`` each
+    (small enough that a Dask cluster still balances batches, large enough to fill a lockstep batch)."""
+    if executor is None:
+        return max(n_items, 1)
+    n = workers if workers is not None else default_workers()
+    return max(1, min(most, -(-n_items // max(n, 1))))
+
+
+def map_batched(fn: Callable[[list[Any]], list[T]], items: Iterable[Any], executor: Executor | None,
+                batch_size: int, on_done: Callable[[T], None] | None = None) -> list[T]:
+    """Apply ``fn`` to consecutive batches of ``items`` (in the executor, or here): each call gets a list
+    and returns one result per item; results flattened in item order, ``on_done`` called per item."""
+    items = list(items)
+    size = max(1, batch_size)
+    batches = [items[i:i + size] for i in range(0, len(items), size)]
+
+    def each(results: list[T]) -> None:
+        if on_done:
+            for r in results:
+                on_done(r)
+
+    return [r for batch in map_unordered(fn, batches, executor, on_done=each) for r in batch]
