@@ -19,6 +19,7 @@ import pytest
 from runner.logs.mcap_log import read_episode_mcap
 from runner.logs.rerun_log import (
     rrd_column,
+    rrd_component_rows,
     rrd_entity_paths,
     rrd_has_blueprint,
     rrd_row_counts,
@@ -202,7 +203,11 @@ def test_run_log_robot_ghost_errors_and_fall(runs, capsys, tmp_path):
     for p in ("/robot/pelvis", "/reference/pelvis", "/joints/ref/left_knee_joint", "/joints/torque/left_knee_joint",
               "/metrics/joint_error", "/metrics/root_error_m", "/root/ref_height", "/events", "/events/fall"):
         assert p in paths, p
-    assert any(p.startswith("/reference/left_knee_link/geom_") for p in paths)  # the ghost has meshes
+    meshes = rrd_component_rows(rrd, "Mesh3D:vertex_positions")
+    assert len(meshes) == 35 and all(e.startswith("/robot/") for e in meshes)  # one copy: the ghost instances it
+    _, instances = rrd_column(rrd, next(iter(meshes)), "InstancePoses3D:translations")
+    assert len(instances) == N and {len(i) for i in instances} == {2}  # robot and ghost, every step
+    assert "/reference/left_knee_link/shape" in paths  # the ghost's tint
     assert rrd_row_counts(rrd, "step")["/robot/pelvis"] == N
 
     steps = np.array([s["step"] for s in ep.steps])

@@ -40,8 +40,8 @@ def log_asset(rec: Recorder, asset: SkillAsset, scene: RobotScene) -> Logged:
     idx = time_index(times, FRAME, frames)
     root = np.asarray(traj.root_pos, dtype=np.float64)
     poses = scene.body_poses(traj.joint_names, traj.joint_pos, root, traj.root_quat_wxyz())
-    scene.log_meshes(rec, "robot")
-    scene.send_poses(rec, "robot", idx, poses)
+    scene.log_figure(rec)
+    scene.send_figure(rec, idx, poses)
 
     q = np.asarray(traj.joint_pos, dtype=np.float64)
     for j, name in enumerate(traj.joint_names):

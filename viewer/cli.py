@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
 from skillmotion_io.errors import UsageError
 
@@ -42,6 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--compare", metavar="OTHER",
                    help="a second asset or run, shown side by side (1.5 m to the left) on the same timeline: "
                         "entities under /a and /b")
+    p.add_argument("--meshes", choices=MESH_DETAILS, default=DEFAULT_MESHES,
+                   help="how the robot is drawn: full (the model's own meshes), simplified (vertices merged on a "
+                        "4 mm grid) or none (an ellipsoid per body: the smallest file); default "
+                        f"{DEFAULT_MESHES}")
     p.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer when written")
     p.add_argument("--screenshot", type=Path, metavar="OUT.png",
                    help="render the layout to a PNG in a headless Rerun viewer (needs Vulkan; software "
@@ -80,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--screenshot writes a PNG: name it *.png", path=str(args.screenshot))
     size = _window(args.window_size)
     from viewer.build import write_view
+    from viewer.scene import RobotScene
     from viewer.sources import resolve
 
     t0 = time.monotonic()
@@ -95,9 +101,9 @@ def run(args: argparse.Namespace) -> int:
             out = args.rrd or Path.cwd() / f"{stem}.rrd"
         else:
             out = Path(scratch.enter_context(tempfile.TemporaryDirectory(prefix="skillmotion-view-"))) / "view.rrd"
-        result = write_view(out, sources)
-        summary: dict[str, Any] = {**result.to_dict(), "write_s": round(time.monotonic() - t0, 3),
-                                   "screenshot": None}
+        result = write_view(out, sources, RobotScene(meshes=args.meshes))
+        summary: dict[str, Any] = {**result.to_dict(), "meshes": args.meshes,
+                                   "write_s": round(time.monotonic() - t0, 3), "screenshot": None}
         if not keep:
             summary["rrd"] = None  # rendered from a temporary recording, removed below
         if args.screenshot is not None:

@@ -6,8 +6,9 @@ the executed robot and the reference are recomputed by forward kinematics (the s
 
 Entity layout, under the recorder's prefix:
 
-* ``robot/<body>`` the executed robot (meshes), ``reference/<body>`` the reference as a
-  translucent blue ghost
+* ``robot/<body>`` the executed robot (meshes), ``reference/<body>`` the reference as a ghost:
+  the same meshes as a second instance, tinted by translucent blue body shapes
+  (``runner.logs.rerun_figure``)
 * ``joints/q/<joint>``, ``joints/ref/<joint>`` (rad), ``joints/torque/<joint>`` (N m)
 * ``metrics/joint_error`` (mean |q - ref|, rad), ``metrics/joint_error_max``,
   ``metrics/root_error_m`` (planar), ``metrics/torque_abs_max``, ``metrics/segment``
@@ -30,7 +31,7 @@ import numpy as np
 import rerun as rr
 
 from runner.logs.mcap_log import McapEpisode, read_episode_mcap
-from runner.logs.rerun_log import _EVENT_LEVELS, GHOST_RGBA, Q_COLOR, REF_COLOR, _cell, _is_scalar, _table
+from runner.logs.rerun_log import _EVENT_LEVELS, Q_COLOR, REF_COLOR, _cell, _is_scalar, _table
 from skillmotion_io.codecs.mcap_asset import is_run_log
 from skillmotion_io.errors import ContainerError
 from viewer.asset_view import CONTACT_COLORS, log_root
@@ -86,10 +87,8 @@ def log_run(rec: Recorder, episode: McapEpisode, scene: RobotScene, *, name: str
     contacts = step_array(steps, "contacts", 2)
 
     poses = scene.body_poses(joints, q, root, root_quat)
-    scene.log_meshes(rec, "robot")
-    scene.send_poses(rec, "robot", idx, poses)
-    scene.log_meshes(rec, "reference", rgba=GHOST_RGBA)
-    scene.send_poses(rec, "reference", idx, scene.body_poses(joints, ref_q, ref_root, ref_quat))
+    scene.log_figure(rec, ghost=True)  # the ghost is drawn with the robot's meshes, not a copy of them
+    scene.send_figure(rec, idx, poses, scene.body_poses(joints, ref_q, ref_root, ref_quat))
 
     for j, jn in enumerate(joints):
         rec.scalars(f"joints/q/{part(jn)}", idx, q[:, j], color=rec.accent_or(Q_COLOR), name=f"{jn} q")

@@ -3,25 +3,34 @@
 Why forward kinematics here: assets store joint angles and the root pose, and run logs (MCAP)
 store the same minus body poses, so the pose of every body is recomputed with MuJoCo
 (``mj_kinematics`` on the compiled model, which is exactly how the simulator placed them).
-Meshes come from ``runner.logs.rerun_log`` (``_load_robot``/``visual_mesh_geoms``), which already
-poses each mesh by the compiled model's geom pose in its body: MuJoCo re-centres meshes when it
-compiles them, so the STL's own frame would put every part in the wrong place. The mesh data is
-logged once (static) per robot; only one ``Transform3D`` column per body changes over time, sent
-with ``send_columns``.
+Meshes come from ``runner.logs.rerun_log`` (``_load_robot``/``visual_mesh_geoms``, at the detail
+``--meshes`` asks for), which already poses each mesh by the compiled model's geom pose in its body:
+MuJoCo re-centres meshes when it compiles them, so the STL's own frame would put every part in the
+wrong place. They are drawn as the episode logger draws them (``runner.logs.rerun_figure``): mesh
+data logged once (static) per robot, a run's reference ghost an instance of it; only one
+``Transform3D`` column per body (and a run's instance poses) change over time, sent with
+``send_columns``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import rerun as rr
 
-from runner.logs.rerun_log import DEFAULT_PROFILE, FLOOR_RGBA, _load_robot, _rgba8, _RobotModel
-from viewer.recorder import Recorder, part
+from runner.logs.rerun_figure import BodyPoses, log_figure, send_figure
+from runner.logs.rerun_log import (
+    DEFAULT_MESHES,
+    DEFAULT_PROFILE,
+    FLOOR_RGBA,
+    _load_robot,
+    _rgba8,
+    _RobotModel,
+)
+from viewer.recorder import Recorder
 
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")  # the G1's contact bodies (Trajectory default)
 CONTACT_RGBA = (40, 200, 90, 255)  # a foot on the floor
@@ -29,29 +38,16 @@ AIR_RGBA = (150, 150, 150, 120)  # a foot in the air
 FLOOR_MARGIN_M = 1.0
 
 
-@dataclass(frozen=True, eq=False)
-class BodyPoses:
-    """World poses of every body (without ``world``) for T frames."""
-
-    names: tuple[str, ...]
-    pos: np.ndarray  # (T, B, 3)
-    quat_xyzw: np.ndarray  # (T, B, 4), Rerun's order
-
-    def of(self, body: str) -> tuple[np.ndarray, np.ndarray]:
-        b = self.names.index(body)
-        return self.pos[:, b], self.quat_xyzw[:, b]
-
-
 class RobotScene:
     """One robot model (cached across recordings) and a private ``MjData`` for kinematics."""
 
-    def __init__(self, model_path: Path | str | None = None) -> None:
+    def __init__(self, model_path: Path | str | None = None, meshes: str = DEFAULT_MESHES) -> None:
         if model_path is None:
             from skillmotion_io.assets import robot_model_path
 
             model_path = robot_model_path(DEFAULT_PROFILE)
         self.model_path = Path(model_path)
-        self.robot: _RobotModel = _load_robot(str(self.model_path))
+        self.robot: _RobotModel = _load_robot(str(self.model_path), meshes)
         self._data = mujoco.MjData(self.robot.model)
 
     @property
@@ -87,25 +83,14 @@ class RobotScene:
             pos[t], quat[t] = data.xpos[1:], data.xquat[1:]
         return BodyPoses(self.body_names, pos, quat[..., [1, 2, 3, 0]])
 
-    def log_meshes(self, rec: Recorder, root: str, rgba: Sequence[float] | None = None) -> None:
-        """Static meshes under ``root/<body>/geom_<i>``, each at its geom pose in its body.
+    def log_figure(self, rec: Recorder, *, ghost: bool = False) -> None:
+        """The static meshes (or body shapes) under ``robot/``, and a ghost's tint under ``reference/``."""
+        log_figure(rec.log, self.robot, ghost=ghost)
 
-        ``rgba`` (floats 0..1) overrides every material: the translucent reference ghost.
-        """
-        color = None if rgba is None else _rgba8(rgba)
-        for m in self.robot.meshes:
-            entity = f"{root}/{part(m.body)}/geom_{m.geom}"
-            rec.log(entity, rr.Transform3D(translation=m.pos, quaternion=rr.Quaternion(xyzw=m.quat_xyzw)),
-                    rr.Mesh3D(vertex_positions=m.vertices, triangle_indices=m.triangles, vertex_normals=m.normals,
-                              albedo_factor=m.rgba if color is None else color), static=True)
-
-    @staticmethod
-    def send_poses(rec: Recorder, root: str, index: Sequence[rr.TimeColumn], poses: BodyPoses) -> None:
-        """One ``Transform3D`` column per body: bodies are flat children of ``root`` (world poses)."""
-        pos = poses.pos.astype(np.float32)
-        quat = poses.quat_xyzw.astype(np.float32)
-        for b, name in enumerate(poses.names):
-            rec.send(f"{root}/{part(name)}", index, rr.Transform3D.columns(translation=pos[:, b], quaternion=quat[:, b]))
+    def send_figure(self, rec: Recorder, index: Sequence[rr.TimeColumn], poses: BodyPoses,
+                    ghost: BodyPoses | None = None) -> None:
+        """One ``Transform3D`` column per body (world poses) and, with a ghost, its instance poses."""
+        send_figure(rec.send, index, self.robot, poses, ghost)
 
 
 def log_world(rec: Recorder, xy: np.ndarray) -> None:
