@@ -11,7 +11,8 @@ from typing import Any
 
 from tqdm import tqdm
 
-from runner.jobs import LOG_POLICIES, RunJob, run_job
+from runner.jobs import LOG_POLICIES, RunJob, run_jobs
+from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
 from runner.perturb import PROFILES, perturbation_profile
 from runner.trackers import TRACKERS, is_spec_file
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, interactive, print_json
@@ -48,6 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="perturbation profile, drawn per episode from --seed: "
                         + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()) + " (default nominal)")
     p.add_argument("--rrd", type=Path, help="write the Rerun recording here (single asset)")
+    p.add_argument("--meshes", choices=MESH_DETAILS, default=DEFAULT_MESHES,
+                   help="how the .rrd draws the robot and its reference ghost: full (the model's own meshes), "
+                        "simplified (vertices merged on a 4 mm grid) or none (an ellipsoid per body: the "
+                        f"smallest file); default {DEFAULT_MESHES}")
     p.add_argument("--mcap", type=Path, help="write the MCAP log here (single asset)")
     p.add_argument("--log-dir", type=Path, default=Path("runs"), help="where logs go by default (default runs/)")
     p.add_argument("--log", choices=LOG_POLICIES, default=None,
@@ -142,7 +147,8 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     log = args.log or ("all" if single else "failures")
     return [RunJob(asset=a, library=lib, tracker=t, policy_path=str(args.policy) if args.policy else None,
                    seed=args.seed, joint_noise_rad=args.noise, perturb=args.perturb, log_dir=str(args.log_dir), log=log,
-                   rrd=str(args.rrd) if args.rrd else None, mcap=str(args.mcap) if args.mcap else None)
+                   rrd=str(args.rrd) if args.rrd else None, mcap=str(args.mcap) if args.mcap else None,
+                   meshes=args.meshes)
             for t in trackers for a, lib in targets]
 
 

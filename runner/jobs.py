@@ -1,8 +1,10 @@
 """One run as a picklable job, so that batches go through the shared executor.
 
 A job names its asset (a file, or an id in a library), the tracker and the logging
-policy; the worker loads everything itself. Results are plain dicts (the episode
-record), so they cross process and Dask boundaries unchanged.
+policy; the worker loads everything itself. A worker is handed a list of jobs
+(``run_jobs``) and runs them as lockstep batches (``runner.batch``), so the shared
+executor (local processes or Dask) distributes batches. Results are plain dicts (the
+episode record), so they cross process and Dask boundaries unchanged.
 """
 
 from __future__ import annotations
@@ -13,8 +15,9 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from runner.execute import EpisodeConfig, run_episode
+from runner.execute import EpisodeConfig
 from runner.logs.base import EpisodeLogger
+from runner.records import EpisodeRecord
 from runner.reference import Reference
 from runner.trackers import Tracker, make_tracker
 from skillmotion_io.model import SkillAsset
@@ -70,22 +73,69 @@ def _log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
     return rrd, mcap
 
 
+def _load_error(job: RunJob, exc: Any) -> dict[str, Any]:
+    return {"asset": job.asset, "tracker": job.tracker, "seed": job.seed, "success": False, "fall_time": None,
+            "mean_joint_error": None, "error": f"{exc.code} {exc.message}"}
+
+
 def run_job(job: RunJob) -> dict[str, Any]:
     """Run one episode; never raises for a bad asset (the record says what went wrong)."""
+    return run_jobs([job])[0]
+
+
+def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1) -> list[dict[str, Any]]:
+    """Run many jobs in this process, in lockstep batches per tracker (``runner.batch``); results in job
+    order. Never raises for a bad asset (its record says what went wrong)."""
     from skillmotion_io.errors import SkillMotionError
 
-    try:
-        asset = load_job_asset(job)
-    except SkillMotionError as exc:
-        return {"asset": job.asset, "tracker": job.tracker, "seed": job.seed, "success": False, "fall_time": None,
-                "mean_joint_error": None, "error": f"{exc.code} {exc.message}"}
-    return run_asset(asset, job)
+    out: list[dict[str, Any] | None] = [None] * len(jobs)
+    assets: dict[int, SkillAsset] = {}
+    for i, job in enumerate(jobs):
+        try:
+            assets[i] = load_job_asset(job)
+        except SkillMotionError as exc:
+            out[i] = _load_error(job, exc)
+    for i, record in zip(assets, run_assets([(assets[i], jobs[i]) for i in assets], slots=slots, threads=threads)):
+        out[i] = record
+    return [r for r in out if r is not None]
 
 
 def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
     """Run one episode of an asset already in memory, with ``job``'s tracker, seed and logging
     (``job.asset`` and ``job.library`` are not read)."""
+    return run_assets([(asset, job)])[0]
+
+
+def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = None,
+               threads: int = 1) -> list[dict[str, Any]]:
+    """``run_asset`` for many (asset, job) pairs: the jobs of each tracker run as one lockstep batch."""
+    from runner.batch import DEFAULT_SLOTS, run_episodes
+
+    out: list[dict[str, Any] | None] = [None] * len(items)
+    groups: dict[tuple[str, str | None], list[int]] = {}
+    for i, (_, job) in enumerate(items):
+        groups.setdefault((job.tracker, job.policy_path), []).append(i)
+    for (tracker, policy), idx in groups.items():
+        prepared = [_episode_job(*items[i]) for i in idx]
+        records = run_episodes([p[0] for p in prepared], tracker_for(tracker, policy), slots=slots or DEFAULT_SLOTS,
+                               threads=threads)
+        for i, (_, logs), record in zip(idx, prepared, records):
+            out[i] = _job_record(items[i][1], record, logs)
+    return [r for r in out if r is not None]
+
+
+def _episode_job(asset: SkillAsset, job: RunJob) -> tuple[Any, tuple[Path | None, Path | None]]:
+    """The batch driver's job for ``asset`` under ``job`` (its loggers made when it starts), and its log paths."""
+    from functools import partial
+
+    from runner.batch import EpisodeJob
+
     rrd, mcap = _log_paths(job, asset.id)
+    config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
+    return EpisodeJob(Reference.of_asset(asset), config, make_loggers=partial(_loggers, job, rrd, mcap)), (rrd, mcap)
+
+
+def _loggers(job: RunJob, rrd: Path | None, mcap: Path | None) -> tuple[EpisodeLogger, ...]:
     loggers: list[EpisodeLogger] = []
     if mcap is not None:
         from runner.logs.mcap_log import McapEpisodeLogger
@@ -97,9 +147,12 @@ def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
 
         rrd.parent.mkdir(parents=True, exist_ok=True)
         loggers.append(RerunEpisodeLogger(rrd, meshes=job.meshes))
-    tracker = tracker_for(job.tracker, job.policy_path)
-    record = run_episode(Reference.of_asset(asset), tracker,
-                         EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb), tuple(loggers))
+    return tuple(loggers)
+
+
+def _job_record(job: RunJob, record: EpisodeRecord, logs: tuple[Path | None, Path | None]) -> dict[str, Any]:
+    """The job's result: the episode record, and the log files kept by its logging policy."""
+    rrd, mcap = logs
     out = record.to_dict()
     out["logs"] = {}
     keep = job.log == "all" or (job.log == "failures" and not record.success) or job.rrd or job.mcap
@@ -111,5 +164,3 @@ def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
         else:
             path.unlink(missing_ok=True)
     return out
-
-
