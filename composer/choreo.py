@@ -1,7 +1,8 @@
 """One CHOREO boundary: rank every (exit, asset, entry) candidate, build and check the best in bulk.
 
 Candidates are ranked by the boundary mismatch d plus the execution evidence the
-successor carries for the configured tracker (``composer.evidence``), over entry
+successor carries for the configured tracker, or for its routed tracker when several are
+offered (``composer.evidence``), over entry
 frames where the robot is supported (``composer.entry``). The CHOREO paper's rule then picks
 the transition of each candidate in ranked order: a quintic seam when d < delta, else
 a standing bridge. Seams are built for hundreds of candidates at once, at several
@@ -21,7 +22,7 @@ from composer.clip import Clip
 from composer.config import ComposerConfig
 from composer.cost import mismatch, mismatch_matrix, stack_states
 from composer.entry import supported_frames
-from composer.evidence import ExecutionEvidence, asset_penalty, offstart_penalty, predicted_error
+from composer.evidence import ExecutionEvidence, offstart_penalty, predicted_error, route
 from composer.seams import quintic_seams, seam_durations
 from composer.validation import JointBounds, bend_into_limits, check_batch
 
@@ -126,17 +127,24 @@ class BoundarySearch:
         self._evidence: dict[str, ExecutionEvidence] = {}
         self._penalty: dict[str, dict[str, float]] = {}
 
-    def evidence(self, clip: Clip) -> ExecutionEvidence:
+    def _route(self, clip: Clip) -> None:
         if clip.id not in self._evidence:
-            self._evidence[clip.id] = ExecutionEvidence.of(clip.asset, self.cfg.tracker)
+            ev, terms = route(clip.asset, self.cfg.trackers, self.cfg.evidence,
+                              lambda: predicted_error(clip, self.cfg.evidence))
+            self._evidence[clip.id], self._penalty[clip.id] = ev, terms
+
+    def evidence(self, clip: Clip) -> ExecutionEvidence:
+        """The evidence the asset is ranked by: its routed tracker's (``--tracker``'s without routing)."""
+        self._route(clip)
         return self._evidence[clip.id]
+
+    def tracker_of(self, clip: Clip) -> str:
+        """The tracker that executes the asset (the CHOREO paper's k_i)."""
+        return self.evidence(clip).tracker
 
     def asset_terms(self, clip: Clip) -> dict[str, float]:
         """The asset's evidence penalty by term (the kinematic prior where it has no evidence)."""
-        if clip.id not in self._penalty:
-            ev = self.evidence(clip)
-            prior = predicted_error(clip, self.cfg.evidence) if ev.result is None else None
-            self._penalty[clip.id] = asset_penalty(ev, self.cfg.evidence, prior)
+        self._route(clip)
         return self._penalty[clip.id]
 
     def entry_penalties(self, entries: list[tuple[Clip, int]]) -> tuple[np.ndarray, list[dict[str, float]]]:

@@ -14,7 +14,7 @@ from typing import Any
 
 from composer.api import ComposeOutcome, plan_and_compose
 from composer.compose import METHODS
-from composer.config import DEFAULT_CONFIG, ComposerConfig
+from composer.config import DEFAULT_CONFIG, ComposerConfig, RoutingConfig
 from composer.verify import load_verifier
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, print_json
 from skillmotion_io.errors import UsageError
@@ -50,6 +50,11 @@ def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--no-bridge-validation", action="store_true", help="ablation: do not validate seams and bridges")
     p.add_argument("--tracker", default="twist2", help="the tracker whose execution evidence ranks candidates, and "
                    "that --run and --verify use (default twist2)")
+    p.add_argument("--trackers", metavar="NAME[,NAME...]",
+                   help="route each skill to its best-evidenced tracker among these (the CHOREO paper's k_i; e.g. "
+                        "twist2,holosoma-wbt-ppo,holosoma-loco): candidates are ranked by their own tracker's "
+                        "evidence, ties go to the earlier name, and each segment of the result names its tracker "
+                        "(transitions the incoming skill's). Default: --tracker alone for the whole sequence")
     p.add_argument("--verify", type=int, default=0, metavar="N",
                    help="CHOREO: execute up to N candidate transitions per boundary briefly in MuJoCo (the "
                         "predecessor's last second, the transition, the successor's first second) where the best "
@@ -60,10 +65,22 @@ def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
+def tracker_names(text: str | None) -> tuple[str, ...]:
+    """``--trackers a,b,c`` as names in order, each once; empty for none."""
+    if text is None:
+        return ()
+    names = [n.strip() for n in text.split(",")]
+    if not all(names):
+        raise UsageError(f"--trackers {text!r}: an empty tracker name (give NAME[,NAME...])", field="trackers")
+    return tuple(dict.fromkeys(names))
+
+
 def config_from_args(args: argparse.Namespace) -> ComposerConfig:
+    trackers = tracker_names(getattr(args, "trackers", None))
     return replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
                    compatibility=not args.no_compatibility, bridge_validation=not args.no_bridge_validation,
-                   tracker=args.tracker, verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)))
+                   tracker=trackers[0] if trackers else args.tracker, routing=RoutingConfig(trackers=trackers),
+                   verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)))
 
 
 def compose_from_args(args: argparse.Namespace) -> ComposeOutcome:
@@ -101,6 +118,9 @@ def _print(plan: Any, composed: Any, out: Path | None, written: Any) -> None:
     for w in plan.warnings:
         print(f"  note: {w}")
     comp = composed.asset.semantic.provenance.composition
+    routed = [f"{s.asset_id}: {s.tracker}" for s in comp.segments if s.kind == "skill" and s.tracker]
+    if routed:
+        print("trackers: " + ", ".join(routed))
     for b in comp.boundaries:
         print(f"  boundary {b.index}: {b.from_asset} @ {b.exit_frame} -> {b.to_asset} @ {b.entry_frame}: "
               f"d = {b.d:.2f} -> {b.decision}" + (f" ({b.seam_s:.2f} s)" if b.seam_s else "")

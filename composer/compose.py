@@ -5,7 +5,8 @@ asset and entry frame of the successor) and the transition:
 
 * ``choreo``: state-conditioned entry matching over every asset with the label, every
   feasible exit and every supported entry frame, ranked by the boundary mismatch d plus
-  the execution evidence for the configured tracker; d < delta: a quintic seam whose
+  the execution evidence for the configured tracker (or, routed, for each asset's
+  best-evidenced tracker: ``config.RoutingConfig``); d < delta: a quintic seam whose
   length grows with the gap, else a standing bridge (quintic into standing, stand,
   quintic out); transitions are built for hundreds of candidates at once and judged by
   what they add beyond their endpoints (``composer.choreo``). It never refuses a plan
@@ -156,7 +157,23 @@ class Composer:
             chosen.append(placed.clip.id)
         program.add(skill_piece(placed, entry, placed.clip.n))
         traj, segments = program.render()
+        if self.cfg.routing.trackers:
+            segments = self._routed(segments, names)
         return ComposeResult(traj, segments, tuple(boundaries), tuple(chosen))
+
+    def _routed(self, segments: tuple[CompositionSegment, ...], names: tuple[str, ...]
+                ) -> tuple[CompositionSegment, ...]:
+        """Each segment with its tracker: a skill its asset's routed tracker, a seam, bridge or blend the
+        incoming skill's (every plan ends in a skill, so each transition has one)."""
+        search = self.search(names)
+        by_id = {c.id: c for cs in self.clips.values() for c in cs}
+        out: list[CompositionSegment] = []
+        incoming: str | None = None
+        for seg in reversed(segments):
+            if seg.kind == "skill" and seg.asset_id in by_id:
+                incoming = search.tracker_of(by_id[seg.asset_id])
+            out.append(replace(seg, tracker=incoming))
+        return tuple(reversed(out))
 
     def _boundary(self, program: Program, placed: Placed, entry: int, label: str, index: int,
                   names: tuple[str, ...]) -> tuple[Placed, int, CompositionBoundary]:
@@ -227,7 +244,8 @@ class Composer:
             for p in pieces:
                 mini.add(p)
             mini.add(skill_piece(nxt, ch.entry_frame, min(ch.clip.n, ch.entry_frame + int(round(v.follow_s * c.fps)))))
-            res = self.verifier(mini.render()[0], tracker=self.cfg.tracker, name=f"verify {c.id} -> {ch.clip.id}")
+            tracker = self.search(c.asset.trajectory.joint_names).tracker_of(ch.clip)  # routed: the successor's
+            res = self.verifier(mini.render()[0], tracker=tracker, name=f"verify {c.id} -> {ch.clip.id}")
             wall += res.wall_s
             survived.append(bool(res.survived))
             if res.survived:
@@ -248,7 +266,8 @@ class Composer:
         return nxt, ch.entry_frame, CompositionBoundary(
             index=index, from_asset=placed.clip.id, to_asset=ch.clip.id, d=ch.d, terms=ch.terms,
             decision=ch.decision, seam_s=seam_s, exit_frame=ch.exit_frame, entry_frame=ch.entry_frame,
-            rejected=ch.rejected, score=ch.score, evidence=ch.evidence, tracker=self.cfg.tracker,
+            rejected=ch.rejected, score=ch.score, evidence=ch.evidence,
+            tracker=self.search(placed.clip.asset.trajectory.joint_names).tracker_of(ch.clip),
             warnings=warnings + ch.warnings, verification=verification)
 
     # ------------------------------------------------------------------ motion matching

@@ -130,6 +130,22 @@ class VerifyConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RoutingConfig:
+    """Tracker-aware routing (the CHOREO paper's k_i): which tracker executes each skill.
+
+    With ``trackers`` empty (the default) one tracker, ``ComposerConfig.tracker``, runs the whole
+    sequence and the segment table names none. Otherwise each asset goes to its best-evidenced
+    tracker among ``trackers``: the one with the lowest asset penalty (``EvidenceConfig``; a
+    tracker without evidence pays ``missing`` plus the kinematic prior, as for a single
+    tracker), ties to the earlier one in ``trackers``. Candidates are then ranked by their chosen
+    tracker's evidence, and each segment records its tracker; seams, bridges and blends take the
+    incoming skill's (``SPEC.md`` section 5).
+    """
+
+    trackers: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
 class ComposerConfig:
     delta: float = 4.8  # d below this: a quintic seam; at or above: a standing bridge
     cost: CostConfig = CostConfig()
@@ -140,7 +156,8 @@ class ComposerConfig:
     entry: EntryConfig = EntryConfig()
     search: SearchConfig = SearchConfig()
     verify: VerifyConfig = VerifyConfig()
-    tracker: str = "twist2"  # the tracker whose execution evidence ranks candidates
+    tracker: str = "twist2"  # the tracker whose execution evidence ranks candidates (without routing)
+    routing: RoutingConfig = RoutingConfig()
     hermite_window_s: float = 0.5  # the fixed-window baseline
     fixed_seam_s: float = 0.5  # the stand-bridge baseline's quintics into and out of standing
     blend_s: float = 0.2  # motion matching's inertialization blend
@@ -149,7 +166,15 @@ class ComposerConfig:
     bridge_validation: bool = True  # False: --no-bridge-validation
 
     def to_dict(self) -> dict[str, Any]:
-        return json.loads(json.dumps(asdict(self)))  # JSON types (tuples as lists), as stored
+        out = json.loads(json.dumps(asdict(self)))  # JSON types (tuples as lists), as stored
+        if not self.routing.trackers:
+            del out["routing"]  # one tracker: stored as before routing existed
+        return out
+
+    @property
+    def trackers(self) -> tuple[str, ...]:
+        """The trackers skills may be routed to, in order of preference on ties."""
+        return self.routing.trackers or (self.tracker,)
 
 
 DEFAULT_CONFIG = ComposerConfig()

@@ -7,10 +7,14 @@ asset is for that tracker: whether it passed, its mean and peak joint tracking e
 whether its exit was survivable, and where the rollout started. Ranking candidates by
 the kinematic mismatch d alone chooses hard assets as readily as easy ones; this adds
 what the tracker has shown it can follow.
+
+Routing (the CHOREO paper's k_i per skill) reads the same evidence for several trackers and
+gives each asset to the one that has shown it follows the asset best (:func:`route`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -94,3 +98,23 @@ def offstart_penalty(ev: ExecutionEvidence, frame: int, fps: float, cfg: Evidenc
     """Entering away from every frame a check started from is less proven (no evidence: from frame 0)."""
     starts = ev.start_frames or (0,)
     return cfg.w_offstart * min(abs(frame - s) for s in starts) / fps / 0.5
+
+
+def route(asset: SkillAsset, trackers: tuple[str, ...], cfg: EvidenceConfig,
+          predicted: Callable[[], float]) -> tuple[ExecutionEvidence, dict[str, float]]:
+    """The evidence and asset penalty (by term) of the asset's best-evidenced tracker among ``trackers``:
+    the lowest total penalty, ties to the earlier tracker. A tracker without evidence pays
+    ``missing`` plus the kinematic prior ``predicted()`` (computed once, only when needed), so an
+    unproven tracker never outranks one that passed with otherwise equal terms."""
+    best: tuple[float, ExecutionEvidence, dict[str, float]] | None = None
+    prior: float | None = None
+    for name in trackers:
+        ev = ExecutionEvidence.of(asset, name)
+        if ev.result is None and prior is None:
+            prior = predicted()
+        terms = asset_penalty(ev, cfg, prior if ev.result is None else None)
+        total = sum(terms.values())
+        if best is None or total < best[0]:  # strict: a tie keeps the earlier tracker
+            best = (total, ev, terms)
+    assert best is not None, "routing needs at least one tracker"
+    return best[1], best[2]

@@ -14,6 +14,7 @@ from importlib.metadata import entry_points
 
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_USAGE, error
 from skillmotion_io.errors import SkillMotionError, UsageError
+from skillmotion_io.extras import MissingExtra, missing_extra
 from skillmotion_io.version import FORMAT_VERSION, LIBRARY_VERSION
 
 COMMANDS_GROUP = "skillmotion.commands"
@@ -34,8 +35,24 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             ep.load()(sub)
         except Exception as exc:  # a broken plug-in must not break the other commands
-            error(f"warning: command plug-in {ep.name!r} failed to load: {exc}")
+            missing = missing_extra(exc, ep.name)
+            if missing is None:
+                error(f"warning: command plug-in {ep.name!r} failed to load: {exc}")
+            else:
+                _add_missing_extra_command(sub, missing)
     return parser
+
+
+def _add_missing_extra_command(sub: argparse._SubParsersAction, missing: MissingExtra) -> None:
+    """A command whose module needs an extra that is not installed: it says which, whatever its arguments."""
+    p = sub.add_parser(missing.command, add_help=False, help=f"(needs the [{missing.extra}] extra)",
+                       prefix_chars="\0")
+    p.add_argument("arguments", nargs=argparse.REMAINDER)
+
+    def refuse(args: argparse.Namespace) -> int:
+        raise missing
+
+    p.set_defaults(func=refuse)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
         error("interrupted")
         return 130
     except Exception as exc:
+        missing = missing_extra(exc, args.command)  # an optional extra's module, imported as the command ran
+        if missing is not None:
+            error(str(missing))
+            return EXIT_USAGE
         if args.debug:
             traceback.print_exc()
         else:

@@ -15,6 +15,8 @@ from pathlib import Path
 
 from composer import cli as composer_cli
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
+from skillmotion_io.errors import UsageError
+from skillmotion_io.model import SkillAsset
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,9 +28,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def check_trackers(names: tuple[str, ...]) -> None:
+    """Every ``--trackers`` name is one the runner knows (before any composing)."""
+    from runner.trackers import TRACKERS, is_spec_file
+
+    unknown = [n for n in names if n not in TRACKERS and not is_spec_file(n)]
+    if unknown:
+        raise UsageError(f"--trackers: unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}",
+                         field="trackers")
+
+
+def run_tracker(asset: SkillAsset, default: str) -> str:
+    """The one tracker ``--run`` executes the composition with: the one its segments name, else ``default``.
+    A composition routed between several trackers needs the episode loop's hand-over (``runner.routing``),
+    which ``--run`` does not drive: refused with SKM803 rather than run with the wrong tracker."""
+    from runner.routing import RoutingError, segment_trackers
+
+    named = sorted({n for n in segment_trackers(asset) or () if n})
+    if len(named) > 1:
+        raise RoutingError(f"the composition routes skills between {', '.join(named)}; --run executes one tracker "
+                           "per episode: write it with -o and execute it where tracker hand-over is supported",
+                           path=asset.id, field="semantic.provenance.composition.segments")
+    return named[0] if named else default
+
+
 def run(args: argparse.Namespace) -> int:
     from skillmotion.pipeline import run_reference
 
+    check_trackers(composer_cli.tracker_names(args.trackers))
     outcome = composer_cli.compose_from_args(args)
     if not args.run:
         if args.json:
@@ -39,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.json:
         composer_cli.print_outcome(outcome)
         sys.stdout.flush()  # the composition's summary before the episode's (which takes a while)
-    record = run_reference(outcome.written, args.tracker, rrd=args.rrd, mcap=args.mcap)
+    record = run_reference(outcome.written, run_tracker(outcome.written, args.tracker), rrd=args.rrd, mcap=args.mcap)
     if args.json:
         print_json({**composer_cli.outcome_dict(outcome), "run": record})
     else:

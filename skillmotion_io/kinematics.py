@@ -7,7 +7,9 @@ runner's fall check asks how low every collision geometry is (which parts a refe
 puts on the floor). Exporters ask where every body is and how fast it moves
 (:meth:`RobotKinematics.body_states`). This module answers them with
 ``mujoco.mj_kinematics`` on the profile's model (meshes stripped: collision geometry
-is primitive).
+is primitive) where MuJoCo is installed (the ``sim`` extra), and otherwise with the
+NumPy reading of the same MJCF file in :mod:`skillmotion_io.mjcf_kinematics`, so the
+core install converts, validates and exports without a simulator.
 """
 
 from __future__ import annotations
@@ -15,14 +17,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
-import mujoco
 import numpy as np
 
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.model import Trajectory
 from skillmotion_io.profiles import get_profile
 from skillmotion_io.rotations import quat_rotate_inverse
+
+if TYPE_CHECKING:
+    import mujoco
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,6 +51,8 @@ class CollisionFK:
 
 def strip_visuals(spec: mujoco.MjSpec) -> None:
     """Remove mesh geoms and meshes: kinematics and collision need neither (and compile 10x faster)."""
+    import mujoco
+
     for geom in list(spec.geoms):
         if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
             spec.delete(geom)
@@ -57,6 +64,8 @@ class CollisionGeometry:
     """The colliding geoms of a compiled model and how low each reaches (capsule and sphere bounds)."""
 
     def __init__(self, model: mujoco.MjModel, foot_bodies: tuple[str, ...] = (), exclude: tuple[int, ...] = ()) -> None:
+        import mujoco
+
         m = model
         colliding = [g for g in range(m.ngeom) if (m.geom_contype[g] or m.geom_conaffinity[g]) and g not in exclude
                      and m.geom_bodyid[g] != 0]
@@ -81,27 +90,49 @@ class CollisionGeometry:
         return data.geom_xpos[self.geom_ids, 2] - np.abs(axis_z) * self.half_length - self.radius
 
 
-class RobotKinematics:
-    """Forward kinematics for one embodiment profile; build once, reuse for many trajectories."""
+class GeometryTable(Protocol):
+    """The colliding geoms a backend reports on: their names and which foot (0, 1; -1 none) each is on."""
 
-    def __init__(self, profile: str = "unitree_g1_29dof", model_path: Path | None = None) -> None:
+    geom_names: tuple[str, ...]
+    foot_side: np.ndarray
+
+
+class RobotKinematics:
+    """Forward kinematics for one embodiment profile; build once (:func:`kinematics_for`), reuse for many
+    trajectories. A backend fills the joint maps and :attr:`geometry`, and evaluates frames."""
+
+    nq: int
+    nv: int
+    joint_qpos: dict[str, int]  # hinge and slide joints -> qpos address
+    joint_dof: dict[str, int]  # ... -> qvel address
+    root_qpos: int | None  # the free joint's qpos address
+    root_dof: int | None
+    geometry: GeometryTable
+
+    def __init__(self, profile: str = "unitree_g1_29dof") -> None:
         self.profile = get_profile(profile)
-        path = model_path or robot_model_path(profile)
-        spec = mujoco.MjSpec.from_file(str(path))
-        strip_visuals(spec)
-        self.model = spec.compile()
-        self.data = mujoco.MjData(self.model)
-        m = self.model
-        self.joint_qpos = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in range(m.njnt)
-                           if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE}
-        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        self.root_qpos = int(m.jnt_qposadr[free[0]]) if free else None
-        self.geometry = CollisionGeometry(m, self.profile.contact_bodies)
+
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        """The model's bodies after the world, in MuJoCo's depth-first order (body 0 is the root)."""
+        raise NotImplementedError
+
+    def sweep(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, G) lowest point of each colliding geom and (T, 2, 3) contact-body positions, per frame."""
+        raise NotImplementedError
+
+    def body_states(self, qpos: np.ndarray, qvel: np.ndarray | None = None) -> BodyStates:
+        """World pose of every body (and with ``qvel`` the velocity of its frame origin) per frame.
+
+        Bodies are those of :attr:`body_names`. Velocities are those of each body frame's origin
+        (not of its centre of mass), world-aligned.
+        """
+        raise NotImplementedError
 
     def qpos(self, joint_names: tuple[str, ...], joint_pos: np.ndarray, root_pos: np.ndarray,
              root_quat_wxyz: np.ndarray) -> np.ndarray:
         """(T, nq) MuJoCo positions (joints mapped by name; joints the motion lacks stay at 0)."""
-        q = np.zeros((joint_pos.shape[0], self.model.nq))
+        q = np.zeros((joint_pos.shape[0], self.nq))
         if self.root_qpos is not None:
             q[:, self.root_qpos:self.root_qpos + 3] = root_pos
             q[:, self.root_qpos + 3:self.root_qpos + 7] = root_quat_wxyz
@@ -116,8 +147,62 @@ class RobotKinematics:
         return self.collision_fk_qpos(self.qpos(traj.joint_names, np.asarray(traj.joint_pos),
                                                 np.asarray(traj.root_pos), traj.root_quat_wxyz()))
 
+    def collision_fk_qpos(self, qpos: np.ndarray) -> CollisionFK:
+        g = self.geometry
+        low, foot_pos = self.sweep(qpos)
+        n = qpos.shape[0]
+        foot_low = np.stack([low[:, g.foot_side == s].min(axis=1) for s in (0, 1)], axis=1)
+        rest = np.nonzero(g.foot_side < 0)[0]
+        other_idx = rest[np.argmin(low[:, rest], axis=1)]
+        return CollisionFK(foot_low, foot_pos, low[np.arange(n), other_idx], other_idx, g.geom_names)
+
+    @property
+    def joint_order(self) -> tuple[str, ...]:
+        """The model's hinge and slide joints in qpos order (the order mjlab stores ``joint_pos`` in)."""
+        return tuple(sorted(self.joint_qpos, key=self.joint_qpos.__getitem__))
+
+    def qvel(self, joint_names: tuple[str, ...], joint_vel: np.ndarray, root_quat_wxyz: np.ndarray,
+             root_lin_vel_world: np.ndarray, root_ang_vel_world: np.ndarray) -> np.ndarray:
+        """(T, nv) MuJoCo velocities: the free joint's linear velocity in the world frame and its
+        angular velocity in the root's own frame (MuJoCo's convention), joints mapped by name."""
+        v = np.zeros((joint_vel.shape[0], self.nv))
+        if self.root_dof is not None:
+            adr = self.root_dof
+            v[:, adr:adr + 3] = root_lin_vel_world
+            v[:, adr + 3:adr + 6] = quat_rotate_inverse(np.asarray(root_quat_wxyz, dtype=np.float64),
+                                                        np.asarray(root_ang_vel_world, dtype=np.float64))
+        joint_vel = np.asarray(joint_vel, dtype=np.float64)
+        for j, name in enumerate(joint_names):
+            if name in self.joint_dof:
+                v[:, self.joint_dof[name]] = joint_vel[:, j]
+        return v
+
+
+class MujocoKinematics(RobotKinematics):
+    """The profile's model compiled by MuJoCo (meshes stripped), evaluated with ``mj_kinematics``."""
+
+    def __init__(self, profile: str = "unitree_g1_29dof", model_path: Path | None = None) -> None:
+        import mujoco
+
+        super().__init__(profile)
+        path = model_path or robot_model_path(profile)
+        spec = mujoco.MjSpec.from_file(str(path))
+        strip_visuals(spec)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.nq, self.nv = int(m.nq), int(m.nv)
+        hinges = [j for j in range(m.njnt) if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE]
+        self.joint_qpos = {m.joint(j).name: int(m.jnt_qposadr[j]) for j in hinges}
+        self.joint_dof = {m.joint(j).name: int(m.jnt_dofadr[j]) for j in hinges}
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self.root_qpos = int(m.jnt_qposadr[free[0]]) if free else None
+        self.root_dof = int(m.jnt_dofadr[free[0]]) if free else None
+        self.geometry: CollisionGeometry = CollisionGeometry(m, self.profile.contact_bodies)
+
     def sweep(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T, G) lowest point of each colliding geom and (T, 2, 3) contact-body positions, per frame."""
+        import mujoco
+
         m, d, g = self.model, self.data, self.geometry
         n = qpos.shape[0]
         low = np.empty((n, len(g.geom_ids)))
@@ -129,53 +214,15 @@ class RobotKinematics:
             foot_pos[t] = d.xpos[g.foot_body_ids]
         return low, foot_pos
 
-    def collision_fk_qpos(self, qpos: np.ndarray) -> CollisionFK:
-        g = self.geometry
-        low, foot_pos = self.sweep(qpos)
-        n = qpos.shape[0]
-        foot_low = np.stack([low[:, g.foot_side == s].min(axis=1) for s in (0, 1)], axis=1)
-        rest = np.nonzero(g.foot_side < 0)[0]
-        other_idx = rest[np.argmin(low[:, rest], axis=1)]
-        return CollisionFK(foot_low, foot_pos, low[np.arange(n), other_idx], other_idx, g.geom_names)
-
-
     @property
     def body_names(self) -> tuple[str, ...]:
-        """The model's bodies after the world, in MuJoCo's depth-first order (body 0 is the root)."""
         return tuple(self.model.body(b).name for b in range(1, self.model.nbody))
 
-    @property
-    def joint_order(self) -> tuple[str, ...]:
-        """The model's hinge and slide joints in qpos order (the order mjlab stores ``joint_pos`` in)."""
-        return tuple(sorted(self.joint_qpos, key=self.joint_qpos.__getitem__))
-
-    def qvel(self, joint_names: tuple[str, ...], joint_vel: np.ndarray, root_quat_wxyz: np.ndarray,
-             root_lin_vel_world: np.ndarray, root_ang_vel_world: np.ndarray) -> np.ndarray:
-        """(T, nv) MuJoCo velocities: the free joint's linear velocity in the world frame and its
-        angular velocity in the root's own frame (MuJoCo's convention), joints mapped by name."""
-        m = self.model
-        v = np.zeros((joint_vel.shape[0], m.nv))
-        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        if free:
-            adr = int(m.jnt_dofadr[free[0]])
-            v[:, adr:adr + 3] = root_lin_vel_world
-            v[:, adr + 3:adr + 6] = quat_rotate_inverse(np.asarray(root_quat_wxyz, dtype=np.float64),
-                                                        np.asarray(root_ang_vel_world, dtype=np.float64))
-        dof = {m.joint(j).name: int(m.jnt_dofadr[j]) for j in range(m.njnt)
-               if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE}
-        joint_vel = np.asarray(joint_vel, dtype=np.float64)
-        for j, name in enumerate(joint_names):
-            if name in dof:
-                v[:, dof[name]] = joint_vel[:, j]
-        return v
-
     def body_states(self, qpos: np.ndarray, qvel: np.ndarray | None = None) -> BodyStates:
-        """World pose of every body (and with ``qvel`` the velocity of its frame origin) per frame.
+        """As :meth:`RobotKinematics.body_states`: ``mj_comVel``'s spatial velocities moved from the
+        subtree centre of mass to the body origin."""
+        import mujoco
 
-        Bodies are those of :attr:`body_names`. Velocities are those of each body frame's origin
-        (not of its centre of mass), world-aligned: ``mj_comVel``'s spatial velocities moved from
-        the subtree centre of mass to the body origin.
-        """
         m, d = self.model, self.data
         n, nb = qpos.shape[0], m.nbody - 1
         pos, quat = np.empty((n, nb, 3)), np.empty((n, nb, 4))
@@ -209,8 +256,27 @@ class BodyStates:
     ang_vel: np.ndarray | None = None  # (T, B, 3) world frame
 
 
+def have_mujoco() -> bool:
+    """Whether MuJoCo is importable (the ``sim`` extra is installed)."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 @lru_cache(maxsize=4)
 def kinematics_for(profile: str) -> RobotKinematics:
-    """One cached model per profile and process (compiling takes ~60 ms without meshes)."""
-    return RobotKinematics(profile)
+    """One cached model per profile and process: MuJoCo's where installed (compiling takes ~60 ms
+    without meshes), else the NumPy reading of the same MJCF file."""
+    if have_mujoco():
+        return mujoco_kinematics_for(profile)
+    from skillmotion_io.mjcf_kinematics import MjcfKinematics
 
+    return MjcfKinematics(profile)
+
+
+@lru_cache(maxsize=4)
+def mujoco_kinematics_for(profile: str) -> MujocoKinematics:
+    """The MuJoCo model itself, for callers that run MuJoCo on it (the runner)."""
+    return MujocoKinematics(profile)

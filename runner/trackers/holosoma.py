@@ -85,9 +85,9 @@ class HolosomaWbtTracker(PolicyTracker):
 
     def _ref_torso_quat(self, ref_root_pos: np.ndarray, ref_root_quat: np.ndarray, ref_q: np.ndarray) -> np.ndarray:
         if self._fk_model is None:
-            from skillmotion_io.kinematics import kinematics_for
+            from skillmotion_io.kinematics import mujoco_kinematics_for
 
-            kin = kinematics_for("unitree_g1_29dof")
+            kin = mujoco_kinematics_for("unitree_g1_29dof")
             self._fk_model, self._fk_data = kin.model, mujoco.MjData(kin.model)
             self._fk_qpos = np.array([kin.joint_qpos[n] for n in JOINT_NAMES])
             self._fk_torso = mujoco.mj_name2id(kin.model, mujoco.mjtObj.mjOBJ_BODY, ANCHOR_BODY)
