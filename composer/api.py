@@ -61,11 +61,20 @@ def compose_labels(labels: list[str], source: SkillSource, *, method: str = "cho
     composer = Composer(clips, standing=source.standing, profile=source.embodiment, config=config, method=method,
                         verifier=verifier)
     result = composer.compose(list(labels))
+    return composed_asset(result, labels, source, method=method, config=config, instruction=instruction,
+                          asset_id=asset_id, validate=validate)
+
+
+def composed_asset(result: ComposeResult, labels: Sequence[str], source: SkillSource, *, method: str,
+                   config: ComposerConfig, instruction: str | None = None, asset_id: str | None = None,
+                   validate: bool = True) -> Composed:
+    """The composed asset of ``result`` (its composition recorded in the provenance), validated as
+    ``compose_labels`` says."""
     composition = Composition(method=method, plan=tuple(labels), segments=result.segments,
                               boundaries=result.boundaries, instruction=instruction, config=config.to_dict())
     prov = Provenance(source_kind="composed", converter=f"skillmotion.composer/{method}", converter_version=LIBRARY_VERSION,
                       created=utc_now(), parents=tuple(dict.fromkeys(result.chosen)), composition=composition)
-    asset = make_asset(asset_id=asset_id or default_id(method, labels), trajectory=result.trajectory,
+    asset = make_asset(asset_id=asset_id or default_id(method, list(labels)), trajectory=result.trajectory,
                        label="composed", aliases=tuple(dict.fromkeys(labels)), provenance=prov,
                        embodiment=source.embodiment)
     report = validate_asset(asset)

@@ -63,7 +63,8 @@ class PredictorConfig:
         unknown = sorted(set(doc) - known)
         if unknown:
             raise ValueError(f"fall predictor config: unknown field {unknown[0]!r}")
-        return cls(**{k: (int(v) if k == "persist_steps" else float(v)) for k, v in doc.items()})
+        values: dict[str, Any] = {k: (int(v) if k == "persist_steps" else float(v)) for k, v in doc.items()}
+        return cls(**values)
 
 
 DEFAULT_PREDICTOR = PredictorConfig()

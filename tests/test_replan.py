@@ -1,0 +1,109 @@
+"""Replanning from a measured state: the composer's start-state composition and the runner-facing adapter."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from composer.errors import CompositionError
+from composer.library_source import SkillSource
+from composer.replan import START_SEGMENT, StartState, replan_labels
+from skillmotion_io import rotations
+from skillmotion_io.admission import admit
+from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.library.store import Library
+from skillmotion_io.standing import make_standing_asset
+
+REAL = {"walk": ["twist2/example_motions/0807_yanjie_walk_003.pkl"], "squat": ["gmt/motions/squat.pkl"],
+        "dance": ["gmt/motions/dance_waltz.pkl"]}
+
+
+@pytest.fixture(scope="module")
+def library(shared_motions, tmp_path_factory):
+    path = tmp_path_factory.mktemp("replan") / "lib.skm-lib"
+    with Library(path, mode="a") as lib:
+        for label, rels in REAL.items():
+            for rel in rels:
+                res = convert_file(SourceFile(path=shared_motions / rel, dataset=rel.split("/")[0], licence=None,
+                                              explicit=True))
+                assert res.error is None, res.error
+                lib.add_many([a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets])
+        lib.add(admit(make_standing_asset(), motion=True))
+    return path
+
+
+@pytest.fixture(scope="module")
+def source(library) -> SkillSource:
+    with Library(library) as lib:
+        return SkillSource.from_library(lib)
+
+
+def mid_walk_state(source: SkillSource) -> StartState:
+    """Frame 40 of the walk, moved 1 m x 2 m and turned 0.7 rad, joints off by 0.05 rad."""
+    w = source.clips["walk"][0]
+    return StartState(joint_names=w.asset.trajectory.joint_names, joint_pos=w.q[40] + 0.05, joint_vel=w.qd[40],
+                      root_pos=w.pos[40] + np.array([1.0, 2.0, 0.0]),
+                      root_quat=rotations.quat_mul(rotations.yaw_quat(0.7), w.quat[40]), root_lin_vel=w.vel[40],
+                      root_ang_vel=np.array([0.0, 0.0, 0.3]))
+
+
+def test_the_remainder_starts_at_the_measured_pose_and_is_the_remaining_skills(source):
+    state = mid_walk_state(source)
+    composed = replan_labels(["walk", "squat", "dance"], source, state)
+    traj = composed.asset.trajectory
+    assert np.allclose(traj.joint_pos[0], state.joint_pos) and np.allclose(traj.root_pos[0], state.root_pos)
+    assert np.allclose(traj.root_quat_wxyz()[0], state.root_quat)
+    comp = composed.asset.semantic.provenance.composition
+    assert [s.name for s in comp.segments if s.kind == "skill"] == ["walk", "squat", "dance"]
+    assert comp.segments[0].name == START_SEGMENT and comp.segments[0].end_frame == 1
+    assert [b.from_asset for b in comp.boundaries][0] == "replan/measured-state"
+    assert [b.to_asset for b in comp.boundaries] == [c.id for lab in ("walk", "squat", "dance")
+                                                     for c in source.clips[lab]]
+    assert "replan/measured-state" not in composed.asset.semantic.provenance.parents
+    # the seam out of the measured state starts with its velocities: the second frame moves on from it
+    assert np.allclose((traj.joint_pos[1] - traj.joint_pos[0]) * traj.fps, state.joint_vel, atol=0.35)
+
+
+def test_a_measured_state_far_from_every_entry_goes_through_a_standing_bridge(source):
+    state = mid_walk_state(source)
+    crouched = replace(state, root_pos=state.root_pos - np.array([0.0, 0.0, 0.25]))
+    comp = replan_labels(["dance"], source, crouched).asset.semantic.provenance.composition
+    assert comp.boundaries[0].d >= 4.8 and comp.boundaries[0].decision == "bridge"
+    assert [s.kind for s in comp.segments] == ["seam", "seam", "bridge", "seam", "skill"]
+
+
+def test_bad_replans_are_refused_with_the_field_named(source):
+    state = mid_walk_state(source)
+    with pytest.raises(CompositionError, match="empty"):
+        replan_labels([], source, state)
+    with pytest.raises(CompositionError) as err:
+        replan_labels(["walk"], source, replace(state, joint_vel=np.full(3, np.nan)))
+    assert err.value.field == "joint_vel"
+    with pytest.raises(CompositionError, match="backflip"):
+        replan_labels(["backflip"], source, state)
+
+
+def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
+    """A real state: a standing robot under LOCO, handed back; the runner gets a Reference."""
+    from runner.execute import initial_state
+    from runner.recovery import RecoveryController, Replanner
+    from runner.reference import Reference
+    from runner.scene import build_scene
+    from runner.trackers.twist2 import TWIST2_SPEC
+    from skillmotion.replanning import LibraryReplanner
+
+    scene = build_scene(TWIST2_SPEC.scene_config())
+    d = scene.new_data()
+    initial_state(scene, d, Reference.of_asset(make_standing_asset()), np.random.default_rng(0), 0.0)
+    controller = RecoveryController()
+    controller.takeover(d, 2.0)
+    assert controller.run().state == "stable"
+    state = controller.hand_back(d, scene.model)
+    replanner: Replanner = LibraryReplanner.from_library(library)
+    ref = replanner.replan(["squat", "walk"], state, name="after recovery")
+    first = ref.at(0.0)
+    assert np.allclose(first.joint_pos, state.joint_pos) and np.allclose(first.root_pos, state.root_pos)
+    assert [s.name for s in ref.segments if s.kind == "skill"] == ["squat", "walk"]
+    assert ref.name == "after recovery" and ref.segments[0].kind == "seam"
