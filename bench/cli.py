@@ -30,11 +30,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--results", type=Path, default=driver.RESULTS, help="where reports go (default bench/results)")
     p.add_argument("--motions", type=Path, default=driver.DEFAULT_MOTIONS)
     p.add_argument("--manifest", type=Path, default=MANIFEST)
-    p.add_argument("--tracker", default="twist2")
+    p.add_argument("--tracker", default="twist2",
+                   help="long-horizon: the tracker, or several separated by commas, each reported in its own table "
+                   "on the same tasks (e.g. twist2,holosoma-wbt-ppo with --lengths 2,3: the WBT arm; default twist2)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--library", type=Path, help="use this library instead of building the benchmark library")
     p.add_argument("--limit", type=int, default=0, help="at most this many tasks per length (a reduced run)")
-    p.add_argument("--lengths", help="only tasks of these plan lengths, e.g. 2,3 (a reduced run)")
+    p.add_argument("--lengths", help="only tasks of these plan lengths, e.g. 2,3 (a reduced run); with --extended "
+                   "N also N seeded tasks per length, any length (16,32: plans longer than the manifest's)")
     p.add_argument("--subset", type=int, default=30, help="trajectories for the trackers and sources tables "
                    "(default 30)")
     p.add_argument("--extended", type=int, default=0, metavar="N",
@@ -43,6 +46,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="default: each method chooses its assets; fixed: each task's assets drawn once (seeded) "
                    "and recorded in a version-2 manifest beside the plan, every method composing those same "
                    "assets (CHOREO still chooses exits and entries within them); reports get a _fixed suffix")
+    p.add_argument("--perturb", default="nominal", metavar="PROFILE",
+                   help="long-horizon: the runner's perturbation profile for every episode, drawn per (task, seed) "
+                   "and the same for every method: nominal, latency (one control step of action delay), push "
+                   "(60-120 N pelvis pushes for 0.1 s every 2-4 s), noise (observed joints 0.01 rad, 0.1 rad/s), "
+                   "dynamics (friction 0.5-1.2, link masses and motor strength +-10 %%), sim2real (all of them); "
+                   "reports get a _PROFILE suffix (default nominal)")
+    p.add_argument("--seeds", type=int, default=None, metavar="K",
+                   help="long-horizon: run each (task, method, tracker) K times, trial seeds --seed .. --seed+K-1, "
+                   "each with 0.02 rad initial joint noise and its own perturbation draw; per-task success fractions "
+                   "are compared by sign and Wilcoxon signed-rank tests (default 1, or 3 with --budget small)")
+    p.add_argument("--budget", choices=("full", "small"), default="full",
+                   help="long-horizon: small is a reduced run (3 tasks per manifest length, 3 seeds unless given: "
+                   "under 15 minutes on 2 cores once the library is built); reports get a _small suffix")
     p.add_argument("--manifest-v2", type=Path, help="the fixed-asset manifest (default "
                    "bench/long_horizon_manifest_v2.json)")
     p.add_argument("--scale", choices=("paper", "small"), default="paper",

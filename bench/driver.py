@@ -22,8 +22,9 @@ from tqdm import tqdm
 
 from skillmotion_bench import long_horizon as lh
 from skillmotion_bench import paper
+from skillmotion_bench import protocol as protocol_mod
 from skillmotion_bench import tasks as task_mod
-from skillmotion_bench.report import long_horizon_markdown, plots
+from skillmotion_bench.report import long_horizon_markdown, plots, v2_markdown
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_MOTIONS = REPO.parent / "shared" / "motions"
@@ -113,6 +114,7 @@ def _reuse_full_method_episodes(source: Path, target: Path, wanted: set[str]) ->
 def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     """Table 1 (methods) or Table 4 (ablation) on the committed manifest."""
     started = time.perf_counter()
+    proto = protocol_mod.from_args(args)  # bad options fail before the library is built
     out = Path(args.out)
     lib = benchmark_library(args)
     labels, n_assets = library_labels(lib)
@@ -120,16 +122,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     if not manifest.exists():
         task_mod.write_manifest(task_mod.generate(labels), manifest,
                                 generated_from={"library_assets": n_assets, "labels": len(labels)})
-    tasks = task_mod.load_manifest(manifest)
-    if getattr(args, "lengths", None):
-        keep = {int(x) for x in str(args.lengths).split(",")}
-        tasks = [t for t in tasks if len(t["plan"]) in keep]
-    if args.limit:
-        tasks = [t for L in sorted({len(t["plan"]) for t in tasks})
-                 for t in [x for x in tasks if len(x["plan"]) == L][:args.limit]]
-    if args.extended:
-        tasks += task_mod.generate(labels, seed=task_mod.SEED + 1,
-                                   counts={k: args.extended for k in task_mod.COUNTS}, prefix="ext")
+    tasks = proto.select(task_mod.load_manifest(manifest), labels)
     missing = sorted({lab for t in tasks for lab in t["plan"]} - set(labels))
     if missing:
         raise SystemExit(f"the manifest asks for labels the library does not serve: {missing[:5]}")
@@ -140,26 +133,31 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
 
         tasks = fixed_assets.attach(tasks, str(lib), Path(getattr(args, "manifest_v2", None) or fixed_assets.MANIFEST_V2))
         name += "_fixed"
+    name += proto.suffix
     variants = list(lh.VARIANTS) if ablation else list(lh.METHODS)
     jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation else v, variant=v,
-                          library=str(lib), tracker=args.tracker, seed=args.seed,
+                          library=str(lib), tracker=tr, seed=sd, perturb=proto.perturb,
+                          joint_noise_rad=proto.joint_noise_rad,
                           rrd_dir=str(out / name / "failures"), assets=tuple(t["assets"]) if fixed else None)
-            for v in variants for t in tasks]
+            for tr in proto.trackers for sd in proto.seeds for v in variants for t in tasks]
     records_path = out / name / "records.jsonl"
     if ablation and not fixed:
         _reuse_full_method_episodes(out / "long_horizon" / "records.jsonl", records_path, {j.key for j in jobs})
     records = run_episodes(jobs, records_path, workers=args.workers, scheduler=args.scheduler)
-    problems = lh.check_records(records, variants, tasks)
-    summary = lh.summarise(records, variants)
+    problems = lh.check_records(records, variants, tasks, trackers=list(proto.trackers), seeds=list(proto.seeds))
+    summary = lh.summarise([r for r in records if r["tracker"] == proto.trackers[0]], variants)
+    if len(proto.trackers) > 1:  # each further tracker's table on the same tasks
+        summary["trackers"] = {tr: lh.summarise([r for r in records if r["tracker"] == tr], variants)
+                               for tr in proto.trackers[1:]}
     lengths = sorted({len(t["plan"]) for t in tasks})
     wall = time.perf_counter() - started
     experiment = "ablation" if ablation else "long-horizon"  # the command's name, whatever the report's
     meta = {"command": " ".join(["skillmotion", "bench", experiment, *sys.argv[3:]]),
-            "commit": _git_commit(), "tracker": args.tracker, "seed": args.seed, "tasks": len(tasks),
+            "commit": _git_commit(), "tracker": ",".join(proto.trackers), "seed": args.seed, "tasks": len(tasks),
             "boundaries": sum(len(t["plan"]) - 1 for t in tasks), "library_assets": n_assets, "wall_s": wall,
             "workers": args.workers or "all cores", "machine": f"{platform.machine()}, {platform.python_version()}",
             "episodes_wall_s": sum(r.get("wall_s", 0.0) for r in records),
-            "record_problems": problems}
+            "record_problems": problems, **proto.meta()}
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)
     title = ("Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)") \
@@ -171,6 +169,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
         summary["broken_bounds"] = bounds.summarise(records)
         extra = ("references breaking a bound", bounds.cells(summary["broken_bounds"]))
     md = long_horizon_markdown(title, summary, meta, lengths, "ablation" if ablation else "long_horizon", extra)
+    md += v2_markdown(summary, lengths, meta)
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"
     if fixed:

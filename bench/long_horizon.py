@@ -22,13 +22,15 @@ from __future__ import annotations
 
 import hashlib
 import json
+import zlib
 from collections import defaultdict
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from skillmotion_bench.stats import rate, sign_test
+from skillmotion_bench import robustness
+from skillmotion_bench.stats import rate
 
 TRANSITION_WINDOW_STEPS = 24  # control frames at 50 Hz: the baselines' fixed transition window
 ENTER_WINDOW_S = TRANSITION_WINDOW_STEPS * 0.02  # surviving this long into the target skill = entered it
@@ -55,11 +57,23 @@ class EpisodeJob:
     seed: int = 0
     rrd_dir: str | None = None  # where an .rrd of a failed episode goes
     assets: tuple[str, ...] | None = None  # the fixed-asset protocol: one asset id per plan step
+    perturb: str = "nominal"  # the runner's perturbation profile
+    joint_noise_rad: float = 0.0  # std of the initial joint noise (repeated trials)
 
     @property
     def key(self) -> str:
-        key = f"{self.variant}|{self.task_id}|{self.tracker}|{self.seed}"
-        return key + "|fixed" if self.assets else key
+        key = f"{self.variant}|{self.task_id}|{self.tracker}|{self.seed}" + ("|fixed" if self.assets else "")
+        key += "" if self.perturb == "nominal" else f"|{self.perturb}"
+        return key + (f"|n{self.joint_noise_rad:g}" if self.joint_noise_rad else "")
+
+    @property
+    def episode_seed(self) -> int:
+        """The runner's seed: the trial seed itself in the nominal noise-free protocol (its records
+        predate this), else drawn from (task, trial seed), so every method of a task meets the same
+        initial noise and perturbations while different tasks meet different ones."""
+        if self.perturb == "nominal" and not self.joint_noise_rad:
+            return self.seed
+        return zlib.crc32(f"{self.task_id}:{self.seed}".encode()) & 0x7FFFFFFF
 
 
 def bench_config(variant: str):
@@ -94,6 +108,8 @@ def _source(library: str):
 
 def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: float | None) -> list[dict]:
     """Score each planned boundary from the composition's segment table and the run's segment outcomes."""
+    from runner.safety import SafetyMetrics
+
     skills = [i for i, s in enumerate(comp.segments) if s.kind == "skill"]
     out = []
     for b in range(len(plan) - 1):
@@ -108,13 +124,16 @@ def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: 
         entered = transition_done and (fail_t is None or fail_t > enter_until)
         dqs = [segments[i]["dq_max"] for i in trans] + [succ["entry_dq"]] + [segments[i]["entry_dq"] for i in trans]
         dqs = [d for d in dqs if d is not None]
+        safety = SafetyMetrics.merge([SafetyMetrics.from_dict(segments[i].get("safety")) for i in trans]
+                                     + [SafetyMetrics.from_dict(succ.get("entry_safety"))]) if reached else None
         fall_here = (fail_t is not None and reached and not entered)
         latency = sum(comp.segments[i].end_frame - comp.segments[i].start_frame for i in trans) / 30.0
         cb = comp.boundaries[b]
         out.append({"index": b, "decision": cb.decision, "d": cb.d, "reached": bool(reached),
                     "transition_completed": bool(transition_done), "entered": bool(entered),
                     "success": bool(entered), "dq_exec": max(dqs) if (dqs and reached) else None,
-                    "latency_s": latency, "fall_attributed": bool(fall_here)})
+                    "latency_s": latency, "fall_attributed": bool(fall_here),
+                    "safety": safety.to_dict() if safety else None})
     return out
 
 
@@ -125,11 +144,15 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
     from composer.api import compose_labels
     from runner.execute import EpisodeConfig, run_episode
     from runner.jobs import tracker_for
+    from runner.perturb import perturbation_profile
     from runner.reference import Reference
 
     started = time.perf_counter()
     record: dict[str, Any] = {"key": job.key, "task_id": job.task_id, "plan": list(job.plan), "method": job.method,
                               "variant": job.variant, "tracker": job.tracker, "seed": job.seed}
+    if job.perturb != "nominal" or job.joint_noise_rad:
+        perturbation_profile(job.perturb)  # an unknown profile is the caller's error, not an episode failure
+        record.update(perturb=job.perturb, joint_noise_rad=job.joint_noise_rad, episode_seed=job.episode_seed)
     if job.assets:
         record["fixed_assets"] = list(job.assets)
     try:
@@ -144,8 +167,8 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
         record.update(success=False, fell=False, error=f"composition failed: {type(exc).__name__}: {exc}",
                       boundaries=[{"index": i, "reached": i == 0, "transition_completed": False, "entered": False,
                                    "success": False, "dq_exec": None, "latency_s": None, "fall_attributed": False,
-                                   "decision": None, "d": None} for i in range(len(job.plan) - 1)],
-                      wall_s=time.perf_counter() - started)
+                                   "decision": None, "d": None, "safety": None} for i in range(len(job.plan) - 1)],
+                      progress=0.0, wall_s=time.perf_counter() - started)
         return record
     asset = composed.asset
     comp = asset.semantic.provenance.composition
@@ -154,7 +177,7 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
 
         record["broken_bounds"] = broken_bounds(composed, config, source.embodiment)
     ref = Reference.of_asset(asset)
-    config = EpisodeConfig(seed=job.seed)
+    config = EpisodeConfig(seed=job.episode_seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
     ep = run_episode(ref, tracker_for(job.tracker), config)
     segments = [asdict(s) for s in ep.segments]
     fail_t = ep.fall_time
@@ -167,6 +190,7 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
         mean_joint_error=ep.mean_joint_error, composed_sha256=asset.trajectory.content_sha256(),
         assets={aid: _sha(source, aid) for aid in dict.fromkeys(asset.semantic.provenance.parents)},
         boundaries=_boundaries(job.plan, comp, segments, fail_t), ref_dq_seam_mean=composed.metrics["dq_seam_mean"],
+        progress=sum(s["completed"] for s in segments if s["kind"] == "skill") / len(job.plan),
         wall_s=time.perf_counter() - started)
     if not ep.success and job.rrd_dir:
         record["rrd"] = _failure_recording(job, ref, config)
@@ -222,32 +246,29 @@ def summarise(records: list[dict], variants: list[str]) -> dict[str, Any]:
             "hazard": rate(sum(b["fall_attributed"] for b in attempted), len(attempted)),
             "wall_s": sum(r.get("wall_s", 0.0) for r in recs),
         }
-    paired = {}
+    robustness.extend(table, by)
     ref_variant = "choreo" if "choreo" in variants else variants[-1]
-    ref_ok = {r["task_id"]: r["success"] for r in by.get(ref_variant, [])}
-    for v in variants:
-        if v == ref_variant:
-            continue
-        other = {r["task_id"]: r["success"] for r in by.get(v, [])}
-        common = set(ref_ok) & set(other)
-        wins = sum(ref_ok[t] and not other[t] for t in common)
-        losses = sum(other[t] and not ref_ok[t] for t in common)
-        paired[v] = {"against": ref_variant, "ref_only": wins, "other_only": losses, "tasks": len(common),
-                     "sign_test_p": sign_test(wins, losses)}
-    return {"table": table, "paired": paired}
+    return {"table": table, "paired": robustness.paired(by, variants, ref_variant)}
 
 
-def check_records(records: list[dict], variants: list[str], tasks: list[dict]) -> list[str]:
-    """Problems with a record set: missing or duplicate (variant, task) pairs, hidden runtime failures."""
+def check_records(records: list[dict], variants: list[str], tasks: list[dict], *,
+                  trackers: list[str] | None = None, seeds: list[int] | None = None) -> list[str]:
+    """Problems with a record set: missing or duplicate (variant, task, tracker, seed) episodes, hidden
+    runtime failures. Without ``trackers`` and ``seeds`` each (variant, task) is expected once."""
     problems = []
-    seen = defaultdict(int)
+    if trackers is None and seeds is None:
+        expected = [(v, t["id"]) for v in variants for t in tasks]
+        key = lambda r: (r["variant"], r["task_id"])  # noqa: E731
+    else:
+        expected = [(v, t["id"], tr, sd) for v in variants for t in tasks for tr in (trackers or ["twist2"])
+                    for sd in (seeds or [0])]
+        key = lambda r: (r["variant"], r["task_id"], r["tracker"], r["seed"])  # noqa: E731
+    seen: dict[tuple, int] = defaultdict(int)
     for r in records:
-        seen[(r["variant"], r["task_id"])] += 1
-    for v in variants:
-        for t in tasks:
-            n = seen.get((v, t["id"]), 0)
-            if n != 1:
-                problems.append(f"{v} {t['id']}: {n} records")
+        seen[key(r)] += 1
+    for pair in expected:
+        if seen.get(pair, 0) != 1:
+            problems.append(f"{' '.join(str(x) for x in pair)}: {seen.get(pair, 0)} records")
     for r in records:
         cause = r.get("fall_cause") or ""
         if r.get("fell") and ("diverged" in cause or "non-finite" in cause):

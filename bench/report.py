@@ -46,11 +46,14 @@ def long_horizon_markdown(title: str, summary: dict, meta: dict[str, Any], lengt
               + ", ".join(f"{n}: {row['composition_failures']} composition, {row['runtime_failures']} runtime"
                           for n, row in summary["table"].items()), ""]
     if summary["paired"]:
-        lines += ["Paired comparisons on the same tasks (sequences only the reference method completed vs only "
-                  "the other; two-sided exact sign test):", "", "| method | vs | ref only | other only | p |",
-                  "|---|---|---|---|---|"]
+        lines += ["Paired comparisons on the same tasks (tasks whose success fraction over the seeds is higher "
+                  "for the reference method vs for the other; two-sided exact sign test, and the exact Wilcoxon "
+                  "signed-rank test on the per-task fractions):", "",
+                  "| method | vs | ref better | other better | sign test p | Wilcoxon p |", "|---|---|---|---|---|---|"]
         for name, p in summary["paired"].items():
-            lines.append(f"| {name} | {p['against']} | {p['ref_only']} | {p['other_only']} | {p['sign_test_p']:.3g} |")
+            w = p.get("wilcoxon_p")
+            lines.append(f"| {name} | {p['against']} | {p['ref_only']} | {p['other_only']} | {p['sign_test_p']:.3g} | "
+                         f"{'-' if w is None else format(w, '.3g')} |")
     lines.append("")
     return "\n".join(lines)
 
@@ -90,3 +93,61 @@ def plots(summary: dict, lengths: list[int], out: Path, stem: str) -> list[Path]
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
     return paths
+
+
+def _mean_max(cell: dict | None, fmt: str = ".2f") -> str:
+    return "-" if not cell else f"{format(cell['mean'], fmt)} / {format(cell['max'], fmt)}"
+
+
+def v2_markdown(summary: dict, lengths: list[int], meta: dict[str, Any]) -> str:
+    """The v2 protocol's sections: progress and safety, hazard-predicted success, further trackers."""
+    from runner.perturb import perturbation_profile
+
+    profile = perturbation_profile(meta.get("perturb", "nominal"))
+    seeds = meta.get("seeds") or [meta.get("seed", 0)]
+    lines = ["", "## Protocol", "",
+             f"Perturbation: {profile.name} ({profile.description}); {len(seeds)} trial seed(s) "
+             f"({', '.join(map(str, seeds))}) per (task, method, tracker), initial joint noise "
+             f"{meta.get('joint_noise_rad', 0.0):g} rad; every method of a task meets the same draws.", "",
+             "## Progress and hardware safety at the boundaries", "",
+             "Progress: the fraction of a plan's skills completed, per episode, averaged. Safety over each attempted "
+             "boundary's transition and the first 5 control steps of the skill after it (mean / max over "
+             "boundaries): peak joint speed as a fraction of its velocity limit, time with a motor at its torque "
+             "limit, peak torque, foot slip (a foot in contact, m/s).", "",
+             "| method | progress | peak joint speed / limit | boundaries with saturation | saturation (s) | "
+             "peak torque (N m) | foot slip (m/s) |", "|---|---|---|---|---|---|---|"]
+    for name, row in summary["table"].items():
+        s = row.get("safety") or {}
+        prog = row.get("progress")
+        lines.append(f"| {name} | {'-' if prog is None else f'{100 * prog:.1f} %'} | "
+                     f"{_mean_max(s.get('peak_speed_frac'))} | {_pct(s.get('saturated_boundaries'))} | "
+                     f"{_mean_max(s.get('saturation_s'), '.3f')} | {_mean_max(s.get('peak_torque'), '.1f')} | "
+                     f"{_mean_max(s.get('foot_slip'))} |")
+    lines += ["", "## Hazard-predicted success", "",
+              "h: the fraction of attempted boundaries the robot did not get through (pooled over lengths); if "
+              "boundary failures were independent and the only ones, a plan of L skills would succeed with "
+              "(1 - h)^(L - 1). Measured beside predicted (with the band h's 95 % interval gives):", "",
+              "| method | h | " + " | ".join(f"L={L} measured / predicted" for L in lengths) + " |",
+              "|---|---|" + "---|" * len(lengths)]
+    for name, row in summary["table"].items():
+        hp = row.get("hazard_prediction") or {}
+        cells = []
+        for L in lengths:
+            c = hp.get("by_length", {}).get(str(L))
+            if not c or c["predicted"] is None:
+                cells.append("-")
+                continue
+            lo, hi = c["predicted_ci95"]
+            cells.append(f"{100 * c['measured']['rate']:.1f} % / {100 * c['predicted']:.1f} % "
+                         f"[{100 * lo:.0f}, {100 * hi:.0f}]")
+        lines.append(f"| {name} | {_pct(hp.get('boundary_failure'))} | " + " | ".join(cells) + " |")
+    for tracker, other in summary.get("trackers", {}).items():
+        lines += ["", f"## Tracker {tracker} (same tasks, seeds and perturbation)", "",
+                  "| method | SR all | switch SR | fall rate | progress | boundary failure h |", "|---|---|---|---|---|---|"]
+        for name, row in other["table"].items():
+            prog = row.get("progress")
+            lines.append(f"| {name} | {_pct(row['sr'])} | {_pct(row['switch_sr'])} | {_pct(row['fall_rate'])} | "
+                         f"{'-' if prog is None else f'{100 * prog:.1f} %'} | "
+                         f"{_pct(row['hazard_prediction']['boundary_failure'])} |")
+    lines.append("")
+    return "\n".join(lines)

@@ -25,7 +25,7 @@ def prompt_for(plan: list[str], rng: random.Random) -> str:
     return "".join(words)
 
 
-def generate(labels: list[str], *, seed: int = SEED, counts: dict[int, int] = COUNTS,
+def generate(labels: list[str], *, seed: int | str = SEED, counts: dict[int, int] = COUNTS,
              prefix: str = "lh") -> list[dict]:
     """Tasks with no label repeated back to back (a switch must change skill)."""
     rng = random.Random(seed)
@@ -42,6 +42,21 @@ def generate(labels: list[str], *, seed: int = SEED, counts: dict[int, int] = CO
                     plan.append(nxt)
             tasks.append({"id": f"{prefix}-{length}-{i:03d}", "prompt": prompt_for(plan, rng), "plan": plan})
     return tasks
+
+
+def extended(labels: list[str], n: int, lengths: list[int] | None = None) -> list[dict]:
+    """``n`` further seeded tasks per length (``ext-L-iii``), for comparisons between methods.
+
+    The manifest's lengths are drawn together with the next seed, as they always were, so a length
+    asked for alone gets the same tasks; any other length (16, 32: plans longer than the paper's)
+    is drawn with its own seed, so adding a length never changes another's tasks.
+    """
+    wanted = sorted(lengths) if lengths else sorted(COUNTS)
+    standard = [t for t in generate(labels, seed=SEED + 1, counts={k: n for k in COUNTS}, prefix="ext")
+                if len(t["plan"]) in wanted]
+    longer = [t for L in wanted if L not in COUNTS
+              for t in generate(labels, seed=f"{SEED + 1}:{L}", counts={L: n}, prefix="ext")]
+    return standard + longer
 
 
 def write_manifest(tasks: list[dict], path: Path = MANIFEST, **info: object) -> Path:
