@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from conformance_vectors import vectors
-from skillmotion_io.codecs import read_asset, write_asset
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset
 

@@ -53,7 +53,7 @@ def tracker_for(name: str, policy_path: str | None = None) -> Tracker:
 
 
 def load_job_asset(job: RunJob) -> SkillAsset:
-    from skillmotion_io.codecs import read_asset
+    from skillmotion_io.io import read_asset
     from skillmotion_io.library.store import Library
 
     if job.library:

@@ -151,7 +151,7 @@ def test_composing_a_freshly_converted_library_needs_no_standing_asset(shared_mo
     capsys.readouterr()
     # a bridge is called for (delta 0) and there is no standing asset: a seam, and the boundary says how to fix it
     assert skillmotion(["compose", "--plan", ",".join(labels), "-L", str(lib), "-o", str(out), "--delta", "0"]) == 0
-    from skillmotion_io.codecs import read_asset
+    from skillmotion_io.io import read_asset
 
     b = read_asset(out).semantic.provenance.composition.boundaries[0]
     assert b.decision == "seam" and any("add-standing" in w for w in b.warnings)

@@ -7,7 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from skillmotion_io.codecs import read_asset, write_asset
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library
 
 

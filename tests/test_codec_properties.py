@@ -13,7 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from skillmotion_io.codecs import load_raw, read_asset, write_asset
+from skillmotion_io.codecs import load_raw, write_asset
+from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.model.trajectory import content_sha256

@@ -61,7 +61,7 @@ def test_composed_into_another_library(library, capsys, tmp_path):
 
 
 def test_a_library_of_pending_assets_says_what_to_do(library, capsys, tmp_path):
-    from skillmotion_io.codecs import read_asset
+    from skillmotion_io.io import read_asset
 
     zipped = tmp_path / "seq.skm.zip"  # written to a file, the composed asset is not admitted
     assert main(["compose", "walk, then squat", "-L", str(library), "-o", str(zipped)]) == 0

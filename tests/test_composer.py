@@ -131,7 +131,8 @@ def test_composing_real_clips_beats_direct_switching_with_bounded_seams(real_sou
 
 
 def test_every_method_gives_a_valid_composed_asset(real_source, tmp_path):
-    from skillmotion_io.codecs import read_asset, write_asset
+    from skillmotion_io.codecs import write_asset
+    from skillmotion_io.io import read_asset
     from skillmotion_io.validation.validator import validate_path
 
     for method in METHODS:

@@ -197,7 +197,7 @@ def test_take_your_composed_sequence_to_mjlab(shared_motions, tmp_path, capsys):
     assert [f["path"] for f in report["exported"]] == [str(out)]
     assert any("contacts" in d for d in report["not_carried"])
 
-    from skillmotion_io.codecs import read_asset
+    from skillmotion_io.io import read_asset
 
     composed = read_asset(seq)
     assert composed.semantic.provenance.source_kind == "composed"

@@ -106,7 +106,8 @@ def test_without_routing_the_segment_table_names_no_tracker(library):
 
 
 def test_the_segment_table_round_trips_through_a_file_and_validates(library, tmp_path):
-    from skillmotion_io.codecs import read_asset, write_asset
+    from skillmotion_io.codecs import write_asset
+    from skillmotion_io.io import read_asset
     from skillmotion_io.validation.validator import validate_asset
 
     asset = _compose(library, ("holosoma-loco", "holosoma-wbt-ppo"))

@@ -11,9 +11,10 @@ from typing import Any
 import orjson
 from tqdm import tqdm
 
-from skillmotion_io.codecs import is_asset_path, read_asset
+from skillmotion_io.codecs import is_asset_path
 from skillmotion_io.codecs.mcap_asset import is_run_log
 from skillmotion_io.errors import UsageError
+from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library, is_library
 from skillmotion_io.model.asset import SkillAsset
 

@@ -8,16 +8,12 @@ with the container) and write; they never validate. Reading with validation is
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 from skillmotion_io.codecs.base import AssetCodec, RawAsset
 from skillmotion_io.codecs.mcap_asset import McapAssetCodec
 from skillmotion_io.codecs.zarr_asset import ZarrAssetCodec
 from skillmotion_io.core.errors import UsageError
 from skillmotion_io.model.asset import SkillAsset
-
-if TYPE_CHECKING:
-    from skillmotion_io.io import read_asset
 
 CODECS: tuple[AssetCodec, ...] = (ZarrAssetCodec(), McapAssetCodec())
 ASSET_SUFFIXES = tuple(s for c in CODECS for s in c.suffixes)
@@ -55,14 +51,5 @@ def write_asset(asset: SkillAsset, path: str | Path) -> Path:
     return p
 
 
-def __getattr__(name: str) -> Any:
-    """``read_asset`` stays importable from here, where it was first defined; it lives in skillmotion_io.io."""
-    if name == "read_asset":
-        from skillmotion_io.io import read_asset
-
-        return read_asset
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = ["ASSET_SUFFIXES", "CODECS", "AssetCodec", "RawAsset", "codec_for", "is_asset_path", "load_raw",
-           "read_asset", "write_asset"]
+           "write_asset"]

@@ -49,7 +49,7 @@ class SkillAsset:
 
     @classmethod
     def from_parts(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> SkillAsset:
-        """Build from validated metadata and arrays (see ``codecs.read_asset``)."""
+        """Build from validated metadata and arrays (see ``skillmotion_io.io.read_asset``)."""
         return cls(
             id=meta["id"],
             trajectory=Trajectory.from_dict(meta["trajectory"], arrays),
