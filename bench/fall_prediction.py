@@ -26,9 +26,10 @@ from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfi
 from runner.falls import PERSIST_STEPS, FallDetector
 from runner.recovery import RecoveryController
 from runner.reference import Reference
-from runner.scene import build_scene
+from runner.routing import private_scene
+from runner.scene import Scene, build_scene
 from runner.trackers import make_tracker
-from runner.trackers.base import Tracker
+from runner.trackers.base import Tracker, TrackerSpec
 
 DEFAULT_MOTIONS = Path(__file__).resolve().parents[2] / "shared" / "motions"
 
@@ -47,16 +48,16 @@ class Push:
         return np.array([self.force_n * np.cos(a), self.force_n * np.sin(a), 0.0, 0.0, 0.0, 0.0])
 
 
-def recover(controller: RecoveryController, d: mujoco.MjData, m: mujoco.MjModel, t: float, push: Push | None
-            ) -> dict:
+def recover(controller: RecoveryController, scene: Scene, d: mujoco.MjData, t: float, push: Push | None,
+            in_control: TrackerSpec) -> dict:
     """The recovery controller takes over at ``t`` (the push goes on while it lasts) until stable or failed."""
-    controller.takeover(d, t)
+    controller.takeover(scene, d, t, in_control)
     while True:
-        controller.data.xfrc_applied[1] = push.wrench(controller.t) if push else 0.0
+        d.xfrc_applied[1] = push.wrench(controller.t) if push else 0.0
         status = controller.step()
         if status.state != "running":
             break
-    controller.hand_back(d, m)
+    controller.hand_back()
     return status.to_dict()
 
 
@@ -65,7 +66,7 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
                    recovery: RecoveryController | None = None) -> dict:
     """One episode with an optional push: first warning, fall, and the largest value of each sign."""
     spec = tracker.spec
-    scene = build_scene(spec.scene_config())
+    scene = private_scene(spec) if recovery is not None else build_scene(spec.scene_config())
     m, d = scene.model, scene.new_data()
     initial_state(scene, d, reference, np.random.default_rng(0), 0.0)
     dt = spec.control_dt
@@ -91,7 +92,7 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
         if pred is not None and warned is None:
             warned = {"time": pred.time, "issued": round(t + dt, 4), "cause": pred.cause}
             if recovery is not None:
-                warned["recovery"] = recover(recovery, d, m, t + dt, push)
+                warned["recovery"] = recover(recovery, scene, d, t + dt, push, spec)
                 break
         series.append([round(t + dt, 3), *(round(v, 4) for v in predictor.last_values.values())])
         for key, v in predictor.last_values.items():

@@ -3,10 +3,10 @@
 The recovery controller is holosoma LOCO with a zero velocity command (its robust stance
 and balance behaviour). LOCO was trained with other physics than the tracker it replaces
 (TWIST2: 1 ms physics, decimation 20, its own PD gains; LOCO: 5 ms, decimation 4, the gains
-of its ONNX metadata, its armature), so it runs in its own scene, built from its own
-``TrackerSpec``: ``takeover`` copies the robot's state (qpos, qvel, warm start, time) from
-the episode's MjData into it and ``hand_back`` copies it back. Nothing of the episode's
-model is changed, and the compiled scenes stay shared between episodes.
+of its ONNX metadata, its armature), so ``takeover`` switches the episode's model to LOCO's
+spec and ``hand_back`` back to the spec that was in control, both with
+``runner.routing.apply_spec``: the model must be the episode's private copy
+(``runner.routing.private_scene``), never a shared compiled scene.
 
 Stable means, for ``hold_s`` without a break: pelvis angular speed under ``max_ang_speed``,
 pelvis linear speed under ``max_lin_speed``, both feet on the floor, pelvis tilt under
@@ -30,8 +30,9 @@ from runner.fall_predict import tilt
 from runner.falls import FallDetector
 from runner.g1_constants import JOINT_NAMES
 from runner.reference import Reference
+from runner.routing import apply_spec
 from runner.scene import Scene, build_scene
-from runner.trackers.base import Tracker
+from runner.trackers.base import Tracker, TrackerSpec
 from skillmotion_io.build import make_trajectory
 
 RECOVERY_TRACKER = "holosoma-loco"
@@ -102,6 +103,37 @@ class Replanner(Protocol):
         ...
 
 
+def current_skill(reference: Reference, t: float) -> int:
+    """Index among ``reference``'s skill segments of the one running at ``t`` (in a transition: the next one;
+    past the last: their count)."""
+    frame = min(int(t * reference.fps + 1e-9), reference.num_frames - 1)
+    skills = [s for s in reference.segments if s.kind == "skill"]
+    for k, s in enumerate(skills):
+        if frame < s.end_frame:
+            return k
+    return len(skills)
+
+
+class PlanProgress:
+    """Where an episode is in its plan across replans: the interrupted skill is retried once, then skipped."""
+
+    def __init__(self, plan: Sequence[str]) -> None:
+        self.plan = list(plan)
+        self.offset = 0  # plan index of the current reference's first skill
+        self.retried: set[int] = set()
+
+    def remaining(self, reference: Reference, t: float) -> list[str]:
+        """The plan left after an interruption at ``t`` of ``reference`` (the current one): from the
+        interrupted skill when it has not been retried yet, else from the one after it."""
+        i = self.offset + current_skill(reference, t)
+        if i in self.retried:
+            i += 1
+        else:
+            self.retried.add(i)
+        self.offset = i
+        return self.plan[i:]
+
+
 def standing_reference(state: MeasuredState, name: str = "recovery stand") -> Reference:
     """Two identical frames of ``state``'s pose: a reference at rest, so LOCO's command is zero."""
     pose = lambda x: np.repeat(np.asarray(x, dtype=np.float64)[None], 2, axis=0)  # noqa: E731
@@ -125,7 +157,8 @@ class RecoveryStatus:
 
 
 class RecoveryController:
-    """LOCO standing in its own scene; ``takeover`` -> ``step`` until not running -> ``hand_back``."""
+    """LOCO standing on the episode's own model and data; ``takeover`` -> ``step`` until not running ->
+    ``hand_back``."""
 
     def __init__(self, tracker: Tracker | None = None, config: RecoveryConfig = DEFAULT_RECOVERY) -> None:
         if tracker is None:
@@ -133,16 +166,22 @@ class RecoveryController:
 
             tracker = make_tracker(RECOVERY_TRACKER)
         self.tracker, self.config = tracker, config
-        self.scene = build_scene(tracker.spec.scene_config())
-        self.data = self.scene.new_data()
-        self.contacts = ContactClassifier(self.scene)
         self.t0 = self.t = 0.0
         self.stable_s = 0.0
 
-    def takeover(self, data: mujoco.MjData, t: float) -> None:
-        """Take the robot of ``data`` (any scene of the G1 model) at episode time ``t``."""
-        _copy_state(data, self.data)
-        mujoco.mj_forward(self.scene.model, self.data)
+    def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec) -> None:
+        """Take the robot of ``data`` at episode time ``t`` from the tracker of spec ``in_control``.
+
+        ``scene`` is the episode's private scene (``runner.routing.private_scene``): its model is
+        switched to LOCO's physics until ``hand_back``."""
+        if scene.model is build_scene(in_control.scene_config()).model:
+            raise ValueError("recovery switches the model's physics: give the episode's private scene "
+                             "(runner.routing.private_scene), not a shared one")
+        self.scene, self.data, self.in_control = scene, data, in_control
+        self.contacts = ContactClassifier(scene)
+        apply_spec(scene.model, self.tracker.spec)
+        data.qacc_warmstart[:] = 0.0  # another timestep: the last solution is no warm start there
+        mujoco.mj_forward(scene.model, data)
         self.t0 = self.t = t
         self.stable_s = 0.0
         self.falls = FallDetector(control_dt=self.tracker.spec.control_dt)
@@ -150,7 +189,7 @@ class RecoveryController:
                            proprio_of(self.scene, self.data))
 
     def step(self) -> RecoveryStatus:
-        """One LOCO control step; the caller may set ``self.data.xfrc_applied`` before it (a push)."""
+        """One LOCO control step; the caller may set ``data.xfrc_applied`` before it (a push)."""
         spec, cfg, d = self.tracker.spec, self.config, self.data
         target, _ = self.tracker.act(self.t - self.t0, proprio_of(self.scene, d))
         d.ctrl[:] = target
@@ -183,17 +222,9 @@ class RecoveryController:
             status = self.step()
         return status
 
-    def hand_back(self, data: mujoco.MjData, model: mujoco.MjModel) -> MeasuredState:
-        """Return the robot to ``data`` (of ``model``, the episode's scene); its measured state."""
-        _copy_state(self.data, data)
-        data.qacc_warmstart[:] = 0.0  # another timestep: the last solution is no warm start there
-        mujoco.mj_forward(model, data)
+    def hand_back(self) -> MeasuredState:
+        """The model back to the physics of the tracker that was in control; the robot's measured state."""
+        apply_spec(self.scene.model, self.in_control)
+        self.data.qacc_warmstart[:] = 0.0
+        mujoco.mj_forward(self.scene.model, self.data)
         return measured_state(self.scene, self.data)
-
-
-def _copy_state(src: mujoco.MjData, dst: mujoco.MjData) -> None:
-    """The robot's physical state (both data are of the same G1 model, whatever their physics settings)."""
-    dst.qpos[:], dst.qvel[:], dst.time = src.qpos, src.qvel, src.time
-    if src.act.size:
-        dst.act[:] = src.act
-    dst.xfrc_applied[:] = 0.0

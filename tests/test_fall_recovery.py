@@ -17,6 +17,7 @@ from runner.recovery import (
     measured_state,
 )
 from runner.reference import Reference
+from runner.routing import private_scene
 from runner.scene import build_scene
 from runner.trackers import make_tracker
 from runner.trackers.twist2 import TWIST2_SPEC
@@ -63,7 +64,7 @@ def test_a_pushed_walk_is_predicted_before_the_fall_rule_and_a_plain_one_is_not(
 
 def _standing_twist2():
     ref = Reference.of_asset(make_standing_asset())
-    scene = build_scene(TWIST2_SPEC.scene_config())
+    scene = private_scene(TWIST2_SPEC)
     d = scene.new_data()
     initial_state(scene, d, ref, np.random.default_rng(0), 0.0)
     return scene, d
@@ -72,19 +73,28 @@ def _standing_twist2():
 def _pushed_recovery(force_n: float) -> tuple[RecoveryController, str, float]:
     scene, d = _standing_twist2()
     controller = RecoveryController()
-    assert controller.scene.model.opt.timestep == pytest.approx(0.005)  # LOCO's physics, not TWIST2's 1 ms
-    controller.takeover(d, 3.0)
+    controller.takeover(scene, d, 3.0, TWIST2_SPEC)
+    m = scene.model
+    assert m.opt.timestep == pytest.approx(0.005)  # LOCO's physics now, not TWIST2's 1 ms
+    assert m.actuator_gainprm[:, 0] == pytest.approx(controller.tracker.spec.kp)
     status = None
     for _ in range(int(DEFAULT_RECOVERY.timeout_s / 0.02) + 1):
         pushing = 0.3 <= controller.t - controller.t0 < 0.5
-        controller.data.xfrc_applied[1, 0] = force_n if pushing else 0.0
+        d.xfrc_applied[1, 0] = force_n if pushing else 0.0
         status = controller.step()
         if status.state != "running" and not pushing and controller.t - controller.t0 > 0.5:
             break
     assert status is not None
-    back = controller.hand_back(d, scene.model)
+    back = controller.hand_back()
+    assert m.opt.timestep == pytest.approx(0.001) and m.actuator_gainprm[:, 0] == pytest.approx(TWIST2_SPEC.kp)
     assert np.allclose(d.qpos[scene.joint_qpos], back.joint_pos) and np.allclose(d.qpos[:3], back.root_pos)
     return controller, status.state + ":" + status.reason, status.elapsed_s
+
+
+def test_recovery_refuses_a_shared_scene():
+    scene = build_scene(TWIST2_SPEC.scene_config())
+    with pytest.raises(ValueError, match="private_scene"):
+        RecoveryController().takeover(scene, scene.new_data(), 0.0, TWIST2_SPEC)
 
 
 def test_loco_catches_a_pushed_robot_and_a_push_too_strong_fails():
@@ -101,3 +111,19 @@ def test_measured_state_round_trips():
     s = measured_state(scene, d)
     back = MeasuredState.from_dict(s.to_dict())
     assert np.allclose(back.joint_pos, s.joint_pos) and back.joint_names == s.joint_names
+
+
+def test_the_interrupted_skill_is_retried_once_then_skipped(wave):
+    from runner.records import Segment
+    from runner.recovery import PlanProgress, current_skill
+
+    n = wave.trajectory.num_frames
+    segs = (Segment(name="wave", kind="skill", start_frame=0, end_frame=30),
+            Segment(name="seam into walk", kind="seam", start_frame=30, end_frame=45),
+            Segment(name="walk", kind="skill", start_frame=45, end_frame=n))
+    ref = Reference(wave.trajectory, "composed", segs)
+    assert [current_skill(ref, t) for t in (0.5, 1.2, 2.0, 9.0)] == [0, 1, 1, 1]
+    progress = PlanProgress(["wave", "walk", "squat"])
+    assert progress.remaining(ref, 2.0) == ["walk", "squat"]  # interrupted in the walk: retried
+    assert progress.remaining(ref, 0.2) == ["squat"]  # the retried walk fails again: skipped
+    assert progress.remaining(ref, 0.2) == ["squat"] and progress.remaining(ref, 0.2) == []

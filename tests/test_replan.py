@@ -90,17 +90,17 @@ def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
     from runner.execute import initial_state
     from runner.recovery import RecoveryController, Replanner
     from runner.reference import Reference
-    from runner.scene import build_scene
+    from runner.routing import private_scene
     from runner.trackers.twist2 import TWIST2_SPEC
     from skillmotion.replanning import LibraryReplanner
 
-    scene = build_scene(TWIST2_SPEC.scene_config())
+    scene = private_scene(TWIST2_SPEC)
     d = scene.new_data()
     initial_state(scene, d, Reference.of_asset(make_standing_asset()), np.random.default_rng(0), 0.0)
     controller = RecoveryController()
-    controller.takeover(d, 2.0)
+    controller.takeover(scene, d, 2.0, TWIST2_SPEC)
     assert controller.run().state == "stable"
-    state = controller.hand_back(d, scene.model)
+    state = controller.hand_back()
     replanner: Replanner = LibraryReplanner.from_library(library)
     ref = replanner.replan(["squat", "walk"], state, name="after recovery")
     first = ref.at(0.0)
