@@ -5,14 +5,17 @@ standing and a stand (0.5 s + 1.5 s). Measured with TWIST2: jump_degree_level1,
 jump_forward_level4 and kick_level3 survive alone only because the clip stops, and
 fall 0.1-1.7 s after their end. When leaving at the last frame fails, earlier exit
 frames are tried, latest first, so the composer knows where it may still splice out.
+``check_many`` checks many assets with lockstep batches of these episodes (``runner.batch``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-from runner.execute import EpisodeConfig, run_episode
-from runner.records import Segment
+from runner.batch import EpisodeJob, run_episodes
+from runner.execute import EpisodeConfig
+from runner.records import EpisodeRecord, Segment
 from runner.reference import Reference
 from runner.trackers import make_tracker
 from skillmotion_io.admission import TrackabilityResult
@@ -39,43 +42,66 @@ class ExitTrackabilityCheck:
         self.config = config
         self.tracker = make_tracker(config.tracker)
 
-    def _leave_at(self, asset: SkillAsset, frame: int):
+    def _exit_reference(self, asset: SkillAsset, frame: int) -> Reference:
+        """The asset up to ``frame``, then the blend into standing and the stand."""
         cfg = self.config
         traj, start = append_exit_to_standing(asset.trajectory, asset.execution.embodiment, from_frame=frame,
                                               transition_s=cfg.transition_s, stand_s=cfg.stand_s)
         segments = (Segment(name=asset.id, kind="skill", start_frame=0, end_frame=start),
                     Segment(name="exit to standing", kind="exit", start_frame=start, end_frame=traj.num_frames))
-        ref = Reference(traj, f"{asset.id} (exit at frame {frame})", segments)
-        return run_episode(ref, self.tracker, EpisodeConfig(seed=cfg.seed)), start
+        return Reference(traj, f"{asset.id} (exit at frame {frame})", segments)
+
+    def _run(self, tries: list[tuple[SkillAsset, int]]) -> list[EpisodeRecord]:
+        """The exit episodes of (asset, exit frame) pairs, as one lockstep batch."""
+        config = EpisodeConfig(seed=self.config.seed)
+        return run_episodes([EpisodeJob(self._exit_reference(a, f), config) for a, f in tries], self.tracker)
 
     def __call__(self, asset: SkillAsset) -> TrackabilityResult:
+        return self.check_many([asset])[0]
+
+    def check_many(self, assets: Sequence[SkillAsset]) -> list[TrackabilityResult]:
+        """``__call__`` for many assets at once: each round of exit episodes (the last frame for all, then
+        earlier frames for those still looking) runs as one batch; results in input order, each the
+        same as the asset checked alone."""
         cfg = self.config
-        last = asset.trajectory.num_frames - 1
-        clip_end_s = last / asset.trajectory.fps
-        record, _ = self._leave_at(asset, last)
+        lasts = [a.trajectory.num_frames - 1 for a in assets]
+        records = self._run(list(zip(assets, lasts)))
+        checked = [[last] for last in lasts]
+        latest: list[int | None] = [None] * len(assets)
+        clip_end = [last / a.trajectory.fps for a, last in zip(assets, lasts)]
+        # the skill itself was tracked; leaving it at the end was not survivable: try earlier exits
+        looking = [i for i, r in enumerate(records) if not r.success and r.fall_time is not None
+                   and r.fall_time > clip_end[i]]
+        for k in range(1, cfg.earlier_exits + 1):
+            tries = []
+            for i in looking:
+                frame = lasts[i] - k * max(int(round(cfg.earlier_step_s * assets[i].trajectory.fps)), 1)
+                if frame > 0:
+                    checked[i].append(frame)
+                    tries.append((i, frame))
+            outcomes = self._run([(assets[i], f) for i, f in tries]) if tries else []
+            for (i, frame), rec in zip(tries, outcomes):
+                if rec.success:
+                    latest[i] = frame
+            looking = [i for i, _ in tries if latest[i] is None]
+            if not looking:
+                break
+        return [self._result(r, clip_end[i], checked[i], latest[i]) for i, r in enumerate(records)]
+
+    def _result(self, record: EpisodeRecord, clip_end_s: float, checked: list[int],
+                latest: int | None) -> TrackabilityResult:
+        cfg = self.config
         measured: dict = {"tracker": cfg.tracker, "start_frame": 0,
                           "mean_joint_error": round(record.mean_joint_error, 4),
                           "peak_joint_error": round(record.max_joint_error, 4),
                           "fall_time": record.fall_time, "fall_cause": record.fall_cause,
                           "clip_duration_s": round(clip_end_s, 3)}
-        checked = [last]
         if record.success:
-            feasibility = ExitFeasibility(feasible=True, latest_feasible_frame=last, tracker=cfg.tracker,
-                                          transition_s=cfg.transition_s, stand_s=cfg.stand_s, checked_frames=(last,))
+            feasibility = ExitFeasibility(feasible=True, latest_feasible_frame=checked[0], tracker=cfg.tracker,
+                                          transition_s=cfg.transition_s, stand_s=cfg.stand_s,
+                                          checked_frames=(checked[0],))
             result = "pass"
         elif record.fall_time is not None and record.fall_time > clip_end_s:
-            # the skill itself was tracked; leaving it at the end was not survivable: try earlier exits
-            latest = None
-            step = max(int(round(cfg.earlier_step_s * asset.trajectory.fps)), 1)
-            for k in range(1, cfg.earlier_exits + 1):
-                frame = last - k * step
-                if frame <= 0:
-                    break
-                checked.append(frame)
-                rec, _ = self._leave_at(asset, frame)
-                if rec.success:
-                    latest = frame
-                    break
             feasibility = ExitFeasibility(feasible=False, latest_feasible_frame=latest, tracker=cfg.tracker,
                                           transition_s=cfg.transition_s, stand_s=cfg.stand_s,
                                           checked_frames=tuple(checked))

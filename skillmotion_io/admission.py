@@ -164,6 +164,38 @@ def admit(asset: SkillAsset, *, trackability: Trackability | None = None,
     it (a composer routing skills between trackers can still give it to one that passed); the exit
     feasibility recorded is the first tracker's that produced one, in the order given.
     """
+    return admit_many([asset], trackability=trackability, motion=motion)[0]
+
+
+@dataclass
+class _Gated:
+    asset: SkillAsset
+    evidence: list[Evidence]
+    reasons: list[str]
+    repairs: list[Evidence]
+    errors: bool
+
+
+def admit_many(assets: Sequence[SkillAsset], *, trackability: Trackability | None = None,
+               motion: bool = False) -> list[SkillAsset]:
+    """:func:`admit` for many assets: a check with ``check_many`` (the runner's executes lockstep
+    batches) gets all the assets that reach it at once. Each result is the asset admitted alone."""
+    gated = [_validate(a, motion) for a in assets]
+    todo = [g for g in gated if not g.errors]
+    if trackability is not None and todo:
+        checks = tuple(trackability) if isinstance(trackability, Sequence) else (trackability,)
+        per_check = [_check_all(check, [g.asset for g in todo]) for check in checks]
+        for j, g in enumerate(todo):
+            g.asset = _apply_trackability(g.asset, [results[j] for results in per_check], g.evidence, g.reasons)
+    return [_admission(g) for g in gated]
+
+
+def _check_all(check: TrackabilityCheck, assets: list[SkillAsset]) -> list[TrackabilityResult]:
+    many = getattr(check, "check_many", None)
+    return list(many(assets)) if many is not None else [check(a) for a in assets]
+
+
+def _validate(asset: SkillAsset, motion: bool) -> _Gated:
     options = ValidationOptions(motion=motion)
     report = validate_asset(asset, options)
     repairs: list[Evidence] = []
@@ -178,22 +210,22 @@ def admit(asset: SkillAsset, *, trackability: Trackability | None = None,
                          tool="skillmotion.validate", tool_version=LIBRARY_VERSION, time=now,
                          codes=tuple(sorted({f.code for f in report.findings})),
                          measured={f.code: f.measured for f in report.findings if f.measured is not None})]
-    evidence = repairs + evidence
     reasons = [f"{f.code} {f.field}: {f.message}" for f in errors]
-    if trackability is not None and not errors:
-        asset = _check_trackability(asset, trackability, evidence, reasons)
-    status = "quarantined" if reasons else "repaired" if repairs else "admitted"
-    if repairs and not reasons:
-        reasons = [f"repaired: {e.check} {e.measured}" for e in repairs]
-    admission = Admission(status=status, evidence=tuple(evidence), reasons=tuple(reasons))
-    return asset.replace(execution=replace(asset.execution, admission=admission))
+    return _Gated(asset=asset, evidence=repairs + evidence, reasons=reasons, repairs=repairs, errors=bool(errors))
 
 
-def _check_trackability(asset: SkillAsset, trackability: Trackability, evidence: list[Evidence],
+def _admission(g: _Gated) -> SkillAsset:
+    reasons = g.reasons
+    status = "quarantined" if reasons else "repaired" if g.repairs else "admitted"
+    if g.repairs and not reasons:
+        reasons = [f"repaired: {e.check} {e.measured}" for e in g.repairs]
+    admission = Admission(status=status, evidence=tuple(g.evidence), reasons=tuple(reasons))
+    return g.asset.replace(execution=replace(g.asset.execution, admission=admission))
+
+
+def _apply_trackability(asset: SkillAsset, results: list[TrackabilityResult], evidence: list[Evidence],
                         reasons: list[str]) -> SkillAsset:
-    """Run every check, appending its evidence; reasons to quarantine only when all of them failed."""
-    checks = tuple(trackability) if isinstance(trackability, Sequence) else (trackability,)
-    results = [check(asset) for check in checks]
+    """Append every check's evidence; reasons to quarantine only when all of them failed."""
     evidence.extend(r.evidence for r in results)
     if results and all(r.evidence.result == "fail" for r in results):
         reasons.extend(f"not trackable by {r.evidence.tool}: {r.evidence.measured}" for r in results)

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import glob
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from skillmotion_io.admission import admit, cached_trackability_checks
+from skillmotion_io.admission import admit_many, cached_trackability_checks
 from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
@@ -119,10 +120,57 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
     that execute each asset and its exit, one piece of evidence per tracker; ``alias_file`` applies a user's labels and aliases
     (:mod:`skillmotion_io.aliases`). Never raises for bad input.
     """
-    result = FileResult(path=str(source.path), named=source.explicit)
+    return convert_files([source], format_id=format_id, fps=fps, segment_range=segment_range, levelling=levelling,
+                         trackability=trackability, alias_file=alias_file)[0]
+
+
+def convert_files(sources: list[SourceFile], format_id: str | None = None, fps: float | None = None,
+                  segment_range: tuple[float, float] | None = None, levelling: bool = True,
+                  trackability: str | None = None, alias_file: str | None = None) -> list[FileResult]:
+    """:func:`convert_file` for many files (one executor task): every piece they give goes through the
+    gate together, so a physical check that executes batches (the runner's) runs them in lockstep."""
+    converted = [_convert(s, format_id, fps, segment_range, levelling, alias_file) for s in sources]
+    together: list[SkillAsset] | None = []
     try:
+        together = _admit(sum((ps for _, ps in converted), []), levelling, trackability)
+    except Exception:  # one file's failure must cost that file only: admit file by file, errors per file
+        together = None
+    for result, ps in converted:
+        if together is not None:
+            result.assets.extend(together[:len(ps)])
+            together = together[len(ps):]
+        else:
+            _guarded(result, lambda result=result, ps=ps: result.assets.extend(_admit(ps, levelling, trackability)))
+    return [result for result, _ in converted]
+
+
+def _admit(pieces: list[SkillAsset], levelling: bool, trackability: str | None) -> list[SkillAsset]:
+    check = cached_trackability_checks(trackability) if trackability else None
+    return admit_many(pieces, motion=levelling, trackability=check)
+
+
+def _guarded(result: FileResult, work: Callable[[], object]) -> None:
+    """Run ``work``; a SkillMotion error or a bug is recorded in ``result`` (never raised)."""
+    try:
+        work()
+    except SkillMotionError as exc:
+        result.code = exc.code
+        result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
+    except Exception as exc:  # a reader bug must cost one file, not the batch
+        result.code = ConversionError.code
+        result.error = f"{result.code} unexpected {type(exc).__name__}: {exc}"
+
+
+def _convert(source: SourceFile, format_id: str | None, fps: float | None,
+             segment_range: tuple[float, float] | None, levelling: bool,
+             alias_file: str | None) -> tuple[FileResult, list[SkillAsset]]:
+    """The file's result so far and its pieces, normalised but not yet through the gate."""
+    result = FileResult(path=str(source.path), named=source.explicit)
+    pieces: list[SkillAsset] = []
+
+    def work() -> None:
+        nonlocal format_id
         kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
-        check = cached_trackability_checks(trackability) if trackability else None
         if format_id is None:
             detection = detect_format(source.path)
             if detection.format_id is None:
@@ -133,7 +181,7 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
                 if source.explicit:
                     result.code = ConversionError.code
                     result.error = f"{result.code} no known format: {detection.reason}"
-                return result
+                return
             format_id, result.reason = detection.format_id, detection.reason
         else:
             result.reason = "given with --format"
@@ -145,15 +193,11 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
                                    kinematics=kinematics)
             if alias_file:
                 asset = load_alias_file(alias_file).apply(asset, source.path)
-            pieces = segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range else [asset]
-            result.assets.extend(admit(piece, motion=levelling, trackability=check) for piece in pieces)
-    except SkillMotionError as exc:
-        result.code = exc.code
-        result.error = f"{exc.code} {exc.message}" + (f" [{exc.field}]" if exc.field else "")
-    except Exception as exc:  # a reader bug must cost one file, not the batch
-        result.code = ConversionError.code
-        result.error = f"{result.code} unexpected {type(exc).__name__}: {exc}"
-    return result
+            pieces.extend(segment(asset, min_s=segment_range[0], max_s=segment_range[1]) if segment_range
+                          else [asset])
+
+    _guarded(result, work)
+    return result, pieces
 
 
 def converted_sources(entries: dict) -> set[tuple[str, str]]:

@@ -1,6 +1,7 @@
 """Converting source files into a library, with the report: the batch behind ``skillmotion convert``.
 
-One task per file (:func:`skillmotion_io.convert_job.convert_file`) runs in the shared
+One task per few files (:func:`skillmotion_io.convert_job.convert_files`, their pieces gated
+together, so the runner's physical check executes them as one lockstep batch) runs in the shared
 executor; the caller's process commits results to the library every ``COMMIT_EVERY``
 assets (what an interrupted job keeps), merges a further file of a clip already in the
 library into the kept asset's provenance unless ``keep_duplicates``, skips files already
@@ -26,16 +27,17 @@ from skillmotion_io.convert_job import (
     FileResult,
     SourceFile,
     already_converted,
-    convert_file,
+    convert_files,
     converted_sources,
 )
 from skillmotion_io.errors import ConversionError
-from skillmotion_io.executor import make_executor, map_unordered
+from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.fingerprint import Deduplicator
 from skillmotion_io.library.store import Library
 from skillmotion_io.profiles import CANONICAL_PROFILE
 
 COMMIT_EVERY = 64  # assets per library commit: what an interrupted job keeps
+FILES_PER_TASK = 8  # files per executor task (results reach the library task by task)
 
 
 def convert_sources(files: Sequence[SourceFile], library: Path, *, missing: Sequence[str] = (),
@@ -82,9 +84,10 @@ def convert_sources(files: Sequence[SourceFile], library: Path, *, missing: Sequ
             robot_model_path(CANONICAL_PROFILE)  # fetch the model once here, not in every worker
         n = workers if len(todo) > 4 or scheduler else 1
         with make_executor(n, scheduler) as executor:
-            map_unordered(partial(convert_file, format_id=format_id, fps=fps, segment_range=segment_range,
-                                  levelling=levelling, trackability=trackability, alias_file=alias_file),
-                          todo, executor, on_done=done)
+            # a task is a few files, their pieces gated together (a lockstep batch of physical checks)
+            map_batched(partial(convert_files, format_id=format_id, fps=fps, segment_range=segment_range,
+                                levelling=levelling, trackability=trackability, alias_file=alias_file),
+                        todo, executor, min(FILES_PER_TASK, batch_size_for(len(todo), executor, n)), on_done=done)
         if pending:
             add(pending)
     finally:

@@ -96,3 +96,22 @@ def test_a_batch_one_policy_runs_per_episode_and_says_so(references):
     assert [_record(r) for r in batch] == [_record(run_episode(j.reference, tracker, j.config)) for j in jobs]
     assert stats.notes == [PER_EPISODE_NOTE]
     assert stats.policy_calls == stats.episode_steps
+
+
+def test_the_gate_checks_many_assets_as_it_checks_each():
+    from runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
+    from skillmotion_io.synthetic import generated_clip
+
+    # pd stands about a second: the 0.6 s wave passes alone and tries earlier exits, the 3 s walk fails
+    assets = [generated_clip("wave", seconds=0.6, seed=3), generated_clip("walk_forward", seconds=3.0, seed=2),
+              generated_clip("wave", seconds=0.4, seed=4)]
+    check = ExitTrackabilityCheck(ExitCheckConfig(tracker="pd", earlier_exits=2))
+    together = check.check_many(assets)
+    alone = [check(a) for a in assets]
+
+    def facts(r):
+        return r.evidence.result, r.evidence.measured, r.exit_feasibility
+
+    assert [facts(r) for r in together] == [facts(r) for r in alone]
+    assert {r.evidence.result for r in together} >= {"warn", "fail"}
+    assert len(together[0].exit_feasibility.checked_frames) == 2
