@@ -21,13 +21,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from runner.execute import ContactClassifier, initial_state, proprio_of
 from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, measure
 from runner.falls import PERSIST_STEPS, FallDetector
 from runner.recovery import RecoveryController
 from runner.reference import Reference
 from runner.routing import private_scene
 from runner.scene import Scene, build_scene
+from runner.stepping import ContactClassifier, initial_state, proprio_of
 from runner.trackers import make_tracker
 from runner.trackers.base import Tracker, TrackerSpec
 

@@ -25,13 +25,13 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from runner.execute import ContactClassifier, proprio_of
 from runner.fall_predict import tilt
 from runner.falls import FallDetector
 from runner.g1_constants import JOINT_NAMES
 from runner.reference import Reference
 from runner.routing import apply_spec
 from runner.scene import Scene, build_scene
+from runner.stepping import ContactClassifier, proprio_of
 from runner.trackers.base import Tracker, TrackerSpec
 from skillmotion_io.build import make_trajectory
 
@@ -87,12 +87,12 @@ class MeasuredState:
 
 
 def measured_state(scene: Scene, data: mujoco.MjData) -> MeasuredState:
-    """The state of ``data`` as the replanner takes it."""
+    """The state of ``data`` as the replanner takes it (what the tracker observes, angular velocity in the world)."""
+    p = proprio_of(scene, data)
     rot = np.empty(9)
-    mujoco.mju_quat2Mat(rot, data.qpos[3:7])
-    return MeasuredState(joint_pos=data.qpos[scene.joint_qpos].copy(), joint_vel=data.qvel[scene.joint_dof].copy(),
-                         root_pos=data.qpos[0:3].copy(), root_quat=data.qpos[3:7].copy(),
-                         root_lin_vel=data.qvel[0:3].copy(), root_ang_vel=rot.reshape(3, 3) @ data.qvel[3:6])
+    mujoco.mju_quat2Mat(rot, p.root_quat)
+    return MeasuredState(joint_pos=p.q, joint_vel=p.qd, root_pos=p.root_pos, root_quat=p.root_quat,
+                         root_lin_vel=p.root_lin_vel, root_ang_vel=rot.reshape(3, 3) @ p.root_ang_vel_body)
 
 
 class Replanner(Protocol):

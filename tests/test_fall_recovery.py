@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from bench.fall_prediction import Push, pushed_episode
-from runner.execute import initial_state
 from runner.fall_predict import DEFAULT_PREDICTOR, Prediction, PredictorConfig, reference_feet_down, tilt
 from runner.falls import PERSIST_STEPS
 from runner.recovery import (
@@ -19,6 +18,7 @@ from runner.recovery import (
 from runner.reference import Reference
 from runner.routing import private_scene
 from runner.scene import build_scene
+from runner.stepping import initial_state
 from runner.trackers import make_tracker
 from runner.trackers.twist2 import TWIST2_SPEC
 from skillmotion_io import rotations

@@ -87,10 +87,10 @@ def test_bad_replans_are_refused_with_the_field_named(source):
 
 def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
     """A real state: a standing robot under LOCO, handed back; the runner gets a Reference."""
-    from runner.execute import initial_state
     from runner.recovery import RecoveryController, Replanner
     from runner.reference import Reference
     from runner.routing import private_scene
+    from runner.stepping import initial_state
     from runner.trackers.twist2 import TWIST2_SPEC
     from skillmotion.replanning import LibraryReplanner
 
