@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from runner.logs.rerun_log import Q_COLOR, _cell, _table
+from runner.logs.rerun_style import Q_COLOR, cell, table
 from skillmotion_io.model.asset import SkillAsset
 from viewer.composition_view import log_composition
 from viewer.recorder import FRAME, Logged, Recorder, part, time_index
@@ -90,14 +90,14 @@ def asset_summary(asset: SkillAsset) -> str:
             "joints": traj.num_joints, "embodiment": asset.execution.embodiment, "status": asset.status,
             "source_kind": prov.source_kind, "dataset": prov.dataset, "original_file": prov.original_file,
             "licence": prov.licence}
-    parts = [f"# {_cell(asset.id)}", _table(rows)]
+    parts = [f"# {cell(asset.id)}", table(rows)]
     comp = prov.composition
     if comp is not None:
         seg = ["| # | segment | kind | frames | asset |", "|---|---|---|---|---|"]
-        seg += [f"| {i} | {_cell(s.name)} | {s.kind} | {s.start_frame}–{s.end_frame} | {_cell(s.asset_id)} |"
+        seg += [f"| {i} | {cell(s.name)} | {s.kind} | {s.start_frame}–{s.end_frame} | {cell(s.asset_id)} |"
                 for i, s in enumerate(comp.segments)]
         bnd = ["| # | from | to | d | decision | seam s |", "|---|---|---|---|---|---|"]
-        bnd += [f"| {b.index} | {_cell(b.from_asset)} @ {b.exit_frame} | {_cell(b.to_asset)} @ {b.entry_frame} "
+        bnd += [f"| {b.index} | {cell(b.from_asset)} @ {b.exit_frame} | {cell(b.to_asset)} @ {b.entry_frame} "
                 f"| {b.d:.3f} | {b.decision} | {b.seam_s:.2f} |" for b in comp.boundaries]
         parts += [f"## Composition ({comp.method}: {' → '.join(comp.plan)})", "\n".join(seg), "## Boundaries",
                   "\n".join(bnd)]

@@ -31,7 +31,7 @@ import numpy as np
 import rerun as rr
 
 from runner.logs.mcap_log import McapEpisode, read_episode_mcap
-from runner.logs.rerun_log import _EVENT_LEVELS, Q_COLOR, REF_COLOR, _cell, _is_scalar, _table
+from runner.logs.rerun_style import EVENT_LEVELS, Q_COLOR, REF_COLOR, cell, is_scalar, table
 from skillmotion_io.codecs.mcap_asset import is_run_log
 from skillmotion_io.errors import ContainerError
 from viewer.asset_view import CONTACT_COLORS, log_root
@@ -143,7 +143,7 @@ def _log_events(rec: Recorder, events: list[dict[str, Any]], times: np.ndarray, 
     eidx = time_index(np.array([float(e["time"]) for e in events]), STEP, step_ids[at])
     rec.send("events", eidx, rr.TextLog.columns(
         text=[f"{e['kind']}: {e.get('text', '')}" for e in events],
-        level=[_EVENT_LEVELS.get(e["kind"], "INFO") for e in events]))
+        level=[EVENT_LEVELS.get(e["kind"], "INFO") for e in events]))
     falls = [i for i, e in enumerate(events) if e["kind"] in ("fall", "physics_failure")]
     if falls:
         i = falls[0]
@@ -155,25 +155,25 @@ def _log_events(rec: Recorder, events: list[dict[str, Any]], times: np.ndarray, 
 
 def run_summary(episode: McapEpisode) -> str:
     header = episode.header or {}
-    parts = [f"# Run: {_cell(header.get('asset'))} · {_cell(header.get('tracker'))} · seed {_cell(header.get('seed'))}"]
-    h = {k: v for k, v in header.items() if _is_scalar(v)}
+    parts = [f"# Run: {cell(header.get('asset'))} · {cell(header.get('tracker'))} · seed {cell(header.get('seed'))}"]
+    h = {k: v for k, v in header.items() if is_scalar(v)}
     h["joints"] = len(header.get("joint_names") or ())
     h["steps logged"] = len(episode.steps)
-    parts += ["## Header", _table(h)]
+    parts += ["## Header", table(h)]
     s = episode.summary
     if s is None:
         parts += ["*The run did not close (killed, or still running): no result.*"
                   + (" The file is cut short." if episode.truncated else "")]
         return "\n\n".join(parts)
-    outcome = "completed" if s.get("success") else f"**FELL** at {_cell(s.get('fall_time'))} s ({_cell(s.get('fall_cause'))})"
-    parts += [f"**Outcome:** {outcome}", "## Result", _table({k: v for k, v in s.items() if _is_scalar(v)})]
+    outcome = "completed" if s.get("success") else f"**FELL** at {cell(s.get('fall_time'))} s ({cell(s.get('fall_cause'))})"
+    parts += [f"**Outcome:** {outcome}", "## Result", table({k: v for k, v in s.items() if is_scalar(v)})]
     if s.get("segments"):
         rows = ["| segment | kind | completed | mean joint error |", "|---|---|---|---|"]
-        rows += [f"| {_cell(x.get('name'))} | {_cell(x.get('kind'))} | {x.get('completed')} "
-                 f"| {_cell(x.get('mean_joint_error'))} |" for x in s["segments"]]
+        rows += [f"| {cell(x.get('name'))} | {cell(x.get('kind'))} | {x.get('completed')} "
+                 f"| {cell(x.get('mean_joint_error'))} |" for x in s["segments"]]
         parts += ["## Segments", "\n".join(rows)]
     if episode.events:
         rows = ["| time s | event | text |", "|---|---|---|"]
-        rows += [f"| {float(e['time']):.2f} | {e['kind']} | {_cell(e.get('text'))} |" for e in episode.events]
+        rows += [f"| {float(e['time']):.2f} | {e['kind']} | {cell(e.get('text'))} |" for e in episode.events]
         parts += ["## Events", "\n".join(rows)]
     return "\n\n".join(parts)

@@ -3,7 +3,7 @@
 Why forward kinematics here: assets store joint angles and the root pose, and run logs (MCAP)
 store the same minus body poses, so the pose of every body is recomputed with MuJoCo
 (``mj_kinematics`` on the compiled model, which is exactly how the simulator placed them).
-Meshes come from ``runner.logs.rerun_log`` (``_load_robot``/``visual_mesh_geoms``, at the detail
+Meshes come from ``runner.logs.rerun_meshes`` (``load_robot``/``visual_mesh_geoms``, at the detail
 ``--meshes`` asks for), which already poses each mesh by the compiled model's geom pose in its body:
 MuJoCo re-centres meshes when it compiles them, so the STL's own frame would put every part in the
 wrong place. They are drawn as the episode logger draws them (``runner.logs.rerun_figure``): mesh
@@ -22,14 +22,8 @@ import numpy as np
 import rerun as rr
 
 from runner.logs.rerun_figure import BodyPoses, log_figure, send_figure
-from runner.logs.rerun_log import (
-    DEFAULT_MESHES,
-    DEFAULT_PROFILE,
-    FLOOR_RGBA,
-    _load_robot,
-    _rgba8,
-    _RobotModel,
-)
+from runner.logs.rerun_meshes import DEFAULT_MESHES, DEFAULT_PROFILE, RobotModel, load_robot
+from runner.logs.rerun_style import FLOOR_RGBA, rgba8
 from viewer.recorder import Recorder
 
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")  # the G1's contact bodies (Trajectory default)
@@ -47,7 +41,7 @@ class RobotScene:
 
             model_path = robot_model_path(DEFAULT_PROFILE)
         self.model_path = Path(model_path)
-        self.robot: _RobotModel = _load_robot(str(self.model_path), meshes)
+        self.robot: RobotModel = load_robot(str(self.model_path), meshes)
         self._data = mujoco.MjData(self.robot.model)
 
     @property
@@ -105,7 +99,7 @@ def log_world(rec: Recorder, xy: np.ndarray) -> None:
     lo, hi = finite.min(axis=0) - FLOOR_MARGIN_M, finite.max(axis=0) + FLOOR_MARGIN_M
     center, half = (lo + hi) / 2, (hi - lo) / 2
     rec.log("floor", rr.Boxes3D(centers=[[center[0], center[1], -0.005]], half_sizes=[[half[0], half[1], 0.005]],
-                                colors=[_rgba8(FLOOR_RGBA)], fill_mode=rr.components.FillMode.Solid), static=True)
+                                colors=[rgba8(FLOOR_RGBA)], fill_mode=rr.components.FillMode.Solid), static=True)
 
 
 def send_feet(rec: Recorder, entity: str, index: Sequence[rr.TimeColumn], poses: BodyPoses,

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import uuid
 from pathlib import Path
-from typing import TypeAlias
 
 import mujoco
 import numpy as np
@@ -79,11 +78,6 @@ from runner.logs.testing import (
     rrd_transforms,
 )
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
-
-# The names the viewer imports from here under their former private spelling.
-_RobotModel: TypeAlias = RobotModel
-_EVENT_LEVELS = EVENT_LEVELS
-_cell, _is_scalar, _load_robot, _rgba8, _table = cell, is_scalar, load_robot, rgba8, table
 
 
 def send_blueprint(stream: rr.RecordingStream, blueprint: rrb.Blueprint) -> None:
