@@ -45,11 +45,12 @@ def trackability_for(name: str | None) -> Trackability | None:
     return cached_trackability_checks(name) if name else None
 
 
-def ingest(library: str | Path, run_job: Callable[[Any], R], jobs: Iterable[Any], *, workers: int = 1,
-           on_done: Callable[[R], None] | None = None) -> list[R]:
-    """Run every job (in ``workers`` processes), commit each result's asset to ``library``; results in job order."""
+def ingest(library: str | Path, run_job: Callable[[Any], Any], jobs: Iterable[Any], *, workers: int = 1,
+           on_done: Callable[[R], None] | None = None, batched: bool = False) -> list[R]:
+    """Run every job (in ``workers`` processes), commit each result's asset to ``library``; results in job order.
+    With ``batched``, ``run_job`` takes a list of jobs and returns their results (a worker's batch)."""
     return run_into_library(library, run_job, jobs, assets_of=lambda r: [r.asset] if r.asset is not None else [],
-                            workers=workers, on_done=on_done)
+                            workers=workers, on_done=on_done, batched=batched)
 
 
 def status_counts(results: Iterable[IngestResult]) -> Counter:

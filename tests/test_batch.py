@@ -115,3 +115,24 @@ def test_the_gate_checks_many_assets_as_it_checks_each():
     assert [facts(r) for r in together] == [facts(r) for r in alone]
     assert {r.evidence.result for r in together} >= {"warn", "fail"}
     assert len(together[0].exit_feasibility.checked_frames) == 2
+
+
+def test_rollouts_in_a_batch_are_the_rollouts_alone():
+    from skillmotion_io.errors import AssetError
+    from sources.rl_policy import Command, CommandSchedule, cached_source
+    from sources.rl_policy.simulate import RolloutRun, simulate, simulate_many
+
+    try:
+        source = cached_source("holosoma-loco")
+    except AssetError as exc:
+        pytest.skip(f"holosoma LOCO policy not available: {exc}")
+    runs = [RolloutRun(CommandSchedule.of(Command(1.0)), seed=1),
+            RolloutRun(CommandSchedule.of(Command(1.6, vx=0.5)), seed=2),
+            RolloutRun(CommandSchedule.of(Command(0.6), Command(0.8, yaw_rate=0.5)), seed=3)]
+    together = simulate_many(source, runs, slots=2, threads=2)
+    for run, rec in zip(runs, together):
+        alone = simulate(source, run.schedule, run.seed, joint_noise_rad=run.joint_noise_rad)
+        assert rec.num_frames == alone.num_frames and rec.ok == alone.ok
+        for field in ("root_pos", "root_quat", "joint_pos", "contacts"):
+            assert np.array_equal(getattr(rec, field), getattr(alone, field)), field
+    assert len({r.num_frames for r in together}) == 3

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from runner.g1_constants import JOINT_NAMES
-from skillmotion_io.admission import Trackability, admit
+from skillmotion_io.admission import Trackability, admit_many
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.errors import ConversionError
@@ -83,9 +83,14 @@ def rollout(schedule: CommandSchedule, seed: int = 0, *, source: PolicySource | 
     """
     source = source or cached_source()
     rec = simulate(source, schedule, seed, joint_noise_rad=joint_noise_rad, settle_s=settle_s)
-    name = name or f"{describe(schedule)[0].replace(' ', '-')}-seed{seed}"
+    name = rollout_name(schedule, seed, name)
     return to_asset(rec, schedule, source, name=name, seed=seed, joint_noise_rad=joint_noise_rad,
                     settle_s=settle_s, label=label, aliases=aliases)
+
+
+def rollout_name(schedule: CommandSchedule, seed: int, name: str | None = None) -> str:
+    """The rollout's name: the one given, else its label and seed (``walk-forward-seed3``)."""
+    return name or f"{describe(schedule)[0].replace(' ', '-')}-seed{seed}"
 
 
 def admit_rollout(asset: SkillAsset, trackability: Trackability | None = None) -> SkillAsset:
@@ -95,9 +100,28 @@ def admit_rollout(asset: SkillAsset, trackability: Trackability | None = None) -
     failure, not a skill: it is quarantined with the outcome as evidence (and not sent
     to the trackability check, which could only fail it more slowly).
     """
+    return admit_rollouts([asset], trackability)[0]
+
+
+def _failed(asset: SkillAsset) -> bool:
     details = asset.semantic.provenance.details
-    failed = bool(details.get("fell")) or details.get("physics_failure") is not None
-    gated = admit(asset, motion=True, trackability=None if failed else trackability)
+    return bool(details.get("fell")) or details.get("physics_failure") is not None
+
+
+def admit_rollouts(assets: list[SkillAsset], trackability: Trackability | None = None) -> list[SkillAsset]:
+    """:func:`admit_rollout` for many assets: those the check sees go through it together (the runner's
+    check executes them as lockstep batches)."""
+    failed = [_failed(a) for a in assets]
+    gated: list[SkillAsset | None] = [None] * len(assets)
+    for bad, check in ((False, trackability), (True, None)):
+        idx = [i for i, f in enumerate(failed) if f is bad]
+        for i, g in zip(idx, admit_many([assets[i] for i in idx], motion=True, trackability=check)):
+            gated[i] = g
+    return [_with_outcome(g, f) for g, f in zip(gated, failed) if g is not None]
+
+
+def _with_outcome(gated: SkillAsset, failed: bool) -> SkillAsset:
+    details = gated.semantic.provenance.details
     measured = {k: details.get(k) for k in ("fell", "fall_time_s", "fall_cause", "physics_failure",
                                             "recorded_duration_s", "scheduled_duration_s")}
     outcome = Evidence(check="rollout_outcome", result="fail" if failed else "pass", tool=CONVERTER,

@@ -1,4 +1,5 @@
-"""A rollout set into a library: one job per rollout through the sources' ingest pipeline."""
+"""A rollout set into a library: one job per rollout through the sources' ingest pipeline, a batch
+of jobs per worker (the rollouts of a batch run in lockstep, ``runner.batch``)."""
 
 from __future__ import annotations
 
@@ -19,10 +20,10 @@ from sources.ingest import (
     trackability_for,
     tracking_row,
 )
-from sources.rl_policy.assets import admit_rollout, rollout
+from sources.rl_policy.assets import admit_rollout, admit_rollouts, rollout, rollout_name, to_asset
 from sources.rl_policy.policy import DEFAULT_POLICY, cached_source
 from sources.rl_policy.rollout_set import RolloutSet, RolloutSpec, load_rollout_set, select_rollouts
-from sources.rl_policy.simulate import SETTLE_S
+from sources.rl_policy.simulate import SETTLE_S, RolloutRun, simulate_many
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,44 @@ def run_rollout_job(job: RolloutJob) -> RolloutResult:
         result.error = f"SKM701 unexpected {type(exc).__name__}: {exc}"
     result.seconds = time.perf_counter() - started
     return result
+
+
+def run_rollout_jobs(jobs: list[RolloutJob]) -> list[RolloutResult]:
+    """:func:`run_rollout_job` for many jobs in one worker: the rollouts of each policy run as lockstep
+    batches (``simulate_many``) and their assets pass the gate together; results in job order."""
+    results = [RolloutResult(name=j.spec.name) for j in jobs]
+    groups: dict[tuple[str, str | None, float, str | None], list[int]] = {}
+    for i, j in enumerate(jobs):
+        groups.setdefault((j.policy, j.policy_path, j.settle_s, j.trackability), []).append(i)
+    for (policy, policy_path, settle_s, trackability), idx in groups.items():
+        started = time.perf_counter()
+        try:
+            _rollout_group([jobs[i] for i in idx], [results[i] for i in idx], policy, policy_path, settle_s,
+                           trackability)
+        except Exception:  # a failure must cost its rollout, not the batch: run them one by one
+            for i in idx:
+                results[i] = run_rollout_job(jobs[i])
+            continue
+        for i in idx:
+            results[i].seconds = (time.perf_counter() - started) / len(idx)  # the batch's time, shared
+    return results
+
+
+def _rollout_group(jobs: list[RolloutJob], results: list[RolloutResult], policy: str, policy_path: str | None,
+                   settle_s: float, trackability: str | None) -> None:
+    source = cached_source(policy, policy_path)
+    runs = [RolloutRun(j.spec.schedule, j.spec.seed, j.spec.joint_noise_rad) for j in jobs]
+    made: list[tuple[RolloutResult, SkillAsset]] = []
+    for job, result, rec in zip(jobs, results, simulate_many(source, runs, settle_s=settle_s)):
+        if isinstance(rec, SkillMotionError):
+            result.error = f"{rec.code} {rec.message}"
+            continue
+        s = job.spec
+        made.append((result, to_asset(rec, s.schedule, source, name=rollout_name(s.schedule, s.seed, s.name),
+                                      seed=s.seed, joint_noise_rad=s.joint_noise_rad, settle_s=settle_s,
+                                      label=s.label, aliases=s.aliases)))
+    for (result, _), asset in zip(made, admit_rollouts([a for _, a in made], trackability_for(trackability))):
+        result.asset = asset
 
 
 def _reason_key(reason: str) -> str:
@@ -131,6 +170,7 @@ def convert_rollouts(path_or_default: str | Path | RolloutSet | None, library: s
     jobs = [RolloutJob(spec=s, policy=policy_name, policy_path=str(policy_path) if policy_path else None,
                        settle_s=rset.settle_s, trackability=trackability) for s in specs]
     report = RolloutReport(library=str(library), seconds=0.0)
-    report.results = ingest(library, run_rollout_job, jobs, workers=workers, on_done=on_done)  # in set order
+    report.results = ingest(library, run_rollout_jobs, jobs, workers=workers, on_done=on_done,
+                            batched=True)  # in set order; each worker runs a lockstep batch
     report.seconds = time.perf_counter() - started
     return report

@@ -13,6 +13,7 @@ MuJoCo's floor contacts (confidence 1) and the floor is z = 0.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +24,7 @@ from runner.records import Event
 from runner.stepping import Episode
 from runner.trackers.base import Proprio, Tracker
 from skillmotion_io import rotations
-from skillmotion_io.errors import ConversionError, UsageError
+from skillmotion_io.errors import ConversionError, SkillMotionError, UsageError
 from sources.rl_policy.policy import PolicySource
 from sources.rl_policy.schedule import CommandReference, CommandSchedule
 
@@ -169,3 +170,35 @@ def achieved_velocity(rec: Recording, schedule: CommandSchedule) -> dict[str, An
     return {**mean, "window_s": round(total, 3), "pieces": pieces,
             "total_yaw_change_rad": round(float(yaw[-1] - yaw[0]), 4)}
 
+
+
+@dataclass(frozen=True)
+class RolloutRun:
+    """One rollout of a batch: its schedule, seed and initial joint noise."""
+
+    schedule: CommandSchedule
+    seed: int = 0
+    joint_noise_rad: float = JOINT_NOISE_RAD
+
+
+def simulate_many(source: PolicySource, runs: Sequence[RolloutRun], *, settle_s: float = SETTLE_S,
+                  slots: int | None = None, threads: int = 1) -> list[Recording | SkillMotionError]:
+    """:func:`simulate` for many rollouts of one policy, as lockstep batches (``runner.batch``); in input
+    order, each the recording it gets alone, or the error that rollout ended with."""
+    from runner.batch import DEFAULT_SLOTS, run_lockstep
+
+    def start(run: RolloutRun) -> Callable[[Tracker], tuple[Episode, Callable[[], Recording | SkillMotionError]]]:
+        def go(policy: Tracker) -> tuple[Episode, Callable[[], Recording | SkillMotionError]]:
+            ep, recorder, _ = start_rollout(source, run.schedule, run.seed, joint_noise_rad=run.joint_noise_rad,
+                                            settle_s=settle_s, policy=policy)
+            return ep, lambda: _recording_or_error(ep, recorder, settle_s)
+        return go
+
+    return run_lockstep([start(r) for r in runs], source.policy, slots=slots or DEFAULT_SLOTS, threads=threads)
+
+
+def _recording_or_error(ep: Episode, recorder: _Recorder, settle_s: float) -> Recording | SkillMotionError:
+    try:
+        return recording_of(ep, recorder, settle_s)
+    except SkillMotionError as exc:
+        return exc
