@@ -21,6 +21,7 @@ long-horizon manifest is served.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from collections import Counter
@@ -244,6 +245,20 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
     return _stage(jobs, skipped, started, outcomes, labels=len(labels), rounds=rounds, failures=failures[:20])
 
 
+def paper_estimate_s(stages: dict[str, Any], motion_file_count: int, gen_labels: int) -> float | None:
+    """The paper-scale build's seconds, from this run's seconds per job of each stage (one generative round)."""
+    paper = SCALES["paper"]
+    jobs = {"motions": motion_file_count, "rollouts": 55 * paper.fixed_set + paper.rollouts,
+            "generative": paper.per_label * gen_labels}
+    rollout = [stages[k] for k in ("rollouts_fixed", "rollouts_wide") if k in stages and stages[k]["jobs"]]
+    per = {"motions": [stages["motions"]] if stages["motions"]["jobs"] else [], "rollouts": rollout,
+           "generative": [stages["generative"]] if stages["generative"]["jobs"] else []}
+    if not all(per.values()):
+        return None
+    rate = {k: sum(s["seconds"] for s in v) / sum(s["jobs"] for s in v) for k, v in per.items()}
+    return round(sum(rate[k] * jobs[k] for k in jobs), 1)
+
+
 # ---------------------------------------------------------------------------- the build
 def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, workers: int | None = None,
                   manifest: Path = MANIFEST, on_job: Callable[[], None] | None = None) -> dict[str, Any]:
@@ -259,6 +274,7 @@ def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, wo
     from sources.rl_policy.schedule_plan import RolloutPlan
 
     started = time.perf_counter()
+    load_before = os.getloadavg()[0]
     n = workers or default_workers()
     files = motion_files(motions, scale.motion_files)
     plan = RolloutPlan("wide", count=scale.rollouts, seed=scale.plan_seed) if scale.rollouts else None
@@ -284,7 +300,12 @@ def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, wo
         "target_met": counts["admitted"] >= scale.target, "admitted_this_run": new,
         "seconds_per_admitted": round(seconds / new, 4) if new > 0 else None,
         "manifest": manifest_check(counts["labels"], manifest),
+        "machine": {"cpus": os.cpu_count(), "load_average_start": round(load_before, 2),
+                    "load_average_end": round(os.getloadavg()[0], 2)},
     }
+    if scale.name != "paper":
+        summary["paper_estimate_s"] = paper_estimate_s(stages, len(motion_files(motions, None)),
+                                                       stages["generative"]["labels"])
     write_bytes_atomic(out / "library_build.json", (json.dumps(summary, indent=1) + "\n").encode())
     return summary
 
@@ -294,6 +315,7 @@ def markdown(summary: dict[str, Any], command: str) -> str:
     """The build's report: assets by source, this run's stages, the manifest check."""
     a, m = summary["assets"], summary["manifest"]
     lines = [f"# Benchmark library, scale {summary['scale']['name']}", "", f"Command: `{command}`  ",
+             f"Commit: `{summary.get('commit', 'unknown')}`  ",
              f"Gate: `--check-tracking {summary['gate']}` on every asset; {summary['workers']} workers; this run "
              f"{summary['seconds']:.0f} s for {summary['admitted_this_run']} newly admitted assets"
              + (f" ({summary['seconds_per_admitted']:.2f} s each)" if summary["seconds_per_admitted"] else ""), "",
@@ -304,6 +326,12 @@ def markdown(summary: dict[str, Any], command: str) -> str:
               "|---|---|---|---|---|---|---|---|"]
     lines += [f"| {k} | {s['jobs']} | {s['skipped']} | {s['admitted']} | {s['repaired']} | {s['quarantined']} | "
               f"{s['failed']} | {s['seconds']:.0f} |" for k, s in summary["stages"].items()]
+    mach = summary["machine"]
+    lines += ["", f"Machine: {mach['cpus']} CPUs, load average {mach['load_average_start']} at the start and "
+              f"{mach['load_average_end']} at the end (other jobs share the machine: times are upper bounds)."]
+    if summary.get("paper_estimate_s"):
+        lines += [f"The paper-scale build (`skillmotion bench library --scale paper`) at this run's seconds per "
+                  f"job of each stage: about {summary['paper_estimate_s'] / 60:.0f} min."]
     target = summary["target"]
     lines += ["", (f"Target of {target} admitted assets: {'met' if summary['target_met'] else 'NOT met'}. "
                    if target else "") + f"{summary['labels_served']} labels served; the long-horizon manifest's "
@@ -314,6 +342,7 @@ def markdown(summary: dict[str, Any], command: str) -> str:
 
 def run(args: Any) -> dict[str, Any]:
     """``skillmotion bench library``: build (or continue) the library of ``--scale`` under ``--out``."""
+    from skillmotion_bench.driver import _git_commit
     from skillmotion_io.atomic import write_bytes_atomic
 
     scale = scale_named(args.scale)
@@ -323,6 +352,7 @@ def run(args: Any) -> dict[str, Any]:
     report_dir.mkdir(parents=True, exist_ok=True)
     command = " ".join(["skillmotion", "bench", "library", *sys.argv[3:]]) if len(sys.argv) > 2 \
         else f"skillmotion bench library --scale {scale.name}"
+    summary = {"command": command, "commit": _git_commit(), **summary}
     write_bytes_atomic(report_dir / f"library_{scale.name}.md", markdown(summary, command).encode())
     write_bytes_atomic(report_dir / f"library_{scale.name}.json", (json.dumps(summary, indent=1) + "\n").encode())
     return {"report": str(report_dir / f"library_{scale.name}.md"), **summary}
