@@ -140,7 +140,10 @@ def convert_files(sources: list[SourceFile], format_id: str | None = None, fps: 
             result.assets.extend(together[:len(ps)])
             together = together[len(ps):]
         else:
-            _guarded(result, lambda result=result, ps=ps: result.assets.extend(_admit(ps, levelling, trackability)))
+            def admit_alone(result: FileResult = result, ps: list[SkillAsset] = ps) -> None:
+                result.assets.extend(_admit(ps, levelling, trackability))
+
+            _guarded(result, admit_alone)
     return [result for result, _ in converted]
 
 

@@ -93,8 +93,11 @@ class CollisionGeometry:
 class GeometryTable(Protocol):
     """The colliding geoms a backend reports on: their names and which foot (0, 1; -1 none) each is on."""
 
-    geom_names: tuple[str, ...]
-    foot_side: np.ndarray
+    @property
+    def geom_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def foot_side(self) -> np.ndarray: ...
 
 
 class RobotKinematics:

@@ -118,6 +118,8 @@ class _Defaults:
 class MjcfKinematics(RobotKinematics):
     """The kinematic tree of one MJCF model, evaluated with NumPy."""
 
+    geometry: MjcfGeometry
+
     def __init__(self, profile: str = "unitree_g1_29dof", model_path: Path | None = None) -> None:
         super().__init__(profile)
         path = model_path or self._model_path(profile)
