@@ -164,3 +164,20 @@ def _evidence(lib, asset_id):
 
     with Library(lib) as library:
         return library.get(asset_id).execution.admission.evidence
+
+
+def test_rollout_command_lists_a_plan_and_refuses_a_set_beside_it(tmp_path):
+    import subprocess
+    import sys
+
+    def rollout(*args):
+        return subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", "rollout", "-o",
+                               str(tmp_path / "lib.skm-lib"), *args], capture_output=True, text=True)
+
+    res = rollout("--plan", "wide", "--count", "12", "--seed", "4", "--list", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert [r["name"] for r in doc["rollouts"]] == [s.name for s in RolloutPlan("wide", 12, 4).specs()]
+    assert doc["rollouts"][8]["commands"] == RolloutPlan("wide", 12, 4).specs()[8].schedule.to_list()
+    res = rollout("--plan", "wide", "--set", str(tmp_path / "x.json"), "--list")
+    assert res.returncode == 2 and "not both" in res.stderr and "Traceback" not in res.stderr
