@@ -30,6 +30,9 @@ What is measured, all in one run on one core, on ../shared/motions/twist2/exampl
 Targets (read from the figures; the script always exits 0): runner with logging on >= 0.8x the
 bare loop's RTF; logging overhead wall(on) / wall(off) - 1 <= 15 %; memory bounded (the 4x
 longer episode's peak ~1x the short one's, not ~4x).
+
+One script (over the project's 400 lines on purpose): the four measurements share the walk, the
+tracker and the interleaved repeats, and the report reads them together.
 """
 
 from __future__ import annotations

@@ -31,6 +31,9 @@ Why the file looks the way it does:
 
 NaN and infinities become JSON ``null`` (orjson's behaviour); a step after a physics failure
 reads back with ``None`` entries rather than failing to serialise.
+
+The writer, the schemas and the reader of the file are one module (over the project's 400 lines
+on purpose): they define one format and change together.
 """
 
 from __future__ import annotations

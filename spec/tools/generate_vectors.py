@@ -7,6 +7,8 @@ ones, damaged in exactly one way. The expected report beside each vector
 (``NAME.expected.json``, a JSON list of finding codes) states the intent of that
 damage; it is written from this table, never from running the validator, so the
 conformance suite checks the validator against the spec and not against itself.
+The tables are one file (over the project's 400 lines on purpose) so that every vector and the
+damage it carries read side by side.
 """
 
 from __future__ import annotations
