@@ -21,7 +21,7 @@ import numpy as np
 from composer.clip import Clip
 from composer.config import ComposerConfig
 from composer.cost import mismatch, mismatch_matrix, stack_states
-from composer.entry import supported_frames
+from composer.entry import supported_entries, supported_entry, supported_frames
 from composer.evidence import ExecutionEvidence, offstart_penalty, predicted_error, route
 from composer.seams import quintic_seams, seam_durations
 from composer.validation import JointBounds, bend_into_limits, check_batch
@@ -109,9 +109,22 @@ def _joint_state(clip: Clip, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _entry_states(entries: list[tuple[Clip, int]]) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
-    """Joint position, velocity and acceleration (each (P, J)) and root height (P,) at each entry."""
-    joints = tuple(np.stack(x) for x in zip(*((c.q[f], c.qd[f], c.qdd[f]) for c, f in entries)))
-    return joints, np.array([c.pos[f, 2] for c, f in entries])
+    """Joint position, velocity and acceleration (each (P, J)) and root height (P,) at each entry
+    (from the boundary profiles of clips not read yet)."""
+    states = [c.state(f) for c, f in entries]
+    joints = tuple(np.stack(x) for x in zip(*((s.q, s.qd, s.qdd) for s in states)))
+    return joints, np.array([s.height for s in states])
+
+
+def _runs(entries: list[tuple[Clip, int]]) -> list[tuple[Clip, tuple[int, ...]]]:
+    """Consecutive entries of one clip, as (clip, frames)."""
+    out: list[tuple[Clip, list[int]]] = []
+    for c, b in entries:
+        if out and out[-1][0] is c:
+            out[-1][1].append(b)
+        else:
+            out.append((c, [b]))
+    return [(c, tuple(frames)) for c, frames in out]
 
 
 def standing_frames(cfg: ComposerConfig, stand: Clip) -> int:
@@ -129,7 +142,7 @@ class BoundarySearch:
 
     def _route(self, clip: Clip) -> None:
         if clip.id not in self._evidence:
-            ev, terms = route(clip.asset, self.cfg.trackers, self.cfg.evidence,
+            ev, terms = route(clip, self.cfg.trackers, self.cfg.evidence,
                               lambda: predicted_error(clip, self.cfg.evidence))
             self._evidence[clip.id], self._penalty[clip.id] = ev, terms
 
@@ -160,20 +173,26 @@ class BoundarySearch:
         return out, terms
 
     def _stacked(self, entries: list[tuple[Clip, int]]) -> dict[str, np.ndarray]:
-        """The entry states stacked, from per-clip stacks cached on the clips."""
+        """The entry states stacked, from per-clip stacks cached on the clips (their boundary profiles)."""
         groups: list[dict[str, np.ndarray]] = []
-        k = 0
-        while k < len(entries):
-            c = entries[k][0]
-            frames = []
-            while k < len(entries) and entries[k][0] is c:
-                frames.append(entries[k][1])
-                k += 1
-            key = ("entry_states", tuple(frames))
+        for c, frames in _runs(entries):
+            key = ("entry_states", frames)
             if key not in c.cache:
-                c.cache[key] = stack_states([c.state(b) for b in frames])
+                c.cache[key] = c.entry_stack() if frames == c.entry_frames else \
+                    stack_states([c.state(b) for b in frames])
             groups.append(c.cache[key])
         return {f: np.concatenate([g[f] for g in groups]) for f in groups[0]}
+
+    def _enterable(self, entries: list[tuple[Clip, int]]) -> np.ndarray:
+        """Per entry: supported, or the clip's first entry candidate."""
+        parts = []
+        for c, frames in _runs(entries):
+            if frames == c.entry_frames:
+                parts.append(supported_entries(c, self.cfg.entry) | (c.profile.frames == frames[0]))
+            else:
+                parts.append(np.array([supported_entry(c, b, self.cfg.entry) or b == c.entry_frames[0]
+                                       for b in frames], dtype=bool))
+        return np.concatenate(parts)
 
     def rank(self, prev: Clip, exits: list[int], entries: list[tuple[Clip, int]]
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
@@ -186,7 +205,7 @@ class BoundarySearch:
         pen, pen_terms = self.entry_penalties(entries)
         score = d + pen[None, :]
         sup_exit = supported_frames(prev, cfg.entry)[exits]
-        sup_entry = np.array([supported_frames(c, cfg.entry)[b] or b == c.entry_frames[0] for c, b in entries])
+        sup_entry = self._enterable(entries)
         allowed = sup_entry[None, :] | ~sup_exit[:, None]  # unsupported entries only from unsupported exits
         masked = np.where(allowed, score, np.inf)
         if not np.isfinite(masked).any():

@@ -146,7 +146,7 @@ class Composer:
         missing = [lab for lab in labels if not self.clips.get(lab)]
         if missing:
             raise CompositionError(f"no admitted asset carries the label {missing[0]!r}", field="plan")
-        names = self.clips[labels[0]][0].asset.trajectory.joint_names
+        names = self.clips[labels[0]][0].joint_names
         first, entry = self._first(labels[0], names)
         program = Program(fps=first.fps, joint_names=names)
         placed = place_first(first, entry)

@@ -13,13 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from composer.config import DEFAULT_COST, CostConfig
-from skillmotion_io import rotations
-from skillmotion_io.model import Trajectory
 
 
 @dataclass(frozen=True, eq=False)
 class BoundaryState:
-    """The motion state at one frame, in a frame-independent form (velocity in the heading frame)."""
+    """The motion state at one frame, in a frame-independent form (velocity in the heading frame);
+    ``skillmotion_io.motion_state`` computes it, for loaded clips and for the library's profiles."""
 
     q: np.ndarray
     qd: np.ndarray
@@ -28,19 +27,6 @@ class BoundaryState:
     v_heading: np.ndarray  # (3,) root linear velocity in the heading frame
     contacts: np.ndarray  # (2,)
     confidence: np.ndarray  # (2,)
-
-
-def state_at(traj: Trajectory, frame: int) -> BoundaryState:
-    q = np.asarray(traj.joint_pos, dtype=np.float64)
-    qd = np.asarray(traj.joint_vel, dtype=np.float64)
-    lo, hi = max(frame - 1, 0), min(frame + 2, traj.num_frames)
-    qdd = np.gradient(qd[lo:hi], 1.0 / traj.fps, axis=0)[frame - lo] if hi - lo > 1 else np.zeros(q.shape[1])
-    quat = traj.root_quat_wxyz()[frame]
-    heading = rotations.yaw_quat(rotations.yaw(quat))
-    v = rotations.quat_rotate_inverse(heading, traj.root_lin_vel_world()[frame])
-    return BoundaryState(q=q[frame], qd=qd[frame], qdd=qdd, height=float(traj.root_pos[frame, 2]), v_heading=v,
-                         contacts=np.asarray(traj.contacts[frame], dtype=np.float64),
-                         confidence=np.asarray(traj.contact_confidence[frame], dtype=np.float64))
 
 
 def contact_term(a: BoundaryState, b: BoundaryState) -> float:

@@ -4,7 +4,8 @@ State-conditioned entry that only minimises d will happily enter a get-up clip
 mid-fall or a jump in flight, when the pose there happens to match. A tracker handed
 such a frame starts the skill in a state it cannot hold. A frame is supported when a
 foot is in contact (where contacts are known) and the root and joints move at
-moderate speeds; unknown contacts (confidence 0) are judged by the speeds alone.
+moderate speeds; unknown contacts (confidence 0) are judged by the speeds alone
+(``skillmotion_io.motion_state.supported``).
 """
 
 from __future__ import annotations
@@ -13,19 +14,39 @@ import numpy as np
 
 from composer.clip import Clip
 from composer.config import EntryConfig
+from skillmotion_io.motion_state import supported
+
+
+def _thresholds(cfg: EntryConfig) -> dict[str, float]:
+    return {"contact": cfg.contact, "max_vertical_speed": cfg.max_vertical_speed,
+            "max_root_speed": cfg.max_root_speed, "max_joint_speed": cfg.max_joint_speed}
 
 
 def supported_frames(clip: Clip, cfg: EntryConfig) -> np.ndarray:
-    """(n,) bool: the frames of ``clip`` where the robot is supported."""
+    """(n,) bool: the frames of ``clip`` where the robot is supported (reads its frames)."""
     key = ("supported", cfg)
     cached = clip.cache.get(key)
     if cached is not None:
         return cached
-    known = clip.confidence > 0
-    foot = ((clip.contacts >= cfg.contact) & known).any(axis=1) | ~known.any(axis=1)
-    calm = ((np.abs(clip.vel[:, 2]) <= cfg.max_vertical_speed)
-            & (np.linalg.norm(clip.vel, axis=1) <= cfg.max_root_speed)
-            & (np.abs(clip.qd).mean(axis=1) <= cfg.max_joint_speed))
-    out = foot & calm
+    f = clip.features
+    vertical, root_speed, joint_speed = f.support_speeds()
+    out = supported(f.contacts, f.confidence, vertical, root_speed, joint_speed, **_thresholds(cfg))
     clip.cache[key] = out
     return out
+
+
+def supported_entries(clip: Clip, cfg: EntryConfig) -> np.ndarray:
+    """(k,) bool: whether the robot is supported at each entry candidate, from the clip's boundary profile."""
+    key = ("supported_entries", cfg)
+    cached = clip.cache.get(key)
+    if cached is None:
+        p = clip.profile
+        cached = clip.cache[key] = supported(p.contacts, p.confidence, p.vertical, p.root_speed, p.joint_speed,
+                                             **_thresholds(cfg))
+    return cached
+
+
+def supported_entry(clip: Clip, frame: int, cfg: EntryConfig) -> bool:
+    """Whether the robot is supported at ``frame``: from the profile at an entry candidate, else the frames."""
+    k = clip.profile.row(frame)
+    return bool(supported_frames(clip, cfg)[frame] if k is None else supported_entries(clip, cfg)[k])

@@ -16,16 +16,25 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
+from typing import Any, Protocol
 
 from composer.clip import Clip
 from composer.config import EvidenceConfig
-from skillmotion_io.model import SkillAsset
+from skillmotion_io.model.boundary import BoundaryPair
+from skillmotion_io.model.execution import ExecutionDescriptor
 
 CHECK = "physical_trackability"
 RESULTS = ("pass", "warn", "fail")  # a "skip" is no evidence
+
+
+class Described(Protocol):
+    """What evidence is read from: an asset, or a clip known by its index entry (frames unread)."""
+
+    @property
+    def execution(self) -> ExecutionDescriptor: ...
+
+    @property
+    def boundary(self) -> BoundaryPair: ...
 
 
 @dataclass(frozen=True)
@@ -40,7 +49,7 @@ class ExecutionEvidence:
     start_frames: tuple[int, ...]
 
     @classmethod
-    def of(cls, asset: SkillAsset, tracker: str) -> ExecutionEvidence:
+    def of(cls, asset: Described, tracker: str) -> ExecutionEvidence:
         found: Any = None
         for ev in asset.execution.admission.evidence:
             if ev.check == CHECK and ev.result in RESULTS and ev.measured.get("tracker") == tracker:
@@ -66,11 +75,7 @@ def _float(v: Any) -> float | None:
 def predicted_error(clip: Clip, cfg: EvidenceConfig) -> float:
     """A kinematic prior for the mean joint tracking error, for assets never executed with the tracker:
     fast joints and fast vertical root motion (jumps, drops) are what trackers follow worst."""
-    key = ("speed_p95",)
-    if key not in clip.cache:  # a property of the clip: computed once per loaded library, not per plan
-        clip.cache[key] = np.array([np.percentile(np.abs(clip.qd).mean(axis=1), 95),
-                                    np.percentile(np.abs(clip.vel[:, 2]), 95)])
-    joint_speed, vertical_speed = (float(v) for v in clip.cache[key])
+    joint_speed, vertical_speed = (float(v) for v in clip.profile.speed_p95)  # the boundary profile's
     return cfg.prior_intercept + cfg.prior_joint_speed * joint_speed + cfg.prior_vertical_speed * vertical_speed
 
 
@@ -100,7 +105,7 @@ def offstart_penalty(ev: ExecutionEvidence, frame: int, fps: float, cfg: Evidenc
     return cfg.w_offstart * min(abs(frame - s) for s in starts) / fps / 0.5
 
 
-def route(asset: SkillAsset, trackers: tuple[str, ...], cfg: EvidenceConfig,
+def route(asset: Described, trackers: tuple[str, ...], cfg: EvidenceConfig,
           predicted: Callable[[], float]) -> tuple[ExecutionEvidence, dict[str, float]]:
     """The evidence and asset penalty (by term) of the asset's best-evidenced tracker among ``trackers``:
     the lowest total penalty, ties to the earlier tracker. A tracker without evidence pays

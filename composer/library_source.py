@@ -1,12 +1,22 @@
-"""What a library offers the composer: admitted assets by label, and the standing bridge asset."""
+"""What a library offers the composer: admitted assets by label, and the standing bridge asset.
+
+Candidates are screened from the index alone: each asset's boundary profile (the state at
+its entry candidates, stored when it was added: ``skillmotion_io.library.profiles``) is all
+that ranking it reads, so the profiles of every candidate are read at once and only the
+clips that are spliced read their frames, on first use. An asset without a usable profile
+(a library written before profiles, or one that changed since) is loaded instead, and the
+source says so in a note.
+"""
 
 from __future__ import annotations
 
 from collections import Counter, defaultdict
 from dataclasses import dataclass
+from functools import partial
 
 from composer.clip import Clip
 from composer.errors import CompositionError
+from skillmotion_io.library.profiles import read_profiles
 from skillmotion_io.library.store import Library
 
 RUNNABLE = ("admitted", "repaired")  # quarantined assets are never returned to composition
@@ -19,6 +29,7 @@ class SkillSource:
     embodiment: str
     entries: list[tuple[str, tuple[str, ...]]]  # (label, aliases) per admitted asset, for the vocabulary
     other_embodiments: dict[str, set[str]]  # label -> embodiments of assets left out
+    notes: tuple[str, ...] = ()  # e.g. assets loaded because the index holds no usable profile for them
 
     def clips_for(self, label: str) -> list[Clip]:
         clips = self.clips.get(label, [])
@@ -30,10 +41,11 @@ class SkillSource:
     @classmethod
     def from_library(cls, lib: Library, labels: set[str] | None = None, *, embodiment: str | None = None,
                      stand_label: str = "stand") -> SkillSource:
-        """Load the admitted assets of ``labels`` (all when None) and the standing asset.
+        """The admitted assets of ``labels`` (all when None) and the standing asset, screened from the index.
 
         The vocabulary and the embodiment come from the index (every admitted asset), so
-        that ``labels=set()`` reads no arrays and needs no standing asset.
+        that ``labels=set()`` reads no arrays and needs no standing asset. Clips read their
+        frames from ``lib`` when they are spliced: keep it open while composing.
         """
         entries, wanted = [], defaultdict(list)
         embodiment_of: dict[str, str] = {}
@@ -45,7 +57,7 @@ class SkillSource:
             if sem["label"] != "composed":  # composed references are not skills to compose from
                 entries.append((sem["label"], tuple(sem.get("aliases", ()))))
             embodiment_of[aid] = e.metadata["execution"]["embodiment"]
-            if sem["label"] == "composed":
+            if sem["label"] == "composed" or labels == set():
                 continue
             if labels is None or sem["label"] in labels or sem["label"] == stand_label:
                 wanted[sem["label"]].append(aid)
@@ -55,16 +67,23 @@ class SkillSource:
         asked = [embodiment_of[a] for lab, ids in wanted.items() if lab != stand_label for a in ids]
         counts = Counter(asked or list(embodiment_of.values()))
         emb = embodiment or (counts.most_common(1)[0][0] if counts else None)
-        for label, ids in wanted.items():
-            for asset in lib.get_many(ids):
-                emb = emb or asset.execution.embodiment
-                if asset.execution.embodiment != emb:
-                    others[label].add(asset.execution.embodiment)  # cannot share a reference
-                    continue
-                clips.setdefault(label, []).append(Clip(asset))
-        stands = sorted(clips.get(stand_label, []), key=lambda c: c.id)
         if emb is None:
             raise CompositionError("the library holds no admitted assets (convert motion files into it with "
                                    "'skillmotion convert FILES -o LIB')", path=str(lib.path))
+        for label, ids in wanted.items():
+            for aid in ids:
+                if embodiment_of[aid] != emb:
+                    others[label].add(embodiment_of[aid])  # cannot share a reference
+        usable = {label: [a for a in ids if embodiment_of[a] == emb] for label, ids in wanted.items()}
+        read = read_profiles(lib, [a for ids in usable.values() for a in ids])
+        loaded = {a.id: Clip(a) for a in lib.get_many(read.unusable)}
+        for label, ids in usable.items():
+            for aid in ids:
+                profile = read.profiles.get(aid)
+                clip = loaded[aid] if profile is None else \
+                    Clip.indexed(lib.entry(aid).metadata, profile, partial(lib.get, aid))
+                clips.setdefault(label, []).append(clip)
+        stands = sorted(clips.get(stand_label, []), key=lambda c: c.id)
+        note = read.note(lib.path)
         return cls(clips=clips, standing=stands[0] if stands else None, embodiment=emb, entries=entries,
-                   other_embodiments=dict(others))
+                   other_embodiments=dict(others), notes=(note,) if note else ())

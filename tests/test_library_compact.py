@@ -92,7 +92,8 @@ def _state(path: Path, keep: dict, old: dict) -> str:
 def _old(path: Path) -> dict:
     lib = Library(path)
     return {"generation": lib.generation, "removed": lib.removed,
-            "partitions": {pid: (p.array_path, p.num_rows) for pid, p in lib.partitions.items()}}
+            "partitions": {pid: (p.array_path, p.num_rows) for pid, p in lib.partitions.items()},
+            "profiles": [p.profiles.array for p in lib.partitions.values() if p.profiles is not None]}
 
 
 def test_rm_is_one_recorded_commit_and_unknown_ids_change_nothing(prepared, tmp_path):
@@ -122,7 +123,7 @@ def test_compaction_frees_the_rows_and_keeps_every_asset(prepared, tmp_path):
     assert _state(path, keep, old) == "new"
     assert result.rows_freed == sum(dead_rows(Library(src)).values()) and result.bytes_after < result.bytes_before
     assert len(result.partitions_rewritten) == 2 and len(result.partitions_dropped) == 1
-    assert sorted(result.arrays_removed) == sorted(p for p, _ in old["partitions"].values())
+    assert sorted(result.arrays_removed) == sorted([p for p, _ in old["partitions"].values()] + old["profiles"])
     assert not any(p.name.startswith(".") and p.name != ".lock" for p in path.iterdir())
     schema = json.loads((SCHEMA_DIR / "library_index.schema.json").read_text())
     for index in (src / "index.json", path / "index.json"):  # 'removed' before, 'array' after

@@ -29,10 +29,11 @@ import zarr
 
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library.locks import no_readers
+from skillmotion_io.library.profiles import DTYPE, ProfileArray, ProfileRecord, write_rows
 from skillmotion_io.library.store import CHUNK_ROWS, INDEX_FILE, IndexEntry, Library, Partition, is_library
 
 BLOCK_ROWS = CHUNK_ROWS * 16  # rows copied per write (whole chunks)
-ARRAY_NAME = re.compile(r"^frames(-\d+)?$")
+ARRAY_NAME = re.compile(r"^(frames|profiles)(-\d+)?$")
 
 
 @dataclass
@@ -82,7 +83,7 @@ def compact_library(path: str | Path, *, on_step: Callable[[str], None] | None =
         result = CompactionResult(library=str(path), generation_before=lib.generation, generation=lib.generation,
                                   assets=len(lib), rows_before=sum(p.num_rows for p in lib.partitions.values()),
                                   rows_after=0, bytes_before=_disk_bytes(lib.path / "parts"), bytes_after=0)
-        _remove_strays(lib, result)
+        remove_strays(lib, result)
         dead = dead_rows(lib)
         # dead rows, or rows past num_rows that an interrupted write left in the array
         todo = [pid for pid, n in dead.items() if n > 0 or lib._frames(pid).shape[0] > lib.partitions[pid].num_rows]
@@ -90,6 +91,7 @@ def compact_library(path: str | Path, *, on_step: Callable[[str], None] | None =
             generation = lib.generation + 1
             parts = dict(lib.partitions)
             moved: dict[str, dict[str, int]] = {}  # pid -> asset id -> new offset
+            records: dict[str, ProfileRecord] = {}  # the moved assets' boundary profiles, at their new rows
             for pid in todo:
                 part = lib.partitions[pid]
                 if dead[pid] == part.num_rows:
@@ -97,21 +99,26 @@ def compact_library(path: str | Path, *, on_step: Callable[[str], None] | None =
                     result.partitions_dropped.append(pid)
                     continue
                 new_part, offsets = _rewrite(lib, part, f"parts/{pid}/frames-{generation}", block_rows, step)
-                parts[pid], moved[pid] = new_part, offsets
+                parts[pid], kept = _rewrite_profiles(lib, new_part, generation)
+                moved[pid] = offsets
+                records.update(kept)
                 result.partitions_rewritten.append(pid)
                 step(f"written {pid}")
             for pid in moved:
-                _fsync_tree(lib.path / parts[pid].array_path)
-            _fsync_tree(lib.path / "parts", files=False)
+                fsync_tree(lib.path / parts[pid].array_path)
+                profiles = parts[pid].profiles
+                if profiles is not None:
+                    fsync_tree(lib.path / profiles.array)
+            fsync_tree(lib.path / "parts", files=False)
             step("synced")
             entries = {aid: e if e.partition not in moved else
                        IndexEntry(id=e.id, partition=e.partition, offset=moved[e.partition][aid], length=e.length,
-                                  metadata=e.metadata)
+                                  metadata=e.metadata, profile=records.get(aid))
                        for aid, e in lib.entries.items()}
             lib._commit(parts, entries, removed=[])
             lib._arrays.clear()
             step("committed")
-            _remove_strays(lib, result)
+            remove_strays(lib, result)
             step("cleaned")
         result.generation = lib.generation
         result.rows_after = sum(p.num_rows for p in lib.partitions.values())
@@ -152,7 +159,35 @@ def _rewrite(lib: Library, part: Partition, array_path: str, block_rows: int,
     return replace(part, num_rows=total, array=array_path), offsets
 
 
-def _remove_strays(lib: Library, result: CompactionResult) -> None:
+def _rewrite_profiles(lib: Library, part: Partition, generation: int) -> tuple[Partition, dict[str, ProfileRecord]]:
+    """Copy the profile rows of a partition's live assets into a new array, as its frames were copied.
+
+    Rows are copied as stored (readers verify them); a profile array that cannot be read is
+    dropped, and its assets read as unprofiled until ``skillmotion library reindex``.
+    """
+    old = part.profiles
+    live = sorted((e for e in lib.entries.values() if e.partition == part.pid and e.profile is not None),
+                  key=lambda e: e.offset)
+    if old is None or not live:
+        return replace(part, profiles=None), {}
+    try:
+        rows = np.asarray(zarr.open_array(lib._store, path=old.array, mode="r")[0:old.num_rows], dtype=DTYPE)
+    except Exception:
+        return replace(part, profiles=None), {}
+    blocks, records, offset = [], {}, 0
+    for e in live:
+        rec = e.profile
+        assert rec is not None
+        block = rows[rec.offset:rec.offset + rec.count]
+        blocks.append(block)
+        records[e.id] = replace(rec, offset=offset, count=len(block))
+        offset += len(block)
+    path = f"parts/{part.pid}/profiles-{generation}"
+    write_rows(lib, path, 0, np.concatenate(blocks), fresh=True)
+    return replace(part, profiles=ProfileArray(array=path, num_rows=offset, columns=old.columns)), records
+
+
+def remove_strays(lib: Library, result: CompactionResult | Any) -> None:
     """Delete partition arrays and index temporaries that the committed index does not name.
 
     Arrays are deleted only while no reader holds the library open (its shared lock on the
@@ -161,7 +196,8 @@ def _remove_strays(lib: Library, result: CompactionResult) -> None:
     """
     for tmp in lib.path.glob(f".{INDEX_FILE}.tmp-*"):
         tmp.unlink(missing_ok=True)
-    named = {p.array_path for p in lib.partitions.values()}
+    named = {p.array_path for p in lib.partitions.values()} | \
+        {p.profiles.array for p in lib.partitions.values() if p.profiles is not None}
     parts_dir = lib.path / "parts"
     strays = sorted(arr for pid_dir in (parts_dir.iterdir() if parts_dir.is_dir() else []) if pid_dir.is_dir()
                     for arr in pid_dir.iterdir()
@@ -180,7 +216,7 @@ def _remove_strays(lib: Library, result: CompactionResult) -> None:
                 shutil.rmtree(pid_dir)
 
 
-def _fsync_tree(root: Path, *, files: bool = True) -> None:
+def fsync_tree(root: Path, *, files: bool = True) -> None:
     """Make a written array durable before the index names it (files, then their directories)."""
     if not root.exists():
         return

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.profiles import ProfileArray, ProfileRecord
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -18,6 +19,7 @@ class Partition:
     columns: dict[str, tuple[int, int]]
     num_rows: int
     array: str | None = None  # the rows' Zarr array, relative to the library (default parts/<pid>/frames)
+    profiles: ProfileArray | None = None  # the boundary profiles of its assets (None: none stored)
 
     @property
     def width(self) -> int:
@@ -32,6 +34,8 @@ class Partition:
                              "columns": {k: list(v) for k, v in self.columns.items()}}
         if self.array is not None and self.array != default_array_path(self.pid):
             d["array"] = self.array
+        if self.profiles is not None:
+            d["profiles"] = self.profiles.to_dict()
         return d
 
     @classmethod
@@ -40,8 +44,10 @@ class Partition:
         if array is not None and not re.fullmatch(rf"parts/{re.escape(pid)}/frames(-\d+)?", str(array)):
             raise LibraryError(f"partition {pid}: array {array!r} is not parts/{pid}/frames[-N]", code="SKM601",
                                field=f"partitions.{pid}.array")
+        profiles = d.get("profiles")
         return cls(pid=pid, dtype=d["dtype"], num_rows=int(d["num_rows"]), array=array,
-                   columns={k: (int(v[0]), int(v[1])) for k, v in d["columns"].items()})
+                   columns={k: (int(v[0]), int(v[1])) for k, v in d["columns"].items()},
+                   profiles=ProfileArray.from_dict(pid, profiles) if profiles is not None else None)
 
 
 def default_array_path(pid: str) -> str:
@@ -55,6 +61,7 @@ class IndexEntry:
     offset: int
     length: int
     metadata: dict[str, Any]
+    profile: ProfileRecord | None = None  # where its boundary profile rows are (None: not profiled)
 
     @property
     def label(self) -> str:
@@ -65,5 +72,8 @@ class IndexEntry:
         return self.metadata["execution"]["admission"]["status"]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "partition": self.partition, "offset": self.offset, "length": self.length,
-                "metadata": self.metadata}
+        d: dict[str, Any] = {"id": self.id, "partition": self.partition, "offset": self.offset, "length": self.length,
+             "metadata": self.metadata}
+        if self.profile is not None:
+            d["profile"] = self.profile.to_dict()
+        return d

@@ -1,11 +1,13 @@
 """The library store: many assets in one Zarr v3 group, concatenated, with an index.
 
 A group per clip was measured at ~17 s per 1000 clips; concatenated arrays with a
-clip index write in under a second. Layout (SPEC.md section 5.3):
+clip index write in under a second. Layout (SPEC.md section 8.3):
 
-    LIB.skm-lib/zarr.json            Zarr group, attributes {"skillmotion_library": {...}}
-    LIB.skm-lib/index.json           the index: partitions, assets (id, rows, metadata)
-    LIB.skm-lib/parts/<pid>/frames   (rows, D) array: every per-frame value of an asset in one row
+    LIB.skm-lib/zarr.json              Zarr group, attributes {"skillmotion_library": {...}}
+    LIB.skm-lib/index.json             the index: partitions, assets (id, rows, metadata, profile)
+    LIB.skm-lib/parts/<pid>/frames     (rows, D) array: every per-frame value of an asset in one row
+    LIB.skm-lib/parts/<pid>/profiles   (rows, W) float64: the state at each entry candidate of an asset
+                                       (its boundary profile, :mod:`skillmotion_io.library.profiles`)
 
 Assets whose joint names, body names and dtype agree share a partition. ``index.json``
 is the commit point: rows are written first, then the index is replaced atomically,
@@ -37,6 +39,7 @@ from skillmotion_io.core.findings import Report
 from skillmotion_io.core.raw import RawAsset
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
 from skillmotion_io.library.locks import reader_lock
+from skillmotion_io.library.profiles import ProfileRecord, append_profiles
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.version import FORMAT_VERSION, FormatVersion, compatibility
 
@@ -162,7 +165,8 @@ class Library:
         self.entries: dict[str, IndexEntry] = {}
         for a in doc["assets"]:
             self.entries[a["id"]] = IndexEntry(id=a["id"], partition=a["partition"], offset=int(a["offset"]),
-                                               length=int(a["length"]), metadata=a["metadata"])
+                                               length=int(a["length"]), metadata=a["metadata"],
+                                               profile=ProfileRecord.from_dict(a.get("profile")))
 
     def _write_index(self, doc: dict[str, Any]) -> None:
         write_bytes_atomic(self.path / INDEX_FILE, orjson.dumps(doc), fsync=True)
@@ -311,14 +315,16 @@ class Library:
             start = part.num_rows if part else 0
             frames = self._ensure_frames(pid, block.shape[1], block.dtype, start + block.shape[0])
             frames[start:start + block.shape[0]] = block
+            profiles, records = append_profiles(self, pid, [asset for asset, _ in items],
+                                                part.profiles if part else None)
             offset = start
             for asset, rows in items:
                 new_entries.pop(asset.id, None)
                 new_entries[asset.id] = IndexEntry(id=asset.id, partition=pid, offset=offset, length=rows.shape[0],
-                                                   metadata=asset.to_metadata())
+                                                   metadata=asset.to_metadata(), profile=records[asset.id])
                 offset += rows.shape[0]
             new_parts[pid] = Partition(pid=pid, dtype=str(block.dtype), columns=layouts[pid], num_rows=offset,
-                                       array=part.array if part else None)
+                                       array=part.array if part else None, profiles=profiles)
         self._commit(new_parts, new_entries)
         return sum(len(v) for v in pending.values())
 

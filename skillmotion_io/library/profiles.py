@@ -1,0 +1,238 @@
+"""Boundary profiles: each asset's candidate profile, stored in the library when the asset is added.
+
+A composer screens every asset of a label as a successor. Reading their frames to do so
+cost seconds for a few thousand assets, though the ranking reads only the state at each
+entry candidate (:class:`~skillmotion_io.motion_state.CandidateProfile`). Those states
+are stored per partition as one float64 array, so that the profiles of every asset are one
+read (SPEC.md section 8.3):
+
+    LIB.skm-lib/parts/<pid>/profiles[-<g>]   (rows, W) float64: one row per entry candidate
+
+``index.json`` names the array, its committed row count and its columns in the partition's
+``profiles``, and each profiled asset's rows in its ``profile`` record, with the checksum of
+the arrays they were computed from and the checksum of the rows themselves. A record whose
+content checksum differs from the asset's (the asset changed) is stale; rows whose checksum
+or frames do not match are damaged: readers then load that asset's frames instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import zarr
+
+from skillmotion_io.errors import LibraryError
+from skillmotion_io.model import SkillAsset
+from skillmotion_io.motion_state import CandidateProfile, candidate_profile
+
+if TYPE_CHECKING:
+    from skillmotion_io.library.store import Library
+
+CHUNK_ROWS = 4096
+DTYPE = np.dtype("<f8")
+
+
+def profile_columns(n_joints: int) -> dict[str, tuple[int, int]]:
+    """Column layout of a partition's profile rows (``name -> [start, stop)``)."""
+    widths = (("frame", 1), ("joint_pos", n_joints), ("joint_vel", n_joints), ("joint_acc", n_joints),
+              ("root_height", 1), ("root_lin_vel_heading", 3), ("contacts", 2), ("contact_confidence", 2),
+              ("root_vertical_vel", 1), ("root_speed", 1), ("mean_joint_speed", 1), ("speed_p95", 2))
+    out, start = {}, 0
+    for name, width in widths:
+        out[name] = (start, start + width)
+        start += width
+    return out
+
+
+_FIELDS = {"frame": "frames", "joint_pos": "q", "joint_vel": "qd", "joint_acc": "qdd", "root_height": "height",
+           "root_lin_vel_heading": "v_heading", "contacts": "contacts", "contact_confidence": "confidence",
+           "root_vertical_vel": "vertical", "root_speed": "root_speed", "mean_joint_speed": "joint_speed"}
+
+
+def to_rows(p: CandidateProfile, columns: dict[str, tuple[int, int]]) -> np.ndarray:
+    rows = np.empty((len(p.frames), max(stop for _, stop in columns.values())), dtype=DTYPE)
+    for name, (start, stop) in columns.items():
+        if name == "speed_p95":  # the asset's, on each of its rows
+            rows[:, start:stop] = p.speed_p95[None, :]
+        else:
+            rows[:, start:stop] = np.asarray(getattr(p, _FIELDS[name]), dtype=np.float64).reshape(len(p.frames), -1)
+    return rows
+
+
+def from_rows(rows: np.ndarray, columns: dict[str, tuple[int, int]]) -> CandidateProfile:
+    """A candidate profile viewing ``rows`` (no copies)."""
+    def col(name: str) -> np.ndarray:
+        start, stop = columns[name]
+        return rows[:, start] if stop - start == 1 else rows[:, start:stop]
+
+    values = {attr: col(name) for name, attr in _FIELDS.items()}
+    values["frames"] = values["frames"].astype(np.int64)
+    start, stop = columns["speed_p95"]
+    return CandidateProfile(speed_p95=rows[0, start:stop] if len(rows) else np.zeros(2), **values)
+
+
+def rows_sha256(rows: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(rows, dtype=DTYPE).data).hexdigest()
+
+
+def profile_of(asset: SkillAsset) -> CandidateProfile:
+    """The candidate profile of an asset: the state at each of its entry candidates."""
+    return candidate_profile(asset.trajectory, asset.boundary.entry.candidates)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProfileArray:
+    """A partition's profile rows: the array, its committed row count and column layout."""
+
+    array: str
+    num_rows: int
+    columns: dict[str, tuple[int, int]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"array": self.array, "num_rows": self.num_rows, "columns": {k: list(v) for k, v in self.columns.items()}}
+
+    @classmethod
+    def from_dict(cls, pid: str, d: dict[str, Any]) -> ProfileArray:
+        field_name = f"partitions.{pid}.profiles"
+        try:
+            array = str(d["array"])
+            out = cls(array=array, num_rows=int(d["num_rows"]),
+                      columns={k: (int(v[0]), int(v[1])) for k, v in d["columns"].items()})
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise LibraryError(f"partition {pid}: malformed profiles record ({exc})", code="SKM601",
+                               field=field_name) from None
+        if not re.fullmatch(rf"parts/{re.escape(pid)}/profiles(-\d+)?", array):
+            raise LibraryError(f"partition {pid}: profiles array {array!r} is not parts/{pid}/profiles[-N]",
+                               code="SKM601", field=f"{field_name}.array")
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProfileRecord:
+    """Where an asset's profile rows are, what they were computed from, and their own checksum."""
+
+    offset: int
+    count: int
+    content_sha256: str  # of the asset's arrays when the profile was computed
+    sha256: str  # of the rows (little-endian float64, C order)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"offset": self.offset, "count": self.count, "content_sha256": self.content_sha256,
+                "sha256": self.sha256}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> ProfileRecord | None:
+        """The record, or None when absent or malformed (the asset is then read as unprofiled)."""
+        try:
+            return None if d is None else cls(offset=int(d["offset"]), count=int(d["count"]),
+                                              content_sha256=str(d["content_sha256"]), sha256=str(d["sha256"]))
+        except (KeyError, TypeError, ValueError):
+            return None
+
+
+def default_profile_path(pid: str) -> str:
+    return f"parts/{pid}/profiles"
+
+
+def write_rows(lib: Library, path: str, start: int, block: np.ndarray, *, fresh: bool) -> None:
+    """Write ``block`` at row ``start`` of the profile array ``path`` (created anew when ``fresh``)."""
+    width = block.shape[1]
+    if fresh:
+        arr = zarr.create_array(lib._store, name=path, shape=(start + len(block), width), dtype=DTYPE,
+                                chunks=(CHUNK_ROWS, width), zarr_format=3, overwrite=True)
+    else:
+        arr = zarr.open_array(lib._store, path=path, mode="r+")
+        if arr.shape[0] < start + len(block):
+            arr.resize((start + len(block), width))
+    if len(block):
+        arr[start:start + len(block)] = block
+
+
+def append_profiles(lib: Library, pid: str, assets: list[SkillAsset], current: ProfileArray | None
+                    ) -> tuple[ProfileArray, dict[str, ProfileRecord]]:
+    """Compute the assets' profiles and append them to the partition's profile rows (uncommitted)."""
+    n_joints = assets[0].trajectory.num_joints
+    columns = current.columns if current is not None else profile_columns(n_joints)
+    blocks = [to_rows(profile_of(a), columns) for a in assets]
+    start = current.num_rows if current is not None else 0
+    path = current.array if current is not None else default_profile_path(pid)
+    write_rows(lib, path, start, np.concatenate(blocks), fresh=current is None)
+    records, offset = {}, start
+    for asset, block in zip(assets, blocks):
+        records[asset.id] = ProfileRecord(offset=offset, count=len(block),
+                                          content_sha256=asset.trajectory.content_sha256(), sha256=rows_sha256(block))
+        offset += len(block)
+    return ProfileArray(array=path, num_rows=offset, columns=columns), records
+
+
+@dataclass
+class ProfileRead:
+    """The profiles read for some assets, and the assets that have none to trust."""
+
+    profiles: dict[str, CandidateProfile] = field(default_factory=dict)
+    missing: list[str] = field(default_factory=list)  # no profile recorded (written before profiles existed)
+    stale: list[str] = field(default_factory=list)  # the asset changed since its profile was computed
+    damaged: list[str] = field(default_factory=list)  # rows unreadable, or not what the record says
+
+    @property
+    def unusable(self) -> list[str]:
+        return self.missing + self.stale + self.damaged
+
+    def note(self, library: object) -> str | None:
+        """One line for a reader that loaded frames instead, suggesting the fix."""
+        if not self.unusable:
+            return None
+        why = ", ".join(f"{len(ids)} {name}" for name, ids in (("missing", self.missing), ("stale", self.stale),
+                                                               ("damaged", self.damaged)) if ids)
+        return (f"{len(self.unusable)} assets have no usable boundary profile ({why}): their clips were loaded "
+                f"instead; 'skillmotion library reindex {library}' stores them")
+
+
+def check_profile(lib: Library, aid: str, block: np.ndarray, record: ProfileRecord,
+                  columns: dict[str, tuple[int, int]]) -> tuple[str, CandidateProfile | None]:
+    """``ok``, ``stale`` or ``damaged``, and the profile when ok."""
+    e = lib.entries[aid]
+    if record.content_sha256 != e.metadata["trajectory"].get("content_sha256"):
+        return "stale", None
+    if len(block) != record.count or rows_sha256(block) != record.sha256:
+        return "damaged", None
+    profile = from_rows(block, columns)
+    if profile.frames.tolist() != list(e.metadata["boundary"]["entry"]["candidates"]):
+        return "stale", None
+    return "ok", profile
+
+
+def read_profiles(lib: Library, ids: Iterable[str]) -> ProfileRead:
+    """The verified profiles of ``ids``: one read of each partition's profile rows."""
+    out = ProfileRead()
+    by_part: dict[str, list[str]] = {}
+    for aid in ids:
+        e = lib.entry(aid)
+        if e.profile is None or lib.partitions[e.partition].profiles is None:
+            out.missing.append(aid)
+        else:
+            by_part.setdefault(e.partition, []).append(aid)
+    for pid, aids in by_part.items():
+        arr = lib.partitions[pid].profiles
+        assert arr is not None
+        try:
+            rows = np.asarray(zarr.open_array(lib._store, path=arr.array, mode="r")[0:arr.num_rows], dtype=DTYPE)
+            if rows.shape != (arr.num_rows, max(stop for _, stop in arr.columns.values())):
+                raise ValueError(f"shape {rows.shape}")
+        except Exception:  # a missing or damaged array: every asset it holds is read from its frames
+            out.damaged.extend(aids)
+            continue
+        for aid in aids:
+            rec = lib.entries[aid].profile
+            assert rec is not None
+            verdict, profile = check_profile(lib, aid, rows[rec.offset:rec.offset + rec.count], rec, arr.columns)
+            if profile is not None:
+                out.profiles[aid] = profile
+            else:
+                (out.stale if verdict == "stale" else out.damaged).append(aid)
+    return out
