@@ -21,7 +21,9 @@ plain runs of real clips (10 TWIST2 walks, 8 GMT clips, 16 ASAP clips) of which 
 thresholds every one of the 41 falls was predicted before the fall condition began, by 0.42 s
 (median; least 0.12 s), i.e. 0.90 s before the persistent rule fires; 2 of the 34 plain runs were
 warned (two ASAP jumps with turns the robot does not make); of the 19 pushes that did not end in
-a fall, 3 were warned.
+a fall, 3 were warned. On the 36 other ASAP clips (not used to choose the thresholds) 2 of the 35
+that did not fall were warned (two forward jumps), and the one fall (a level-5 forward jump) was
+warned at the step its fall condition began, 0.48 s before the rule fired.
 """
 
 from __future__ import annotations
