@@ -245,18 +245,16 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
     return _stage(jobs, skipped, started, outcomes, labels=len(labels), rounds=rounds, failures=failures[:20])
 
 
-def paper_estimate_s(stages: dict[str, Any], motion_file_count: int, gen_labels: int) -> float | None:
-    """The paper-scale build's seconds, from this run's seconds per job of each stage (one generative round)."""
-    paper = SCALES["paper"]
-    jobs = {"motions": motion_file_count, "rollouts": 55 * paper.fixed_set + paper.rollouts,
-            "generative": paper.per_label * gen_labels}
-    rollout = [stages[k] for k in ("rollouts_fixed", "rollouts_wide") if k in stages and stages[k]["jobs"]]
-    per = {"motions": [stages["motions"]] if stages["motions"]["jobs"] else [], "rollouts": rollout,
-           "generative": [stages["generative"]] if stages["generative"]["jobs"] else []}
-    if not all(per.values()):
+def paper_estimate_s(stages: dict[str, Any], paper_jobs: dict[str, int]) -> float | None:
+    """The paper-scale build's seconds at this run's seconds per job of each stage (motion files,
+    rollouts, generative samples); None when this run ran no job of a stage."""
+    per = {"motions": [stages["motions"]], "generative": [stages["generative"]],
+           "rollouts": [stages[k] for k in ("rollouts_fixed", "rollouts_wide") if k in stages]}
+    ran = {k: [s for s in v if s["jobs"]] for k, v in per.items()}
+    if not all(ran.values()):
         return None
-    rate = {k: sum(s["seconds"] for s in v) / sum(s["jobs"] for s in v) for k, v in per.items()}
-    return round(sum(rate[k] * jobs[k] for k in jobs), 1)
+    rate = {k: sum(s["seconds"] for s in v) / sum(s["jobs"] for s in v) for k, v in ran.items()}
+    return round(sum(rate[k] * paper_jobs[k] for k in paper_jobs), 1)
 
 
 # ---------------------------------------------------------------------------- the build
@@ -304,8 +302,10 @@ def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, wo
                     "load_average_end": round(os.getloadavg()[0], 2)},
     }
     if scale.name != "paper":
-        summary["paper_estimate_s"] = paper_estimate_s(stages, len(motion_files(motions, None)),
-                                                       stages["generative"]["labels"])
+        paper = SCALES["paper"]
+        summary["paper_estimate_s"] = paper_estimate_s(stages, {
+            "motions": len(motion_files(motions, None)), "generative": paper.per_label * stages["generative"]["labels"],
+            "rollouts": len(load_rollout_set().rollouts) * paper.fixed_set + paper.rollouts})
     write_bytes_atomic(out / "library_build.json", (json.dumps(summary, indent=1) + "\n").encode())
     return summary
 

@@ -181,3 +181,15 @@ def test_rollout_command_lists_a_plan_and_refuses_a_set_beside_it(tmp_path):
     assert doc["rollouts"][8]["commands"] == RolloutPlan("wide", 12, 4).specs()[8].schedule.to_list()
     res = rollout("--plan", "wide", "--set", str(tmp_path / "x.json"), "--list")
     assert res.returncode == 2 and "not both" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_the_paper_estimate_scales_each_stage_by_its_own_seconds_per_job():
+    from skillmotion_bench.library_build import paper_estimate_s
+
+    stages = {"motions": {"jobs": 8, "seconds": 24.0}, "standing": {"jobs": 1, "seconds": 0.1},
+              "rollouts_fixed": {"jobs": 10, "seconds": 10.0}, "rollouts_wide": {"jobs": 30, "seconds": 70.0},
+              "generative": {"jobs": 36, "seconds": 9.0}}
+    jobs = {"motions": 150, "rollouts": 1000, "generative": 1800}
+    assert paper_estimate_s(stages, jobs) == 150 * 3.0 + 1000 * 2.0 + 1800 * 0.25
+    stages["generative"]["jobs"] = 0  # a resumed run that sampled nothing cannot estimate
+    assert paper_estimate_s(stages, jobs) is None
