@@ -93,6 +93,7 @@ class ComposeOutcome:
     composed: Composed
     output: Path | None
     written: SkillAsset  # with its admission when written into a library; else the composed asset
+    notes: tuple[str, ...] = ()  # about how the library was read (e.g. assets without boundary profiles)
 
 
 def plan_and_compose(library: Path, *, instruction: str | None = None, labels: Sequence[str] | None = None,
@@ -112,10 +113,10 @@ def plan_and_compose(library: Path, *, instruction: str | None = None, labels: S
         plan = (plan_from_labels(list(labels), vocabulary) if labels
                 else make_planner(planner).plan(instruction or "", vocabulary))
         source = SkillSource.from_library(lib, set(plan.labels))
-    composed = compose_labels(plan.labels, source, method=method, config=config, instruction=instruction,
-                              verifier=verifier)
+        composed = compose_labels(plan.labels, source, method=method, config=config, instruction=instruction,
+                                  verifier=verifier)  # the spliced clips read their frames from the open library
     written = write_composed(composed.asset, output) if output else composed.asset
-    return ComposeOutcome(plan=plan, composed=composed, output=output, written=written)
+    return ComposeOutcome(plan=plan, composed=composed, output=output, written=written, notes=source.notes)
 
 
 def write_composed(asset: SkillAsset, out: Path) -> SkillAsset:

@@ -98,13 +98,15 @@ def outcome_dict(outcome: ComposeOutcome) -> dict[str, Any]:
     composed = outcome.composed
     comp = composed.asset.semantic.provenance.composition
     assert comp is not None  # a composed asset always carries its composition
-    return {"plan": outcome.plan.to_dict(), "asset": composed.asset.id,
+    return {"plan": outcome.plan.to_dict(), "notes": list(outcome.notes), "asset": composed.asset.id,
             "output": str(outcome.output) if outcome.output else None, "status": outcome.written.status,
             "composition": comp.to_dict(), "metrics": composed.metrics}
 
 
 def print_outcome(outcome: ComposeOutcome) -> None:
     """The readable summary of a composition: plan, boundaries, metrics, where it was written."""
+    for note in outcome.notes:
+        print(f"note: {note}")
     _print(outcome.plan, outcome.composed, outcome.output, outcome.written)
 
 

@@ -1,4 +1,4 @@
-"""``skillmotion library ls|show|stats|add-standing|rm|compact``: what a library holds, and its upkeep."""
+"""``skillmotion library ls|show|stats|add-standing|rm|compact|reindex``: what a library holds, and its upkeep."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from skillmotion_io.library.store import IndexEntry, Library, is_library
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("library", help="list, show, count, remove and compact the assets of a library",
+    p = sub.add_parser("library", help="list, show, count, remove and compact the assets of a library, and reindex its boundary profiles",
                        description="Query a library store (*.skm-lib) by label, alias, status and attributes; "
                                    "remove assets and compact the store.")
     lsub = p.add_subparsers(dest="library_command", metavar="ACTION", required=True)
@@ -74,6 +74,21 @@ def register(sub: argparse._SubParsersAction) -> None:
                          help="print the figures as JSON: generation before and after, rows and bytes before and "
                               "after, partitions rewritten and dropped, arrays removed and kept, seconds")
     compact.set_defaults(func=run_compact)
+    reindex = lsub.add_parser(
+        "reindex", help="store the boundary profiles the composer screens candidates with",
+        description="Compute the boundary profile (the motion state at each entry candidate) of every asset that "
+                    "has none, or whose profile is stale (the asset changed) or damaged, and store it in the "
+                    "library's index arrays, so that composing ranks candidates without reading their frames. "
+                    "Libraries written before profiles existed need this once; assets added since carry theirs. "
+                    "Each partition with such assets gets a new profile array; once it is on disk the index is "
+                    "replaced in one rename, so a kill at any point leaves the old library or the reindexed one. "
+                    "It holds the library's writer lock. A library whose profiles are all usable is left untouched.",
+        epilog="Exit codes: 0 reindexed (or nothing to do), 1 an unreadable library (SKM601), 2 usage error.")
+    reindex.add_argument("library", type=Path)
+    reindex.add_argument("--json", action="store_true",
+                         help="print the figures as JSON: assets, profiles computed and kept, why they were computed "
+                              "(missing, stale, damaged), partitions rewritten, generation before and after, seconds")
+    reindex.set_defaults(func=run_reindex)
 
 
 def _row(e: IndexEntry) -> dict[str, Any]:
@@ -203,4 +218,32 @@ def run_compact(args: argparse.Namespace) -> int:
     if doc["arrays_kept"] and not args.json:
         print(f"  kept {len(doc['arrays_kept'])} superseded arrays: a reader has the library open; the next "
               "compaction deletes them")
+    return EXIT_OK
+
+
+def run_reindex(args: argparse.Namespace) -> int:
+    from skillmotion_io.cli.common import progress
+    from skillmotion_io.library.reindex import reindex_library
+
+    bars: list[Any] = []
+
+    def advance(done: int, total: int) -> None:
+        if not bars:
+            bars.append(progress(total, "profiling"))
+        bars[0].update(1)
+
+    try:
+        doc = reindex_library(args.library, on_asset=advance).to_dict()
+    finally:
+        for bar in bars:
+            bar.close()
+    if args.json:
+        print_json(doc)
+    elif doc["generation"] == doc["generation_before"]:
+        print(f"{doc['library']}: nothing to reindex (all {doc['assets']} assets have usable boundary profiles)")
+    else:
+        why = ", ".join(f"{doc[k]} {k}" for k in ("missing", "stale", "damaged") if doc[k])
+        print(f"reindexed {doc['library']} in {doc['seconds']:.2f} s: {doc['profiled']} boundary profiles computed "
+              f"({why}), {doc['kept']} kept; {len(doc['partitions_rewritten'])} partitions rewritten "
+              f"(generation {doc['generation']})")
     return EXIT_OK
