@@ -19,6 +19,7 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -116,8 +117,12 @@ def main() -> None:
                 write_mcap(a, io.BytesIO())
 
         t_mcap = timed(write_all_mcap, repeat=3)
-        t_npsave = timed(lambda: [np.save(io.BytesIO(), np.concatenate(
-            [x.reshape(FRAMES, -1) for x in a.trajectory.arrays().values()], axis=1)) for a in mcap_assets], repeat=3)
+        def np_save_all() -> None:
+            for a in mcap_assets:
+                np.save(io.BytesIO(), np.concatenate([x.reshape(FRAMES, -1) for x in a.trajectory.arrays().values()],
+                                                     axis=1))
+
+        t_npsave = timed(np_save_all, repeat=3)
         results["mcap_write_frames_per_s"] = frames / t_mcap
         results["mcap_write_file_frames_per_s"] = frames / timed(
             lambda: [write_asset(a, work / "mcap" / f"{i}.mcap") for i, a in enumerate(mcap_assets)])
@@ -131,7 +136,7 @@ def main() -> None:
     if args.json:
         print(json.dumps(results, indent=2))
         return
-    r = results
+    r: dict[str, Any] = results
     print(f"skillmotion_io benchmarks: {n} assets x {FRAMES} frames, one core ({r['cpu']}, Python {r['python']})")
     rows = [
         ("validate, checks only (in memory)", f"{r['validate_checks_only_assets_per_s']:.0f} assets/s", ">= 200"),

@@ -53,6 +53,7 @@ import time
 import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -66,7 +67,7 @@ from runner.logs.rerun_log import RerunEpisodeLogger  # noqa: E402
 from runner.reference import Reference  # noqa: E402
 from runner.scene import build_scene  # noqa: E402
 from runner.trackers import make_tracker  # noqa: E402
-from runner.trackers.base import Proprio, Tracker  # noqa: E402
+from runner.trackers.base import PolicyTracker, Proprio, Tracker  # noqa: E402
 from runner.trackers.twist2 import TWIST2_SPEC  # noqa: E402
 from skillmotion_io import rotations  # noqa: E402
 from skillmotion_io.build import make_trajectory  # noqa: E402
@@ -140,7 +141,7 @@ class _TimedPolicy:
         return out
 
 
-def bare_loop(reference: Reference, tracker: Tracker, phases: bool = False) -> dict:
+def bare_loop(reference: Reference, tracker: PolicyTracker, phases: bool = False) -> dict:
     """Physics + policy only. With ``phases`` each piece is timed (adds a few perf_counter calls)."""
     spec = tracker.spec
     scene = build_scene(spec.scene_config())
@@ -292,8 +293,9 @@ def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: 
     run_episode(reference, tracker, EpisodeConfig(), loggers)
     prof.disable()
     stats = pstats.Stats(prof)
-    total = max(ct for (_, _, fn), (_, _, _, ct, _) in stats.stats.items() if fn == "run_episode")
-    rows = sorted(stats.stats.items(), key=lambda kv: kv[1][3], reverse=True)
+    table: dict[Any, Any] = stats.stats  # type: ignore[attr-defined]  # pstats' table, untyped
+    total = max(ct for (_, _, fn), (_, _, _, ct, _) in table.items() if fn == "run_episode")
+    rows = sorted(table.items(), key=lambda kv: kv[1][3], reverse=True)
     top = []
     for (file, line, fn), (_, nc, tt, ct, _) in rows:
         if fn in ("run_episode", "profile_runner") or (file == "~" and fn == "<built-in method builtins.exec>"):
@@ -304,19 +306,19 @@ def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: 
             break
     keys = []
     for label, suffix, names in KEY_FUNCTIONS:
-        names = names if isinstance(names, tuple) else (names,)
+        wanted: tuple[str, ...] = names if isinstance(names, tuple) else (names,)
         ct = calls = 0.0
-        for (file, _, fn), (_, nc, _, c, _) in stats.stats.items():
+        for (file, _, fn), (_, nc, _, c, _) in table.items():
             if suffix is None:
-                hit = file == "~" and any(n in fn for n in names)
+                hit = file == "~" and any(n in fn for n in wanted)
             else:
                 hit = file.replace("\\", "/").endswith(suffix) or (suffix.endswith("/") and suffix in file)
-                hit = hit and fn in names
+                hit = hit and fn in wanted
             if hit:
                 ct += c
                 calls += nc
         keys.append({"label": label, "calls": int(calls), "cumtime_s": ct, "fraction": ct / total})
-    run_self = sum(tt for (file, _, fn), (_, _, tt, _, _) in stats.stats.items() if fn == "run_episode")
+    run_self = sum(tt for (file, _, fn), (_, _, tt, _, _) in table.items() if fn == "run_episode")
     return {"logging": logging, "total_s": total, "run_episode_self_s": run_self, "top": top, "key": keys}
 
 
@@ -344,7 +346,7 @@ def main() -> None:
     started = time.perf_counter()
     walk, name = load_walk(args.motions, args.clip)
     reference = Reference(walk, name)
-    tracker = make_tracker("twist2")
+    tracker = cast(PolicyTracker, make_tracker("twist2"))  # TWIST2 is a policy tracker (the bare loop wraps its policy)
     spec = TWIST2_SPEC
     affinity = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
     r: dict = {"clip": name, "reference_s": reference.duration_s, "frames": reference.num_frames,

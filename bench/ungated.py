@@ -65,7 +65,9 @@ def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker
             started = time.perf_counter()
             try:
                 c = compose_labels(list(t["plan"]), source, method=m.split("+")[0], config=config, verifier=verifier)
-                checks += [b.verification for b in c.asset.semantic.provenance.composition.boundaries]
+                composition = c.asset.semantic.provenance.composition
+                assert composition is not None  # a composed asset records its composition
+                checks += [b.verification for b in composition.boundaries]
             except Exception as exc:  # a refusal is the measured failure
                 failures.append(f"{t['id']}: {type(exc).__name__}: {exc}")
             seconds += time.perf_counter() - started
