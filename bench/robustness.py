@@ -78,4 +78,4 @@ def extend(table: dict[str, dict], by_variant: dict[str, list[dict]]) -> None:
         row["progress"] = progress(recs)
         row["hazard_prediction"] = hazard_prediction(recs)
         row["safety"] = boundary_safety(recs)
-        row["seeds"] = sorted({r["seed"] for r in recs})
+        row["seeds"] = sorted({r.get("seed", 0) for r in recs})

@@ -60,22 +60,19 @@ class PerturbationProfile:
                     or self.joint_pos_noise_rad or self.joint_vel_noise_rad_s)
 
 
-_LATENCY = dict(action_delay_steps=1)
-_PUSH = dict(push_force_n=(60.0, 120.0))
-_NOISE = dict(joint_pos_noise_rad=0.01, joint_vel_noise_rad_s=0.1)
-_DYNAMICS = dict(friction=(0.5, 1.2), mass_scale=0.1, motor_scale=0.1)
-PROFILES: dict[str, PerturbationProfile] = {p.name: p for p in (
-    PerturbationProfile(name="nominal", description="no perturbation"),
-    PerturbationProfile(name="latency", description="one control step of action delay", **_LATENCY),
-    PerturbationProfile(name="push", description="horizontal pelvis pushes of 60-120 N for 0.1 s every 2-4 s, "
-                        "random direction", **_PUSH),
-    PerturbationProfile(name="noise", description="Gaussian observation noise: joint positions 0.01 rad, "
-                        "joint velocities 0.1 rad/s", **_NOISE),
-    PerturbationProfile(name="dynamics", description="friction 0.5-1.2, link masses +-10 %, motor strength "
-                        "(gains and force limits) +-10 %", **_DYNAMICS),
-    PerturbationProfile(name="sim2real", description="latency, push, noise and dynamics together",
-                        **_LATENCY, **_PUSH, **_NOISE, **_DYNAMICS),
-)}
+NOMINAL = PerturbationProfile(name="nominal", description="no perturbation")
+LATENCY = replace(NOMINAL, name="latency", description="one control step of action delay", action_delay_steps=1)
+PUSH = replace(NOMINAL, name="push", description="horizontal pelvis pushes of 60-120 N for 0.1 s every 2-4 s, "
+               "random direction", push_force_n=(60.0, 120.0))
+NOISE = replace(NOMINAL, name="noise", description="Gaussian observation noise: joint positions 0.01 rad, "
+                "joint velocities 0.1 rad/s", joint_pos_noise_rad=0.01, joint_vel_noise_rad_s=0.1)
+DYNAMICS = replace(NOMINAL, name="dynamics", description="friction 0.5-1.2, link masses +-10 %, motor strength "
+                   "(gains and force limits) +-10 %", friction=(0.5, 1.2), mass_scale=0.1, motor_scale=0.1)
+SIM2REAL = replace(NOMINAL, name="sim2real", description="latency, push, noise and dynamics together",
+                   action_delay_steps=LATENCY.action_delay_steps, push_force_n=PUSH.push_force_n,
+                   joint_pos_noise_rad=NOISE.joint_pos_noise_rad, joint_vel_noise_rad_s=NOISE.joint_vel_noise_rad_s,
+                   friction=DYNAMICS.friction, mass_scale=DYNAMICS.mass_scale, motor_scale=DYNAMICS.motor_scale)
+PROFILES: dict[str, PerturbationProfile] = {p.name: p for p in (NOMINAL, LATENCY, PUSH, NOISE, DYNAMICS, SIM2REAL)}
 
 
 def perturbation_profile(name: str) -> PerturbationProfile:

@@ -68,7 +68,8 @@ def test_reduced_long_horizon_protocol_end_to_end(small_library, tmp_path):
     assert set(methods) == {"direct", "hermite", "stand-bridge", "motion-matching", "choreo"}
     table = doc["summary"]["table"]
     assert table["direct"]["delta_q"] > table["choreo"]["delta_q"]  # executed seams: direct jumps, CHOREO blends
-    assert [line.startswith("| choreo |") for line in (results / "long_horizon.md").read_text().splitlines()].count(True) == 1
+    main_table = (results / "long_horizon.md").read_text().split("\n## ")[0]  # before the v2 sections
+    assert [line.startswith("| choreo |") for line in main_table.splitlines()].count(True) == 1
     assert (results / "long_horizon_success_by_length.png").stat().st_size > 5000
     md = (results / "long_horizon.md").read_text()
     assert "paper (GMT)" in md and "75.0/61.5/58.3/14.6 %" in md and "SR 95.4 % (124/130)" in md
