@@ -29,6 +29,7 @@ from skillmotion_bench.report import long_horizon_markdown, plots, v2_markdown
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_MOTIONS = REPO.parent / "shared" / "motions"
 RESULTS = REPO / "bench" / "results"
+EPISODES_PER_TASK = 16  # episodes per executor task: one full lockstep batch (runner.batch)
 
 
 def _git_commit() -> str:
@@ -78,7 +79,7 @@ def library_labels(lib: Path) -> tuple[list[str], int]:
 def run_episodes(jobs: list[lh.EpisodeJob], records_path: Path, *, workers: int | None,
                  scheduler: str | None) -> list[dict]:
     """Run the jobs not yet recorded; append each record as it finishes; return all records."""
-    from skillmotion_io.executor import make_executor, map_unordered
+    from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 
     done = {r["key"]: r for r in lh.load_records(records_path)}
     todo = [j for j in jobs if j.key not in done]
@@ -93,7 +94,9 @@ def run_episodes(jobs: list[lh.EpisodeJob], records_path: Path, *, workers: int 
             bar.update(1)
 
         with make_executor(workers, scheduler) as executor:
-            map_unordered(lh.run_job, todo, executor, on_done=finished)
+            # a task is a lockstep batch of episodes (runner.batch); records still land one by one
+            size = min(EPISODES_PER_TASK, batch_size_for(len(todo), executor, workers))
+            map_batched(lh.run_jobs, todo, executor, size, on_done=finished)
     bar.close()
     wanted = {j.key for j in jobs}
     return [r for k, r in done.items() if k in wanted]
@@ -204,32 +207,46 @@ def _subset(lib: Path, n: int, source_kind: str = "motion_library") -> list[str]
     return sorted(rng.sample(ids, min(n, len(ids))))
 
 
-def _run_one(job: tuple[str, str, str, float | None, int]) -> dict:
-    """(library, asset id, tracker, horizon, seed) -> a compact episode record."""
-    from runner.execute import EpisodeConfig, run_episode
+def _run_many(jobs: list[tuple[str, str, str, float | None, int]]) -> list[dict]:
+    """(library, asset id, tracker, horizon, seed) -> a compact episode record, for each job; the
+    episodes of each tracker run as one lockstep batch (``runner.batch``)."""
+    from runner.batch import EpisodeJob, run_episodes
+    from runner.execute import EpisodeConfig
     from runner.jobs import tracker_for
     from runner.reference import Reference
     from skillmotion_io.library.store import Library
 
-    lib, aid, tracker, horizon, seed = job
-    with Library(lib) as library:
-        asset = library.get(aid)
-    traj = asset.trajectory
-    if horizon is not None and traj.duration_s > horizon:
-        n = int(round(horizon * traj.fps)) + 1
-        traj = traj.with_arrays(**{k: v[:n] for k, v in traj.arrays().items()})
-    rec = run_episode(Reference(traj, aid), tracker_for(tracker), EpisodeConfig(seed=seed))
-    return {"asset": aid, "tracker": tracker, "source_kind": asset.semantic.provenance.source_kind,
-            "success": rec.success, "fall_time": rec.fall_time, "mean_joint_error": rec.mean_joint_error,
-            "asset_sha256": asset.trajectory.content_sha256(), "seed": seed}
+    assets = []
+    for lib, aid, _, horizon, _ in jobs:
+        with Library(lib) as library:
+            asset = library.get(aid)
+        traj = asset.trajectory
+        if horizon is not None and traj.duration_s > horizon:
+            n = int(round(horizon * traj.fps)) + 1
+            traj = traj.with_arrays(**{k: v[:n] for k, v in traj.arrays().items()})
+        assets.append((asset, traj))
+    out: list[dict] = [{} for _ in jobs]
+    by_tracker: dict[str, list[int]] = {}
+    for i, job in enumerate(jobs):
+        by_tracker.setdefault(job[2], []).append(i)
+    for tracker, idx in by_tracker.items():
+        recs = run_episodes([EpisodeJob(Reference(assets[i][1], jobs[i][1]), EpisodeConfig(seed=jobs[i][4]))
+                             for i in idx], tracker_for(tracker))
+        for i, rec in zip(idx, recs):
+            asset, (_, aid, _, _, seed) = assets[i][0], jobs[i]
+            out[i] = {"asset": aid, "tracker": tracker, "source_kind": asset.semantic.provenance.source_kind,
+                      "success": rec.success, "fall_time": rec.fall_time, "mean_joint_error": rec.mean_joint_error,
+                      "asset_sha256": asset.trajectory.content_sha256(), "seed": seed}
+    return out
 
 
 def _batch(jobs: list, args: Any) -> list[dict]:
-    from skillmotion_io.executor import make_executor, map_unordered
+    from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 
     bar = tqdm(total=len(jobs), desc="episodes", unit="ep", file=sys.stderr, disable=not sys.stderr.isatty())
     with make_executor(args.workers, args.scheduler) as executor:
-        out = map_unordered(_run_one, jobs, executor, on_done=lambda r: bar.update(1))
+        size = min(EPISODES_PER_TASK, batch_size_for(len(jobs), executor, args.workers))
+        out = map_batched(_run_many, jobs, executor, size, on_done=lambda r: bar.update(1))
     bar.close()
     return out
 

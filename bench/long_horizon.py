@@ -139,11 +139,43 @@ def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: 
 
 def run_job(job: EpisodeJob) -> dict[str, Any]:
     """One episode's record (never raises: a composition or runtime failure is a recorded failure)."""
+    return run_jobs([job])[0]
+
+
+def run_jobs(jobs: list[EpisodeJob]) -> list[dict[str, Any]]:
+    """Records of many jobs in one worker: each composed here, the episodes of each tracker run as one
+    lockstep batch (``runner.batch``), each record the one its job gets alone; in job order."""
+    from runner.batch import EpisodeJob as BatchJob
+    from runner.batch import run_episodes
+    from runner.jobs import tracker_for
+
+    composed = [_compose(job) for job in jobs]
+    by_tracker: dict[str, list[int]] = {}
+    for i, (job, c) in enumerate(zip(jobs, composed)):
+        if c.episode is not None:
+            by_tracker.setdefault(job.tracker, []).append(i)
+    for tracker, idx in by_tracker.items():
+        episodes = run_episodes([BatchJob(*composed[i].episode) for i in idx], tracker_for(tracker))
+        for i, ep in zip(idx, episodes):
+            _episode_record(jobs[i], composed[i], ep)
+    return [c.record for c in composed]
+
+
+@dataclass
+class _Composed:
+    record: dict[str, Any]
+    started: float
+    composed: Any = None
+    source: Any = None
+    episode: tuple[Any, Any] | None = None  # (reference, episode config) when there is one to run
+
+
+def _compose(job: EpisodeJob) -> _Composed:
+    """The job's record so far and its composed reference (or the composition's failure, recorded)."""
     import time
 
     from composer.api import compose_labels
-    from runner.execute import EpisodeConfig, run_episode
-    from runner.jobs import tracker_for
+    from runner.execute import EpisodeConfig
     from runner.perturb import perturbation_profile
     from runner.reference import Reference
 
@@ -169,16 +201,22 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
                                    "success": False, "dq_exec": None, "latency_s": None, "fall_attributed": False,
                                    "decision": None, "d": None, "safety": None} for i in range(len(job.plan) - 1)],
                       progress=0.0, wall_s=time.perf_counter() - started)
-        return record
-    asset = composed.asset
-    comp = asset.semantic.provenance.composition
+        return _Composed(record, started)
     if unvalidated:
         from skillmotion_bench.bounds import broken_bounds
 
         record["broken_bounds"] = broken_bounds(composed, config, source.embodiment)
-    ref = Reference.of_asset(asset)
-    config = EpisodeConfig(seed=job.episode_seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
-    ep = run_episode(ref, tracker_for(job.tracker), config)
+    episode_config = EpisodeConfig(seed=job.episode_seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
+    return _Composed(record, started, composed, source, (Reference.of_asset(composed.asset), episode_config))
+
+
+def _episode_record(job: EpisodeJob, c: _Composed, ep: Any) -> None:
+    """Complete the job's record from its episode (and a recording of it when it failed)."""
+    import time
+
+    assert c.episode is not None
+    asset, source, record = c.composed.asset, c.source, c.record
+    comp = asset.semantic.provenance.composition
     segments = [asdict(s) for s in ep.segments]
     fail_t = ep.fall_time
     runtime = ep.fall_cause if ep.fall_cause and ("diverged" in ep.fall_cause or "non-finite" in ep.fall_cause) \
@@ -189,12 +227,12 @@ def run_job(job: EpisodeJob) -> dict[str, Any]:
         fall_cause=ep.fall_cause, duration_s=ep.duration_s, reference_duration_s=ep.reference_duration_s,
         mean_joint_error=ep.mean_joint_error, composed_sha256=asset.trajectory.content_sha256(),
         assets={aid: _sha(source, aid) for aid in dict.fromkeys(asset.semantic.provenance.parents)},
-        boundaries=_boundaries(job.plan, comp, segments, fail_t), ref_dq_seam_mean=composed.metrics["dq_seam_mean"],
+        boundaries=_boundaries(job.plan, comp, segments, fail_t),
+        ref_dq_seam_mean=c.composed.metrics["dq_seam_mean"],
         progress=sum(s["completed"] for s in segments if s["kind"] == "skill") / len(job.plan),
-        wall_s=time.perf_counter() - started)
+        wall_s=time.perf_counter() - c.started)
     if not ep.success and job.rrd_dir:
-        record["rrd"] = _failure_recording(job, ref, config)
-    return record
+        record["rrd"] = _failure_recording(job, *c.episode)
 
 
 def _sha(source: Any, asset_id: str) -> str | None:
