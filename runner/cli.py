@@ -223,5 +223,8 @@ def print_single(r: dict[str, Any]) -> None:
           f"root drift {r['root_drift_m']:.2f} m")
     print(f"  torque mean |tau| {r['torque_mean_abs']:.1f} N m, max {r['torque_max_abs']:.1f} N m, "
           f"{r['torque_saturation']:.1%} of joint-steps at the limit")
+    applied = [e for e in r.get("events", []) if e["kind"] in ("perturbation", "push")]
+    for e in applied:
+        print(f"  {e['kind']} at {e['time']:.2f} s: {e['text']}")
     for kind, path in r.get("logs", {}).items():
         print(f"  {kind}: {path}")
