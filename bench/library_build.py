@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import sys
 import time
 from collections import Counter
@@ -125,8 +126,17 @@ def _bar(total: int, desc: str, unit: str) -> tqdm:
     return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, disable=not sys.stderr.isatty() or total < 1)
 
 
-def _stage(jobs: int, skipped: int, started: float, outcomes: Counter, **extra: Any) -> dict[str, Any]:
-    return {"jobs": jobs, "skipped": skipped, "seconds": round(time.perf_counter() - started, 3),
+def _clock() -> tuple[float, float]:
+    """Wall seconds, and CPU seconds of this process and its finished workers (each stage's pool is
+    joined when the stage ends, so a stage's CPU time does not depend on what else loads the machine)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.perf_counter(), me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _stage(jobs: int, skipped: int, started: tuple[float, float], outcomes: Counter,
+           **extra: Any) -> dict[str, Any]:
+    wall, cpu = (now - then for now, then in zip(_clock(), started))
+    return {"jobs": jobs, "skipped": skipped, "seconds": round(wall, 3), "cpu_seconds": round(cpu, 3),
             **{k: outcomes.get(k, 0) for k in ("admitted", "repaired", "quarantined", "failed")}, **extra}
 
 
@@ -150,7 +160,7 @@ def _motions(lib: Path, files: list[Any], workers: int, tick: Callable[[], None]
     from skillmotion.pipeline import DEFAULT_SEGMENT_S
     from skillmotion_io.convert_library import convert_sources
 
-    started = time.perf_counter()
+    started = _clock()
     bar = _bar(len(files), "motion files", "file")
 
     def done(result: Any) -> None:
@@ -173,7 +183,7 @@ def _standing(lib: Path) -> dict[str, Any]:
     from skillmotion.pipeline import add_standing
     from skillmotion_io.standing import STANDING_ID
 
-    started = time.perf_counter()
+    started = _clock()
     if STANDING_ID in _present(lib):
         return _stage(0, 1, started, Counter())
     return _stage(1, 0, started, Counter([add_standing(lib).status]))
@@ -183,7 +193,7 @@ def _rollouts(lib: Path, rset: Any, workers: int, tick: Callable[[], None], desc
     """The set's rollouts not yet in the library, through :func:`sources.rl_policy.convert_rollouts`."""
     from sources.rl_policy import convert_rollouts
 
-    started = time.perf_counter()
+    started = _clock()
     have = _present(lib)
     prefix = f"rl/{rset.policy}/"
     todo = tuple(s for s in rset.rollouts if prefix + s.name not in have)
@@ -209,7 +219,7 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
     from sources import generative
     from sources.ingest import ingest, status_counts
 
-    started = time.perf_counter()
+    started = _clock()
     gen = generative.load_diffusion(None)
     labels = list(scale.gen_labels or gen.labels)
     outcomes: Counter = Counter()
@@ -245,15 +255,16 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
     return _stage(jobs, skipped, started, outcomes, labels=len(labels), rounds=rounds, failures=failures[:20])
 
 
-def paper_estimate_s(stages: dict[str, Any], paper_jobs: dict[str, int]) -> float | None:
-    """The paper-scale build's seconds at this run's seconds per job of each stage (motion files,
-    rollouts, generative samples); None when this run ran no job of a stage."""
+def paper_estimate_s(stages: dict[str, Any], paper_jobs: dict[str, int], key: str = "seconds") -> float | None:
+    """The paper-scale build's seconds (``key``: wall ``seconds`` or ``cpu_seconds``) at this run's
+    seconds per job of each stage (motion files, rollouts, generative samples); None when this run
+    ran no job of a stage."""
     per = {"motions": [stages["motions"]], "generative": [stages["generative"]],
            "rollouts": [stages[k] for k in ("rollouts_fixed", "rollouts_wide") if k in stages]}
     ran = {k: [s for s in v if s["jobs"]] for k, v in per.items()}
     if not all(ran.values()):
         return None
-    rate = {k: sum(s["seconds"] for s in v) / sum(s["jobs"] for s in v) for k, v in ran.items()}
+    rate = {k: sum(s[key] for s in v) / sum(s["jobs"] for s in v) for k, v in ran.items()}
     return round(sum(rate[k] * paper_jobs[k] for k in paper_jobs), 1)
 
 
@@ -303,9 +314,11 @@ def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, wo
     }
     if scale.name != "paper":
         paper = SCALES["paper"]
-        summary["paper_estimate_s"] = paper_estimate_s(stages, {
-            "motions": len(motion_files(motions, None)), "generative": paper.per_label * stages["generative"]["labels"],
-            "rollouts": len(load_rollout_set().rollouts) * paper.fixed_set + paper.rollouts})
+        jobs = {"motions": len(motion_files(motions, None)), "generative": paper.per_label * stages["generative"]["labels"],
+                "rollouts": len(load_rollout_set().rollouts) * paper.fixed_set + paper.rollouts}
+        cpu = paper_estimate_s(stages, jobs, "cpu_seconds")
+        summary["paper_estimate"] = {"jobs": jobs, "seconds_at_this_load": paper_estimate_s(stages, jobs),
+                                     "cpu_seconds": cpu, "seconds_on_idle_cores": round(cpu / n, 1) if cpu else None}
     write_bytes_atomic(out / "library_build.json", (json.dumps(summary, indent=1) + "\n").encode())
     return summary
 
@@ -329,9 +342,14 @@ def markdown(summary: dict[str, Any], command: str) -> str:
     mach = summary["machine"]
     lines += ["", f"Machine: {mach['cpus']} CPUs, load average {mach['load_average_start']} at the start and "
               f"{mach['load_average_end']} at the end (other jobs share the machine: times are upper bounds)."]
-    if summary.get("paper_estimate_s"):
-        lines += [f"The paper-scale build (`skillmotion bench library --scale paper`) at this run's seconds per "
-                  f"job of each stage: about {summary['paper_estimate_s'] / 60:.0f} min."]
+    est = summary.get("paper_estimate") or {}
+    if est.get("seconds_at_this_load"):
+        j = est["jobs"]
+        lines += [f"The paper-scale build (`skillmotion bench library --scale paper`: {j['motions']} motion files, "
+                  f"{j['rollouts']} rollouts, {j['generative']} generative samples in its first round) at this "
+                  f"run's seconds per job of each stage: about {est['seconds_at_this_load'] / 60:.0f} min at this "
+                  f"load; from CPU seconds per job, about {est['seconds_on_idle_cores'] / 60:.0f} min on "
+                  f"{summary['workers']} otherwise idle cores."]
     target = summary["target"]
     lines += ["", (f"Target of {target} admitted assets: {'met' if summary['target_met'] else 'NOT met'}. "
                    if target else "") + f"{summary['labels_served']} labels served; the long-horizon manifest's "

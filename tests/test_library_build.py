@@ -157,6 +157,7 @@ def test_a_tiny_build_end_to_end_resumes_and_counts_right(tiny, tmp_path):
     m = summary["manifest"]
     assert not m["served"] and "walk forward fast into walk forward slow" in m["missing"]  # no fixed LOCO set here
     assert json.loads((out / "library_build.json").read_text()) == summary
+    assert st["rollouts_wide"]["cpu_seconds"] > 0.5  # one rollout and its gate: simulated, not skipped
 
 
 def _evidence(lib, asset_id):
@@ -191,5 +192,8 @@ def test_the_paper_estimate_scales_each_stage_by_its_own_seconds_per_job():
               "generative": {"jobs": 36, "seconds": 9.0}}
     jobs = {"motions": 150, "rollouts": 1000, "generative": 1800}
     assert paper_estimate_s(stages, jobs) == 150 * 3.0 + 1000 * 2.0 + 1800 * 0.25
+    for stage in stages.values():
+        stage["cpu_seconds"] = 2 * stage["seconds"]
+    assert paper_estimate_s(stages, jobs, "cpu_seconds") == 2 * (150 * 3.0 + 1000 * 2.0 + 1800 * 0.25)
     stages["generative"]["jobs"] = 0  # a resumed run that sampled nothing cannot estimate
     assert paper_estimate_s(stages, jobs) is None
