@@ -1,14 +1,17 @@
-"""Composition speed: an 8-skill program over a 500-asset and a 3,000-asset library (target:
-under 100 ms for 500 assets).
+"""Composition speed: an 8-skill program over a 500-asset and a 3,000-asset library (targets,
+everything read from disk included: under 100 ms for 500 assets, under 500 ms for 3,000).
 
     python bench/bench_compose.py [--motions DIR] [--repeats N] [--json]
 
 The libraries hold the segmented clips of ../shared/motions (about 400 real assets) plus
 copies of them under new ids until they reach the size (copies keep labels, so each
 label is served by proportionally more assets, which is what makes matching cost grow).
-Printed per size: opening the library and loading the plan's assets, planning, and
-composing (state-conditioned matching over every asset of each label, seams, validation,
-rendering, metrics), best of N; and, in the same run, direct concatenation as the baseline.
+Printed per size: the whole composition from disk (open the library, plan, screen the
+candidates from their boundary profiles, read the clips spliced, compose, validate), each
+repeat with a fresh library and fresh clips (imports and the robot model loaded beforehand),
+median of N; then, with the plan's clips in memory, planning and composing alone, best of N,
+and direct concatenation as the baseline. ``compose_speed_json()`` gives the two figures of
+record for ``skillmotion bench speed``.
 """
 
 from __future__ import annotations
@@ -16,9 +19,12 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import statistics
 import tempfile
 import time
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "motions"
 INSTRUCTION = "walk, then squat, then kick, then dance, then walk, then jump forward, then karate, then walk"
@@ -49,6 +55,107 @@ def build(motions: Path, root: Path, sizes: list[int]) -> dict[int, Path]:
             lib.add(admit(make_standing_asset(), motion=True))
         out[size] = path
     return out
+
+
+SIZES = (500, 3000)
+
+
+@dataclass(frozen=True)
+class SizeTiming:
+    """One library size: the composition from disk, median and best of the repeats, and its parts."""
+
+    assets: int
+    ms_incl_load: float  # median: open, plan, screen, read the spliced clips, compose, validate
+    ms_incl_load_best: float
+    open_ms: float  # of that median run: opening the library (index.json)
+    screen_ms: float  # vocabulary, plan, and the candidates from their boundary profiles
+    compose_ms: float  # composing, the spliced clips' frames read on first use
+    candidates: int  # assets ranked
+    clips_read: int  # assets whose frames were read
+    repeats: int
+
+
+@dataclass(frozen=True)
+class ComposeTiming:
+    """The 8-skill composition from disk at each library size."""
+
+    sizes: tuple[SizeTiming, ...]
+
+    def ms_incl_load(self, n_assets: int) -> float:
+        return next(s.ms_incl_load for s in self.sizes if s.assets == n_assets)
+
+    @property
+    def ms_8_skills_500_assets_incl_load(self) -> float:
+        return self.ms_incl_load(500)
+
+    @property
+    def ms_8_skills_3000_assets_incl_load(self) -> float:
+        return self.ms_incl_load(3000)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f"ms_8_skills_{s.assets}_assets_incl_load": round(s.ms_incl_load, 1) for s in self.sizes} | \
+            {"sizes": [asdict(s) for s in self.sizes]}
+
+
+def compose_from_disk(path: Path) -> tuple[Any, dict[str, float | int]]:
+    """The 8-skill composition as ``skillmotion compose`` does it, from a library not opened yet."""
+    from composer.api import compose_labels
+    from composer.library_source import SkillSource
+    from composer.planner import OfflinePlanner, Vocabulary
+    from skillmotion_io.library.store import Library
+
+    t0 = time.perf_counter()
+    with Library(path) as lib:
+        t1 = time.perf_counter()
+        vocab = Vocabulary.from_entries(SkillSource.from_library(lib, set()).entries)
+        plan = OfflinePlanner().plan(INSTRUCTION, vocab)
+        source = SkillSource.from_library(lib, set(plan.labels))
+        t2 = time.perf_counter()
+        composed = compose_labels(plan.labels, source)
+        t3 = time.perf_counter()
+    clips = {c.id: c for cs in source.clips.values() for c in cs}
+    return composed, {"total_ms": (t3 - t0) * 1e3, "open_ms": (t1 - t0) * 1e3, "screen_ms": (t2 - t1) * 1e3,
+                      "compose_ms": (t3 - t2) * 1e3, "candidates": len(clips),
+                      "clips_read": sum(c.loaded for c in clips.values())}
+
+
+def measure_size(path: Path, repeats: int) -> SizeTiming:
+    runs = [compose_from_disk(path)[1] for _ in range(repeats)]
+    totals = [r["total_ms"] for r in runs]
+    mid = sorted(runs, key=lambda r: r["total_ms"])[(len(runs) - 1) // 2]
+    with_lib = _count_assets(path)
+    return SizeTiming(assets=with_lib, ms_incl_load=statistics.median(totals), ms_incl_load_best=min(totals),
+                      open_ms=mid["open_ms"], screen_ms=mid["screen_ms"], compose_ms=mid["compose_ms"],
+                      candidates=int(mid["candidates"]), clips_read=int(mid["clips_read"]), repeats=repeats)
+
+
+def _count_assets(path: Path) -> int:
+    """The library's skills, the standing asset left out (a size of 500 is 500 skills and a standing asset)."""
+    from skillmotion_io.library.store import Library
+
+    with Library(path) as lib:
+        return sum(1 for e in lib.entries.values() if e.label != "stand")
+
+
+def measure_compose(n_assets: tuple[int, ...] = SIZES, *, motions: Path = DEFAULT, repeats: int = 5,
+                    libraries: dict[int, Path] | None = None) -> ComposeTiming:
+    """The 8-skill composition from disk over libraries of ``n_assets`` skills built from ``motions``
+    (or the given ``libraries``), after one warm-up composition (imports, robot model)."""
+    root = None if libraries is not None else Path(tempfile.mkdtemp(prefix="skm-compose-bench-"))
+    try:
+        libs = libraries if libraries is not None else build(motions, root, list(n_assets))  # type: ignore[arg-type]
+        compose_from_disk(libs[min(n_assets)])
+        return ComposeTiming(tuple(measure_size(libs[n], repeats) for n in n_assets))
+    finally:
+        if root is not None:
+            shutil.rmtree(root, ignore_errors=True)
+
+
+def compose_speed_json(*, motions: Path = DEFAULT, repeats: int = 5) -> dict[str, float]:
+    """``{"ms_8_skills_500_assets_incl_load": ..., "ms_8_skills_3000_assets_incl_load": ...}``."""
+    timing = measure_compose(SIZES, motions=motions, repeats=repeats)
+    return {"ms_8_skills_500_assets_incl_load": round(timing.ms_8_skills_500_assets_incl_load, 1),
+            "ms_8_skills_3000_assets_incl_load": round(timing.ms_8_skills_3000_assets_incl_load, 1)}
 
 
 def measure(path: Path, repeats: int) -> dict:
@@ -128,21 +235,27 @@ def main() -> None:
     root = Path(tempfile.mkdtemp(prefix="skm-compose-bench-"))
     try:
         libs = build(args.motions, root, args.sizes)
+        timing = measure_compose(tuple(args.sizes), repeats=args.repeats, libraries=libs)
         rows = [measure(libs[size], args.repeats) for size in args.sizes]
     finally:
         shutil.rmtree(root, ignore_errors=True)
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps({"from_disk": timing.to_dict(), "in_memory": rows}, indent=2))
         return
     print(f"plan: {' -> '.join(rows[0]['plan'])}")
-    for r in rows:
+    for r, t in zip(rows, timing.sizes):
+        target = {500: 100, 3000: 500}.get(t.assets)
         print(f"\n{r['assets']} assets (per label: {r['assets_per_label']})")
+        print(f"  compose from disk, CHOREO   {t.ms_incl_load:8.1f} ms   median of {t.repeats} (best "
+              f"{t.ms_incl_load_best:.1f})" + (f"; target < {target} ms" if target else ""))
+        print(f"    open the library          {t.open_ms:8.1f} ms")
+        print(f"    plan + screen candidates  {t.screen_ms:8.1f} ms ({t.candidates} assets ranked from their "
+              "boundary profiles)")
+        print(f"    compose                   {t.compose_ms:8.1f} ms ({t.clips_read} clips read from disk)")
         print(f"  open library + vocabulary   {r['open_and_vocabulary_s'] * 1e3:8.1f} ms")
         print(f"  plan (offline parser)       {r['plan_s'] * 1e3:8.1f} ms")
         print(f"  load the plan's assets      {r['load_plan_assets_s'] * 1e3:8.1f} ms")
-        verdict = ("n/a at this size" if r["assets"] > 600 else "PASS" if r["compose_ms"] < 100
-                   else f"FAIL by {r['compose_ms'] - 100:.0f} ms")
-        print(f"  compose, CHOREO             {r['compose_ms']:8.1f} ms   (target < 100 ms at 500 assets: {verdict})")
+        print(f"  compose, CHOREO, in memory  {r['compose_ms']:8.1f} ms   best of N, the plan's clips loaded")
         print(f"    of which matching+seams   {r['compose_core_ms']:8.1f} ms (without metrics and validation "
               f"of the result)")
         print(f"  compose, direct (baseline)  {r['direct_ms']:8.1f} ms   ratio {r['compose_ms'] / r['direct_ms']:.1f}x")

@@ -21,7 +21,7 @@ import numpy as np
 from composer.clip import Clip
 from composer.config import ComposerConfig
 from composer.cost import mismatch, mismatch_matrix, stack_states
-from composer.entry import supported_entries, supported_entry, supported_frames
+from composer.entry import supported_entries, supported_entries_of, supported_entry, supported_frames
 from composer.evidence import ExecutionEvidence, offstart_penalty, predicted_error, route
 from composer.seams import quintic_seams, seam_durations
 from composer.validation import JointBounds, bend_into_limits, check_batch
@@ -139,6 +139,7 @@ class BoundarySearch:
         self.cfg, self.bounds, self.standing = cfg, bounds, standing
         self._evidence: dict[str, ExecutionEvidence] = {}
         self._penalty: dict[str, dict[str, float]] = {}
+        self._entry_penalty: dict[tuple[str, tuple[int, ...]], tuple[list[float], list[dict[str, float]]]] = {}
 
     def _route(self, clip: Clip) -> None:
         if clip.id not in self._evidence:
@@ -161,16 +162,23 @@ class BoundarySearch:
         return self._penalty[clip.id]
 
     def entry_penalties(self, entries: list[tuple[Clip, int]]) -> tuple[np.ndarray, list[dict[str, float]]]:
-        """Evidence penalty of each (clip, entry frame), with its terms."""
-        out, terms = np.zeros(len(entries)), []
-        for k, (c, b) in enumerate(entries):
-            t = self.asset_terms(c)
-            off = offstart_penalty(self.evidence(c), b, c.fps, self.cfg.evidence)
-            if off > 0:
-                t = {**t, "off_start": off}
-            out[k] = sum(t.values())
-            terms.append(t)
-        return out, terms
+        """Evidence penalty of each (clip, entry frame), with its terms (per clip and frames, once)."""
+        out: list[float] = []
+        terms: list[dict[str, float]] = []
+        for c, frames in _runs(entries):
+            got = self._entry_penalty.get((c.id, frames))
+            if got is None:
+                t, ev = self.asset_terms(c), self.evidence(c)
+                vals, ts = [], []
+                for b in frames:
+                    off = offstart_penalty(ev, b, c.fps, self.cfg.evidence)
+                    tb = {**t, "off_start": off} if off > 0 else t
+                    vals.append(sum(tb.values()))
+                    ts.append(tb)
+                got = self._entry_penalty[(c.id, frames)] = (vals, ts)
+            out.extend(got[0])
+            terms.extend(got[1])
+        return np.array(out, dtype=np.float64), terms
 
     def _stacked(self, entries: list[tuple[Clip, int]]) -> dict[str, np.ndarray]:
         """The entry states stacked, from per-clip stacks cached on the clips (their boundary profiles)."""
@@ -186,7 +194,9 @@ class BoundarySearch:
     def _enterable(self, entries: list[tuple[Clip, int]]) -> np.ndarray:
         """Per entry: supported, or the clip's first entry candidate."""
         parts = []
-        for c, frames in _runs(entries):
+        runs = _runs(entries)
+        supported_entries_of([c for c, frames in runs if frames == c.entry_frames], self.cfg.entry)
+        for c, frames in runs:
             if frames == c.entry_frames:
                 parts.append(supported_entries(c, self.cfg.entry) | (c.profile.frames == frames[0]))
             else:

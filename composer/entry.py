@@ -46,6 +46,21 @@ def supported_entries(clip: Clip, cfg: EntryConfig) -> np.ndarray:
     return cached
 
 
+def supported_entries_of(clips: list[Clip], cfg: EntryConfig) -> None:
+    """:func:`supported_entries` of many clips in one vectorised pass (cached on each)."""
+    key = ("supported_entries", cfg)
+    todo = list({id(c): c for c in clips if key not in c.cache}.values())
+    if not todo:
+        return
+    profiles = [c.profile for c in todo]
+    contacts, confidence, vertical, root_speed, joint_speed = (
+        np.concatenate([getattr(p, f) for p in profiles])
+        for f in ("contacts", "confidence", "vertical", "root_speed", "joint_speed"))
+    ok = supported(contacts, confidence, vertical, root_speed, joint_speed, **_thresholds(cfg))
+    for c, part in zip(todo, np.split(ok, np.cumsum([len(p.frames) for p in profiles])[:-1])):
+        c.cache[key] = part
+
+
 def supported_entry(clip: Clip, frame: int, cfg: EntryConfig) -> bool:
     """Whether the robot is supported at ``frame``: from the profile at an entry candidate, else the frames."""
     k = clip.profile.row(frame)

@@ -40,6 +40,7 @@ from skillmotion_io.core.raw import RawAsset
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
 from skillmotion_io.library.locks import reader_lock
 from skillmotion_io.library.profiles import ProfileRecord, append_profiles
+from skillmotion_io.library.resident import parsing, released
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.version import FORMAT_VERSION, FormatVersion, compatibility
 
@@ -82,6 +83,7 @@ class Library:
         self.mode = mode
         self._lock_fh: Any = None
         self._reader_fd: int | None = None
+        self._resident = False  # its parsed index is kept out of the garbage collector's generations
         if mode == "a":
             self._refuse_foreign()
             self.path.mkdir(parents=True, exist_ok=True)
@@ -116,6 +118,9 @@ class Library:
         if fd is not None:
             os.close(fd)  # closing releases the shared lock
             self._reader_fd = None
+        if getattr(self, "_resident", False):
+            self._resident = False
+            released()
 
     def __del__(self) -> None:  # a reader nobody closed must not hold back compaction for ever
         self.close()
@@ -145,6 +150,11 @@ class Library:
                            "partitions": {}, "assets": []})
 
     def _load_index(self) -> None:
+        self._resident = True
+        with parsing():
+            self._parse_index()
+
+    def _parse_index(self) -> None:
         index_path = self.path / INDEX_FILE
         try:
             doc = orjson.loads(index_path.read_bytes())
