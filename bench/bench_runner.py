@@ -1,90 +1,69 @@
-"""Runner throughput, logging overhead and memory on a real TWIST2 walk, against the targets below.
+"""Runner speed on a real TWIST2 walk: measurements only, each returning a frozen dataclass.
 
-    taskset -c 1 python bench/bench_runner.py [--repeats 7] [--json] [--no-memory] [--no-profile]
+The walk is ../shared/motions/twist2/example_motions/0807_yanjie_walk_003.pkl converted by the
+project's pipeline (``convert_file``, 492 frames, 16.4 s), tracked by ``twist2`` (50 Hz control,
+20 physics steps per control step). What is measured:
 
-What is measured, all in one run on one core, on ../shared/motions/twist2/example_motions/
-0807_yanjie_walk_003.pkl converted by the project's pipeline (``convert_file``, 492 frames,
-16.4 s) and tracked by ``twist2`` (50 Hz control, 20 physics steps per control step):
+* **core loop** (``bare_loop``): the stepping core (``runner.stepping.Episode``) with no observer,
+  so physics, policy, divergence, contact and fall checks but no metrics, records or logging.
+  Real-time factor (RTF) = simulated s / wall s.
+* **runner** (``runner_once``): ``run_episode`` with no loggers, MCAP only, Rerun only, or both
+  (files in a temporary directory); wall time is the whole call, loggers' open and close included.
+* **batch** (``batch_loop``): 16 episodes of the walk in lockstep (``runner.batch``) on one or two
+  cores: simulated s per CPU s (one core) or per wall s (two threads).
+* **memory** (``memory_child``, in a fresh process) and a **profile** (``profile_runner``).
 
-* **bare loop**: the same physics and policy without the runner's machinery: scene from
-  ``TWIST2_SPEC.scene_config()``, ``initial_state``, a ``Proprio`` read from MjData each step,
-  ``tracker.act``, ``d.ctrl``, ``mj_step(nstep=decimation)``; no contacts, records, fall
-  detection or logging. Real-time factor (RTF) = simulated s / wall s.
-* **runner**: ``run_episode`` with no loggers, MCAP only, Rerun only, and MCAP + Rerun (files in a
-  temporary directory). Wall time is the whole ``run_episode`` call, loggers' ``open`` and
-  ``close`` (file finalisation) included; the in-loop time the record reports (``wall_s``) is
-  printed beside it. Every configuration is run ``--repeats`` times, interleaved (the order
-  rotated each repeat), after one untimed warm-up each; the best run counts. Because a shared
-  virtual machine's speed drifts by tens of per cent from one second to the next, two cross-checks
-  are printed beside the best-of figures: the median over repeats of the ratio between runs made
-  back to back (paired), and process CPU time (which leaves out time the process was not
-  running; background threads, i.e. Rerun's, are counted and shown separately).
-* **memory**: peak traced Python memory (tracemalloc) and peak RSS growth (getrusage maxrss)
-  during one episode with MCAP + Rerun logging, for the walk (16 s) and for the walk repeated
-  4 times (65 s, each copy turned and moved onto the previous one's end; TWIST2 walks it). Each
-  is measured in a fresh child process after a 1 s warm-up episode, so caches are not counted.
-* **profile**: the bare loop with timers around each piece (mj_step, observation, ONNX,
-  Proprio), the runner's wall split the same way, and ``cProfile`` of ``run_episode`` with
-  logging on (top functions by cumulative time; cProfile inflates Python-level calls).
-
-Targets (read from the figures; the script always exits 0): runner with logging on >= 0.8x the
-bare loop's RTF; logging overhead wall(on) / wall(off) - 1 <= 15 %; memory bounded (the 4x
-longer episode's peak ~1x the short one's, not ~4x).
-
-One script (over the project's 400 lines on purpose): the four measurements share the walk, the
-tracker and the interleaved repeats, and the report reads them together.
+Reports (text and JSON) are ``bench/bench_runner_report.py`` and ``skillmotion bench speed``;
+``python bench/bench_runner.py`` runs the former.
 """
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import gc
-import json
 import os
-import platform
 import pstats
 import resource
 import shutil
-import subprocess
-import sys
 import tempfile
 import time
 import tracemalloc
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, cast
 
-import mujoco
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from runner.batch import BatchStats, EpisodeJob, run_episodes
+from runner.execute import EpisodeConfig, run_episode
+from runner.logs.mcap_log import McapEpisodeLogger
+from runner.logs.rerun_log import RerunEpisodeLogger
+from runner.reference import Reference
+from runner.stepping import Episode
+from runner.trackers import make_tracker
+from runner.trackers.base import PolicyTracker, Tracker
+from skillmotion_io import rotations
+from skillmotion_io.build import make_trajectory
+from skillmotion_io.model import Trajectory
 
-from runner.execute import EpisodeConfig, initial_state, run_episode  # noqa: E402
-from runner.logs.mcap_log import McapEpisodeLogger  # noqa: E402
-from runner.logs.rerun_log import RerunEpisodeLogger  # noqa: E402
-from runner.reference import Reference  # noqa: E402
-from runner.scene import build_scene  # noqa: E402
-from runner.trackers import make_tracker  # noqa: E402
-from runner.trackers.base import PolicyTracker, Proprio, Tracker  # noqa: E402
-from runner.trackers.twist2 import TWIST2_SPEC  # noqa: E402
-from skillmotion_io import rotations  # noqa: E402
-from skillmotion_io.build import make_trajectory  # noqa: E402
-from skillmotion_io.model import Trajectory  # noqa: E402
-
-DEFAULT_MOTIONS = ROOT.parent / "shared" / "motions"
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_MOTIONS = REPO.parent / "shared" / "motions"
 DEFAULT_CLIP = "twist2/example_motions/0807_yanjie_walk_003.pkl"
 LONG_REPEATS = 4
+BATCH = 16
 RATIO_TARGET = 0.8
 OVERHEAD_TARGET = 0.15
 MEMORY_RATIO_LIMIT = 1.5  # "bounded": well under the 4x that per-step retention would give
+BATCH_1CORE_TARGET = 1.5
+BATCH_2CORES_TARGET = 2.5
 
 
 # -- reference ------------------------------------------------------------------------------------
 
 
-def load_walk(motions: Path, clip: str) -> tuple[Trajectory, str]:
+def load_walk(motions: Path = DEFAULT_MOTIONS, clip: str = DEFAULT_CLIP) -> tuple[Trajectory, str]:
     from skillmotion_io.convert_job import SourceFile, convert_file, licence_for
 
     path = (motions / clip).resolve()
@@ -125,7 +104,61 @@ def head(traj: Trajectory, seconds: float) -> Trajectory:
                            root_pos=np.asarray(traj.root_pos)[:n], root_quat_wxyz=traj.root_quat_wxyz()[:n])
 
 
-# -- the bare loop --------------------------------------------------------------------------------
+@contextmanager
+def one_core() -> Iterator[int | None]:
+    """Pin this process to one CPU (the last allowed) while inside; threads started inside stay on it."""
+    if not hasattr(os, "sched_getaffinity"):
+        yield None
+        return
+    allowed = os.sched_getaffinity(0)
+    core = max(allowed)
+    os.sched_setaffinity(0, {core})
+    try:
+        yield core
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+# -- loops ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LoopTiming:
+    """One timed run: wall and CPU time (all threads; ``other_threads_cpu_s`` those not the main one)."""
+
+    wall_s: float
+    cpu_s: float
+    other_threads_cpu_s: float
+    sim_s: float
+    steps: int
+    success: bool = True
+    fall_cause: str | None = None
+    root_drift_m: float | None = None
+    loop_wall_s: float | None = None  # the in-loop time a record reports (runner only)
+    file_bytes: tuple[tuple[str, int], ...] = ()
+    phases: tuple[tuple[str, float], ...] = ()  # timed pieces of the core loop (seconds)
+
+    @property
+    def rtf(self) -> float:
+        return self.sim_s / self.wall_s
+
+    @property
+    def us_per_step(self) -> float:
+        return self.wall_s / max(self.steps, 1) * 1e6
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "rtf": self.rtf, "us_per_step": self.us_per_step,
+                "file_bytes": dict(self.file_bytes), "phases": dict(self.phases)}
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.cpu, self.main, self.wall = time.process_time(), time.thread_time(), time.perf_counter()
+
+    def stop(self) -> tuple[float, float, float]:
+        """(wall, cpu, other threads' cpu) since the start."""
+        cpu, main = time.process_time() - self.cpu, time.thread_time() - self.main
+        return time.perf_counter() - self.wall, cpu, cpu - main
 
 
 class _TimedPolicy:
@@ -134,78 +167,58 @@ class _TimedPolicy:
     def __init__(self, policy: Callable[..., np.ndarray]) -> None:
         self.policy, self.seconds = policy, 0.0
 
-    def __call__(self, *args, **kwargs) -> np.ndarray:
+    def __call__(self, *args: Any, **kwargs: Any) -> np.ndarray:
         t = time.perf_counter()
         out = self.policy(*args, **kwargs)
         self.seconds += time.perf_counter() - t
         return out
 
 
-def bare_loop(reference: Reference, tracker: PolicyTracker, phases: bool = False) -> dict:
-    """Physics + policy only. With ``phases`` each piece is timed (adds a few perf_counter calls)."""
-    spec = tracker.spec
-    scene = build_scene(spec.scene_config())
-    m, d = scene.model, scene.new_data()
-    jq, jd, torso = scene.joint_qpos, scene.joint_dof, scene.torso_body
-    initial_state(scene, d, reference, np.random.default_rng(0), 0.0)
-
-    def proprio() -> Proprio:
-        return Proprio(q=d.qpos[jq].copy(), qd=d.qvel[jd].copy(), root_pos=d.qpos[0:3].copy(),
-                       root_quat=d.qpos[3:7].copy(), root_lin_vel=d.qvel[0:3].copy(),
-                       root_ang_vel_body=d.qvel[3:6].copy(), torso_quat=d.xquat[torso].copy())
-
-    dt, nstep = spec.control_dt, spec.decimation
-    n_steps = int(np.floor(reference.duration_s / dt + 1e-9))
-    p = proprio()
-    tracker.reset(reference, p)
-    timed = None
-    if phases:
-        timed = _TimedPolicy(tracker.policy)
-        tracker.policy = timed
-    t_step = t_act = t_prop = 0.0
+def bare_loop(reference: Reference, tracker: Tracker, phases: bool = False) -> LoopTiming:
+    """The stepping core with no observer. With ``phases`` each piece is timed (adds perf_counter calls)."""
+    ep = Episode(reference, tracker.spec, EpisodeConfig())
+    tracker.reset(reference, ep.observation)
+    timed = _TimedPolicy(tracker.policy) if phases and isinstance(tracker, PolicyTracker) else None
+    if timed is not None:
+        cast(PolicyTracker, tracker).policy = timed
+    t_act = t_step = t_after = 0.0
     try:
-        cpu, main_cpu, wall = time.process_time(), time.thread_time(), time.perf_counter()
+        clock = _Clock()
         if not phases:
-            for k in range(n_steps):
-                target, _ = tracker.act(k * dt, p)
-                d.ctrl[:] = target
-                mujoco.mj_step(m, d, nstep=nstep)
-                p = proprio()
+            while not ep.done:
+                ep.apply(*tracker.act(ep.t, ep.observation))
+                if ep.needs_physics:
+                    ep.physics()
+                ep.after_physics()
         else:
-            clock = time.perf_counter
-            for k in range(n_steps):
-                t0 = clock()
-                target, _ = tracker.act(k * dt, p)
-                t1 = clock()
-                d.ctrl[:] = target
-                mujoco.mj_step(m, d, nstep=nstep)
-                t2 = clock()
-                p = proprio()
-                t3 = clock()
-                t_act += t1 - t0
-                t_step += t2 - t1
-                t_prop += t3 - t2
-        wall = time.perf_counter() - wall
-        cpu, main_cpu = time.process_time() - cpu, time.thread_time() - main_cpu
+            now = time.perf_counter
+            while not ep.done:
+                t0 = now()
+                out = tracker.act(ep.t, ep.observation)
+                t1 = now()
+                ep.apply(*out)
+                if ep.needs_physics:
+                    ep.physics()
+                t2 = now()
+                ep.after_physics()
+                t3 = now()
+                t_act, t_step, t_after = t_act + t1 - t0, t_step + t2 - t1, t_after + t3 - t2
+        wall, cpu, other = clock.stop()
     finally:
         if timed is not None:
-            tracker.policy = timed.policy
-    sim = n_steps * dt
-    final_ref = reference.at(sim)
-    out = {"wall_s": wall, "cpu_s": cpu, "other_threads_cpu_s": cpu - main_cpu, "sim_s": sim, "steps": n_steps,
-           "rtf": sim / wall,
-           "root_drift_m": float(np.linalg.norm(p.root_pos[:2] - final_ref.root_pos[:2])),
-           "final_root_z_m": float(p.root_pos[2])}
-    if phases:
-        assert timed is not None
-        out.update(mj_step_s=t_step, act_s=t_act, onnx_s=timed.seconds, observation_s=t_act - timed.seconds,
-                   proprio_s=t_prop, loop_other_s=wall - t_step - t_act - t_prop)
-    return out
+            cast(PolicyTracker, tracker).policy = timed.policy
+    sim = ep.k * ep.dt
+    drift = float(np.linalg.norm(ep.proprio.root_pos[:2] - reference.at(sim).root_pos[:2]))
+    pieces: tuple[tuple[str, float], ...] = ()
+    if timed is not None:
+        pieces = (("physics_s", t_step), ("act_s", t_act), ("onnx_s", timed.seconds),
+                  ("observation_s", t_act - timed.seconds), ("after_physics_s", t_after),
+                  ("loop_other_s", wall - t_step - t_act - t_after))
+    return LoopTiming(wall_s=wall, cpu_s=cpu, other_threads_cpu_s=other, sim_s=sim, steps=ep.k,
+                      success=ep.fall is None and ep.failure is None, root_drift_m=drift, phases=pieces)
 
 
-# -- the runner -----------------------------------------------------------------------------------
-
-LOGGERS: dict[str, Callable[[Path], tuple]] = {
+LOGGERS: dict[str, Callable[[Path], tuple[Any, ...]]] = {
     "off": lambda d: (),
     "mcap": lambda d: (McapEpisodeLogger(d / "episode.mcap"),),
     "rerun": lambda d: (RerunEpisodeLogger(d / "episode.rrd"),),
@@ -213,25 +226,136 @@ LOGGERS: dict[str, Callable[[Path], tuple]] = {
 }
 
 
-def runner_once(reference: Reference, tracker: Tracker, logging: str, work: Path) -> dict:
+def runner_once(reference: Reference, tracker: Tracker, logging: str, work: Path) -> LoopTiming:
+    """``run_episode`` with the ``logging`` configuration's loggers writing under ``work``."""
     out_dir = work / logging
     shutil.rmtree(out_dir, ignore_errors=True)
     out_dir.mkdir(parents=True)
     loggers = LOGGERS[logging](out_dir)
-    cpu, main_cpu, t = time.process_time(), time.thread_time(), time.perf_counter()
+    clock = _Clock()
     rec = run_episode(reference, tracker, EpisodeConfig(), loggers)
-    wall = time.perf_counter() - t
-    cpu, main_cpu = time.process_time() - cpu, time.thread_time() - main_cpu
-    sizes = {p.suffix.lstrip("."): p.stat().st_size for p in out_dir.iterdir()}
-    return {"wall_s": wall, "cpu_s": cpu, "other_threads_cpu_s": cpu - main_cpu, "loop_wall_s": rec.wall_s,
-            "sim_s": rec.duration_s, "success": rec.success,
-            "fall_cause": rec.fall_cause, "root_drift_m": rec.root_drift_m, "file_bytes": sizes}
+    wall, cpu, other = clock.stop()
+    sizes = tuple(sorted((p.suffix.lstrip("."), p.stat().st_size) for p in out_dir.iterdir()))
+    return LoopTiming(wall_s=wall, cpu_s=cpu, other_threads_cpu_s=other, sim_s=rec.duration_s,
+                      steps=round(rec.duration_s / tracker.spec.control_dt), success=rec.success,
+                      fall_cause=rec.fall_cause, root_drift_m=rec.root_drift_m, loop_wall_s=rec.wall_s,
+                      file_bytes=sizes)
+
+
+@dataclass(frozen=True)
+class BatchTiming:
+    """``n`` episodes in lockstep: the time, and simulated seconds per CPU and per wall second."""
+
+    n: int
+    threads: int
+    timing: LoopTiming
+    policy_calls: int
+    notes: tuple[str, ...]
+
+    @property
+    def sim_per_cpu_s(self) -> float:
+        return self.timing.sim_s / self.timing.cpu_s
+
+    @property
+    def sim_per_wall_s(self) -> float:
+        return self.timing.sim_s / self.timing.wall_s
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"n": self.n, "threads": self.threads, "policy_calls": self.policy_calls, "notes": list(self.notes),
+                "sim_per_cpu_s": self.sim_per_cpu_s, "sim_per_wall_s": self.sim_per_wall_s,
+                **{f"batch_{k}": v for k, v in self.timing.to_dict().items()}}
+
+
+def batch_loop(reference: Reference, tracker: Tracker, n: int = BATCH, threads: int = 1) -> BatchTiming:
+    """``n`` episodes of ``reference`` (seeds 0..n-1, no noise: the core loop's work n times) in one batch."""
+    jobs = [EpisodeJob(reference, EpisodeConfig(seed=i)) for i in range(n)]
+    stats = BatchStats()
+    clock = _Clock()
+    records = run_episodes(jobs, tracker, slots=n, threads=threads, stats=stats)
+    wall, cpu, other = clock.stop()
+    sim = sum(r.duration_s for r in records)
+    timing = LoopTiming(wall_s=wall, cpu_s=cpu, other_threads_cpu_s=other, sim_s=sim, steps=stats.episode_steps,
+                        success=all(r.success for r in records))
+    return BatchTiming(n=n, threads=threads, timing=timing, policy_calls=stats.policy_calls, notes=tuple(stats.notes))
+
+
+@dataclass(frozen=True)
+class PhysicsRates:
+    """Microseconds per model and control step (``decimation`` mj_steps) for ``n`` G1 models, three ways."""
+
+    n: int
+    sequential_us: float  # mj_step on each model in turn, this thread
+    threads_us: float  # runner.batch.PhysicsPool: two Python threads (mj_step releases the GIL)
+    rollout_us: float  # mujoco.rollout with a persistent two-thread pool, the held control
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def physics_rates(reference: Reference, tracker: Tracker, n: int = BATCH, steps: int = 25,
+                  threads: int = 2) -> PhysicsRates:
+    """The three ways of stepping ``n`` models from the reference's first frame, holding the default pose."""
+    import mujoco
+    from mujoco import rollout
+
+    from runner.batch import PhysicsPool
+
+    eps = [Episode(reference, tracker.spec, EpisodeConfig(seed=i, joint_noise_rad=0.01)) for i in range(n)]
+    for ep in eps:
+        ep.data.ctrl[:] = tracker.spec.default_pose
+    nstep = tracker.spec.decimation
+
+    def timed(fn: Callable[[], None]) -> float:
+        t = time.perf_counter()
+        for _ in range(steps):
+            fn()
+        return (time.perf_counter() - t) / steps / n * 1e6
+
+    def in_turn() -> None:
+        for ep in eps:
+            ep.physics()
+
+    seq = timed(in_turn)
+    with PhysicsPool(threads) as pool:
+        thr = timed(lambda: pool.step(eps))
+    m = eps[0].model
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros((n, mujoco.mj_stateSize(m, spec)))
+    for i, ep in enumerate(eps):
+        mujoco.mj_getState(m, ep.data, state[i], spec)
+    ctrl = np.tile(np.asarray(tracker.spec.default_pose), (n, 1, 1))
+    datas = [mujoco.MjData(m) for _ in range(threads)]
+    with rollout.Rollout(nthread=threads) as r:
+        def roll() -> None:
+            out, _ = r.rollout([m] * n, datas, state, ctrl, nstep=nstep)
+            state[:] = out[:, -1, :]
+        rol = timed(roll)
+    return PhysicsRates(n=n, sequential_us=seq, threads_us=thr, rollout_us=rol)
 
 
 # -- memory (child processes) ---------------------------------------------------------------------
 
 
-def memory_child(which: str, motions: Path, clip: str) -> dict:
+@dataclass(frozen=True)
+class MemoryUse:
+    which: str
+    sim_s: float
+    success: bool
+    tracemalloc_peak_bytes: int
+    maxrss_before_bytes: int
+    maxrss_after_bytes: int
+    file_bytes: tuple[tuple[str, int], ...]
+
+    @property
+    def rss_growth_bytes(self) -> int:
+        return self.maxrss_after_bytes - self.maxrss_before_bytes
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "rss_growth_bytes": self.rss_growth_bytes, "file_bytes": dict(self.file_bytes)}
+
+
+def memory_child(which: str, motions: Path, clip: str) -> MemoryUse:
+    """One logged episode's memory (the walk, or ``LONG_REPEATS`` times it), after a 1 s warm-up episode."""
     walk, name = load_walk(motions, clip)
     traj = walk if which == "short" else repeat_walk(walk, LONG_REPEATS)
     reference = Reference(traj, f"{name} x{1 if which == 'short' else LONG_REPEATS}")
@@ -249,41 +373,51 @@ def memory_child(which: str, motions: Path, clip: str) -> dict:
     finally:
         shutil.rmtree(work, ignore_errors=True)
     kb = 1024  # ru_maxrss is in KiB on Linux
-    return {"which": which, "sim_s": res["sim_s"], "success": res["success"], "tracemalloc_peak_bytes": peak,
-            "maxrss_before_bytes": rss0 * kb, "maxrss_after_bytes": rss1 * kb, "rss_growth_bytes": (rss1 - rss0) * kb,
-            "file_bytes": res["file_bytes"]}
-
-
-def run_memory_child(which: str, args: argparse.Namespace) -> dict:
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--memory-child", which, "--motions", str(args.motions),
-           "--clip", args.clip]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    if res.returncode != 0:
-        return {"which": which, "error": res.stderr.strip().splitlines()[-1] if res.stderr.strip() else "failed"}
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    return MemoryUse(which=which, sim_s=res.sim_s, success=res.success, tracemalloc_peak_bytes=peak,
+                     maxrss_before_bytes=rss0 * kb, maxrss_after_bytes=rss1 * kb, file_bytes=res.file_bytes)
 
 
 # -- profile --------------------------------------------------------------------------------------
 
-KEY_FUNCTIONS = (  # (label, file suffix, function name); None file: a builtin matched by name
-    ("mujoco.mj_step", None, "mj_step"),
-    ("Twist2Tracker.act", "trackers/twist2.py", "act"),
-    ("  Twist2Tracker.observation", "trackers/twist2.py", "observation"),
-    ("  ONNX InferenceSession.run", None, "run' of 'onnxruntime"),
-    ("Reference.at (runner + tracker)", "runner/reference.py", "at"),
-    ("proprio_of", "runner/execute.py", "proprio_of"),
-    ("ContactClassifier.classify", "runner/execute.py", "classify"),
+KEY_FUNCTIONS: tuple[tuple[str, str | None, tuple[str, ...]], ...] = (  # (label, file suffix, function names)
+    ("mujoco.mj_step", None, ("mj_step",)),
+    ("Twist2Tracker.act", "trackers/base.py", ("act",)),
+    ("  Twist2Tracker.observation", "trackers/twist2.py", ("observation",)),
+    ("  ONNX InferenceSession.run", None, ("run' of 'onnxruntime",)),
+    ("Reference.at (runner + tracker)", "runner/reference.py", ("at",)),
+    ("proprio_of", "runner/stepping.py", ("proprio_of",)),
+    ("ContactClassifier.classify", "runner/stepping.py", ("classify",)),
     ("FallDetector.condition + update", "runner/falls.py", ("condition", "update")),
-    ("McapEpisodeLogger.step", "logs/mcap_log.py", "step"),
-    ("RerunEpisodeLogger.step", "logs/rerun_log.py", "step"),
-    ("  RerunEpisodeLogger._flush_chunk", "logs/rerun_log.py", "_flush_chunk"),
-    ("    _reference_poses (mj_kinematics)", "logs/rerun_log.py", "_reference_poses"),
-    ("logger open (MCAP + Rerun)", "runner/logs/", "open"),
-    ("logger close (MCAP + Rerun)", "runner/logs/", "close"),
+    ("EpisodeMetrics.step", "runner/metrics.py", ("step",)),
+    ("McapEpisodeLogger.step", "logs/mcap_log.py", ("step",)),
+    ("RerunEpisodeLogger.step", "logs/rerun_log.py", ("step",)),
+    ("  RerunEpisodeLogger._flush_chunk", "logs/rerun_log.py", ("_flush_chunk",)),
+    ("logger open (MCAP + Rerun)", "runner/logs/", ("open",)),
+    ("logger close (MCAP + Rerun)", "runner/logs/", ("close",)),
 )
 
 
-def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: str) -> dict:
+@dataclass(frozen=True)
+class ProfileRow:
+    function: str
+    calls: int
+    cumtime_s: float
+    fraction: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    logging: str
+    total_s: float
+    top: tuple[ProfileRow, ...]
+    key: tuple[ProfileRow, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: str) -> Profile:
+    """``cProfile`` of ``run_episode`` (cProfile inflates Python-level calls): top 8 and key functions."""
     prof = cProfile.Profile()
     out_dir = work / f"profile-{logging}"
     shutil.rmtree(out_dir, ignore_errors=True)
@@ -292,241 +426,32 @@ def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: 
     prof.enable()
     run_episode(reference, tracker, EpisodeConfig(), loggers)
     prof.disable()
-    stats = pstats.Stats(prof)
-    table: dict[Any, Any] = stats.stats  # type: ignore[attr-defined]  # pstats' table, untyped
+    table: dict[Any, Any] = pstats.Stats(prof).stats  # type: ignore[attr-defined]
     total = max(ct for (_, _, fn), (_, _, _, ct, _) in table.items() if fn == "run_episode")
-    rows = sorted(table.items(), key=lambda kv: kv[1][3], reverse=True)
     top = []
-    for (file, line, fn), (_, nc, tt, ct, _) in rows:
+    for (file, line, fn), (_, nc, _, ct, _) in sorted(table.items(), key=lambda kv: kv[1][3], reverse=True):
         if fn in ("run_episode", "profile_runner") or (file == "~" and fn == "<built-in method builtins.exec>"):
             continue
         where = fn if file == "~" else f"{Path(file).parent.name}/{Path(file).name}:{line}({fn})"
-        top.append({"function": where, "calls": nc, "cumtime_s": ct, "tottime_s": tt, "fraction": ct / total})
+        top.append(ProfileRow(where, nc, ct, ct / total))
         if len(top) == 8:
             break
     keys = []
-    for label, suffix, names in KEY_FUNCTIONS:
-        wanted: tuple[str, ...] = names if isinstance(names, tuple) else (names,)
+    for label, suffix, wanted in KEY_FUNCTIONS:
         ct = calls = 0.0
         for (file, _, fn), (_, nc, _, c, _) in table.items():
             if suffix is None:
                 hit = file == "~" and any(n in fn for n in wanted)
             else:
-                hit = file.replace("\\", "/").endswith(suffix) or (suffix.endswith("/") and suffix in file)
-                hit = hit and fn in wanted
+                hit = (file.replace("\\", "/").endswith(suffix) or (suffix.endswith("/") and suffix in file)) \
+                    and fn in wanted
             if hit:
-                ct += c
-                calls += nc
-        keys.append({"label": label, "calls": int(calls), "cumtime_s": ct, "fraction": ct / total})
-    run_self = sum(tt for (file, _, fn), (_, _, tt, _, _) in table.items() if fn == "run_episode")
-    return {"logging": logging, "total_s": total, "run_episode_self_s": run_self, "top": top, "key": keys}
-
-
-# -- main -----------------------------------------------------------------------------------------
-
-
-def best(runs: list[dict], key: str = "wall_s") -> dict:
-    return min(runs, key=lambda r: r[key])
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7, help="timed runs per configuration (best counts)")
-    parser.add_argument("--motions", type=Path, default=DEFAULT_MOTIONS)
-    parser.add_argument("--clip", default=DEFAULT_CLIP, help="a TWIST2 .pkl under --motions")
-    parser.add_argument("--no-memory", action="store_true")
-    parser.add_argument("--no-profile", action="store_true")
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--memory-child", choices=("short", "long"), help=argparse.SUPPRESS)
-    args = parser.parse_args()
-    if args.memory_child:
-        print(json.dumps(memory_child(args.memory_child, args.motions, args.clip)))
-        return
-
-    started = time.perf_counter()
-    walk, name = load_walk(args.motions, args.clip)
-    reference = Reference(walk, name)
-    tracker = cast(PolicyTracker, make_tracker("twist2"))  # TWIST2 is a policy tracker (the bare loop wraps its policy)
-    spec = TWIST2_SPEC
-    affinity = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
-    r: dict = {"clip": name, "reference_s": reference.duration_s, "frames": reference.num_frames,
-               "control_hz": 1 / spec.control_dt, "decimation": spec.decimation, "repeats": args.repeats,
-               "cpu": platform.processor() or platform.machine(), "python": platform.python_version(),
-               "mujoco": mujoco.__version__, "cpu_affinity": affinity}
-    work = Path(tempfile.mkdtemp(prefix="skm-bench-runner-"))
-    try:
-        # -- throughput: warm-up, then interleaved repeats ----------------------------------
-        configs = ("off", "mcap", "rerun", "both")
-        bare_loop(reference, tracker)
-        for c in configs:
-            runner_once(reference, tracker, c, work)
-        names = ("bare", *configs)
-        runs: dict[str, list[dict]] = {c: [] for c in names}
-        for i in range(args.repeats):  # interleaved, the order rotated each repeat so no config always follows another
-            for c in names[i % len(names):] + names[:i % len(names)]:
-                runs[c].append(bare_loop(reference, tracker) if c == "bare"
-                               else runner_once(reference, tracker, c, work))
-        for c in names:
-            b = best(runs[c])
-            r[c if c == "bare" else f"runner_{c}"] = {
-                **b, "rtf": b["sim_s"] / b["wall_s"], "best_cpu_s": best(runs[c], "cpu_s")["cpu_s"],
-                "all_wall_s": [x["wall_s"] for x in runs[c]], "all_cpu_s": [x["cpu_s"] for x in runs[c]],
-                "all_success": all(x.get("success", True) for x in runs[c])}
-        bare = r["bare"]
-        for c in configs:
-            x = r[f"runner_{c}"]
-            x["loop_rtf"] = x["sim_s"] / best(runs[c], "loop_wall_s")["loop_wall_s"]
-            x["ratio_to_bare"] = x["rtf"] / bare["rtf"]
-            x["ratio_to_bare_cpu"] = bare["best_cpu_s"] / x["best_cpu_s"]
-            x["ratio_to_bare_paired_median"] = float(np.median([a["wall_s"] / y["wall_s"]
-                                                                for a, y in zip(runs["bare"], runs[c])]))
-        off = r["runner_off"]
-        for c in ("mcap", "rerun", "both"):
-            x = r[f"runner_{c}"]
-            x["logging_overhead"] = x["wall_s"] / off["wall_s"] - 1
-            x["logging_overhead_cpu"] = x["best_cpu_s"] / off["best_cpu_s"] - 1
-            x["logging_overhead_paired_median"] = float(np.median([y["wall_s"] / o["wall_s"] - 1
-                                                                   for y, o in zip(runs[c], runs["off"])]))
-        steps = bare["steps"]
-        r["per_step_us"] = {"bare": bare["wall_s"] / steps * 1e6,
-                            **{c: r[f"runner_{c}"]["wall_s"] / steps * 1e6 for c in configs}}
-
-        # -- profile ------------------------------------------------------------------------
-        if not args.no_profile:
-            phase_runs = [bare_loop(reference, tracker, phases=True) for _ in range(max(1, min(3, args.repeats)))]
-            r["phases"] = best(phase_runs)
-            r["profile"] = profile_runner(reference, tracker, work, "both")
-            r["profile_off"] = profile_runner(reference, tracker, work, "off")
-
-        # -- memory -------------------------------------------------------------------------
-        if not args.no_memory:
-            r["memory"] = {w: run_memory_child(w, args) for w in ("short", "long")}
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    r["bench_wall_s"] = time.perf_counter() - started
-
-    # -- verdicts -------------------------------------------------------------------------------
-    both = r["runner_both"]
-    verdicts = [("runner + logging RTF / bare RTF", f"{both['ratio_to_bare']:.2f}x", f">= {RATIO_TARGET}",
-                 both["ratio_to_bare"] >= RATIO_TARGET,
-                 f"paired median {both['ratio_to_bare_paired_median']:.2f}x, CPU time {both['ratio_to_bare_cpu']:.2f}x"),
-                ("logging overhead (MCAP + Rerun)", f"{both['logging_overhead'] * 100:+.1f} %",
-                 f"<= {OVERHEAD_TARGET * 100:.0f} %", both["logging_overhead"] <= OVERHEAD_TARGET,
-                 f"paired median {both['logging_overhead_paired_median'] * 100:+.1f} %, "
-                 f"CPU time {both['logging_overhead_cpu'] * 100:+.1f} %")]
-    mem = r.get("memory")
-    if mem and "error" not in mem["short"] and "error" not in mem["long"]:
-        ratio = mem["long"]["tracemalloc_peak_bytes"] / max(mem["short"]["tracemalloc_peak_bytes"], 1)
-        mem["tracemalloc_ratio"] = ratio
-        mem["peak_rss_ratio"] = mem["long"]["maxrss_after_bytes"] / max(mem["short"]["maxrss_after_bytes"], 1)
-        verdicts.append(("memory, 4x longer episode / short", f"{ratio:.2f}x", f"~1 (<= {MEMORY_RATIO_LIMIT})",
-                         ratio <= MEMORY_RATIO_LIMIT, f"peak RSS {mem['peak_rss_ratio']:.2f}x"))
-    r["verdicts"] = [{"check": a, "value": v, "target": t, "pass": bool(p), "cross_check": x}
-                     for a, v, t, p, x in verdicts]
-
-    if args.json:
-        print(json.dumps(r, indent=2, default=str))
-        return
-    report(r)
-
-
-def report(r: dict) -> None:
-    mb = lambda b: b / 2**20  # noqa: E731
-    print(f"skillmotion runner benchmark: {r['clip']} ({r['reference_s']:.2f} s, {r['frames']} frames), twist2 "
-          f"{r['control_hz']:.0f} Hz x {r['decimation']} physics steps")
-    print(f"  one process, CPU affinity {r['cpu_affinity']}, {r['cpu']}, Python {r['python']}, MuJoCo {r['mujoco']}; "
-          f"best of {r['repeats']} after a warm-up")
-    b = r["bare"]
-    labels = {"off": "runner, logging off", "mcap": "runner, MCAP only", "rerun": "runner, Rerun only",
-              "both": "runner, MCAP + Rerun"}
-    print("\nThroughput (RTF = simulated s / wall s; wall = the whole run_episode call, open/close included;")
-    print("  /bare and overhead from the best runs; 'paired' = median over repeats of back-to-back ratios)")
-    print(f"  {'configuration':<26} {'wall s':>6} {'RTF':>6} {'/bare':>5} {'paired':>6} {'overhead':>8} "
-          f"{'paired':>7} {'us/step':>7} {'CPU s':>6} {'CPU ovh':>7} {'bg CPU':>6} {'loop RTF':>8}")
-    print(f"  {'bare loop (physics+policy)':<26} {b['wall_s']:6.3f} {b['rtf']:6.2f} {1.0:5.2f} {'':>6} {'':>8} "
-          f"{'':>7} {r['per_step_us']['bare']:7.0f} {b['best_cpu_s']:6.3f} {'':>7} {b['other_threads_cpu_s']:6.3f}")
-    for c, label in labels.items():
-        x = r[f"runner_{c}"]
-        pct = lambda key, x=x: f"{x[key] * 100:+.1f}%" if key in x else ""  # noqa: E731
-        ok = "" if x["all_success"] else f"  (FELL: {x['fall_cause']})"
-        print(f"  {label:<26} {x['wall_s']:6.3f} {x['rtf']:6.2f} {x['ratio_to_bare']:5.2f} "
-              f"{x['ratio_to_bare_paired_median']:6.2f} {pct('logging_overhead'):>8} "
-              f"{pct('logging_overhead_paired_median'):>7} {r['per_step_us'][c]:7.0f} {x['best_cpu_s']:6.3f} "
-              f"{pct('logging_overhead_cpu'):>7} {x['other_threads_cpu_s']:6.3f} {x['loop_rtf']:8.2f}{ok}")
-    print("  all runs, wall s (in the order made):")
-    for c, x in [("bare", b)] + [(c, r[f"runner_{c}"]) for c in labels]:
-        print(f"    {c:<6} {' '.join(f'{w:.3f}' for w in x['all_wall_s'])}")
-    spreads = [max(x) / min(x) - 1 for x in [b["all_wall_s"]] + [r[f"runner_{c}"]["all_wall_s"] for c in labels]]
-    if max(spreads) > 0.2:
-        print(f"  noisy: runs of one configuration differ by up to {max(spreads) * 100:.0f} % (a shared machine); "
-              f"read the best-of figures with the paired and CPU-time ones beside them")
-    off = r["runner_off"]
-    print(f"  same trajectory: root drift bare {b['root_drift_m']:.6f} m, runner {off['root_drift_m']:.6f} m")
-    steps = b["steps"]
-    print(f"  runner machinery: {(off['wall_s'] - b['wall_s']) / steps * 1e6:+.0f} us/step; logging: MCAP "
-          f"{(r['runner_mcap']['wall_s'] - off['wall_s']) / steps * 1e6:+.0f}, Rerun "
-          f"{(r['runner_rerun']['wall_s'] - off['wall_s']) / steps * 1e6:+.0f}, both "
-          f"{(r['runner_both']['wall_s'] - off['wall_s']) / steps * 1e6:+.0f} us/step")
-    fb = r["runner_both"]["file_bytes"]
-    sim = r["runner_both"]["sim_s"]
-    print("  files (MCAP + Rerun run): " + ", ".join(
-        f".{k} {mb(v):.1f} MiB ({v / sim / 1e3:.0f} kB per simulated s)" for k, v in sorted(fb.items())))
-
-    if "phases" in r:
-        p = r["phases"]
-        w = p["wall_s"]
-        print(f"\nProfile: bare loop, timed pieces ({p['steps']} control steps, {w:.3f} s, "
-              f"{w / p['steps'] * 1e6:.0f} us/step)")
-        for label, key in (("mj_step x20 (physics + PD actuators)", "mj_step_s"), ("tracker.act", "act_s"),
-                           ("  ONNX policy (session.run + casts)", "onnx_s"),
-                           ("  observation + action post-processing", "observation_s"),
-                           ("Proprio from MjData", "proprio_s"), ("loop / timers", "loop_other_s")):
-            print(f"  {label:<40} {p[key]:7.3f} s {p[key] / w * 100:6.1f} %  {p[key] / p['steps'] * 1e6:6.0f} us/step")
-        print("  runner wall split with these (same physics and policy work):")
-        for c in ("off", "both"):
-            x = r[f"runner_{c}"]
-            rest = x["wall_s"] - p["mj_step_s"] - p["act_s"]
-            print(f"    {labels[c]:<26} mj_step {p['mj_step_s'] / x['wall_s'] * 100:5.1f} %   tracker.act "
-                  f"{p['act_s'] / x['wall_s'] * 100:5.1f} %   everything else {rest / x['wall_s'] * 100:5.1f} % "
-                  f"({rest / steps * 1e6:.0f} us/step)")
-        for prof in (r["profile"], r["profile_off"]):
-            print(f"\ncProfile of run_episode, logging {prof['logging']} ({prof['total_s']:.3f} s under the "
-                  f"profiler; run_episode's own lines {prof['run_episode_self_s'] / prof['total_s'] * 100:.1f} %)")
-            if prof["logging"] == "both":
-                print("  top 8 by cumulative time:")
-                for t in prof["top"]:
-                    print(f"    {t['cumtime_s']:7.3f} s {t['fraction'] * 100:5.1f} %  {t['calls']:>7} calls  "
-                          f"{t['function']}")
-                print("  key functions:")
-            for k in prof["key"]:
-                if k["calls"]:
-                    print(f"    {k['label']:<38} {k['cumtime_s']:7.3f} s {k['fraction'] * 100:5.1f} %  "
-                          f"{k['calls']:>7} calls")
-
-    if "memory" in r:
-        m = r["memory"]
-        print("\nMemory, MCAP + Rerun logging on (fresh process each, after a 1 s warm-up episode)")
-        for w in ("short", "long"):
-            x = m[w]
-            if "error" in x:
-                print(f"  {w}: failed: {x['error']}")
-                continue
-            print(f"  {w:<5} {x['sim_s']:6.2f} s simulated{'' if x['success'] else ' (FELL)'}: tracemalloc peak "
-                  f"{mb(x['tracemalloc_peak_bytes']):6.2f} MiB, RSS growth {mb(x['rss_growth_bytes']):6.1f} MiB "
-                  f"(peak RSS {mb(x['maxrss_after_bytes']):.0f} MiB), files "
-                  + ", ".join(f".{k} {mb(v):.0f} MiB" for k, v in sorted(x["file_bytes"].items())))
-        if "tracemalloc_ratio" in m:
-            s, lg = m["short"], m["long"]
-            print(f"  long / short: tracemalloc peak {m['tracemalloc_ratio']:.2f}x "
-                  f"({mb(lg['tracemalloc_peak_bytes'] - s['tracemalloc_peak_bytes']):+.2f} MiB), peak RSS "
-                  f"{m['peak_rss_ratio']:.2f}x ({mb(lg['maxrss_after_bytes'] - s['maxrss_after_bytes']):+.1f} MiB), "
-                  f"for {lg['sim_s'] / s['sim_s']:.1f}x the steps")
-
-    print(f"\nSummary (benchmark took {r['bench_wall_s']:.0f} s)")
-    for v in r["verdicts"]:
-        print(f"  {'PASS' if v['pass'] else 'FAIL'}  {v['check']:<34} {v['value']:>8}  target {v['target']:<13} "
-              f"({v['cross_check']})")
+                ct, calls = ct + c, calls + nc
+        keys.append(ProfileRow(label, int(calls), ct, ct / total))
+    return Profile(logging=logging, total_s=total, top=tuple(top), key=tuple(keys))
 
 
 if __name__ == "__main__":
+    from skillmotion_bench.bench_runner_report import main
+
     main()

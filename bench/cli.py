@@ -6,10 +6,10 @@ import argparse
 import json
 from pathlib import Path
 
-from skillmotion_bench import driver
+from skillmotion_bench import driver, speed
 from skillmotion_bench.tasks import MANIFEST
 
-EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "all")
+EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "speed", "all")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "direct and CHOREO executed; library: build the benchmark library at --scale (paper: at least 3,000 "
                     "admitted assets from the motion clips, LOCO rollouts of the fixed set and the wide plan, and "
                     "generative samples, all through the TWIST2 gate; resumable; use it with --library); all: every "
-                    "experiment but library. Episodes "
+                    "experiment but library and speed; speed: runner, composer and gate speed as one JSON object "
+                    "(--quick for a small run). Episodes "
                     "run in parallel through the shared executor, are recorded as JSON lines and resume when rerun.")
     p.add_argument("experiment", choices=EXPERIMENTS)
     p.add_argument("--out", type=Path, default=Path("bench/out"), help="work folder: library, records, failure "
@@ -67,10 +68,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler")
     p.add_argument("--json", action="store_true")
+    speed.register(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.experiment == "speed":
+        measured = speed.run(args)
+        print(json.dumps(measured, default=str) if args.json else speed.summary(measured))
+        return 0
     results = {}
     for exp in (("long-horizon", "ablation", "trackers", "sources", "ungated") if args.experiment == "all"
                 else (args.experiment,)):
