@@ -158,12 +158,11 @@ def run_lockstep(starts: Sequence[Start[R]], tracker: Tracker, *, slots: int = D
 
 def _control_step(lanes: Sequence[_Lane[Any]], stats: BatchStats) -> None:
     """Policy for every lane (batched where it has one) and the PD targets applied."""
-    with_policy = [lane for lane in lanes if isinstance(lane.tracker, PolicyTracker)]
-    inputs = [lane.tracker.observe(lane.episode.t, lane.episode.observation)  # type: ignore[union-attr]
-              for lane in with_policy]
-    policy = with_policy[0].tracker.policy if with_policy else None  # type: ignore[attr-defined]
-    for lane, action in zip(with_policy, policy_batch(policy, inputs, stats)):
-        lane.episode.apply(*lane.tracker.finish(action))  # type: ignore[attr-defined]
+    with_policy = [(lane, lane.tracker) for lane in lanes if isinstance(lane.tracker, PolicyTracker)]
+    inputs = [tracker.observe(lane.episode.t, lane.episode.observation) for lane, tracker in with_policy]
+    policy = with_policy[0][1].policy if with_policy else None
+    for (lane, tracker), action in zip(with_policy, policy_batch(policy, inputs, stats)):
+        lane.episode.apply(*tracker.finish(action))
     for lane in lanes:
         if not isinstance(lane.tracker, PolicyTracker):
             lane.episode.apply(*lane.tracker.act(lane.episode.t, lane.episode.observation))
