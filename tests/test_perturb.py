@@ -183,11 +183,17 @@ def test_unknown_profile_is_a_usage_error_naming_the_profiles(walk3):
     assert "Traceback" not in res.stderr
 
 
-def test_perturbation_events_are_logged_in_mcap(stand6, twist2_policy, tmp_path):
-    path = tmp_path / "push.mcap"
-    run_episode(stand6, make_tracker("twist2"), EpisodeConfig(seed=5, perturb="sim2real"), (McapEpisodeLogger(path),))
+def test_perturbation_events_are_logged_in_mcap_and_rerun(stand6, twist2_policy, tmp_path):
+    from runner.logs.rerun_log import RerunEpisodeLogger
+    from runner.logs.testing import rrd_column
+
+    path, rrd = tmp_path / "push.mcap", tmp_path / "push.rrd"
+    run_episode(stand6, make_tracker("twist2"), EpisodeConfig(seed=5, perturb="sim2real"),
+                (McapEpisodeLogger(path), RerunEpisodeLogger(rrd)))
     kinds = [e["kind"] for e in read_episode_mcap(path).events]
     assert kinds.count("perturbation") == 3 and "push" in kinds
+    texts = [str(v[0]) for v in rrd_column(rrd, "events", "TextLog:text", index="time")[1]]
+    assert sum(t.startswith("perturbation: ") for t in texts) == 3 and any(t.startswith("push: pelvis push") for t in texts)
 
 
 def test_safety_measures_are_per_segment_and_old_records_stay_readable(walk3, twist2_policy):
