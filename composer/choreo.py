@@ -15,6 +15,8 @@ plan that plain concatenation can compose is never refused.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import groupby
+from operator import itemgetter
 
 import numpy as np
 
@@ -22,7 +24,7 @@ from composer.clip import Clip
 from composer.config import ComposerConfig
 from composer.cost import mismatch, mismatch_matrix, stack_states
 from composer.entry import supported_entries, supported_entries_of, supported_entry, supported_frames
-from composer.evidence import ExecutionEvidence, offstart_penalty, predicted_error, route
+from composer.evidence import ExecutionEvidence, offstart_penalties, predicted_error, route
 from composer.seams import quintic_seams, seam_durations
 from composer.validation import JointBounds, bend_into_limits, check_batch
 
@@ -118,13 +120,7 @@ def _entry_states(entries: list[tuple[Clip, int]]) -> tuple[tuple[np.ndarray, ..
 
 def _runs(entries: list[tuple[Clip, int]]) -> list[tuple[Clip, tuple[int, ...]]]:
     """Consecutive entries of one clip, as (clip, frames)."""
-    out: list[tuple[Clip, list[int]]] = []
-    for c, b in entries:
-        if out and out[-1][0] is c:
-            out[-1][1].append(b)
-        else:
-            out.append((c, [b]))
-    return [(c, tuple(frames)) for c, frames in out]
+    return [(c, tuple(b for _, b in run)) for c, run in groupby(entries, key=itemgetter(0))]
 
 
 def standing_frames(cfg: ComposerConfig, stand: Clip) -> int:
@@ -161,29 +157,38 @@ class BoundarySearch:
         self._route(clip)
         return self._penalty[clip.id]
 
-    def entry_penalties(self, entries: list[tuple[Clip, int]]) -> tuple[np.ndarray, list[dict[str, float]]]:
-        """Evidence penalty of each (clip, entry frame), with its terms (per clip and frames, once)."""
+    def entry_penalties(self, runs: list[tuple[Clip, tuple[int, ...]]]) -> tuple[np.ndarray, list[dict[str, float]]]:
+        """Evidence penalty of each (clip, entry frame) of ``runs`` (``_runs``), with its terms (per clip and
+        frames once; the off-start terms of clips that share start frames and rate in one pass)."""
+        todo: dict[tuple[tuple[int, ...], float], list[tuple[Clip, tuple[int, ...]]]] = {}
+        for c, frames in runs:
+            if (c.id, frames) not in self._entry_penalty:
+                todo.setdefault((self.evidence(c).start_frames, c.fps), []).append((c, frames))
+        for group in todo.values():
+            c0 = group[0][0]
+            offs = offstart_penalties(self.evidence(c0), np.fromiter((b for _, fr in group for b in fr), dtype=np.int64),
+                                      c0.fps, self.cfg.evidence).tolist()
+            k = 0
+            for c, frames in group:
+                t = self.asset_terms(c)
+                base = sum(t.values())
+                mine = offs[k:k + len(frames)]
+                k += len(frames)
+                # each entry's terms summed one by one, the off-start one last
+                self._entry_penalty[(c.id, frames)] = ([base + off if off > 0 else base for off in mine],
+                                                       [{**t, "off_start": off} if off > 0 else t for off in mine])
         out: list[float] = []
         terms: list[dict[str, float]] = []
-        for c, frames in _runs(entries):
-            got = self._entry_penalty.get((c.id, frames))
-            if got is None:
-                t, ev = self.asset_terms(c), self.evidence(c)
-                vals, ts = [], []
-                for b in frames:
-                    off = offstart_penalty(ev, b, c.fps, self.cfg.evidence)
-                    tb = {**t, "off_start": off} if off > 0 else t
-                    vals.append(sum(tb.values()))
-                    ts.append(tb)
-                got = self._entry_penalty[(c.id, frames)] = (vals, ts)
-            out.extend(got[0])
-            terms.extend(got[1])
+        for c, frames in runs:
+            vals, ts = self._entry_penalty[(c.id, frames)]
+            out.extend(vals)
+            terms.extend(ts)
         return np.array(out, dtype=np.float64), terms
 
-    def _stacked(self, entries: list[tuple[Clip, int]]) -> dict[str, np.ndarray]:
+    def _stacked(self, runs: list[tuple[Clip, tuple[int, ...]]]) -> dict[str, np.ndarray]:
         """The entry states stacked, from per-clip stacks cached on the clips (their boundary profiles)."""
         groups: list[dict[str, np.ndarray]] = []
-        for c, frames in _runs(entries):
+        for c, frames in runs:
             key = ("entry_states", frames)
             if key not in c.cache:
                 c.cache[key] = c.entry_stack() if frames == c.entry_frames else \
@@ -191,10 +196,9 @@ class BoundarySearch:
             groups.append(c.cache[key])
         return {f: np.concatenate([g[f] for g in groups]) for f in groups[0]}
 
-    def _enterable(self, entries: list[tuple[Clip, int]]) -> np.ndarray:
+    def _enterable(self, runs: list[tuple[Clip, tuple[int, ...]]]) -> np.ndarray:
         """Per entry: supported, or the clip's first entry candidate."""
         parts = []
-        runs = _runs(entries)
         supported_entries_of([c for c, frames in runs if frames == c.entry_frames], self.cfg.entry)
         for c, frames in runs:
             if frames == c.entry_frames:
@@ -208,14 +212,15 @@ class BoundarySearch:
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
         """Candidate order (flat indices over exits x entries), d and score matrices, entry penalty terms."""
         cfg = self.cfg
-        d = mismatch_matrix([prev.state(a) for a in exits], self._stacked(entries), cfg.cost)
+        runs = _runs(entries)
+        d = mismatch_matrix([prev.state(a) for a in exits], self._stacked(runs), cfg.cost)
         if not cfg.continuity:  # ranking without the weighted costs: latest exit, default entry, in order
             order = np.array([i * len(entries) + j for i in reversed(range(len(exits))) for j in range(len(entries))])
             return order, d, d.copy(), [{} for _ in entries]
-        pen, pen_terms = self.entry_penalties(entries)
+        pen, pen_terms = self.entry_penalties(runs)
         score = d + pen[None, :]
         sup_exit = supported_frames(prev, cfg.entry)[exits]
-        sup_entry = self._enterable(entries)
+        sup_entry = self._enterable(runs)
         allowed = sup_entry[None, :] | ~sup_exit[:, None]  # unsupported entries only from unsupported exits
         masked = np.where(allowed, score, np.inf)
         if not np.isfinite(masked).any():

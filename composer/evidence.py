@@ -18,6 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
+
 from composer.clip import Clip
 from composer.config import EvidenceConfig
 from skillmotion_io.model.boundary import BoundaryPair
@@ -101,8 +103,14 @@ def asset_penalty(ev: ExecutionEvidence, cfg: EvidenceConfig, predicted: float |
 
 def offstart_penalty(ev: ExecutionEvidence, frame: int, fps: float, cfg: EvidenceConfig) -> float:
     """Entering away from every frame a check started from is less proven (no evidence: from frame 0)."""
-    starts = ev.start_frames or (0,)
-    return cfg.w_offstart * min(abs(frame - s) for s in starts) / fps / 0.5
+    return float(offstart_penalties(ev, np.array([frame]), fps, cfg)[0])
+
+
+def offstart_penalties(ev: ExecutionEvidence, frames: np.ndarray, fps: float, cfg: EvidenceConfig) -> np.ndarray:
+    """:func:`offstart_penalty` at each of ``frames`` (integer frame indices), at once."""
+    starts = np.asarray(ev.start_frames or (0,), dtype=np.int64)
+    gap = np.abs(np.asarray(frames, dtype=np.int64)[:, None] - starts[None, :]).min(axis=1)
+    return cfg.w_offstart * gap / fps / 0.5
 
 
 def route(asset: Described, trackers: tuple[str, ...], cfg: EvidenceConfig,
