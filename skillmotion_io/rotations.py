@@ -45,10 +45,24 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
 
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` (...,3) by unit quaternions ``q`` (...,4)."""
+    if isinstance(q, np.ndarray) and isinstance(v, np.ndarray) and q.shape == (4,) and v.shape == (3,) \
+            and q.dtype == v.dtype == np.float64:
+        return _quat_rotate_one(q, v)
     w = q[..., :1]
     u = q[..., 1:]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
+
+
+def _quat_rotate_one(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``quat_rotate`` of one vector by one quaternion in Python floats: the same products and sums in
+    the same order (so the same doubles) without numpy's per-call overhead, which made the trackers'
+    observations cost more than their policies."""
+    w, x, y, z = q.tolist()
+    v0, v1, v2 = v.tolist()
+    t0, t1, t2 = 2.0 * (y * v2 - z * v1), 2.0 * (z * v0 - x * v2), 2.0 * (x * v1 - y * v0)
+    return np.array([v0 + w * t0 + (y * t2 - z * t1), v1 + w * t1 + (z * t0 - x * t2),
+                     v2 + w * t2 + (x * t1 - y * t0)])
 
 
 def quat_rotate_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
