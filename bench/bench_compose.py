@@ -64,7 +64,8 @@ SIZES = (500, 3000)
 class SizeTiming:
     """One library size: the composition from disk, median and best of the repeats, and its parts."""
 
-    assets: int
+    size: int  # the library size asked for
+    assets: int  # skills it holds (its standing asset left out)
     ms_incl_load: float  # median: open, plan, screen, read the spliced clips, compose, validate
     ms_incl_load_best: float
     open_ms: float  # of that median run: opening the library (index.json)
@@ -82,7 +83,7 @@ class ComposeTiming:
     sizes: tuple[SizeTiming, ...]
 
     def ms_incl_load(self, n_assets: int) -> float:
-        return next(s.ms_incl_load for s in self.sizes if s.assets == n_assets)
+        return next(s.ms_incl_load for s in self.sizes if s.size == n_assets)
 
     @property
     def ms_8_skills_500_assets_incl_load(self) -> float:
@@ -93,7 +94,7 @@ class ComposeTiming:
         return self.ms_incl_load(3000)
 
     def to_dict(self) -> dict[str, Any]:
-        return {f"ms_8_skills_{s.assets}_assets_incl_load": round(s.ms_incl_load, 1) for s in self.sizes} | \
+        return {f"ms_8_skills_{s.size}_assets_incl_load": round(s.ms_incl_load, 1) for s in self.sizes} | \
             {"sizes": [asdict(s) for s in self.sizes]}
 
 
@@ -119,12 +120,12 @@ def compose_from_disk(path: Path) -> tuple[Any, dict[str, float | int]]:
                       "clips_read": sum(c.loaded for c in clips.values())}
 
 
-def measure_size(path: Path, repeats: int) -> SizeTiming:
+def measure_size(size: int, path: Path, repeats: int) -> SizeTiming:
     runs = [compose_from_disk(path)[1] for _ in range(repeats)]
     totals = [r["total_ms"] for r in runs]
     mid = sorted(runs, key=lambda r: r["total_ms"])[(len(runs) - 1) // 2]
     with_lib = _count_assets(path)
-    return SizeTiming(assets=with_lib, ms_incl_load=statistics.median(totals), ms_incl_load_best=min(totals),
+    return SizeTiming(size=size, assets=with_lib, ms_incl_load=statistics.median(totals), ms_incl_load_best=min(totals),
                       open_ms=mid["open_ms"], screen_ms=mid["screen_ms"], compose_ms=mid["compose_ms"],
                       candidates=int(mid["candidates"]), clips_read=int(mid["clips_read"]), repeats=repeats)
 
@@ -141,18 +142,19 @@ def measure_compose(n_assets: tuple[int, ...] = SIZES, *, motions: Path = DEFAUL
                     libraries: dict[int, Path] | None = None) -> ComposeTiming:
     """The 8-skill composition from disk over libraries of ``n_assets`` skills built from ``motions``
     (or the given ``libraries``), after one warm-up composition (imports, robot model)."""
-    root = None if libraries is not None else Path(tempfile.mkdtemp(prefix="skm-compose-bench-"))
+    if libraries is not None:
+        compose_from_disk(libraries[min(n_assets)])
+        return ComposeTiming(tuple(measure_size(n, libraries[n], repeats) for n in n_assets))
+    root = Path(tempfile.mkdtemp(prefix="skm-compose-bench-"))
     try:
-        libs = libraries if libraries is not None else build(motions, root, list(n_assets))  # type: ignore[arg-type]
-        compose_from_disk(libs[min(n_assets)])
-        return ComposeTiming(tuple(measure_size(libs[n], repeats) for n in n_assets))
+        return measure_compose(n_assets, repeats=repeats, libraries=build(motions, root, list(n_assets)))
     finally:
-        if root is not None:
-            shutil.rmtree(root, ignore_errors=True)
+        shutil.rmtree(root, ignore_errors=True)
 
 
 def compose_speed_json(*, motions: Path = DEFAULT, repeats: int = 5) -> dict[str, float]:
-    """``{"ms_8_skills_500_assets_incl_load": ..., "ms_8_skills_3000_assets_incl_load": ...}``."""
+    """``{"ms_8_skills_500_assets_incl_load": ..., "ms_8_skills_3000_assets_incl_load": ...}`` (builds the two
+    libraries first: about a minute)."""
     timing = measure_compose(SIZES, motions=motions, repeats=repeats)
     return {"ms_8_skills_500_assets_incl_load": round(timing.ms_8_skills_500_assets_incl_load, 1),
             "ms_8_skills_3000_assets_incl_load": round(timing.ms_8_skills_3000_assets_incl_load, 1)}
@@ -244,7 +246,7 @@ def main() -> None:
         return
     print(f"plan: {' -> '.join(rows[0]['plan'])}")
     for r, t in zip(rows, timing.sizes):
-        target = {500: 100, 3000: 500}.get(t.assets)
+        target = {500: 100, 3000: 500}.get(t.size)
         print(f"\n{r['assets']} assets (per label: {r['assets_per_label']})")
         print(f"  compose from disk, CHOREO   {t.ms_incl_load:8.1f} ms   median of {t.repeats} (best "
               f"{t.ms_incl_load_best:.1f})" + (f"; target < {target} ms" if target else ""))

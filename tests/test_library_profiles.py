@@ -205,3 +205,16 @@ def test_a_clip_whose_asset_changed_under_the_composer_is_refused(real_library, 
         with pytest.raises(CompositionError, match="changed in the library"):
             _ = clip.q
         assert profile_of(lib.get(aid)).frames.tolist() == list(clip.entry_frames)
+
+
+def test_the_compose_benchmark_reads_only_the_spliced_clips_from_disk(real_library):
+    from skillmotion_bench.bench_compose import compose_from_disk, measure_compose
+
+    composed, counts = compose_from_disk(real_library)
+    plan = composed.asset.semantic.provenance.composition.plan
+    assert len(plan) == 8 and counts["candidates"] > 100 and counts["clips_read"] <= len(plan) + 1
+    timing = measure_compose((500,), libraries={500: real_library}, repeats=2)
+    doc = timing.to_dict()
+    assert set(doc) == {"ms_8_skills_500_assets_incl_load", "sizes"} and doc["sizes"][0]["repeats"] == 2
+    assert doc["sizes"][0]["assets"] == len(Library(real_library)) - 1  # the standing asset left out
+    assert timing.ms_8_skills_500_assets_incl_load == timing.sizes[0].ms_incl_load > 0
