@@ -279,6 +279,37 @@ def batch_loop(reference: Reference, tracker: Tracker, n: int = BATCH, threads: 
     return BatchTiming(n=n, threads=threads, timing=timing, policy_calls=stats.policy_calls, notes=tuple(stats.notes))
 
 
+def _process_batch(motions: Path, clip: str, seconds: float | None, n: int, barrier: Any) -> BatchTiming:
+    from runner.reference import Reference
+
+    walk, name = load_walk(motions, clip)
+    reference = Reference(head(walk, seconds) if seconds else walk, name)
+    tracker = make_tracker("twist2")
+    batch_loop(Reference(head(walk, 0.5), "warm-up"), tracker, 1)
+    barrier.wait()  # every process starts its timed batch together
+    return batch_loop(reference, tracker, n, threads=1)
+
+
+def batch_processes(motions: Path, clip: str, seconds: float | None, n: int = BATCH,
+                    processes: int = 2) -> BatchTiming:
+    """``n`` episodes split over ``processes`` processes (a batch each, one physics thread each), started
+    together: wall time the slowest process's, CPU time the sum (what the shared executor's workers do)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Manager() as manager, ProcessPoolExecutor(processes, mp_context=ctx) as pool:
+        barrier = manager.Barrier(processes)
+        sizes = [n // processes + (i < n % processes) for i in range(processes)]
+        parts = list(pool.map(_process_batch, *zip(*[(motions, clip, seconds, k, barrier) for k in sizes])))
+    t = [p.timing for p in parts]
+    timing = LoopTiming(wall_s=max(x.wall_s for x in t), cpu_s=sum(x.cpu_s for x in t),
+                        other_threads_cpu_s=sum(x.other_threads_cpu_s for x in t), sim_s=sum(x.sim_s for x in t),
+                        steps=sum(x.steps for x in t), success=all(x.success for x in t))
+    return BatchTiming(n=n, threads=processes, timing=timing, policy_calls=sum(p.policy_calls for p in parts),
+                       notes=(f"{processes} processes",))
+
+
 @dataclass(frozen=True)
 class PhysicsRates:
     """Microseconds per model and control step (``decimation`` mj_steps) for ``n`` G1 models, three ways."""

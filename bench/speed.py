@@ -8,7 +8,8 @@
 runner (``bench/bench_runner.py`` measures): the core loop's microseconds per control step on
 the TWIST2 walk, on one core; the runner with MCAP + Rerun logging against it (RTF ratio) and
 against itself without logging (overhead); a batch of 16 walks (``runner.batch``) in simulated
-seconds per CPU second on one core, and per wall second with two physics threads, each over
+seconds per CPU second on one core, and per wall second on two cores (two physics threads or two
+processes of 8, whichever is faster), each over
 the core loop's simulated seconds per CPU second on one core (targets 1.5 and 2.5). Best of
 ``--repeats``. compose: ``bench/bench_compose.py``'s function. gate: the TWIST2 trackability
 check over the pieces of ``--gate-files`` clips drawn (seeded) from the motion data and
@@ -79,6 +80,7 @@ def measure_runner(*, motions: Path = br.DEFAULT_MOTIONS, clip: str = br.DEFAULT
                 runs["both"].append(br.runner_once(reference, tracker, "both", work))
             one = [br.batch_loop(reference, tracker, br.BATCH, threads=1) for _ in range(repeats)]
         two = [br.batch_loop(reference, tracker, br.BATCH, threads=2) for _ in range(repeats)]
+        procs = [br.batch_processes(motions, clip, QUICK_SECONDS if quick else None) for _ in range(repeats)]
         physics = br.physics_rates(reference, tracker)
     finally:
         import shutil
@@ -88,10 +90,13 @@ def measure_runner(*, motions: Path = br.DEFAULT_MOTIONS, clip: str = br.DEFAULT
     bare_cpu = min(r.cpu_s for r in runs["bare"])
     bare_rate = bare.sim_s / bare_cpu  # simulated s per CPU s, one core
     b1 = max(one, key=lambda b: b.sim_per_cpu_s)
-    b2 = max(two, key=lambda b: b.sim_per_wall_s)
+    b2t = max(two, key=lambda b: b.sim_per_wall_s)
+    b2p = max(procs, key=lambda b: b.sim_per_wall_s)
+    b2 = max(b2t, b2p, key=lambda b: b.sim_per_wall_s)  # the faster way to use two cores
     details = {"clip": name, "sim_s": reference.duration_s, "repeats": repeats, "core": core, "quick": quick,
                "bare": bare.to_dict(), "runner_off": off.to_dict(), "runner_both": both.to_dict(),
-               "bare_sim_per_cpu_s": bare_rate, "batch_1core": b1.to_dict(), "batch_2threads": b2.to_dict(),
+               "bare_sim_per_cpu_s": bare_rate, "batch_1core": b1.to_dict(), "batch_2threads": b2t.to_dict(),
+               "batch_2processes": b2p.to_dict(), "two_cores_by": "processes" if b2 is b2p else "threads",
                "physics_us_per_model_step": physics.to_dict(),
                "rtf_ratio_logging_cpu": bare_cpu / min(r.cpu_s for r in runs["both"])}
     return RunnerSpeed(bare_us_per_step=bare.us_per_step, rtf_ratio_logging=both.rtf / bare.rtf,
