@@ -151,11 +151,13 @@ def run_jobs(jobs: list[EpisodeJob]) -> list[dict[str, Any]]:
 
     composed = [_compose(job) for job in jobs]
     by_tracker: dict[str, list[int]] = {}
+    batch_jobs: dict[int, BatchJob] = {}
     for i, (job, c) in enumerate(zip(jobs, composed)):
         if c.episode is not None:
             by_tracker.setdefault(job.tracker, []).append(i)
+            batch_jobs[i] = BatchJob(*c.episode)
     for tracker, idx in by_tracker.items():
-        episodes = run_episodes([BatchJob(*composed[i].episode) for i in idx], tracker_for(tracker))
+        episodes = run_episodes([batch_jobs[i] for i in idx], tracker_for(tracker))
         for i, ep in zip(idx, episodes):
             _episode_record(jobs[i], composed[i], ep)
     return [c.record for c in composed]
