@@ -136,3 +136,14 @@ def test_rollouts_in_a_batch_are_the_rollouts_alone():
         for field in ("root_pos", "root_quat", "joint_pos", "contacts"):
             assert np.array_equal(getattr(rec, field), getattr(alone, field)), field
     assert len({r.num_frames for r in together}) == 3
+
+
+def test_perturbed_episodes_in_a_batch_are_the_episodes_alone(references, twist2_policy):
+    from dataclasses import replace
+
+    tracker = make_tracker("twist2")
+    jobs = [replace(j, config=replace(j.config, perturb="sim2real")) for j in _jobs(references)]
+    single = [run_episode(j.reference, tracker, j.config) for j in jobs]
+    batch = run_episodes(jobs, tracker, slots=3, threads=2)
+    assert [_record(r) for r in batch] == [_record(r) for r in single]
+    assert all(any(e.kind == "perturbation" for e in r.events) for r in single)
