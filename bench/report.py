@@ -126,9 +126,11 @@ def v2_markdown(summary: dict, lengths: list[int], meta: dict[str, Any]) -> str:
     lines += ["", "## Hazard-predicted success", "",
               "h: the fraction of attempted boundaries the robot did not get through (pooled over lengths); if "
               "boundary failures were independent and the only ones, a plan of L skills would succeed with "
-              "(1 - h)^(L - 1). Measured beside predicted (with the band h's 95 % interval gives):", "",
-              "| method | h | " + " | ".join(f"L={L} measured / predicted" for L in lengths) + " |",
-              "|---|---|" + "---|" * len(lengths)]
+              "(1 - h)^(L - 1). h_s: the fraction of attempted skills it fell in with no boundary to blame (past "
+              "the entry window); with both, (1 - h)^(L - 1) (1 - h_s)^L. Per length: measured / predicted by h "
+              "[the band h's 95 % interval gives] / predicted by h and h_s:", "",
+              "| method | h | h_s | " + " | ".join(f"L={L} measured / predicted" for L in lengths) + " |",
+              "|---|---|---|" + "---|" * len(lengths)]
     for name, row in summary["table"].items():
         hp = row.get("hazard_prediction") or {}
         cells = []
@@ -138,9 +140,11 @@ def v2_markdown(summary: dict, lengths: list[int], meta: dict[str, Any]) -> str:
                 cells.append("-")
                 continue
             lo, hi = c["predicted_ci95"]
+            both = c.get("predicted_with_skills")
             cells.append(f"{100 * c['measured']['rate']:.1f} % / {100 * c['predicted']:.1f} % "
-                         f"[{100 * lo:.0f}, {100 * hi:.0f}]")
-        lines.append(f"| {name} | {_pct(hp.get('boundary_failure'))} | " + " | ".join(cells) + " |")
+                         f"[{100 * lo:.0f}, {100 * hi:.0f}] / " + ("-" if both is None else f"{100 * both:.1f} %"))
+        lines.append(f"| {name} | {_pct(hp.get('boundary_failure'))} | {_pct(hp.get('skill_failure'))} | "
+                     + " | ".join(cells) + " |")
     for tracker, other in summary.get("trackers", {}).items():
         lines += ["", f"## Tracker {tracker} (same tasks, seeds and perturbation)", "",
                   "| method | SR all | switch SR | fall rate | progress | boundary failure h |", "|---|---|---|---|---|---|"]

@@ -8,7 +8,8 @@ method) K times. What it adds to the summary, per method:
   sign test and the exact Wilcoxon signed-rank test (pooled rates keep their Wilson intervals);
 * the per-boundary hazard h (attempted boundaries the robot did not get through) and the
   sequence success it predicts at each plan length, (1 - h)^(L - 1), beside the measured one:
-  where the two agree, failures are boundary failures that compound independently;
+  where the two agree, failures are boundary failures that compound independently; and with the
+  in-skill hazard h_s (attempted skills it fell in past their entry), (1 - h)^(L - 1) (1 - h_s)^L;
 * progress: the fraction of a plan's skills completed, per episode, averaged;
 * hardware safety at the boundaries (``runner.safety``): peak joint speed against its limit,
   time at torque saturation, peak torque, foot slip, over each attempted boundary's window.
@@ -39,19 +40,35 @@ def paired(by_variant: dict[str, list[dict]], variants: list[str], ref_variant: 
             for v in variants if v != ref_variant}
 
 
+def skill_hazard(recs: list[dict]) -> dict:
+    """Attempted skills the robot failed in with no boundary to blame (it fell inside the skill, past
+    the entry window), over the skills attempted; composition failures are left out."""
+    attempts = failures = 0
+    for r in recs:
+        if r.get("error") or r.get("progress") is None:
+            continue
+        at_boundary = any(b["reached"] and not b["success"] for b in r["boundaries"])
+        inside = not r["success"] and not at_boundary
+        attempts += round(r["progress"] * len(r["plan"])) + inside
+        failures += inside
+    return rate(failures, attempts)
+
+
 def hazard_prediction(recs: list[dict]) -> dict[str, Any]:
-    """The pooled per-boundary hazard and, per plan length, the success it predicts beside the measured."""
+    """The pooled per-boundary hazard and, per plan length, the success it predicts beside the measured
+    (and the success predicted with the in-skill hazard too)."""
     attempted = [b for r in recs for b in r["boundaries"] if b["reached"]]
     failed = sum(not b["success"] for b in attempted)
-    h = rate(failed, len(attempted))
+    h, hs = rate(failed, len(attempted)), skill_hazard(recs)
     by_length = {}
     for L in sorted({len(r["plan"]) for r in recs}):
         mine = [r for r in recs if len(r["plan"]) == L]
         predicted = None if h["rate"] is None else (1 - h["rate"]) ** (L - 1)
         band = [(1 - h["ci95"][1]) ** (L - 1), (1 - h["ci95"][0]) ** (L - 1)]
+        both = None if predicted is None or hs["rate"] is None else predicted * (1 - hs["rate"]) ** L
         by_length[str(L)] = {"measured": rate(sum(r["success"] for r in mine), len(mine)), "predicted": predicted,
-                             "predicted_ci95": band}
-    return {"boundary_failure": h, "by_length": by_length}
+                             "predicted_ci95": band, "predicted_with_skills": both}
+    return {"boundary_failure": h, "skill_failure": hs, "by_length": by_length}
 
 
 def progress(recs: list[dict]) -> float | None:

@@ -37,16 +37,22 @@ def test_paired_fractions_and_hazard_prediction_on_hand_made_records():
     p = paired_fractions({"a": 1.0, "b": 2 / 3, "c": 0.0}, {"a": 0.0, "b": 2 / 3, "c": 1 / 3, "d": 1.0})
     assert (p["tasks"], p["ref_only"], p["other_only"]) == (3, 1, 1) and p["sign_test_p"] == 1.0
     b = lambda ok, reached=True: {"reached": reached, "success": ok}  # noqa: E731
-    records = [{"plan": ["x", "y", "z"], "success": True, "boundaries": [b(True), b(True)]},
-               {"plan": ["x", "y", "z"], "success": False, "boundaries": [b(False), b(False, reached=False)]},
-               {"plan": ["x", "y"], "success": True, "boundaries": [b(True)]},
-               {"plan": ["x", "y"], "success": True, "boundaries": [b(True)]}]
+    records = [{"plan": ["x", "y", "z"], "success": True, "boundaries": [b(True), b(True)], "progress": 1.0},
+               {"plan": ["x", "y", "z"], "success": False, "boundaries": [b(False), b(False, reached=False)],
+                "progress": 1 / 3},  # fell at its first switch
+               {"plan": ["x", "y"], "success": True, "boundaries": [b(True)], "progress": 1.0},
+               {"plan": ["x", "y"], "success": False, "boundaries": [b(True)], "progress": 0.5},  # fell inside y
+               {"plan": ["x", "y"], "success": True, "boundaries": [b(True)], "progress": 1.0}]
     hp = hazard_prediction(records)
-    assert hp["boundary_failure"]["k"] == 1 and hp["boundary_failure"]["n"] == 5  # the unreached one is not attempted
-    assert hp["by_length"]["3"]["predicted"] == pytest.approx(0.8 ** 2)
-    assert hp["by_length"]["2"]["predicted"] == pytest.approx(0.8) and hp["by_length"]["2"]["measured"]["rate"] == 1.0
+    assert hp["boundary_failure"]["k"] == 1 and hp["boundary_failure"]["n"] == 6  # the unreached one is not attempted
+    assert hp["by_length"]["3"]["predicted"] == pytest.approx((5 / 6) ** 2)
+    assert hp["by_length"]["2"]["predicted"] == pytest.approx(5 / 6)
+    assert hp["by_length"]["2"]["measured"]["rate"] == pytest.approx(2 / 3)
+    # skills attempted: 3 + 1 + 2 + (1 completed + the one fallen in) + 2 = 10, one failed inside
+    assert (hp["skill_failure"]["k"], hp["skill_failure"]["n"]) == (1, 10)
+    assert hp["by_length"]["2"]["predicted_with_skills"] == pytest.approx(5 / 6 * 0.9 ** 2)
     lo, hi = hp["by_length"]["3"]["predicted_ci95"]
-    assert lo < 0.64 < hi
+    assert lo < (5 / 6) ** 2 < hi
 
 
 def test_extended_tasks_at_longer_lengths_leave_the_others_unchanged():
