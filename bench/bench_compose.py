@@ -68,6 +68,7 @@ class SizeTiming:
     assets: int  # skills it holds (its standing asset left out)
     ms_incl_load: float  # median: open, plan, screen, read the spliced clips, compose, validate
     ms_incl_load_best: float
+    cpu_ms: float  # of that median run: the process's CPU time (on a shared machine, less than the wall time)
     open_ms: float  # of that median run: opening the library (index.json)
     screen_ms: float  # vocabulary, plan, and the candidates from their boundary profiles
     compose_ms: float  # composing, the spliced clips' frames read on first use
@@ -105,7 +106,7 @@ def compose_from_disk(path: Path) -> tuple[Any, dict[str, float | int]]:
     from composer.planner import OfflinePlanner, Vocabulary
     from skillmotion_io.library.store import Library
 
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     with Library(path) as lib:
         t1 = time.perf_counter()
         vocab = Vocabulary.from_entries(SkillSource.from_library(lib, set()).entries)
@@ -114,8 +115,9 @@ def compose_from_disk(path: Path) -> tuple[Any, dict[str, float | int]]:
         t2 = time.perf_counter()
         composed = compose_labels(plan.labels, source)
         t3 = time.perf_counter()
+    cpu = time.process_time() - c0
     clips = {c.id: c for cs in source.clips.values() for c in cs}
-    return composed, {"total_ms": (t3 - t0) * 1e3, "open_ms": (t1 - t0) * 1e3, "screen_ms": (t2 - t1) * 1e3,
+    return composed, {"total_ms": (t3 - t0) * 1e3, "cpu_ms": cpu * 1e3, "open_ms": (t1 - t0) * 1e3, "screen_ms": (t2 - t1) * 1e3,
                       "compose_ms": (t3 - t2) * 1e3, "candidates": len(clips),
                       "clips_read": sum(c.loaded for c in clips.values())}
 
@@ -126,7 +128,7 @@ def measure_size(size: int, path: Path, repeats: int) -> SizeTiming:
     mid = sorted(runs, key=lambda r: r["total_ms"])[(len(runs) - 1) // 2]
     with_lib = _count_assets(path)
     return SizeTiming(size=size, assets=with_lib, ms_incl_load=statistics.median(totals), ms_incl_load_best=min(totals),
-                      open_ms=mid["open_ms"], screen_ms=mid["screen_ms"], compose_ms=mid["compose_ms"],
+                      cpu_ms=mid["cpu_ms"], open_ms=mid["open_ms"], screen_ms=mid["screen_ms"], compose_ms=mid["compose_ms"],
                       candidates=int(mid["candidates"]), clips_read=int(mid["clips_read"]), repeats=repeats)
 
 
@@ -249,7 +251,7 @@ def main() -> None:
         target = {500: 100, 3000: 500}.get(t.size)
         print(f"\n{r['assets']} assets (per label: {r['assets_per_label']})")
         print(f"  compose from disk, CHOREO   {t.ms_incl_load:8.1f} ms   median of {t.repeats} (best "
-              f"{t.ms_incl_load_best:.1f})" + (f"; target < {target} ms" if target else ""))
+              f"{t.ms_incl_load_best:.1f}; CPU {t.cpu_ms:.1f} ms)" + (f"; target < {target} ms" if target else ""))
         print(f"    open the library          {t.open_ms:8.1f} ms")
         print(f"    plan + screen candidates  {t.screen_ms:8.1f} ms ({t.candidates} assets ranked from their "
               "boundary profiles)")
