@@ -218,3 +218,15 @@ def test_the_compose_benchmark_reads_only_the_spliced_clips_from_disk(real_libra
     assert set(doc) == {"ms_8_skills_500_assets_incl_load", "sizes"} and doc["sizes"][0]["repeats"] == 2
     assert doc["sizes"][0]["assets"] == len(Library(real_library)) - 1  # the standing asset left out
     assert timing.ms_8_skills_500_assets_incl_load == timing.sizes[0].ms_incl_load > 0
+
+
+def test_a_profiles_array_outside_its_partition_is_refused(real_library, tmp_path, capsys):
+    lib_path = _copy(real_library, tmp_path / "foreign.skm-lib")
+    doc = orjson.loads((lib_path / "index.json").read_bytes())
+    pid = next(iter(doc["partitions"]))
+    doc["partitions"][pid]["profiles"]["array"] = "../../elsewhere/profiles"
+    (lib_path / "index.json").write_bytes(orjson.dumps(doc))
+    assert cli_main(["library", "reindex", str(lib_path)]) == 1
+    err = capsys.readouterr().err
+    assert "SKM601" in err and f"partitions.{pid}.profiles.array" in err and "index.json" in err
+    assert "Traceback" not in err
