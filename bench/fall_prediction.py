@@ -5,8 +5,15 @@ For each episode the script records when the predictor first warned, when the pe
 rule's condition began (the episode record's fall time) and when the rule fired (25 steps later),
 and the largest value of each sign. Prints one JSON document.
 
+With ``--recover`` the recovery controller (``runner.recovery``) takes over at the first warning;
+``--recovery-config`` sets its options (a JSON object of ``RecoveryConfig`` fields, e.g.
+``'{"strategy": "stand"}'``) and ``--summary`` prints, instead of the episodes, the catch rate
+(predicted falls that ended stable / predicted falls) overall and per push force.
+
     python -m bench.fall_prediction --clips twist2/example_motions/0807_yanjie_walk_008.pkl \
         --forces 0,200,300,400 --directions 0,90,180
+    python -m bench.fall_prediction --clips gmt/motions/walk_stand.pkl --forces 300,400 \
+        --directions 0,90,180,270 --recover --recovery-config '{"strategy": "stand"}' --summary
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ import numpy as np
 
 from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, measure
 from runner.falls import PERSIST_STEPS, FallDetector
-from runner.recovery import RecoveryController
+from runner.recovery import RecoveryConfig, RecoveryController
 from runner.reference import Reference
 from runner.routing import private_scene
 from runner.scene import Scene, build_scene
@@ -108,6 +115,20 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
             **({"series": {"columns": ["t", *predictor.last_values], "rows": series}} if with_series else {})}
 
 
+def summary(episodes: list[dict], config: RecoveryConfig | None) -> dict:
+    """Catch rate of the recovery: predicted falls (warned episodes) that ended stable, overall and per force."""
+    def rate(eps: list[dict]) -> dict:
+        warned = [e for e in eps if e["warned"] is not None]
+        caught = sum(1 for e in warned if e["warned"].get("recovery", {}).get("state") == "stable")
+        return {"episodes": len(eps), "predicted": len(warned), "caught": caught,
+                "catch_rate": round(caught / len(warned), 4) if warned else None}
+
+    forces = sorted({e["push"]["force_n"] if e["push"] else 0.0 for e in episodes})
+    return {"recovery": config.to_dict() if config else None, **rate(episodes),
+            "per_force": {f"{f:g}": rate([e for e in episodes if (e["push"]["force_n"] if e["push"] else 0.0) == f])
+                          for f in forces}}
+
+
 def main(argv: list[str] | None = None) -> int:
     from skillmotion_io.convert_job import SourceFile, convert_file
 
@@ -120,10 +141,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--push-s", type=float, default=0.2)
     ap.add_argument("--tracker", default="twist2")
     ap.add_argument("--series", action="store_true", help="record every step's signs (for calibration)")
-    ap.add_argument("--recover", action="store_true", help="on a prediction, LOCO standing takes over")
+    ap.add_argument("--recover", action="store_true", help="on a prediction, the recovery controller takes over")
+    ap.add_argument("--recovery-config", default="{}", help="JSON object of RecoveryConfig fields (with --recover)")
+    ap.add_argument("--summary", action="store_true", help="print the catch rate instead of the episodes")
     args = ap.parse_args(argv)
     out = []
-    controller = RecoveryController() if args.recover else None
+    try:
+        config = RecoveryConfig.from_dict(json.loads(args.recovery_config))
+    except (ValueError, TypeError) as exc:
+        ap.error(f"--recovery-config: {exc}")
+    controller = RecoveryController(config=config) if args.recover else None
     for rel in args.clips.split(","):
         res = convert_file(SourceFile(path=args.motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
         if res.error is not None:
@@ -136,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
                     push = Push(f, a, args.push_start, args.push_s) if f > 0 else None
                     out.append(pushed_episode(ref, make_tracker(args.tracker), push, with_series=args.series,
                                               recovery=controller))
-    print(json.dumps(out))
+    print(json.dumps(summary(out, config if args.recover else None) if args.summary else out))
     return 0
 
 

@@ -1,7 +1,19 @@
-"""Executable recovery: when a fall is predicted, a standing controller takes over until the robot is stable.
+"""Executable recovery: when a fall is predicted, holosoma LOCO takes over until the robot is stable.
 
-The recovery controller is holosoma LOCO with a zero velocity command (its robust stance
-and balance behaviour). LOCO was trained with other physics than the tracker it replaces
+The recovery controller is holosoma LOCO, a velocity-command walking policy. Strategies
+(``RecoveryConfig.strategy``):
+
+* ``stand``: a zero command. LOCO then takes its standing branch (the gait phase held), so it
+  balances in place but never steps: it catches little more than it would have survived anyway.
+* ``step`` (in the spirit of capture-point control): every control step LOCO is commanded a
+  walk along the measured horizontal velocity of the centre of mass (MuJoCo ``subtree_linvel``
+  of the pelvis subtree, or the pelvis's own), in the robot's heading frame, times
+  ``velocity_gain`` and clipped to ``max_speed``, plus a yaw rate ``yaw_gain`` times the
+  measured one (clipped to ``max_yaw_rate``): the feet are placed where the body is going, and
+  the command decays to zero as the robot slows. A command under ``min_command`` (above
+  ``LOCO_STAND_EPS``, under which LOCO stands) is zero, so a non-zero command always walks.
+  ``stand_s`` of zero command may come first. ``warm_start`` fills LOCO's one step of history
+  (its last action, which reset zeroes) from the PD target in force at the takeover. LOCO was trained with other physics than the tracker it replaces
 (TWIST2: 1 ms physics, decimation 20, its own PD gains; LOCO: 5 ms, decimation 4, the gains
 of its ONNX metadata, its armature), so ``takeover`` switches the episode's model to LOCO's
 spec and ``hand_back`` back to the spec that was in control, both with
@@ -25,23 +37,31 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from runner.fall_predict import tilt
+from runner.fall_predict import PELVIS_BODY, tilt
 from runner.falls import FallDetector
 from runner.g1_constants import JOINT_NAMES
-from runner.reference import Reference
+from runner.reference import Reference, RefState
 from runner.routing import apply_spec
 from runner.scene import Scene, build_scene
 from runner.stepping import ContactClassifier, proprio_of
-from runner.trackers.base import Tracker, TrackerSpec
+from runner.trackers.base import Proprio, Tracker, TrackerSpec
+from runner.trackers.holosoma import LOCO_COMMAND_LIMIT, LOCO_STAND_EPS
+from skillmotion_io import rotations
 from skillmotion_io.build import make_trajectory
 
 RECOVERY_TRACKER = "holosoma-loco"
 STANDING_PELVIS_Z = 0.75  # m: the pelvis height the fall rule judges a recovering robot against
+STRATEGIES = ("stand", "step")
+VELOCITY_SOURCES = ("com", "pelvis")
+WARM_STARTS = ("none", "target", "pose")
+PHASE_STARTS = ("fixed", "lead")
+LOCO_ACTION_SCALE = 0.25  # HolosomaLocoTracker.finish: PD target = default pose + 0.25 x action
 
 
 @dataclass(frozen=True, kw_only=True)
 class RecoveryConfig:
-    """When a recovering robot counts as stable, and how long it may take (module docstring)."""
+    """When a recovering robot counts as stable, how long it may take, and how LOCO is commanded
+    meanwhile (module docstring)."""
 
     max_ang_speed: float = 0.5  # rad/s, pelvis
     max_lin_speed: float = 0.2  # m/s, pelvis
@@ -49,16 +69,42 @@ class RecoveryConfig:
     min_pelvis_z: float = 0.6  # m
     hold_s: float = 0.5
     timeout_s: float = 5.0
+    strategy: str = "step"  # "stand": zero command; "step": walk along the measured velocity
+    velocity_source: str = "com"  # "com": centre of mass; "pelvis": the floating base
+    velocity_gain: float = 1.0  # command = gain x measured horizontal velocity (heading frame)
+    max_speed: float = float(np.hypot(*LOCO_COMMAND_LIMIT[:2]))  # m/s, the command's norm at most (then LOCO's clip)
+    yaw_gain: float = 1.0  # yaw-rate command = gain x measured yaw rate
+    max_yaw_rate: float = float(LOCO_COMMAND_LIMIT[2])  # rad/s
+    min_command: float = 0.1  # m/s or rad/s: a command below it is zero (LOCO stands under LOCO_STAND_EPS)
+    stand_s: float = 0.0  # zero command this long after the takeover, then the strategy's
+    filter_s: float = 0.1  # s, low-pass time constant of the measured velocities (0: none)
+    decay_s: float = 1.0  # s, the command fades by exp(-t / decay_s) once stepping began (0: never)
+    warm_start: str = "none"  # LOCO's last action at takeover: "none" (zero), "target" (the PD target then), "pose"
+    phase_start: str = "fixed"  # LOCO's gait phase when a walk starts: "fixed" (its own, right foot first) or
+    #                             "lead" (the foot on the side the body moves to first)
+    phase_advance_rad: float = 0.0  # added to the starting phase: the first swing comes sooner (period 1 s)
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("strategy", STRATEGIES), ("velocity_source", VELOCITY_SOURCES),
+                              ("warm_start", WARM_STARTS), ("phase_start", PHASE_STARTS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"recovery config: field {name!r} is {getattr(self, name)!r}, not one of "
+                                 + ", ".join(allowed))
+        if self.min_command <= LOCO_STAND_EPS:
+            raise ValueError(f"recovery config: field 'min_command' must exceed LOCO's standing threshold "
+                             f"{LOCO_STAND_EPS} (a smaller command would not walk)")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> RecoveryConfig:
-        unknown = sorted(set(doc) - set(cls.__dataclass_fields__))
+        fields = cls.__dataclass_fields__
+        unknown = sorted(set(doc) - set(fields))
         if unknown:
             raise ValueError(f"recovery config: unknown field {unknown[0]!r}")
-        return cls(**{k: float(v) for k, v in doc.items()})
+        values: dict[str, Any] = {k: (str(v) if fields[k].type == "str" else float(v)) for k, v in doc.items()}
+        return cls(**values)
 
 
 DEFAULT_RECOVERY = RecoveryConfig()
@@ -142,6 +188,94 @@ def standing_reference(state: MeasuredState, name: str = "recovery stand") -> Re
     return Reference(traj, name)
 
 
+class CommandReference:
+    """What LOCO's reference adapter reads during a recovery: the measured pose at the robot's current
+    heading, its root moving at the commanded velocity (``set``); everything else is ``base``'s."""
+
+    def __init__(self, base: Reference) -> None:
+        self.base = base
+        r = base.at(0.0)
+        self._pose = (r.joint_pos, np.zeros_like(r.joint_pos), r.root_pos)
+        self.set(r.root_quat, np.zeros(3))
+
+    def set(self, root_quat: np.ndarray, command: np.ndarray) -> None:
+        """Command (vx, vy in the heading frame of ``root_quat``, yaw rate) from now on."""
+        heading = rotations.yaw_quat(float(rotations.yaw(root_quat)))
+        v = rotations.quat_rotate(heading, np.array([command[0], command[1], 0.0]))
+        q, qd, p = self._pose
+        self._state = RefState(joint_pos=q, joint_vel=qd, root_pos=p, root_quat=np.array(root_quat, dtype=float),
+                               root_lin_vel=v, root_ang_vel=np.array([0.0, 0.0, command[2]]), frame=0)
+
+    def at(self, t: float) -> RefState:
+        return self._state
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.base, name)
+
+
+class StepCommand:
+    """The recovery command of a config's strategy, one control step at a time (module docstring).
+
+    The measured velocity and yaw rate are low-pass filtered (time constant ``filter_s``) so the
+    gait's own sway does not steer it, and the command fades by ``exp(-t / decay_s)`` once stepping
+    has begun: walking in place sways the centre of mass, which would otherwise keep it walking."""
+
+    def __init__(self, config: RecoveryConfig, model: mujoco.MjModel, data: mujoco.MjData, control_dt: float) -> None:
+        self.config, self.model, self.data = config, model, data
+        self.alpha = 1.0 if config.filter_s <= 0 else 1.0 - float(np.exp(-control_dt / config.filter_s))
+        self.filtered = self.measure()
+
+    def measure(self) -> np.ndarray:
+        """Horizontal velocity (heading frame) and yaw rate (world) of the body the config names."""
+        m, d = self.model, self.data
+        if self.config.velocity_source == "com":
+            mujoco.mj_subtreeVel(m, d)
+            v = d.subtree_linvel[PELVIS_BODY].copy()
+        else:
+            v = d.qvel[0:3].copy()
+        quat = d.qpos[3:7]
+        v_h = rotations.quat_rotate_inverse(rotations.yaw_quat(float(rotations.yaw(quat))), np.array([v[0], v[1], 0.0]))
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        return np.array([v_h[0], v_h[1], (rot.reshape(3, 3) @ d.qvel[3:6])[2]])
+
+    def __call__(self, elapsed_s: float) -> np.ndarray:
+        """The command (vx, vy in the heading frame, yaw rate) for the robot's state now."""
+        cfg = self.config
+        self.filtered += self.alpha * (self.measure() - self.filtered)
+        stepping_s = elapsed_s - cfg.stand_s
+        if cfg.strategy == "stand" or stepping_s < -1e-9:
+            return np.zeros(3)
+        fade = 1.0 if cfg.decay_s <= 0 else float(np.exp(-stepping_s / cfg.decay_s))
+        lin = cfg.velocity_gain * fade * self.filtered[:2]
+        speed = float(np.linalg.norm(lin))
+        if speed > cfg.max_speed:
+            lin *= cfg.max_speed / speed
+        yaw_rate = float(np.clip(cfg.yaw_gain * fade * self.filtered[2], -cfg.max_yaw_rate, cfg.max_yaw_rate))
+        cmd = np.array([lin[0], lin[1], yaw_rate])
+        return cmd if np.abs(cmd).max() >= cfg.min_command else np.zeros(3)
+
+
+def warm_start(tracker: Tracker, how: str, target: np.ndarray, proprio: Proprio) -> None:
+    """LOCO's last action (its one step of history) as if it had commanded ``target`` ("target") or the
+    present joint positions ("pose"); "none" leaves reset's zeros."""
+    if how == "none" or not hasattr(tracker, "last_action"):
+        return
+    aim = target if how == "target" else proprio.q
+    tracker.last_action = (np.asarray(aim) - np.asarray(tracker.spec.default_pose)) / LOCO_ACTION_SCALE
+
+
+def start_gait(tracker: Tracker, config: RecoveryConfig, command: np.ndarray) -> None:
+    """Before the step a walk starts (LOCO standing, ``command`` non-zero): its gait phase (left, right;
+    LOCO's own start (0, pi) swings the right foot first) from ``phase_start`` and ``phase_advance_rad``."""
+    if getattr(tracker, "walking", True) or not np.abs(command).any():
+        return
+    left_first = config.phase_start == "lead" and command[1] > 0
+    start = np.array([np.pi, 0.0]) if left_first else np.array([0.0, np.pi])
+    tracker.phase = np.mod(start + config.phase_advance_rad, 2 * np.pi)  # type: ignore[attr-defined]
+    tracker.walking = True  # type: ignore[attr-defined]
+
+
 @dataclass(frozen=True)
 class RecoveryStatus:
     """After a recovery step: ``running``, ``stable`` (held long enough) or ``failed`` (timeout or fall)."""
@@ -157,8 +291,8 @@ class RecoveryStatus:
 
 
 class RecoveryController:
-    """LOCO standing on the episode's own model and data; ``takeover`` -> ``step`` until not running ->
-    ``hand_back``."""
+    """LOCO on the episode's own model and data, commanded by the config's strategy; ``takeover`` ->
+    ``step`` until not running -> ``hand_back``."""
 
     def __init__(self, tracker: Tracker | None = None, config: RecoveryConfig = DEFAULT_RECOVERY) -> None:
         if tracker is None:
@@ -185,12 +319,20 @@ class RecoveryController:
         self.t0 = self.t = t
         self.stable_s = 0.0
         self.falls = FallDetector(control_dt=self.tracker.spec.control_dt)
-        self.tracker.reset(standing_reference(measured_state(self.scene, self.data)),
-                           proprio_of(self.scene, self.data))
+        proprio = proprio_of(self.scene, self.data)
+        self.command = CommandReference(standing_reference(measured_state(self.scene, self.data)))
+        self.tracker.reset(self.command, proprio)  # type: ignore[arg-type]
+        warm_start(self.tracker, self.config.warm_start, data.ctrl.copy(), proprio)
+        self.strategy = StepCommand(self.config, scene.model, data, self.tracker.spec.control_dt)
+        self.last_command = np.zeros(3)
 
     def step(self) -> RecoveryStatus:
         """One LOCO control step; the caller may set ``data.xfrc_applied`` before it (a push)."""
         spec, cfg, d = self.tracker.spec, self.config, self.data
+        self.last_command = self.strategy(self.t - self.t0)
+        self.command.set(d.qpos[3:7], self.last_command)
+        if cfg.phase_start != "fixed" or cfg.phase_advance_rad:
+            start_gait(self.tracker, cfg, self.last_command)
         target, _ = self.tracker.act(self.t - self.t0, proprio_of(self.scene, d))
         d.ctrl[:] = target
         mujoco.mj_step(self.scene.model, d, nstep=spec.decimation)

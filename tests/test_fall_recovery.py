@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
+import mujoco
 import numpy as np
 import pytest
 
-from bench.fall_prediction import Push, pushed_episode
+from bench.fall_prediction import Push, pushed_episode, summary
 from runner.fall_predict import DEFAULT_PREDICTOR, Prediction, PredictorConfig, reference_feet_down, tilt
 from runner.falls import PERSIST_STEPS
 from runner.recovery import (
@@ -13,6 +16,7 @@ from runner.recovery import (
     MeasuredState,
     RecoveryConfig,
     RecoveryController,
+    StepCommand,
     measured_state,
 )
 from runner.reference import Reference
@@ -26,6 +30,8 @@ from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.standing import make_standing_asset
 
 WALK = "twist2/example_motions/0807_yanjie_walk_008.pkl"
+GMT_WALK = "gmt/motions/walk_stand.pkl"
+STAND = RecoveryConfig(strategy="stand")
 
 
 def reference(shared, rel: str) -> Reference:
@@ -51,6 +57,42 @@ def test_configs_and_predictions_round_trip():
     assert Prediction.from_dict(p.to_dict()) == p
 
 
+def test_recovery_options_round_trip_and_bad_ones_are_refused():
+    custom = RecoveryConfig(strategy="stand", velocity_source="pelvis", velocity_gain=0.7, warm_start="target",
+                            phase_start="lead", phase_advance_rad=0.8, stand_s=0.1, decay_s=0.0)
+    doc = json.loads(json.dumps(custom.to_dict()))
+    assert RecoveryConfig.from_dict(doc) == custom and doc["strategy"] == "stand"
+    assert DEFAULT_RECOVERY.strategy == "step"
+    with pytest.raises(ValueError, match="'strategy' is 'walk'"):
+        RecoveryConfig.from_dict({"strategy": "walk"})
+    with pytest.raises(ValueError, match="warm_start"):
+        RecoveryConfig(warm_start="history")
+    with pytest.raises(ValueError, match="min_command"):  # under LOCO's standing threshold it would not walk
+        RecoveryConfig(min_command=0.05)
+    with pytest.raises(ValueError, match="unknown field 'gain'"):
+        RecoveryConfig.from_dict({"gain": 1.0})
+
+
+def test_the_step_command_follows_the_measured_velocity_in_the_heading_frame_and_walks():
+    """A robot facing +y moving at 0.6 m/s along -x: the command is 0.6 m/s to its left, LOCO walks;
+    at rest the command is zero and LOCO takes its standing branch."""
+    scene, d = _standing_twist2()
+    yaw = rotations.yaw_quat(np.pi / 2)
+    d.qpos[3:7] = yaw
+    d.qvel[0] = -0.6
+    controller = RecoveryController(config=RecoveryConfig(filter_s=0.0, decay_s=0.0, yaw_gain=0.0))
+    controller.takeover(scene, d, 0.0, TWIST2_SPEC)
+    cmd = StepCommand(controller.config, scene.model, d, 0.02)(0.0)
+    assert cmd[1] == pytest.approx(0.6, abs=0.05) and abs(cmd[0]) < 0.05 and cmd[2] == 0.0
+    controller.step()
+    assert controller.tracker.walking and np.abs(controller.last_command).max() > 0.5
+    assert np.allclose(controller.tracker.command(0.0)[:2], controller.last_command[:2])
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(scene.model, d)
+    assert not StepCommand(controller.config, scene.model, d, 0.02)(0.0).any()
+    assert not StepCommand(STAND, scene.model, d, 0.02)(0.0).any()
+
+
 def test_a_pushed_walk_is_predicted_before_the_fall_rule_and_a_plain_one_is_not(shared_motions, twist2_policy):
     ref = reference(shared_motions, WALK)
     plain = pushed_episode(ref, make_tracker("twist2"), None)
@@ -70,15 +112,16 @@ def _standing_twist2():
     return scene, d
 
 
-def _pushed_recovery(force_n: float) -> tuple[RecoveryController, str, float]:
+def _pushed_recovery(force_n: float, config: RecoveryConfig = DEFAULT_RECOVERY
+                     ) -> tuple[RecoveryController, str, float]:
     scene, d = _standing_twist2()
-    controller = RecoveryController()
+    controller = RecoveryController(config=config)
     controller.takeover(scene, d, 3.0, TWIST2_SPEC)
     m = scene.model
     assert m.opt.timestep == pytest.approx(0.005)  # LOCO's physics now, not TWIST2's 1 ms
     assert m.actuator_gainprm[:, 0] == pytest.approx(controller.tracker.spec.kp)
     status = None
-    for _ in range(int(DEFAULT_RECOVERY.timeout_s / 0.02) + 1):
+    for _ in range(int(config.timeout_s / 0.02) + 1):
         pushing = 0.3 <= controller.t - controller.t0 < 0.5
         d.xfrc_applied[1, 0] = force_n if pushing else 0.0
         status = controller.step()
@@ -97,13 +140,34 @@ def test_recovery_refuses_a_shared_scene():
         RecoveryController().takeover(scene, scene.new_data(), 0.0, TWIST2_SPEC)
 
 
-def test_loco_catches_a_pushed_robot_and_a_push_too_strong_fails():
-    controller, outcome, elapsed = _pushed_recovery(200.0)
+@pytest.mark.parametrize("config", [DEFAULT_RECOVERY, STAND], ids=["step", "stand"])
+def test_loco_catches_a_pushed_robot_and_a_push_too_strong_fails(config):
+    controller, outcome, elapsed = _pushed_recovery(200.0, config)
     assert outcome == "stable:", outcome
-    assert 0.5 < elapsed < DEFAULT_RECOVERY.timeout_s
+    assert 0.5 < elapsed < config.timeout_s
     assert controller.t == pytest.approx(3.0 + elapsed)
-    _, outcome, _ = _pushed_recovery(1000.0)
+    _, outcome, _ = _pushed_recovery(1000.0, config)
     assert outcome.startswith("failed:fell"), outcome
+
+
+def test_the_step_strategy_catches_a_pushed_walk_that_falls_without_it(shared_motions, twist2_policy):
+    """GMT walk, 250 N backwards for 0.2 s: TWIST2 alone falls; warned, the step recovery makes it stable
+    (every warned push of 225-250 N within 10 deg of it was caught); at 1000 N the recovery fails."""
+    ref = reference(shared_motions, GMT_WALK)
+    push = Push(250.0, 180.0, 1.0, 0.2)
+    alone = pushed_episode(ref, make_tracker("twist2"), push)
+    assert alone["fall_time"] is not None and alone["warned"] is not None, alone
+    controller = RecoveryController()
+    caught = pushed_episode(ref, make_tracker("twist2"), push, recovery=controller)
+    assert caught["warned"]["issued"] == alone["warned"]["issued"]
+    recovery = caught["warned"]["recovery"]
+    assert recovery["state"] == "stable" and recovery["reason"] == "", recovery
+    too_strong = pushed_episode(ref, make_tracker("twist2"), Push(1000.0, 180.0, 1.0, 0.2), recovery=controller)
+    assert too_strong["warned"]["recovery"]["state"] == "failed", too_strong["warned"]
+    assert too_strong["warned"]["recovery"]["reason"].startswith("fell"), too_strong["warned"]
+    rates = summary([caught, too_strong], DEFAULT_RECOVERY)
+    assert (rates["predicted"], rates["caught"], rates["catch_rate"]) == (2, 1, 0.5)
+    assert rates["per_force"]["250"]["caught"] == 1 and rates["per_force"]["1000"]["caught"] == 0
 
 
 def test_measured_state_round_trips():
