@@ -482,7 +482,7 @@ def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: 
     return Profile(logging=logging, total_s=total, top=tuple(top), key=tuple(keys))
 
 
-if __name__ == "__main__":
-    from skillmotion_bench.bench_runner_report import main
+if __name__ == "__main__":  # the report (run as a module, so this file does not import its reporter)
+    import runpy
 
-    main()
+    runpy.run_module("skillmotion_bench.bench_runner_report", run_name="__main__")

@@ -11,7 +11,8 @@ Each episode is a ``runner.stepping.Episode`` advanced through the same ``apply`
 ``physics`` / ``after_physics`` calls as ``run_episode``, with its own copy of the
 tracker (``Tracker.fork``: own history, shared weights), own MjData and own random
 generator, so the same seed gives the same record as a single-episode run, bit for bit
-(``tests/test_batch.py``).
+(``tests/test_batch.py``); only a record's ``wall_s`` differs: an episode's time in flight, shared
+with the batch's others.
 
 Physics alternatives measured (``skillmotion bench speed``, 16 G1 models on 2 cores):
 ``mujoco.rollout`` with a persistent 2-thread pool steps as fast as two Python threads,
