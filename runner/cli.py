@@ -14,12 +14,22 @@ from tqdm import tqdm
 from runner.jobs import LOG_POLICIES, RunJob, run_jobs
 from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
 from runner.perturb import PROFILES, perturbation_profile
+from runner.routing import RoutingError
 from runner.trackers import TRACKERS, is_spec_file
-from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, interactive, print_json
+from skillmotion_io.cli.common import (
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_USAGE,
+    add_json_flag,
+    error,
+    interactive,
+    print_json,
+)
 from skillmotion_io.errors import UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 
 RUNNABLE = ("admitted", "repaired")
+ROUTING_CODE = RoutingError.code  # a segment names a tracker that cannot be made
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +58,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--perturb", default="nominal", metavar="PROFILE",
                    help="perturbation profile, drawn per episode from --seed: "
                         + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()) + " (default nominal)")
+    p.add_argument("--recover", action="store_true",
+                   help="watch every step for a predicted fall; on one, holosoma LOCO takes over until the robot "
+                        "is stable, then the rest of the plan is composed again from the measured state (from the "
+                        "asset's library, or --library) and the episode goes on; the interrupted skill is retried "
+                        "once (runner.supervise)")
     p.add_argument("--rrd", type=Path, help="write the Rerun recording here (single asset)")
     p.add_argument("--meshes", choices=MESH_DETAILS, default=DEFAULT_MESHES,
                    help="how the .rrd draws the robot and its reference ghost: full (the model's own meshes), "
@@ -145,10 +160,15 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     if (args.rrd or args.mcap) and not single:
         raise UsageError("--rrd and --mcap name one run's files; for batches use --log-dir")
     log = args.log or ("all" if single else "failures")
+    recover = bool(getattr(args, "recover", False))
+    if recover and any(lib is None for _, lib in targets) and args.library is None:
+        raise UsageError("--recover replans the rest of the plan from a library: name the asset's library with "
+                         "--library LIB", field="recover")
     return [RunJob(asset=a, library=lib, tracker=t, policy_path=str(args.policy) if args.policy else None,
                    seed=args.seed, joint_noise_rad=args.noise, perturb=args.perturb, log_dir=str(args.log_dir), log=log,
                    rrd=str(args.rrd) if args.rrd else None, mcap=str(args.mcap) if args.mcap else None,
-                   meshes=args.meshes)
+                   meshes=args.meshes, recover=recover,
+                   replan_library=str(args.library) if recover and args.library else None)
             for t in trackers for a, lib in targets]
 
 
@@ -188,9 +208,13 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     records.sort(key=lambda r: (r["tracker"], r["asset"]))
     failed_to_run = [r for r in records if r.get("error")]
+    unroutable = [r for r in failed_to_run if str(r["error"]).startswith(f"{ROUTING_CODE} ")]
+    if unroutable and len(records) == 1 and not args.json:
+        error(f"{unroutable[0]['asset']}: {unroutable[0]['error']}")
+        return EXIT_USAGE  # a segment names a tracker this runner cannot make: the invocation's problem
     if args.json:
         print_json(records)
-        return EXIT_INVALID if failed_to_run else EXIT_OK
+        return EXIT_USAGE if unroutable else EXIT_INVALID if failed_to_run else EXIT_OK
     if len(records) == 1:
         print_single(records[0])
     else:
@@ -207,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
         kept = sum(bool(r.get("logs")) for r in records)
         if kept:
             print(f"logs kept for {kept} runs under {args.log_dir}/")
-    return EXIT_INVALID if failed_to_run else EXIT_OK
+    return EXIT_USAGE if unroutable else EXIT_INVALID if failed_to_run else EXIT_OK
 
 
 def print_single(r: dict[str, Any]) -> None:
@@ -223,8 +247,13 @@ def print_single(r: dict[str, Any]) -> None:
           f"root drift {r['root_drift_m']:.2f} m")
     print(f"  torque mean |tau| {r['torque_mean_abs']:.1f} N m, max {r['torque_max_abs']:.1f} N m, "
           f"{r['torque_saturation']:.1%} of joint-steps at the limit")
-    applied = [e for e in r.get("events", []) if e["kind"] in ("perturbation", "push")]
-    for e in applied:
+    shown = ("perturbation", "push", "tracker_switch", "fall_predicted", "recovery_takeover", "recovery_stable",
+             "recovery_failed", "replan")
+    for e in (e for e in r.get("events", []) if e["kind"] in shown):
         print(f"  {e['kind']} at {e['time']:.2f} s: {e['text']}")
+    if r.get("recovery"):
+        c = r["recovery"]
+        print(f"  recovery: {c['predictions']} predicted, {c['takeovers']} takeovers, {c['caught']} caught, "
+              f"{c['replans']} replans; plan completed {sum(c['plan_completed'])}/{len(c['plan'])}")
     for kind, path in r.get("logs", {}).items():
         print(f"  {kind}: {path}")

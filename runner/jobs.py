@@ -39,6 +39,8 @@ class RunJob:
     rrd: str | None = None  # explicit output files (single runs)
     mcap: str | None = None
     meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (runner.logs.rerun_meshes.MESH_DETAILS)
+    recover: bool = False  # watch for falls, recover and replan (runner.supervise)
+    replan_library: str | None = None  # the library the replanner composes from (default: ``library``)
 
 
 def safe_name(text: str) -> str:
@@ -113,7 +115,10 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
 
     out: list[dict[str, Any] | None] = [None] * len(items)
     groups: dict[tuple[str, str | None], list[int]] = {}
-    for i, (_, job) in enumerate(items):
+    for i, (asset, job) in enumerate(items):
+        if job.recover or is_routed(asset, job.tracker):  # one at a time, on the supervisor (runner.supervise)
+            out[i] = _supervised(asset, job)
+            continue
         groups.setdefault((job.tracker, job.policy_path), []).append(i)
     for (tracker, policy), idx in groups.items():
         prepared = [_episode_job(*items[i]) for i in idx]
@@ -122,6 +127,53 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
         for i, (_, logs), record in zip(idx, prepared, records):
             out[i] = _job_record(items[i][1], record, logs)
     return [r for r in out if r is not None]
+
+
+def is_routed(asset: SkillAsset, default: str) -> bool:
+    """Whether ``asset``'s segments route between trackers (segments naming none run ``default``)."""
+    from runner.routing import segment_trackers
+
+    named = segment_trackers(asset)
+    return named is not None and len({n or default for n in named}) > 1
+
+
+@lru_cache(maxsize=2)
+def replanner_for(library: str) -> Any:
+    """One replanner per process and library (its skill source is loaded once)."""
+    from runner.supervise import load_replanner
+
+    return load_replanner(library)
+
+
+def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
+    """A routed or recovering episode (``runner.supervise``); a tracker a segment names that cannot be
+    made is the record's SKM803 error, like a bad asset's."""
+    from runner.routing import RoutedTracker
+    from runner.supervise import DEFAULT_POLICY, run_supervised
+    from skillmotion_io.errors import SkillMotionError
+
+    reference = Reference.of_asset(asset)
+    try:
+        tracker: Tracker = tracker_for(job.tracker, job.policy_path)
+        if is_routed(asset, job.tracker):
+            tracker = RoutedTracker.for_asset(asset, reference, default=job.tracker,
+                                              make=lambda n: tracker_for(n, job.policy_path if n == job.tracker
+                                                                          else None).fork())
+        library = job.replan_library or job.library
+        replanner = replanner_for(library) if job.recover and library else None
+    except SkillMotionError as exc:
+        return _load_error(job, exc)
+    comp = asset.semantic.provenance.composition
+    plan = list(comp.plan) if comp is not None else [asset.semantic.label]
+    rrd, mcap = _log_paths(job, asset.id)
+    config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
+    result = run_supervised(reference, tracker, config, _loggers(job, rrd, mcap),
+                            policy=DEFAULT_POLICY if job.recover else None, replanner=replanner, plan=plan,
+                            recovery_tracker=tracker_for("holosoma-loco").fork() if job.recover else None)
+    out = _job_record(job, result.record, (rrd, mcap))
+    extra = result.to_dict()
+    out.update({k: extra[k] for k in ("routing", "recovery") if k in extra})
+    return out
 
 
 def _episode_job(asset: SkillAsset, job: RunJob) -> tuple[Any, tuple[Path | None, Path | None]]:

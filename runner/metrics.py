@@ -103,6 +103,10 @@ class EpisodeMetrics:
             for log in self.loggers:
                 log.step(record)
 
+    def outcomes(self, fail_t: float | None) -> tuple[SegmentOutcome, ...]:
+        """Each segment's outcome had the episode ended at reference time ``fail_t`` (None: it completed)."""
+        return self._outcomes(fail_t)
+
     def _outcomes(self, fail_t: float | None) -> tuple[SegmentOutcome, ...]:
         reference, out = self.reference, []
         for i, s in enumerate(reference.segments):

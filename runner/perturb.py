@@ -31,6 +31,7 @@ from runner.scene import Scene
 from runner.trackers.base import Proprio
 
 PUSH_BODY = "pelvis"
+NEVER = 2**62  # the step of a push that does not come
 STREAM = 0x9E27  # the perturbation's entropy key, apart from the initial-noise generator's
 
 
@@ -44,6 +45,8 @@ class PerturbationProfile:
     push_force_n: tuple[float, float] | None = None  # magnitude range of horizontal pelvis pushes
     push_duration_s: float = 0.1
     push_interval_s: tuple[float, float] = (2.0, 4.0)  # time from one push's start to the next
+    push_direction_deg: float | None = None  # the pushes' direction in the world (None: drawn per push)
+    push_count: int = 0  # pushes at most (0: no limit)
     joint_pos_noise_rad: float = 0.0  # std of Gaussian noise on observed joint positions
     joint_vel_noise_rad_s: float = 0.0  # std on observed joint velocities
     friction: tuple[float, float] | None = None  # sliding friction of every geom (so of every contact)
@@ -72,7 +75,11 @@ SIM2REAL = replace(NOMINAL, name="sim2real", description="latency, push, noise a
                    action_delay_steps=LATENCY.action_delay_steps, push_force_n=PUSH.push_force_n,
                    joint_pos_noise_rad=NOISE.joint_pos_noise_rad, joint_vel_noise_rad_s=NOISE.joint_vel_noise_rad_s,
                    friction=DYNAMICS.friction, mass_scale=DYNAMICS.mass_scale, motor_scale=DYNAMICS.motor_scale)
-PROFILES: dict[str, PerturbationProfile] = {p.name: p for p in (NOMINAL, LATENCY, PUSH, NOISE, DYNAMICS, SIM2REAL)}
+SHOVE = replace(NOMINAL, name="shove", description="one 250 N pelvis push toward -x (world) for 0.2 s at 1 s "
+                "(a fall on a forward walk that a recovery can catch)", push_force_n=(250.0, 250.0),
+                push_duration_s=0.2, push_interval_s=(1.0, 1.0), push_direction_deg=180.0, push_count=1)
+PROFILES: dict[str, PerturbationProfile] = {p.name: p for p in (NOMINAL, LATENCY, PUSH, NOISE, DYNAMICS, SIM2REAL,
+                                                                 SHOVE)}
 
 
 def perturbation_profile(name: str) -> PerturbationProfile:
@@ -101,6 +108,7 @@ class Perturbation:
         self._push_steps = max(1, round(self.profile.push_duration_s / control_dt))
         self._next_push = self._push_gap(0) if self.profile.push_force_n else None
         self._push_left = 0
+        self._pushes = 0
 
     @property
     def scene(self) -> Scene:
@@ -190,10 +198,14 @@ class Perturbation:
             lo, hi = self.profile.push_force_n or (0.0, 0.0)
             force = float(self._push_rng.uniform(lo, hi))
             angle = float(self._push_rng.uniform(0.0, 2 * math.pi))
+            if self.profile.push_direction_deg is not None:
+                angle = math.radians(self.profile.push_direction_deg)
             d.xfrc_applied[self._pelvis, :] = 0.0
             d.xfrc_applied[self._pelvis, 0:2] = force * math.cos(angle), force * math.sin(angle)
             self._push_left = self._push_steps
-            self._next_push = self._push_gap(step)
+            self._pushes += 1
+            last = self.profile.push_count and self._pushes >= self.profile.push_count
+            self._next_push = NEVER if last else self._push_gap(step)
             events.append(Event(time=step * self.control_dt, kind="push",
                                 text=f"pelvis push {force:.1f} N toward {math.degrees(angle):.0f} deg for "
                                      f"{self._push_steps * self.control_dt:.2f} s"))

@@ -39,17 +39,13 @@ def check_trackers(names: tuple[str, ...]) -> None:
 
 
 def run_tracker(asset: SkillAsset, default: str) -> str:
-    """The one tracker ``--run`` executes the composition with: the one its segments name, else ``default``.
-    A composition routed between several trackers needs the episode loop's hand-over (``runner.routing``),
-    which ``--run`` does not drive: refused with SKM803 rather than run with the wrong tracker."""
-    from runner.routing import RoutingError, segment_trackers
+    """The tracker ``--run`` is given: the one the segments name when they name one, else ``default``. A
+    composition routed between several trackers runs routed (``runner.supervise``: each segment by the
+    tracker it names, handed over inside transitions; segments naming none by ``default``)."""
+    from runner.routing import segment_trackers
 
     named = sorted({n for n in segment_trackers(asset) or () if n})
-    if len(named) > 1:
-        raise RoutingError(f"the composition routes skills between {', '.join(named)}; --run executes one tracker "
-                           "per episode: write it with -o and execute it where tracker hand-over is supported",
-                           path=asset.id, field="semantic.provenance.composition.segments")
-    return named[0] if named else default
+    return named[0] if len(named) == 1 else default
 
 
 def run(args: argparse.Namespace) -> int:
