@@ -132,10 +132,14 @@ def test_compose_cli_routes_and_prints_the_trackers(library, capsys):
         ["holosoma-loco", "holosoma-wbt-ppo", "holosoma-wbt-ppo"]
     assert main(["compose", "--plan", "walk,squat", "-L", str(library), "--trackers", "twist2,gmt"]) == 2
     assert "unknown tracker 'gmt'" in capsys.readouterr().err
-    # --run executes one tracker per episode: a composition routed between two is refused, not mis-run
+    # --run executes a composition routed between two trackers routed: each skill by its own, one hand-over
     assert main(["compose", "--plan", "walk,squat", "-L", str(library), "--trackers",
-                 "holosoma-loco,holosoma-wbt-ppo", "--run"]) != 0
-    assert "SKM803" in capsys.readouterr().err
+                 "holosoma-loco,holosoma-wbt-ppo", "--run", "--json", "--mcap", str(library.parent / "r.mcap")]) in (0, 1)
+    run = json.loads(capsys.readouterr().out)["run"]
+    assert "error" not in run, run
+    assert run["routing"]["segment_trackers"] == ["holosoma-loco", "holosoma-wbt-ppo", "holosoma-wbt-ppo"]
+    assert [(s["from_tracker"], s["to_tracker"]) for s in run["routing"]["switches"]] == \
+        [("holosoma-loco", "holosoma-wbt-ppo")]
 
 
 # ------------------------------------------------------------------ runner side

@@ -1,0 +1,151 @@
+"""Supervised execution (runner.supervise) on real clips, real trackers and MuJoCo: a routed composition
+handing over between TWIST2 and holosoma WBT, and a pushed walk caught by LOCO and resumed by replanning."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from composer.api import compose_labels
+from composer.library_source import SkillSource
+from runner.execute import EpisodeConfig, run_episode
+from runner.jobs import RunJob, run_jobs, tracker_for
+from runner.logs.mcap_log import read_episode_mcap
+from runner.recovery import RecoveryConfig
+from runner.reference import Reference
+from runner.supervise import RecoveryPolicy, run_supervised
+from skillmotion.replanning import LibraryReplanner
+from skillmotion_io.admission import admit
+from skillmotion_io.cli.main import main
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.library.store import Library
+from skillmotion_io.model.composition import Composition
+from skillmotion_io.standing import make_standing_asset
+
+CLIPS = {"walk": "gmt/motions/walk_stand.pkl", "squat": "gmt/motions/squat.pkl"}
+WALK = "gmt/walk_stand.pkl"
+
+
+@pytest.fixture(scope="module")
+def library(shared_motions, twist2_policy, tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("supervise") / "lib.skm-lib"
+    with Library(path, mode="a") as lib:
+        for label, rel in CLIPS.items():
+            res = convert_file(SourceFile(path=shared_motions / rel, dataset="gmt", licence=None, explicit=True))
+            assert res.error is None, res.error
+            lib.add_many([a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets])
+        lib.add(admit(make_standing_asset(), motion=True))
+    return path
+
+
+def _routed(library: Path, walk: str, squat: str):
+    """walk then squat, the walk's segment naming ``walk``, the transition and the squat ``squat``."""
+    with Library(library) as lib:
+        asset = compose_labels(["walk", "squat"], SkillSource.from_library(lib, {"walk", "squat"})).asset
+    comp = asset.semantic.provenance.composition
+    doc = comp.to_dict()
+    for s in doc["segments"]:
+        s["tracker"] = walk if s["kind"] == "skill" and s["asset_id"] == WALK else squat
+    return asset.replace(semantic=replace(asset.semantic, provenance=replace(
+        asset.semantic.provenance, composition=Composition.from_dict(doc))))
+
+
+def test_a_routed_sequence_hands_over_inside_the_transition_and_logs_the_switch(library, tmp_path, capsys):
+    path = tmp_path / "routed.skm.zip"
+    write_asset(_routed(library, "twist2", "holosoma-wbt-ppo"), path)
+    mcap = tmp_path / "routed.mcap"
+    capsys.readouterr()
+    assert main(["run", str(path), "--mcap", str(mcap), "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)[0]
+    routing = rec["routing"]
+    assert routing["segment_trackers"] == ["twist2", "holosoma-wbt-ppo", "holosoma-wbt-ppo"]
+    assert [sw["from_tracker"] + ">" + sw["to_tracker"] for sw in routing["switches"]] == ["twist2>holosoma-wbt-ppo"]
+    assert routing["ran"][0] == ["twist2"] and routing["ran"][2] == ["holosoma-wbt-ppo"]
+    assert set(routing["ran"][1]) <= {"twist2", "holosoma-wbt-ppo"}  # the hand-over is inside the transition
+    switch = routing["switches"][0]
+    seam = rec["segments"][1]
+    assert seam["kind"] != "skill" and seam["start_s"] <= switch["time_s"] <= seam["end_s"] + 0.02
+    logged = [e for e in read_episode_mcap(mcap).events if e["kind"] == "tracker_switch"]
+    assert len(logged) == 1 and logged[0]["time"] == pytest.approx(switch["time_s"])
+    assert "twist2 -> holosoma-wbt-ppo" in logged[0]["text"]
+    assert rec["duration_s"] > switch["time_s"]  # the episode ran past the hand-over under WBT
+
+
+def test_a_segment_naming_an_unavailable_tracker_is_skm803_and_exit_2(library, tmp_path, capsys):
+    path = tmp_path / "bad.skm.zip"
+    write_asset(_routed(library, "twist2", "no-such-tracker"), path)
+    capsys.readouterr()
+    assert main(["run", str(path), "--mcap", str(tmp_path / "bad.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert "SKM803" in err and "no-such-tracker" in err and "segment 1" in err and "Traceback" not in err
+    assert not (tmp_path / "bad.mcap").exists()
+
+
+def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(library):
+    with Library(library) as lib:
+        asset = lib.get(WALK)
+    plain = run_episode(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(seed=3)).to_dict()
+    via_jobs = run_jobs([RunJob(asset=WALK, library=str(library), seed=3, log="none")])[0]
+    assert "recovery" not in via_jobs and "routing" not in via_jobs
+    for rec in (plain, via_jobs):
+        rec.pop("wall_s"), rec.pop("logs", None)
+    assert via_jobs == plain
+    # a recovering run that predicts nothing is the same episode, plus its (zero) counts
+    watched = run_jobs([RunJob(asset=WALK, library=str(library), seed=3, log="none", recover=True)])[0]
+    counts = watched.pop("recovery")
+    watched.pop("wall_s"), watched.pop("logs")
+    assert (counts["predictions"], counts["takeovers"], counts["replans"]) == (0, 0, 0)
+    assert watched == plain
+
+
+def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, tmp_path, capsys):
+    """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls; with
+    --recover LOCO catches it, the walk is replanned from the measured state and completed."""
+    capsys.readouterr()
+    assert main(["run", WALK, "--library", str(library), "--perturb", "shove", "--json", "--log", "none"]) == 0
+    alone = json.loads(capsys.readouterr().out)[0]
+    assert not alone["success"] and alone["fall_time"] is not None
+    mcap = tmp_path / "caught.mcap"
+    assert main(["run", WALK, "--library", str(library), "--perturb", "shove", "--recover", "--json",
+                 "--mcap", str(mcap)]) == 0
+    rec = json.loads(capsys.readouterr().out)[0]
+    c = rec["recovery"]
+    assert (c["predictions"], c["takeovers"], c["caught"], c["failed"], c["replans"]) == (1, 1, 1, 0, 1)
+    assert rec["success"] and c["plan"] == ["walk"] and c["plan_completed"] == [True]
+    kinds = [e["kind"] for e in rec["events"] if e["kind"] not in ("seam", "segment_start")]
+    assert kinds == ["push", "fall_predicted", "recovery_takeover", "recovery_stable", "replan"]
+    ev = {e["kind"]: e["time"] for e in rec["events"]}
+    assert 1.0 <= ev["fall_predicted"] == ev["recovery_takeover"] < ev["recovery_stable"] == ev["replan"]
+    assert ev["fall_predicted"] < alone["fall_time"]
+    # one record on one clock: the interrupted walk, the recovery, then the replanned walk after it
+    segs = rec["segments"]
+    assert [s["kind"] for s in segs][:2] == ["skill", "recovery"] and not segs[0]["completed"]
+    assert segs[1]["start_s"] == pytest.approx(ev["recovery_takeover"]) and segs[1]["completed"]
+    assert segs[-1]["kind"] == "skill" and segs[-1]["completed"] and segs[-1]["start_s"] > ev["replan"]
+    assert rec["duration_s"] == pytest.approx(segs[-1]["end_s"], abs=0.03)
+    logged = read_episode_mcap(mcap)
+    assert [e["kind"] for e in logged.events if e["kind"] not in ("seam", "segment_start")] == kinds
+    times = np.array([s["time"] for s in logged.steps])
+    assert np.all(np.diff(times) > 0) and times[-1] == pytest.approx(rec["duration_s"])
+    assert np.allclose(np.diff(times), 0.02)  # every control step logged, the recovery's too
+    assert logged.summary["success"] is True
+
+
+def test_a_recovery_that_does_not_become_stable_is_a_failure_with_its_reason(library):
+    with Library(library) as lib:
+        asset = lib.get(WALK)
+    policy = RecoveryPolicy(recovery=RecoveryConfig(timeout_s=0.4))  # too short to settle after the shove
+    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                         policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                         recovery_tracker=tracker_for("holosoma-loco").fork())
+    rec, c = out.record, out.recovery
+    assert c is not None and (c["takeovers"], c["caught"], c["failed"], c["replans"]) == (1, 0, 1, 0)
+    assert not rec.success and rec.fall_cause == "recovery failed: not stable within 0.4 s"
+    assert rec.fall_time == pytest.approx(rec.duration_s)
+    assert [e.kind for e in rec.events][-1] == "recovery_failed"
+    assert c["plan_completed"] == [False]
