@@ -24,6 +24,7 @@ from skillmotion_bench import long_horizon as lh
 from skillmotion_bench import paper
 from skillmotion_bench import protocol as protocol_mod
 from skillmotion_bench import tasks as task_mod
+from skillmotion_bench.arms import ARMS, recovery_markdown, recovery_rates
 from skillmotion_bench.report import long_horizon_markdown, plots, v2_markdown
 
 REPO = Path(__file__).resolve().parents[1]
@@ -114,6 +115,19 @@ def _reuse_full_method_episodes(source: Path, target: Path, wanted: set[str]) ->
                 fh.write(json.dumps(r) + "\n")
 
 
+def methods(args: Any) -> list[str]:
+    """The rows of ``long-horizon``: ``--methods`` (the five methods and the routing and recovery arms), in
+    the order given; default the five methods."""
+    from skillmotion_io.errors import UsageError
+
+    given = [m.strip() for m in (getattr(args, "methods", None) or "").split(",") if m.strip()]
+    known = [*lh.METHODS, *ARMS]
+    unknown = [m for m in given if m not in known]
+    if unknown:
+        raise UsageError(f"--methods: unknown method {unknown[0]!r}; known: {', '.join(known)}", field="methods")
+    return list(dict.fromkeys(given)) or list(lh.METHODS)
+
+
 def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     """Table 1 (methods) or Table 4 (ablation) on the committed manifest."""
     started = time.perf_counter()
@@ -137,8 +151,9 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
         tasks = fixed_assets.attach(tasks, str(lib), Path(getattr(args, "manifest_v2", None) or fixed_assets.MANIFEST_V2))
         name += "_fixed"
     name += proto.suffix
-    variants = list(lh.VARIANTS) if ablation else list(lh.METHODS)
-    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation else v, variant=v,
+    variants = list(lh.VARIANTS) if ablation else methods(args)
+    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation or v in ARMS else v,
+                          variant=v,
                           library=str(lib), tracker=tr, seed=sd, perturb=proto.perturb,
                           joint_noise_rad=proto.joint_noise_rad,
                           rrd_dir=str(out / name / "failures"), assets=tuple(t["assets"]) if fixed else None)
@@ -172,6 +187,9 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
         summary["broken_bounds"] = bounds.summarise(records)
         extra = ("references breaking a bound", bounds.cells(summary["broken_bounds"]))
     md = long_horizon_markdown(title, summary, meta, lengths, "ablation" if ablation else "long_horizon", extra)
+    if "recovery" in variants:
+        summary["recovery"] = recovery_rates(records)
+        md += recovery_markdown(summary["recovery"])
     md += v2_markdown(summary, lengths, meta)
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"

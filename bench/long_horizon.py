@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_bench import robustness
+from skillmotion_bench.arms import ARMS, arm_config, rescore, run_arm
 from skillmotion_bench.stats import rate
 
 TRANSITION_WINDOW_STEPS = 24  # control frames at 50 Hz: the baselines' fixed transition window
@@ -84,6 +85,8 @@ def bench_config(variant: str):
                   seam=replace(DEFAULT_CONFIG.seam, min_s=window))
     if variant == VERIFIED:
         cfg = replace(cfg, verify=replace(cfg.verify, candidates=VERIFY_CANDIDATES))
+    if variant in ARMS:  # CHOREO with routing or recovery (skillmotion_bench.arms)
+        return arm_config(variant, cfg)
     return replace(cfg, **VARIANTS.get(variant, {}))
 
 
@@ -153,6 +156,17 @@ def run_jobs(jobs: list[EpisodeJob]) -> list[dict[str, Any]]:
     by_tracker: dict[str, list[int]] = {}
     batch_jobs: dict[int, BatchJob] = {}
     for i, (job, c) in enumerate(zip(jobs, composed)):
+        if c.episode is not None and job.variant in ARMS:  # the supervisor's single-episode path
+            config, _ = bench_composer(job.variant, job.tracker)
+            done = run_arm(job.variant, c.composed.asset, c.source, config, c.episode[1], job.tracker)
+            if done.get("error"):
+                c.record.update(success=False, fell=False, error=done["error"], progress=0.0)
+                continue
+            from runner.records import EpisodeRecord
+
+            _episode_record(replace(job, rrd_dir=None), c, EpisodeRecord.from_dict(done))  # no plain re-run
+            rescore(c.record, done)
+            continue
         if c.episode is not None:
             by_tracker.setdefault(job.tracker, []).append(i)
             batch_jobs[i] = BatchJob(*c.episode)

@@ -1,0 +1,110 @@
+"""Two further arms of ``bench long-horizon``: CHOREO with tracker routing, and CHOREO with recovery.
+
+* ``routing``: CHOREO composing with ``RoutingConfig(trackers=ROUTING_TRACKERS)``: each skill goes to
+  the tracker whose admission evidence for its asset is best, and the episode hands over between
+  trackers inside transitions (``runner.routing`` driven by ``runner.supervise``). The benchmark
+  library is gated with TWIST2 alone, so every asset carries TWIST2 evidence only; the others pay
+  the missing-evidence penalty and TWIST2 wins every skill: on that library the arm is CHOREO with
+  TWIST2 (no switch), and it separates from CHOREO only on a library built with several trackers
+  (``skillmotion convert --check-tracking twist2,holosoma-wbt-ppo,holosoma-loco``).
+* ``recovery``: CHOREO's composition executed with a fall predictor watching every step; on a
+  prediction holosoma LOCO takes over, and once stable the rest of the plan is composed again by
+  CHOREO from the measured state (``skillmotion.replanning.LibraryReplanner`` on the same library)
+  and the episode goes on. Success is unchanged: every skill of the task's plan completes.
+
+Both run one episode at a time (the supervisor's single-episode path), never in a lockstep batch.
+The report adds, for the recovery arm, the recovery rate (predicted falls caught: stable within the
+timeout) and the false-alarm rate (episodes with a takeover among those the plain CHOREO run of the
+same task and seed completes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+ROUTING_TRACKERS = ("twist2", "holosoma-wbt-ppo", "holosoma-loco")
+ARMS = ("routing", "recovery")
+
+
+def arm_config(variant: str, config: Any) -> Any:
+    """The composer settings of arm ``variant`` from the benchmark's CHOREO settings."""
+    if variant == "routing":
+        from composer.config import RoutingConfig
+
+        return replace(config, routing=RoutingConfig(trackers=ROUTING_TRACKERS))
+    return config
+
+
+def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: Any, tracker: str) -> dict[str, Any]:
+    """One episode of arm ``variant`` on the composed ``asset``: the episode record (a dict) with the
+    supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``."""
+    from runner.jobs import is_routed, tracker_for
+    from runner.reference import Reference
+    from runner.routing import RoutedTracker, RoutingError
+    from runner.supervise import DEFAULT_POLICY, run_supervised
+    from skillmotion.replanning import LibraryReplanner
+
+    reference = Reference.of_asset(asset)
+    plan = list(asset.semantic.provenance.composition.plan)
+    if variant == "routing":
+        runner_tracker: Any = tracker_for(tracker)
+        if is_routed(asset, tracker):
+            try:
+                runner_tracker = RoutedTracker.for_asset(asset, reference, default=tracker,
+                                                         make=lambda n: tracker_for(n).fork())
+            except RoutingError as exc:
+                return {"error": f"{exc.code} {exc.message}"}
+        return run_supervised(reference, runner_tracker, episode_config, plan=plan).to_dict()
+    replanner = LibraryReplanner(source, config=config)
+    return run_supervised(reference, tracker_for(tracker), episode_config, policy=DEFAULT_POLICY, replanner=replanner,
+                          plan=plan, recovery_tracker=tracker_for("holosoma-loco").fork()).to_dict()
+
+
+def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:
+    """After replans, score the record by the original plan: progress is the share of planned skills
+    completed, and a boundary whose two skills both completed (in any phase) is a successful switch."""
+    rec = episode.get("recovery")
+    if rec is None:
+        return
+    done = rec["plan_completed"]
+    record["recovery"] = {k: rec[k] for k in ("predictions", "takeovers", "caught", "failed", "replans")}
+    record["progress"] = sum(done) / len(done) if done else 0.0
+    if not rec["replans"]:
+        return
+    for b in record.get("boundaries", []):
+        if done[b["index"]] and done[b["index"] + 1]:
+            b.update(reached=True, transition_completed=True, entered=True, success=True, fall_attributed=False)
+
+
+def recovery_rates(records: list[dict[str, Any]], arm: str = "recovery", plain: str = "choreo") -> dict[str, Any]:
+    """Recovery rate (predicted falls caught) and false-alarm rate (episodes with a takeover among those the
+    plain run of the same task, tracker and seed completes), with 95 % Wilson intervals."""
+    from skillmotion_bench.stats import rate
+
+    key = lambda r: (r["task_id"], r["tracker"], r["seed"])  # noqa: E731
+    mine = [r for r in records if r["variant"] == arm and "recovery" in r]
+    plain_ok = {key(r) for r in records if r["variant"] == plain and r.get("success")}
+    predicted = sum(r["recovery"]["takeovers"] for r in mine)
+    caught = sum(r["recovery"]["caught"] for r in mine)
+    alarms = [r for r in mine if key(r) in plain_ok]
+    return {"episodes": len(mine), "takeovers": predicted, "caught": caught, "replans": sum(r["recovery"]["replans"]
+                                                                                            for r in mine),
+            "recovery_rate": rate(caught, predicted),
+            "false_alarm_rate": rate(sum(1 for r in alarms if r["recovery"]["takeovers"]), len(alarms)),
+            "saved": sum(1 for r in mine if r.get("success") and key(r) not in plain_ok)}
+
+
+def recovery_markdown(rates: dict[str, Any]) -> str:
+    """The report's paragraph on the recovery arm."""
+    def pct(q: dict[str, Any]) -> str:
+        if q["rate"] is None:
+            return "-"
+        lo, hi = q["ci95"]
+        return f"{q['k']}/{q['n']} = {100 * q['rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+    return ("\nRecovery arm (CHOREO with the fall predictor, holosoma LOCO recovery and CHOREO replanning from the "
+            f"measured state): {rates['episodes']} episodes, {rates['takeovers']} takeovers, {rates['replans']} "
+            f"replans. Recovery rate (predicted falls caught): {pct(rates['recovery_rate'])}. False-alarm rate "
+            f"(episodes with a takeover among those plain CHOREO completes on the same task and seed): "
+            f"{pct(rates['false_alarm_rate'])}. Episodes completed only with recovery: {rates['saved']}.\n")
