@@ -62,11 +62,15 @@ def map_unordered(fn: Callable[..., T], items: Iterable[Any], executor: Executor
     return results
 
 
+LOCAL_BATCH_MOST = 64  # items per batch in this process: a few lockstep batches' worth, not a whole library in memory
+
+
 def batch_size_for(n_items: int, executor: Executor | None, workers: int | None = None, most: int = 16) -> int:
-    """Items per batch: all of them in this process, else spread over the workers, at most ``most`` each
-    (small enough that a Dask cluster still balances batches, large enough to fill a lockstep batch)."""
+    """Items per batch: in this process up to ``LOCAL_BATCH_MOST``, else spread over the workers, at most
+    ``most`` each (small enough that a Dask cluster still balances batches, large enough to fill a
+    lockstep batch)."""
     if executor is None:
-        return max(n_items, 1)
+        return max(1, min(n_items, LOCAL_BATCH_MOST))
     n = workers if workers is not None else default_workers()
     return max(1, min(most, -(-n_items // max(n, 1))))
 
