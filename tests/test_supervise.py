@@ -149,3 +149,25 @@ def test_a_recovery_that_does_not_become_stable_is_a_failure_with_its_reason(lib
     assert rec.fall_time == pytest.approx(rec.duration_s)
     assert [e.kind for e in rec.events][-1] == "recovery_failed"
     assert c["plan_completed"] == [False]
+
+
+def test_the_bench_arms_on_a_shoved_two_skill_plan(library):
+    """The recovery arm scores the task's plan (not the replanned segments) and counts its takeovers; on a
+    library gated with TWIST2 alone the routing arm gives every skill to TWIST2: CHOREO's composition."""
+    from skillmotion_bench import long_horizon as lh
+    from skillmotion_bench.arms import recovery_rates
+
+    job = lambda v, p: lh.EpisodeJob(task_id="t", plan=("walk", "squat"), method=v if v not in ("routing", "recovery")  # noqa: E731
+                                     else "choreo", variant=v, library=str(library), perturb=p)
+    plain, recovering, routed = lh.run_jobs([job("choreo", "shove"), job("recovery", "shove"), job("routing", "nominal")])
+    assert not plain["success"] and plain["fell"]
+    c = recovering["recovery"]
+    assert c["takeovers"] >= 1 and c["caught"] + (0 if recovering["success"] else 1) >= 1
+    assert recovering["progress"] >= plain["progress"]
+    assert recovering["success"] == (recovering["progress"] == 1.0)
+    assert len(recovering["boundaries"]) == 1
+    choreo = lh.run_jobs([job("choreo", "nominal")])[0]
+    assert routed["composed_sha256"] == choreo["composed_sha256"] and routed["success"] == choreo["success"]
+    rates = recovery_rates([plain, recovering])
+    assert rates["episodes"] == 1 and rates["takeovers"] == c["takeovers"]
+    assert rates["false_alarm_rate"]["n"] == 0  # plain CHOREO did not complete this (task, seed)
