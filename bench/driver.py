@@ -279,7 +279,7 @@ def trackers(args: Any) -> dict:
     ids = _subset(lib, getattr(args, "subset", TRACKER_SUBSET))
     names = list(TRACKERS)
     records = _batch([(str(lib), aid, t, TRACKER_HORIZON_S, args.seed) for t in names for aid in ids], args)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for t in names:
         recs = [r for r in records if r["tracker"] == t]
         errs = [r["mean_joint_error"] for r in recs if r["mean_joint_error"] == r["mean_joint_error"]]
@@ -314,7 +314,7 @@ def sources(args: Any) -> dict:
     with Library(lib) as library:
         entries = [library.entry(i) for i in library.ids()]
     kinds = ("motion_library", "rl_policy", "generative")
-    rows = []
+    rows: list[dict[str, Any]] = []
     subset = _subset(lib, getattr(args, "subset", TRACKER_SUBSET))
     tested = {k: (subset if k == "motion_library" else _subset(lib, 10**6, k)) for k in kinds}
     records = _batch([(str(lib), aid, args.tracker, None, args.seed) for k in kinds for aid in tested[k]], args)

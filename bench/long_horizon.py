@@ -24,6 +24,7 @@ import hashlib
 import json
 import zlib
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -36,7 +37,7 @@ from skillmotion_bench.stats import rate
 TRANSITION_WINDOW_STEPS = 24  # control frames at 50 Hz: the baselines' fixed transition window
 ENTER_WINDOW_S = TRANSITION_WINDOW_STEPS * 0.02  # surviving this long into the target skill = entered it
 METHODS = ("direct", "hermite", "stand-bridge", "motion-matching", "choreo")
-VARIANTS = {  # the ablation (the CHOREO paper's Table 4): CHOREO with one part switched off
+VARIANTS: dict[str, dict[str, Any]] = {  # the ablation (the CHOREO paper's Table 4): CHOREO with one part switched off
     "choreo": {},
     "no-continuity": {"continuity": False},
     "no-compatibility": {"compatibility": False},
@@ -267,6 +268,7 @@ def _failure_recording(job: EpisodeJob, ref: Any, config: Any) -> str:
     from runner.logs.rerun_log import RerunEpisodeLogger
 
     name = hashlib.sha256(job.key.encode()).hexdigest()[:10]
+    assert job.rrd_dir is not None  # called only for jobs that keep failure recordings
     path = Path(job.rrd_dir) / f"{job.variant}__{job.task_id}__{name}.rrd"
     path.parent.mkdir(parents=True, exist_ok=True)
     run_episode(ref, tracker_for(job.tracker), config, (RerunEpisodeLogger(path),))
@@ -310,6 +312,8 @@ def check_records(records: list[dict], variants: list[str], tasks: list[dict], *
     """Problems with a record set: missing or duplicate (variant, task, tracker, seed) episodes, hidden
     runtime failures. Without ``trackers`` and ``seeds`` each (variant, task) is expected once."""
     problems = []
+    expected: list[tuple[Any, ...]]
+    key: Callable[[dict], tuple[Any, ...]]
     if trackers is None and seeds is None:
         expected = [(v, t["id"]) for v in variants for t in tasks]
         key = lambda r: (r["variant"], r["task_id"])  # noqa: E731
