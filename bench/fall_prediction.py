@@ -57,7 +57,10 @@ class Push:
 
 def recover(controller: RecoveryController, scene: Scene, d: mujoco.MjData, t: float, push: Push | None,
             in_control: TrackerSpec) -> dict:
-    """The recovery controller takes over at ``t`` (the push goes on while it lasts) until stable or failed."""
+    """The recovery controller takes over at ``t`` (the push goes on while it lasts) until stable or failed;
+    the record says how fast the pelvis moved then and how many feet were on the floor."""
+    at_takeover = {"pelvis_speed_m_s": round(float(np.hypot(d.qvel[0], d.qvel[1])), 3),
+                   "feet_down": int(ContactClassifier(scene).classify(d)[0].sum())}
     controller.takeover(scene, d, t, in_control)
     while True:
         d.xfrc_applied[1] = push.wrench(controller.t) if push else 0.0
@@ -65,7 +68,7 @@ def recover(controller: RecoveryController, scene: Scene, d: mujoco.MjData, t: f
         if status.state != "running":
             break
     controller.hand_back()
-    return status.to_dict()
+    return {**status.to_dict(), "takeover": at_takeover}
 
 
 def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
@@ -147,7 +150,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     out = []
     try:
-        config = RecoveryConfig.from_dict(json.loads(args.recovery_config))
+        doc = json.loads(args.recovery_config)
+        if not isinstance(doc, dict):
+            raise ValueError("not a JSON object of RecoveryConfig fields")
+        config = RecoveryConfig.from_dict(doc)
     except (ValueError, TypeError) as exc:
         ap.error(f"--recovery-config: {exc}")
     controller = RecoveryController(config=config) if args.recover else None

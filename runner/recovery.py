@@ -13,7 +13,19 @@ The recovery controller is holosoma LOCO, a velocity-command walking policy. Str
   the command decays to zero as the robot slows. A command under ``min_command`` (above
   ``LOCO_STAND_EPS``, under which LOCO stands) is zero, so a non-zero command always walks.
   ``stand_s`` of zero command may come first. ``warm_start`` fills LOCO's one step of history
-  (its last action, which reset zeroes) from the PD target in force at the takeover. LOCO was trained with other physics than the tracker it replaces
+  (its last action, which reset zeroes) from the PD target in force at the takeover;
+  ``phase_start`` and ``phase_advance_rad`` choose the gait phase a walk starts from (LOCO's
+  own start lifts the right foot first, about 0.28 s in).
+
+Measured (``python -m bench.fall_prediction --recover --summary``, TWIST2 pushed on the pelvis
+for 0.2 s, the TWIST2 walk, the GMT waltz and the GMT walk): at 300-1000 N in 8 directions
+``stand`` caught 2 of 91 predicted falls, ``step`` 4 and ``step`` with the warm start (the
+default) 5; at 200-300 N all three caught 4 of 14. The catches at 300 N and more are isolated
+(on the GMT walk pushed with 400 N from 90 deg, caught, none of the 14 pushes 20-40 N or 10 deg
+away was): at the first warning the pelvis moved faster than LOCO's 1 m/s command range in 43
+of 44 predicted falls (median 3.2 m/s), in 17 with no foot on the floor. Pushes like the
+benchmark's (60-300 N for 0.1 s) were never predicted to fall. A standing phase first, the
+lead foot and the phase options changed the count by at most one fall either way. LOCO was trained with other physics than the tracker it replaces
 (TWIST2: 1 ms physics, decimation 20, its own PD gains; LOCO: 5 ms, decimation 4, the gains
 of its ONNX metadata, its armature), so ``takeover`` switches the episode's model to LOCO's
 spec and ``hand_back`` back to the spec that was in control, both with
@@ -79,7 +91,7 @@ class RecoveryConfig:
     stand_s: float = 0.0  # zero command this long after the takeover, then the strategy's
     filter_s: float = 0.1  # s, low-pass time constant of the measured velocities (0: none)
     decay_s: float = 1.0  # s, the command fades by exp(-t / decay_s) once stepping began (0: never)
-    warm_start: str = "none"  # LOCO's last action at takeover: "none" (zero), "target" (the PD target then), "pose"
+    warm_start: str = "target"  # LOCO's last action at takeover: "none" (zero), "target" (the PD target then), "pose"
     phase_start: str = "fixed"  # LOCO's gait phase when a walk starts: "fixed" (its own, right foot first) or
     #                             "lead" (the foot on the side the body moves to first)
     phase_advance_rad: float = 0.0  # added to the starting phase: the first swing comes sooner (period 1 s)
