@@ -24,8 +24,10 @@ default) 5; at 200-300 N all three caught 4 of 14. The catches at 300 N and more
 (on the GMT walk pushed with 400 N from 90 deg, caught, none of the 14 pushes 20-40 N or 10 deg
 away was): at the first warning the pelvis moved faster than LOCO's 1 m/s command range in 43
 of 44 predicted falls (median 3.2 m/s), in 17 with no foot on the floor. Pushes like the
-benchmark's (60-300 N for 0.1 s) were never predicted to fall. A standing phase first, the
-lead foot and the phase options changed the count by at most one fall either way. LOCO was trained with other physics than the tracker it replaces
+benchmark's (60-300 N for 0.1 s) were never predicted to fall. On the 4-direction sweep at
+300-1000 N (3 of 44 caught by ``step`` without the warm start) a 0.1 s standing phase first and
+a velocity gain of 1.5 each caught 1; the lead foot, the phase advance, a gain of 0.5 and no yaw
+term changed the count by at most one. LOCO was trained with other physics than the tracker it replaces
 (TWIST2: 1 ms physics, decimation 20, its own PD gains; LOCO: 5 ms, decimation 4, the gains
 of its ONNX metadata, its armature), so ``takeover`` switches the episode's model to LOCO's
 spec and ``hand_back`` back to the spec that was in control, both with
