@@ -34,7 +34,7 @@ from runner.recovery import RecoveryConfig, RecoveryController
 from runner.reference import Reference
 from runner.routing import private_scene
 from runner.scene import Scene, build_scene
-from runner.stepping import ContactClassifier, initial_state, proprio_of
+from runner.stepping import ContactClassifier, initial_state, proprio_of, step_physics
 from runner.trackers import make_tracker
 from runner.trackers.base import Tracker, TrackerSpec
 
@@ -93,7 +93,7 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
         target, _ = tracker.act(t, proprio)
         d.xfrc_applied[1] = push.wrench(t) if push else 0.0
         d.ctrl[:] = target
-        mujoco.mj_step(m, d, nstep=spec.decimation)
+        step_physics(m, d, spec.decimation)
         proprio = proprio_of(scene, d)
         ref = reference.at(t + dt)
         feet, bad, brief = contacts.classify(d)

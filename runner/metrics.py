@@ -17,7 +17,7 @@ from runner.g1_constants import JOINT_NAMES
 from runner.logs.base import EpisodeLogger
 from runner.records import ENTRY_STEPS, EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
 from runner.reference import Reference
-from runner.safety import SafetyMeter
+from runner.safety import SATURATION_FRACTION, SafetyMeter
 from runner.stepping import Episode
 
 SEAM_KINDS = ("seam", "bridge", "exit")
@@ -48,13 +48,15 @@ class EpisodeMetrics:
         self.events: list[Event] = []
         self.last_segment = -1
         self.prev_q: np.ndarray | None = None
-        self.saturation_level: np.ndarray | None = None
+        self.force_limit: np.ndarray | None = None
         self.safety: SafetyMeter | None = None
         self.started = 0.0
 
     def open(self, ep: Episode) -> None:
         """Before the first step: loggers get the header; the wall clock starts."""
-        self.saturation_level = ep.model.actuator_forcerange[:, 1] * 0.999  # the spec's limits unless perturbed
+        # a view of the model's force limits: those of the spec in control (a hand-over rewrites them in place,
+        # runner.routing.apply_spec), times the drawn motor strength when perturbed
+        self.force_limit = ep.model.actuator_forcerange[:, 1]
         self.safety = SafetyMeter.for_scene(ep.scene, len(self.reference.segments), ep.dt)  # safety hook
         self.prev_q = ep.proprio.q
         header = episode_header(ep, self.reference)
@@ -76,7 +78,7 @@ class EpisodeMetrics:
         abs_torque = np.abs(torque)
         self.torque_abs_sum += float(abs_torque.mean())
         self.torque_abs_max = max(self.torque_abs_max, float(abs_torque.max()))
-        self.saturated += float((abs_torque >= self.saturation_level).mean())
+        self.saturated += float((abs_torque >= self.force_limit * SATURATION_FRACTION).mean())
         seg = int(reference.segment_of_frame[min(ref.frame, reference.num_frames - 1)])
         self.seg_err[seg] += err
         self.seg_n[seg] += 1

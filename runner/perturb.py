@@ -101,6 +101,9 @@ class Perturbation:
         self.control_dt = control_dt
         dyn, push, noise = np.random.SeedSequence(entropy=seed, spawn_key=(STREAM,)).spawn(3)
         self._dyn_rng, self._push_rng, self._noise_rng = (np.random.default_rng(s) for s in (dyn, push, noise))
+        self.friction: float | None = None
+        self.mass_factor: np.ndarray | None = None
+        self.motor_factor: np.ndarray | None = None  # per actuator; a spec change keeps it (routing.apply_spec)
         self._scene = self._perturbed(scene) if self.profile.changes_model else scene
         self._pending: list[Event] = self._model_events(scene) + self._steady_events()
         self._targets: deque[np.ndarray] = deque(maxlen=self.profile.action_delay_steps + 1)

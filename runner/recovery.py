@@ -57,9 +57,9 @@ from runner.g1_constants import JOINT_NAMES
 from runner.reference import Reference, RefState
 from runner.routing import apply_spec
 from runner.scene import Scene, build_scene
-from runner.stepping import ContactClassifier, proprio_of
+from runner.stepping import ContactClassifier, proprio_of, step_physics
 from runner.trackers.base import Proprio, Tracker, TrackerSpec
-from runner.trackers.holosoma import LOCO_COMMAND_LIMIT, LOCO_STAND_EPS
+from runner.trackers.holosoma import LOCO_COMMAND_LIMIT, LOCO_STAND_EPS, LOCO_START_PHASE, HolosomaLocoTracker
 from skillmotion_io import rotations
 from skillmotion_io.build import make_trajectory
 
@@ -69,7 +69,6 @@ STRATEGIES = ("stand", "step")
 VELOCITY_SOURCES = ("com", "pelvis")
 WARM_STARTS = ("none", "target", "pose")
 PHASE_STARTS = ("fixed", "lead")
-LOCO_ACTION_SCALE = 0.25  # HolosomaLocoTracker.finish: PD target = default pose + 0.25 x action
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -272,22 +271,21 @@ class StepCommand:
 
 def warm_start(tracker: Tracker, how: str, target: np.ndarray, proprio: Proprio) -> None:
     """LOCO's last action (its one step of history) as if it had commanded ``target`` ("target") or the
-    present joint positions ("pose"); "none" leaves reset's zeros."""
-    if how == "none" or not hasattr(tracker, "last_action"):
+    present joint positions ("pose"); "none" leaves reset's zeros. A tracker without
+    ``HolosomaLocoTracker.warm_start`` is left as reset left it."""
+    if how == "none" or not isinstance(tracker, HolosomaLocoTracker):
         return
-    aim = target if how == "target" else proprio.q
-    tracker.last_action = (np.asarray(aim) - np.asarray(tracker.spec.default_pose)) / LOCO_ACTION_SCALE
+    tracker.warm_start(last_target=target if how == "target" else proprio.q)
 
 
 def start_gait(tracker: Tracker, config: RecoveryConfig, command: np.ndarray) -> None:
     """Before the step a walk starts (LOCO standing, ``command`` non-zero): its gait phase (left, right;
     LOCO's own start (0, pi) swings the right foot first) from ``phase_start`` and ``phase_advance_rad``."""
-    if getattr(tracker, "walking", True) or not np.abs(command).any():
+    if not isinstance(tracker, HolosomaLocoTracker) or tracker.walking or not np.abs(command).any():
         return
     left_first = config.phase_start == "lead" and command[1] > 0
-    start = np.array([np.pi, 0.0]) if left_first else np.array([0.0, np.pi])
-    tracker.phase = np.mod(start + config.phase_advance_rad, 2 * np.pi)  # type: ignore[attr-defined]
-    tracker.walking = True  # type: ignore[attr-defined]
+    start = np.array([np.pi, 0.0]) if left_first else np.array(LOCO_START_PHASE)
+    tracker.warm_start(phase=start + config.phase_advance_rad)
 
 
 @dataclass(frozen=True)
@@ -317,17 +315,19 @@ class RecoveryController:
         self.t0 = self.t = 0.0
         self.stable_s = 0.0
 
-    def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec) -> None:
+    def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec,
+                 motor_factor: np.ndarray | None = None) -> None:
         """Take the robot of ``data`` at episode time ``t`` from the tracker of spec ``in_control``.
 
         ``scene`` is the episode's private scene (``runner.routing.private_scene``): its model is
-        switched to LOCO's physics until ``hand_back``."""
+        switched to LOCO's physics until ``hand_back``, both times the episode's drawn motor strength
+        ``motor_factor`` (``runner.perturb.Perturbation.motor_factor``)."""
         if scene.model is build_scene(in_control.scene_config()).model:
             raise ValueError("recovery switches the model's physics: give the episode's private scene "
                              "(runner.routing.private_scene), not a shared one")
-        self.scene, self.data, self.in_control = scene, data, in_control
+        self.scene, self.data, self.in_control, self.motor_factor = scene, data, in_control, motor_factor
         self.contacts = ContactClassifier(scene)
-        apply_spec(scene.model, self.tracker.spec)
+        apply_spec(scene.model, self.tracker.spec, motor_factor)
         data.qacc_warmstart[:] = 0.0  # another timestep: the last solution is no warm start there
         mujoco.mj_forward(scene.model, data)
         self.t0 = self.t = t
@@ -349,7 +349,7 @@ class RecoveryController:
             start_gait(self.tracker, cfg, self.last_command)
         target, _ = self.tracker.act(self.t - self.t0, proprio_of(self.scene, d))
         d.ctrl[:] = target
-        mujoco.mj_step(self.scene.model, d, nstep=spec.decimation)
+        step_physics(self.scene.model, d, spec.decimation)
         self.t += spec.control_dt
         feet, bad, brief = self.contacts.classify(d)
         elapsed = self.t - self.t0
@@ -380,7 +380,7 @@ class RecoveryController:
 
     def hand_back(self) -> MeasuredState:
         """The model back to the physics of the tracker that was in control; the robot's measured state."""
-        apply_spec(self.scene.model, self.in_control)
+        apply_spec(self.scene.model, self.in_control, self.motor_factor)
         self.data.qacc_warmstart[:] = 0.0
         mujoco.mj_forward(self.scene.model, self.data)
         return measured_state(self.scene, self.data)

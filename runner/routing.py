@@ -22,7 +22,7 @@ The episode loop drives it with these calls::
     ep = Episode(reference, routed.spec, config, scene=private_scene(routed.spec))
     routed.reset(reference, ep.proprio)
     while not ep.done:
-        event = routed.on_switch(ep.k, ep.proprio, ep.model)  # None unless a hand-over is due now
+        event = routed.on_switch(ep.k, ep.proprio, ep.model, ep.perturb.motor_factor)  # None unless due now
         if event is not None:
             ep.spec = routed.spec  # the incoming tracker's decimation (and kinematic flag)
             ep.emit(event)
@@ -117,11 +117,16 @@ def switch_schedule(segments: Sequence[Segment], trackers: Sequence[str], fps: f
     return tuple(out)
 
 
-def apply_spec(model: mujoco.MjModel, spec: TrackerSpec) -> None:
+def apply_spec(model: mujoco.MjModel, spec: TrackerSpec, motor_factor: np.ndarray | None = None) -> None:
     """Make ``model`` (a scene built by ``runner.scene``, actuator i on joint i of the tracker order)
-    simulate ``spec``'s physics: PD gains, force ranges, armature and the physics time step."""
-    kp, kd = np.asarray(spec.kp), np.asarray(spec.kd)
-    effort = np.asarray(spec.effort_limit)
+    simulate ``spec``'s physics: PD gains, force ranges, armature and the physics time step.
+
+    ``motor_factor`` (per actuator; ``runner.perturb.Perturbation.motor_factor``) is the episode's
+    drawn motor strength: the gains and force limits are the spec's times it, so a hand-over keeps
+    the perturbation instead of replacing it."""
+    scale = np.ones(model.nu) if motor_factor is None else np.asarray(motor_factor, dtype=np.float64)
+    kp, kd = np.asarray(spec.kp) * scale, np.asarray(spec.kd) * scale
+    effort = np.asarray(spec.effort_limit) * scale
     cfg = spec.scene_config()
     model.actuator_gainprm[:, 0] = kp
     model.actuator_biasprm[:, 0:3] = np.stack([np.zeros_like(kp), -kp, -kd], axis=1)
@@ -211,9 +216,11 @@ class RoutedTracker(Tracker):
         self.spec = self.trackers[self.initial].spec
         self.trackers[self.initial].reset(reference, proprio)
 
-    def on_switch(self, step: int, proprio: Proprio, model: mujoco.MjModel | None = None) -> Event | None:
+    def on_switch(self, step: int, proprio: Proprio, model: mujoco.MjModel | None = None,
+                  motor_factor: np.ndarray | None = None) -> Event | None:
         """Before control step ``step``: when a hand-over is due, warm-start the incoming tracker from
-        ``proprio`` and the reference now, give ``model`` its physics, and return the event to record."""
+        ``proprio`` and the reference now, give ``model`` its physics (times the episode's drawn
+        ``motor_factor``, see ``apply_spec``), and return the event to record."""
         if self._next >= len(self.schedule) or self.schedule[self._next].step > step:
             return None
         sw = self.schedule[self._next]
@@ -223,7 +230,7 @@ class RoutedTracker(Tracker):
         incoming.reset(ShiftedReference(self.reference, t), proprio)  # type: ignore[arg-type]
         self._active, self._t0, self.spec = sw.to_tracker, t, incoming.spec
         if model is not None:
-            apply_spec(model, incoming.spec)
+            apply_spec(model, incoming.spec, motor_factor)
         seg = self.reference.segments[sw.segment]
         return Event(time=t, kind=SWITCH_EVENT,
                      text=f"{sw.from_tracker} -> {sw.to_tracker} in {seg.kind} {seg.name} (frame {sw.frame})")

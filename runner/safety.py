@@ -105,11 +105,12 @@ class SafetyMeter:
     @classmethod
     def for_scene(cls, scene: Scene, n_segments: int, control_dt: float) -> SafetyMeter:
         """A meter for ``scene``'s model: the G1 profile's velocity limits, the actuators' force limits
-        (those of the episode's model, so a perturbed motor strength is measured against its own limit)."""
+        (a view of the episode's model's, so a perturbed motor strength is measured against its own limit
+        and, after a hand-over rewrote them in place, the limits of the spec in control)."""
         m = scene.model
         feet = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in FOOT_BODIES])
         return cls(n_segments, m, scene.floor_geom, JOINT_NAMES, scene.joint_dof, feet,
-                   get_profile(PROFILE).velocity_limits, m.actuator_forcerange[:, 1].copy(), control_dt)
+                   get_profile(PROFILE).velocity_limits, m.actuator_forcerange[:, 1], control_dt)
 
     def update(self, segment: int, entering: bool, d: mujoco.MjData, contacts: np.ndarray) -> None:
         """The state after one control step (``d``) and the feet's floor contact (left, right: 0/1);

@@ -138,6 +138,12 @@ def divergence(d: mujoco.MjData) -> str | None:
     return None
 
 
+def step_physics(model: mujoco.MjModel, data: mujoco.MjData, decimation: int) -> None:
+    """One control step's physics: ``decimation`` MuJoCo steps with the PD law in the actuators (the only
+    place MuJoCo is stepped: an episode, a recovery controller and the calibration scripts all call it)."""
+    mujoco.mj_step(model, data, nstep=decimation)
+
+
 def episode_steps(reference: SteppedReference, control_dt: float, extra_time_s: float = 0.0) -> int:
     """Control steps that cover the reference (and ``extra_time_s`` of holding its last frame)."""
     return int(np.floor((reference.duration_s + extra_time_s) / control_dt + 1e-9))
@@ -231,8 +237,8 @@ class Episode:
             d.ctrl[:] = target
 
     def physics(self) -> None:
-        """The control step's physics: ``decimation`` MuJoCo steps with the PD law in the actuators."""
-        mujoco.mj_step(self.model, self.data, nstep=self.spec.decimation)
+        """The control step's physics with the decimation of the spec in control (``step_physics``)."""
+        step_physics(self.model, self.data, self.spec.decimation)
 
     def after_physics(self) -> None:
         """Check, read back and judge the state the physics produced; report it; end the episode if due."""

@@ -213,7 +213,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     driver: Tracker = tracker
     while not ep.done:
         if routed is not None and driver is routed:
-            ev = routed.on_switch(ep.k, ep.observation, ep.model)
+            ev = routed.on_switch(ep.k, ep.observation, ep.model, ep.perturb.motor_factor)
             if ev is not None:
                 ep.spec = routed.spec  # the incoming tracker's decimation
                 ep.emit(ev)
@@ -289,7 +289,7 @@ def _recover(ep: Episode, controller: RecoveryController, loggers: tuple[Episode
              counts: _Counts) -> RecoveryStatus:
     """LOCO in control from now until stable or failed; the perturbation's pushes go on; steps logged."""
     t_take, k0 = ep.t, ep.k
-    controller.takeover(ep.scene, ep.data, t_take, ep.spec)
+    controller.takeover(ep.scene, ep.data, t_take, ep.spec, ep.perturb.motor_factor)
     counts.takeovers += 1
     ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{controller.tracker.spec.name} takes over from "
                   f"{ep.spec.name}"))

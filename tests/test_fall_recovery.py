@@ -18,6 +18,7 @@ from runner.recovery import (
     RecoveryController,
     StepCommand,
     measured_state,
+    standing_reference,
 )
 from runner.reference import Reference
 from runner.routing import private_scene
@@ -191,3 +192,23 @@ def test_the_interrupted_skill_is_retried_once_then_skipped(wave):
     assert progress.remaining(ref, 2.0) == ["walk", "squat"]  # interrupted in the walk: retried
     assert progress.remaining(ref, 0.2) == ["squat"]  # the retried walk fails again: skipped
     assert progress.remaining(ref, 0.2) == ["squat"] and progress.remaining(ref, 0.2) == []
+
+
+def test_loco_warm_start_continues_from_a_hand_over():
+    """The public warm start: LOCO's last action is what commands the given PD targets, with its own
+    action scale; a phase starts it walking there, and its first observation carries both."""
+    from runner.stepping import proprio_of
+    from runner.trackers.holosoma import HolosomaLocoTracker
+
+    scene, d = _standing_twist2()
+    loco = make_tracker("holosoma-loco")
+    assert isinstance(loco, HolosomaLocoTracker)
+    proprio = proprio_of(scene, d)
+    loco.reset(standing_reference(measured_state(scene, d)), proprio)
+    assert not loco.last_action.any() and not loco.walking
+    target = np.asarray(loco.spec.default_pose) + 0.05
+    loco.warm_start(last_target=target, phase=np.array([1.0, 1.0 + np.pi]))
+    assert np.allclose(loco.default + loco.action_scale * loco.last_action, target)
+    assert loco.walking and np.allclose(loco.phase, [1.0, 1.0 + np.pi])
+    obs, _ = loco.observe(0.0, proprio)
+    assert np.allclose(obs[:29], loco.last_action)

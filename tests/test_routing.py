@@ -302,3 +302,63 @@ def test_an_episode_hands_over_from_holosoma_physics_to_twist2s(twist2_policy):
     assert set(physics[:step]) == {(0.005, 4)} and set(physics[step:]) == {(0.001, 20)}
     assert ep.fall is None and ep.failure is None, (ep.fall, ep.failure)
     assert ep.k == ep.n_steps
+
+
+def test_a_hand_over_keeps_the_drawn_motor_strength_and_saturation_follows_the_spec_in_control(twist2_policy):
+    """Under the dynamics profile a switch gives the model the incoming spec's gains and force limits
+    times the episode's drawn motor strength: what an episode of that spec alone with the same draw has;
+    the saturation and safety meters read the limits in force."""
+    from runner.execute import EpisodeConfig
+    from runner.metrics import EpisodeMetrics
+    from runner.stepping import Episode
+
+    asset = _wave_routed("holosoma-loco", "twist2")
+    reference = Reference.of_asset(asset)
+    routed = RoutedTracker.for_asset(asset, reference)
+    config = EpisodeConfig(seed=3, perturb="dynamics")
+    metrics = EpisodeMetrics(reference)
+    ep = Episode(reference, routed.spec, config, observer=metrics, scene=private_scene(routed.spec))
+    factor = ep.perturb.motor_factor
+    assert factor is not None and not np.allclose(factor, 1.0)
+    loco = build_scene(routed.spec.scene_config()).model
+    assert np.allclose(ep.model.actuator_gainprm[:, 0], loco.actuator_gainprm[:, 0] * factor)
+    metrics.open(ep)
+    routed.reset(reference, ep.proprio)
+    while not ep.done:
+        if routed.on_switch(ep.k, ep.proprio, ep.model, ep.perturb.motor_factor) is not None:
+            ep.spec = routed.spec
+        ep.apply(*routed.act(ep.t, ep.proprio))
+        if ep.needs_physics:
+            ep.physics()
+        ep.after_physics()
+    twist2 = routed.trackers["twist2"].spec
+    alone = Episode(reference, twist2, config, scene=private_scene(twist2))  # the same draw on twist2's physics
+    for f in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
+        assert np.allclose(getattr(ep.model, f), getattr(alone.model, f), rtol=1e-12, atol=1e-12), f
+    assert np.allclose(ep.model.actuator_gainprm[:, 0], np.asarray(twist2.kp) * factor)
+    limit = np.asarray(twist2.effort_limit) * factor
+    assert np.allclose(ep.model.actuator_forcerange[:, 1], limit)
+    assert metrics.safety is not None
+    assert np.allclose(metrics.force_limit, limit) and np.allclose(metrics.safety.force_limit, limit)
+    assert not np.allclose(limit, np.asarray(routed.trackers["holosoma-loco"].spec.effort_limit) * factor)
+
+
+def test_a_recovery_takeover_and_hand_back_keep_the_drawn_motor_strength():
+    from runner.recovery import RecoveryController
+    from runner.stepping import initial_state
+
+    wbt = make_tracker("holosoma-wbt-ppo").spec
+    scene = private_scene(wbt)
+    d = scene.new_data()
+    asset = _wave_routed("holosoma-wbt-ppo", "holosoma-wbt-ppo")
+    initial_state(scene, d, Reference.of_asset(asset), np.random.default_rng(0), 0.0)
+    factor = np.linspace(0.9, 1.1, scene.model.nu)
+    controller = RecoveryController()
+    controller.takeover(scene, d, 0.0, wbt, factor)
+    loco = controller.tracker.spec
+    assert np.allclose(scene.model.actuator_gainprm[:, 0], np.asarray(loco.kp) * factor)
+    assert np.allclose(scene.model.actuator_forcerange[:, 1], np.asarray(loco.effort_limit) * factor)
+    controller.step()
+    controller.hand_back()
+    assert np.allclose(scene.model.actuator_gainprm[:, 0], np.asarray(wbt.kp) * factor)
+    assert np.allclose(scene.model.actuator_biasprm[:, 2], -np.asarray(wbt.kd) * factor)

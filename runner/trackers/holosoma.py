@@ -121,6 +121,8 @@ class HolosomaWbtTracker(PolicyTracker):
 
 LOCO_STAND_EPS = 0.05  # |command| below this (m/s, rad/s) means stand: the gait phase is held
 LOCO_COMMAND_LIMIT = np.array([1.0, 1.0, 1.0])  # vx, vy (m/s), yaw rate (rad/s)
+LOCO_ACTION_SCALE = 0.25  # PD target = default pose + 0.25 x action
+LOCO_START_PHASE = (0.0, np.pi)  # (left, right): LOCO's own start swings the right foot first
 
 
 class HolosomaLocoTracker(PolicyTracker):
@@ -139,17 +141,29 @@ class HolosomaLocoTracker(PolicyTracker):
         v = rotations.quat_rotate_inverse(heading, r.root_lin_vel)
         return np.clip(np.array([v[0], v[1], r.root_ang_vel[2]]), -LOCO_COMMAND_LIMIT, LOCO_COMMAND_LIMIT)
 
+    action_scale = LOCO_ACTION_SCALE
+
     def reset(self, reference: Reference, proprio: Proprio) -> None:
         self.reference = reference
         self.last_action = np.zeros(len(self.default))
-        self.phase = np.array([0.0, np.pi])
+        self.phase = np.array(LOCO_START_PHASE)
         self.walking = False
+
+    def warm_start(self, *, last_target: np.ndarray | None = None, phase: np.ndarray | None = None) -> None:
+        """After ``reset``, continue from a hand-over instead of from rest: ``last_target`` fills the
+        policy's one step of history (its last action) as if it had commanded those PD targets;
+        ``phase`` (left, right, rad) starts it walking at that gait phase (reset's start: standing)."""
+        if last_target is not None:
+            self.last_action = (np.asarray(last_target, dtype=np.float64) - self.default) / self.action_scale
+        if phase is not None:
+            self.phase = np.mod(np.asarray(phase, dtype=np.float64), 2 * np.pi)
+            self.walking = True
 
     def observe(self, t: float, proprio: Proprio) -> PolicyInput:
         cmd = self.command(t)
         moving = bool(np.abs(cmd).max() > LOCO_STAND_EPS)
         if moving and not self.walking:
-            self.phase = np.array([0.0, np.pi])
+            self.phase = np.array(LOCO_START_PHASE)
         self.walking = moving
         phase = self.phase if moving else np.array([np.pi, np.pi])
         gravity = rotations.quat_rotate_inverse(proprio.root_quat, np.array([0.0, 0.0, -1.0]))
@@ -162,4 +176,4 @@ class HolosomaLocoTracker(PolicyTracker):
         if self._moving:
             self.phase = np.mod(self.phase + 2 * np.pi * self.spec.control_dt, 2 * np.pi)
         self.last_action = action
-        return self.default + 0.25 * action, action
+        return self.default + self.action_scale * action, action
