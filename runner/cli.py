@@ -29,6 +29,7 @@ from skillmotion_io.errors import UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 
 RUNNABLE = ("admitted", "repaired")
+DEFAULT_TRACKER = "twist2"
 ROUTING_CODE = RoutingError.code  # a segment names a tracker that cannot be made
 
 
@@ -49,9 +50,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="in a library, run assets whose id matches this glob or whose label or alias equals it "
                         "(repeatable)")
     p.add_argument("--limit", type=int, help="run at most this many assets")
-    p.add_argument("--tracker", "-t", default="twist2",
+    p.add_argument("--tracker", "-t", default=None,
                    help="tracker name or a declarative tracker spec (.json, see runner/trackers/declarative.py), "
-                        "or several separated by commas (default twist2)")
+                        "or several separated by commas (default twist2); a composed asset whose segments name "
+                        "a tracker runs with the one they name (SPEC.md section 5): this one runs the segments "
+                        "that name none")
     p.add_argument("--policy", type=Path, help="policy file for the tracker (default: the asset manager's copy)")
     p.add_argument("--seed", type=int, default=0, help="random seed (initial joint noise); same seed, same record")
     p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
@@ -133,7 +136,7 @@ def _nothing_to_run(libraries: list[str], skipped: dict[str, list[str]], pattern
 def _jobs(args: argparse.Namespace) -> list[RunJob]:
     from skillmotion_io.library.store import is_library
 
-    trackers = [t.strip() for t in args.tracker.split(",") if t.strip()]
+    trackers = [t.strip() for t in (args.tracker or DEFAULT_TRACKER).split(",") if t.strip()]
     unknown = [t for t in trackers if t not in TRACKERS and not is_spec_file(t)]
     if unknown:
         raise UsageError(f"unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}", field="tracker")
@@ -207,6 +210,9 @@ def run(args: argparse.Namespace) -> int:
         map_batched(run_jobs, jobs, executor, batch_size_for(len(jobs), executor, workers), on_done=done)
     bar.close()
     records.sort(key=lambda r: (r["tracker"], r["asset"]))
+    if args.tracker is not None:  # an explicit --tracker that a segment table overrode: one line each
+        for note in dict.fromkeys(r["tracker_note"] for r in records if r.get("tracker_note")):
+            print(f"note: {note}", file=sys.stderr)
     failed_to_run = [r for r in records if r.get("error")]
     unroutable = [r for r in failed_to_run if str(r["error"]).startswith(f"{ROUTING_CODE} ")]
     if unroutable and len(records) == 1 and not args.json:

@@ -10,7 +10,7 @@ episode record), so they cross process and Dask boundaries unchanged.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -113,9 +113,17 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
     """``run_asset`` for many (asset, job) pairs: the jobs of each tracker run as one lockstep batch."""
     from runner.batch import DEFAULT_SLOTS, run_episodes
 
+    items = list(items)  # the jobs as run (a segment table's tracker replaces the job's)
     out: list[dict[str, Any] | None] = [None] * len(items)
     groups: dict[tuple[str, str | None], list[int]] = {}
+    notes: dict[int, str] = {}
     for i, (asset, job) in enumerate(items):
+        named = table_tracker(asset, job.tracker)
+        if named is not None and named != job.tracker:  # the segment table wins (SPEC.md section 5)
+            notes[i] = (f"{asset.id}: its segments name tracker {named}; it runs with {named}, not "
+                        f"{job.tracker} (--tracker applies to segments that name none)")
+            job = replace(job, tracker=named, policy_path=None)
+            items[i] = (asset, job)
         if job.recover or is_routed(asset, job.tracker):  # one at a time, on the supervisor (runner.supervise)
             out[i] = _supervised(asset, job)
             continue
@@ -126,7 +134,21 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
                                threads=threads)
         for i, (_, logs), record in zip(idx, prepared, records):
             out[i] = _job_record(items[i][1], record, logs)
+    for i, note in notes.items():
+        rec = out[i]
+        if rec is not None:
+            rec["tracker_note"] = note
     return [r for r in out if r is not None]
+
+
+def table_tracker(asset: SkillAsset, default: str) -> str | None:
+    """The one tracker a composed asset's segment table has it run with when it does not route (segments
+    naming none run ``default``): the named one wins over ``default``; None without a table or when routed."""
+    from runner.routing import segment_trackers
+
+    named = segment_trackers(asset)
+    ran = {n or default for n in named} if named is not None else set()
+    return next(iter(ran)) if len(ran) == 1 else None
 
 
 def is_routed(asset: SkillAsset, default: str) -> bool:

@@ -48,7 +48,7 @@ class EpisodeMetrics:
         self.events: list[Event] = []
         self.last_segment = -1
         self.prev_q: np.ndarray | None = None
-        self.force_limit: np.ndarray | None = None
+        self.force_limit: np.ndarray = np.zeros(0)  # set by open
         self.safety: SafetyMeter | None = None
         self.started = 0.0
 

@@ -39,13 +39,13 @@ def check_trackers(names: tuple[str, ...]) -> None:
 
 
 def run_tracker(asset: SkillAsset, default: str) -> str:
-    """The tracker ``--run`` is given: the one the segments name when they name one, else ``default``. A
+    """The tracker ``--run`` is given: the one the segment table runs it with (``runner.jobs.table_tracker``;
+    segments naming none run ``default``), else ``default``. A
     composition routed between several trackers runs routed (``runner.supervise``: each segment by the
     tracker it names, handed over inside transitions; segments naming none by ``default``)."""
-    from runner.routing import segment_trackers
+    from runner.jobs import table_tracker
 
-    named = sorted({n for n in segment_trackers(asset) or () if n})
-    return named[0] if len(named) == 1 else default
+    return table_tracker(asset, default) or default
 
 
 def run(args: argparse.Namespace) -> int:

@@ -171,3 +171,36 @@ def test_the_bench_arms_on_a_shoved_two_skill_plan(library):
     rates = recovery_rates([plain, recovering])
     assert rates["episodes"] == 1 and rates["takeovers"] == c["takeovers"]
     assert rates["false_alarm_rate"]["n"] == 0  # plain CHOREO did not complete this (task, seed)
+
+
+def test_a_segment_table_naming_one_tracker_wins_over_tracker_with_a_note(library, tmp_path, capsys):
+    """Every segment names holosoma-wbt-ppo: the asset runs with it whatever --tracker says (SPEC.md
+    section 5), an explicit conflicting --tracker gets one note line; a table naming the tracker that
+    runs anyway, or none, leaves the record as it was."""
+    named = tmp_path / "wbt.skm.zip"
+    write_asset(_routed(library, "holosoma-wbt-ppo", "holosoma-wbt-ppo"), named)
+    capsys.readouterr()
+    assert main(["run", str(named), "--tracker", "twist2", "--json", "--log", "none"]) == 0
+    out = capsys.readouterr()
+    rec = json.loads(out.out)[0]
+    assert rec["tracker"] == "holosoma-wbt-ppo" and "routing" not in rec
+    notes = [line for line in out.err.splitlines() if line.startswith("note: ")]
+    assert len(notes) == 1 and "holosoma-wbt-ppo" in notes[0] and "twist2" in notes[0]
+    assert main(["run", str(named), "--json", "--log", "none"]) == 0  # the default tracker: no note
+    out = capsys.readouterr()
+    assert json.loads(out.out)[0]["tracker"] == "holosoma-wbt-ppo" and "note: " not in out.err
+    wbt = run_episode(Reference.of_asset(_routed(library, "holosoma-wbt-ppo", "holosoma-wbt-ppo")),
+                      tracker_for("holosoma-wbt-ppo"), EpisodeConfig()).to_dict()
+    assert (rec["success"], rec["mean_joint_error"], rec["duration_s"]) == \
+        (wbt["success"], wbt["mean_joint_error"], wbt["duration_s"])
+    # the same tracker named, or none: the record is the plain one's, without a note
+    with Library(library) as lib:
+        plain_asset = compose_labels(["walk", "squat"], SkillSource.from_library(lib, {"walk", "squat"})).asset
+    assert all(s.tracker is None for s in plain_asset.semantic.provenance.composition.segments)  # CHOREO, no routing
+    write_asset(_routed(library, "twist2", "twist2"), tmp_path / "same.skm.zip")
+    write_asset(plain_asset, tmp_path / "plain.skm.zip")
+    same = run_jobs([RunJob(asset=str(tmp_path / "same.skm.zip"), log="none")])
+    plain = run_jobs([RunJob(asset=str(tmp_path / "plain.skm.zip"), log="none")])
+    drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_s", "asset")}  # noqa: E731
+    assert "tracker_note" not in same[0] and "tracker_note" not in plain[0]
+    assert drop(same[0]) == drop(plain[0]) and same[0]["tracker"] == "twist2"
