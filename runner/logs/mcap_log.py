@@ -2,14 +2,18 @@
 
 Why the file looks the way it does:
 
-* Unchunked, uncompressed (``use_chunking=False``): every message is a self-contained record
-  written straight to the file, so a file cut at any byte still holds every complete message.
-  A chunked file keeps up to a chunk in memory and loses it when the process dies. The cost is
-  size (no compression) and no message index, which the episodes' lengths make irrelevant.
-* The file is written in place, not under a temporary name, and the file object is flushed every
-  ``flush_every`` steps (and after every event): a killed process leaves a readable file with
-  all but at most the last ``flush_every`` steps, and the event that explains it. (Flush, not
-  fsync: this guards against the process dying, not the machine.)
+* Unchunked, uncompressed (the layout of ``mcap``'s ``Writer`` with ``use_chunking=False``):
+  every message is a self-contained record in the file, so a file cut at any byte still holds
+  every complete message. A chunked file keeps up to a chunk in memory and loses it when the
+  process dies. The cost is size (no compression) and no message index, which the episodes'
+  lengths make irrelevant.
+* Steps are encoded and written ``flush_every`` at a time (and before every event), each batch
+  in one write followed by a flush (``runner.logs.mcap_stream``: JSON from templates, numbers
+  formatted by one ``orjson`` call per field and batch). A per-message dict and writer call
+  cost more than the rest of the logging together. The file is written in place, not under a
+  temporary name: a killed process leaves a readable file with all but at most the last
+  ``flush_every`` steps, and the event that explains it. (Flush, not fsync: this guards against
+  the process dying, not the machine.)
 * Topics (all JSON messages with ``jsonschema`` schemas, so no code generation is needed):
 
   - ``/skillmotion/step`` (``skillmotion.Step``): the full per-step record minus body poses,
@@ -43,13 +47,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any, cast
 
+import numpy as np
 import orjson
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
-from mcap.writer import CompressionType, IndexType, Writer
 
+from runner.logs.mcap_stream import SLOT, JsonTemplate, McapStream, row_tokens, scalar_tokens, token_columns
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
 
@@ -184,10 +189,37 @@ def _ns(t: float) -> int:
     return max(0, round(float(t) * 1e9))
 
 
+_ARRAYS = ("q", "qd", "target", "action", "torque", "root_pos", "root_quat", "contacts", "ref_q", "ref_root_pos",
+           "ref_root_quat")  # the step message's arrays, in its key order
+_FIXED_SHAPES = {"root_pos": (3,), "root_quat": (4,), "ref_root_pos": (3,), "ref_root_quat": (4,)}
+
+
+def _step_template() -> JsonTemplate:
+    arr = [SLOT]
+    return JsonTemplate({"time": SLOT, "step": SLOT, **{k: arr for k in _ARRAYS[:8]}, "ref_frame": SLOT,
+                         "segment": SLOT, **{k: arr for k in _ARRAYS[8:]}})
+
+
+def _tf_template(frames: list[str]) -> JsonTemplate:
+    stamp = {"sec": SLOT, "nsec": SLOT}
+    return JsonTemplate({"transforms": [
+        _transform(stamp, child, [SLOT] * 3, [SLOT] * 4) for child in frames]})  # type: ignore[list-item]
+
+
+def _joint_states_template(names: list[str]) -> JsonTemplate:
+    return JsonTemplate({"timestamp": {"sec": SLOT, "nsec": SLOT},
+                         "joints": [{"name": n, "position": SLOT, "velocity": SLOT, "effort": SLOT} for n in names]})
+
+
 class McapEpisodeLogger:
     """An ``EpisodeLogger`` that streams one episode to an MCAP file at ``path``.
 
-    Memory stays bounded: an unchunked writer keeps no messages, only per-channel counters.
+    Steps are held for ``flush_every`` steps (or until an event or ``close``) and then encoded
+    and written together (``runner.logs.mcap_stream``): one ``orjson`` call per field and batch
+    instead of a dict and a writer call per message. Memory stays bounded by that batch. A
+    record is checked when it arrives, so a bad one raises from ``step`` and logs nothing.
+    Records are kept by reference until written: their arrays must not change afterwards
+    (``StepRecord`` is a snapshot; the runner's are fresh arrays every step).
     """
 
     def __init__(self, path: Path, flush_every: int = 50, foxglove_every: int = 2) -> None:
@@ -199,125 +231,181 @@ class McapEpisodeLogger:
         # /skillmotion/step keeps every control step
         self.foxglove_every = max(int(foxglove_every), 1)
         self._file: IO[bytes] | None = None
-        self._writer: Writer | None = None
+        self._stream: McapStream | None = None
         self._closed = False
-        self._unflushed = 0
+        self._batch: list[StepRecord] = []
+        self._signature: tuple[Any, ...] | None = None  # shapes and dtypes of the batch's arrays
 
     def open(self, header: EpisodeHeader) -> None:
-        if self._writer is not None or self._closed:
+        if self._stream is not None or self._closed:
             raise RuntimeError(f"{self.path}: a logger writes one episode; open() called again")
-        # Everything constant per episode is fixed here so step() only converts arrays.
+        # Everything constant per episode is fixed here so a batch only converts arrays.
         self._joint_names = list(header.joint_names)
-        self._body_idx = [i for i, n in enumerate(header.body_names) if n != ROOT_FRAME]
-        self._body_frames = [header.body_names[i] for i in self._body_idx]
+        self._body_idx = np.array([i for i, n in enumerate(header.body_names) if n != ROOT_FRAME], dtype=np.int64)
+        self._step_template = _step_template()
+        self._tf_template = _tf_template([ROOT_FRAME] + [header.body_names[i] for i in self._body_idx])
+        self._js_templates: dict[int, JsonTemplate] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
         file = open(self.path, "wb")  # lives until close()
         try:
-            writer = Writer(
-                file,
-                use_chunking=False,
-                compression=CompressionType.NONE,
-                index_types=IndexType.METADATA,  # no chunks to index; metadata index lets readers seek
-            )
-            writer.start(profile=PROFILE, library=LIBRARY)
-            self._step_ch = self._channel(writer, STEP_TOPIC, STEP_SCHEMA)
-            self._tf_ch = self._channel(writer, TF_TOPIC, FRAME_TRANSFORMS_SCHEMA)
-            self._js_ch = self._channel(writer, JOINT_STATES_TOPIC, JOINT_STATES_SCHEMA)
-            self._event_ch = self._channel(writer, EVENTS_TOPIC, EVENT_SCHEMA)
-            writer.add_metadata(HEADER_METADATA, _metadata_values(header.to_dict()))
+            stream = McapStream(file, profile=PROFILE, library=LIBRARY)
+            self._step_ch = self._channel(stream, STEP_TOPIC, STEP_SCHEMA)
+            self._tf_ch = self._channel(stream, TF_TOPIC, FRAME_TRANSFORMS_SCHEMA)
+            self._js_ch = self._channel(stream, JOINT_STATES_TOPIC, JOINT_STATES_SCHEMA)
+            self._event_ch = self._channel(stream, EVENTS_TOPIC, EVENT_SCHEMA)
+            stream.metadata(HEADER_METADATA, _metadata_values(header.to_dict()))
             file.flush()
         except BaseException:
             file.close()
             raise
-        self._file, self._writer = file, writer
+        self._file, self._stream = file, stream
 
     @staticmethod
-    def _channel(writer: Writer, topic: str, schema: dict[str, Any]) -> int:
-        schema_id = writer.register_schema(schema["title"], "jsonschema", orjson.dumps(schema))
-        return writer.register_channel(topic, "json", schema_id)
+    def _channel(stream: McapStream, topic: str, schema: dict[str, Any]) -> int:
+        schema_id = stream.schema(schema["title"], "jsonschema", orjson.dumps(schema))
+        return stream.channel(topic, "json", schema_id)
 
     def step(self, record: StepRecord) -> None:
-        writer, file = self._require_open()
-        t = float(record.time)
-        ns = _ns(t)
-        seq = int(record.step)
-        stamp = {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-        step = {
-            "time": t,
-            "step": seq,
-            "q": record.q,
-            "qd": record.qd,
-            "target": record.target,
-            "action": record.action,
-            "torque": record.torque,
-            "root_pos": record.root_pos,
-            "root_quat": record.root_quat,
-            "contacts": record.contacts,
-            "ref_frame": int(record.ref_frame),
-            "segment": int(record.segment),
-            "ref_q": record.ref_q,
-            "ref_root_pos": record.ref_root_pos,
-            "ref_root_quat": record.ref_root_quat,
-        }
-        # Serialise everything before writing any, so a bad record logs nothing rather than half a step.
-        # NumPy arrays go to orjson directly (NaN becomes null, as for floats).
-        payloads = [(self._step_ch, orjson.dumps(step, option=orjson.OPT_SERIALIZE_NUMPY))]
-        if seq % self.foxglove_every == 0:
-            root_pos, root_quat = record.root_pos.tolist(), record.root_quat.tolist()
-            transforms = [_transform(stamp, ROOT_FRAME, root_pos, root_quat)]
-            if self._body_idx:
-                body_pos = record.body_pos[self._body_idx].tolist()
-                body_quat = record.body_quat[self._body_idx].tolist()
-                transforms += [_transform(stamp, *b) for b in zip(self._body_frames, body_pos, body_quat)]
-            joints = [
-                {"name": n, "position": p, "velocity": v, "effort": e}
-                for n, p, v, e in zip(self._joint_names, record.q.tolist(), record.qd.tolist(), record.torque.tolist())
-            ]
-            payloads.append((self._tf_ch, orjson.dumps({"transforms": transforms})))
-            payloads.append((self._js_ch, orjson.dumps({"timestamp": stamp, "joints": joints})))
-        for channel, data in payloads:
-            writer.add_message(channel, ns, data, ns, seq)
-
-        self._unflushed += 1
-        if self._unflushed >= self.flush_every:
-            file.flush()
-            self._unflushed = 0
+        self._require_open()
+        arrays = [getattr(record, k) for k in _ARRAYS]
+        arrays += (record.body_pos, record.body_quat)
+        signature = (*(getattr(a, "shape", None) for a in arrays), *(getattr(a, "dtype", None) for a in arrays))
+        if signature != self._signature:
+            self._write_batch()  # a batch is stacked: it holds records of one signature
+            self._check(record)
+            self._signature = signature
+        self._batch.append(record)
+        if len(self._batch) >= self.flush_every:
+            self._write_batch()
 
     def event(self, event: Event) -> None:
-        writer, file = self._require_open()
+        stream, file = self._require_open()
+        self._write_batch()  # the steps before the event come before it in the file
         ns = _ns(event.time)
         data = orjson.dumps({"time": float(event.time), "kind": event.kind, "text": event.text})
-        writer.add_message(self._event_ch, ns, data, ns)
+        stream.messages([(self._event_ch, ns, 0, data)])
         # Events are rare and often the last thing before a crash (fall, physics failure).
         file.flush()
 
     def close(self, record: EpisodeRecord) -> None:
-        """Write the summary and the MCAP footer; a no-op when not open or already closed.
+        """Write the held steps, the summary and the MCAP footer; a no-op when not open or already closed.
 
-        The file is closed even if the summary or the footer cannot be written, so a runner that
-        calls ``close`` from its failure path never leaks the handle.
+        The file is closed even if the steps, the summary or the footer cannot be written, so a
+        runner that calls ``close`` from its failure path never leaks the handle.
         """
-        writer, file = self._writer, self._file
-        self._writer, self._file, self._closed = None, None, True
-        if writer is None or file is None:
+        stream, file = self._stream, self._file
+        if stream is None or file is None:
+            self._closed = True
             return
         try:
             try:
+                try:
+                    self._write_batch()
+                finally:
+                    self._stream, self._file, self._closed = None, None, True
+                    self._batch = []
                 summary = orjson.dumps(record.to_dict()).decode()
-                writer.add_metadata(SUMMARY_METADATA, {"record": summary})
+                stream.metadata(SUMMARY_METADATA, {"record": summary})
             finally:
-                writer.finish()
+                stream.finish()
         finally:
             file.close()
 
-    def _require_open(self) -> tuple[Writer, IO[bytes]]:
-        if self._writer is None or self._file is None:
+    @property
+    def buffered_steps(self) -> int:
+        """Steps received but not yet written: fewer than ``flush_every`` between calls."""
+        return len(self._batch)
+
+    def _require_open(self) -> tuple[McapStream, IO[bytes]]:
+        if self._stream is None or self._file is None:
             state = "closed" if self._closed else "not opened"
             raise RuntimeError(f"{self.path}: logger is {state}")
-        return self._writer, self._file
+        return self._stream, self._file
+
+    def _check(self, record: StepRecord) -> None:
+        """Raise ``ValueError`` naming the field if ``record`` cannot be encoded; write nothing."""
+        where = f"{self.path}: step record {getattr(record, 'step', '?')}"
+        for k in (*_ARRAYS, "body_pos", "body_quat"):
+            a = getattr(record, k)
+            if not isinstance(a, np.ndarray) or a.dtype.kind not in "biuf":
+                raise ValueError(f"{where}: {k} must be a numeric NumPy array, got {type(a).__name__}"
+                                 f"{'' if not isinstance(a, np.ndarray) else ' of ' + str(a.dtype)}")
+            want = _FIXED_SHAPES.get(k)
+            if (want is not None and a.shape != want) or (want is None and k in _ARRAYS and a.ndim != 1):
+                raise ValueError(f"{where}: {k} has shape {a.shape}, expected {want or '(n,)'}")
+        need = int(self._body_idx.max()) + 1 if len(self._body_idx) else 0
+        for k, width in (("body_pos", 3), ("body_quat", 4)):
+            a = getattr(record, k)
+            if a.ndim != 2 or a.shape[1] != width or a.shape[0] < need:
+                raise ValueError(f"{where}: {k} has shape {a.shape}, expected ({need} or more, {width}): "
+                                 "a row per EpisodeHeader.body_names")
+        self._encode([record])  # anything orjson refuses raises here, before the record is kept
+
+    def _write_batch(self) -> None:
+        records, self._batch = self._batch, []
+        if not records:
+            return
+        stream, file = self._require_open()
+        stream.messages(self._encode(records))
+        file.flush()
+
+    def _encode(self, records: list[StepRecord]) -> list[tuple[int, int, int, bytes]]:
+        """The messages of ``records`` as (channel, log time, sequence, data), in file order: per step
+        its ``/skillmotion/step`` message, then its ``/tf`` and ``/joint_states`` when it has them
+        (so a file cut anywhere holds whole steps, as the unbatched writer's did)."""
+        n = len(records)
+        times = np.array([float(r.time) for r in records], dtype=np.float64)
+        seqs = [int(r.step) for r in records]
+        ns = np.maximum(np.rint(times * 1e9), 0).astype(np.int64)  # as _ns: rounded, not truncated
+        cols = [scalar_tokens(times), scalar_tokens(np.array(seqs, dtype=np.int64))]
+        stacked = {k: np.stack([getattr(r, k) for r in records]) for k in _ARRAYS}
+        cols += [row_tokens(stacked[k]) for k in _ARRAYS[:8]]
+        cols += [scalar_tokens(np.array([int(r.ref_frame) for r in records], dtype=np.int64)),
+                 scalar_tokens(np.array([int(r.segment) for r in records], dtype=np.int64))]
+        cols += [row_tokens(stacked[k]) for k in _ARRAYS[8:]]
+        step_msgs = self._step_template.render(token_columns(n, cols))
+        ns_list = ns.tolist()
+        fox = [i for i, s in enumerate(seqs) if s % self.foxglove_every == 0]
+        if not fox:
+            return [(self._step_ch, t, s, d) for t, s, d in zip(ns_list, seqs, step_msgs)]
+        m = len(fox)
+        sec_nsec = np.empty((m, 2), dtype=object)
+        sec_nsec[:, 0] = scalar_tokens(ns[fox] // 1_000_000_000)
+        sec_nsec[:, 1] = scalar_tokens(ns[fox] % 1_000_000_000)
+
+        # /tf: per frame sec, nsec, translation x y z, rotation x y z w
+        body_pos = np.stack([records[i].body_pos for i in fox]).astype(np.float64, copy=False)[:, self._body_idx]
+        body_quat = np.stack([records[i].body_quat for i in fox]).astype(np.float64, copy=False)[:, self._body_idx]
+        pos = np.concatenate([stacked["root_pos"][fox].astype(np.float64, copy=False)[:, None], body_pos], axis=1)
+        quat = np.concatenate([stacked["root_quat"][fox].astype(np.float64, copy=False)[:, None], body_quat], axis=1)
+        numbers = np.concatenate([pos, quat[..., [1, 2, 3, 0]]], axis=2)  # (m, frames, 7)
+        frames = numbers.shape[1]
+        tf = np.empty((m, frames, 9), dtype=object)
+        tf[:, :, :2] = sec_nsec[:, None, :]
+        tf[:, :, 2:] = np.array(scalar_tokens(numbers.reshape(-1)), dtype=object).reshape(m, frames, 7)
+        tf_msgs = self._tf_template.render(tf.reshape(m, -1))
+
+        # /joint_states: per joint position, velocity, effort (zip's length: the shortest of the four)
+        q, qd, torque = (stacked[k][fox].astype(np.float64, copy=False) for k in ("q", "qd", "torque"))
+        nj = min(len(self._joint_names), q.shape[1], qd.shape[1], torque.shape[1])
+        if nj not in self._js_templates:
+            self._js_templates[nj] = _joint_states_template(self._joint_names[:nj])
+        js = np.empty((m, 2 + 3 * nj), dtype=object)
+        js[:, :2] = sec_nsec
+        if nj:
+            joint_numbers = np.stack([q[:, :nj], qd[:, :nj], torque[:, :nj]], axis=2).reshape(-1)
+            js[:, 2:] = np.array(scalar_tokens(joint_numbers), dtype=object).reshape(m, 3 * nj)
+        js_msgs = self._js_templates[nj].render(js)
+        out, j = [], 0
+        for i, (t, s, d) in enumerate(zip(ns_list, seqs, step_msgs)):
+            out.append((self._step_ch, t, s, d))
+            if j < m and fox[j] == i:
+                out += ((self._tf_ch, t, s, tf_msgs[j]), (self._js_ch, t, s, js_msgs[j]))
+                j += 1
+        return out
 
 
-def _transform(stamp: dict[str, int], child: str, pos: list[float], quat_wxyz: list[float]) -> dict[str, Any]:
+def _transform(stamp: dict[str, Any], child: str, pos: list[Any], quat_wxyz: list[Any]) -> dict[str, Any]:
     w, x, y, z = quat_wxyz
     return {
         "timestamp": stamp,

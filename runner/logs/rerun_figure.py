@@ -92,43 +92,63 @@ def log_figure(log: LogFn, robot: RobotModel, *, bodies: Collection[str] | None 
 
 
 def ghost_instances(robot_pos: np.ndarray, robot_quat_xyzw: np.ndarray, ghost_pos: np.ndarray,
-                    ghost_quat_xyzw: np.ndarray, geom: MeshGeom) -> tuple[np.ndarray, np.ndarray]:
-    """(T, 3) translations and (T, 4) x,y,z,w rotations of the ghost's copy of ``geom`` in the frame
+                    ghost_quat_xyzw: np.ndarray, geom_pos: np.ndarray,
+                    geom_quat_xyzw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(..., 3) translations and (..., 4) x,y,z,w rotations of the ghost's copy of a geom in the frame
     of the robot's (its entity's frame: the robot body's pose, then the geom's pose in the body).
 
-    With R the robot body's world pose, F the ghost body's and G the geom's in its body, the
-    instance pose P satisfies R G P = F G, so P = G^-1 (R^-1 F) G.
+    Vectorised over leading axes, e.g. (T, G) for T frames of G geoms, each geom's pose in its
+    body (``geom_pos``, ``geom_quat_xyzw``) broadcast against its body's poses. With R the robot
+    body's world pose, F the ghost body's and G the geom's in its body, the instance pose P
+    satisfies R G P = F G, so P = G^-1 (R^-1 F) G.
     """
-    qr, qf = robot_quat_xyzw[:, [3, 0, 1, 2]], ghost_quat_xyzw[:, [3, 0, 1, 2]]
-    qg = np.broadcast_to(geom.quat_xyzw[[3, 0, 1, 2]], qr.shape)
-    pg = np.broadcast_to(geom.pos, robot_pos.shape)
+    qr, qf = robot_quat_xyzw[..., [3, 0, 1, 2]], ghost_quat_xyzw[..., [3, 0, 1, 2]]
+    qg = np.broadcast_to(geom_quat_xyzw[..., [3, 0, 1, 2]], qr.shape)
+    pg = np.broadcast_to(geom_pos, robot_pos.shape)
     q_d = quat_mul(quat_conj(qr), qf)
     p_d = quat_rotate(quat_conj(qr), ghost_pos - robot_pos)
     q_p = quat_mul(quat_mul(quat_conj(qg), q_d), qg)
     p_p = quat_rotate(quat_conj(qg), p_d + quat_rotate(q_d, pg) - pg)
-    return p_p, q_p[:, [1, 2, 3, 0]]
+    return p_p, q_p[..., [1, 2, 3, 0]]
+
+
+def _by_body(a: np.ndarray) -> np.ndarray:
+    """(T, B, k) float -> contiguous (B, T, k) float32: each body's column is one block for Rerun."""
+    return np.ascontiguousarray(a.transpose(1, 0, 2), dtype=np.float32)
 
 
 def send_figure(send: SendFn, index: Sequence[rr.TimeColumn], robot: RobotModel | None, poses: BodyPoses,
                 ghost: BodyPoses | None = None, *, root: str = ROBOT, ghost_root: str = GHOST) -> None:
-    """The per-step part, columnar: body transforms of the robot (and the ghost) and the ghost's instances."""
+    """The per-step part, columnar: body transforms of the robot (and the ghost) and the ghost's instances.
+
+    The arithmetic is done once for all bodies and geoms (a call per geom was most of the cost);
+    only the sends are per entity.
+    """
+    pos, quat = _by_body(poses.pos), _by_body(poses.quat_xyzw)
     for b, name in enumerate(poses.names):
-        send(f"{root}/{part(name)}", index, rr.Transform3D.columns(
-            translation=poses.pos[:, b].astype(np.float32), quaternion=poses.quat_xyzw[:, b].astype(np.float32)))
+        send(f"{root}/{part(name)}", index, rr.Transform3D.columns(translation=pos[b], quaternion=quat[b]))
     if ghost is None or robot is None:
         return
+    gpos, gquat = _by_body(ghost.pos), _by_body(ghost.quat_xyzw)
     for b, name in enumerate(ghost.names):
-        send(f"{ghost_root}/{part(name)}", index, rr.Transform3D.columns(
-            translation=ghost.pos[:, b].astype(np.float32), quaternion=ghost.quat_xyzw[:, b].astype(np.float32)))
+        send(f"{ghost_root}/{part(name)}", index, rr.Transform3D.columns(translation=gpos[b], quaternion=gquat[b]))
     robot_at = {n: i for i, n in enumerate(poses.names)}
     ghost_at = {n: i for i, n in enumerate(ghost.names)}
-    T = poses.pos.shape[0]
-    identity_t, identity_q = np.zeros((T, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (T, 1))
-    for m, _, _ in mesh_batches(robot):
-        r, g = robot_at.get(m.body), ghost_at.get(m.body)
-        if r is None or g is None:
-            continue
-        t, q = ghost_instances(poses.pos[:, r], poses.quat_xyzw[:, r], ghost.pos[:, g], ghost.quat_xyzw[:, g], m)
+    geoms = [m for m, _, _ in mesh_batches(robot) if m.body in robot_at and m.body in ghost_at]
+    if not geoms:
+        return
+    r = [robot_at[m.body] for m in geoms]
+    g = [ghost_at[m.body] for m in geoms]
+    t, q = ghost_instances(poses.pos[:, r], poses.quat_xyzw[:, r], ghost.pos[:, g], ghost.quat_xyzw[:, g],
+                           np.stack([m.pos for m in geoms]), np.stack([m.quat_xyzw for m in geoms]))
+    T, G = t.shape[:2]
+    # (G, T, 2 instances, k): instance 0 the robot (identity), instance 1 the ghost
+    inst_t = np.zeros((G, T, 2, 3), dtype=np.float32)
+    inst_q = np.zeros((G, T, 2, 4), dtype=np.float32)
+    inst_q[:, :, 0, 3] = 1.0
+    inst_t[:, :, 1] = t.transpose(1, 0, 2)
+    inst_q[:, :, 1] = q.transpose(1, 0, 2)
+    lengths = [2] * T
+    for k, m in enumerate(geoms):
         send(f"{root}/{part(m.body)}/geom_{m.geom}", index, rr.InstancePoses3D.columns(
-            translations=np.stack([identity_t, t], axis=1).reshape(-1, 3).astype(np.float32),
-            quaternions=np.stack([identity_q, q], axis=1).reshape(-1, 4).astype(np.float32)).partition([2] * T))
+            translations=inst_t[k].reshape(-1, 3), quaternions=inst_q[k].reshape(-1, 4)).partition(lengths))

@@ -297,22 +297,27 @@ class RerunEpisodeLogger:
         return "\n\n".join(parts)
 
     def _reference_poses(self, records: list[StepRecord]) -> tuple[np.ndarray, np.ndarray]:
-        """(N, nbody-1, 3) positions and (N, nbody-1, 4) w,x,y,z orientations of the reference."""
+        """(N, nbody-1, 3) positions and (N, nbody-1, 4) w,x,y,z orientations of the reference.
+
+        The configurations are assembled for the whole chunk at once; only ``mj_kinematics`` and
+        reading its result back are per step.
+        """
         robot, data = self._robot, self._data
         assert robot is not None and data is not None
         n, nb = len(records), robot.model.nbody - 1
+        qpos = np.tile(self._qpos0, (n, 1))
+        if robot.root_qpos is not None:
+            a = robot.root_qpos
+            qpos[:, a:a + 3] = np.stack([r.ref_root_pos for r in records])
+            rq = np.stack([r.ref_root_quat for r in records]).astype(np.float64, copy=False)
+            norm = np.linalg.norm(rq, axis=1, keepdims=True)
+            qpos[:, a + 3:a + 7] = np.where(norm > 0, rq / np.where(norm > 0, norm, 1.0), (1.0, 0.0, 0.0, 0.0))
+        qpos[:, self._ref_adr] = np.stack([r.ref_q for r in records])[:, self._ref_src]
         pos, quat = np.empty((n, nb, 3)), np.empty((n, nb, 4))
-        for i, r in enumerate(records):
-            qpos = self._qpos0.copy()
-            if robot.root_qpos is not None:
-                a = robot.root_qpos
-                qpos[a:a + 3] = r.ref_root_pos
-                rq = np.asarray(r.ref_root_quat, dtype=np.float64)
-                norm = np.linalg.norm(rq)
-                qpos[a + 3:a + 7] = rq / norm if norm > 0 else (1.0, 0.0, 0.0, 0.0)
-            qpos[self._ref_adr] = np.asarray(r.ref_q)[self._ref_src]
-            data.qpos[:] = qpos
-            mujoco.mj_kinematics(robot.model, data)
+        model, kinematics = robot.model, mujoco.mj_kinematics
+        for i in range(n):
+            data.qpos[:] = qpos[i]
+            kinematics(model, data)
             pos[i], quat[i] = data.xpos[1:], data.xquat[1:]
         return pos, quat
 
