@@ -147,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--recover", action="store_true", help="on a prediction, the recovery controller takes over")
     ap.add_argument("--recovery-config", default="{}", help="JSON object of RecoveryConfig fields (with --recover)")
     ap.add_argument("--summary", action="store_true", help="print the catch rate instead of the episodes")
+    ap.add_argument("--predictor-config", default="{}", help="JSON object of PredictorConfig fields (thresholds)")
     args = ap.parse_args(argv)
     out = []
     try:
@@ -156,6 +157,13 @@ def main(argv: list[str] | None = None) -> int:
         config = RecoveryConfig.from_dict(doc)
     except (ValueError, TypeError) as exc:
         ap.error(f"--recovery-config: {exc}")
+    try:
+        doc = json.loads(args.predictor_config)
+        if not isinstance(doc, dict):
+            raise ValueError("not a JSON object of PredictorConfig fields")
+        predictor = PredictorConfig.from_dict(doc)
+    except (ValueError, TypeError) as exc:
+        ap.error(f"--predictor-config: {exc}")
     controller = RecoveryController(config=config) if args.recover else None
     for rel in args.clips.split(","):
         res = convert_file(SourceFile(path=args.motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
@@ -167,8 +175,8 @@ def main(argv: list[str] | None = None) -> int:
             for f in (float(x) for x in args.forces.split(",")):
                 for a in ([0.0] if f == 0 else [float(x) for x in args.directions.split(",")]):
                     push = Push(f, a, args.push_start, args.push_s) if f > 0 else None
-                    out.append(pushed_episode(ref, make_tracker(args.tracker), push, with_series=args.series,
-                                              recovery=controller))
+                    out.append(pushed_episode(ref, make_tracker(args.tracker), push, predictor,
+                                              with_series=args.series, recovery=controller))
     print(json.dumps(summary(out, config if args.recover else None) if args.summary else out))
     return 0
 

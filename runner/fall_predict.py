@@ -24,11 +24,21 @@ warned (two ASAP jumps with turns the robot does not make); of the 19 pushes tha
 a fall, 3 were warned. On the 36 other ASAP clips (not used to choose the thresholds) 2 of the 35
 that did not fall were warned (two forward jumps), and the one fall (a level-5 forward jump) was
 warned at the step its fall condition began, 0.48 s before the rule fired.
+
+Against plain composed runs (``python -m bench.fall_calibration --tasks 24``: CHOREO compositions
+TWIST2 completes unaided under the benchmark's pushes) these thresholds warned 1 of 7 completed
+calibration runs and 1 of 17 held-out ones (the held-out half holds the ``--budget small`` tasks).
+The rotation and tilt thresholds times 1.5 (the smallest factor warning no calibration run)
+warned none of either half and still predicted all 27 falls of a push sweep (the 3 clips above,
+300/600/1000 N, 4 directions), but later: a median 0.22 s (least 0.08 s) before the fall condition
+instead of 0.34 s (0.12 s); the catch rate on that sweep was 1 of 27 either way, yet the 250 N shove
+of the GMT walk that the defaults catch (tests/test_fall_recovery.py) was no longer caught. The
+defaults stay; the factor is ``bench.fall_calibration.scaled``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -141,6 +151,34 @@ class ReferenceMomentum:
         return d.subtree_angmom[PELVIS_BODY].copy()
 
 
+def judge(values: Mapping[str, float], cfg: PredictorConfig) -> str | None:
+    """The first sign present in one step's ``values`` (``FallPredictor.signs``) under ``cfg``, or None;
+    a pure function, so recorded values can be judged again under other thresholds (calibration)."""
+    drop, excess, spin = values["height_drop_m"], values["tilt_excess_rad"], values["angmom"]
+    unsupported = values["unsupported_s"]
+    if drop > cfg.height_drop_m:
+        return f"pelvis {drop:.2f} m below the reference"
+    if excess > cfg.tilt_excess_rad:
+        return f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference"
+    if spin > cfg.angmom:
+        return f"angular momentum {spin:.1f} kg m^2/s"
+    if excess > cfg.joint_tilt_rad and spin > cfg.joint_angmom:
+        return f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference while rotating at {spin:.1f} kg m^2/s"
+    if unsupported > cfg.unsupported_s:
+        return f"no foot on the floor for {unsupported:.2f} s"
+    return None
+
+
+def first_warning(series: Sequence[Mapping[str, float]], cfg: PredictorConfig) -> int | None:
+    """The step index at which ``FallPredictor.update`` would first predict a fall on recorded ``values``."""
+    run = 0
+    for k, values in enumerate(series):
+        run = run + 1 if judge(values, cfg) is not None else 0
+        if run >= cfg.persist_steps:
+            return k
+    return None
+
+
 class FallPredictor:
     """Stateful: one per episode, ``update`` once per control step."""
 
@@ -172,18 +210,7 @@ class FallPredictor:
         values = {"height_drop_m": drop, "tilt_excess_rad": excess, "angmom": spin, "angmom_abs": own,
                   "unsupported_s": self._unsupported_s}
         self.last_values = values
-        if drop > cfg.height_drop_m:
-            return f"pelvis {drop:.2f} m below the reference", values
-        if excess > cfg.tilt_excess_rad:
-            return f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference", values
-        if spin > cfg.angmom:
-            return f"angular momentum {spin:.1f} kg m^2/s", values
-        if excess > cfg.joint_tilt_rad and spin > cfg.joint_angmom:
-            return (f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference while rotating at "
-                    f"{spin:.1f} kg m^2/s"), values
-        if self._unsupported_s > cfg.unsupported_s:
-            return f"no foot on the floor for {self._unsupported_s:.2f} s", values
-        return None, values
+        return judge(values, cfg), values
 
     def update(self, t: float, measured: Measured, reference: RefState,
                ref_low_z: Callable[[], Mapping[str, float]] | None = None) -> Prediction | None:

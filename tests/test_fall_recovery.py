@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -212,3 +213,20 @@ def test_loco_warm_start_continues_from_a_hand_over():
     assert loco.walking and np.allclose(loco.phase, [1.0, 1.0 + np.pi])
     obs, _ = loco.observe(0.0, proprio)
     assert np.allclose(obs[:29], loco.last_action)
+
+
+def test_recorded_signs_judged_again_warn_where_the_live_predictor_did(shared_motions, twist2_policy):
+    """Calibration judges recorded values again (runner.fall_predict.first_warning): under the live
+    thresholds it warns at the step the predictor did; higher thresholds warn later or not at all."""
+    from bench.fall_calibration import scaled
+    from runner.fall_predict import first_warning
+
+    ref = reference(shared_motions, WALK)
+    ep = pushed_episode(ref, make_tracker("twist2"), Push(700.0, 0.0, 1.0, 0.2), with_series=True)
+    cols, rows = ep["series"]["columns"], ep["series"]["rows"]
+    series = [dict(zip(cols[1:], row[1:])) for row in rows]
+    k = first_warning(series, DEFAULT_PREDICTOR)
+    assert k is not None and rows[k][0] == pytest.approx(ep["warned"]["issued"])
+    later = first_warning(series, scaled(DEFAULT_PREDICTOR, 3.0))
+    assert later is None or later >= k
+    assert first_warning(series, replace(DEFAULT_PREDICTOR, persist_steps=len(series) + 1)) is None

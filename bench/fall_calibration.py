@@ -1,0 +1,111 @@
+"""Calibrate the fall predictor's thresholds against false alarms on plain composed runs.
+
+A false alarm is a prediction in an episode the tracker completes without help. The pushed
+clips of ``bench.fall_prediction`` say how early real falls are predicted; this script says how
+often plain runs are warned: CHOREO compositions of the long-horizon manifest's tasks, run with
+TWIST2 under a perturbation profile (default the benchmark's ``push``) through the stepping core,
+the predictor's values recorded every step. Tasks split by a hash of their id into a calibration
+half and a held-out half; the benchmark's ``--budget small`` tasks are always held out. Each
+candidate (the default thresholds with the rotation and tilt signs scaled by a factor) is judged
+again on the recorded values (``runner.fall_predict.first_warning``); the chosen one is the
+smallest factor with no warning on a completed calibration run. Prints one JSON document.
+
+    python -m bench.fall_calibration --tasks 48 --scales 1,1.25,1.5,1.75,2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import zlib
+from dataclasses import replace
+from functools import partial
+from typing import Any
+
+from tqdm import tqdm
+
+from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, first_warning, measure
+
+SCALED = ("tilt_excess_rad", "angmom", "joint_tilt_rad", "joint_angmom")  # the signs a dynamic skill raises
+
+
+def scaled(config: PredictorConfig, factor: float) -> PredictorConfig:
+    """``config`` with the rotation and tilt thresholds times ``factor``."""
+    return replace(config, **{k: getattr(config, k) * factor for k in SCALED})
+
+
+def plain_run(task: dict, library: str, perturb: str, seed: int) -> dict[str, Any]:
+    """One plain (unsupervised) CHOREO episode of ``task`` with TWIST2: completed or not, and the
+    predictor's values at every control step."""
+    from bench import long_horizon as lh
+    from runner.execute import advance
+    from runner.jobs import tracker_for
+    from runner.stepping import Episode
+
+    job = lh.EpisodeJob(task_id=task["id"], plan=tuple(task["plan"]), method="choreo", variant="choreo",
+                        library=library, seed=seed, perturb=perturb, joint_noise_rad=0.02)
+    c = lh._compose(job)
+    if c.episode is None:
+        return {"task_id": task["id"], "composed": False}
+    reference, config = c.episode
+    tracker = tracker_for("twist2")
+    ep = Episode(reference, tracker.spec, config)
+    tracker.reset(reference, ep.observation)
+    predictor = FallPredictor(ep.scene, ep.dt, DEFAULT_PREDICTOR)
+    series = []
+    while not ep.done:
+        advance(ep, tracker)
+        if ep.done and ep.fall is None:
+            break
+        feet = ep.contacts.classify(ep.data)[0]
+        low = None if ep.ref_low_z is None else partial(ep.ref_low_z, ep.ref.frame)
+        predictor.update(ep.t, measure(ep.model, ep.data, feet), ep.ref, low)
+        series.append({k: round(v, 5) for k, v in predictor.last_values.items()})
+    return {"task_id": task["id"], "composed": True, "completed": ep.fall is None and ep.failure is None,
+            "series": series}
+
+
+def false_alarms(runs: list[dict], config: PredictorConfig) -> dict[str, Any]:
+    """Completed runs that ``config`` warns (a false alarm each), and falls it warns."""
+    done = [r for r in runs if r.get("composed") and r["completed"]]
+    fell = [r for r in runs if r.get("composed") and not r["completed"]]
+    warned = [r["task_id"] for r in done if first_warning(r["series"], config) is not None]
+    return {"completed": len(done), "false_alarms": len(warned), "warned_tasks": warned, "fell": len(fell),
+            "falls_warned": sum(1 for r in fell if first_warning(r["series"], config) is not None)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from pathlib import Path
+
+    from bench import protocol
+    from bench import tasks as task_mod
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--library", default=str(Path(__file__).resolve().parent / "out" / "library.skm-lib"),
+                    help="the benchmark library (default: the one bench long-horizon builds)")
+    ap.add_argument("--tasks", type=int, default=48, help="manifest tasks to run at most (plan lengths in turn)")
+    ap.add_argument("--perturb", default="push")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scales", default="1,1.25,1.5,1.75,2", help="comma-separated threshold factors to judge")
+    args = ap.parse_args(argv)
+    lib = args.library
+    manifest = task_mod.load_manifest(task_mod.MANIFEST)
+    small = {t["id"] for t in protocol.from_args(argparse.Namespace(budget="small")).select(manifest, [])}
+    rank = {t["id"]: sum(1 for u in manifest[:i] if len(u["plan"]) == len(t["plan"])) for i, t in enumerate(manifest)}
+    manifest = sorted(manifest, key=lambda t: (rank[t["id"]], len(t["plan"])))[:args.tasks]  # lengths in turn
+    half = lambda t: "held_out" if t["id"] in small or zlib.crc32(t["id"].encode()) % 2 else "calibration"  # noqa
+    runs: dict[str, list[dict]] = {"calibration": [], "held_out": []}
+    for t in tqdm(manifest, desc="plain runs", unit="episode"):
+        runs[half(t)].append(plain_run(t, lib, args.perturb, args.seed))
+    factors = [float(x) for x in args.scales.split(",")]
+    table = {f"{f:g}": {h: false_alarms(rs, scaled(DEFAULT_PREDICTOR, f)) for h, rs in runs.items()} for f in factors}
+    chosen = next((f for f in factors if table[f"{f:g}"]["calibration"]["false_alarms"] == 0), None)
+    print(json.dumps({"perturb": args.perturb, "seed": args.seed, "library": lib,
+                      "tasks": {h: [r["task_id"] for r in rs] for h, rs in runs.items()},
+                      "by_factor": table, "chosen_factor": chosen,
+                      "chosen": scaled(DEFAULT_PREDICTOR, chosen).to_dict() if chosen else None}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
