@@ -339,7 +339,7 @@ def sources(args: Any) -> dict:
     lines.append(f"| total | {sum(r['imported'] for r in rows)} | {fmt(total['admitted'])} | "
                  f"{fmt(total['executed'])} | {paper.source_cell('total')} |")
     if not any(r["imported"] for r in rows if r["source"] == "generative"):
-        lines += ["", "No generative assets yet: the generative source (issue 7) is not built."]
+        lines += ["", "No generative assets in this library: add samples with `skillmotion generate` or build it with `skillmotion bench library`."]
     return _write("sources", lines, {"rows": rows, "records": records, "wall_s": wall}, args)
 
 
