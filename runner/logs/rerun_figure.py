@@ -32,6 +32,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from runner.logs.rerun_meshes import BodyShape, MeshGeom, RobotModel
@@ -112,43 +113,81 @@ def ghost_instances(robot_pos: np.ndarray, robot_quat_xyzw: np.ndarray, ghost_po
     return p_p, q_p[..., [1, 2, 3, 0]]
 
 
+class EntityColumn:
+    """One entity's share of a component column built for many entities at once.
+
+    It has the two methods ``send_columns`` reads of a ``ComponentColumn`` (descriptor and arrow
+    array). An archetype's ``.columns()`` costs a few hundred microseconds of Python per call,
+    most of a chunk's cost when called once per entity; one call for all entities and an arrow
+    slice each gives the same arrays (type, values, partition) for a fraction of that.
+    """
+
+    def __init__(self, descriptor: Any, values: pa.Array, offsets: pa.Array) -> None:
+        self._descriptor = descriptor
+        self._array = pa.ListArray.from_arrays(offsets, values)
+
+    def component_descriptor(self) -> Any:
+        return self._descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self._array
+
+
+def split_columns(columns: Any, entities: int, rows: int, per_row: int = 1) -> list[list[EntityColumn]]:
+    """``columns`` (one archetype ``.columns()`` call over ``entities`` x ``rows`` x ``per_row``
+    instances, entity-major) as each entity's columns: ``rows`` rows of ``per_row`` instances."""
+    size = rows * per_row
+    offsets = pa.array(np.arange(0, size + 1, per_row, dtype=np.int32))
+    flat = [(c.component_descriptor(), c.component_batch.as_arrow_array()) for c in columns]
+    # concat_arrays copies the slice into buffers of its own: a slice would carry the whole batch
+    return [[EntityColumn(d, pa.concat_arrays([a.slice(k * size, size)]), offsets) for d, a in flat]
+            for k in range(entities)]
+
+
 def _by_body(a: np.ndarray) -> np.ndarray:
-    """(T, B, k) float -> contiguous (B, T, k) float32: each body's column is one block for Rerun."""
-    return np.ascontiguousarray(a.transpose(1, 0, 2), dtype=np.float32)
+    """(T, B, k) float -> (B*T, k) float32, body-major: each body's rows one block."""
+    return np.ascontiguousarray(a.transpose(1, 0, 2), dtype=np.float32).reshape(-1, a.shape[2])
+
+
+def _send_transforms(send: SendFn, index: Sequence[rr.TimeColumn], prefix: str, poses: BodyPoses) -> None:
+    T, B = poses.pos.shape[:2]
+    if not B or not T:
+        return
+    columns = split_columns(rr.Transform3D.columns(translation=_by_body(poses.pos),
+                                                   quaternion=_by_body(poses.quat_xyzw)), B, T)
+    for name, cols in zip(poses.names, columns):
+        send(f"{prefix}/{part(name)}", index, cols)
 
 
 def send_figure(send: SendFn, index: Sequence[rr.TimeColumn], robot: RobotModel | None, poses: BodyPoses,
                 ghost: BodyPoses | None = None, *, root: str = ROBOT, ghost_root: str = GHOST) -> None:
     """The per-step part, columnar: body transforms of the robot (and the ghost) and the ghost's instances.
 
-    The arithmetic is done once for all bodies and geoms (a call per geom was most of the cost);
-    only the sends are per entity.
+    The arithmetic and the arrow conversion are done once for all bodies and geoms (once per
+    geom was most of the cost); only the sends are per entity.
     """
-    pos, quat = _by_body(poses.pos), _by_body(poses.quat_xyzw)
-    for b, name in enumerate(poses.names):
-        send(f"{root}/{part(name)}", index, rr.Transform3D.columns(translation=pos[b], quaternion=quat[b]))
+    _send_transforms(send, index, root, poses)
     if ghost is None or robot is None:
         return
-    gpos, gquat = _by_body(ghost.pos), _by_body(ghost.quat_xyzw)
-    for b, name in enumerate(ghost.names):
-        send(f"{ghost_root}/{part(name)}", index, rr.Transform3D.columns(translation=gpos[b], quaternion=gquat[b]))
+    _send_transforms(send, index, ghost_root, ghost)
     robot_at = {n: i for i, n in enumerate(poses.names)}
     ghost_at = {n: i for i, n in enumerate(ghost.names)}
     geoms = [m for m, _, _ in mesh_batches(robot) if m.body in robot_at and m.body in ghost_at]
-    if not geoms:
+    T = poses.pos.shape[0]
+    if not geoms or not T:
         return
     r = [robot_at[m.body] for m in geoms]
     g = [ghost_at[m.body] for m in geoms]
     t, q = ghost_instances(poses.pos[:, r], poses.quat_xyzw[:, r], ghost.pos[:, g], ghost.quat_xyzw[:, g],
                            np.stack([m.pos for m in geoms]), np.stack([m.quat_xyzw for m in geoms]))
-    T, G = t.shape[:2]
+    G = len(geoms)
     # (G, T, 2 instances, k): instance 0 the robot (identity), instance 1 the ghost
     inst_t = np.zeros((G, T, 2, 3), dtype=np.float32)
     inst_q = np.zeros((G, T, 2, 4), dtype=np.float32)
     inst_q[:, :, 0, 3] = 1.0
     inst_t[:, :, 1] = t.transpose(1, 0, 2)
     inst_q[:, :, 1] = q.transpose(1, 0, 2)
-    lengths = [2] * T
-    for k, m in enumerate(geoms):
-        send(f"{root}/{part(m.body)}/geom_{m.geom}", index, rr.InstancePoses3D.columns(
-            translations=inst_t[k].reshape(-1, 3), quaternions=inst_q[k].reshape(-1, 4)).partition(lengths))
+    columns = split_columns(rr.InstancePoses3D.columns(translations=inst_t.reshape(-1, 3),
+                                                       quaternions=inst_q.reshape(-1, 4)), G, T, per_row=2)
+    for m, cols in zip(geoms, columns):
+        send(f"{root}/{part(m.body)}/geom_{m.geom}", index, cols)

@@ -12,6 +12,9 @@ Why the recording looks the way it does:
 * Per-step data is buffered for ``chunk_steps`` steps and sent with ``send_columns``: one arrow
   chunk per entity and chunk instead of one ``rr.log`` per entity and step, which was measured
   about 200x slower. Only the current chunk is held, so memory does not grow with the episode.
+  The arithmetic (reference kinematics, ghost instance poses) and the archetypes' ``.columns()``
+  conversions are done once per chunk for all entities of a kind and sliced per entity
+  (``rerun_figure.split_columns``): once per entity, they were most of the logger's cost.
 * The robot is drawn from the model's own visual meshes at the detail asked for (``meshes``:
   ``full``, ``simplified`` (default), ``none``; ``rerun_meshes``), each mesh logged once (static)
   under ``robot/<body>/geom_<i>``; the time-varying ``Transform3D`` on ``robot/<body>`` is the
@@ -41,7 +44,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from runner.logs.rerun_figure import BodyPoses, log_figure, send_figure
+from runner.logs.rerun_figure import BodyPoses, SendFn, log_figure, send_figure, split_columns
 from runner.logs.rerun_meshes import (
     DEFAULT_MESHES,
     DEFAULT_PROFILE,
@@ -328,7 +331,7 @@ class RerunEpisodeLogger:
         stream = stream or self._require_open()
         header = self._header
         assert header is not None
-        send = stream.send_columns
+        send: SendFn = stream.send_columns
         times = rr.TimeColumn("time", duration=np.array([r.time for r in records], dtype=np.float64))
         steps = rr.TimeColumn("step", sequence=np.array([r.step for r in records], dtype=np.int64))
         idx = [times, steps]
@@ -343,9 +346,14 @@ class RerunEpisodeLogger:
 
         q = np.stack([r.q for r in records]).astype(np.float64, copy=False)
         ref_q = np.stack([r.ref_q for r in records]).astype(np.float64, copy=False)
-        for j, name in enumerate(header.joint_names):
-            send(f"joints/q/{part(name)}", idx, rr.Scalars.columns(scalars=q[:, j]))
-            send(f"joints/ref/{part(name)}", idx, rr.Scalars.columns(scalars=ref_q[:, j]))
+        names = header.joint_names
+        if names:  # one Scalars.columns() call for all joints, q then ref (see split_columns)
+            J, n = len(names), len(records)
+            both = np.concatenate([q[:, :J].T, ref_q[:, :J].T]).reshape(-1)
+            columns = split_columns(rr.Scalars.columns(scalars=both), 2 * J, n)
+            for j, name in enumerate(names):
+                send(f"joints/q/{part(name)}", idx, columns[j])
+                send(f"joints/ref/{part(name)}", idx, columns[J + j])
 
         torque = np.stack([r.torque for r in records])
         contacts = np.stack([r.contacts for r in records]).astype(np.float64, copy=False)
