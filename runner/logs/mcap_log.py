@@ -54,7 +54,7 @@ from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 
-from runner.logs.mcap_stream import SLOT, JsonTemplate, McapStream, row_tokens, scalar_tokens, token_columns
+from runner.logs.mcap_stream import SLOT, STAMP, JsonTemplate, McapStream, row_tokens, scalar_tokens
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
 
@@ -201,13 +201,12 @@ def _step_template() -> JsonTemplate:
 
 
 def _tf_template(frames: list[str]) -> JsonTemplate:
-    stamp = {"sec": SLOT, "nsec": SLOT}
     return JsonTemplate({"transforms": [
-        _transform(stamp, child, [SLOT] * 3, [SLOT] * 4) for child in frames]})  # type: ignore[list-item]
+        _transform(STAMP, child, [SLOT] * 3, [SLOT] * 4) for child in frames]})  # type: ignore[list-item]
 
 
 def _joint_states_template(names: list[str]) -> JsonTemplate:
-    return JsonTemplate({"timestamp": {"sec": SLOT, "nsec": SLOT},
+    return JsonTemplate({"timestamp": STAMP,
                          "joints": [{"name": n, "position": SLOT, "velocity": SLOT, "effort": SLOT} for n in names]})
 
 
@@ -353,7 +352,6 @@ class McapEpisodeLogger:
         """The messages of ``records`` as (channel, log time, sequence, data), in file order: per step
         its ``/skillmotion/step`` message, then its ``/tf`` and ``/joint_states`` when it has them
         (so a file cut anywhere holds whole steps, as the unbatched writer's did)."""
-        n = len(records)
         times = np.array([float(r.time) for r in records], dtype=np.float64)
         seqs = [int(r.step) for r in records]
         ns = np.maximum(np.rint(times * 1e9), 0).astype(np.int64)  # as _ns: rounded, not truncated
@@ -363,39 +361,29 @@ class McapEpisodeLogger:
         cols += [scalar_tokens(np.array([int(r.ref_frame) for r in records], dtype=np.int64)),
                  scalar_tokens(np.array([int(r.segment) for r in records], dtype=np.int64))]
         cols += [row_tokens(stacked[k]) for k in _ARRAYS[8:]]
-        step_msgs = self._step_template.render(token_columns(n, cols))
+        step_msgs = self._step_template.render(zip(*cols))
         ns_list = ns.tolist()
         fox = [i for i, s in enumerate(seqs) if s % self.foxglove_every == 0]
         if not fox:
             return [(self._step_ch, t, s, d) for t, s, d in zip(ns_list, seqs, step_msgs)]
         m = len(fox)
-        sec_nsec = np.empty((m, 2), dtype=object)
-        sec_nsec[:, 0] = scalar_tokens(ns[fox] // 1_000_000_000)
-        sec_nsec[:, 1] = scalar_tokens(ns[fox] % 1_000_000_000)
+        fox_ns = [ns_list[i] for i in fox]
 
-        # /tf: per frame sec, nsec, translation x y z, rotation x y z w
+        # /tf: per frame translation x y z, rotation x y z w (the timestamp is the template's STAMP)
         body_pos = np.stack([records[i].body_pos for i in fox]).astype(np.float64, copy=False)[:, self._body_idx]
         body_quat = np.stack([records[i].body_quat for i in fox]).astype(np.float64, copy=False)[:, self._body_idx]
         pos = np.concatenate([stacked["root_pos"][fox].astype(np.float64, copy=False)[:, None], body_pos], axis=1)
         quat = np.concatenate([stacked["root_quat"][fox].astype(np.float64, copy=False)[:, None], body_quat], axis=1)
         numbers = np.concatenate([pos, quat[..., [1, 2, 3, 0]]], axis=2)  # (m, frames, 7)
-        frames = numbers.shape[1]
-        tf = np.empty((m, frames, 9), dtype=object)
-        tf[:, :, :2] = sec_nsec[:, None, :]
-        tf[:, :, 2:] = np.array(scalar_tokens(numbers.reshape(-1)), dtype=object).reshape(m, frames, 7)
-        tf_msgs = self._tf_template.render(tf.reshape(m, -1))
+        tf_msgs = self._tf_template.render_flat(scalar_tokens(numbers.reshape(-1)), fox_ns)
 
         # /joint_states: per joint position, velocity, effort (zip's length: the shortest of the four)
         q, qd, torque = (stacked[k][fox].astype(np.float64, copy=False) for k in ("q", "qd", "torque"))
         nj = min(len(self._joint_names), q.shape[1], qd.shape[1], torque.shape[1])
         if nj not in self._js_templates:
             self._js_templates[nj] = _joint_states_template(self._joint_names[:nj])
-        js = np.empty((m, 2 + 3 * nj), dtype=object)
-        js[:, :2] = sec_nsec
-        if nj:
-            joint_numbers = np.stack([q[:, :nj], qd[:, :nj], torque[:, :nj]], axis=2).reshape(-1)
-            js[:, 2:] = np.array(scalar_tokens(joint_numbers), dtype=object).reshape(m, 3 * nj)
-        js_msgs = self._js_templates[nj].render(js)
+        joint_numbers = np.stack([q[:, :nj], qd[:, :nj], torque[:, :nj]], axis=2).reshape(-1)
+        js_msgs = self._js_templates[nj].render_flat(scalar_tokens(joint_numbers) if nj else [], fox_ns)
         out, j = [], 0
         for i, (t, s, d) in enumerate(zip(ns_list, seqs, step_msgs)):
             out.append((self._step_ch, t, s, d))
@@ -405,7 +393,7 @@ class McapEpisodeLogger:
         return out
 
 
-def _transform(stamp: dict[str, Any], child: str, pos: list[Any], quat_wxyz: list[Any]) -> dict[str, Any]:
+def _transform(stamp: Any, child: str, pos: list[Any], quat_wxyz: list[Any]) -> dict[str, Any]:
     w, x, y, z = quat_wxyz
     return {
         "timestamp": stamp,

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import IO, Any
 
 import numpy as np
@@ -40,8 +40,10 @@ from mcap.records import (
 )
 from mcap.writer import MCAP0_MAGIC
 
-SLOT = "\ue000"  # a private-use character: marks a slot in a template's sample object
+SLOT = "\ue000"  # a private-use character: marks a numeric slot in a template's sample object
+STAMP = "\ue001"  # marks where a message's timestamp object goes (the same in every place of a message)
 _SLOT_JSON = orjson.dumps(SLOT)
+_STAMP_JSON = orjson.dumps(STAMP)
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
 _MESSAGE_FIXED = 2 + 4 + 8 + 8  # the message record's fields before its data
@@ -51,7 +53,8 @@ class JsonTemplate:
     """A JSON message's fixed text around ``slots`` numeric slots, cut from a sample object.
 
     In the sample, a scalar slot is the string ``SLOT`` and an array slot the list ``[SLOT]``; a
-    scalar's token is one number and an array's the numbers between its brackets.
+    scalar's token is one number and an array's the numbers between its brackets. The string
+    ``STAMP`` stands for a ``{"sec", "nsec"}`` timestamp, filled in per message by ``render``.
     """
 
     def __init__(self, sample: Any) -> None:
@@ -60,18 +63,29 @@ class JsonTemplate:
         if SLOT.encode() in b"".join(pieces):
             raise ValueError("a template's fixed text may not contain the slot marker")
         self.slots = len(pieces) - 1
+        self.stamped = _STAMP_JSON in text
         self._parts: list[bytes] = [b""] * (2 * self.slots + 1)
         self._parts[0::2] = pieces
 
-    def render(self, tokens: np.ndarray) -> list[bytes]:
-        """One message per row of ``tokens`` (an object array of bytes, one column per slot)."""
-        if tokens.shape[1] != self.slots:
-            raise ValueError(f"template has {self.slots} slots, got {tokens.shape[1]} tokens a message")
+    def render(self, rows: Iterable[Sequence[bytes]], stamps_ns: Sequence[int] | None = None) -> list[bytes]:
+        """One message per row of tokens (``slots`` each); ``stamps_ns`` the timestamps if ``STAMP`` is used."""
         parts, out = self._parts, []
-        for row in tokens.tolist():
-            parts[1::2] = row
+        for row in rows:
+            parts[1::2] = row  # raises if the row has the wrong number of tokens
             out.append(b"".join(parts))
+        if self.stamped:
+            if stamps_ns is None or len(stamps_ns) != len(out):
+                raise ValueError("a stamped template needs one timestamp per message")
+            out = [m.replace(_STAMP_JSON, b'{"sec":%d,"nsec":%d}' % divmod(ns, 1_000_000_000))
+                   for m, ns in zip(out, stamps_ns)]
         return out
+
+    def render_flat(self, tokens: list[bytes], stamps_ns: Sequence[int] | None = None) -> list[bytes]:
+        """``render`` of a flat token list, ``slots`` tokens a message."""
+        s = self.slots
+        if s == 0:
+            return self.render([[]] * len(stamps_ns or ()), stamps_ns)
+        return self.render((tokens[i:i + s] for i in range(0, len(tokens), s)), stamps_ns)
 
 
 def scalar_tokens(values: np.ndarray) -> list[bytes]:
@@ -82,14 +96,6 @@ def scalar_tokens(values: np.ndarray) -> list[bytes]:
 def row_tokens(rows: np.ndarray) -> list[bytes]:
     """Each row of a non-empty 2-D array as the JSON between its brackets (``b""`` for no columns)."""
     return orjson.dumps(np.ascontiguousarray(rows), option=_NUMPY)[2:-2].split(b"],[")
-
-
-def token_columns(n: int, columns: Sequence[list[bytes]]) -> np.ndarray:
-    """An (n, len(columns)) object array whose column j is ``columns[j]``."""
-    out = np.empty((n, len(columns)), dtype=object)
-    for j, col in enumerate(columns):
-        out[:, j] = col
-    return out
 
 
 class McapStream:

@@ -75,21 +75,29 @@ def _ellipsoid(shape: BodyShape, rgba: np.ndarray, scale: float = 1.0) -> rr.Ell
 def log_figure(log: LogFn, robot: RobotModel, *, bodies: Collection[str] | None = None, ghost: bool = True,
                root: str = ROBOT, ghost_root: str = GHOST) -> None:
     """The static part: meshes (or shapes) of the robot's ``bodies`` (None: all) and the ghost's tint."""
-    drawn = set(robot.body_names if bodies is None else bodies)
+    drawn = frozenset(robot.body_names if bodies is None else bodies)
+    for entity, archetypes in _static_figure(robot, drawn, ghost, root, ghost_root):
+        log(entity, *archetypes, static=True)
+
+
+@lru_cache(maxsize=8)
+def _static_figure(robot: RobotModel, drawn: frozenset[str], ghost: bool, root: str,
+                   ghost_root: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+    """``log_figure``'s entities and archetypes, built once per process and layout (as ``mesh_batches``)."""
+    out: list[tuple[str, tuple[Any, ...]]] = []
     for m, local, mesh in mesh_batches(robot):
         if m.body in drawn:
-            log(f"{root}/{part(m.body)}/geom_{m.geom}", local, mesh, static=True)
+            out.append((f"{root}/{part(m.body)}/geom_{m.geom}", (local, mesh)))
         elif ghost:  # nothing of the robot's to instance: the ghost's own copy, tinted
-            log(f"{ghost_root}/{part(m.body)}/geom_{m.geom}", local,
-                rr.Mesh3D(vertex_positions=m.vertices, triangle_indices=m.triangles, vertex_normals=m.normals,
-                          albedo_factor=rgba8(GHOST_RGBA)), static=True)
+            out.append((f"{ghost_root}/{part(m.body)}/geom_{m.geom}", (local, rr.Mesh3D(
+                vertex_positions=m.vertices, triangle_indices=m.triangles, vertex_normals=m.normals,
+                albedo_factor=rgba8(GHOST_RGBA)))))
     if not robot.meshes:
-        for s in robot.shapes:
-            if s.body in drawn:
-                log(f"{root}/{part(s.body)}/shape", _ellipsoid(s, s.rgba), static=True)
+        out += [(f"{root}/{part(s.body)}/shape", (_ellipsoid(s, s.rgba),)) for s in robot.shapes if s.body in drawn]
     if ghost:
-        for s in robot.shapes:
-            log(f"{ghost_root}/{part(s.body)}/shape", _ellipsoid(s, rgba8(GHOST_RGBA), TINT_SCALE), static=True)
+        out += [(f"{ghost_root}/{part(s.body)}/shape", (_ellipsoid(s, rgba8(GHOST_RGBA), TINT_SCALE),))
+                for s in robot.shapes]
+    return tuple(out)
 
 
 def ghost_instances(robot_pos: np.ndarray, robot_quat_xyzw: np.ndarray, ghost_pos: np.ndarray,

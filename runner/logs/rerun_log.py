@@ -37,6 +37,7 @@ Why the recording looks the way it does:
 from __future__ import annotations
 
 import uuid
+from functools import lru_cache
 from pathlib import Path
 
 import mujoco
@@ -124,6 +125,18 @@ def release_orphaned_streams() -> None:
     cleanup = getattr(rr.bindings, "flush_and_cleanup_orphaned_recordings", None)
     if cleanup is not None:
         cleanup()
+
+
+@lru_cache(maxsize=8)
+def _joint_series(names: tuple[str, ...]) -> tuple[tuple[str, rr.SeriesLines], ...]:
+    """The joint plots' static styles, built once per process and joint list (building them cost
+    more than logging them)."""
+    out = []
+    for name in names:
+        out.append((f"joints/q/{part(name)}", rr.SeriesLines(colors=[Q_COLOR], names=[f"{name} q"])))
+        out.append((f"joints/ref/{part(name)}", rr.SeriesLines(colors=[REF_COLOR], names=[f"{name} ref"],
+                                                                widths=[1.0])))
+    return tuple(out)
 
 
 def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
@@ -270,11 +283,8 @@ class RerunEpisodeLogger:
         else:
             for body in header.body_names:
                 stream.log(f"robot/{part(body)}", rr.Points3D([[0.0, 0.0, 0.0]], radii=0.02), static=True)
-        for name in header.joint_names:
-            stream.log(f"joints/q/{part(name)}", rr.SeriesLines(colors=[Q_COLOR], names=[f"{name} q"]),
-                       static=True)
-            stream.log(f"joints/ref/{part(name)}",
-                       rr.SeriesLines(colors=[REF_COLOR], names=[f"{name} ref"], widths=[1.0]), static=True)
+        for entity, series in _joint_series(tuple(header.joint_names)):
+            stream.log(entity, series, static=True)
         stream.log("summary", rr.TextDocument(self._summary(None), media_type=rr.MediaType.MARKDOWN), static=True)
 
     def _summary(self, record: EpisodeRecord | None) -> str:
@@ -367,8 +377,9 @@ class RerunEpisodeLogger:
             "contacts/left": contacts[:, 0],
             "contacts/right": contacts[:, 1],
         }
-        for entity, values in metrics.items():
-            send(entity, idx, rr.Scalars.columns(scalars=values))
+        series = np.stack([np.asarray(v, dtype=np.float64) for v in metrics.values()]).reshape(-1)
+        for entity, cols in zip(metrics, split_columns(rr.Scalars.columns(scalars=series), len(metrics), len(records))):
+            send(entity, idx, cols)
 
 
 __all__ = ["DEFAULT_MESHES", "DEFAULT_PROFILE", "FLOOR_HALF_SIZE", "FLOOR_RGBA", "GHOST_RGBA", "KEY_JOINTS",
