@@ -7,10 +7,11 @@ Why the file looks the way it does:
   every complete message. A chunked file keeps up to a chunk in memory and loses it when the
   process dies. The cost is size (no compression) and no message index, which the episodes'
   lengths make irrelevant.
-* Steps are encoded and written ``flush_every`` at a time (and before every event), each batch
-  in one write followed by a flush (``runner.logs.mcap_stream``: JSON from templates, numbers
-  formatted by one ``orjson`` call per field and batch). A per-message dict and writer call
-  cost more than the rest of the logging together. The file is written in place, not under a
+* Steps are held and encoded ``flush_every`` at a time (and before every event), each batch's
+  records packed and written in one write followed by a flush (``runner.logs.mcap_stream``);
+  ``step`` itself only checks and keeps the record. Encoding a batch at once, away from the
+  physics and policy between steps, cost about half what encoding each step as it came did in
+  the runner's loop (measured on the TWIST2 walk). The file is written in place, not under a
   temporary name: a killed process leaves a readable file with all but at most the last
   ``flush_every`` steps, and the event that explains it. (Flush, not fsync: this guards against
   the process dying, not the machine.)
@@ -54,7 +55,7 @@ from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 
-from runner.logs.mcap_stream import SLOT, STAMP, JsonTemplate, McapStream, row_tokens, scalar_tokens
+from runner.logs.mcap_stream import McapStream
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
 
@@ -194,28 +195,47 @@ _ARRAYS = ("q", "qd", "target", "action", "torque", "root_pos", "root_quat", "co
 _FIXED_SHAPES = {"root_pos": (3,), "root_quat": (4,), "ref_root_pos": (3,), "ref_root_quat": (4,)}
 
 
-def _step_template() -> JsonTemplate:
-    arr = [SLOT]
-    return JsonTemplate({"time": SLOT, "step": SLOT, **{k: arr for k in _ARRAYS[:8]}, "ref_frame": SLOT,
-                         "segment": SLOT, **{k: arr for k in _ARRAYS[8:]}})
+class _FoxgloveMessages:
+    """``/tf`` and ``/joint_states`` payloads: the dicts built once per episode, numbers replaced per message.
 
+    Measured faster than building the dicts per message and than rendering the JSON from
+    templates with the numbers as tokens: orjson walks the structure, and only the numbers (Python
+    floats from ``tolist``, as before) are new per message.
+    """
 
-def _tf_template(frames: list[str]) -> JsonTemplate:
-    return JsonTemplate({"transforms": [
-        _transform(STAMP, child, [SLOT] * 3, [SLOT] * 4) for child in frames]})  # type: ignore[list-item]
+    def __init__(self, frames: list[str], joint_names: list[str]) -> None:
+        self._stamp = {"sec": 0, "nsec": 0}
+        self._tf = {"transforms": [_transform(self._stamp, c, [0.0] * 3, [1.0, 0.0, 0.0, 0.0]) for c in frames]}
+        self._translations = [t["translation"] for t in self._tf["transforms"]]
+        self._rotations = [t["rotation"] for t in self._tf["transforms"]]
+        self._joint_names = joint_names
+        self._joint_states: dict[int, tuple[dict[str, Any], list[dict[str, Any]]]] = {}
 
+    def tf(self, ns: int, pos: list[list[float]], quat_wxyz: list[list[float]]) -> bytes:
+        self._stamp["sec"], self._stamp["nsec"] = divmod(ns, 1_000_000_000)
+        for t, r, p, q in zip(self._translations, self._rotations, pos, quat_wxyz):
+            t["x"], t["y"], t["z"] = p
+            r["w"], r["x"], r["y"], r["z"] = q
+        return orjson.dumps(self._tf)
 
-def _joint_states_template(names: list[str]) -> JsonTemplate:
-    return JsonTemplate({"timestamp": STAMP,
-                         "joints": [{"name": n, "position": SLOT, "velocity": SLOT, "effort": SLOT} for n in names]})
+    def joint_states(self, ns: int, q: list[float], qd: list[float], effort: list[float]) -> bytes:
+        n = min(len(self._joint_names), len(q), len(qd), len(effort))  # zip's length, as the names' zip
+        if n not in self._joint_states:
+            joints = [{"name": name, "position": 0.0, "velocity": 0.0, "effort": 0.0}
+                      for name in self._joint_names[:n]]
+            self._joint_states[n] = ({"timestamp": self._stamp, "joints": joints}, joints)
+        message, joints = self._joint_states[n]
+        self._stamp["sec"], self._stamp["nsec"] = divmod(ns, 1_000_000_000)
+        for j, p, v, e in zip(joints, q, qd, effort):
+            j["position"], j["velocity"], j["effort"] = p, v, e
+        return orjson.dumps(message)
 
 
 class McapEpisodeLogger:
     """An ``EpisodeLogger`` that streams one episode to an MCAP file at ``path``.
 
     Steps are held for ``flush_every`` steps (or until an event or ``close``) and then encoded
-    and written together (``runner.logs.mcap_stream``): one ``orjson`` call per field and batch
-    instead of a dict and a writer call per message. Memory stays bounded by that batch. A
+    and written together (``runner.logs.mcap_stream``). Memory stays bounded by that batch. A
     record is checked when it arrives, so a bad one raises from ``step`` and logs nothing.
     Records are kept by reference until written: their arrays must not change afterwards
     (``StepRecord`` is a snapshot; the runner's are fresh arrays every step).
@@ -241,9 +261,8 @@ class McapEpisodeLogger:
         # Everything constant per episode is fixed here so a batch only converts arrays.
         self._joint_names = list(header.joint_names)
         self._body_idx = np.array([i for i, n in enumerate(header.body_names) if n != ROOT_FRAME], dtype=np.int64)
-        self._step_template = _step_template()
-        self._tf_template = _tf_template([ROOT_FRAME] + [header.body_names[i] for i in self._body_idx])
-        self._js_templates: dict[int, JsonTemplate] = {}
+        self._foxglove = _FoxgloveMessages([ROOT_FRAME] + [header.body_names[i] for i in self._body_idx],
+                                           self._joint_names)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         file = open(self.path, "wb")  # lives until close()
         try:
@@ -352,43 +371,27 @@ class McapEpisodeLogger:
         """The messages of ``records`` as (channel, log time, sequence, data), in file order: per step
         its ``/skillmotion/step`` message, then its ``/tf`` and ``/joint_states`` when it has them
         (so a file cut anywhere holds whole steps, as the unbatched writer's did)."""
-        times = np.array([float(r.time) for r in records], dtype=np.float64)
-        seqs = [int(r.step) for r in records]
-        ns = np.maximum(np.rint(times * 1e9), 0).astype(np.int64)  # as _ns: rounded, not truncated
-        cols = [scalar_tokens(times), scalar_tokens(np.array(seqs, dtype=np.int64))]
-        stacked = {k: np.stack([getattr(r, k) for r in records]) for k in _ARRAYS}
-        cols += [row_tokens(stacked[k]) for k in _ARRAYS[:8]]
-        cols += [scalar_tokens(np.array([int(r.ref_frame) for r in records], dtype=np.int64)),
-                 scalar_tokens(np.array([int(r.segment) for r in records], dtype=np.int64))]
-        cols += [row_tokens(stacked[k]) for k in _ARRAYS[8:]]
-        step_msgs = self._step_template.render(zip(*cols))
-        ns_list = ns.tolist()
-        fox = [i for i, s in enumerate(seqs) if s % self.foxglove_every == 0]
-        if not fox:
-            return [(self._step_ch, t, s, d) for t, s, d in zip(ns_list, seqs, step_msgs)]
-        m = len(fox)
-        fox_ns = [ns_list[i] for i in fox]
-
-        # /tf: per frame translation x y z, rotation x y z w (the timestamp is the template's STAMP)
-        body_pos = np.stack([records[i].body_pos for i in fox]).astype(np.float64, copy=False)[:, self._body_idx]
-        body_quat = np.stack([records[i].body_quat for i in fox]).astype(np.float64, copy=False)[:, self._body_idx]
-        pos = np.concatenate([stacked["root_pos"][fox].astype(np.float64, copy=False)[:, None], body_pos], axis=1)
-        quat = np.concatenate([stacked["root_quat"][fox].astype(np.float64, copy=False)[:, None], body_quat], axis=1)
-        numbers = np.concatenate([pos, quat[..., [1, 2, 3, 0]]], axis=2)  # (m, frames, 7)
-        tf_msgs = self._tf_template.render_flat(scalar_tokens(numbers.reshape(-1)), fox_ns)
-
-        # /joint_states: per joint position, velocity, effort (zip's length: the shortest of the four)
-        q, qd, torque = (stacked[k][fox].astype(np.float64, copy=False) for k in ("q", "qd", "torque"))
-        nj = min(len(self._joint_names), q.shape[1], qd.shape[1], torque.shape[1])
-        if nj not in self._js_templates:
-            self._js_templates[nj] = _joint_states_template(self._joint_names[:nj])
-        joint_numbers = np.stack([q[:, :nj], qd[:, :nj], torque[:, :nj]], axis=2).reshape(-1)
-        js_msgs = self._js_templates[nj].render_flat(scalar_tokens(joint_numbers) if nj else [], fox_ns)
-        out, j = [], 0
-        for i, (t, s, d) in enumerate(zip(ns_list, seqs, step_msgs)):
-            out.append((self._step_ch, t, s, d))
-            if j < m and fox[j] == i:
-                out += ((self._tf_ch, t, s, tf_msgs[j]), (self._js_ch, t, s, js_msgs[j]))
+        every = self.foxglove_every
+        fox = [r for r in records if int(r.step) % every == 0]
+        if fox:  # the Foxglove topics' numbers for the whole batch, as Python floats
+            pos = np.concatenate([np.stack([r.root_pos for r in fox])[:, None],
+                                  np.stack([r.body_pos for r in fox])[:, self._body_idx]], axis=1).tolist()
+            quat = np.concatenate([np.stack([r.root_quat for r in fox])[:, None],
+                                   np.stack([r.body_quat for r in fox])[:, self._body_idx]], axis=1).tolist()
+            q, qd, torque = (np.stack([getattr(r, k) for r in fox]).tolist() for k in ("q", "qd", "torque"))
+        out, j, numpy = [], 0, orjson.OPT_SERIALIZE_NUMPY
+        for r in records:
+            t = float(r.time)
+            ns, seq = _ns(t), int(r.step)
+            # NumPy arrays go to orjson directly (NaN becomes null, as for floats)
+            out.append((self._step_ch, ns, seq, orjson.dumps({
+                "time": t, "step": seq, "q": r.q, "qd": r.qd, "target": r.target, "action": r.action,
+                "torque": r.torque, "root_pos": r.root_pos, "root_quat": r.root_quat, "contacts": r.contacts,
+                "ref_frame": int(r.ref_frame), "segment": int(r.segment), "ref_q": r.ref_q,
+                "ref_root_pos": r.ref_root_pos, "ref_root_quat": r.ref_root_quat}, option=numpy)))
+            if seq % every == 0:
+                out.append((self._tf_ch, ns, seq, self._foxglove.tf(ns, pos[j], quat[j])))
+                out.append((self._js_ch, ns, seq, self._foxglove.joint_states(ns, q[j], qd[j], torque[j])))
                 j += 1
         return out
 

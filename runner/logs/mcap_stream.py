@@ -1,30 +1,22 @@
-"""The low-level half of the MCAP run log: JSON messages from templates, records written in bulk.
+"""A minimal unchunked MCAP writer: the run log's records, its messages written in bulk.
 
-Why this exists instead of ``mcap.writer.Writer.add_message`` and one ``orjson.dumps`` of a dict
-per message: at 50 Hz with three messages a step, building the dicts (a frame transform or a
-joint state is a small dict of dicts) and the writer's per-message record building were the run
-log's whole cost, a few tens of microseconds a step. Here a message kind is a **template**: the
-fixed bytes of its JSON text (keys, names, separators) around numeric **slots**. The numbers of a
-batch of steps are formatted by one ``orjson.dumps`` of a NumPy array per field and split into
-tokens, and a message is its template's pieces joined around its tokens. The records around the
-messages (header, schemas, channels, metadata, the summary section and footer) are the ``mcap``
-package's own record types, so the layout is the package's unchunked one.
-
-The text is what ``orjson.dumps`` of the equivalent dict gives (the templates are cut out of
-such a dump), except that a number is formatted as NumPy's value by orjson: NaN and infinities
-are ``null`` either way; only the exponent of a huge number is spelled differently (``1e22``,
-not ``1e+22``), which reads back as the same value.
+Why this exists instead of ``mcap.writer.Writer.add_message``: the run log writes two to three
+messages a control step, and the package's writer builds each record through a chain of Python
+calls (a ``Message`` object, a ``RecordBuilder``, a write per record). Here a batch of messages
+is packed with one precompiled ``struct`` per record header and written with one ``write``. The
+records around the messages (header, schemas, channels, metadata, the summary section and the
+footer) are the ``mcap`` package's own record types, laid out as its ``Writer`` lays out an
+unchunked file with a metadata index, so its readers and Foxglove read the file as theirs (the
+run log's files are byte-identical to the ``Writer``'s).
 """
 
 from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from typing import IO, Any
 
-import numpy as np
-import orjson
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -40,62 +32,8 @@ from mcap.records import (
 )
 from mcap.writer import MCAP0_MAGIC
 
-SLOT = "\ue000"  # a private-use character: marks a numeric slot in a template's sample object
-STAMP = "\ue001"  # marks where a message's timestamp object goes (the same in every place of a message)
-_SLOT_JSON = orjson.dumps(SLOT)
-_STAMP_JSON = orjson.dumps(STAMP)
-_NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
 _MESSAGE_FIXED = 2 + 4 + 8 + 8  # the message record's fields before its data
-
-
-class JsonTemplate:
-    """A JSON message's fixed text around ``slots`` numeric slots, cut from a sample object.
-
-    In the sample, a scalar slot is the string ``SLOT`` and an array slot the list ``[SLOT]``; a
-    scalar's token is one number and an array's the numbers between its brackets. The string
-    ``STAMP`` stands for a ``{"sec", "nsec"}`` timestamp, filled in per message by ``render``.
-    """
-
-    def __init__(self, sample: Any) -> None:
-        text = orjson.dumps(sample)
-        pieces = text.split(_SLOT_JSON)
-        if SLOT.encode() in b"".join(pieces):
-            raise ValueError("a template's fixed text may not contain the slot marker")
-        self.slots = len(pieces) - 1
-        self.stamped = _STAMP_JSON in text
-        self._parts: list[bytes] = [b""] * (2 * self.slots + 1)
-        self._parts[0::2] = pieces
-
-    def render(self, rows: Iterable[Sequence[bytes]], stamps_ns: Sequence[int] | None = None) -> list[bytes]:
-        """One message per row of tokens (``slots`` each); ``stamps_ns`` the timestamps if ``STAMP`` is used."""
-        parts, out = self._parts, []
-        for row in rows:
-            parts[1::2] = row  # raises if the row has the wrong number of tokens
-            out.append(b"".join(parts))
-        if self.stamped:
-            if stamps_ns is None or len(stamps_ns) != len(out):
-                raise ValueError("a stamped template needs one timestamp per message")
-            out = [m.replace(_STAMP_JSON, b'{"sec":%d,"nsec":%d}' % divmod(ns, 1_000_000_000))
-                   for m, ns in zip(out, stamps_ns)]
-        return out
-
-    def render_flat(self, tokens: list[bytes], stamps_ns: Sequence[int] | None = None) -> list[bytes]:
-        """``render`` of a flat token list, ``slots`` tokens a message."""
-        s = self.slots
-        if s == 0:
-            return self.render([[]] * len(stamps_ns or ()), stamps_ns)
-        return self.render((tokens[i:i + s] for i in range(0, len(tokens), s)), stamps_ns)
-
-
-def scalar_tokens(values: np.ndarray) -> list[bytes]:
-    """Each number of a non-empty 1-D array as JSON (NaN and infinities ``null``)."""
-    return orjson.dumps(np.ascontiguousarray(values), option=_NUMPY)[1:-1].split(b",")
-
-
-def row_tokens(rows: np.ndarray) -> list[bytes]:
-    """Each row of a non-empty 2-D array as the JSON between its brackets (``b""`` for no columns)."""
-    return orjson.dumps(np.ascontiguousarray(rows), option=_NUMPY)[2:-2].split(b"],[")
 
 
 class McapStream:
