@@ -37,8 +37,9 @@ Why the file looks the way it does:
 NaN and infinities become JSON ``null`` (orjson's behaviour); a step after a physics failure
 reads back with ``None`` entries rather than failing to serialise.
 
-The writer, the schemas and the reader of the file are one module (over the project's 400 lines
-on purpose): they define one format and change together.
+The writer, the project's schemas and the reader of the file are one module: they define one
+format and change together. Foxglove's schemas and payloads are ``runner.logs.mcap_foxglove``'s,
+the record-level writing ``runner.logs.mcap_stream``'s.
 """
 
 from __future__ import annotations
@@ -55,6 +56,11 @@ from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 
+from runner.logs.mcap_foxglove import (
+    FRAME_TRANSFORMS_SCHEMA,
+    JOINT_STATES_SCHEMA,
+    FoxgloveMessages,
+)
 from runner.logs.mcap_stream import McapStream
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
@@ -65,87 +71,12 @@ JOINT_STATES_TOPIC = "/joint_states"
 EVENTS_TOPIC = "/skillmotion/events"
 HEADER_METADATA = RUN_LOG_METADATA  # how skillmotion_io tells a run log from an asset MCAP
 SUMMARY_METADATA = "skillmotion.episode_summary"
-WORLD_FRAME = "world"
 ROOT_FRAME = "pelvis"  # the G1's floating base; its pose is StepRecord.root_pos / root_quat
 PROFILE = ""  # no MCAP profile: JSON messages are not ROS messages
 LIBRARY = "skillmotion-runner"
 
-_TIME = {
-    "type": "object",
-    "title": "time",
-    "properties": {
-        "sec": {"type": "integer", "minimum": 0},
-        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
-    },
-}
 _NUMBERS = {"type": "array", "items": {"type": ["number", "null"]}}
 
-
-def _xyz(title: str, keys: str) -> dict[str, Any]:
-    return {
-        "title": title,
-        "type": "object",
-        "properties": {k: {"type": "number"} for k in keys},
-        "required": list(keys),
-    }
-
-
-# foxglove-sdk schemas/jsonschema/FrameTransforms.json, structure and names as published
-# (descriptions shortened). Foxglove recognises the message by the schema name; the text is for
-# tools that validate.
-FRAME_TRANSFORMS_SCHEMA: dict[str, Any] = {
-    "title": "foxglove.FrameTransforms",
-    "description": "An array of FrameTransform messages",
-    "type": "object",
-    "properties": {
-        "transforms": {
-            "type": "array",
-            "items": {
-                "title": "foxglove.FrameTransform",
-                "description": "A transform between two reference frames in 3D space",
-                "type": "object",
-                "properties": {
-                    "timestamp": {**_TIME, "description": "Timestamp of transform"},
-                    "parent_frame_id": {"type": "string", "description": "Name of the parent frame"},
-                    "child_frame_id": {"type": "string", "description": "Name of the child frame"},
-                    "translation": _xyz("foxglove.Vector3", "xyz"),
-                    "rotation": _xyz("foxglove.Quaternion", "xyzw"),
-                },
-                "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
-            },
-            "description": "Array of transforms",
-        }
-    },
-    "required": ["transforms"],
-}
-
-# foxglove-sdk schemas/jsonschema/JointStates.json (descriptions shortened).
-JOINT_STATES_SCHEMA: dict[str, Any] = {
-    "title": "foxglove.JointStates",
-    "description": "The state of a set of joints at a given time.",
-    "type": "object",
-    "properties": {
-        "timestamp": {**_TIME, "description": "Timestamp of the joint states"},
-        "joints": {
-            "type": "array",
-            "items": {
-                "title": "foxglove.JointState",
-                "description": "The state of a single joint (revolute or prismatic).",
-                "type": "object",
-                "properties": {
-                    "name": {"type": "string", "description": "Joint name"},
-                    "position": {"type": "number", "description": "rad or m"},
-                    "velocity": {"type": "number", "description": "rad/s or m/s"},
-                    "acceleration": {"type": "number", "description": "rad/s^2 or m/s^2"},
-                    "effort": {"type": "number", "description": "Nm or N"},
-                },
-                "required": ["name"],
-            },
-            "description": "Joint states",
-        },
-    },
-    "required": ["timestamp", "joints"],
-}
 
 STEP_SCHEMA: dict[str, Any] = {
     "title": "skillmotion.Step",
@@ -195,42 +126,6 @@ _ARRAYS = ("q", "qd", "target", "action", "torque", "root_pos", "root_quat", "co
 _FIXED_SHAPES = {"root_pos": (3,), "root_quat": (4,), "ref_root_pos": (3,), "ref_root_quat": (4,)}
 
 
-class _FoxgloveMessages:
-    """``/tf`` and ``/joint_states`` payloads: the dicts built once per episode, numbers replaced per message.
-
-    Measured faster than building the dicts per message and than rendering the JSON from
-    templates with the numbers as tokens: orjson walks the structure, and only the numbers (Python
-    floats from ``tolist``, as before) are new per message.
-    """
-
-    def __init__(self, frames: list[str], joint_names: list[str]) -> None:
-        self._stamp = {"sec": 0, "nsec": 0}
-        self._tf = {"transforms": [_transform(self._stamp, c, [0.0] * 3, [1.0, 0.0, 0.0, 0.0]) for c in frames]}
-        self._translations = [t["translation"] for t in self._tf["transforms"]]
-        self._rotations = [t["rotation"] for t in self._tf["transforms"]]
-        self._joint_names = joint_names
-        self._joint_states: dict[int, tuple[dict[str, Any], list[dict[str, Any]]]] = {}
-
-    def tf(self, ns: int, pos: list[list[float]], quat_wxyz: list[list[float]]) -> bytes:
-        self._stamp["sec"], self._stamp["nsec"] = divmod(ns, 1_000_000_000)
-        for t, r, p, q in zip(self._translations, self._rotations, pos, quat_wxyz):
-            t["x"], t["y"], t["z"] = p
-            r["w"], r["x"], r["y"], r["z"] = q
-        return orjson.dumps(self._tf)
-
-    def joint_states(self, ns: int, q: list[float], qd: list[float], effort: list[float]) -> bytes:
-        n = min(len(self._joint_names), len(q), len(qd), len(effort))  # zip's length, as the names' zip
-        if n not in self._joint_states:
-            joints = [{"name": name, "position": 0.0, "velocity": 0.0, "effort": 0.0}
-                      for name in self._joint_names[:n]]
-            self._joint_states[n] = ({"timestamp": self._stamp, "joints": joints}, joints)
-        message, joints = self._joint_states[n]
-        self._stamp["sec"], self._stamp["nsec"] = divmod(ns, 1_000_000_000)
-        for j, p, v, e in zip(joints, q, qd, effort):
-            j["position"], j["velocity"], j["effort"] = p, v, e
-        return orjson.dumps(message)
-
-
 class McapEpisodeLogger:
     """An ``EpisodeLogger`` that streams one episode to an MCAP file at ``path``.
 
@@ -261,7 +156,7 @@ class McapEpisodeLogger:
         # Everything constant per episode is fixed here so a batch only converts arrays.
         self._joint_names = list(header.joint_names)
         self._body_idx = np.array([i for i, n in enumerate(header.body_names) if n != ROOT_FRAME], dtype=np.int64)
-        self._foxglove = _FoxgloveMessages([ROOT_FRAME] + [header.body_names[i] for i in self._body_idx],
+        self._foxglove = FoxgloveMessages([ROOT_FRAME] + [header.body_names[i] for i in self._body_idx],
                                            self._joint_names)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         file = open(self.path, "wb")  # lives until close()
@@ -394,17 +289,6 @@ class McapEpisodeLogger:
                 out.append((self._js_ch, ns, seq, self._foxglove.joint_states(ns, q[j], qd[j], torque[j])))
                 j += 1
         return out
-
-
-def _transform(stamp: Any, child: str, pos: list[Any], quat_wxyz: list[Any]) -> dict[str, Any]:
-    w, x, y, z = quat_wxyz
-    return {
-        "timestamp": stamp,
-        "parent_frame_id": WORLD_FRAME,
-        "child_frame_id": child,
-        "translation": {"x": pos[0], "y": pos[1], "z": pos[2]},
-        "rotation": {"x": x, "y": y, "z": z, "w": w},
-    }
 
 
 def _metadata_values(d: dict[str, Any]) -> dict[str, str]:
