@@ -10,7 +10,9 @@
 * ``recovery``: CHOREO's composition executed with a fall predictor watching every step; on a
   prediction holosoma LOCO takes over, and once stable the rest of the plan is composed again by
   CHOREO from the measured state (``skillmotion.replanning.LibraryReplanner`` on the same library)
-  and the episode goes on. Success is unchanged: every skill of the task's plan completes.
+  and the episode goes on (or, when the robot is stable near the interrupted reference, its tracker resumes it
+  without a replan). A prediction takes over only when ``runner.fall_predict.ConfirmRule`` confirms it.
+  Success is unchanged: every skill of the task's plan completes.
 
 Both run one episode at a time (the supervisor's single-episode path), never in a lockstep batch.
 The report adds, for the recovery arm, the recovery rate (predicted falls caught: stable within the
@@ -68,9 +70,10 @@ def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:
     if rec is None:
         return
     done = rec["plan_completed"]
-    record["recovery"] = {k: rec[k] for k in ("predictions", "takeovers", "caught", "failed", "replans")}
+    record["recovery"] = {k: rec.get(k, 0) for k in ("predictions", "unconfirmed", "takeovers", "caught", "failed",
+                                                      "handbacks", "replans")}
     record["progress"] = sum(done) / len(done) if done else 0.0
-    if not rec["replans"]:
+    if not (rec["replans"] or rec.get("handbacks")):
         return
     for b in record.get("boundaries", []):
         if done[b["index"]] and done[b["index"] + 1]:
@@ -88,8 +91,9 @@ def recovery_rates(records: list[dict[str, Any]], arm: str = "recovery", plain: 
     predicted = sum(r["recovery"]["takeovers"] for r in mine)
     caught = sum(r["recovery"]["caught"] for r in mine)
     alarms = [r for r in mine if key(r) in plain_ok]
-    return {"episodes": len(mine), "takeovers": predicted, "caught": caught, "replans": sum(r["recovery"]["replans"]
-                                                                                            for r in mine),
+    total = lambda k: sum(r["recovery"].get(k, 0) for r in mine)  # noqa: E731
+    return {"episodes": len(mine), "takeovers": predicted, "caught": caught, "replans": total("replans"),
+            "handbacks": total("handbacks"), "unconfirmed": total("unconfirmed"),
             "recovery_rate": rate(caught, predicted),
             "false_alarm_rate": rate(sum(1 for r in alarms if r["recovery"]["takeovers"]), len(alarms)),
             "saved": sum(1 for r in mine if r.get("success") and key(r) not in plain_ok)}
@@ -104,7 +108,8 @@ def recovery_markdown(rates: dict[str, Any]) -> str:
         return f"{q['k']}/{q['n']} = {100 * q['rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
 
     return ("\nRecovery arm (CHOREO with the fall predictor, holosoma LOCO recovery and CHOREO replanning from the "
-            f"measured state): {rates['episodes']} episodes, {rates['takeovers']} takeovers, {rates['replans']} "
-            f"replans. Recovery rate (predicted falls caught): {pct(rates['recovery_rate'])}. False-alarm rate "
+            f"measured state): {rates['episodes']} episodes, {rates['takeovers']} takeovers, "
+            f"{rates.get('unconfirmed', 0)} predictions the confirmation rule did not confirm, "
+            f"{rates.get('handbacks', 0)} hand-backs, {rates['replans']} replans. Recovery rate (predicted falls caught): {pct(rates['recovery_rate'])}. False-alarm rate "
             f"(episodes with a takeover among those plain CHOREO completes on the same task and seed): "
             f"{pct(rates['false_alarm_rate'])}. Episodes completed only with recovery: {rates['saved']}.\n")

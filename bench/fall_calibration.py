@@ -8,9 +8,12 @@ the predictor's values recorded every step. Tasks split by a hash of their id in
 half and a held-out half; the benchmark's ``--budget small`` tasks are always held out. Each
 candidate (the default thresholds with the rotation and tilt signs scaled by a factor) is judged
 again on the recorded values (``runner.fall_predict.first_warning``); the chosen one is the
-smallest factor with no warning on a completed calibration run. Prints one JSON document.
+smallest factor with no warning on a completed calibration run. The fall condition of
+``runner.falls`` is recorded too, so the confirmation rules (``runner.fall_predict.ConfirmRule``:
+the predictor alone, confirmed by the fall condition, confirmed by a hold time) are judged on the
+same runs (``first_takeover``). Prints one JSON document.
 
-    python -m bench.fall_calibration --tasks 48 --scales 1,1.25,1.5,1.75,2
+    python -m bench.fall_calibration --tasks 48 --scales 1,1.25,1.5,1.75,2 --holds 0.2,0.3,0.5
 """
 
 from __future__ import annotations
@@ -24,7 +27,17 @@ from typing import Any
 
 from tqdm import tqdm
 
-from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, first_warning, measure
+from runner.fall_predict import (
+    DEFAULT_PREDICTOR,
+    PREDICTOR_ONLY,
+    ConfirmRule,
+    FallPredictor,
+    PredictorConfig,
+    first_takeover,
+    first_warning,
+    measure,
+)
+from runner.falls import FallDetector
 
 SCALED = ("tilt_excess_rad", "angmom", "joint_tilt_rad", "joint_angmom")  # the signs a dynamic skill raises
 
@@ -52,26 +65,45 @@ def plain_run(task: dict, library: str, perturb: str, seed: int) -> dict[str, An
     ep = Episode(reference, tracker.spec, config)
     tracker.reset(reference, ep.observation)
     predictor = FallPredictor(ep.scene, ep.dt, DEFAULT_PREDICTOR)
+    watch = FallDetector(control_dt=ep.dt)
     series = []
     while not ep.done:
         advance(ep, tracker)
         if ep.done and ep.fall is None:
             break
-        feet = ep.contacts.classify(ep.data)[0]
+        feet, bad, brief = ep.contacts.classify(ep.data)
         low = None if ep.ref_low_z is None else partial(ep.ref_low_z, ep.ref.frame)
         predictor.update(ep.t, measure(ep.model, ep.data, feet), ep.ref, low)
-        series.append({k: round(v, 5) for k, v in predictor.last_values.items()})
+        cond = watch.condition(float(ep.data.qpos[2]), float(ep.ref.root_pos[2]), bad, brief, ref_low_z=low)
+        series.append({**{k: round(v, 5) for k, v in predictor.last_values.items()},
+                       "condition": float(cond is not None)})
     return {"task_id": task["id"], "composed": True, "completed": ep.fall is None and ep.failure is None,
             "series": series}
 
 
-def false_alarms(runs: list[dict], config: PredictorConfig) -> dict[str, Any]:
-    """Completed runs that ``config`` warns (a false alarm each), and falls it warns."""
+def false_alarms(runs: list[dict], config: PredictorConfig, rule: ConfirmRule | None = None,
+                 control_dt: float = 0.02) -> dict[str, Any]:
+    """Completed runs that ``config`` warns (a false alarm each), and falls it warns; with ``rule``, those
+    it would take over in (``first_takeover``)."""
+    def hit(series: list) -> bool:
+        if rule is None:
+            return first_warning(series, config) is not None
+        return first_takeover(series, config, rule, control_dt) is not None
+
     done = [r for r in runs if r.get("composed") and r["completed"]]
     fell = [r for r in runs if r.get("composed") and not r["completed"]]
-    warned = [r["task_id"] for r in done if first_warning(r["series"], config) is not None]
+    warned = [r["task_id"] for r in done if hit(r["series"])]
     return {"completed": len(done), "false_alarms": len(warned), "warned_tasks": warned, "fell": len(fell),
-            "falls_warned": sum(1 for r in fell if first_warning(r["series"], config) is not None)}
+            "falls_warned": sum(1 for r in fell if hit(r["series"]))}
+
+
+def confirm_rules(holds: list[float]) -> dict[str, ConfirmRule]:
+    """The rules judged: the predictor alone, the fall condition alone, each hold time alone and with it."""
+    rules = {"predictor_only": PREDICTOR_ONLY, "condition": ConfirmRule(by_condition=True, hold_s=float("inf"))}
+    for h in holds:
+        rules[f"hold_{h:g}"] = ConfirmRule(by_condition=False, hold_s=h)
+        rules[f"condition_or_hold_{h:g}"] = ConfirmRule(by_condition=True, hold_s=h)
+    return rules
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--perturb", default="push")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scales", default="1,1.25,1.5,1.75,2", help="comma-separated threshold factors to judge")
+    ap.add_argument("--holds", default="0.2,0.3,0.5", help="comma-separated confirmation hold times (s) to judge")
     args = ap.parse_args(argv)
     lib = args.library
     manifest = task_mod.load_manifest(task_mod.MANIFEST)
@@ -99,10 +132,13 @@ def main(argv: list[str] | None = None) -> int:
         runs[half(t)].append(plain_run(t, lib, args.perturb, args.seed))
     factors = [float(x) for x in args.scales.split(",")]
     table = {f"{f:g}": {h: false_alarms(rs, scaled(DEFAULT_PREDICTOR, f)) for h, rs in runs.items()} for f in factors}
+    rules = confirm_rules([float(x) for x in args.holds.split(",")])
+    by_rule = {name: {h: false_alarms(rs, DEFAULT_PREDICTOR, rule) for h, rs in runs.items()}
+               for name, rule in rules.items()}
     chosen = next((f for f in factors if table[f"{f:g}"]["calibration"]["false_alarms"] == 0), None)
     print(json.dumps({"perturb": args.perturb, "seed": args.seed, "library": lib,
                       "tasks": {h: [r["task_id"] for r in rs] for h, rs in runs.items()},
-                      "by_factor": table, "chosen_factor": chosen,
+                      "by_factor": table, "by_confirm_rule": by_rule, "chosen_factor": chosen,
                       "chosen": scaled(DEFAULT_PREDICTOR, chosen).to_dict() if chosen else None}))
     return 0
 

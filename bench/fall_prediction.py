@@ -8,7 +8,9 @@ and the largest value of each sign. Prints one JSON document.
 With ``--recover`` the recovery controller (``runner.recovery``) takes over at the first warning;
 ``--recovery-config`` sets its options (a JSON object of ``RecoveryConfig`` fields, e.g.
 ``'{"strategy": "stand"}'``) and ``--summary`` prints, instead of the episodes, the catch rate
-(predicted falls that ended stable / predicted falls) overall and per push force.
+(predicted falls that ended stable / predicted falls) overall and per push force. ``--confirm`` (a JSON
+object of ``runner.fall_predict.ConfirmRule`` fields; default the predictor alone, ``{"by_condition":
+false, "hold_s": 0}``) says when a warning becomes a takeover: lead times are then the takeover's.
 
     python -m bench.fall_prediction --clips twist2/example_motions/0807_yanjie_walk_008.pkl \
         --forces 0,200,300,400 --directions 0,90,180
@@ -28,7 +30,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, measure
+from runner.fall_predict import (
+    DEFAULT_PREDICTOR,
+    PREDICTOR_ONLY,
+    Confirmation,
+    ConfirmRule,
+    FallPredictor,
+    PredictorConfig,
+    measure,
+)
 from runner.falls import PERSIST_STEPS, FallDetector
 from runner.recovery import RecoveryConfig, RecoveryController
 from runner.reference import Reference
@@ -73,8 +83,9 @@ def recover(controller: RecoveryController, scene: Scene, d: mujoco.MjData, t: f
 
 def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
                    config: PredictorConfig = DEFAULT_PREDICTOR, with_series: bool = False,
-                   recovery: RecoveryController | None = None) -> dict:
-    """One episode with an optional push: first warning, fall, and the largest value of each sign."""
+                   recovery: RecoveryController | None = None, confirm: ConfirmRule = PREDICTOR_ONLY) -> dict:
+    """One episode with an optional push: first warning (the first ``confirm`` confirms), fall, and the
+    largest value of each sign."""
     spec = tracker.spec
     scene = private_scene(spec) if recovery is not None else build_scene(spec.scene_config())
     m, d = scene.model, scene.new_data()
@@ -82,6 +93,7 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
     dt = spec.control_dt
     contacts, falls = ContactClassifier(scene), FallDetector(control_dt=dt)
     predictor = FallPredictor(scene, dt, config)
+    confirmation = Confirmation(confirm, dt)
     proprio = proprio_of(scene, d)
     tracker.reset(reference, proprio)
     warned: dict | None = None
@@ -99,7 +111,8 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
         feet, bad, brief = contacts.classify(d)
         low = partial(reference.lowest_z, ref.frame)
         pred = predictor.update(t + dt, measure(m, d, feet), ref, low)
-        if pred is not None and warned is None:
+        cause = falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief, ref_low_z=low)
+        if confirmation.update(pred is not None, cause is not None) and pred is not None and warned is None:
             warned = {"time": pred.time, "issued": round(t + dt, 4), "cause": pred.cause}
             if recovery is not None:
                 warned["recovery"] = recover(recovery, scene, d, t + dt, push, spec)
@@ -107,8 +120,7 @@ def pushed_episode(reference: Reference, tracker: Tracker, push: Push | None,
         series.append([round(t + dt, 3), *(round(v, 4) for v in predictor.last_values.values())])
         for key, v in predictor.last_values.items():
             peak[key] = max(peak.get(key, -np.inf), v)
-        fall = falls.update(t + dt, falls.condition(float(proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief,
-                                                    ref_low_z=low))
+        fall = falls.update(t + dt, cause)
         if fall is not None:
             break
     return {"asset": reference.name, "push": push.__dict__ if push else None, "warned": warned,
@@ -148,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--recovery-config", default="{}", help="JSON object of RecoveryConfig fields (with --recover)")
     ap.add_argument("--summary", action="store_true", help="print the catch rate instead of the episodes")
     ap.add_argument("--predictor-config", default="{}", help="JSON object of PredictorConfig fields (thresholds)")
+    ap.add_argument("--confirm", default='{"by_condition": false, "hold_s": 0}',
+                    help="JSON object of ConfirmRule fields: when a warning becomes a takeover")
     args = ap.parse_args(argv)
     out = []
     try:
@@ -164,6 +178,13 @@ def main(argv: list[str] | None = None) -> int:
         predictor = PredictorConfig.from_dict(doc)
     except (ValueError, TypeError) as exc:
         ap.error(f"--predictor-config: {exc}")
+    try:
+        doc = json.loads(args.confirm)
+        if not isinstance(doc, dict):
+            raise ValueError("not a JSON object of ConfirmRule fields")
+        confirm = ConfirmRule.from_dict(doc)
+    except (ValueError, TypeError) as exc:
+        ap.error(f"--confirm: {exc}")
     controller = RecoveryController(config=config) if args.recover else None
     for rel in args.clips.split(","):
         res = convert_file(SourceFile(path=args.motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))
@@ -176,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
                 for a in ([0.0] if f == 0 else [float(x) for x in args.directions.split(",")]):
                     push = Push(f, a, args.push_start, args.push_s) if f > 0 else None
                     out.append(pushed_episode(ref, make_tracker(args.tracker), push, predictor,
-                                              with_series=args.series, recovery=controller))
+                                              with_series=args.series, recovery=controller, confirm=confirm))
     print(json.dumps(summary(out, config if args.recover else None) if args.summary else out))
     return 0
 

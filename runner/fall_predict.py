@@ -34,6 +34,18 @@ warned none of either half and still predicted all 27 falls of a push sweep (the
 instead of 0.34 s (0.12 s); the catch rate on that sweep was 1 of 27 either way, yet the 250 N shove
 of the GMT walk that the defaults catch (tests/test_fall_recovery.py) was no longer caught. The
 defaults stay; the factor is ``bench.fall_calibration.scaled``.
+
+A prediction alone does not take the robot from its tracker: :class:`ConfirmRule` asks, too, that
+the reference-relative fall condition of ``runner.falls`` has begun (the persistent rule not yet
+fired), or that the prediction has held ``hold_s``; ``first_takeover`` judges recorded values
+(with the condition recorded as ``condition`` 0/1) under a rule, as ``first_warning`` does. On the
+benchmark's pushes the predictor alone took over 4 times in 24 episodes, every one a false alarm,
+2 of them ending episodes plain CHOREO completes. Measured (``python -m bench.fall_prediction --clips
+gmt/motions/walk_stand.pkl --forces 250,400,700 --directions 0,90,180,270 --recover --summary
+--confirm ...``): the predictor alone caught 3 of 7 predicted falls (the 250 N shove, two of 400 N);
+confirmed by the fall condition, by a hold of 0.04, 0.1, 0.2 or 0.3 s, or by either, none (LOCO's
+window closes within two control steps of the first warning). With equal catches the default is
+the strictest: the fall condition must agree (no takeover by time alone).
 """
 
 from __future__ import annotations
@@ -177,6 +189,71 @@ def first_warning(series: Sequence[Mapping[str, float]], cfg: PredictorConfig) -
         if run >= cfg.persist_steps:
             return k
     return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConfirmRule:
+    """When a prediction becomes a takeover: at once (``by_condition`` False, ``hold_s`` 0); when the fall
+    condition of ``runner.falls`` holds at the same step (``by_condition``); or once the prediction has
+    been issued for ``hold_s`` (inf: never by time alone). The default takes over only where the fall
+    condition agrees (module docstring: every confirmed rule measured caught the same, none)."""
+
+    by_condition: bool = True
+    hold_s: float = float("inf")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"by_condition": self.by_condition, "hold_s": "inf" if np.isinf(self.hold_s) else self.hold_s}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> ConfirmRule:
+        unknown = sorted(set(doc) - {"by_condition", "hold_s"})
+        if unknown:
+            raise ValueError(f"confirmation rule: unknown field {unknown[0]!r}")
+        by = doc.get("by_condition", True)
+        if not isinstance(by, bool):
+            raise ValueError(f"confirmation rule: field 'by_condition' is {by!r}, not true or false")
+        hold = float(doc.get("hold_s", float("inf")))
+        if not hold >= 0:
+            raise ValueError(f"confirmation rule: field 'hold_s' is {hold!r}, not a time >= 0")
+        return cls(by_condition=by, hold_s=hold)
+
+    def confirms(self, held_s: float, condition: bool) -> bool:
+        """Whether a prediction issued ``held_s`` ago (0: issued now), with the fall condition present or
+        not, is a takeover."""
+        return held_s >= self.hold_s - 1e-9 or (self.by_condition and condition)
+
+
+DEFAULT_CONFIRM = ConfirmRule()
+PREDICTOR_ONLY = ConfirmRule(by_condition=False, hold_s=0.0)  # every prediction takes over
+
+
+def first_takeover(series: Sequence[Mapping[str, float]], cfg: PredictorConfig, rule: ConfirmRule,
+                   control_dt: float) -> int | None:
+    """The step index at which a supervisor under ``rule`` would take over on recorded ``values`` (each with
+    ``condition``: 1 where the fall condition held that step)."""
+    run = 0
+    for k, values in enumerate(series):
+        run = run + 1 if judge(values, cfg) is not None else 0
+        if run >= cfg.persist_steps and rule.confirms((run - cfg.persist_steps) * control_dt,
+                                                      bool(values.get("condition", 0.0))):
+            return k
+    return None
+
+
+class Confirmation:
+    """Stateful ``ConfirmRule``: one per episode, ``update`` once per control step with that step's prediction."""
+
+    def __init__(self, rule: ConfirmRule, control_dt: float) -> None:
+        self.rule, self.control_dt = rule, control_dt
+        self.reset()
+
+    def reset(self) -> None:
+        self._issued = 0  # consecutive steps with a prediction
+
+    def update(self, predicted: bool, condition: bool) -> bool:
+        """Whether to take over now."""
+        self._issued = self._issued + 1 if predicted else 0
+        return predicted and self.rule.confirms((self._issued - 1) * self.control_dt, condition)
 
 
 class FallPredictor:

@@ -197,6 +197,33 @@ class RoutedTracker(Tracker):
                                    field=f"semantic.provenance.composition.segments.{i}.tracker") from exc
         return cls(reference, trackers, per_segment)
 
+    def for_remainder(self, reference: Reference, first_skill: int) -> RoutedTracker:
+        """The routed tracker for a replanned ``reference`` whose first skill is this table's skill
+        ``first_skill`` (plan index): each of its skills keeps the tracker this table gives that plan
+        index, a transition the incoming skill's, segments after the last skill the last one's; the
+        same tracker instances (each reset when it takes control)."""
+        mine = [self.per_segment[i] for i, s in enumerate(self.reference.segments) if s.kind == "skill"]
+        if not mine:
+            raise RoutingError("the routed reference has no skill segment to take trackers from",
+                               field="composition.segments")
+        kinds = [s.kind for s in reference.segments]
+        per_skill = [mine[min(first_skill + k, len(mine) - 1)] for k in range(sum(k == "skill" for k in kinds))]
+        per_segment, k = [], 0
+        for kind in kinds:
+            per_segment.append(per_skill[min(k, len(per_skill) - 1)] if per_skill else mine[-1])
+            k += kind == "skill"
+        return RoutedTracker(reference, self.trackers, per_segment)
+
+    def resume(self, step: int, proprio: Proprio, model: mujoco.MjModel | None = None,
+               motor_factor: np.ndarray | None = None) -> None:
+        """Warm-start the tracker in control at control step ``step`` of the reference (after another
+        controller held the robot: a recovery), as a hand-over would, with its physics on ``model``."""
+        t = step * self.control_dt
+        self.trackers[self._active].reset(ShiftedReference(self.reference, t), proprio)  # type: ignore[arg-type]
+        self._t0 = t
+        if model is not None:
+            apply_spec(model, self.spec, motor_factor)
+
     @property
     def active(self) -> str:
         """The name of the tracker in control."""

@@ -6,8 +6,12 @@ supervisor drives one such episode and, between its control steps:
 * hands over between trackers at a routed composition's switches (``runner.routing``), each
   switch an event;
 * with a :class:`RecoveryPolicy`, runs a ``FallPredictor`` after every step; on a prediction it
-  emits ``fall_predicted``, the ``RecoveryController`` takes over (``recovery_takeover``), and
-  once the robot is stable (``recovery_stable``) the ``Replanner`` it was handed composes the
+  emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default: the
+  reference-relative fall condition of ``runner.falls`` has begun) the ``RecoveryController`` takes
+  over (``recovery_takeover``), and once the robot is stable (``recovery_stable``) either, when it
+  stands within ``handback_max_error_rad`` (mean joint error) of the interrupted reference, the
+  tracker resumes that reference where it was left, after the recovery's pause
+  (``recovery_handback``, no replan), or the ``Replanner`` it was handed composes the
   rest of the plan from the measured state (``replan``); the episode goes on with the same
   MjData, perturbation draw, step counter and loggers, on the replanned reference, so times
   continue and there is one MCAP and one Rerun recording. The interrupted skill is retried once
@@ -19,7 +23,8 @@ segment times on the episode's clock, a ``recovery`` segment for each takeover).
 the success rule is unchanged in meaning: every planned skill of the original plan completes
 (counted by plan index across replans, never from a replanned reference's segments) and the
 episode neither falls nor fails. After a replan the tracker in control at the takeover follows the
-replanned reference alone (a replan names no routing). During a recovery the perturbation's pushes
+replanned reference alone; a routed episode routes the replanned reference anew, each remaining skill
+with the tracker the original table gives its plan index (``RoutedTracker.for_remainder``). During a recovery the perturbation's pushes
 continue on schedule; observation noise and action delay do not apply to LOCO.
 """
 
@@ -27,33 +32,48 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import partial
 from typing import Any, cast
 
 import numpy as np
 
 from runner.execute import EpisodeConfig, advance
-from runner.fall_predict import DEFAULT_PREDICTOR, FallPredictor, PredictorConfig, measure
+from runner.fall_predict import (
+    DEFAULT_CONFIRM,
+    DEFAULT_PREDICTOR,
+    Confirmation,
+    ConfirmRule,
+    FallPredictor,
+    PredictorConfig,
+    measure,
+)
 from runner.falls import FallDetector
 from runner.logs.base import EpisodeLogger
 from runner.metrics import EpisodeMetrics
-from runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
+from runner.phases import Delayed, Offset, Phase, combine, n_segments, phase_loggers, plan_completed
+from runner.records import EpisodeRecord, Event, SegmentOutcome, StepRecord
 from runner.recovery import (
     DEFAULT_RECOVERY,
+    MeasuredState,
     PlanProgress,
     RecoveryConfig,
     RecoveryController,
     RecoveryStatus,
     Replanner,
 )
-from runner.reference import Reference, RefState
-from runner.routing import RoutedTracker, private_scene
+from runner.reference import Reference
+from runner.routing import RoutedTracker, ShiftedReference, apply_spec, private_scene
 from runner.stepping import Episode, episode_steps
-from runner.trackers.base import Proprio, Tracker
+from runner.trackers.base import Tracker
 
 REPLANNER_GROUP = "skillmotion.replanners"  # entry points: name -> factory(library path) -> Replanner
-EVENT_KINDS = ("fall_predicted", "recovery_takeover", "recovery_stable", "recovery_failed", "replan")
+EVENT_KINDS = ("fall_predicted", "recovery_takeover", "recovery_stable", "recovery_failed", "recovery_handback",
+               "replan")
+HANDBACK_MAX_ERROR_RAD = 0.1
+"""Mean absolute joint error (rad) to the interrupted reference under which a stable robot is handed back
+to its tracker without replanning: about the tracking error TWIST2 itself runs with (the benchmark's
+plain runs average 0.03-0.09 rad)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,17 +82,22 @@ class RecoveryPolicy:
 
     predictor: PredictorConfig = DEFAULT_PREDICTOR
     recovery: RecoveryConfig = DEFAULT_RECOVERY
+    confirm: ConfirmRule = DEFAULT_CONFIRM  # when a prediction takes the robot from its tracker
+    handback_max_error_rad: float = HANDBACK_MAX_ERROR_RAD  # a stable robot this near the reference resumes it
 
     def to_dict(self) -> dict[str, Any]:
-        return {"predictor": self.predictor.to_dict(), "recovery": self.recovery.to_dict()}
+        return {"predictor": self.predictor.to_dict(), "recovery": self.recovery.to_dict(),
+                "confirm": self.confirm.to_dict(), "handback_max_error_rad": self.handback_max_error_rad}
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> RecoveryPolicy:
-        unknown = sorted(set(doc) - {"predictor", "recovery"})
+        unknown = sorted(set(doc) - {"predictor", "recovery", "confirm", "handback_max_error_rad"})
         if unknown:
             raise ValueError(f"recovery policy: unknown field {unknown[0]!r}")
         return cls(predictor=PredictorConfig.from_dict(doc.get("predictor", {})),
-                   recovery=RecoveryConfig.from_dict(doc.get("recovery", {})))
+                   recovery=RecoveryConfig.from_dict(doc.get("recovery", {})),
+                   confirm=ConfirmRule.from_dict(doc.get("confirm", {})),
+                   handback_max_error_rad=float(doc.get("handback_max_error_rad", HANDBACK_MAX_ERROR_RAD)))
 
 
 DEFAULT_POLICY = RecoveryPolicy()
@@ -91,76 +116,6 @@ def load_replanner(library: str, name: str = "library") -> Replanner:
     if not found:
         raise UsageError(f"no replanner {name!r} is installed (entry-point group {REPLANNER_GROUP})", field="recover")
     return cast(Replanner, found[0].load()(Path(library)))
-
-
-class _Delayed:
-    """A replanned reference on the episode's clock: ``at(t)`` is ``base.at(t - t0)`` (frames are base's)."""
-
-    def __init__(self, base: Reference, t0: float) -> None:
-        self.base, self.t0 = base, t0
-
-    @property
-    def duration_s(self) -> float:
-        return self.t0 + self.base.duration_s
-
-    def at(self, t: float) -> RefState:
-        return self.base.at(t - self.t0)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.base, name)
-
-
-class _Offset(Tracker):
-    """A tracker reset on a replanned reference, asked for actions on the episode's clock."""
-
-    def __init__(self, inner: Tracker, t0: float) -> None:
-        self.inner, self.t0, self.spec = inner, t0, inner.spec
-
-    def reset(self, reference: Reference, proprio: Proprio) -> None:
-        self.inner.reset(reference, proprio)
-
-    def act(self, t: float, proprio: Proprio) -> tuple[np.ndarray, np.ndarray]:
-        return self.inner.act(t - self.t0, proprio)
-
-
-class _PhaseLoggers:
-    """The loggers as one phase's metrics sees them: the header only from the first phase, segment
-    indices shifted into the combined segment table, and ``close`` left to the supervisor."""
-
-    def __init__(self, loggers: tuple[EpisodeLogger, ...], *, first: bool, segment_offset: int) -> None:
-        self.loggers, self.first, self.offset = loggers, first, segment_offset
-
-    def open(self, header: EpisodeHeader) -> None:
-        if self.first:
-            for log in self.loggers:
-                log.open(header)
-
-    def step(self, record: StepRecord) -> None:
-        rec = replace(record, segment=record.segment + self.offset) if self.offset else record
-        for log in self.loggers:
-            log.step(rec)
-
-    def event(self, ev: Event) -> None:
-        for log in self.loggers:
-            log.event(ev)
-
-    def close(self, record: EpisodeRecord) -> None:
-        pass
-
-
-def _phase_loggers(loggers: tuple[EpisodeLogger, ...], *, first: bool, segment_offset: int
-                   ) -> tuple[EpisodeLogger, ...]:
-    return (cast(Any, _PhaseLoggers(loggers, first=first, segment_offset=segment_offset)),) if loggers else ()
-
-
-@dataclass
-class _Phase:
-    reference: Reference
-    t0: float  # episode time of the reference's time 0
-    plan_offset: int  # plan index of the reference's first skill
-    metrics: EpisodeMetrics
-    segment_offset: int
-    cut_s: float | None = None  # episode time it was interrupted at
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -183,9 +138,11 @@ class Supervised:
 @dataclass
 class _Counts:
     predictions: int = 0
+    unconfirmed: int = 0  # predictions that ended without a takeover
     takeovers: int = 0
     caught: int = 0
     failed: int = 0
+    handbacks: int = 0
     replans: int = 0
     recoveries: list[dict[str, Any]] = field(default_factory=list)
 
@@ -197,46 +154,64 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     """One episode of ``reference``: routed when ``tracker`` is a ``RoutedTracker``, watched and recovered
     when ``policy`` is given (``replanner`` composes the rest of ``plan``, the skill labels in order;
     default: the reference's skill segment names)."""
-    routed = tracker if isinstance(tracker, RoutedTracker) else None
+    table = tracker if isinstance(tracker, RoutedTracker) else None
+    routed = table  # the routed tracker of the current phase (a replan routes its remainder by plan index)
     scene = private_scene(tracker.spec) if (routed is not None or policy is not None) else None
     plan = list(plan) if plan is not None else [s.name for s in reference.segments if s.kind == "skill"]
     started = time.perf_counter()
-    metrics = EpisodeMetrics(reference, _phase_loggers(loggers, first=True, segment_offset=0))
+    metrics = EpisodeMetrics(reference, phase_loggers(loggers, first=True, segment_offset=0))
     ep = Episode(reference, tracker.spec, config, observer=metrics, scene=scene)
     metrics.open(ep)
     tracker.reset(reference, ep.observation)
-    phases = [_Phase(reference, 0.0, 0, metrics, 0)]
+    phases = [Phase(reference, 0.0, 0, metrics, 0)]
     predictor = FallPredictor(ep.scene, ep.dt, policy.predictor) if policy is not None else None
     controller = RecoveryController(recovery_tracker, policy.recovery) if policy is not None else None
+    confirm = Confirmation(policy.confirm if policy else DEFAULT_CONFIRM, ep.dt)
+    watch = FallDetector(control_dt=ep.dt)  # the episode's fall condition, read here (the rule's run is ep.falls')
     progress, counts = PlanProgress(plan), _Counts()
     extra_segments: list[tuple[int, SegmentOutcome]] = []  # (phase index it follows, recovery segment)
     driver: Tracker = tracker
+    k0 = 0  # the control step at the current routed reference's time 0
+    open_pred = False  # a prediction issued and not yet ended or confirmed
     while not ep.done:
-        if routed is not None and driver is routed:
-            ev = routed.on_switch(ep.k, ep.observation, ep.model, ep.perturb.motor_factor)
+        if routed is not None:
+            ev = routed.on_switch(ep.k - k0, ep.observation, ep.model, ep.perturb.motor_factor)
             if ev is not None:
                 ep.spec = routed.spec  # the incoming tracker's decimation
-                ep.emit(ev)
+                ep.emit(replace_time(ev, ep.t))
         advance(ep, driver)
         if predictor is None or ep.done:
             continue
-        feet = ep.contacts.classify(ep.data)[0]
+        feet, bad, brief = ep.contacts.classify(ep.data)
         low = None if ep.ref_low_z is None else partial(ep.ref_low_z, ep.ref.frame)
         pred = predictor.update(ep.t, measure(ep.model, ep.data, feet), ep.ref, low)
+        cond = watch.condition(float(ep.data.qpos[2]), float(ep.ref.root_pos[2]), bad, brief, ref_low_z=low)
+        take = confirm.update(pred is not None, cond is not None)
         if pred is None:
+            counts.unconfirmed += open_pred
+            open_pred = False
+            continue
+        if not open_pred:
+            counts.predictions += 1
+            open_pred = True
+            ep.emit(Event(time=ep.t, kind="fall_predicted", text=f"{pred.cause} (since {pred.time:.2f} s)"))
+        if not take:
             continue
         assert controller is not None and policy is not None
-        counts.predictions += 1
-        ep.emit(Event(time=ep.t, kind="fall_predicted", text=f"{pred.cause} (since {pred.time:.2f} s)"))
+        open_pred = False
         phase = phases[-1]
         phase.cut_s = t_take = ep.t
-        in_control = routed.trackers[routed.active] if (routed is not None and driver is routed) else \
-            (driver.inner if isinstance(driver, _Offset) else driver)
-        status = _recover(ep, controller, loggers, _n_segments(phases) + len(extra_segments), counts)
+        k_take = ep.k
+        in_control = routed.trackers[routed.active] if routed is not None else \
+            (driver.inner if isinstance(driver, Offset) else driver)
+        why = "with the fall condition: " + cond if cond is not None else \
+            f"predicted for {t_take - pred.time:.2f} s"
+        status = _recover(ep, controller, loggers, n_segments(phases) + len(extra_segments), counts, why)
         extra_segments.append((len(phases) - 1, SegmentOutcome(
             name=f"recovery ({controller.tracker.spec.name})", kind="recovery", completed=status.state == "stable",
             mean_joint_error=None, start_s=t_take, end_s=ep.t, reached=True)))
-        counts.recoveries.append({"predicted": pred.to_dict(), "takeover_s": t_take, **status.to_dict()})
+        counts.recoveries.append({"predicted": pred.to_dict(), "takeover_s": t_take, "confirmed": why,
+                                  **status.to_dict()})
         if status.state != "stable":
             counts.failed += 1
             ep.emit(Event(time=ep.t, kind="recovery_failed", text=status.reason))
@@ -247,7 +222,30 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         ep.emit(Event(time=ep.t, kind="recovery_stable",
                       text=f"stable for {status.stable_s:.2f} s after {status.elapsed_s:.2f} s; {in_control.spec.name} "
                            "back in control"))
-        remaining = progress.remaining(phase.reference, t_take - phase.t0)
+        base = _base(phase.reference)
+        t_base = t_take - phase.t0  # the interrupted reference's time at the takeover
+        error = pose_error(state, base, t_base)
+        counts.recoveries[-1]["pose_error_rad"] = round(error, 4)
+        if error <= policy.handback_max_error_rad:  # near the reference: resume it where it was left
+            counts.handbacks += 1
+            t0 = phase.t0 + (ep.t - t_take)
+            ep.emit(Event(time=ep.t, kind="recovery_handback", text=f"{in_control.spec.name} resumes the reference "
+                          f"at {t_base:.2f} s (mean joint error {error:.3f} rad)"))
+            seg_offset = n_segments(phases) + len(extra_segments)
+            delayed = cast(Reference, Delayed(base, t0))
+            metrics = EpisodeMetrics(delayed, phase_loggers(loggers, first=False, segment_offset=seg_offset))
+            phases.append(Phase(delayed, t0, phase.plan_offset, metrics, seg_offset, resume_s=t_base))
+            _rebind(ep, delayed, base, metrics)
+            if routed is not None:
+                k0 += ep.k - k_take
+                routed.resume(ep.k - k0, ep.observation)
+                driver = Offset(routed, k0 * ep.dt)
+            else:
+                in_control.reset(cast(Reference, ShiftedReference(base, t_base)), ep.observation)
+                driver = Offset(in_control, ep.t)
+            watch = _after_rebind(ep, driver, predictor, confirm)
+            continue
+        remaining = progress.remaining(phase.reference, t_base)
         if not remaining:
             ep.done = True  # nothing of the plan left: the episode ends where the recovery left it
             break
@@ -262,37 +260,55 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         counts.replans += 1
         ep.emit(Event(time=ep.t, kind="replan", text=f"from the measured state: {', '.join(remaining)} ("
                       + ", ".join(f"{s.kind} {s.name}" for s in replanned.segments) + ")"))
-        seg_offset = _n_segments(phases) + len(extra_segments)
-        delayed = cast(Reference, _Delayed(replanned, ep.t))
-        metrics = EpisodeMetrics(delayed, _phase_loggers(loggers, first=False, segment_offset=seg_offset))
-        phases.append(_Phase(delayed, ep.t, progress.offset, metrics, seg_offset))
-        driver = _rebind(ep, delayed, replanned, metrics, in_control)
-        predictor.reset()
-    record = _combine(ep, phases, extra_segments, tracker, started, plan, policy is not None)
+        seg_offset = n_segments(phases) + len(extra_segments)
+        delayed = cast(Reference, Delayed(replanned, ep.t))
+        metrics = EpisodeMetrics(delayed, phase_loggers(loggers, first=False, segment_offset=seg_offset))
+        phases.append(Phase(delayed, ep.t, progress.offset, metrics, seg_offset))
+        _rebind(ep, delayed, replanned, metrics)
+        if table is not None:  # each remaining skill keeps the tracker the original table gave its plan index
+            routed, k0 = table.for_remainder(replanned, progress.offset), ep.k
+            routed.reset(replanned, ep.observation)
+            driver = Offset(routed, ep.t)
+        else:
+            driver = Offset(in_control, ep.t)
+            driver.reset(replanned, ep.observation)
+        watch = _after_rebind(ep, driver, predictor, confirm)
+    record = combine(ep, phases, extra_segments, tracker, started, plan, policy is not None)
     for log in loggers:
         log.close(record)
-    routing = _routing(routed, reference, ep.dt) if routed is not None else None
+    routing = _routing(table, reference, ep.dt) if table is not None else None
     recovery = None
     if policy is not None:
-        done = _plan_completed(phases, record, len(plan))
-        recovery = {"predictions": counts.predictions, "takeovers": counts.takeovers, "caught": counts.caught,
-                    "failed": counts.failed, "replans": counts.replans, "plan": plan, "plan_completed": done,
+        done = plan_completed(phases, record, len(plan))
+        recovery = {"predictions": counts.predictions, "unconfirmed": counts.unconfirmed,
+                    "takeovers": counts.takeovers, "caught": counts.caught, "failed": counts.failed,
+                    "handbacks": counts.handbacks, "replans": counts.replans, "plan": plan, "plan_completed": done,
                     "recoveries": counts.recoveries, "policy": policy.to_dict()}
     return Supervised(record=record, routing=routing, recovery=recovery)
 
 
-def _n_segments(phases: list[_Phase]) -> int:
-    return sum(len(p.reference.segments) for p in phases)
+def replace_time(ev: Event, t: float) -> Event:
+    """A routed phase's switch event on the episode's clock."""
+    return ev if abs(ev.time - t) < 1e-9 else Event(time=t, kind=ev.kind, text=ev.text)
+
+
+def _base(reference: Reference) -> Reference:
+    return cast(Reference, reference.base) if isinstance(reference, Delayed) else reference
+
+
+def pose_error(state: MeasuredState, reference: Reference, t: float) -> float:
+    """Mean absolute joint error (rad) of a measured state to ``reference`` at its time ``t``."""
+    return float(np.mean(np.abs(state.joint_pos - reference.at(t).joint_pos)))
 
 
 def _recover(ep: Episode, controller: RecoveryController, loggers: tuple[EpisodeLogger, ...], segment: int,
-             counts: _Counts) -> RecoveryStatus:
+             counts: _Counts, why: str) -> RecoveryStatus:
     """LOCO in control from now until stable or failed; the perturbation's pushes go on; steps logged."""
     t_take, k0 = ep.t, ep.k
     controller.takeover(ep.scene, ep.data, t_take, ep.spec, ep.perturb.motor_factor)
     counts.takeovers += 1
     ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{controller.tracker.spec.name} takes over from "
-                  f"{ep.spec.name}"))
+                  f"{ep.spec.name} ({why})"))
     hold_q, hold_pos, hold_quat = ep.proprio.q, ep.proprio.root_pos, ep.proprio.root_quat
     step = k0
     while True:
@@ -316,75 +332,25 @@ def _recover(ep: Episode, controller: RecoveryController, loggers: tuple[Episode
     return status
 
 
-def _rebind(ep: Episode, delayed: Reference, replanned: Reference, metrics: EpisodeMetrics,
-            in_control: Tracker) -> Tracker:
-    """The episode goes on with the replanned reference from its current state and step count."""
-    ep.reference, ep.ref_low_z = delayed, replanned.lowest_z
+def _rebind(ep: Episode, delayed: Reference, base: Reference, metrics: EpisodeMetrics) -> None:
+    """The episode goes on with ``delayed`` (``base`` on its clock) from its current state and step count."""
+    ep.reference, ep.ref_low_z = delayed, base.lowest_z
     ep.n_steps = episode_steps(delayed, ep.dt, ep.config.extra_time_s)
     ep.falls = FallDetector(control_dt=ep.dt)
     ep.fall, ep.ref, ep.observer = None, delayed.at(ep.t), metrics
-    ep.spec = in_control.spec
     ep.done = ep.k >= ep.n_steps
     metrics.open(ep)
-    driver = _Offset(in_control, ep.t)
-    driver.reset(replanned, ep.observation)
-    return driver
 
 
-def _plan_completed(phases: list[_Phase], record: EpisodeRecord, n_plan: int) -> list[bool]:
-    """Per plan index: whether some phase completed that skill (a phase's k-th skill is plan index offset + k)."""
-    done = [False] * n_plan
-    outcomes = [s for s in record.segments if s.kind != "recovery"]
-    i = 0
-    for p in phases:
-        k = 0
-        for s in p.reference.segments:
-            out = outcomes[i]
-            i += 1
-            if s.kind != "skill":
-                continue
-            if p.plan_offset + k < n_plan and out.completed:
-                done[p.plan_offset + k] = True
-            k += 1
-    return done
-
-
-def _combine(ep: Episode, phases: list[_Phase], extra: list[tuple[int, SegmentOutcome]], tracker: Tracker,
-             started: float, plan: list[str], by_plan: bool) -> EpisodeRecord:
-    """The episode's record over its phases: what ``EpisodeMetrics.finish`` computes for one, summed."""
-    end_t = ep.k * ep.dt
-    fall, failure = ep.fall, ep.failure
-    fail_t = fall[0] if fall else (end_t if failure else None)
-    segments: list[SegmentOutcome] = []
-    for i, p in enumerate(phases):
-        cut = p.cut_s if p.cut_s is not None else fail_t
-        shift = lambda s, t0=p.t0: replace(s, start_s=s.start_s + t0, end_s=s.end_s + t0)  # noqa: E731
-        segments += [shift(s) for s in p.metrics.outcomes(None if cut is None else cut - p.t0)]
-        segments += [s for j, s in extra if j == i]
-    ms = [p.metrics for p in phases]
-    errors = np.array([e for m in ms for e in m.errors])
-    n = max(len(errors), 1)
-    last = phases[-1]
-    final_ref = last.reference.at(end_t)
-    seam = [m.seam_dq for m in ms if m.seam_dq is not None]
-    first = phases[0].metrics.reference
-    record = EpisodeRecord(
-        asset=first.name, tracker=tracker.spec.name if not isinstance(tracker, RoutedTracker) else tracker.initial,
-        seed=ep.config.seed, success=fall is None and failure is None, fall_time=fail_t,
-        fall_cause=fall[1] if fall else failure, duration_s=end_t,
-        reference_duration_s=last.reference.duration_s if len(phases) > 1 else first.duration_s,
-        mean_joint_error=float(errors.mean()) if errors.size else float("nan"),
-        max_joint_error=float(errors.max()) if errors.size else float("nan"),
-        root_drift_m=float(np.linalg.norm(ep.proprio.root_pos[:2] - final_ref.root_pos[:2])),
-        torque_mean_abs=sum(m.torque_abs_sum for m in ms) / n, torque_max_abs=max(m.torque_abs_max for m in ms),
-        torque_saturation=sum(m.saturated for m in ms) / n, seam_dq_max=max(seam) if seam else None,
-        segments=tuple(segments), events=tuple(ev for m in ms for ev in m.events),
-        wall_s=time.perf_counter() - started)
-    if by_plan and record.success and not all(_plan_completed(phases, record, len(plan))):
-        missed = [plan[i] for i, ok in enumerate(_plan_completed(phases, record, len(plan))) if not ok]
-        record = replace(record, success=False, fall_time=end_t,
-                         fall_cause=f"planned skills not completed after replanning: {', '.join(missed)}")
-    return record
+def _after_rebind(ep: Episode, driver: Tracker, predictor: FallPredictor, confirm: Confirmation) -> FallDetector:
+    """The spec of the tracker now in control gets the model (the recovery handed back another's, or a
+    replanned route starts with another), and the watch starts afresh."""
+    if driver.spec is not ep.spec:
+        ep.spec = driver.spec
+        apply_spec(ep.model, ep.spec, ep.perturb.motor_factor)
+    predictor.reset()
+    confirm.reset()
+    return FallDetector(control_dt=ep.dt)
 
 
 def _routing(routed: RoutedTracker, reference: Reference, dt: float) -> dict[str, Any]:

@@ -230,3 +230,30 @@ def test_recorded_signs_judged_again_warn_where_the_live_predictor_did(shared_mo
     later = first_warning(series, scaled(DEFAULT_PREDICTOR, 3.0))
     assert later is None or later >= k
     assert first_warning(series, replace(DEFAULT_PREDICTOR, persist_steps=len(series) + 1)) is None
+
+
+def test_a_confirmation_rule_takes_over_where_the_condition_agrees_or_the_prediction_held():
+    """first_takeover on recorded values: a sign from step 2 on, the fall condition from step 9; the
+    predictor alone takes over when the sign has persisted (step 6), the condition rule at step 9, a
+    0.1 s hold at step 11; the rule round-trips, and a bad field is refused."""
+    from runner.fall_predict import (
+        DEFAULT_CONFIRM,
+        PREDICTOR_ONLY,
+        ConfirmRule,
+        first_takeover,
+        first_warning,
+    )
+
+    calm = {"height_drop_m": 0.0, "tilt_excess_rad": 0.0, "angmom": 0.0, "unsupported_s": 0.0}
+    series = [dict(calm, angmom=20.0 if k >= 2 else 0.0, condition=float(k >= 9)) for k in range(20)]
+    assert first_takeover(series, DEFAULT_PREDICTOR, PREDICTOR_ONLY, 0.02) == first_warning(series, DEFAULT_PREDICTOR) == 6
+    assert first_takeover(series, DEFAULT_PREDICTOR, DEFAULT_CONFIRM, 0.02) == 9
+    assert first_takeover(series, DEFAULT_PREDICTOR, ConfirmRule(by_condition=False, hold_s=0.1), 0.02) == 11
+    no_condition = [dict(v, condition=0.0) for v in series]
+    assert first_takeover(no_condition, DEFAULT_PREDICTOR, DEFAULT_CONFIRM, 0.02) is None
+    for rule in (DEFAULT_CONFIRM, PREDICTOR_ONLY):
+        assert ConfirmRule.from_dict(json.loads(json.dumps(rule.to_dict()))) == rule
+    with pytest.raises(ValueError, match="hold_s"):
+        ConfirmRule.from_dict({"hold_s": -1})
+    with pytest.raises(ValueError, match="unknown field 'hold'"):
+        ConfirmRule.from_dict({"hold": 1})

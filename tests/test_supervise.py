@@ -103,25 +103,50 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
     assert watched == plain
 
 
-def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, tmp_path, capsys):
-    """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls; with
-    --recover LOCO catches it, the walk is replanned from the measured state and completed."""
+def test_by_default_a_prediction_takes_over_only_once_the_fall_condition_agrees(library, capsys):
+    """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls. With the
+    default confirmation rule (runner.fall_predict.ConfirmRule) the predictions of 1.5, 2.48 and 2.72 s
+    take nothing over; LOCO takes over at 3.1 s, where the fall condition begins, and is too late (the
+    rule measured on GMT-walk pushes of 250-700 N caught none of 7 predicted falls, the predictor alone 3)."""
     capsys.readouterr()
     assert main(["run", WALK, "--library", str(library), "--perturb", "shove", "--json", "--log", "none"]) == 0
     alone = json.loads(capsys.readouterr().out)[0]
     assert not alone["success"] and alone["fall_time"] is not None
-    mcap = tmp_path / "caught.mcap"
     assert main(["run", WALK, "--library", str(library), "--perturb", "shove", "--recover", "--json",
-                 "--mcap", str(mcap)]) == 0
+                 "--log", "none"]) == 0
     rec = json.loads(capsys.readouterr().out)[0]
     c = rec["recovery"]
-    assert (c["predictions"], c["takeovers"], c["caught"], c["failed"], c["replans"]) == (1, 1, 1, 0, 1)
+    assert c["takeovers"] == 1 and c["predictions"] == c["unconfirmed"] + 1 >= 2 and not rec["success"]
+    assert c["recoveries"][0]["confirmed"].startswith("with the fall condition: ")
+    ev = [(e["kind"], e["time"]) for e in rec["events"] if e["kind"] not in ("seam", "segment_start")]
+    assert ev[0][0] == "push" and ev[1][0] == "fall_predicted" and ev[-2][0] == "recovery_takeover"
+    assert ev[1][1] < ev[-2][1] <= alone["fall_time"] + 1e-6  # no earlier than the condition the plain run fell by
+
+
+def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, tmp_path):
+    """The shove of the walk with every prediction taking over (ConfirmRule: the predictor alone): LOCO
+    catches it 0.5 s after the push, the robot stands 0.12 rad (mean joint error) from the walk, too far to
+    hand back, so the walk is replanned from the measured state and completed; one MCAP on one clock."""
+    from runner.fall_predict import PREDICTOR_ONLY
+    from runner.logs.mcap_log import McapEpisodeLogger
+
+    with Library(library) as lib:
+        asset = lib.get(WALK)
+    mcap = tmp_path / "caught.mcap"
+    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                         (McapEpisodeLogger(mcap),), policy=RecoveryPolicy(confirm=PREDICTOR_ONLY),
+                         replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                         recovery_tracker=tracker_for("holosoma-loco").fork())
+    rec, c = out.to_dict(), out.recovery
+    assert c is not None
+    assert (c["predictions"], c["takeovers"], c["caught"], c["failed"], c["handbacks"], c["replans"]) == \
+        (1, 1, 1, 0, 0, 1)
+    assert c["recoveries"][0]["pose_error_rad"] > RecoveryPolicy().handback_max_error_rad
     assert rec["success"] and c["plan"] == ["walk"] and c["plan_completed"] == [True]
     kinds = [e["kind"] for e in rec["events"] if e["kind"] not in ("seam", "segment_start")]
     assert kinds == ["push", "fall_predicted", "recovery_takeover", "recovery_stable", "replan"]
     ev = {e["kind"]: e["time"] for e in rec["events"]}
     assert 1.0 <= ev["fall_predicted"] == ev["recovery_takeover"] < ev["recovery_stable"] == ev["replan"]
-    assert ev["fall_predicted"] < alone["fall_time"]
     # one record on one clock: the interrupted walk, the recovery, then the replanned walk after it
     segs = rec["segments"]
     assert [s["kind"] for s in segs][:2] == ["skill", "recovery"] and not segs[0]["completed"]
@@ -133,7 +158,30 @@ def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, 
     times = np.array([s["time"] for s in logged.steps])
     assert np.all(np.diff(times) > 0) and times[-1] == pytest.approx(rec["duration_s"])
     assert np.allclose(np.diff(times), 0.02)  # every control step logged, the recovery's too
-    assert logged.summary["success"] is True
+
+
+def test_a_stable_robot_near_the_reference_is_handed_back_without_a_replan(library):
+    """The same catch with a hand-back bound above its 0.12 rad: TWIST2 resumes the walk where it was
+    interrupted, after the recovery's pause, and completes it; no replan, no replanner needed."""
+    from runner.fall_predict import PREDICTOR_ONLY
+
+    with Library(library) as lib:
+        asset = lib.get(WALK)
+    ref = Reference.of_asset(asset)
+    out = run_supervised(ref, tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                         policy=RecoveryPolicy(confirm=PREDICTOR_ONLY, handback_max_error_rad=0.3), replanner=None,
+                         plan=["walk"], recovery_tracker=tracker_for("holosoma-loco").fork())
+    rec, c = out.record, out.recovery
+    assert c is not None and (c["takeovers"], c["caught"], c["handbacks"], c["replans"]) == (1, 1, 1, 0)
+    kinds = [e.kind for e in rec.events if e.kind not in ("seam", "segment_start")]
+    assert kinds == ["push", "fall_predicted", "recovery_takeover", "recovery_stable", "recovery_handback"]
+    ev = {e.kind: e.time for e in rec.events}
+    pause = ev["recovery_handback"] - ev["recovery_takeover"]
+    assert pause > 0.5 and rec.duration_s == pytest.approx(ref.duration_s + pause, abs=0.05)
+    segs = [s for s in rec.segments]
+    assert [s.kind for s in segs] == ["skill", "recovery", "skill"] and not segs[0].completed
+    assert segs[2].completed and segs[2].start_s == pytest.approx(pause, abs=0.03)
+    assert rec.success == c["plan_completed"][0]
 
 
 def test_a_recovery_that_does_not_become_stable_is_a_failure_with_its_reason(library):
@@ -204,3 +252,31 @@ def test_a_segment_table_naming_one_tracker_wins_over_tracker_with_a_note(librar
     drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_s", "asset")}  # noqa: E731
     assert "tracker_note" not in same[0] and "tracker_note" not in plain[0]
     assert drop(same[0]) == drop(plain[0]) and same[0]["tracker"] == "twist2"
+
+
+def test_after_a_replan_each_remaining_skill_keeps_its_tracker_by_plan_index(library, twist2_policy):
+    """walk (TWIST2) then squat (holosoma WBT): a remainder replanned from a standing state routes by plan
+    index: from the walk, the walk to TWIST2 and its transition and the squat to WBT, with one hand-over;
+    from the squat, every segment to WBT and no hand-over; the original table's tracker instances."""
+    from runner.recovery import measured_state
+    from runner.routing import RoutedTracker, private_scene
+    from runner.stepping import initial_state
+
+    asset = _routed(library, "twist2", "holosoma-wbt-ppo")
+    table = RoutedTracker.for_asset(asset, Reference.of_asset(asset), make=lambda n: tracker_for(n).fork())
+    standing = Reference.of_asset(make_standing_asset())
+    scene = private_scene(table.spec)
+    d = scene.new_data()
+    initial_state(scene, d, standing, np.random.default_rng(0), 0.0)
+    replanner = LibraryReplanner.from_library(library)
+    both = replanner.replan(["walk", "squat"], measured_state(scene, d))
+    kinds = [s.kind for s in both.segments]
+    routed = table.for_remainder(both, 0)
+    first_squat = kinds.index("skill", kinds.index("skill") + 1)
+    assert list(routed.per_segment) == ["twist2" if i < kinds.index("skill") + 1 else "holosoma-wbt-ppo"
+                                        for i in range(len(kinds))]
+    assert routed.per_segment[first_squat] == "holosoma-wbt-ppo"
+    assert [(sw.from_tracker, sw.to_tracker) for sw in routed.schedule] == [("twist2", "holosoma-wbt-ppo")]
+    assert routed.trackers["twist2"] is table.trackers["twist2"]
+    squat = table.for_remainder(replanner.replan(["squat"], measured_state(scene, d)), 1)
+    assert set(squat.per_segment) == {"holosoma-wbt-ppo"} and squat.schedule == ()
