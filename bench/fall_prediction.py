@@ -8,7 +8,8 @@ and the largest value of each sign. Prints one JSON document.
 With ``--recover`` the recovery controller (``runner.recovery``) takes over at the first warning;
 ``--recovery-config`` sets its options (a JSON object of ``RecoveryConfig`` fields, e.g.
 ``'{"strategy": "stand"}'``) and ``--summary`` prints, instead of the episodes, the catch rate
-(predicted falls that ended stable / predicted falls) overall and per push force. ``--confirm`` (a JSON
+(predicted falls that ended stable / predicted falls) overall and per push force; without ``--recover``
+it gives the lead time instead (persistent rule fired minus warning, over warned falls). ``--confirm`` (a JSON
 object of ``runner.fall_predict.ConfirmRule`` fields; default the predictor alone, ``{"by_condition":
 false, "hold_s": 0}``) says when a warning becomes a takeover: lead times are then the takeover's.
 
@@ -135,8 +136,11 @@ def summary(episodes: list[dict], config: RecoveryConfig | None) -> dict:
     def rate(eps: list[dict]) -> dict:
         warned = [e for e in eps if e["warned"] is not None]
         caught = sum(1 for e in warned if e["warned"].get("recovery", {}).get("state") == "stable")
+        lead = [e["rule_fired"] - e["warned"]["issued"] for e in warned if e["fall_time"] is not None]
         return {"episodes": len(eps), "predicted": len(warned), "caught": caught,
-                "catch_rate": round(caught / len(warned), 4) if warned else None}
+                "catch_rate": round(caught / len(warned), 4) if warned else None,
+                "fell": sum(1 for e in eps if e["fall_time"] is not None),
+                "lead_s": {"median": round(float(np.median(lead)), 3), "least": round(min(lead), 3)} if lead else None}
 
     forces = sorted({e["push"]["force_n"] if e["push"] else 0.0 for e in episodes})
     return {"recovery": config.to_dict() if config else None, **rate(episodes),

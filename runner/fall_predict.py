@@ -39,13 +39,21 @@ A prediction alone does not take the robot from its tracker: :class:`ConfirmRule
 the reference-relative fall condition of ``runner.falls`` has begun (the persistent rule not yet
 fired), or that the prediction has held ``hold_s``; ``first_takeover`` judges recorded values
 (with the condition recorded as ``condition`` 0/1) under a rule, as ``first_warning`` does. On the
-benchmark's pushes the predictor alone took over 4 times in 24 episodes, every one a false alarm,
-2 of them ending episodes plain CHOREO completes. Measured (``python -m bench.fall_prediction --clips
-gmt/motions/walk_stand.pkl --forces 250,400,700 --directions 0,90,180,270 --recover --summary
---confirm ...``): the predictor alone caught 3 of 7 predicted falls (the 250 N shove, two of 400 N);
-confirmed by the fall condition, by a hold of 0.04, 0.1, 0.2 or 0.3 s, or by either, none (LOCO's
-window closes within two control steps of the first warning). With equal catches the default is
-the strictest: the fall condition must agree (no takeover by time alone).
+benchmark's pushes (``bench long-horizon --perturb push --seeds 2 --budget small``) the predictor alone
+took over 4 times in 24 episodes, every one a false alarm, 2 of them ending episodes plain CHOREO
+completes. Measured, three rules against the predictor alone: on plain runs (``python -m
+bench.fall_calibration --tasks 24 --holds 0.04,0.1,0.3``: 7 calibration and 17 held-out completed
+runs, none fell) the predictor alone warned 1 of each half, the fall condition none, a hold of 0.04 s
+one held-out run, 0.1 or 0.3 s none; on pushes (``python -m bench.fall_prediction --clips`` the TWIST2
+walk, GMT waltz and GMT walk ``--forces 250,400,700 --directions 0,90,180,270 --recover --summary
+--confirm ...``, 36 episodes, 19 falls without recovery) the predictor alone took over in 21 and
+caught 5, 0.94 s (median; least 0.68 s) before the persistent rule; confirmed by the fall condition
+19 takeovers, 0.48 s before it; by a hold of 0.1 s (alone or with the condition) 19, 0.80 s; of
+0.3 s 19, 0.60 s; every confirmed rule caught none (LOCO's window closes within two control steps of
+the first warning; a GMT-walk sweep with holds of 0.04 and 0.2 s caught none either). All confirmed
+rules warn no held-out run and catch the same, so the default is the one furthest from a false
+alarm: the fall condition must agree, never time alone (a 0.1 s hold gives 0.32 s more lead but is
+three control steps from the 0.04 s that warned a held-out run). The 250 N shove of the GMT walk is no longer caught.
 """
 
 from __future__ import annotations
@@ -196,7 +204,8 @@ class ConfirmRule:
     """When a prediction becomes a takeover: at once (``by_condition`` False, ``hold_s`` 0); when the fall
     condition of ``runner.falls`` holds at the same step (``by_condition``); or once the prediction has
     been issued for ``hold_s`` (inf: never by time alone). The default takes over only where the fall
-    condition agrees (module docstring: every confirmed rule measured caught the same, none)."""
+    condition agrees (module docstring: no held-out false alarm, and every confirmed rule measured
+    caught the same, none)."""
 
     by_condition: bool = True
     hold_s: float = float("inf")

@@ -72,8 +72,9 @@ EVENT_KINDS = ("fall_predicted", "recovery_takeover", "recovery_stable", "recove
                "replan")
 HANDBACK_MAX_ERROR_RAD = 0.1
 """Mean absolute joint error (rad) to the interrupted reference under which a stable robot is handed back
-to its tracker without replanning: about the tracking error TWIST2 itself runs with (the benchmark's
-plain runs average 0.03-0.09 rad)."""
+to its tracker without replanning: above the tracking error TWIST2 itself runs with (CHOREO's runs of
+``bench long-horizon --perturb push --budget small`` average 0.057-0.081 rad), below the 0.12 rad a
+robot LOCO caught from the shoved GMT walk stood at (replanned: tests/test_supervise.py)."""
 
 
 @dataclass(frozen=True, kw_only=True)
