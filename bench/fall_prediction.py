@@ -27,6 +27,7 @@ import sys
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -148,6 +149,17 @@ def summary(episodes: list[dict], config: RecoveryConfig | None) -> dict:
                           for f in forces}}
 
 
+
+def _json_option(ap: argparse.ArgumentParser, flag: str, text: str, cls: Any) -> Any:
+    """``cls.from_dict`` of the JSON object given to ``flag``; a usage error naming the flag otherwise."""
+    try:
+        doc = json.loads(text)
+        if not isinstance(doc, dict):
+            raise ValueError(f"not a JSON object of {cls.__name__} fields")
+        return cls.from_dict(doc)
+    except (ValueError, TypeError) as exc:
+        ap.error(f"{flag}: {exc}")
+
 def main(argv: list[str] | None = None) -> int:
     from skillmotion_io.convert_job import SourceFile, convert_file
 
@@ -168,27 +180,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="JSON object of ConfirmRule fields: when a warning becomes a takeover")
     args = ap.parse_args(argv)
     out = []
-    try:
-        doc = json.loads(args.recovery_config)
-        if not isinstance(doc, dict):
-            raise ValueError("not a JSON object of RecoveryConfig fields")
-        config = RecoveryConfig.from_dict(doc)
-    except (ValueError, TypeError) as exc:
-        ap.error(f"--recovery-config: {exc}")
-    try:
-        doc = json.loads(args.predictor_config)
-        if not isinstance(doc, dict):
-            raise ValueError("not a JSON object of PredictorConfig fields")
-        predictor = PredictorConfig.from_dict(doc)
-    except (ValueError, TypeError) as exc:
-        ap.error(f"--predictor-config: {exc}")
-    try:
-        doc = json.loads(args.confirm)
-        if not isinstance(doc, dict):
-            raise ValueError("not a JSON object of ConfirmRule fields")
-        confirm = ConfirmRule.from_dict(doc)
-    except (ValueError, TypeError) as exc:
-        ap.error(f"--confirm: {exc}")
+    config = _json_option(ap, "--recovery-config", args.recovery_config, RecoveryConfig)
+    predictor = _json_option(ap, "--predictor-config", args.predictor_config, PredictorConfig)
+    confirm = _json_option(ap, "--confirm", args.confirm, ConfirmRule)
     controller = RecoveryController(config=config) if args.recover else None
     for rel in args.clips.split(","):
         res = convert_file(SourceFile(path=args.motions / rel, dataset=rel.split("/")[0], licence=None, explicit=True))

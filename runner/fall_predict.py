@@ -65,7 +65,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from runner.falls import REF_FLOOR_TOLERANCE_M
+from runner.falls import REF_FLOOR_TOLERANCE_M, Persistence
 from runner.reference import RefState
 from runner.scene import Scene
 
@@ -274,9 +274,7 @@ class FallPredictor:
         self.reset()
 
     def reset(self) -> None:
-        self._run = 0
-        self._run_start = 0.0
-        self._run_cause = ""
+        self._persist = Persistence(self.config.persist_steps)
         self._unsupported_s = 0.0
         self.last_values: dict[str, float] = {}
 
@@ -306,12 +304,5 @@ class FallPredictor:
         down; without it, a robot with no foot on the floor is always unsupported.
         """
         cause, values = self.signs(measured, reference, ref_low_z)
-        if cause is None:
-            self._run = 0
-            return None
-        if self._run == 0:
-            self._run_start, self._run_cause = t, cause
-        self._run += 1
-        if self._run < self.config.persist_steps:
-            return None
-        return Prediction(time=self._run_start, cause=self._run_cause, values=values)
+        onset = self._persist.update(t, cause)
+        return None if onset is None else Prediction(time=onset[0], cause=onset[1], values=values)

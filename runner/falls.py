@@ -22,7 +22,7 @@ lift at 0.82 s (before: 0.30 s, a hand on the floor where the reference's is).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 PELVIS_LOW_M = 0.25
@@ -60,13 +60,35 @@ def off_reference(touches: Sequence[Touch], ref_low_z: Mapping[str, float]) -> l
 
 
 @dataclass
+class Persistence:
+    """A cause that must hold for ``steps`` consecutive control steps before it counts; the run
+    remembers when and why it began, so a fall (or a prediction) is dated to its onset."""
+
+    steps: int
+    count: int = 0
+    start: float = 0.0
+    cause: str = ""
+
+    def update(self, t: float, cause: str | None) -> tuple[float, str] | None:
+        """(onset time, cause) once ``cause`` has held ``steps`` steps in a row (every step after, too)."""
+        if cause is None:
+            self.count = 0
+            return None
+        if self.count == 0:
+            self.start, self.cause = t, cause
+        self.count += 1
+        return (self.start, self.cause) if self.count >= self.steps else None
+
+
+@dataclass
 class FallDetector:
     control_dt: float
     persist_steps: int = PERSIST_STEPS
-    _run: int = 0
-    _run_start: float = 0.0
-    _run_cause: str = ""
     _brief_contact_s: float = 0.0
+    _persist: Persistence = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._persist = Persistence(self.persist_steps)
 
     def condition(self, pelvis_z: float, ref_pelvis_z: float, bad_contact: Sequence[Touch] = (),
                   brief_contact: Sequence[Touch] = (), ref_low_z: RefLowZ | None = None) -> str | None:
@@ -94,10 +116,4 @@ class FallDetector:
 
     def update(self, t: float, cause: str | None) -> tuple[float, str] | None:
         """The fall's (time, cause) once the condition has held long enough, else None."""
-        if cause is None:
-            self._run = 0
-            return None
-        if self._run == 0:
-            self._run_start, self._run_cause = t, cause
-        self._run += 1
-        return (self._run_start, self._run_cause) if self._run >= self.persist_steps else None
+        return self._persist.update(t, cause)

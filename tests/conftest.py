@@ -55,3 +55,28 @@ def model_path() -> Path:
         return robot_model_path("unitree_g1_29dof")
     except SkillMotionError as e:  # not cached and not fetchable here
         pytest.skip(f"G1 model not available: {e}")
+
+
+@pytest.fixture(scope="session")
+def labelled_library(shared_motions):
+    """Build a library of real clips under the given labels, plus the standing asset: ``build(path, clips)``
+    with ``clips`` mapping a label to paths under the motion folder."""
+    from dataclasses import replace
+
+    from skillmotion_io.admission import admit
+    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.library.store import Library
+    from skillmotion_io.standing import make_standing_asset
+
+    def build(path: Path, clips: dict[str, list[str]]) -> Path:
+        with Library(path, mode="a") as lib:
+            for label, rels in clips.items():
+                for rel in rels:
+                    res = convert_file(SourceFile(path=shared_motions / rel, dataset=rel.split("/")[0],
+                                                  licence=None, explicit=True))
+                    assert res.error is None, res.error
+                    lib.add_many([a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets])
+            lib.add(admit(make_standing_asset(), motion=True))
+        return path
+
+    return build

@@ -21,7 +21,6 @@ from composer.library_source import SkillSource
 from composer.seams import evaluate, quintic_coefficients, seam_duration
 from skillmotion_io import rotations
 from skillmotion_io.admission import admit
-from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.library.store import Library
 from skillmotion_io.model import ExitFeasibility
 from skillmotion_io.standing import make_standing_asset
@@ -101,16 +100,8 @@ def test_alignment_continues_the_predecessor():
 
 
 @pytest.fixture(scope="module")
-def real_source(shared_motions, tmp_path_factory) -> SkillSource:
-    lib_path = tmp_path_factory.mktemp("complib") / "lib.skm-lib"
-    with Library(lib_path, mode="a") as lib:
-        for label, rels in REAL.items():
-            for rel in rels:
-                res = convert_file(SourceFile(path=shared_motions / rel, dataset=rel.split("/")[0], licence=None,
-                                              explicit=True))
-                assert res.error is None, res.error
-                lib.add_many([a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets])
-        lib.add(admit(make_standing_asset(), motion=True))
+def real_source(labelled_library, tmp_path_factory) -> SkillSource:
+    lib_path = labelled_library(tmp_path_factory.mktemp("complib") / "lib.skm-lib", REAL)
     with Library(lib_path) as lib:
         return SkillSource.from_library(lib)
 

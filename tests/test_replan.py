@@ -11,8 +11,6 @@ from composer.errors import CompositionError
 from composer.library_source import SkillSource
 from composer.replan import START_SEGMENT, StartState, replan_labels
 from skillmotion_io import rotations
-from skillmotion_io.admission import admit
-from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.library.store import Library
 from skillmotion_io.standing import make_standing_asset
 
@@ -21,17 +19,8 @@ REAL = {"walk": ["twist2/example_motions/0807_yanjie_walk_003.pkl"], "squat": ["
 
 
 @pytest.fixture(scope="module")
-def library(shared_motions, tmp_path_factory):
-    path = tmp_path_factory.mktemp("replan") / "lib.skm-lib"
-    with Library(path, mode="a") as lib:
-        for label, rels in REAL.items():
-            for rel in rels:
-                res = convert_file(SourceFile(path=shared_motions / rel, dataset=rel.split("/")[0], licence=None,
-                                              explicit=True))
-                assert res.error is None, res.error
-                lib.add_many([a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets])
-        lib.add(admit(make_standing_asset(), motion=True))
-    return path
+def library(labelled_library, tmp_path_factory):
+    return labelled_library(tmp_path_factory.mktemp("replan") / "lib.skm-lib", REAL)
 
 
 @pytest.fixture(scope="module")
