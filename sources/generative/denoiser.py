@@ -21,6 +21,12 @@ def build_model(num_labels: int, channels: tuple[int, ...] = CHANNELS, emb_dim: 
     from torch import nn
     from torch.nn import functional as F
 
+    def zero_init(conv: nn.Conv1d) -> None:
+        """Start a residual branch at zero (weight and bias), so each block begins as the identity."""
+        nn.init.zeros_(conv.weight)
+        if conv.bias is not None:
+            nn.init.zeros_(conv.bias)
+
     class ResBlock(nn.Module):
         def __init__(self, cin: int, cout: int) -> None:
             super().__init__()
@@ -28,8 +34,7 @@ def build_model(num_labels: int, channels: tuple[int, ...] = CHANNELS, emb_dim: 
             self.film = nn.Linear(emb_dim, 2 * cout)
             self.n2, self.c2 = nn.GroupNorm(8, cout), nn.Conv1d(cout, cout, 3, padding=1)
             self.skip = nn.Conv1d(cin, cout, 1) if cin != cout else nn.Identity()
-            nn.init.zeros_(self.c2.weight)
-            nn.init.zeros_(self.c2.bias)
+            zero_init(self.c2)
 
         def forward(self, x: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
             h = self.c1(F.silu(self.n1(x)))
@@ -44,8 +49,7 @@ def build_model(num_labels: int, channels: tuple[int, ...] = CHANNELS, emb_dim: 
             super().__init__()
             self.heads = heads
             self.norm, self.qkv, self.out = nn.GroupNorm(8, c), nn.Conv1d(c, 3 * c, 1), nn.Conv1d(c, c, 1)
-            nn.init.zeros_(self.out.weight)
-            nn.init.zeros_(self.out.bias)
+            zero_init(self.out)
 
         def forward(self, x: torch.Tensor) -> torch.Tensor:
             B, C, T = x.shape
@@ -68,8 +72,7 @@ def build_model(num_labels: int, channels: tuple[int, ...] = CHANNELS, emb_dim: 
             self.u1, self.us1 = ResBlock(c2 + c1, c1), nn.Conv1d(c1, c1, 3, padding=1)
             self.u0 = ResBlock(c1 + c0, c0)
             self.out_norm, self.out = nn.GroupNorm(8, c0), nn.Conv1d(c0, NUM_FEATURES, 3, padding=1)
-            nn.init.zeros_(self.out.weight)
-            nn.init.zeros_(self.out.bias)
+            zero_init(self.out)
 
         def forward(self, x: torch.Tensor, t: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
             half = 32
