@@ -12,6 +12,7 @@ import pytest
 from skillmotion_io.converters import registry
 from skillmotion_io.converters.base import ENTRY_POINT_GROUP
 from skillmotion_io.converters.npz_formats import HdmiNpzConverter
+from skillmotion_io.core import plugins
 from skillmotion_io.errors import UsageError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +60,7 @@ def test_plugins_load_after_builtins_and_never_replace_them(monkeypatch):
         _ep("broken", "no_such_module_here:Nothing", "someone-else"),  # fails to load: left out
         _ep("hdmi-npz", "skillmotion_io.converters.npz_formats:HdmiNpzConverter", "skillmotion"),
     ]
-    monkeypatch.setattr(registry, "entry_points", lambda group: [e for e in eps if e.group == group])
+    monkeypatch.setattr(plugins, "entry_points", lambda group: [e for e in eps if e.group == group])
     registry._registered.cache_clear()
     try:
         found = registry.available_converters()
@@ -73,7 +74,7 @@ def test_plugins_load_after_builtins_and_never_replace_them(monkeypatch):
 
 def test_a_builtin_that_fails_to_load_raises(monkeypatch):
     eps = [_ep("unitree-csv", "no_such_module_here:Nothing", "skillmotion")]
-    monkeypatch.setattr(registry, "entry_points", lambda group: eps)
+    monkeypatch.setattr(plugins, "entry_points", lambda group: eps)
     registry._registered.cache_clear()
     try:
         with pytest.raises(ModuleNotFoundError):

@@ -13,33 +13,15 @@ load raises.
 from __future__ import annotations
 
 from functools import cache
-from importlib.metadata import EntryPoint, entry_points
 
 from skillmotion_io.converters.base import DEFAULT_PRIORITY, ENTRY_POINT_GROUP, SourceConverter
 from skillmotion_io.core.errors import UsageError
-
-DISTRIBUTION = "skillmotion"
-
-
-def _own(ep: EntryPoint) -> bool:
-    dist = getattr(ep, "dist", None)
-    return dist is not None and dist.name == DISTRIBUTION
+from skillmotion_io.core.plugins import load_group
 
 
 @cache
 def _registered() -> tuple[tuple[str, type[SourceConverter]], ...]:
-    found: dict[str, type[SourceConverter]] = {}
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: not _own(ep)):
-        if ep.name in found:
-            continue
-        if _own(ep):
-            cls = ep.load()
-        else:
-            try:
-                cls = ep.load()
-            except Exception:  # a broken plug-in must not take the built-ins down with it
-                continue
-        found[ep.name] = cls
+    found: dict[str, type[SourceConverter]] = load_group(ENTRY_POINT_GROUP)
     return tuple(sorted(found.items(), key=lambda item: (getattr(item[1], "priority", DEFAULT_PRIORITY), item[0])))
 
 

@@ -11,37 +11,16 @@ raises (as :mod:`skillmotion_io.converters.registry` treats converters).
 from __future__ import annotations
 
 from functools import cache
-from importlib.metadata import EntryPoint, entry_points
 
+from skillmotion_io.core.plugins import load_group
 from skillmotion_io.errors import UsageError
 from skillmotion_io.exporters.base import ENTRY_POINT_GROUP, MotionExporter
-
-DISTRIBUTION = "skillmotion"
-
-
-def _own(ep: EntryPoint) -> bool:
-    dist = getattr(ep, "dist", None)
-    return dist is not None and dist.name == DISTRIBUTION
 
 
 @cache
 def available_exporters() -> dict[str, type[MotionExporter]]:
     """Exporters by format id, sorted: this distribution's first, then plug-ins' under other ids."""
-    out: dict[str, type[MotionExporter]] = {}
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: not _own(ep)):
-        if ep.name in out:
-            continue
-        if _own(ep):
-            cls = ep.load()
-        else:
-            try:
-                cls = ep.load()
-            except Exception:  # a broken plug-in must not take the others down with it
-                continue
-            if not (isinstance(cls, type) and issubclass(cls, MotionExporter)):
-                continue
-        out[ep.name] = cls
-    return dict(sorted(out.items()))
+    return dict(sorted(load_group(ENTRY_POINT_GROUP, MotionExporter).items()))
 
 
 def get_exporter(format_id: str) -> MotionExporter:
