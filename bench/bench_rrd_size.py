@@ -79,7 +79,8 @@ def capture(clip: Path, tracker: str, work: Path) -> tuple[Captured, Path]:
 
 
 def measure(cap: Captured, work: Path) -> list[dict[str, Any]]:
-    from runner.logs.rerun_log import MESH_DETAILS, RerunEpisodeLogger, rrd_component_rows
+    from runner.logs.rerun_log import MESH_DETAILS, RerunEpisodeLogger
+    from runner.logs.testing import rrd_component_rows
 
     rows = []
     for detail in MESH_DETAILS:

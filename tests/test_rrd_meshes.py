@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from runner.jobs import RunJob
-from runner.logs.rerun_log import DEFAULT_MESHES, MESH_DETAILS, rrd_component_rows, rrd_entity_paths
+from runner.logs.rerun_log import DEFAULT_MESHES, MESH_DETAILS
+from runner.logs.testing import rrd_component_rows, rrd_entity_paths
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.synthetic import generated_clip

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from runner.logs.mcap_log import read_episode_mcap
-from runner.logs.rerun_log import rrd_entity_paths, rrd_row_counts
+from runner.logs.testing import rrd_entity_paths, rrd_row_counts
 
 CLIPS = ("twist2/example_motions/0807_yanjie_walk_008.pkl", "gmt/motions/squat.pkl")
 

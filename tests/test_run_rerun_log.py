@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from runner.logs.rerun_log import (
-    RerunEpisodeLogger,
+from runner.logs.rerun_log import RerunEpisodeLogger
+from runner.logs.testing import (
     rrd_column,
     rrd_component_rows,
     rrd_entity_paths,

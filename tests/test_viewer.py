@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from runner.logs.mcap_log import read_episode_mcap
-from runner.logs.rerun_log import (
+from runner.logs.testing import (
     rrd_column,
     rrd_component_rows,
     rrd_entity_paths,

@@ -71,16 +71,6 @@ from runner.logs.rerun_style import (
     rgba8,
     table,
 )
-from runner.logs.testing import (
-    rrd_column,
-    rrd_component_rows,
-    rrd_entity_paths,
-    rrd_has_blueprint,
-    rrd_row_counts,
-    rrd_scalars,
-    rrd_static,
-    rrd_transforms,
-)
 from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 
 
@@ -384,5 +374,4 @@ class RerunEpisodeLogger:
 
 __all__ = ["DEFAULT_MESHES", "DEFAULT_PROFILE", "FLOOR_HALF_SIZE", "FLOOR_RGBA", "GHOST_RGBA", "KEY_JOINTS",
            "MESH_DETAILS", "Q_COLOR", "REF_COLOR", "MeshGeom", "RerunEpisodeLogger", "default_blueprint",
-           "rrd_column", "rrd_component_rows", "rrd_entity_paths", "rrd_has_blueprint", "rrd_row_counts",
-           "rrd_scalars", "rrd_static", "rrd_transforms", "simplify_mesh", "visual_mesh_geoms"]
+           "simplify_mesh", "visual_mesh_geoms"]
