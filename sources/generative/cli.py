@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.cli.common import EXIT_OK, print_json
+from sources.cli_options import add_ingest_options
 from sources.ingest import finish_command
 
 DEFAULT_PER_LABEL = 5  # 12 labels x 5 = 60 motions: enough to see what the gate makes of the model
@@ -33,13 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--guidance", type=float, help="classifier-free guidance scale (default: the card's)")
     p.add_argument("--steps", type=int, help="DDIM steps (default: the card's)")
     p.add_argument("--limit", type=int, metavar="N", help="keep only the first N motions (e.g. to track-check a few)")
-    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER",
-                   help="admission also executes every asset with TRACKER (default twist2) and leaves it into "
-                        "standing, as 'skillmotion convert --check-tracking' does (about 1 s per asset)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes for admission (default 1)")
     p.add_argument("--list-labels", action="store_true", help="print the model's labels and card and exit")
-    p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/generate_report.json)")
-    p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    add_ingest_options(p, report_name="generate_report.json", workers_help="worker processes for admission (default 1)")
     p.set_defaults(func=run)
 
 

@@ -8,6 +8,7 @@ from typing import Any
 
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.errors import UsageError
+from sources.cli_options import add_ingest_options
 from sources.ingest import finish_command
 
 
@@ -34,13 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tracker", metavar="NAME", help="override the set's policy: a tracker name or a declarative "
                                                     "spec (.json) whose observation reads the command")
     p.add_argument("--policy", type=Path, metavar="FILE", help="policy weights for that tracker")
-    p.add_argument("--check-tracking", nargs="?", const="twist2", default=None, metavar="TRACKER",
-                   help="admission also executes every asset with TRACKER (default twist2) and leaves it into "
-                        "standing, as 'skillmotion convert --check-tracking' does (about 1 s per asset)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--list", action="store_true", help="list the set's rollouts and exit")
-    p.add_argument("--report", type=Path, help="write the JSON report here (default: LIBRARY/rollout_report.json)")
-    p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    add_ingest_options(p, report_name="rollout_report.json", workers_help="worker processes (default 1)")
     p.set_defaults(func=run)
 
 
