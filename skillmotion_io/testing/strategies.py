@@ -90,6 +90,13 @@ def _unit_interval(rng: np.random.Generator, T: int, mode: str) -> np.ndarray:
     return rng.uniform(0.0, 1.0, size=(T, 2))
 
 
+def _profile_name(draw: st.DrawFn, profile_name: str | st.SearchStrategy[str] | None) -> str:
+    """The embodiment profile a strategy draws for: the 29-DoF G1 by default, a name, or one drawn."""
+    if profile_name is None:
+        return "unitree_g1_29dof"
+    return profile_name if isinstance(profile_name, str) else draw(profile_name)
+
+
 @st.composite
 def trajectories(draw: st.DrawFn, *, profile_name: str | st.SearchStrategy[str] | None = None,
                  min_frames: int = MIN_FRAMES, max_frames: int = MAX_FRAMES,
@@ -101,12 +108,7 @@ def trajectories(draw: st.DrawFn, *, profile_name: str | st.SearchStrategy[str] 
     ``profile_name`` may be a strategy (e.g. ``st.sampled_from(PROFILES)``); the other keyword
     arguments override the drawn rate, dtype and whether body arrays are present.
     """
-    if profile_name is None:
-        name = "unitree_g1_29dof"
-    elif isinstance(profile_name, str):
-        name = profile_name
-    else:
-        name = draw(profile_name)
+    name = _profile_name(draw, profile_name)
     profile = get_profile(name)
     T = draw(st.integers(min_frames, max_frames))
     rate = draw(fps if fps is not None else st.sampled_from(FPS_VALUES))
@@ -227,12 +229,7 @@ def assets(draw: st.DrawFn, *, profile_name: str | st.SearchStrategy[str] | None
     profiles); a ``trajectory`` strategy given must draw joints of that profile. ``composed``
     forces (True) or forbids (False) a composition table in the provenance.
     """
-    if profile_name is None:
-        name = "unitree_g1_29dof"
-    elif isinstance(profile_name, str):
-        name = profile_name
-    else:
-        name = draw(profile_name)
+    name = _profile_name(draw, profile_name)
     traj = draw(trajectory if trajectory is not None else trajectories(profile_name=name))
     prov = draw(provenances(traj.num_frames, composed=composed))
     tags = tuple(draw(st.lists(labels(), max_size=3, unique=True)))
