@@ -182,6 +182,8 @@ class Episode:
         self.observation = self.perturb.observe(self.proprio)  # perturbation hook: what the tracker sees
         self.k = 0
         self.fall: tuple[float, str] | None = None
+        self.fall_condition: str | None = None  # the last step's fall condition (``FallDetector.condition``)
+        self.feet: np.ndarray = np.zeros(2)  # the last step's foot contacts (left, right)
         self.failure: str | None = None
         self.done = self.n_steps <= 0
         self.target: np.ndarray = np.zeros(len(spec.kp))
@@ -252,14 +254,14 @@ class Episode:
         d, ref = self.data, self.ref
         self.proprio = proprio_of(self.scene, d)
         self.observation = self.perturb.observe(self.proprio)  # perturbation hook: what the tracker sees
-        feet, bad, brief = self.contacts.classify(d)
+        self.feet, bad, brief = self.contacts.classify(d)
         self.k += 1
         if self.observer is not None:
-            self.observer.step(self, feet)
+            self.observer.step(self, self.feet)
         low: Any = None if self.ref_low_z is None else partial(self.ref_low_z, ref.frame)
-        cause = self.falls.condition(float(self.proprio.root_pos[2]), float(ref.root_pos[2]), bad, brief,
-                                     ref_low_z=low)
-        self.fall = self.falls.update(t_end, cause)
+        self.fall_condition = self.falls.condition(float(self.proprio.root_pos[2]), float(ref.root_pos[2]), bad,
+                                                   brief, ref_low_z=low)
+        self.fall = self.falls.update(t_end, self.fall_condition)
         if self.fall is not None:
             self.emit(Event(time=self.fall[0], kind="fall", text=self.fall[1]))
             self.done = True

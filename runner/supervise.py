@@ -168,7 +168,6 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     predictor = FallPredictor(ep.scene, ep.dt, policy.predictor) if policy is not None else None
     controller = RecoveryController(recovery_tracker, policy.recovery) if policy is not None else None
     confirm = Confirmation(policy.confirm if policy else DEFAULT_CONFIRM, ep.dt)
-    watch = FallDetector(control_dt=ep.dt)  # the episode's fall condition, read here (the rule's run is ep.falls')
     progress, counts = PlanProgress(plan), _Counts()
     extra_segments: list[tuple[int, SegmentOutcome]] = []  # (phase index it follows, recovery segment)
     driver: Tracker = tracker
@@ -183,11 +182,9 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         advance(ep, driver)
         if predictor is None or ep.done:
             continue
-        feet, bad, brief = ep.contacts.classify(ep.data)
         low = None if ep.ref_low_z is None else partial(ep.ref_low_z, ep.ref.frame)
-        pred = predictor.update(ep.t, measure(ep.model, ep.data, feet), ep.ref, low)
-        cond = watch.condition(float(ep.data.qpos[2]), float(ep.ref.root_pos[2]), bad, brief, ref_low_z=low)
-        take = confirm.update(pred is not None, cond is not None)
+        pred = predictor.update(ep.t, measure(ep.model, ep.data, ep.feet), ep.ref, low)
+        take = confirm.update(pred is not None, ep.fall_condition is not None)
         if pred is None:
             counts.unconfirmed += open_pred
             open_pred = False
@@ -205,6 +202,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         k_take = ep.k
         in_control = routed.trackers[routed.active] if routed is not None else \
             (driver.inner if isinstance(driver, Offset) else driver)
+        cond = ep.fall_condition
         why = "with the fall condition: " + cond if cond is not None else \
             f"predicted for {t_take - pred.time:.2f} s"
         status = _recover(ep, controller, loggers, n_segments(phases) + len(extra_segments), counts, why)
@@ -244,7 +242,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
             else:
                 in_control.reset(cast(Reference, ShiftedReference(base, t_base)), ep.observation)
                 driver = Offset(in_control, ep.t)
-            watch = _after_rebind(ep, driver, predictor, confirm)
+            _after_rebind(ep, driver, predictor, confirm)
             continue
         remaining = progress.remaining(phase.reference, t_base)
         if not remaining:
@@ -273,7 +271,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         else:
             driver = Offset(in_control, ep.t)
             driver.reset(replanned, ep.observation)
-        watch = _after_rebind(ep, driver, predictor, confirm)
+        _after_rebind(ep, driver, predictor, confirm)
     record = combine(ep, phases, extra_segments, tracker, started, plan, policy is not None)
     for log in loggers:
         log.close(record)
@@ -343,15 +341,14 @@ def _rebind(ep: Episode, delayed: Reference, base: Reference, metrics: EpisodeMe
     metrics.open(ep)
 
 
-def _after_rebind(ep: Episode, driver: Tracker, predictor: FallPredictor, confirm: Confirmation) -> FallDetector:
+def _after_rebind(ep: Episode, driver: Tracker, predictor: FallPredictor, confirm: Confirmation) -> None:
     """The spec of the tracker now in control gets the model (the recovery handed back another's, or a
-    replanned route starts with another), and the watch starts afresh."""
+    replanned route starts with another), and the predictor and its confirmation start afresh."""
     if driver.spec is not ep.spec:
         ep.spec = driver.spec
         apply_spec(ep.model, ep.spec, ep.perturb.motor_factor)
     predictor.reset()
     confirm.reset()
-    return FallDetector(control_dt=ep.dt)
 
 
 def _routing(routed: RoutedTracker, reference: Reference, dt: float) -> dict[str, Any]:
