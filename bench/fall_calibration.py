@@ -37,7 +37,6 @@ from runner.fall_predict import (
     first_warning,
     measure,
 )
-from runner.falls import FallDetector
 
 SCALED = ("tilt_excess_rad", "angmom", "joint_tilt_rad", "joint_angmom")  # the signs a dynamic skill raises
 
@@ -65,18 +64,15 @@ def plain_run(task: dict, library: str, perturb: str, seed: int) -> dict[str, An
     ep = Episode(reference, tracker.spec, config)
     tracker.reset(reference, ep.observation)
     predictor = FallPredictor(ep.scene, ep.dt, DEFAULT_PREDICTOR)
-    watch = FallDetector(control_dt=ep.dt)
     series = []
     while not ep.done:
         advance(ep, tracker)
         if ep.done and ep.fall is None:
             break
-        feet, bad, brief = ep.contacts.classify(ep.data)
         low = None if ep.ref_low_z is None else partial(ep.ref_low_z, ep.ref.frame)
-        predictor.update(ep.t, measure(ep.model, ep.data, feet), ep.ref, low)
-        cond = watch.condition(float(ep.data.qpos[2]), float(ep.ref.root_pos[2]), bad, brief, ref_low_z=low)
+        predictor.update(ep.t, measure(ep.model, ep.data, ep.feet), ep.ref, low)
         series.append({**{k: round(v, 5) for k, v in predictor.last_values.items()},
-                       "condition": float(cond is not None)})
+                       "condition": float(ep.fall_condition is not None)})
     return {"task_id": task["id"], "composed": True, "completed": ep.fall is None and ep.failure is None,
             "series": series}
 
