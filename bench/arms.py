@@ -8,10 +8,10 @@
   TWIST2 (no switch), and it separates from CHOREO only on a library built with several trackers
   (``skillmotion convert --check-tracking twist2,holosoma-wbt-ppo,holosoma-loco``).
 * ``recovery``: CHOREO's composition executed with a fall predictor watching every step; on a
-  prediction holosoma LOCO takes over, and once stable the rest of the plan is composed again by
+  prediction the tracker in control settles to a stand (``runner.settle``), and once stable the rest of the plan is composed again by
   CHOREO from the measured state (``skillmotion.replanning.LibraryReplanner`` on the same library)
   and the episode goes on (or, when the robot is stable near the interrupted reference, its tracker resumes it
-  without a replan). A prediction takes over only when ``runner.fall_predict.ConfirmRule`` confirms it.
+  without a replan). Every prediction takes over (``RecoveryPolicy``'s default).
   Success is unchanged: every skill of the task's plan completes.
 
 Both run one episode at a time (the supervisor's single-episode path), never in a lockstep batch.
@@ -59,8 +59,9 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
                 return {"error": f"{exc.code} {exc.message}"}
         return run_supervised(reference, runner_tracker, episode_config, plan=plan).to_dict()
     replanner = LibraryReplanner(source, config=config)
-    return run_supervised(reference, tracker_for(tracker), episode_config, policy=DEFAULT_POLICY, replanner=replanner,
-                          plan=plan, recovery_tracker=tracker_for("holosoma-loco").fork()).to_dict()
+    loco = tracker_for("holosoma-loco").fork() if DEFAULT_POLICY.recovery.controller == "loco" else None
+    return run_supervised(reference, tracker_for(tracker).fork(), episode_config, policy=DEFAULT_POLICY,
+                          replanner=replanner, plan=plan, recovery_tracker=loco).to_dict()
 
 
 def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:
@@ -107,7 +108,7 @@ def recovery_markdown(rates: dict[str, Any]) -> str:
         lo, hi = q["ci95"]
         return f"{q['k']}/{q['n']} = {100 * q['rate']:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
 
-    return ("\nRecovery arm (CHOREO with the fall predictor, holosoma LOCO recovery and CHOREO replanning from the "
+    return ("\nRecovery arm (CHOREO with the fall predictor, the tracker settling to a stand and CHOREO replanning from the "
             f"measured state): {rates['episodes']} episodes, {rates['takeovers']} takeovers, "
             f"{rates.get('unconfirmed', 0)} predictions the confirmation rule did not confirm, "
             f"{rates.get('handbacks', 0)} hand-backs, {rates['replans']} replans. Recovery rate (predicted falls caught): {pct(rates['recovery_rate'])}. False-alarm rate "

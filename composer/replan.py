@@ -111,9 +111,19 @@ class StateComposer(Composer):
         return ComposeResult(traj, segments, tuple(boundaries), tuple(chosen))
 
 
+def without(clips: list[Clip], avoid: Sequence[str]) -> list[Clip]:
+    """``clips`` less those whose asset id is in ``avoid``, unless that leaves none."""
+    kept = [c for c in clips if c.id not in set(avoid)]
+    return kept or clips
+
+
 def replan_labels(remaining: Sequence[str], source: SkillSource, state: StartState, *, method: str = "choreo",
-                  config: ComposerConfig = DEFAULT_CONFIG, asset_id: str | None = None) -> Composed:
+                  config: ComposerConfig = DEFAULT_CONFIG, asset_id: str | None = None,
+                  avoid: Sequence[str] = ()) -> Composed:
     """Compose ``remaining`` (the interrupted skill first) from ``source``, starting at ``state``.
+
+    The assets in ``avoid`` (the one the robot fell in) are left out of every label that has
+    another asset: a retried skill is played by another clip of it where the library has one.
 
     The reference's first frame is the measured pose; its skill segments are ``remaining``, in
     order; the boundary out of the measured state is recorded like any other (index 0, from
@@ -126,7 +136,7 @@ def replan_labels(remaining: Sequence[str], source: SkillSource, state: StartSta
         raise CompositionError(f"no admitted asset carries the label {labels[0]!r}", field="plan")
     if tuple(state.joint_names) != first.asset.trajectory.joint_names:
         raise CompositionError("measured state: its joint order differs from the library's", field="joint_names")
-    clips = {label: source.clips_for(label) for label in dict.fromkeys(labels)}
+    clips = {label: without(source.clips_for(label), avoid) for label in dict.fromkeys(labels)}
     start = start_clip(state, first.fps, source.embodiment)
     composer = StateComposer(start, clips, standing=source.standing, profile=source.embodiment, config=config,
                              method=method)

@@ -9,8 +9,12 @@ four signs, each judged against the reference so that a squat, a lean or a hop i
   robot does not make is no fall) by ``height_drop_m``;
 * the pelvis tilted (angle of its z axis from vertical) beyond the reference's by ``tilt_excess_rad``;
 * the whole-body angular momentum about the centre of mass (MuJoCo ``subtree_angmom`` of the
-  pelvis subtree) minus the reference's own, horizontal part, beyond ``angmom`` (kg m^2/s): the
-  robot rotating as a whole in a way the motion does not;
+  pelvis subtree) minus the reference's own, horizontal part, beyond ``angmom`` (kg m^2/s), with the
+  robot's own at least ``own_angmom_min`` and its pelvis tilted at least ``angmom_tilt_excess_min``
+  beyond the reference's: the robot rotating as a whole in a way the motion does not. A robot that
+  stays more upright than a reference bending and swinging (a lift, a spin) differs from it in
+  angular momentum a lot, yet is not falling: under the sim2real profile these two conditions
+  removed every takeover of that kind (``python -m bench.recovery_trial``; see ``runner.settle``);
 * a milder tilt (``joint_tilt_rad``) and a milder rotation (``joint_angmom``) together;
 * no foot on the floor for ``unsupported_s`` while the reference keeps one there.
 
@@ -81,6 +85,8 @@ class PredictorConfig:
     ref_height_cap_m: float = 0.75  # the reference pelvis counts at most this high (a jump the robot skips is no fall)
     tilt_excess_rad: float = 0.45
     angmom: float = 8.0  # kg m^2/s, horizontal centroidal angular momentum beyond the reference's
+    own_angmom_min: float = 3.0  # kg m^2/s: ... and the robot's own at least this (lagging a turning motion is no fall)
+    angmom_tilt_excess_min: float = 0.0  # rad: ... and tilted at least this beyond the reference (more upright: no fall)
     joint_tilt_rad: float = 0.2  # together with joint_angmom
     joint_angmom: float = 5.0
     unsupported_s: float = 0.3
@@ -180,7 +186,8 @@ def judge(values: Mapping[str, float], cfg: PredictorConfig) -> str | None:
         return f"pelvis {drop:.2f} m below the reference"
     if excess > cfg.tilt_excess_rad:
         return f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference"
-    if spin > cfg.angmom:
+    if spin > cfg.angmom and values.get("angmom_abs", float("inf")) >= cfg.own_angmom_min \
+            and excess >= cfg.angmom_tilt_excess_min:
         return f"angular momentum {spin:.1f} kg m^2/s"
     if excess > cfg.joint_tilt_rad and spin > cfg.joint_angmom:
         return f"pelvis tilted {np.degrees(excess):.0f} deg beyond the reference while rotating at {spin:.1f} kg m^2/s"

@@ -40,6 +40,7 @@ class RunJob:
     mcap: str | None = None
     meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (runner.logs.rerun_meshes.MESH_DETAILS)
     recover: bool = False  # watch for falls, recover and replan (runner.supervise)
+    recover_with: str = "tracker"  # the recovery controller (RecoveryConfig.controller): "tracker" or "loco"
     replan_library: str | None = None  # the library the replanner composes from (default: ``library``)
 
 
@@ -189,9 +190,11 @@ def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
     plan = list(comp.plan) if comp is not None else [asset.semantic.label]
     rrd, mcap = _log_paths(job, asset.id)
     config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
+    policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=job.recover_with))
+    loco = tracker_for("holosoma-loco").fork() if job.recover and job.recover_with == "loco" else None
     result = run_supervised(reference, tracker, config, _loggers(job, rrd, mcap),
-                            policy=DEFAULT_POLICY if job.recover else None, replanner=replanner, plan=plan,
-                            recovery_tracker=tracker_for("holosoma-loco").fork() if job.recover else None)
+                            policy=policy if job.recover else None, replanner=replanner, plan=plan,
+                            recovery_tracker=loco)
     out = _job_record(job, result.record, (rrd, mcap))
     extra = result.to_dict()
     out.update({k: extra[k] for k in ("routing", "recovery") if k in extra})

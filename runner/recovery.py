@@ -1,6 +1,9 @@
-"""Executable recovery: when a fall is predicted, holosoma LOCO takes over until the robot is stable.
+"""Executable recovery by holosoma LOCO: when a fall is predicted, LOCO takes over until the robot is stable.
 
-The recovery controller is holosoma LOCO, a velocity-command walking policy. Strategies
+This is the ``"loco"`` controller of ``RecoveryConfig.controller``; the default, ``"tracker"``, keeps the
+tracker in control and settles it to a stand (``runner.settle``, which measured more catches). The
+stability rule, the measured state, the replanner interface and plan progress here serve both.
+LOCO is a velocity-command walking policy. Strategies
 (``RecoveryConfig.strategy``):
 
 * ``stand``: a zero command. LOCO then takes its standing branch (the gait phase held), so it
@@ -66,6 +69,7 @@ from skillmotion_io.build import make_trajectory
 RECOVERY_TRACKER = "holosoma-loco"
 STANDING_PELVIS_Z = 0.75  # m: the pelvis height the fall rule judges a recovering robot against
 STRATEGIES = ("stand", "step")
+CONTROLLERS = ("tracker", "loco", "auto")  # who recovers: the tracker in control settling (runner.settle), or LOCO
 VELOCITY_SOURCES = ("com", "pelvis")
 WARM_STARTS = ("none", "target", "pose")
 PHASE_STARTS = ("fixed", "lead")
@@ -76,6 +80,9 @@ class RecoveryConfig:
     """When a recovering robot counts as stable, how long it may take, and how LOCO is commanded
     meanwhile (module docstring)."""
 
+    controller: str = "tracker"  # "tracker": the tracker in control settles to a stand (runner.settle); "loco"
+    settle_s: float = 0.4  # s, "tracker": the blend from the measured pose to the standing pose
+    step_above_m_s: float = 0.6  # "auto": LOCO where the centre of mass drifts faster than this beyond the reference
     max_ang_speed: float = 0.5  # rad/s, pelvis
     max_lin_speed: float = 0.2  # m/s, pelvis
     max_tilt_rad: float = 0.2
@@ -98,7 +105,7 @@ class RecoveryConfig:
     phase_advance_rad: float = 0.0  # added to the starting phase: the first swing comes sooner (period 1 s)
 
     def __post_init__(self) -> None:
-        for name, allowed in (("strategy", STRATEGIES), ("velocity_source", VELOCITY_SOURCES),
+        for name, allowed in (("controller", CONTROLLERS), ("strategy", STRATEGIES), ("velocity_source", VELOCITY_SOURCES),
                               ("warm_start", WARM_STARTS), ("phase_start", PHASE_STARTS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"recovery config: field {name!r} is {getattr(self, name)!r}, not one of "
@@ -157,9 +164,20 @@ def measured_state(scene: Scene, data: mujoco.MjData) -> MeasuredState:
 class Replanner(Protocol):
     """Composes the rest of a plan from a measured state (implemented by the application layer)."""
 
-    def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned") -> Reference:
-        """A reference whose first frame is ``state``'s pose and whose skills are ``remaining``, in order."""
+    def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned",
+               avoid: Sequence[str] = ()) -> Reference:
+        """A reference whose first frame is ``state``'s pose and whose skills are ``remaining``, in order; the
+        assets in ``avoid`` (the one the robot fell in) are not used where a label has another."""
         ...
+
+
+def interrupted_asset(reference: Reference, t: float) -> str | None:
+    """The asset id of the skill segment running at ``t`` of ``reference`` (in a transition: the next
+    skill's), or None when the reference does not say."""
+    k = current_skill(reference, t)
+    skills = [i for i, s in enumerate(reference.segments) if s.kind == "skill"]
+    ids = getattr(reference, "asset_ids", ())
+    return ids[skills[k]] if k < len(skills) and skills[k] < len(ids) else None
 
 
 def current_skill(reference: Reference, t: float) -> int:
@@ -180,6 +198,10 @@ class PlanProgress:
         self.plan = list(plan)
         self.offset = 0  # plan index of the current reference's first skill
         self.retried: set[int] = set()
+
+    def exhausted(self, reference: Reference, t: float) -> bool:
+        """Whether the skill running at ``t`` of ``reference`` (the current one) has had its retry."""
+        return self.offset + current_skill(reference, t) in self.retried
 
     def remaining(self, reference: Reference, t: float) -> list[str]:
         """The plan left after an interruption at ``t`` of ``reference`` (the current one): from the
@@ -304,7 +326,9 @@ class RecoveryStatus:
 
 class RecoveryController:
     """LOCO on the episode's own model and data, commanded by the config's strategy; ``takeover`` ->
-    ``step`` until not running -> ``hand_back``."""
+    ``step`` until not running -> ``hand_back``. The default recovery is ``runner.settle.SettleController``."""
+
+    kind = "loco"  # RecoveryConfig.controller
 
     def __init__(self, tracker: Tracker | None = None, config: RecoveryConfig = DEFAULT_RECOVERY) -> None:
         if tracker is None:
@@ -316,12 +340,14 @@ class RecoveryController:
         self.stable_s = 0.0
 
     def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec,
-                 motor_factor: np.ndarray | None = None) -> None:
+                 motor_factor: np.ndarray | None = None, tracker: Tracker | None = None,
+                 ref_state: RefState | None = None) -> None:
         """Take the robot of ``data`` at episode time ``t`` from the tracker of spec ``in_control``.
 
         ``scene`` is the episode's private scene (``runner.routing.private_scene``): its model is
         switched to LOCO's physics until ``hand_back``, both times the episode's drawn motor strength
-        ``motor_factor`` (``runner.perturb.Perturbation.motor_factor``)."""
+        ``motor_factor`` (``runner.perturb.Perturbation.motor_factor``). ``tracker``, the tracker in
+        control, is not used: LOCO replaces it."""
         if scene.model is build_scene(in_control.scene_config()).model:
             raise ValueError("recovery switches the model's physics: give the episode's private scene "
                              "(runner.routing.private_scene), not a shared one")
@@ -341,7 +367,12 @@ class RecoveryController:
         self.last_command = np.zeros(3)
 
     def step(self) -> RecoveryStatus:
-        """One LOCO control step; the caller may set ``data.xfrc_applied`` before it (a push)."""
+        """One control step; the caller may set ``data.xfrc_applied`` before it (a push)."""
+        self.control()
+        return self.judge()
+
+    def control(self) -> None:
+        """LOCO's command for now, its action, and the physics of one control step."""
         spec, cfg, d = self.tracker.spec, self.config, self.data
         self.last_command = self.strategy(self.t - self.t0)
         self.command.set(d.qpos[3:7], self.last_command)
@@ -351,6 +382,11 @@ class RecoveryController:
         d.ctrl[:] = target
         step_physics(self.scene.model, d, spec.decimation)
         self.t += spec.control_dt
+
+    def judge(self, min_elapsed_s: float = 0.0) -> RecoveryStatus:
+        """Stable, failed or running after a control step (module docstring); never stable before
+        ``min_elapsed_s`` since the takeover."""
+        spec, cfg, d = self.tracker.spec, self.config, self.data
         feet, bad, brief = self.contacts.classify(d)
         elapsed = self.t - self.t0
         if not np.isfinite(d.qpos).all():
@@ -362,11 +398,15 @@ class RecoveryController:
                 and float(np.linalg.norm(d.qvel[0:3])) < cfg.max_lin_speed
                 and bool(feet.all()) and tilt(d.qpos[3:7]) < cfg.max_tilt_rad and float(d.qpos[2]) > cfg.min_pelvis_z)
         self.stable_s = self.stable_s + spec.control_dt if calm else 0.0
-        if self.stable_s >= cfg.hold_s - 1e-9:
+        if self.stable_s >= cfg.hold_s - 1e-9 and elapsed >= min_elapsed_s - 1e-9:
             return RecoveryStatus("stable", self.t, elapsed, self.stable_s)
         if elapsed >= cfg.timeout_s - 1e-9:
             return RecoveryStatus("failed", self.t, elapsed, self.stable_s, f"not stable within {cfg.timeout_s} s")
         return RecoveryStatus("running", self.t, elapsed, self.stable_s)
+
+    def takeover_facts(self) -> dict[str, Any]:
+        """What the record keeps of the last takeover beside its status (none here)."""
+        return {}
 
     def run(self, max_steps: int | None = None) -> RecoveryStatus:
         """Step until stable or failed (the timeout bounds it)."""

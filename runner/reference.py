@@ -50,8 +50,12 @@ class Reference:
     """A trajectory in the runner's joint order, with the segments it is made of."""
 
     @classmethod
-    def of_asset(cls, asset: SkillAsset) -> Reference:
-        return cls(asset.trajectory, asset.id, segments_of(asset))
+    def of_asset(cls, asset: SkillAsset, name: str | None = None) -> Reference:
+        """The asset's trajectory with its segment table and, per segment, the asset it plays."""
+        ref = cls(asset.trajectory, name or asset.id, segments_of(asset))
+        comp = asset.semantic.provenance.composition
+        ref.asset_ids = tuple(s.asset_id for s in comp.segments) if comp is not None else (asset.id,)
+        return ref
 
     def __init__(self, traj: Trajectory, name: str, segments: tuple[Segment, ...] | None = None) -> None:
         index = {n: i for i, n in enumerate(traj.joint_names)}
@@ -68,6 +72,7 @@ class Reference:
         self.num_frames = traj.num_frames
         self.name = name
         self.segments = segments or (Segment(name=name, kind="skill", start_frame=0, end_frame=traj.num_frames),)
+        self.asset_ids: tuple[str | None, ...] = (None,) * len(self.segments)  # per segment: the asset it plays
         self._memo: dict[int, RefState] = {}
         self.segment_of_frame = np.zeros(self.num_frames, dtype=np.int64)
         for i, s in enumerate(self.segments):

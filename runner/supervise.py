@@ -6,17 +6,21 @@ supervisor drives one such episode and, between its control steps:
 * hands over between trackers at a routed composition's switches (``runner.routing``), each
   switch an event;
 * with a :class:`RecoveryPolicy`, runs a ``FallPredictor`` after every step; on a prediction it
-  emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default: the
-  reference-relative fall condition of ``runner.falls`` has begun) the ``RecoveryController`` takes
-  over (``recovery_takeover``), and once the robot is stable (``recovery_stable``) either, when it
+  emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default at once: the
+  lead decides what can be caught) the recovery controller takes over (``recovery_takeover``; by
+  default the tracker in control settles to a stand, ``runner.settle``; or holosoma LOCO,
+  ``runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
   stands within ``handback_max_error_rad`` (mean joint error) of the interrupted reference, the
   tracker resumes that reference where it was left, after the recovery's pause
   (``recovery_handback``, no replan), or the ``Replanner`` it was handed composes the
   rest of the plan from the measured state (``replan``); the episode goes on with the same
   MjData, perturbation draw, step counter and loggers, on the replanned reference, so times
   continue and there is one MCAP and one Rerun recording. The interrupted skill is retried once
-  (``runner.recovery.PlanProgress``). A recovery that fails (timeout, fall) ends the episode as a
-  failure with its reason.
+  (``runner.recovery.PlanProgress``), played by another asset of its label where the library has
+  one (the replanner is told to avoid the asset the robot fell in). A prediction in a skill that has
+  had its retry takes nothing over: a second interruption could only skip the skill and so fail the
+  plan, while the tracker may yet get through. A recovery that fails (timeout, fall) ends the
+  episode as a failure with its reason.
 
 The record is the stepping core's, put together over the phases (before and after each replan;
 segment times on the episode's clock, a ``recovery`` segment for each takeover). With recovery
@@ -42,6 +46,7 @@ from runner.execute import EpisodeConfig, advance
 from runner.fall_predict import (
     DEFAULT_CONFIRM,
     DEFAULT_PREDICTOR,
+    PREDICTOR_ONLY,
     Confirmation,
     ConfirmRule,
     FallPredictor,
@@ -61,9 +66,11 @@ from runner.recovery import (
     RecoveryController,
     RecoveryStatus,
     Replanner,
+    interrupted_asset,
 )
 from runner.reference import Reference
 from runner.routing import RoutedTracker, ShiftedReference, apply_spec, private_scene
+from runner.settle import make_controller
 from runner.stepping import Episode, episode_steps
 from runner.trackers.base import Tracker
 
@@ -83,7 +90,7 @@ class RecoveryPolicy:
 
     predictor: PredictorConfig = DEFAULT_PREDICTOR
     recovery: RecoveryConfig = DEFAULT_RECOVERY
-    confirm: ConfirmRule = DEFAULT_CONFIRM  # when a prediction takes the robot from its tracker
+    confirm: ConfirmRule = PREDICTOR_ONLY  # when a prediction takes the robot from its tracker (at once)
     handback_max_error_rad: float = HANDBACK_MAX_ERROR_RAD  # a stable robot this near the reference resumes it
 
     def to_dict(self) -> dict[str, Any]:
@@ -166,7 +173,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     tracker.reset(reference, ep.observation)
     phases = [Phase(reference, 0.0, 0, metrics, 0)]
     predictor = FallPredictor(ep.scene, ep.dt, policy.predictor) if policy is not None else None
-    controller = RecoveryController(recovery_tracker, policy.recovery) if policy is not None else None
+    controller = make_controller(policy.recovery, recovery_tracker) if policy is not None else None
     confirm = Confirmation(policy.confirm if policy else DEFAULT_CONFIRM, ep.dt)
     progress, counts = PlanProgress(plan), _Counts()
     extra_segments: list[tuple[int, SegmentOutcome]] = []  # (phase index it follows, recovery segment)
@@ -195,9 +202,11 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
             ep.emit(Event(time=ep.t, kind="fall_predicted", text=f"{pred.cause} (since {pred.time:.2f} s)"))
         if not take:
             continue
+        phase = phases[-1]
+        if progress.exhausted(_base(phase.reference), ep.t - phase.t0):
+            continue  # the skill has had its retry: a takeover could only end the plan, so the tracker goes on
         assert controller is not None and policy is not None
         open_pred = False
-        phase = phases[-1]
         phase.cut_s = t_take = ep.t
         k_take = ep.k
         in_control = routed.trackers[routed.active] if routed is not None else \
@@ -205,12 +214,12 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         cond = ep.fall_condition
         why = "with the fall condition: " + cond if cond is not None else \
             f"predicted for {t_take - pred.time:.2f} s"
-        status = _recover(ep, controller, loggers, n_segments(phases) + len(extra_segments), counts, why)
+        status = _recover(ep, controller, in_control, loggers, n_segments(phases) + len(extra_segments), counts, why)
         extra_segments.append((len(phases) - 1, SegmentOutcome(
             name=f"recovery ({controller.tracker.spec.name})", kind="recovery", completed=status.state == "stable",
             mean_joint_error=None, start_s=t_take, end_s=ep.t, reached=True)))
         counts.recoveries.append({"predicted": pred.to_dict(), "takeover_s": t_take, "confirmed": why,
-                                  **status.to_dict()})
+                                  "controller": controller.kind, **controller.takeover_facts(), **status.to_dict()})
         if status.state != "stable":
             counts.failed += 1
             ep.emit(Event(time=ep.t, kind="recovery_failed", text=status.reason))
@@ -251,8 +260,10 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         if replanner is None:
             ep.failure, ep.done = "fall predicted and caught, but no replanner was given to resume the plan", True
             break
+        fell_in = interrupted_asset(base, t_base)
         try:
-            replanned = replanner.replan(remaining, state, name=f"{reference.name} (replan {counts.replans + 1})")
+            replanned = replanner.replan(remaining, state, name=f"{reference.name} (replan {counts.replans + 1})",
+                                         avoid=(fell_in,) if fell_in else ())
         except Exception as exc:  # a remainder the composer cannot build ends the episode with its reason
             ep.failure, ep.done = f"replan failed: {getattr(exc, 'message', exc)}", True
             break
@@ -300,11 +311,13 @@ def pose_error(state: MeasuredState, reference: Reference, t: float) -> float:
     return float(np.mean(np.abs(state.joint_pos - reference.at(t).joint_pos)))
 
 
-def _recover(ep: Episode, controller: RecoveryController, loggers: tuple[EpisodeLogger, ...], segment: int,
-             counts: _Counts, why: str) -> RecoveryStatus:
-    """LOCO in control from now until stable or failed; the perturbation's pushes go on; steps logged."""
+def _recover(ep: Episode, controller: RecoveryController, in_control: Tracker, loggers: tuple[EpisodeLogger, ...],
+             segment: int, counts: _Counts, why: str) -> RecoveryStatus:
+    """The recovery controller in control from now until stable or failed (settling ``in_control``, or LOCO);
+    the perturbation's pushes go on; steps logged."""
     t_take, k0 = ep.t, ep.k
-    controller.takeover(ep.scene, ep.data, t_take, ep.spec, ep.perturb.motor_factor)
+    controller.takeover(ep.scene, ep.data, t_take, ep.spec, ep.perturb.motor_factor, tracker=in_control,
+                        ref_state=ep.ref)
     counts.takeovers += 1
     ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{controller.tracker.spec.name} takes over from "
                   f"{ep.spec.name} ({why})"))

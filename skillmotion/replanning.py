@@ -18,7 +18,7 @@ from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.library_source import SkillSource
 from composer.replan import StartState, replan_labels
 from runner.recovery import MeasuredState
-from runner.reference import Reference, segments_of
+from runner.reference import Reference
 
 
 class LibraryReplanner:
@@ -35,16 +35,16 @@ class LibraryReplanner:
         with Library(Path(library)) as lib:
             return cls(SkillSource.from_library(lib, labels), **kwargs)  # type: ignore[arg-type]
 
-    def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned") -> Reference:
+    def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned",
+               avoid: Sequence[str] = ()) -> Reference:
         names = self._joint_names(remaining)
         index = {n: i for i, n in enumerate(state.joint_names)}
         order = np.array([index[n] for n in names])  # the library's joint order (KeyError: a joint it lacks)
         start = StartState(joint_names=names, joint_pos=state.joint_pos[order], joint_vel=state.joint_vel[order],
                            root_pos=state.root_pos, root_quat=state.root_quat, root_lin_vel=state.root_lin_vel,
                            root_ang_vel=state.root_ang_vel)
-        self.last = replan_labels(remaining, self.source, start, method=self.method, config=self.config)
-        asset = self.last.asset
-        return Reference(asset.trajectory, name, segments_of(asset))
+        self.last = replan_labels(remaining, self.source, start, method=self.method, config=self.config, avoid=avoid)
+        return Reference.of_asset(self.last.asset, name)
 
     def _joint_names(self, remaining: Sequence[str]) -> tuple[str, ...]:
         for label in remaining:

@@ -96,3 +96,46 @@ def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
     assert np.allclose(first.joint_pos, state.joint_pos) and np.allclose(first.root_pos, state.root_pos)
     assert [s.name for s in ref.segments if s.kind == "skill"] == ["squat", "walk"]
     assert ref.name == "after recovery" and ref.segments[0].kind == "seam"
+
+
+@pytest.fixture(scope="module")
+def two_walks(labelled_library, tmp_path_factory) -> SkillSource:
+    path = labelled_library(tmp_path_factory.mktemp("replan2") / "lib.skm-lib",
+                            {"walk": ["twist2/example_motions/0807_yanjie_walk_003.pkl", "gmt/motions/walk_stand.pkl"]})
+    with Library(path) as lib:
+        return SkillSource.from_library(lib)
+
+
+def test_a_retried_skill_avoids_the_asset_the_robot_fell_in_while_the_label_has_another(two_walks):
+    state = mid_walk_state(two_walks)
+    ids = {c.id for c in two_walks.clips["walk"]}
+    assert len(ids) == 2
+
+    def chosen(avoid: tuple[str, ...]) -> str:
+        comp = replan_labels(["walk"], two_walks, state, avoid=avoid).asset.semantic.provenance.composition
+        return comp.boundaries[0].to_asset
+
+    first = chosen(())
+    other = chosen((first,))
+    assert other in ids and other != first
+    assert chosen(tuple(ids)) == first  # avoiding every asset of the label avoids none
+
+
+def test_the_interrupted_asset_and_the_spent_retry_are_read_from_the_reference(source):
+    from runner.recovery import PlanProgress, interrupted_asset
+    from runner.reference import Reference
+
+    composed = replan_labels(["walk", "squat"], source, mid_walk_state(source))
+    ref = Reference.of_asset(composed.asset)
+    comp = composed.asset.semantic.provenance.composition
+    assert ref.asset_ids == tuple(s.asset_id for s in comp.segments)
+    squat = next(s for s in ref.segments if s.name == "squat")
+    t_squat = (squat.start_frame + 5) / ref.fps
+    assert interrupted_asset(ref, 0.0) == source.clips["walk"][0].id  # the seam in: the walk it leads to
+    assert interrupted_asset(ref, t_squat) == source.clips["squat"][0].id
+    progress = PlanProgress(["walk", "squat"])
+    assert not progress.exhausted(ref, t_squat)
+    assert progress.remaining(ref, t_squat) == ["squat"]  # retried once, on the replanned remainder ...
+    retry = Reference.of_asset(replan_labels(["squat"], source, mid_walk_state(source)).asset)
+    assert progress.exhausted(retry, retry.duration_s / 2)  # ... and then spent
+    assert progress.remaining(retry, retry.duration_s / 2) == []  # interrupted again: skipped

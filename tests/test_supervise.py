@@ -29,6 +29,7 @@ from skillmotion_io.standing import make_standing_asset
 
 CLIPS = {"walk": "gmt/motions/walk_stand.pkl", "squat": "gmt/motions/squat.pkl"}
 WALK = "gmt/walk_stand.pkl"
+LOCO = RecoveryConfig(controller="loco")
 
 
 @pytest.fixture(scope="module")
@@ -103,38 +104,59 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
     assert watched == plain
 
 
-def test_by_default_a_prediction_takes_over_only_once_the_fall_condition_agrees(library, capsys):
-    """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls. With the
-    default confirmation rule (runner.fall_predict.ConfirmRule) the predictions of 1.5, 2.48 and 2.72 s
-    take nothing over; LOCO takes over at 3.1 s, where the fall condition begins, and is too late (the
-    rule measured on GMT-walk pushes of 250-700 N caught none of 7 predicted falls, the predictor alone 3)."""
-    capsys.readouterr()
-    assert main(["run", WALK, "--library", str(library), "--perturb", "shove", "--json", "--log", "none"]) == 0
-    alone = json.loads(capsys.readouterr().out)[0]
-    assert not alone["success"] and alone["fall_time"] is not None
-    assert main(["run", WALK, "--library", str(library), "--perturb", "shove", "--recover", "--json",
-                 "--log", "none"]) == 0
-    rec = json.loads(capsys.readouterr().out)[0]
-    c = rec["recovery"]
+def test_a_prediction_confirmed_by_the_fall_condition_takes_over_too_late(library):
+    """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls. Under the
+    confirmation rule that waits for the fall condition (runner.fall_predict.ConfirmRule()) the predictions
+    of 1.5, 2.48 and 2.72 s take nothing over; LOCO takes over at 3.1 s, where the condition begins, and is
+    too late: the reason the supervisor's default takes over at the first prediction."""
+    from runner.fall_predict import ConfirmRule
+
+    with Library(library) as lib:
+        asset = lib.get(WALK)
+    alone = run_episode(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"))
+    assert not alone.success and alone.fall_time is not None
+    policy = RecoveryPolicy(confirm=ConfirmRule(), recovery=RecoveryConfig(controller="loco"))
+    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                         policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                         recovery_tracker=tracker_for("holosoma-loco").fork())
+    rec, c = out.to_dict(), out.recovery
+    assert c is not None
     assert c["takeovers"] == 1 and c["predictions"] == c["unconfirmed"] + 1 >= 2 and not rec["success"]
     assert c["recoveries"][0]["confirmed"].startswith("with the fall condition: ")
     ev = [(e["kind"], e["time"]) for e in rec["events"] if e["kind"] not in ("seam", "segment_start")]
     assert ev[0][0] == "push" and ev[1][0] == "fall_predicted" and ev[-2][0] == "recovery_takeover"
-    assert ev[1][1] < ev[-2][1] <= alone["fall_time"] + 1e-6  # no earlier than the condition the plain run fell by
+    assert ev[1][1] < ev[-2][1] <= alone.fall_time + 1e-6  # no earlier than the condition the plain run fell by
+
+
+def test_run_recover_auto_steps_out_of_a_shove_with_loco_and_completes_the_walk(library, capsys):
+    """``run --recover auto``: at the first prediction the centre of mass drifts about 2 m/s beyond the
+    walk, above ``step_above_m_s``, so LOCO steps (the tracker settling in place falls: ``--recover``)."""
+    capsys.readouterr()
+    base = ["run", WALK, "--library", str(library), "--perturb", "shove", "--json", "--log", "none"]
+    assert main([*base, "--recover", "auto"]) == 0
+    rec = json.loads(capsys.readouterr().out)[0]
+    c = rec["recovery"]
+    assert rec["success"] and (c["takeovers"], c["caught"], c["replans"]) == (1, 1, 1)
+    r = c["recoveries"][0]
+    assert r["controller"] == "loco" and r["drift_m_s"] > RecoveryConfig().step_above_m_s
+    assert r["confirmed"].startswith("predicted for ")
+    assert main([*base, "--recover"]) == 0
+    settled = json.loads(capsys.readouterr().out)[0]
+    assert settled["recovery"]["recoveries"][0]["controller"] == "tracker"
+    assert not settled["success"] and settled["fall_cause"].startswith("recovery failed: fell")
 
 
 def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, tmp_path):
-    """The shove of the walk with every prediction taking over (ConfirmRule: the predictor alone): LOCO
+    """The shove of the walk with every prediction taking over (the default) and LOCO recovering: LOCO
     catches it 0.5 s after the push, the robot stands 0.12 rad (mean joint error) from the walk, too far to
     hand back, so the walk is replanned from the measured state and completed; one MCAP on one clock."""
-    from runner.fall_predict import PREDICTOR_ONLY
     from runner.logs.mcap_log import McapEpisodeLogger
 
     with Library(library) as lib:
         asset = lib.get(WALK)
     mcap = tmp_path / "caught.mcap"
     out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
-                         (McapEpisodeLogger(mcap),), policy=RecoveryPolicy(confirm=PREDICTOR_ONLY),
+                         (McapEpisodeLogger(mcap),), policy=RecoveryPolicy(recovery=LOCO),
                          replanner=LibraryReplanner.from_library(library), plan=["walk"],
                          recovery_tracker=tracker_for("holosoma-loco").fork())
     rec, c = out.to_dict(), out.recovery
@@ -163,13 +185,12 @@ def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, 
 def test_a_stable_robot_near_the_reference_is_handed_back_without_a_replan(library):
     """The same catch with a hand-back bound above its 0.12 rad: TWIST2 resumes the walk where it was
     interrupted, after the recovery's pause, and completes it; no replan, no replanner needed."""
-    from runner.fall_predict import PREDICTOR_ONLY
 
     with Library(library) as lib:
         asset = lib.get(WALK)
     ref = Reference.of_asset(asset)
     out = run_supervised(ref, tracker_for("twist2"), EpisodeConfig(perturb="shove"),
-                         policy=RecoveryPolicy(confirm=PREDICTOR_ONLY, handback_max_error_rad=0.3), replanner=None,
+                         policy=RecoveryPolicy(recovery=LOCO, handback_max_error_rad=0.3), replanner=None,
                          plan=["walk"], recovery_tracker=tracker_for("holosoma-loco").fork())
     rec, c = out.record, out.recovery
     assert c is not None and (c["takeovers"], c["caught"], c["handbacks"], c["replans"]) == (1, 1, 1, 0)
@@ -187,7 +208,7 @@ def test_a_stable_robot_near_the_reference_is_handed_back_without_a_replan(libra
 def test_a_recovery_that_does_not_become_stable_is_a_failure_with_its_reason(library):
     with Library(library) as lib:
         asset = lib.get(WALK)
-    policy = RecoveryPolicy(recovery=RecoveryConfig(timeout_s=0.4))  # too short to settle after the shove
+    policy = RecoveryPolicy(recovery=replace(LOCO, timeout_s=0.4))  # too short to settle after the shove
     out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
                          policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
                          recovery_tracker=tracker_for("holosoma-loco").fork())

@@ -1,0 +1,115 @@
+"""Recovery controllers compared on a long-horizon run's own episodes: the plain CHOREO falls, and completed ones.
+
+    python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl \
+        --falls 12 --completed 16 --controllers tracker,loco,auto
+
+From a ``bench long-horizon`` records file it takes the plain CHOREO episodes that fell (up to
+``--falls``) and some it completed (up to ``--completed``), composes each again exactly as the
+benchmark did (same task, trial seed, perturbation draw and initial noise), and runs it under the
+supervisor with each recovery controller (``RecoveryConfig.controller``) and the default predictor
+and confirmation. Per controller: takeovers, catches, completed plans among the falls (saves), and
+among the completed episodes those with a takeover (false alarms) and those no longer completed
+(losses). Faster than the whole arm, for choosing a controller; the arm itself is the measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+
+def cases(records: Path, falls: int, completed: int) -> list[dict[str, Any]]:
+    """The plain CHOREO episodes of ``records`` to try: falls first, then completed ones."""
+    rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
+    plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")]
+    fell = [r for r in plain if not r["success"]][:falls]
+    done = [r for r in plain if r["success"]][:completed]
+    return [{"task_id": r["task_id"], "plan": r["plan"], "seed": r["seed"], "perturb": r.get("perturb", "nominal"),
+             "joint_noise_rad": r.get("joint_noise_rad", 0.0), "library": None, "plain_success": r["success"]}
+            for r in fell + done]
+
+
+def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One case under the recovery arm with ``controller``: its success and recovery counts."""
+    from bench import long_horizon as lh
+    from runner.jobs import tracker_for
+    from runner.reference import Reference
+    from runner.supervise import DEFAULT_POLICY, run_supervised
+    from skillmotion.replanning import LibraryReplanner
+
+    job = lh.EpisodeJob(task_id=case["task_id"], plan=tuple(case["plan"]), method="choreo", variant="recovery",
+                        library=library, seed=case["seed"], perturb=case["perturb"],
+                        joint_noise_rad=case["joint_noise_rad"])
+    c = lh._compose(job)
+    if c.episode is None:
+        return {**case, "controller": controller, "composed": False}
+    config, _ = lh.bench_composer("recovery", "twist2")
+    from runner.fall_predict import PredictorConfig
+
+    policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=controller),
+                     predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}))
+    loco = tracker_for("holosoma-loco").fork() if controller != "tracker" else None
+    out = run_supervised(Reference.of_asset(c.composed.asset), tracker_for("twist2").fork(), c.episode[1],
+                         policy=policy, replanner=LibraryReplanner(c.source, config=config), plan=list(case["plan"]),
+                         recovery_tracker=loco)
+    rec = out.recovery or {}
+    return {**case, "controller": controller, "composed": True, "success": bool(out.record.success),
+            "fall_cause": out.record.fall_cause,
+            **{k: rec.get(k, 0) for k in ("predictions", "takeovers", "caught", "failed", "handbacks", "replans")},
+            "recoveries": [{k: r.get(k) for k in ("controller", "drift_m_s", "takeover_s", "state", "elapsed_s",
+                                                  "reason", "pose_error_rad", "predicted")} for r in rec.get("recoveries", [])]}
+
+
+def summary(results: list[dict[str, Any]]) -> dict[str, dict[str, int]]:
+    out: dict[str, dict[str, int]] = {}
+    for r in results:
+        if not r.get("composed"):
+            continue
+        s = out.setdefault(r["controller"], {"falls": 0, "saved": 0, "completed": 0, "false_alarms": 0, "lost": 0,
+                                             "takeovers": 0, "caught": 0})
+        s["takeovers"] += r["takeovers"]
+        s["caught"] += r["caught"]
+        if r["plain_success"]:
+            s["completed"] += 1
+            s["false_alarms"] += r["takeovers"] > 0
+            s["lost"] += not r["success"]
+        else:
+            s["falls"] += 1
+            s["saved"] += r["success"]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.recovery_trial", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--records", type=Path, required=True, help="a bench long-horizon records.jsonl")
+    ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
+    ap.add_argument("--falls", type=int, default=12, help="plain CHOREO falls to try (default 12)")
+    ap.add_argument("--completed", type=int, default=16, help="completed plain CHOREO episodes to try (default 16)")
+    ap.add_argument("--controllers", default="tracker,loco,auto", help="RecoveryConfig.controller values")
+    ap.add_argument("--predictor", type=json.loads, default={}, metavar="JSON",
+                    help='predictor thresholds to change, e.g. \'{"tilt_excess_rad": 0.35}\' (runner.fall_predict)')
+    ap.add_argument("--json", action="store_true", help="print one JSON document")
+    args = ap.parse_args(argv)
+    todo = [(c, k) for k in args.controllers.split(",") for c in cases(args.records, args.falls, args.completed)]
+    results = [trial(c, args.library, k, args.predictor) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
+                                                          file=sys.stderr, disable=args.json)]
+    doc = {"records": str(args.records), "predictor": args.predictor, "summary": summary(results), "trials": results}
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print("| controller | falls saved | takeovers caught | completed runs with a takeover | completed runs lost |")
+    print("|---|---|---|---|---|")
+    for k, s in doc["summary"].items():
+        print(f"| {k} | {s['saved']}/{s['falls']} | {s['caught']}/{s['takeovers']} | "
+              f"{s['false_alarms']}/{s['completed']} | {s['lost']}/{s['completed']} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,186 @@
+"""Recovery by the tracker in control: on a predicted fall it follows a settle reference to a stand.
+
+A fall predicted under a general whole-body tracker (TWIST2) is mostly the tracker failing to follow a
+motion the perturbed robot cannot make there and then, not the tracker failing to balance. Handing
+the robot to another policy costs the warning's lead: holosoma LOCO (``runner.recovery``) runs other
+physics and a walking gait that needs a swing phase to start, and caught 0 to 2 of 11 predicted
+sim2real falls. The tracker in control keeps the robot instead, reset (as at a routed hand-over) on
+a *settle reference*: from the measured pose at the takeover, the joints blend over ``settle_s``
+(the quintic smoothstep, zero speed at both ends) to the tracker's default standing pose, the pelvis
+to the height at which that pose stands on the floor (``standing_height``, from the episode's own
+model), upright at the measured heading, every velocity zero. The robot is then judged stable or not
+exactly as under LOCO (``RecoveryController.judge``), never before the blend has ended.
+
+Measured (``python -m bench.settle_trial``, the sim2real benchmark's CHOREO falls of the first 64
+episodes and the 3-seed small run, 9 episodes, every prediction taking over): LOCO caught 2 of 11
+takeovers and completed no plan; settling caught 10 of 15 and completed 2. Holding the reference's
+pose at the takeover instead of standing caught 2 of 10.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from runner.falls import FallDetector
+from runner.recovery import (
+    DEFAULT_RECOVERY,
+    MeasuredState,
+    RecoveryConfig,
+    RecoveryController,
+    RecoveryStatus,
+    measured_state,
+)
+from runner.reference import RefState
+from runner.scene import Scene
+from runner.stepping import ContactClassifier, proprio_of, step_physics
+from runner.trackers.base import Tracker, TrackerSpec
+from skillmotion_io import rotations
+
+FOOT_GEOM_MARK = "_foot"
+
+
+def smoothstep5(s: float) -> float:
+    """The quintic 10s^3 - 15s^4 + 6s^5 on [0, 1]: zero speed and acceleration at both ends."""
+    s = min(max(s, 0.0), 1.0)
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def standing_height(scene: Scene, joint_pos: np.ndarray) -> float:
+    """The pelvis height (m) at which the robot, upright in ``joint_pos``, touches the floor with its
+    lowest foot geom (signed distances from MuJoCo's ``mj_geomDistance``)."""
+    m = scene.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    d.qpos[2], d.qpos[3:7] = 1.0, (1.0, 0.0, 0.0, 0.0)
+    d.qpos[scene.joint_qpos] = joint_pos
+    mujoco.mj_kinematics(m, d)
+    floor = [i for i in range(m.ngeom) if m.geom_type[i] == mujoco.mjtGeom.mjGEOM_PLANE]
+    feet = [i for i in range(m.ngeom) if FOOT_GEOM_MARK in (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "")]
+    if not floor or not feet:
+        raise ValueError("standing height: the scene has no floor plane or no foot geoms (names with '_foot')")
+    fromto = np.zeros(6)
+    gap = min(mujoco.mj_geomDistance(m, d, f, floor[0], 10.0, fromto) for f in feet)
+    return 1.0 - float(gap)
+
+
+class SettleReference:
+    """What the tracker follows while it settles (module docstring); ``at`` is on the recovery's clock."""
+
+    def __init__(self, state: MeasuredState, pose: np.ndarray, pelvis_z: float, settle_s: float) -> None:
+        self.q0, self.q1 = np.asarray(state.joint_pos, dtype=float), np.asarray(pose, dtype=float)
+        self.z0, self.z1 = float(state.root_pos[2]), float(pelvis_z)
+        self.xy = np.asarray(state.root_pos[:2], dtype=float).copy()
+        self.quat = rotations.yaw_quat(float(rotations.yaw(np.asarray(state.root_quat, dtype=float))))
+        self.settle_s = settle_s
+        self.name, self.fps, self.num_frames, self.segments = "settle", 50.0, 1, ()
+        self.duration_s = float("inf")
+
+    def at(self, t: float) -> RefState:
+        s = smoothstep5(t / self.settle_s) if self.settle_s > 0 else 1.0
+        return RefState(joint_pos=self.q0 + s * (self.q1 - self.q0), joint_vel=np.zeros_like(self.q0),
+                        root_pos=np.array([*self.xy, self.z0 + s * (self.z1 - self.z0)]), root_quat=self.quat,
+                        root_lin_vel=np.zeros(3), root_ang_vel=np.zeros(3), frame=0)
+
+    def lowest_z(self, frame: int) -> dict[str, float]:
+        return {}
+
+
+class SettleController(RecoveryController):
+    """``RecoveryController``'s interface and stability rule, with the tracker in control settling."""
+
+    kind = "tracker"
+
+    def __init__(self, config: RecoveryConfig = DEFAULT_RECOVERY) -> None:
+        self.config = config
+        self.t0 = self.t = 0.0
+        self.stable_s = 0.0
+        self._heights: dict[tuple[int, bytes], float] = {}
+
+    def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec,
+                 motor_factor: np.ndarray | None = None, tracker: Tracker | None = None,
+                 ref_state: RefState | None = None) -> None:
+        """``tracker`` (in control, of spec ``in_control``) settles from ``data``'s state at episode time ``t``;
+        the physics stays the episode's (no spec switch, so ``motor_factor`` is already in the model)."""
+        if tracker is None:
+            raise ValueError("settling recovery needs the tracker in control")
+        self.tracker, self.scene, self.data, self.in_control = tracker, scene, data, in_control
+        self.contacts = ContactClassifier(scene)
+        self.t0 = self.t = t
+        self.stable_s = 0.0
+        self.falls = FallDetector(control_dt=in_control.control_dt)
+        pose = np.asarray(in_control.default_pose, dtype=float)
+        key = (id(scene.model), pose.tobytes())
+        if key not in self._heights:
+            self._heights[key] = standing_height(scene, pose)
+        self.reference = SettleReference(measured_state(scene, data), pose, self._heights[key], self.config.settle_s)
+        tracker.reset(self.reference, proprio_of(scene, data))  # type: ignore[arg-type]
+
+    def control(self) -> None:
+        spec, d = self.tracker.spec, self.data
+        target, _ = self.tracker.act(self.t - self.t0, proprio_of(self.scene, d))
+        d.ctrl[:] = target
+        step_physics(self.scene.model, d, spec.decimation)
+        self.t += spec.control_dt
+
+    def step(self) -> RecoveryStatus:
+        self.control()
+        return self.judge(min_elapsed_s=self.config.settle_s)
+
+    def hand_back(self) -> MeasuredState:
+        """Nothing to switch back: the robot's measured state."""
+        return measured_state(self.scene, self.data)
+
+
+
+
+def drift_speed(model: mujoco.MjModel, data: mujoco.MjData, reference_velocity: np.ndarray) -> float:
+    """Horizontal speed (m/s) of the centre of mass beyond the reference root's: how fast the robot is being
+    carried away from the motion (a push) rather than failing to follow it in place."""
+    mujoco.mj_subtreeVel(model, data)
+    v = data.subtree_linvel[1][:2] - np.asarray(reference_velocity, dtype=float)[:2]
+    return float(np.hypot(v[0], v[1]))
+
+
+class ChoosingController(RecoveryController):
+    """``auto``: LOCO steps where the centre of mass is carried off faster than ``step_above_m_s`` beyond the
+    reference (a push the feet must follow), else the tracker in control settles."""
+
+    def __init__(self, config: RecoveryConfig, loco: Tracker | None = None) -> None:
+        self.config = config
+        self.settle = SettleController(config)
+        self.loco = RecoveryController(loco, config)
+        self.chosen: RecoveryController = self.settle
+        self.t0 = self.t = self.stable_s = 0.0
+
+    def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec,
+                 motor_factor: np.ndarray | None = None, tracker: Tracker | None = None,
+                 ref_state: RefState | None = None) -> None:
+        self.drift = drift_speed(scene.model, data, np.zeros(3) if ref_state is None else ref_state.root_lin_vel)
+        self.chosen = self.loco if self.drift > self.config.step_above_m_s else self.settle
+        self.chosen.takeover(scene, data, t, in_control, motor_factor, tracker, ref_state)
+        self.tracker = self.chosen.tracker
+
+    @property  # type: ignore[override]
+    def kind(self) -> str:
+        return self.chosen.kind
+
+    def takeover_facts(self) -> dict[str, Any]:
+        return {"drift_m_s": round(self.drift, 3)}
+
+    def step(self) -> RecoveryStatus:
+        return self.chosen.step()
+
+    def hand_back(self) -> MeasuredState:
+        return self.chosen.hand_back()
+
+
+def make_controller(config: RecoveryConfig, loco: Tracker | None = None) -> RecoveryController:
+    """The recovery controller ``config.controller`` names (``loco``: LOCO's tracker, made when None)."""
+    if config.controller == "tracker":
+        return SettleController(config)
+    if config.controller == "auto":
+        return ChoosingController(config, loco)
+    return RecoveryController(loco, config)
