@@ -37,8 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--methods", metavar="LIST",
                    help="long-horizon: the rows to run, separated by commas: direct, hermite, stand-bridge, "
                    "motion-matching, choreo, and the arms routing (CHOREO routing skills between twist2, "
-                   "holosoma-wbt-ppo and holosoma-loco by evidence) and recovery (CHOREO with fall prediction, LOCO "
-                   "recovery and replanning); default the five methods")
+                   "holosoma-wbt-ppo and holosoma-loco by evidence) and recovery (CHOREO with fall prediction, the "
+                   "tracker settling to a stand, and replanning); default the five methods")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--library", type=Path, help="use this library instead of building the benchmark library")
     p.add_argument("--limit", type=int, default=0, help="at most this many tasks per length (a reduced run)")

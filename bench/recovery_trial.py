@@ -35,7 +35,8 @@ def cases(records: Path, falls: int, completed: int) -> list[dict[str, Any]]:
             for r in fell + done]
 
 
-def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None) -> dict[str, Any]:
+def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None,
+          confirm: dict[str, Any] | None = None) -> dict[str, Any]:
     """One case under the recovery arm with ``controller``: its success and recovery counts."""
     from bench import long_horizon as lh
     from runner.jobs import tracker_for
@@ -50,10 +51,11 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     if c.episode is None:
         return {**case, "controller": controller, "composed": False}
     config, _ = lh.bench_composer("recovery", "twist2")
-    from runner.fall_predict import PredictorConfig
+    from runner.fall_predict import ConfirmRule, PredictorConfig
 
     policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=controller),
-                     predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}))
+                     predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}),
+                     confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm)
     loco = tracker_for("holosoma-loco").fork() if controller != "tracker" else None
     out = run_supervised(Reference.of_asset(c.composed.asset), tracker_for("twist2").fork(), c.episode[1],
                          policy=policy, replanner=LibraryReplanner(c.source, config=config), plan=list(case["plan"]),
@@ -94,12 +96,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controllers", default="tracker,loco,auto", help="RecoveryConfig.controller values")
     ap.add_argument("--predictor", type=json.loads, default={}, metavar="JSON",
                     help='predictor thresholds to change, e.g. \'{"tilt_excess_rad": 0.35}\' (runner.fall_predict)')
+    ap.add_argument("--confirm", type=json.loads, default=None, metavar="JSON",
+                    help='a confirmation rule instead of the default (every prediction takes over), e.g. '
+                         '\'{"by_condition": true, "hold_s": 0.1}\' (runner.fall_predict.ConfirmRule)')
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
     todo = [(c, k) for k in args.controllers.split(",") for c in cases(args.records, args.falls, args.completed)]
-    results = [trial(c, args.library, k, args.predictor) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
+    results = [trial(c, args.library, k, args.predictor, args.confirm) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
                                                           file=sys.stderr, disable=args.json)]
-    doc = {"records": str(args.records), "predictor": args.predictor, "summary": summary(results), "trials": results}
+    doc = {"records": str(args.records), "predictor": args.predictor, "confirm": args.confirm, "summary": summary(results), "trials": results}
     if args.json:
         print(json.dumps(doc))
         return 0

@@ -39,8 +39,8 @@ instead of 0.34 s (0.12 s); the catch rate on that sweep was 1 of 27 either way,
 of the GMT walk that the defaults catch (tests/test_fall_recovery.py) was no longer caught. The
 defaults stay; the factor is ``bench.fall_calibration.scaled``.
 
-A prediction alone does not take the robot from its tracker: :class:`ConfirmRule` asks, too, that
-the reference-relative fall condition of ``runner.falls`` has begun (the persistent rule not yet
+:class:`ConfirmRule` can ask more than a prediction before the robot is taken from its tracker:
+that the reference-relative fall condition of ``runner.falls`` has begun (the persistent rule not yet
 fired), or that the prediction has held ``hold_s``; ``first_takeover`` judges recorded values
 (with the condition recorded as ``condition`` 0/1) under a rule, as ``first_warning`` does. On the
 benchmark's pushes (``bench long-horizon --perturb push --seeds 2 --budget small``) the predictor alone
@@ -58,6 +58,16 @@ the first warning; a GMT-walk sweep with holds of 0.04 and 0.2 s caught none eit
 rules warn no held-out run and catch the same, so the default is the one furthest from a false
 alarm: the fall condition must agree, never time alone (a 0.1 s hold gives 0.32 s more lead but is
 three control steps from the 0.04 s that warned a held-out run). The 250 N shove of the GMT walk is no longer caught.
+
+Those figures are LOCO's, whose takeover costs the tracker's lead and whose false alarms end
+episodes. Since recovery settles the tracker in control instead (``runner.settle``), a false alarm
+costs a pause and a retry, while the lead decides the catch: on the sim2real benchmark's own
+episodes a hold of 0.1 s with the condition caught none of 9 predicted falls that taking over at
+once caught 2 of. So the supervisor's default (``runner.supervise.RecoveryPolicy``) takes over at
+the first prediction (``PREDICTOR_ONLY``); ``ConfirmRule()`` stays the rule of ``--recover loco``
+studies. The two conditions on the angular-momentum sign (``own_angmom_min``,
+``angmom_tilt_excess_min``) were added after the calibration above and were not re-measured on
+its push sweeps.
 """
 
 from __future__ import annotations

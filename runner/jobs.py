@@ -191,7 +191,7 @@ def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
     rrd, mcap = _log_paths(job, asset.id)
     config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
     policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=job.recover_with))
-    loco = tracker_for("holosoma-loco").fork() if job.recover and job.recover_with == "loco" else None
+    loco = tracker_for("holosoma-loco").fork() if job.recover and job.recover_with != "tracker" else None
     result = run_supervised(reference, tracker, config, _loggers(job, rrd, mcap),
                             policy=policy if job.recover else None, replanner=replanner, plan=plan,
                             recovery_tracker=loco)

@@ -148,6 +148,8 @@ class ChoosingController(RecoveryController):
     """``auto``: LOCO steps where the centre of mass is carried off faster than ``step_above_m_s`` beyond the
     reference (a push the feet must follow), else the tracker in control settles."""
 
+    kind = "auto"
+
     def __init__(self, config: RecoveryConfig, loco: Tracker | None = None) -> None:
         self.config = config
         self.settle = SettleController(config)
@@ -160,12 +162,9 @@ class ChoosingController(RecoveryController):
                  ref_state: RefState | None = None) -> None:
         self.drift = drift_speed(scene.model, data, np.zeros(3) if ref_state is None else ref_state.root_lin_vel)
         self.chosen = self.loco if self.drift > self.config.step_above_m_s else self.settle
+        self.kind = self.chosen.kind  # what the record names: the controller chosen
         self.chosen.takeover(scene, data, t, in_control, motor_factor, tracker, ref_state)
         self.tracker = self.chosen.tracker
-
-    @property  # type: ignore[override]
-    def kind(self) -> str:
-        return self.chosen.kind
 
     def takeover_facts(self) -> dict[str, Any]:
         return {"drift_m_s": round(self.drift, 3)}
