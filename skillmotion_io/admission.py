@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from importlib.metadata import EntryPoint
 from typing import Protocol
 
 import numpy as np
@@ -42,8 +43,8 @@ class TrackabilityCheck(Protocol):
     def __call__(self, asset: SkillAsset) -> TrackabilityResult: ...
 
 
-def load_trackability_check(name: str) -> TrackabilityCheck:
-    """The check registered under ``name`` in the ``skillmotion.trackability`` entry-point group."""
+def _trackability_entry_point(name: str) -> EntryPoint:
+    """The entry point registered under ``name`` in ``skillmotion.trackability``; an unknown name is a usage error."""
     from importlib.metadata import entry_points
 
     from skillmotion_io.errors import UsageError
@@ -52,7 +53,12 @@ def load_trackability_check(name: str) -> TrackabilityCheck:
     if name not in found:
         raise UsageError(f"no trackability check {name!r} is installed (known: {', '.join(sorted(found)) or 'none'})",
                          field="trackability")
-    return found[name].load()()
+    return found[name]
+
+
+def load_trackability_check(name: str) -> TrackabilityCheck:
+    """The check registered under ``name`` in the ``skillmotion.trackability`` entry-point group."""
+    return _trackability_entry_point(name).load()()
 
 
 @lru_cache(maxsize=8)
@@ -70,6 +76,15 @@ def trackability_names(names: str) -> tuple[str, ...]:
     if not all(parts):
         raise UsageError(f"empty tracker name in {names!r} (give NAME[,NAME...])", field="trackability")
     return tuple(dict.fromkeys(parts))
+
+
+def known_trackability_names(names: str) -> tuple[str, ...]:
+    """:func:`trackability_names`, each one installed: the usage error :func:`load_trackability_checks` gives,
+    without building a policy session in a process that will not run the checks."""
+    parts = trackability_names(names)
+    for n in parts:
+        _trackability_entry_point(n)
+    return parts
 
 
 def load_trackability_checks(names: str) -> tuple[TrackabilityCheck, ...]:
@@ -162,7 +177,8 @@ def admit(asset: SkillAsset, *, trackability: Trackability | None = None,
     ``trackability`` is one physical check or several (one per tracker): each records its
     ``physical_trackability`` evidence. The asset is quarantined only when every tracker failed
     it (a composer routing skills between trackers can still give it to one that passed); the exit
-    feasibility recorded is the first tracker's that produced one, in the order given.
+    feasibility recorded is the first tracker's that produced one, in the order given
+    (:func:`add_trackability`, which also adds trackers to an asset gated earlier).
     """
     return admit_many([asset], trackability=trackability, motion=motion)[0]
 
@@ -171,8 +187,7 @@ def admit(asset: SkillAsset, *, trackability: Trackability | None = None,
 class _Gated:
     asset: SkillAsset
     evidence: list[Evidence]
-    reasons: list[str]
-    repairs: list[Evidence]
+    reasons: list[str]  # the validation errors
     errors: bool
 
 
@@ -181,16 +196,18 @@ def admit_many(assets: Sequence[SkillAsset], *, trackability: Trackability | Non
     """:func:`admit` for many assets: a check with ``check_many`` (the runner's executes lockstep
     batches) gets all the assets that reach it at once. Each result is the asset admitted alone."""
     gated = [_validate(a, motion) for a in assets]
-    todo = [g for g in gated if not g.errors]
+    out = [_admission(g) for g in gated]
+    todo = [i for i, g in enumerate(gated) if not g.errors]
     if trackability is not None and todo:
         checks = tuple(trackability) if isinstance(trackability, Sequence) else (trackability,)
-        per_check = [_check_all(check, [g.asset for g in todo]) for check in checks]
-        for j, g in enumerate(todo):
-            g.asset = _apply_trackability(g.asset, [results[j] for results in per_check], g.evidence, g.reasons)
-    return [_admission(g) for g in gated]
+        per_check = [check_all(check, [out[i] for i in todo]) for check in checks]
+        for j, i in enumerate(todo):
+            out[i] = add_trackability(out[i], [results[j] for results in per_check])
+    return out
 
 
-def _check_all(check: TrackabilityCheck, assets: list[SkillAsset]) -> list[TrackabilityResult]:
+def check_all(check: TrackabilityCheck, assets: Sequence[SkillAsset]) -> list[TrackabilityResult]:
+    """``check`` on every asset, in order: one ``check_many`` call (a lockstep batch) where the check has it."""
     many = getattr(check, "check_many", None)
     return list(many(assets)) if many is not None else [check(a) for a in assets]
 
@@ -211,26 +228,60 @@ def _validate(asset: SkillAsset, motion: bool) -> _Gated:
                          codes=tuple(sorted({f.code for f in report.findings})),
                          measured={f.code: f.measured for f in report.findings if f.measured is not None})]
     reasons = [f"{f.code} {f.field}: {f.message}" for f in errors]
-    return _Gated(asset=asset, evidence=repairs + evidence, reasons=reasons, repairs=repairs, errors=bool(errors))
+    return _Gated(asset=asset, evidence=repairs + evidence, reasons=reasons, errors=bool(errors))
 
 
 def _admission(g: _Gated) -> SkillAsset:
-    reasons = g.reasons
-    status = "quarantined" if reasons else "repaired" if g.repairs else "admitted"
-    if g.repairs and not reasons:
-        reasons = [f"repaired: {e.check} {e.measured}" for e in g.repairs]
-    admission = Admission(status=status, evidence=tuple(g.evidence), reasons=tuple(reasons))
+    admission = decide_admission(g.evidence, g.reasons)
     return g.asset.replace(execution=replace(g.asset.execution, admission=admission))
 
 
-def _apply_trackability(asset: SkillAsset, results: list[TrackabilityResult], evidence: list[Evidence],
-                        reasons: list[str]) -> SkillAsset:
-    """Append every check's evidence; reasons to quarantine only when all of them failed."""
-    evidence.extend(r.evidence for r in results)
-    if results and all(r.evidence.result == "fail" for r in results):
-        reasons.extend(f"not trackable by {r.evidence.tool}: {r.evidence.measured}" for r in results)
+TRACKABILITY_CHECK = "physical_trackability"
+RAN = ("pass", "warn", "fail")  # a "skip" is no evidence (SPEC.md section 7.1)
+
+
+def evidence_tracker(e: Evidence) -> str:
+    """The tracker a ``physical_trackability`` entry is evidence for: its ``measured.tracker`` (else its tool)."""
+    return str(e.measured.get("tracker") or e.tool)
+
+
+def trackers_with_evidence(admission: Admission) -> set[str]:
+    """The trackers an asset carries physical-trackability evidence from (a ``skip`` is none)."""
+    return {evidence_tracker(e) for e in admission.evidence if e.check == TRACKABILITY_CHECK and e.result in RAN}
+
+
+def passed_validation(admission: Admission) -> bool:
+    """Whether the gate got as far as the trackability checks: the asset was gated and its format was valid."""
+    return admission.status != "pending" and not any(e.check == "format_validation" and e.result == "fail"
+                                                     for e in admission.evidence)
+
+
+def decide_admission(evidence: Sequence[Evidence], errors: Sequence[str]) -> Admission:
+    """The gate's rule, from everything it recorded: quarantined for any validation error, or when every
+    tracker's latest physical-trackability evidence is a fail (a router can give an asset to a tracker that
+    passed it); else repaired when a repair was made, else admitted."""
+    latest = {evidence_tracker(e): e for e in evidence if e.check == TRACKABILITY_CHECK and e.result in RAN}
+    reasons = list(errors)
+    if latest and all(e.result == "fail" for e in latest.values()):
+        reasons += [f"not trackable by {e.tool}: {e.measured}" for e in latest.values()]
+    repairs = [e for e in evidence if e.result == "repaired"]
+    status = "quarantined" if reasons else "repaired" if repairs else "admitted"
+    if repairs and not reasons:
+        reasons = [f"repaired: {e.check} {e.measured}" for e in repairs]
+    return Admission(status=status, evidence=tuple(evidence), reasons=tuple(reasons))
+
+
+def add_trackability(asset: SkillAsset, results: Sequence[TrackabilityResult]) -> SkillAsset:
+    """A gated asset with further trackers' results: their evidence appended and its status decided again by
+    :func:`decide_admission`, so an asset one tracker failed is admitted once another passes it. The first exit
+    feasibility among ``results`` is recorded only where the asset has none (the composer may already splice
+    by the recorded one). An asset whose validation failed stays quarantined, the evidence appended."""
+    adm = asset.execution.admission
+    evidence = (*adm.evidence, *(r.evidence for r in results))
+    admission = decide_admission(evidence, []) if passed_validation(adm) else replace(adm, evidence=evidence)
+    asset = asset.replace(execution=replace(asset.execution, admission=admission))
     feasibility = next((r.exit_feasibility for r in results if r.exit_feasibility is not None), None)
-    if feasibility is not None:
+    if feasibility is not None and asset.boundary.exit.feasibility is None:
         asset = asset.replace(boundary=replace(asset.boundary, exit=replace(asset.boundary.exit,
                                                                             feasibility=feasibility)))
     return asset

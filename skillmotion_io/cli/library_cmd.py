@@ -1,8 +1,10 @@
-"""``skillmotion library ls|show|stats|add-standing|rm|compact|reindex``: what a library holds, and its upkeep."""
+"""``skillmotion library ls|show|stats|add-standing|rm|compact|reindex|check-tracking``: what a library holds, and
+its upkeep."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -14,7 +16,8 @@ from skillmotion_io.library.store import IndexEntry, Library, is_library
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("library", help="list, show, count, remove and compact the assets of a library, and reindex its boundary profiles",
+    p = sub.add_parser("library", help="list, show, count, remove and compact the assets of a library, reindex its "
+                                       "boundary profiles and add trackers' evidence",
                        description="Query a library store (*.skm-lib) by label, alias, status and attributes; "
                                    "remove assets and compact the store.")
     lsub = p.add_subparsers(dest="library_command", metavar="ACTION", required=True)
@@ -89,6 +92,42 @@ def register(sub: argparse._SubParsersAction) -> None:
                          help="print the figures as JSON: assets, profiles computed and kept, why they were computed "
                               "(missing, stale, damaged), partitions rewritten, generation before and after, seconds")
     reindex.set_defaults(func=run_reindex)
+    _register_check_tracking(lsub)
+
+
+def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
+    ct = lsub.add_parser(
+        "check-tracking", help="add physical-trackability evidence for more trackers, without reconverting",
+        description="Execute the assets already in LIB with each tracker of --trackers (the admission gate's "
+                    "check: the clip, then leaving it into standing in MuJoCo) and append one piece of "
+                    "physical_trackability evidence per tracker to each asset, so that 'compose --trackers' can "
+                    "route skills by it. An asset that already carries evidence from a tracker is not checked "
+                    "again by it, and the standing asset, assets never gated and assets that failed validation "
+                    "are not checked. The gate's rule then decides each status again: quarantined only when "
+                    "every tracker's evidence is a fail, so an asset one tracker failed is admitted once another "
+                    "passes it. An exit feasibility already recorded is kept; one is recorded where none was. "
+                    "Only the index changes (frames and boundary profiles stay): in place, each commit replaces "
+                    "index.json in one rename under the writer lock, every 128 assets, so an interrupted run keeps "
+                    "what it committed and a rerun carries on; with --out, a copy of LIB is built beside NEWLIB "
+                    "and renamed into place at the end, and LIB is not written to.",
+        epilog="Exit codes: 0 checked (or nothing to check), 1 an unreadable library (SKM601), --out over a "
+               "non-empty path (SKM601) or an --ids glob matching no asset (SKM602), 2 usage error (an unknown "
+               "tracker). About 1 s per asset, tracker and core.")
+    ct.add_argument("library", type=Path, metavar="LIB")
+    ct.add_argument("--trackers", required=True, metavar="TRACKER[,TRACKER...]",
+                    help="the trackability checks to run, in order (e.g. holosoma-wbt-ppo,holosoma-loco; the "
+                         "names --check-tracking takes); the first that records an exit feasibility gives it")
+    ct.add_argument("--ids", metavar="GLOB", help="only assets whose id matches this glob (e.g. 'gmt/*')")
+    ct.add_argument("--out", type=Path, metavar="NEWLIB",
+                    help="write the result as a new library here (a missing path or an empty directory) and "
+                         "leave LIB as it is")
+    ct.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    ct.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler")
+    ct.add_argument("--json", action="store_true",
+                    help="print the figures as one JSON document: per tracker assets checked, passed, warned, "
+                         "failed and skipped; assets not checked by why; assets whose status changed; generation "
+                         "before and after; seconds")
+    ct.set_defaults(func=run_check_tracking)
 
 
 def _row(e: IndexEntry) -> dict[str, Any]:
@@ -246,4 +285,40 @@ def run_reindex(args: argparse.Namespace) -> int:
         print(f"reindexed {doc['library']} in {doc['seconds']:.2f} s: {doc['profiled']} boundary profiles computed "
               f"({why}), {doc['kept']} kept; {len(doc['partitions_rewritten'])} partitions rewritten "
               f"(generation {doc['generation']})")
+    return EXIT_OK
+
+
+def run_check_tracking(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from skillmotion_io.cli.common import interactive
+    from skillmotion_io.errors import UsageError
+    from skillmotion_io.library.check_tracking import check_library_tracking
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: give at least 1")
+    bar = tqdm(total=0, desc="checking", unit="asset", file=sys.stderr, disable=not interactive())
+
+    def start(total: int) -> None:
+        bar.reset(total=total)
+
+    try:
+        doc = check_library_tracking(args.library, args.trackers, ids=args.ids, out=args.out, workers=args.workers,
+                                     scheduler=args.scheduler, on_start=start,
+                                     on_done=lambda _: bar.update(1)).to_dict()
+    finally:
+        bar.close()
+    if args.json:
+        print_json(doc)
+        return EXIT_OK
+    where = f" into {doc['out']}" if doc["out"] else ""
+    print(f"checked {doc['library']}{where} in {doc['seconds']:.1f} s: {doc['assets']} assets")
+    for name, c in doc["counts"].items():
+        print(f"  {name:<18} {c['checked']} checked: {c['passed']} passed, {c['warned']} warned, {c['failed']} "
+              f"failed; {c['skipped']} skipped")
+    skipped = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in doc["not_checked"].items() if v)
+    if skipped:
+        print(f"  not checked: {skipped}")
+    for ch in doc["changed"]:
+        print(f"  {ch['id']}: {ch['before']} -> {ch['after']}")
     return EXIT_OK
