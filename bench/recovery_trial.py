@@ -36,7 +36,7 @@ def cases(records: Path, falls: int, completed: int) -> list[dict[str, Any]]:
 
 
 def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None,
-          confirm: dict[str, Any] | None = None) -> dict[str, Any]:
+          confirm: dict[str, Any] | None = None, recovery: dict[str, Any] | None = None) -> dict[str, Any]:
     """One case under the recovery arm with ``controller``: its success and recovery counts."""
     from bench import long_horizon as lh
     from runner.jobs import tracker_for
@@ -52,8 +52,10 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
         return {**case, "controller": controller, "composed": False}
     config, _ = lh.bench_composer("recovery", "twist2")
     from runner.fall_predict import ConfirmRule, PredictorConfig
+    from runner.recovery import RecoveryConfig
 
-    policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=controller),
+    settings = RecoveryConfig.from_dict({**DEFAULT_POLICY.recovery.to_dict(), **(recovery or {}), "controller": controller})
+    policy = replace(DEFAULT_POLICY, recovery=settings,
                      predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}),
                      confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm)
     loco = tracker_for("holosoma-loco").fork() if controller != "tracker" else None
@@ -99,12 +101,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--confirm", type=json.loads, default=None, metavar="JSON",
                     help='a confirmation rule instead of the default (every prediction takes over), e.g. '
                          '\'{"by_condition": true, "hold_s": 0.1}\' (runner.fall_predict.ConfirmRule)')
+    ap.add_argument("--recovery", type=json.loads, default={}, metavar="JSON",
+                    help='recovery settings to change, e.g. \'{"settle_s": 0.6}\' (runner.recovery.RecoveryConfig)')
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
     todo = [(c, k) for k in args.controllers.split(",") for c in cases(args.records, args.falls, args.completed)]
-    results = [trial(c, args.library, k, args.predictor, args.confirm) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
+    results = [trial(c, args.library, k, args.predictor, args.confirm, args.recovery) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
                                                           file=sys.stderr, disable=args.json)]
-    doc = {"records": str(args.records), "predictor": args.predictor, "confirm": args.confirm, "summary": summary(results), "trials": results}
+    doc = {"records": str(args.records), "predictor": args.predictor, "confirm": args.confirm, "recovery": args.recovery, "summary": summary(results), "trials": results}
     if args.json:
         print(json.dumps(doc))
         return 0

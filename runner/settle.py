@@ -3,18 +3,25 @@
 A fall predicted under a general whole-body tracker (TWIST2) is mostly the tracker failing to follow a
 motion the perturbed robot cannot make there and then, not the tracker failing to balance. Handing
 the robot to another policy costs the warning's lead: holosoma LOCO (``runner.recovery``) runs other
-physics and a walking gait that needs a swing phase to start, and caught 0 to 2 of 11 predicted
-sim2real falls. The tracker in control keeps the robot instead, reset (as at a routed hand-over) on
+physics and a walking gait that needs a swing phase to start (below: 1 of 22 sim2real falls caught).
+The tracker in control keeps the robot instead, reset (as at a routed hand-over) on
 a *settle reference*: from the measured pose at the takeover, the joints blend over ``settle_s``
 (the quintic smoothstep, zero speed at both ends) to the tracker's default standing pose, the pelvis
 to the height at which that pose stands on the floor (``standing_height``, from the episode's own
 model), upright at the measured heading, every velocity zero. The robot is then judged stable or not
 exactly as under LOCO (``RecoveryController.judge``), never before the blend has ended.
 
-Measured (``python -m bench.settle_trial``, the sim2real benchmark's CHOREO falls of the first 64
-episodes and the 3-seed small run, 9 episodes, every prediction taking over): LOCO caught 2 of 11
-takeovers and completed no plan; settling caught 10 of 15 and completed 2. Holding the reference's
-pose at the takeover instead of standing caught 2 of 10.
+Measured (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl
+--falls 30 --completed 0 --controllers tracker,loco,auto``: the 22 episodes of 390 in which plain CHOREO
+fell under the sim2real profile, every prediction taking over): settling completed 5 of the 22 plans
+(7 of 23 takeovers caught), LOCO 1 (1 of 22), the automatic choice 4 (5 of 23). A catch needs lead: the
+5 saved were taken over 0.54-1.74 s before the plain run's fall was declared, most of the failed ones
+0.1-0.6 s before. Blending to a crouch (knees 0.4 rad further) or carrying the measured root velocity
+into the reference for 0.6 s each completed 4. On the first 120 episodes plain CHOREO completed, 7 had
+a takeover and 2 of them were then lost (``--falls 0 --completed 120``). A predictor earlier by lower
+tilt thresholds (``--predictor '{"tilt_excess_rad": 0.3, "joint_tilt_rad": 0.12, "joint_angmom": 4.0}'``)
+completed 7 of the 22 but took over in 21 of the 120 and lost 4 of them: more lost than saved at the
+benchmark's fall rate, so the calibrated thresholds stay.
 """
 
 from __future__ import annotations
