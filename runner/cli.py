@@ -62,12 +62,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--perturb", default="nominal", metavar="PROFILE",
                    help="perturbation profile, drawn per episode from --seed: "
                         + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()) + " (default nominal)")
-    p.add_argument("--recover", nargs="?", const="tracker", choices=RECOVERY_CONTROLLERS, metavar="CONTROLLER",
+    p.add_argument("--recover", action="store_true",
                    help="watch every step for a predicted fall; on one, a recovery controller takes over until the "
-                        "robot is stable: 'tracker' (the default) settles the tracker in control to a stand, 'loco' "
-                        "hands the robot to holosoma LOCO; then the tracker resumes the reference, or the rest of "
-                        "the plan is composed again from the measured state (from the asset's library, or "
+                        "robot is stable (--recovery-controller); then the tracker resumes the reference, or the "
+                        "rest of the plan is composed again from the measured state (from the asset's library, or "
                         "--library) and the episode goes on; the interrupted skill is retried once (runner.supervise)")
+    p.add_argument("--recovery-controller", choices=RECOVERY_CONTROLLERS, default="tracker", metavar="CONTROLLER",
+                   help="with --recover: 'tracker' (default) settles the tracker in control to a stand; 'loco' hands "
+                        "the robot to holosoma LOCO; 'auto' chooses LOCO where the centre of mass drifts off faster "
+                        "than 0.6 m/s beyond the reference, else settles")
     p.add_argument("--rrd", type=Path, help="write the Rerun recording here (single asset)")
     p.add_argument("--meshes", choices=MESH_DETAILS, default=DEFAULT_MESHES,
                    help="how the .rrd draws the robot and its reference ghost: full (the model's own meshes), "
@@ -165,14 +168,14 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     if (args.rrd or args.mcap) and not single:
         raise UsageError("--rrd and --mcap name one run's files; for batches use --log-dir")
     log = args.log or ("all" if single else "failures")
-    recover = getattr(args, "recover", None) is not None
+    recover = bool(getattr(args, "recover", False))
     if recover and any(lib is None for _, lib in targets) and args.library is None:
         raise UsageError("--recover replans the rest of the plan from a library: name the asset's library with "
                          "--library LIB", field="recover")
     return [RunJob(asset=a, library=lib, tracker=t, policy_path=str(args.policy) if args.policy else None,
                    seed=args.seed, joint_noise_rad=args.noise, perturb=args.perturb, log_dir=str(args.log_dir), log=log,
                    rrd=str(args.rrd) if args.rrd else None, mcap=str(args.mcap) if args.mcap else None,
-                   meshes=args.meshes, recover=recover, recover_with=args.recover or "tracker",
+                   meshes=args.meshes, recover=recover, recover_with=args.recovery_controller,
                    replan_library=str(args.library) if recover and args.library else None)
             for t in trackers for a, lib in targets]
 

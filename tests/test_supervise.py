@@ -129,11 +129,11 @@ def test_a_prediction_confirmed_by_the_fall_condition_takes_over_too_late(librar
 
 
 def test_run_recover_auto_steps_out_of_a_shove_with_loco_and_completes_the_walk(library, capsys):
-    """``run --recover auto``: at the first prediction the centre of mass drifts about 2 m/s beyond the
+    """``run --recover --recovery-controller auto``: at the first prediction the centre of mass drifts about 2 m/s beyond the
     walk, above ``step_above_m_s``, so LOCO steps (the tracker settling in place falls: ``--recover``)."""
     capsys.readouterr()
     base = ["run", WALK, "--library", str(library), "--perturb", "shove", "--json", "--log", "none"]
-    assert main([*base, "--recover", "auto"]) == 0
+    assert main([*base, "--recover", "--recovery-controller", "auto"]) == 0
     rec = json.loads(capsys.readouterr().out)[0]
     c = rec["recovery"]
     assert rec["success"] and (c["takeovers"], c["caught"], c["replans"]) == (1, 1, 1)
