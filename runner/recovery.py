@@ -408,6 +408,10 @@ class RecoveryController:
         """What the record keeps of the last takeover beside its status (none here)."""
         return {}
 
+    def following(self) -> RefState | None:
+        """The reference state the controller follows now, for the logs (LOCO follows a command: None)."""
+        return None
+
     def run(self, max_steps: int | None = None) -> RecoveryStatus:
         """Step until stable or failed (the timeout bounds it)."""
         n = max_steps or int(np.ceil(self.config.timeout_s / self.tracker.spec.control_dt)) + 1

@@ -136,6 +136,9 @@ class SettleController(RecoveryController):
         self.control()
         return self.judge(min_elapsed_s=self.config.settle_s)
 
+    def following(self) -> RefState | None:
+        return self.reference.at(self.t - self.t0)
+
     def hand_back(self) -> MeasuredState:
         """Nothing to switch back: the robot's measured state."""
         return measured_state(self.scene, self.data)
@@ -175,6 +178,9 @@ class ChoosingController(RecoveryController):
 
     def takeover_facts(self) -> dict[str, Any]:
         return {"drift_m_s": round(self.drift, 3)}
+
+    def following(self) -> RefState | None:
+        return self.chosen.following()
 
     def step(self) -> RecoveryStatus:
         return self.chosen.step()

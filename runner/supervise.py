@@ -319,8 +319,9 @@ def _recover(ep: Episode, controller: RecoveryController, in_control: Tracker, l
     controller.takeover(ep.scene, ep.data, t_take, ep.spec, ep.perturb.motor_factor, tracker=in_control,
                         ref_state=ep.ref)
     counts.takeovers += 1
-    ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{controller.tracker.spec.name} takes over from "
-                  f"{ep.spec.name} ({why})"))
+    name = controller.tracker.spec.name
+    what = f"{name} settles to a stand" if controller.kind == "tracker" else f"{name} takes over from {ep.spec.name}"
+    ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{what} ({why})"))
     hold_q, hold_pos, hold_quat = ep.proprio.q, ep.proprio.root_pos, ep.proprio.root_quat
     step = k0
     while True:
@@ -335,13 +336,22 @@ def _recover(ep: Episode, controller: RecoveryController, in_control: Tracker, l
                              torque=d.actuator_force.copy(), root_pos=d.qpos[0:3].copy(), root_quat=d.qpos[3:7].copy(),
                              body_pos=d.xpos[1:].copy(), body_quat=d.xquat[1:].copy(),
                              contacts=ep.contacts.classify(d)[0], ref_frame=ep.ref.frame, segment=segment,
-                             ref_q=hold_q, ref_root_pos=hold_pos, ref_root_quat=hold_quat)
+                             **_ghost(controller, hold_q, hold_pos, hold_quat))
             for log in loggers:
                 log.step(rec)
         if status.state != "running":
             break
     ep.k = step  # the episode's clock continues past the recovery
     return status
+
+
+def _ghost(controller: RecoveryController, q: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> dict[str, np.ndarray]:
+    """What the logs show as the reference during a recovery: what the controller follows (settling: its
+    settle reference), else the pose held at the takeover."""
+    target = controller.following()
+    if target is None:
+        return {"ref_q": q, "ref_root_pos": pos, "ref_root_quat": quat}
+    return {"ref_q": target.joint_pos, "ref_root_pos": target.root_pos, "ref_root_quat": target.root_quat}
 
 
 def _rebind(ep: Episode, delayed: Reference, base: Reference, metrics: EpisodeMetrics) -> None:
