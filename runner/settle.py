@@ -15,8 +15,8 @@ Measured (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2
 --falls 30 --completed 0 --controllers tracker,loco,auto``: the 22 episodes of 390 in which plain CHOREO
 fell under the sim2real profile, every prediction taking over): settling completed 5 of the 22 plans
 (7 of 23 takeovers caught), LOCO 1 (1 of 22), the automatic choice 4 (5 of 23). A catch needs lead: the
-5 saved were taken over 0.54-1.74 s before the plain run's fall was declared, most of the failed ones
-0.1-0.6 s before. Blending to a crouch (knees 0.4 rad further) or carrying the measured root velocity
+5 saved were taken over 0.54-1.74 s before the plain run's fall time (the onset of its fall
+condition), most of the failed ones 0.1-0.6 s before. Blending to a crouch (knees 0.4 rad further) or carrying the measured root velocity
 into the reference for 0.6 s each completed 4. On the first 120 episodes plain CHOREO completed, 7 had
 a takeover and 2 of them were then lost (``--falls 0 --completed 120``). A predictor earlier by lower
 tilt thresholds (``--predictor '{"tilt_excess_rad": 0.3, "joint_tilt_rad": 0.12, "joint_angmom": 4.0}'``)

@@ -1,0 +1,102 @@
+"""How early can the fall predictor warn, at what false-alarm cost? Its signs recorded on a run's own episodes.
+
+    python -m bench.fall_lead --records bench/out/long_horizon_sim2real_x3/records.jsonl --completed 120
+
+Replays plain CHOREO episodes of a ``bench long-horizon`` records file (every fall, and the first
+``--completed`` completed ones) with the predictor's signs recorded each control step
+(``bench.fall_calibration.plain_run``), then judges the recordings again under the default
+thresholds scaled by each ``--scales`` factor (``bench.fall_calibration.scaled``: smaller warns
+earlier). Per factor: the falls warned at least ``--lead`` seconds before their fall condition
+began (the fall time a record gives; the persistent rule declares the fall 0.5 s later): the lead
+the caught sim2real falls had (``runner.settle``); the falls warned at all; and
+the completed episodes warned (false alarms). Recovery can only save the first kind and pays for
+every false alarm, so this is the frontier any threshold choice of these signs sits on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+
+def episodes(records: Path, completed: int) -> list[dict[str, Any]]:
+    rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
+    plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")]
+    return [r for r in plain if not r["success"]] + [r for r in plain if r["success"]][:completed]
+
+
+def onset(series: list[dict[str, float]]) -> int:
+    """The step at which the fall condition began that the recording ends in (its last unbroken run)."""
+    k = len(series) - 1
+    while k > 0 and series[k - 1].get("condition", 0.0):
+        k -= 1
+    return k
+
+
+def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt: float = 0.02) -> list[dict[str, Any]]:
+    """Per threshold factor: falls warned ``lead_s`` early, falls warned, completed runs warned."""
+    from bench.fall_calibration import scaled
+    from runner.fall_predict import DEFAULT_PREDICTOR, first_warning
+
+    out = []
+    for f in factors:
+        cfg = scaled(DEFAULT_PREDICTOR, f)
+        falls = [r for r in runs if not r["completed"]]
+        done = [r for r in runs if r["completed"]]
+        leads = []
+        for r in falls:
+            k = first_warning(r["series"], cfg)
+            leads.append(None if k is None else (onset(r["series"]) - k) * dt)
+        out.append({"factor": f, "falls": len(falls), "warned_early": sum(1 for x in leads if x is not None
+                                                                          and x >= lead_s - 1e-9),
+                    "warned": sum(1 for x in leads if x is not None), "completed": len(done),
+                    "false_alarms": sum(1 for r in done if first_warning(r["series"], cfg) is not None),
+                    "leads_s": [None if x is None else round(x, 2) for x in leads]})
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    from bench.fall_calibration import plain_run
+
+    ap = argparse.ArgumentParser(prog="python -m bench.fall_lead", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--records", type=Path, help="a bench long-horizon records.jsonl (not needed with --load)")
+    ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
+    ap.add_argument("--completed", type=int, default=120, help="completed episodes to replay (default 120)")
+    ap.add_argument("--scales", default="0.5,0.6,0.7,0.8,0.9,1", help="threshold factors (default 0.5 ... 1)")
+    ap.add_argument("--lead", type=float, default=0.5,
+                    help="the lead (s) before the fall condition that counts as early (default 0.5)")
+    ap.add_argument("--save", type=Path, help="write the recorded runs here (JSON), to judge them again with --load")
+    ap.add_argument("--load", type=Path, help="judge runs recorded by --save instead of replaying episodes")
+    ap.add_argument("--json", action="store_true", help="print one JSON document")
+    args = ap.parse_args(argv)
+    if args.load:
+        runs = json.loads(args.load.read_text())
+    else:
+        runs = []
+        for r in tqdm(episodes(args.records, args.completed), desc="plain runs", unit="episode", file=sys.stderr,
+                      disable=args.json):
+            runs.append(plain_run({"id": r["task_id"], "plan": r["plan"]}, args.library, r.get("perturb", "nominal"),
+                                  r["seed"]))
+        runs = [r for r in runs if r.get("composed")]
+    if args.save:
+        args.save.write_text(json.dumps(runs))
+    rows = frontier(runs, [float(x) for x in args.scales.split(",")], args.lead)
+    if args.json:
+        print(json.dumps({"records": str(args.records), "lead_s": args.lead, "frontier": rows}))
+        return 0
+    print(f"| threshold factor | falls warned >= {args.lead:g} s before the fall condition | falls warned | "
+          "completed runs warned |")
+    print("|---|---|---|---|")
+    for row in rows:
+        print(f"| {row['factor']:g} | {row['warned_early']}/{row['falls']} | {row['warned']}/{row['falls']} | "
+              f"{row['false_alarms']}/{row['completed']} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
