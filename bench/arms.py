@@ -66,7 +66,12 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
 
 def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:
     """After replans, score the record by the original plan: progress is the share of planned skills
-    completed, and a boundary whose two skills both completed (in any phase) is a successful switch."""
+    completed, and a boundary whose two skills both completed (in any phase) is a successful switch.
+    A routed episode's record keeps which trackers its segments name and how many hand-overs it made."""
+    routing = episode.get("routing")
+    if routing is not None:
+        record["routing"] = {"trackers": sorted(set(routing["segment_trackers"]) - {None}),
+                             "switches": len(routing["switches"])}
     rec = episode.get("recovery")
     if rec is None:
         return
@@ -114,3 +119,25 @@ def recovery_markdown(rates: dict[str, Any]) -> str:
             f"{rates.get('handbacks', 0)} hand-backs, {rates['replans']} replans. Recovery rate (predicted falls caught): {pct(rates['recovery_rate'])}. False-alarm rate "
             f"(episodes with a takeover among those plain CHOREO completes on the same task and seed): "
             f"{pct(rates['false_alarm_rate'])}. Episodes completed only with recovery: {rates['saved']}.\n")
+
+
+def routing_summary(records: list[dict[str, Any]], arm: str = "routing") -> dict[str, Any]:
+    """How many routing episodes handed over at all, the hand-overs, and the episodes by tracker named."""
+    mine = [r for r in records if r["variant"] == arm]
+    by_tracker: dict[str, int] = {}
+    for r in mine:
+        for name in r.get("routing", {}).get("trackers", []):
+            by_tracker[name] = by_tracker.get(name, 0) + 1
+    return {"episodes": len(mine), "with_switches": sum(1 for r in mine if r.get("routing", {}).get("switches")),
+            "switches": sum(r.get("routing", {}).get("switches", 0) for r in mine),
+            "episodes_naming": dict(sorted(by_tracker.items())),
+            "unrouted": sum(1 for r in mine if "routing" not in r)}
+
+
+def routing_markdown(summary: dict[str, Any]) -> str:
+    """The report's paragraph on the routing arm."""
+    named = ", ".join(f"{k} {v}" for k, v in summary["episodes_naming"].items()) or "none"
+    return (f"\nRouting arm: {summary['episodes']} episodes, {summary['with_switches']} with a tracker hand-over "
+            f"({summary['switches']} hand-overs); episodes whose segments name each tracker: {named}; "
+            f"compositions naming no tracker (routing chose the default for every skill, or no record of it): "
+            f"{summary['unrouted']}.\n")

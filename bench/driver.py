@@ -24,7 +24,7 @@ from skillmotion_bench import long_horizon as lh
 from skillmotion_bench import paper
 from skillmotion_bench import protocol as protocol_mod
 from skillmotion_bench import tasks as task_mod
-from skillmotion_bench.arms import ARMS, recovery_markdown, recovery_rates
+from skillmotion_bench.arms import ARMS, recovery_markdown, recovery_rates, routing_markdown, routing_summary
 from skillmotion_bench.report import long_horizon_markdown, plots, v2_markdown
 
 REPO = Path(__file__).resolve().parents[1]
@@ -190,6 +190,9 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
     if "recovery" in variants:
         summary["recovery"] = recovery_rates(records)
         md += recovery_markdown(summary["recovery"])
+    if "routing" in variants:
+        summary["routing"] = routing_summary(records)
+        md += routing_markdown(summary["routing"])
     md += v2_markdown(summary, lengths, meta)
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"

@@ -239,6 +239,10 @@ def test_the_bench_arms_on_a_shoved_two_skill_plan(library):
     assert routed["composed_sha256"] == choreo["composed_sha256"] and routed["success"] == choreo["success"]
     rates = recovery_rates([plain, recovering])
     assert rates["episodes"] == 1 and rates["takeovers"] == c["takeovers"]
+    from skillmotion_bench.arms import routing_summary
+
+    assert routing_summary([routed]) == {"episodes": 1, "with_switches": 0, "switches": 0, "episodes_naming": {},
+                                         "unrouted": 1}
     assert rates["false_alarm_rate"]["n"] == 0  # plain CHOREO did not complete this (task, seed)
 
 
