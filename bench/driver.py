@@ -174,7 +174,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
             "commit": _git_commit(), "tracker": ",".join(proto.trackers), "seed": args.seed, "tasks": len(tasks),
             "boundaries": sum(len(t["plan"]) - 1 for t in tasks), "library_assets": n_assets, "wall_s": wall,
             "workers": args.workers or "all cores", "machine": f"{platform.machine()}, {platform.python_version()}",
-            "episodes_wall_s": sum(r.get("wall_s", 0.0) for r in records),
+            "episodes": len(records), "episodes_sim_s": sum(r.get("duration_s") or 0.0 for r in records),
             "record_problems": problems, **proto.meta()}
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)

@@ -27,8 +27,9 @@ def long_horizon_markdown(title: str, summary: dict, meta: dict[str, Any], lengt
              f"Tracker: {meta['tracker']}, seed {meta['seed']}; tasks: {meta['tasks']} "
              f"({meta['boundaries']} planned boundaries); library: {meta['library_assets']} admitted assets  ",
              f"Wall time of this invocation: {meta['wall_s']:.0f} s on {meta['workers']} worker(s) ({meta['machine']}); "
-             f"episodes' own wall time summed: {meta.get('episodes_wall_s', 0):.0f} s (episodes recorded by an "
-             "earlier, interrupted or partial invocation are not run again)", "",
+             f"{meta.get('episodes', 0)} episodes, {meta.get('episodes_sim_s', 0):.0f} s of simulated time in all "
+             "(episodes recorded by an earlier, interrupted or partial invocation are not run again; an episode's "
+             "own wall time is not given: a batch's episodes are in flight together)", "",
              paper.note(paper_table) if paper_table else "The CHOREO paper has no counterpart of this table.", "",
              "Rates with 95 % Wilson intervals; every episode is in the denominator.", ""]
     header = "| method | " + " | ".join(f"SR L={L}" for L in lengths) + " | SR all | switch SR | fall rate | " \

@@ -104,7 +104,7 @@ def run(args: Any) -> dict:
             "tracker": args.tracker, "seed": args.seed, "tasks": len(tasks), "boundaries": len(tasks) * (LENGTH - 1),
             "library_assets": n_assets, "wall_s": time.perf_counter() - started,
             "workers": args.workers or "all cores", "machine": sys.platform,
-            "episodes_wall_s": sum(r.get("wall_s", 0.0) for r in records),
+            "episodes": len(records), "episodes_sim_s": sum(r.get("duration_s") or 0.0 for r in records),
             "record_problems": lh.check_records(records, list(EXECUTED), tasks)}
     md = long_horizon_markdown(f"Composition without the physical gate ({n} seeded {LENGTH}-action plans)",
                                summary, meta, [LENGTH], None)
