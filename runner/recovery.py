@@ -171,11 +171,15 @@ class Replanner(Protocol):
         ...
 
 
+def skill_segments(reference: Reference) -> list[int]:
+    """Indices of ``reference``'s skill segments, in order."""
+    return [i for i, s in enumerate(reference.segments) if s.kind == "skill"]
+
+
 def interrupted_asset(reference: Reference, t: float) -> str | None:
     """The asset id of the skill segment running at ``t`` of ``reference`` (in a transition: the next
     skill's), or None when the reference does not say."""
-    k = current_skill(reference, t)
-    skills = [i for i, s in enumerate(reference.segments) if s.kind == "skill"]
+    k, skills = current_skill(reference, t), skill_segments(reference)
     ids = getattr(reference, "asset_ids", ())
     return ids[skills[k]] if k < len(skills) and skills[k] < len(ids) else None
 
@@ -184,9 +188,9 @@ def current_skill(reference: Reference, t: float) -> int:
     """Index among ``reference``'s skill segments of the one running at ``t`` (in a transition: the next one;
     past the last: their count)."""
     frame = min(int(t * reference.fps + 1e-9), reference.num_frames - 1)
-    skills = [s for s in reference.segments if s.kind == "skill"]
-    for k, s in enumerate(skills):
-        if frame < s.end_frame:
+    skills = skill_segments(reference)
+    for k, i in enumerate(skills):
+        if frame < reference.segments[i].end_frame:
             return k
     return len(skills)
 
@@ -351,14 +355,11 @@ class RecoveryController:
         if scene.model is build_scene(in_control.scene_config()).model:
             raise ValueError("recovery switches the model's physics: give the episode's private scene "
                              "(runner.routing.private_scene), not a shared one")
-        self.scene, self.data, self.in_control, self.motor_factor = scene, data, in_control, motor_factor
-        self.contacts = ContactClassifier(scene)
+        self.in_control, self.motor_factor = in_control, motor_factor
         apply_spec(scene.model, self.tracker.spec, motor_factor)
         data.qacc_warmstart[:] = 0.0  # another timestep: the last solution is no warm start there
         mujoco.mj_forward(scene.model, data)
-        self.t0 = self.t = t
-        self.stable_s = 0.0
-        self.falls = FallDetector(control_dt=self.tracker.spec.control_dt)
+        self.begin(scene, data, t)
         proprio = proprio_of(self.scene, self.data)
         self.command = CommandReference(standing_reference(measured_state(self.scene, self.data)))
         self.tracker.reset(self.command, proprio)  # type: ignore[arg-type]
@@ -371,13 +372,27 @@ class RecoveryController:
         self.control()
         return self.judge()
 
-    def control(self) -> None:
-        """LOCO's command for now, its action, and the physics of one control step."""
-        spec, cfg, d = self.tracker.spec, self.config, self.data
+    def begin(self, scene: Scene, data: mujoco.MjData, t: float) -> None:
+        """What every takeover starts afresh: the robot, the clock, the stability hold and the fall rule (on
+        the control rate of ``self.tracker``, the tracker now in control)."""
+        self.scene, self.data = scene, data
+        self.contacts = ContactClassifier(scene)
+        self.t0 = self.t = t
+        self.stable_s = 0.0
+        self.falls = FallDetector(control_dt=self.tracker.spec.control_dt)
+
+    def command_now(self) -> None:
+        """LOCO's command for the robot's state now (the strategy's), before it acts."""
+        cfg, d = self.config, self.data
         self.last_command = self.strategy(self.t - self.t0)
         self.command.set(d.qpos[3:7], self.last_command)
         if cfg.phase_start != "fixed" or cfg.phase_advance_rad:
             start_gait(self.tracker, cfg, self.last_command)
+
+    def control(self) -> None:
+        """The command for now, the tracker's action, and the physics of one control step."""
+        self.command_now()
+        spec, d = self.tracker.spec, self.data
         target, _ = self.tracker.act(self.t - self.t0, proprio_of(self.scene, d))
         d.ctrl[:] = target
         step_physics(self.scene.model, d, spec.decimation)

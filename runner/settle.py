@@ -31,7 +31,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from runner.falls import FallDetector
+from runner.fall_predict import FOOT_GEOM_MARK, PELVIS_BODY
 from runner.recovery import (
     DEFAULT_RECOVERY,
     MeasuredState,
@@ -42,11 +42,9 @@ from runner.recovery import (
 )
 from runner.reference import RefState
 from runner.scene import Scene
-from runner.stepping import ContactClassifier, proprio_of, step_physics
+from runner.stepping import proprio_of
 from runner.trackers.base import Tracker, TrackerSpec
 from skillmotion_io import rotations
-
-FOOT_GEOM_MARK = "_foot"
 
 
 def smoothstep5(s: float) -> float:
@@ -104,7 +102,6 @@ class SettleController(RecoveryController):
         self.config = config
         self.t0 = self.t = 0.0
         self.stable_s = 0.0
-        self._heights: dict[tuple[int, bytes], float] = {}
 
     def takeover(self, scene: Scene, data: mujoco.MjData, t: float, in_control: TrackerSpec,
                  motor_factor: np.ndarray | None = None, tracker: Tracker | None = None,
@@ -113,24 +110,15 @@ class SettleController(RecoveryController):
         the physics stays the episode's (no spec switch, so ``motor_factor`` is already in the model)."""
         if tracker is None:
             raise ValueError("settling recovery needs the tracker in control")
-        self.tracker, self.scene, self.data, self.in_control = tracker, scene, data, in_control
-        self.contacts = ContactClassifier(scene)
-        self.t0 = self.t = t
-        self.stable_s = 0.0
-        self.falls = FallDetector(control_dt=in_control.control_dt)
+        self.tracker, self.in_control = tracker, in_control
+        self.begin(scene, data, t)
         pose = np.asarray(in_control.default_pose, dtype=float)
-        key = (id(scene.model), pose.tobytes())
-        if key not in self._heights:
-            self._heights[key] = standing_height(scene, pose)
-        self.reference = SettleReference(measured_state(scene, data), pose, self._heights[key], self.config.settle_s)
+        self.reference = SettleReference(measured_state(scene, data), pose, standing_height(scene, pose),
+                                         self.config.settle_s)
         tracker.reset(self.reference, proprio_of(scene, data))  # type: ignore[arg-type]
 
-    def control(self) -> None:
-        spec, d = self.tracker.spec, self.data
-        target, _ = self.tracker.act(self.t - self.t0, proprio_of(self.scene, d))
-        d.ctrl[:] = target
-        step_physics(self.scene.model, d, spec.decimation)
-        self.t += spec.control_dt
+    def command_now(self) -> None:
+        """Nothing to command: the settle reference is fixed at the takeover."""
 
     def step(self) -> RecoveryStatus:
         self.control()
@@ -144,13 +132,11 @@ class SettleController(RecoveryController):
         return measured_state(self.scene, self.data)
 
 
-
-
 def drift_speed(model: mujoco.MjModel, data: mujoco.MjData, reference_velocity: np.ndarray) -> float:
     """Horizontal speed (m/s) of the centre of mass beyond the reference root's: how fast the robot is being
     carried away from the motion (a push) rather than failing to follow it in place."""
     mujoco.mj_subtreeVel(model, data)
-    v = data.subtree_linvel[1][:2] - np.asarray(reference_velocity, dtype=float)[:2]
+    v = data.subtree_linvel[PELVIS_BODY][:2] - np.asarray(reference_velocity, dtype=float)[:2]
     return float(np.hypot(v[0], v[1]))
 
 
@@ -161,9 +147,9 @@ class ChoosingController(RecoveryController):
     kind = "auto"
 
     def __init__(self, config: RecoveryConfig, loco: Tracker | None = None) -> None:
-        self.config = config
+        self.config, self.loco_tracker = config, loco
         self.settle = SettleController(config)
-        self.loco = RecoveryController(loco, config)
+        self.loco: RecoveryController | None = None  # made at its first choice (LOCO's policy loads then)
         self.chosen: RecoveryController = self.settle
         self.t0 = self.t = self.stable_s = 0.0
 
@@ -171,7 +157,11 @@ class ChoosingController(RecoveryController):
                  motor_factor: np.ndarray | None = None, tracker: Tracker | None = None,
                  ref_state: RefState | None = None) -> None:
         self.drift = drift_speed(scene.model, data, np.zeros(3) if ref_state is None else ref_state.root_lin_vel)
-        self.chosen = self.loco if self.drift > self.config.step_above_m_s else self.settle
+        self.chosen = self.settle
+        if self.drift > self.config.step_above_m_s:
+            if self.loco is None:
+                self.loco = RecoveryController(self.loco_tracker, self.config)
+            self.chosen = self.loco
         self.kind = self.chosen.kind  # what the record names: the controller chosen
         self.chosen.takeover(scene, data, t, in_control, motor_factor, tracker, ref_state)
         self.tracker = self.chosen.tracker
