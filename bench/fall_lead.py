@@ -24,12 +24,6 @@ from typing import Any
 from tqdm import tqdm
 
 
-def episodes(records: Path, completed: int) -> list[dict[str, Any]]:
-    rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
-    plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")]
-    return [r for r in plain if not r["success"]] + [r for r in plain if r["success"]][:completed]
-
-
 def onset(series: list[dict[str, float]]) -> int:
     """The step at which the fall condition began that the recording ends in (its last unbroken run)."""
     k = len(series) - 1
@@ -62,6 +56,7 @@ def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt
 
 def main(argv: list[str] | None = None) -> int:
     from bench.fall_calibration import plain_run
+    from bench.recovery_trial import cases
 
     ap = argparse.ArgumentParser(prog="python -m bench.fall_lead", description=__doc__.split("\n\n")[0])
     ap.add_argument("--records", type=Path, help="a bench long-horizon records.jsonl (not needed with --load)")
@@ -78,10 +73,9 @@ def main(argv: list[str] | None = None) -> int:
         runs = json.loads(args.load.read_text())
     else:
         runs = []
-        for r in tqdm(episodes(args.records, args.completed), desc="plain runs", unit="episode", file=sys.stderr,
+        for c in tqdm(cases(args.records, None, args.completed), desc="plain runs", unit="episode", file=sys.stderr,
                       disable=args.json):
-            runs.append(plain_run({"id": r["task_id"], "plan": r["plan"]}, args.library, r.get("perturb", "nominal"),
-                                  r["seed"]))
+            runs.append(plain_run({"id": c["task_id"], "plan": c["plan"]}, args.library, c["perturb"], c["seed"]))
         runs = [r for r in runs if r.get("composed")]
     if args.save:
         args.save.write_text(json.dumps(runs))

@@ -24,14 +24,15 @@ from typing import Any
 from tqdm import tqdm
 
 
-def cases(records: Path, falls: int, completed: int) -> list[dict[str, Any]]:
-    """The plain CHOREO episodes of ``records`` to try: falls first, then completed ones."""
+def cases(records: Path, falls: int | None, completed: int) -> list[dict[str, Any]]:
+    """The plain CHOREO episodes of ``records`` to try: falls first (``falls`` at most; None: all), then
+    ``completed`` completed ones."""
     rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
     plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")]
     fell = [r for r in plain if not r["success"]][:falls]
     done = [r for r in plain if r["success"]][:completed]
     return [{"task_id": r["task_id"], "plan": r["plan"], "seed": r["seed"], "perturb": r.get("perturb", "nominal"),
-             "joint_noise_rad": r.get("joint_noise_rad", 0.0), "library": None, "plain_success": r["success"]}
+             "joint_noise_rad": r.get("joint_noise_rad", 0.0), "plain_success": r["success"]}
             for r in fell + done]
 
 
