@@ -41,7 +41,7 @@ def arm_config(variant: str, config: Any) -> Any:
 def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: Any, tracker: str) -> dict[str, Any]:
     """One episode of arm ``variant`` on the composed ``asset``: the episode record (a dict) with the
     supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``."""
-    from runner.jobs import is_routed, tracker_for
+    from runner.jobs import is_routed, recovery_tracker_for, tracker_for
     from runner.reference import Reference
     from runner.routing import RoutedTracker, RoutingError
     from runner.supervise import DEFAULT_POLICY, run_supervised
@@ -59,9 +59,9 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
                 return {"error": f"{exc.code} {exc.message}"}
         return run_supervised(reference, runner_tracker, episode_config, plan=plan).to_dict()
     replanner = LibraryReplanner(source, config=config)
-    loco = tracker_for("holosoma-loco").fork() if DEFAULT_POLICY.recovery.controller == "loco" else None
     return run_supervised(reference, tracker_for(tracker).fork(), episode_config, policy=DEFAULT_POLICY,
-                          replanner=replanner, plan=plan, recovery_tracker=loco).to_dict()
+                          replanner=replanner, plan=plan,
+                          recovery_tracker=recovery_tracker_for(DEFAULT_POLICY.recovery.controller)).to_dict()
 
 
 def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:

@@ -40,7 +40,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
           confirm: dict[str, Any] | None = None, recovery: dict[str, Any] | None = None) -> dict[str, Any]:
     """One case under the recovery arm with ``controller``: its success and recovery counts."""
     from bench import long_horizon as lh
-    from runner.jobs import tracker_for
+    from runner.jobs import recovery_tracker_for, tracker_for
     from runner.reference import Reference
     from runner.supervise import DEFAULT_POLICY, run_supervised
     from skillmotion.replanning import LibraryReplanner
@@ -59,7 +59,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     policy = replace(DEFAULT_POLICY, recovery=settings,
                      predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}),
                      confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm)
-    loco = tracker_for("holosoma-loco").fork() if controller != "tracker" else None
+    loco = recovery_tracker_for(controller)
     out = run_supervised(Reference.of_asset(c.composed.asset), tracker_for("twist2").fork(), c.episode[1],
                          policy=policy, replanner=LibraryReplanner(c.source, config=config), plan=list(case["plan"]),
                          recovery_tracker=loco)

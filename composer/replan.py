@@ -113,7 +113,8 @@ class StateComposer(Composer):
 
 def without(clips: list[Clip], avoid: Sequence[str]) -> list[Clip]:
     """``clips`` less those whose asset id is in ``avoid``, unless that leaves none."""
-    kept = [c for c in clips if c.id not in set(avoid)]
+    avoided = set(avoid)
+    kept = [c for c in clips if c.id not in avoided]
     return kept or clips
 
 

@@ -40,7 +40,7 @@ class RunJob:
     mcap: str | None = None
     meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (runner.logs.rerun_meshes.MESH_DETAILS)
     recover: bool = False  # watch for falls, recover and replan (runner.supervise)
-    recover_with: str = "tracker"  # the recovery controller (RecoveryConfig.controller): "tracker" or "loco"
+    recover_with: str = "tracker"  # the recovery controller (RecoveryConfig.controller): tracker, loco or auto
     replan_library: str | None = None  # the library the replanner composes from (default: ``library``)
 
 
@@ -53,6 +53,14 @@ def safe_name(text: str) -> str:
 def tracker_for(name: str, policy_path: str | None = None) -> Tracker:
     """One tracker per process and configuration (an ONNX session is costly to open)."""
     return make_tracker(name, Path(policy_path) if policy_path else None)
+
+
+def recovery_tracker_for(controller: str) -> Tracker | None:
+    """The LOCO tracker a recovery controller (``RecoveryConfig.controller``) may hand the robot to, this
+    process's one forked for the episode; None for settling, which keeps the tracker in control."""
+    from runner.recovery import RECOVERY_TRACKER
+
+    return None if controller == "tracker" else tracker_for(RECOVERY_TRACKER).fork()
 
 
 def load_job_asset(job: RunJob) -> SkillAsset:
@@ -191,7 +199,7 @@ def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
     rrd, mcap = _log_paths(job, asset.id)
     config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
     policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=job.recover_with))
-    loco = tracker_for("holosoma-loco").fork() if job.recover and job.recover_with != "tracker" else None
+    loco = recovery_tracker_for(job.recover_with) if job.recover else None
     result = run_supervised(reference, tracker, config, _loggers(job, rrd, mcap),
                             policy=policy if job.recover else None, replanner=replanner, plan=plan,
                             recovery_tracker=loco)

@@ -427,6 +427,10 @@ class RecoveryController:
         """The reference state the controller follows now, for the logs (LOCO follows a command: None)."""
         return None
 
+    def describe(self, from_tracker: str) -> str:
+        """The takeover, in words, for its event."""
+        return f"{self.tracker.spec.name} takes over from {from_tracker}"
+
     def run(self, max_steps: int | None = None) -> RecoveryStatus:
         """Step until stable or failed (the timeout bounds it)."""
         n = max_steps or int(np.ceil(self.config.timeout_s / self.tracker.spec.control_dt)) + 1

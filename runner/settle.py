@@ -127,6 +127,9 @@ class SettleController(RecoveryController):
     def following(self) -> RefState | None:
         return self.reference.at(self.t - self.t0)
 
+    def describe(self, from_tracker: str) -> str:
+        return f"{self.tracker.spec.name} settles to a stand"
+
     def hand_back(self) -> MeasuredState:
         """Nothing to switch back: the robot's measured state."""
         return measured_state(self.scene, self.data)
@@ -171,6 +174,9 @@ class ChoosingController(RecoveryController):
 
     def following(self) -> RefState | None:
         return self.chosen.following()
+
+    def describe(self, from_tracker: str) -> str:
+        return self.chosen.describe(from_tracker)
 
     def step(self) -> RecoveryStatus:
         return self.chosen.step()

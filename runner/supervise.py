@@ -319,9 +319,7 @@ def _recover(ep: Episode, controller: RecoveryController, in_control: Tracker, l
     controller.takeover(ep.scene, ep.data, t_take, ep.spec, ep.perturb.motor_factor, tracker=in_control,
                         ref_state=ep.ref)
     counts.takeovers += 1
-    name = controller.tracker.spec.name
-    what = f"{name} settles to a stand" if controller.kind == "tracker" else f"{name} takes over from {ep.spec.name}"
-    ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{what} ({why})"))
+    ep.emit(Event(time=t_take, kind="recovery_takeover", text=f"{controller.describe(ep.spec.name)} ({why})"))
     hold_q, hold_pos, hold_quat = ep.proprio.q, ep.proprio.root_pos, ep.proprio.root_quat
     step = k0
     while True:
