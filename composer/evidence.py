@@ -22,11 +22,12 @@ import numpy as np
 
 from composer.clip import Clip
 from composer.config import EvidenceConfig
+from skillmotion_io.admission import RAN, TRACKABILITY_CHECK
 from skillmotion_io.model.boundary import BoundaryPair
 from skillmotion_io.model.execution import ExecutionDescriptor
 
-CHECK = "physical_trackability"
-RESULTS = ("pass", "warn", "fail")  # a "skip" is no evidence
+CHECK = TRACKABILITY_CHECK
+RESULTS = RAN  # a "skip" is no evidence
 
 
 class Described(Protocol):

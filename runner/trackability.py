@@ -18,7 +18,7 @@ from runner.execute import EpisodeConfig
 from runner.records import EpisodeRecord, Segment
 from runner.reference import Reference
 from runner.trackers import make_tracker
-from skillmotion_io.admission import TrackabilityResult
+from skillmotion_io.admission import TRACKABILITY_CHECK, TrackabilityResult
 from skillmotion_io.model import Evidence, ExitFeasibility, SkillAsset
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.standing import append_exit_to_standing
@@ -111,7 +111,7 @@ class ExitTrackabilityCheck:
             feasibility = None
             result = "fail"
         measured["checked_exit_frames"] = checked
-        evidence = Evidence(check="physical_trackability", result=result, tool=f"skillmotion.runner/{cfg.tracker}",
+        evidence = Evidence(check=TRACKABILITY_CHECK, result=result, tool=f"skillmotion.runner/{cfg.tracker}",
                             tool_version=LIBRARY_VERSION, time=utc_now(), measured=measured)
         return TrackabilityResult(evidence=evidence, exit_feasibility=feasibility)
 
