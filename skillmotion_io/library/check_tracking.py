@@ -17,11 +17,9 @@ the source is only read.
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import shutil
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from fnmatch import fnmatchcase
 from functools import partial
@@ -42,6 +40,7 @@ from skillmotion_io.errors import LibraryError, UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.library.batch import BATCH_MOST
 from skillmotion_io.library.compact import fsync_tree
+from skillmotion_io.library.locks import writers_held_off
 from skillmotion_io.library.store import INDEX_FILE, IndexEntry, Library
 from skillmotion_io.model import Admission, ExitFeasibility
 from skillmotion_io.standing import STANDING_ID
@@ -134,24 +133,9 @@ def _new_library_path(source: Path, out: Path) -> Path:
 def _copy_library(source: Path, dest: Path) -> None:
     """Every file of ``source`` into ``dest``, with no writer committing meanwhile and no array deleted under
     the copy (a compaction leaves arrays alone while a reader has the library open)."""
-    with Library(source), _writers_held_off(source):
+    with Library(source), writers_held_off(source):
         shutil.copytree(source, dest, dirs_exist_ok=True,
                         ignore=shutil.ignore_patterns(".lock", f".{INDEX_FILE}.tmp-*"))
-
-
-@contextlib.contextmanager
-def _writers_held_off(path: Path) -> Iterator[None]:
-    """A shared hold on the library's writer lock: writers wait, and nothing in the library is written to."""
-    lock = path / ".lock"
-    if not lock.is_file():
-        yield
-        return
-    with open(lock) as fh:
-        fcntl.flock(fh, fcntl.LOCK_SH)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _check(lib: Library, names: tuple[str, ...], ids: str | None, workers: int | None, scheduler: str | None,

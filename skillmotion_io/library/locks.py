@@ -1,6 +1,7 @@
 """The locks a library's users hold: readers share its directory, compaction deletes arrays only without them.
 
-Writers serialise on ``LIB/.lock`` (an exclusive ``flock``, :class:`~skillmotion_io.library.store.Library`).
+Writers serialise on ``LIB/.lock`` (an exclusive ``flock``, :class:`~skillmotion_io.library.store.Library`); a copy holds
+them off with a shared one (:func:`writers_held_off`).
 """
 
 from __future__ import annotations
@@ -44,3 +45,19 @@ def no_readers(path: Path) -> Iterator[bool]:
         yield True
     finally:
         os.close(fd)
+
+
+@contextlib.contextmanager
+def writers_held_off(path: Path) -> Iterator[None]:
+    """A shared hold on the library's writer lock (``LIB/.lock``): writers wait, so nothing in the library is
+    written to meanwhile (a copy of it is whole)."""
+    lock = path / ".lock"
+    if not lock.is_file():
+        yield
+        return
+    with open(lock) as fh:
+        fcntl.flock(fh, fcntl.LOCK_SH)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
