@@ -24,11 +24,13 @@ from typing import Any
 from tqdm import tqdm
 
 
-def cases(records: Path, falls: int | None, completed: int) -> list[dict[str, Any]]:
+def cases(records: Path, falls: int | None, completed: int, only: frozenset[str] = frozenset()) -> list[dict[str, Any]]:
     """The plain CHOREO episodes of ``records`` to try: falls first (``falls`` at most; None: all), then
-    ``completed`` completed ones."""
+    ``completed`` completed ones; with ``only`` (``TASK:SEED`` names), just those episodes."""
     rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
     plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")]
+    if only:
+        plain = [r for r in plain if f"{r['task_id']}:{r['seed']}" in only]
     fell = [r for r in plain if not r["success"]][:falls]
     done = [r for r in plain if r["success"]][:completed]
     return [{"task_id": r["task_id"], "plan": r["plan"], "seed": r["seed"], "perturb": r.get("perturb", "nominal"),
@@ -37,7 +39,8 @@ def cases(records: Path, falls: int | None, completed: int) -> list[dict[str, An
 
 
 def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None,
-          confirm: dict[str, Any] | None = None, recovery: dict[str, Any] | None = None) -> dict[str, Any]:
+          confirm: dict[str, Any] | None = None, recovery: dict[str, Any] | None = None,
+          lookahead: dict[str, Any] | None = None) -> dict[str, Any]:
     """One case under the recovery arm with ``controller``: its success and recovery counts."""
     from bench import long_horizon as lh
     from runner.jobs import recovery_tracker_for, tracker_for
@@ -53,12 +56,14 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
         return {**case, "controller": controller, "composed": False}
     config, _ = lh.bench_composer("recovery", "twist2")
     from runner.fall_predict import ConfirmRule, PredictorConfig
+    from runner.lookahead import LookaheadConfig
     from runner.recovery import RecoveryConfig
 
     settings = RecoveryConfig.from_dict({**DEFAULT_POLICY.recovery.to_dict(), **(recovery or {}), "controller": controller})
     policy = replace(DEFAULT_POLICY, recovery=settings,
                      predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}),
-                     confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm)
+                     confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm,
+                     lookahead=LookaheadConfig.from_dict({**DEFAULT_POLICY.lookahead.to_dict(), **(lookahead or {})}))
     loco = recovery_tracker_for(controller)
     out = run_supervised(Reference.of_asset(c.composed.asset), tracker_for("twist2").fork(), c.episode[1],
                          policy=policy, replanner=LibraryReplanner(c.source, config=config), plan=list(case["plan"]),
@@ -66,7 +71,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     rec = out.recovery or {}
     return {**case, "controller": controller, "composed": True, "success": bool(out.record.success),
             "fall_cause": out.record.fall_cause,
-            **{k: rec.get(k, 0) for k in ("predictions", "takeovers", "caught", "failed", "handbacks", "replans")},
+            **{k: rec.get(k, 0) for k in ("predictions", "lookaheads", "dismissed", "takeovers", "caught", "failed", "handbacks", "replans")},
             "recoveries": [{k: r.get(k) for k in ("controller", "drift_m_s", "takeover_s", "state", "elapsed_s",
                                                   "reason", "pose_error_rad", "predicted")} for r in rec.get("recoveries", [])]}
 
@@ -96,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--falls", type=int, default=12, help="plain CHOREO falls to try (default 12)")
     ap.add_argument("--completed", type=int, default=16, help="completed plain CHOREO episodes to try (default 16)")
+    ap.add_argument("--only", default="", metavar="TASK:SEED,...",
+                    help="just these episodes (e.g. lh-5-006:1), falls and completed alike")
     ap.add_argument("--controllers", default="tracker,loco,auto", help="RecoveryConfig.controller values")
     ap.add_argument("--predictor", type=json.loads, default={}, metavar="JSON",
                     help='predictor thresholds to change, e.g. \'{"tilt_excess_rad": 0.35}\' (runner.fall_predict)')
@@ -104,12 +111,16 @@ def main(argv: list[str] | None = None) -> int:
                          '\'{"by_condition": true, "hold_s": 0.1}\' (runner.fall_predict.ConfirmRule)')
     ap.add_argument("--recovery", type=json.loads, default={}, metavar="JSON",
                     help='recovery settings to change, e.g. \'{"settle_s": 0.6}\' (runner.recovery.RecoveryConfig)')
+    ap.add_argument("--lookahead", type=json.loads, default={}, metavar="JSON",
+                    help='look-ahead settings to change, e.g. \'{"horizon_s": 1.0}\' (runner.lookahead.LookaheadConfig)')
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
-    todo = [(c, k) for k in args.controllers.split(",") for c in cases(args.records, args.falls, args.completed)]
-    results = [trial(c, args.library, k, args.predictor, args.confirm, args.recovery) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
+    only = frozenset(x for x in args.only.split(",") if x)
+    picked = cases(args.records, args.falls, args.completed, only)
+    todo = [(c, k) for k in args.controllers.split(",") for c in picked]
+    results = [trial(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
                                                           file=sys.stderr, disable=args.json)]
-    doc = {"records": str(args.records), "predictor": args.predictor, "confirm": args.confirm, "recovery": args.recovery, "summary": summary(results), "trials": results}
+    doc = {"records": str(args.records), "predictor": args.predictor, "confirm": args.confirm, "recovery": args.recovery, "lookahead": args.lookahead, "summary": summary(results), "trials": results}
     if args.json:
         print(json.dumps(doc))
         return 0

@@ -258,8 +258,8 @@ def print_single(r: dict[str, Any]) -> None:
           f"root drift {r['root_drift_m']:.2f} m")
     print(f"  torque mean |tau| {r['torque_mean_abs']:.1f} N m, max {r['torque_max_abs']:.1f} N m, "
           f"{r['torque_saturation']:.1%} of joint-steps at the limit")
-    shown = ("perturbation", "push", "tracker_switch", "fall_predicted", "recovery_takeover", "recovery_stable",
-             "recovery_failed", "recovery_handback", "replan")
+    shown = ("perturbation", "push", "tracker_switch", "fall_predicted", "fall_dismissed", "recovery_takeover",
+             "recovery_stable", "recovery_failed", "recovery_handback", "replan")
     for e in (e for e in r.get("events", []) if e["kind"] in shown):
         print(f"  {e['kind']} at {e['time']:.2f} s: {e['text']}")
     if r.get("recovery"):

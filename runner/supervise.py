@@ -7,7 +7,8 @@ supervisor drives one such episode and, between its control steps:
   switch an event;
 * with a :class:`RecoveryPolicy`, runs a ``FallPredictor`` after every step; on a prediction it
   emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default at once: the
-  lead decides what can be caught) the recovery controller takes over (``recovery_takeover``; by
+  lead decides what can be caught), and where the policy asks for it a look-ahead on the nominal model
+  shows the tracker falling (``runner.lookahead``; else ``fall_dismissed``), the recovery controller takes over (``recovery_takeover``; by
   default the tracker in control settles to a stand, ``runner.settle``; or holosoma LOCO,
   ``runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
   stands within ``handback_max_error_rad`` (mean joint error) of the interrupted reference, the
@@ -50,11 +51,13 @@ from runner.fall_predict import (
     Confirmation,
     ConfirmRule,
     FallPredictor,
+    Prediction,
     PredictorConfig,
     measure,
 )
 from runner.falls import FallDetector
 from runner.logs.base import EpisodeLogger
+from runner.lookahead import NO_LOOKAHEAD, LookaheadConfig, look_ahead
 from runner.metrics import EpisodeMetrics
 from runner.phases import Delayed, Offset, Phase, combine, n_segments, phase_loggers, plan_completed
 from runner.records import EpisodeRecord, Event, SegmentOutcome, StepRecord
@@ -75,7 +78,7 @@ from runner.stepping import Episode, episode_steps
 from runner.trackers.base import Tracker
 
 REPLANNER_GROUP = "skillmotion.replanners"  # entry points: name -> factory(library path) -> Replanner
-EVENT_KINDS = ("fall_predicted", "recovery_takeover", "recovery_stable", "recovery_failed", "recovery_handback",
+EVENT_KINDS = ("fall_predicted", "fall_dismissed", "recovery_takeover", "recovery_stable", "recovery_failed", "recovery_handback",
                "replan")
 HANDBACK_MAX_ERROR_RAD = 0.1
 """Mean absolute joint error (rad) to the interrupted reference under which a stable robot is handed back
@@ -92,20 +95,23 @@ class RecoveryPolicy:
     recovery: RecoveryConfig = DEFAULT_RECOVERY
     confirm: ConfirmRule = PREDICTOR_ONLY  # when a prediction takes the robot from its tracker (at once)
     handback_max_error_rad: float = HANDBACK_MAX_ERROR_RAD  # a stable robot this near the reference resumes it
+    lookahead: LookaheadConfig = NO_LOOKAHEAD  # a rollout on the nominal model confirms a takeover (runner.lookahead)
 
     def to_dict(self) -> dict[str, Any]:
         return {"predictor": self.predictor.to_dict(), "recovery": self.recovery.to_dict(),
-                "confirm": self.confirm.to_dict(), "handback_max_error_rad": self.handback_max_error_rad}
+                "confirm": self.confirm.to_dict(), "handback_max_error_rad": self.handback_max_error_rad,
+                "lookahead": self.lookahead.to_dict()}
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> RecoveryPolicy:
-        unknown = sorted(set(doc) - {"predictor", "recovery", "confirm", "handback_max_error_rad"})
+        unknown = sorted(set(doc) - {"predictor", "recovery", "confirm", "handback_max_error_rad", "lookahead"})
         if unknown:
             raise ValueError(f"recovery policy: unknown field {unknown[0]!r}")
         return cls(predictor=PredictorConfig.from_dict(doc.get("predictor", {})),
                    recovery=RecoveryConfig.from_dict(doc.get("recovery", {})),
                    confirm=ConfirmRule.from_dict(doc.get("confirm", {})),
-                   handback_max_error_rad=float(doc.get("handback_max_error_rad", HANDBACK_MAX_ERROR_RAD)))
+                   handback_max_error_rad=float(doc.get("handback_max_error_rad", HANDBACK_MAX_ERROR_RAD)),
+                   lookahead=LookaheadConfig.from_dict(doc.get("lookahead", {})))
 
 
 DEFAULT_POLICY = RecoveryPolicy()
@@ -147,6 +153,8 @@ class Supervised:
 class _Counts:
     predictions: int = 0
     unconfirmed: int = 0  # predictions that ended without a takeover
+    lookaheads: int = 0  # rollouts run to confirm a prediction
+    dismissed: int = 0  # predictions a rollout said the tracker would get through (no takeover then)
     takeovers: int = 0
     caught: int = 0
     failed: int = 0
@@ -180,6 +188,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     driver: Tracker = tracker
     k0 = 0  # the control step at the current routed reference's time 0
     open_pred = False  # a prediction issued and not yet ended or confirmed
+    next_look, dismissed = 0, False  # the step of the next look-ahead; whether this prediction was dismissed
     while not ep.done:
         if routed is not None:
             ev = routed.on_switch(ep.k - k0, ep.observation, ep.model, ep.perturb.motor_factor)
@@ -198,7 +207,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
             continue
         if not open_pred:
             counts.predictions += 1
-            open_pred = True
+            open_pred, next_look, dismissed = True, ep.k, False
             ep.emit(Event(time=ep.t, kind="fall_predicted", text=f"{pred.cause} (since {pred.time:.2f} s)"))
         if not take:
             continue
@@ -206,6 +215,22 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
         if progress.exhausted(_base(phase.reference), ep.t - phase.t0):
             continue  # the skill has had its retry: a takeover could only end the plan, so the tracker goes on
         assert controller is not None and policy is not None
+        if policy.lookahead.enabled:
+            if ep.k < next_look:
+                continue
+            outlook = look_ahead(ep.spec, ep.data, driver, cast(Reference, ep.reference), ep.t,
+                                 policy.lookahead.horizon_s)
+            counts.lookaheads += 1
+            if not outlook.falls:
+                next_look = ep.k + max(1, int(round(policy.lookahead.every_s / ep.dt)))
+                if not dismissed:
+                    counts.dismissed += 1
+                    dismissed = True
+                    ep.emit(Event(time=ep.t, kind="fall_dismissed", text=f"{ep.spec.name} stays up for "
+                                  f"{policy.lookahead.horizon_s:.2f} s in a look-ahead on the nominal model"))
+                continue
+            pred = Prediction(time=pred.time, cause=f"{pred.cause}; look-ahead: {outlook.cause} at {outlook.time:.2f} s",
+                              values=pred.values)
         open_pred = False
         phase.cut_s = t_take = ep.t
         k_take = ep.k
@@ -291,6 +316,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     if policy is not None:
         done = plan_completed(phases, record, len(plan))
         recovery = {"predictions": counts.predictions, "unconfirmed": counts.unconfirmed,
+                    "lookaheads": counts.lookaheads, "dismissed": counts.dismissed,
                     "takeovers": counts.takeovers, "caught": counts.caught, "failed": counts.failed,
                     "handbacks": counts.handbacks, "replans": counts.replans, "plan": plan, "plan_completed": done,
                     "recoveries": counts.recoveries, "policy": policy.to_dict()}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import abc
 import copy
+from collections import deque
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -77,6 +78,30 @@ class Tracker(abc.ABC):
         """Another tracker of the same kind sharing this one's policy (its weights, its session), for one
         more episode in flight at the same time; ``reset`` gives it its own per-episode state."""
         return copy.copy(self)
+
+    def clone(self) -> Tracker:
+        """A fork that also carries this one's per-episode state (history, last action, step count, nested
+        trackers): what a look-ahead (``runner.lookahead``) rolls forward without disturbing the original.
+        The policy itself stays shared; arrays, buffers and containers are copied."""
+        twin = copy.copy(self)
+        for name, value in vars(self).items():
+            setattr(twin, name, _cloned(value))
+        return twin
+
+
+def _cloned(value: Any) -> Any:
+    """``value`` as a clone's own: trackers cloned, arrays and buffers copied, anything else shared."""
+    if isinstance(value, Tracker):
+        return value.clone()
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    if isinstance(value, deque):
+        return deque((_cloned(v) for v in value), maxlen=value.maxlen)
+    if isinstance(value, list):
+        return [_cloned(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _cloned(v) for k, v in value.items()}
+    return value
 
 
 PolicyInput = tuple[np.ndarray, dict[str, np.ndarray]]
