@@ -39,8 +39,22 @@ def make_executor(workers: int | None = None, scheduler: str | None = None) -> I
     if n <= 1:
         yield None
         return
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    pool = ProcessPoolExecutor(max_workers=n)
+    try:
         yield pool
+    except BaseException:
+        stop_now(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def stop_now(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued jobs and end the running ones: an interrupted or failed run stops now, where leaving
+    the pool's context normally would first run every job still queued (``shutdown(wait=True)``)."""
+    workers = list((getattr(pool, "_processes", None) or {}).values())  # CPython's; shutdown drops them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in workers:
+        proc.terminate()
 
 
 def map_unordered(fn: Callable[..., T], items: Iterable[Any], executor: Executor | None,
@@ -55,10 +69,15 @@ def map_unordered(fn: Callable[..., T], items: Iterable[Any], executor: Executor
                 on_done(results[i])
         return results
     futures: dict[Future, int] = {executor.submit(fn, item): i for i, item in enumerate(items)}
-    for fut in as_completed(futures):
-        results[futures[fut]] = fut.result()
-        if on_done:
-            on_done(results[futures[fut]])
+    try:
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+            if on_done:
+                on_done(results[futures[fut]])
+    except BaseException:
+        for fut in futures:  # an interruption or a failed job: nothing queued runs on (Dask included)
+            fut.cancel()
+        raise
     return results
 
 
