@@ -81,7 +81,7 @@ class RecoveryConfig:
     meanwhile (module docstring)."""
 
     controller: str = "tracker"  # "tracker": the tracker in control settles to a stand (runner.settle); "loco"
-    settle_s: float = 0.4  # s, "tracker": the blend from the measured pose to the standing pose
+    settle_s: float = 0.8  # s, "tracker": the blend from the measured pose to the standing pose
     step_above_m_s: float = 0.6  # "auto": LOCO where the centre of mass drifts faster than this beyond the reference
     max_ang_speed: float = 0.5  # rad/s, pelvis
     max_lin_speed: float = 0.2  # m/s, pelvis

@@ -18,7 +18,12 @@ fell under the sim2real profile, every prediction taking over): settling complet
 5 saved were taken over 0.54-1.74 s before the plain run's fall time (the onset of its fall
 condition), most of the failed ones 0.1-0.6 s before. Blending to a crouch (knees 0.4 rad further) or carrying the measured root velocity
 into the reference for 0.6 s each completed 4. On the first 120 episodes plain CHOREO completed, 7 had
-a takeover and 2 of them were then lost (``--falls 0 --completed 120``). A predictor earlier by lower
+a takeover and 2 of them were then lost (``--falls 0 --completed 120``). Those figures are for a blend of
+0.4 s. A blend of 0.8 s (``--recovery '{"settle_s": 0.8}'``, now the default) lost 1 of the 120 and
+still completed 5 of the 22 falls: pulled out of a deep crouch or lean more gently, a robot that was
+never falling stays up. In the whole arm it completed 370 of 390 episodes against 369 with 0.4 s
+(CHOREO alone: 368). Which episodes are saved and lost changes with either blend, so the difference
+is within the noise of these runs. A predictor earlier by lower
 tilt thresholds (``--predictor '{"tilt_excess_rad": 0.3, "joint_tilt_rad": 0.12, "joint_angmom": 4.0}'``)
 completed 7 of the 22 but took over in 21 of the 120 and lost 4 of them: more lost than saved at the
 benchmark's fall rate, so the calibrated thresholds stay.
