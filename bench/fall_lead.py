@@ -23,6 +23,8 @@ from typing import Any
 
 from tqdm import tqdm
 
+from skillmotion_io.executor import make_executor, map_unordered
+
 
 def onset(series: list[dict[str, float]]) -> int:
     """The step at which the fall condition began that the recording ends in (its last unbroken run)."""
@@ -54,8 +56,15 @@ def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
+def _replay(job: tuple[dict[str, Any], str]) -> dict[str, Any]:
+    """One case of ``bench.recovery_trial.cases`` replayed with the signs recorded: an executor's job."""
     from bench.fall_calibration import plain_run
+
+    c, library = job
+    return plain_run({"id": c["task_id"], "plan": c["plan"]}, library, c["perturb"], c["seed"])
+
+
+def main(argv: list[str] | None = None) -> int:
     from bench.recovery_trial import cases
 
     ap = argparse.ArgumentParser(prog="python -m bench.fall_lead", description=__doc__.split("\n\n")[0])
@@ -67,15 +76,16 @@ def main(argv: list[str] | None = None) -> int:
                     help="the lead (s) before the fall condition that counts as early (default 0.5)")
     ap.add_argument("--save", type=Path, help="write the recorded runs here (JSON), to judge them again with --load")
     ap.add_argument("--load", type=Path, help="judge runs recorded by --save instead of replaying episodes")
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: the shared executor's, one per core)")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
     if args.load:
         runs = json.loads(args.load.read_text())
     else:
-        runs = []
-        for c in tqdm(cases(args.records, None, args.completed), desc="plain runs", unit="episode", file=sys.stderr,
-                      disable=args.json):
-            runs.append(plain_run({"id": c["task_id"], "plan": c["plan"]}, args.library, c["perturb"], c["seed"]))
+        jobs = [(c, args.library) for c in cases(args.records, None, args.completed)]
+        with tqdm(total=len(jobs), desc="plain runs", unit="episode", file=sys.stderr, disable=args.json) as bar, \
+                make_executor(args.workers) as executor:
+            runs = map_unordered(_replay, jobs, executor, on_done=lambda _: bar.update())
         runs = [r for r in runs if r.get("composed")]
     if args.save:
         args.save.write_text(json.dumps(runs))

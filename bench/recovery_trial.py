@@ -23,6 +23,8 @@ from typing import Any
 
 from tqdm import tqdm
 
+from skillmotion_io.executor import make_executor, map_unordered
+
 
 def cases(records: Path, falls: int | None, completed: int, only: frozenset[str] = frozenset()) -> list[dict[str, Any]]:
     """The plain CHOREO episodes of ``records`` to try: falls first (``falls`` at most; None: all), then
@@ -76,6 +78,11 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
                                                   "reason", "pose_error_rad", "predicted")} for r in rec.get("recoveries", [])]}
 
 
+def _trial(job: tuple[Any, ...]) -> dict[str, Any]:
+    """``trial`` on one (case, library, controller, predictor, confirm, recovery, lookahead): an executor's job."""
+    return trial(*job)
+
+
 def summary(results: list[dict[str, Any]]) -> dict[str, dict[str, int]]:
     out: dict[str, dict[str, int]] = {}
     for r in results:
@@ -113,13 +120,16 @@ def main(argv: list[str] | None = None) -> int:
                     help='recovery settings to change, e.g. \'{"settle_s": 0.6}\' (runner.recovery.RecoveryConfig)')
     ap.add_argument("--lookahead", type=json.loads, default={}, metavar="JSON",
                     help='look-ahead settings to change, e.g. \'{"horizon_s": 1.0}\' (runner.lookahead.LookaheadConfig)')
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: the shared executor's, one per core)")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
     only = frozenset(x for x in args.only.split(",") if x)
     picked = cases(args.records, args.falls, args.completed, only)
-    todo = [(c, k) for k in args.controllers.split(",") for c in picked]
-    results = [trial(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead) for c, k in tqdm(todo, desc="recovery trials", unit="episode",
-                                                          file=sys.stderr, disable=args.json)]
+    jobs = [(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead)
+            for k in args.controllers.split(",") for c in picked]
+    with tqdm(total=len(jobs), desc="recovery trials", unit="episode", file=sys.stderr, disable=args.json) as bar, \
+            make_executor(args.workers) as executor:
+        results = map_unordered(_trial, jobs, executor, on_done=lambda _: bar.update())
     doc = {"records": str(args.records), "predictor": args.predictor, "confirm": args.confirm, "recovery": args.recovery, "lookahead": args.lookahead, "summary": summary(results), "trials": results}
     if args.json:
         print(json.dumps(doc))
