@@ -79,6 +79,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="processes (default: the shared executor's, one per core)")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
+    source = args.load or args.records
+    if source is None or not source.is_file():
+        ap.error(f"{'--load' if args.load else '--records'} {source}: no such file" if source else
+                 "give --records (a records.jsonl to replay) or --load (runs saved by --save)")
     if args.load:
         runs = json.loads(args.load.read_text())
     else:

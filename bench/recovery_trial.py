@@ -40,6 +40,22 @@ def cases(records: Path, falls: int | None, completed: int, only: frozenset[str]
             for r in fell + done]
 
 
+def policy_for(controller: str, predictor: dict[str, Any] | None = None, confirm: dict[str, Any] | None = None,
+               recovery: dict[str, Any] | None = None, lookahead: dict[str, Any] | None = None) -> Any:
+    """The supervisor's default recovery policy with ``controller`` and these settings changed; ``ValueError``
+    naming the field where one is unknown or out of range."""
+    from runner.fall_predict import ConfirmRule, PredictorConfig
+    from runner.lookahead import LookaheadConfig
+    from runner.recovery import RecoveryConfig
+    from runner.supervise import DEFAULT_POLICY
+
+    settings = RecoveryConfig.from_dict({**DEFAULT_POLICY.recovery.to_dict(), **(recovery or {}), "controller": controller})
+    return replace(DEFAULT_POLICY, recovery=settings,
+                   predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}),
+                   confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm,
+                   lookahead=LookaheadConfig.from_dict({**DEFAULT_POLICY.lookahead.to_dict(), **(lookahead or {})}))
+
+
 def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None,
           confirm: dict[str, Any] | None = None, recovery: dict[str, Any] | None = None,
           lookahead: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -47,7 +63,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     from bench import long_horizon as lh
     from runner.jobs import recovery_tracker_for, tracker_for
     from runner.reference import Reference
-    from runner.supervise import DEFAULT_POLICY, run_supervised
+    from runner.supervise import run_supervised
     from skillmotion.replanning import LibraryReplanner
 
     job = lh.EpisodeJob(task_id=case["task_id"], plan=tuple(case["plan"]), method="choreo", variant="recovery",
@@ -57,15 +73,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     if c.episode is None:
         return {**case, "controller": controller, "composed": False}
     config, _ = lh.bench_composer("recovery", "twist2")
-    from runner.fall_predict import ConfirmRule, PredictorConfig
-    from runner.lookahead import LookaheadConfig
-    from runner.recovery import RecoveryConfig
-
-    settings = RecoveryConfig.from_dict({**DEFAULT_POLICY.recovery.to_dict(), **(recovery or {}), "controller": controller})
-    policy = replace(DEFAULT_POLICY, recovery=settings,
-                     predictor=PredictorConfig.from_dict({**DEFAULT_POLICY.predictor.to_dict(), **(predictor or {})}),
-                     confirm=ConfirmRule.from_dict(confirm) if confirm is not None else DEFAULT_POLICY.confirm,
-                     lookahead=LookaheadConfig.from_dict({**DEFAULT_POLICY.lookahead.to_dict(), **(lookahead or {})}))
+    policy = policy_for(controller, predictor, confirm, recovery, lookahead)
     loco = recovery_tracker_for(controller)
     out = run_supervised(Reference.of_asset(c.composed.asset), tracker_for("twist2").fork(), c.episode[1],
                          policy=policy, replanner=LibraryReplanner(c.source, config=config), plan=list(case["plan"]),
@@ -123,6 +131,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="processes (default: the shared executor's, one per core)")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
+    if not args.records.is_file():
+        ap.error(f"--records {args.records}: no such file")
+    for controller in args.controllers.split(","):  # bad settings are a usage error here, not a worker's traceback
+        try:
+            policy_for(controller, args.predictor, args.confirm, args.recovery, args.lookahead)
+        except (ValueError, TypeError) as exc:
+            ap.error(str(exc))
     only = frozenset(x for x in args.only.split(",") if x)
     picked = cases(args.records, args.falls, args.completed, only)
     jobs = [(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead)

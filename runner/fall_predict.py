@@ -80,6 +80,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from runner.config_fields import convert_fields
 from runner.falls import REF_FLOOR_TOLERANCE_M, Persistence
 from runner.reference import RefState
 from runner.scene import Scene
@@ -108,12 +109,8 @@ class PredictorConfig:
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> PredictorConfig:
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(doc) - known)
-        if unknown:
-            raise ValueError(f"fall predictor config: unknown field {unknown[0]!r}")
-        values: dict[str, Any] = {k: (int(v) if k == "persist_steps" else float(v)) for k, v in doc.items()}
-        return cls(**values)
+        known = {k: (int if k == "persist_steps" else float) for k in cls.__dataclass_fields__}
+        return cls(**convert_fields(doc, known, "fall predictor config"))
 
 
 DEFAULT_PREDICTOR = PredictorConfig()

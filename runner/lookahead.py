@@ -41,6 +41,7 @@ from typing import Any, cast
 
 import mujoco
 
+from runner.config_fields import convert_fields
 from runner.execute import EpisodeConfig, advance
 from runner.phases import Offset
 from runner.reference import Reference
@@ -70,10 +71,7 @@ class LookaheadConfig:
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> LookaheadConfig:
-        unknown = sorted(set(doc) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ValueError(f"look-ahead config: unknown field {unknown[0]!r}")
-        return cls(**{k: float(v) for k, v in doc.items()})
+        return cls(**convert_fields(doc, dict.fromkeys(cls.__dataclass_fields__, float), "look-ahead config"))
 
 
 NO_LOOKAHEAD = LookaheadConfig()

@@ -54,6 +54,7 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
+from runner.config_fields import convert_fields
 from runner.fall_predict import PELVIS_BODY, tilt
 from runner.falls import FallDetector
 from runner.g1_constants import JOINT_NAMES
@@ -119,12 +120,8 @@ class RecoveryConfig:
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any]) -> RecoveryConfig:
-        fields = cls.__dataclass_fields__
-        unknown = sorted(set(doc) - set(fields))
-        if unknown:
-            raise ValueError(f"recovery config: unknown field {unknown[0]!r}")
-        values: dict[str, Any] = {k: (str(v) if fields[k].type == "str" else float(v)) for k, v in doc.items()}
-        return cls(**values)
+        known = {k: (str if f.type == "str" else float) for k, f in cls.__dataclass_fields__.items()}
+        return cls(**convert_fields(doc, known, "recovery config"))
 
 
 DEFAULT_RECOVERY = RecoveryConfig()

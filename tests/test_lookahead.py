@@ -81,3 +81,4 @@ def test_the_config_refuses_a_negative_horizon_and_unknown_fields():
         LookaheadConfig(horizon_s=-1.0)
     with pytest.raises(ValueError, match="unknown field 'depth'"):
         LookaheadConfig.from_dict({"depth": 3})
+
