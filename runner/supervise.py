@@ -8,8 +8,8 @@ supervisor drives one such episode and, between its control steps:
 * with a :class:`RecoveryPolicy`, runs a ``FallPredictor`` after every step; on a prediction it
   emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default at once: the
   lead decides what can be caught), and where the policy asks for it a look-ahead on the nominal model
-  shows the tracker falling (``runner.lookahead``; else ``fall_dismissed``), the recovery controller takes over (``recovery_takeover``; by
-  default the tracker in control settles to a stand, ``runner.settle``; or holosoma LOCO,
+  shows the tracker falling (``runner.lookahead``; else ``fall_dismissed``), the recovery controller
+  takes over (``recovery_takeover``; by default the tracker in control settles to a stand, ``runner.settle``; or holosoma LOCO,
   ``runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
   stands within ``handback_max_error_rad`` (mean joint error) of the interrupted reference, the
   tracker resumes that reference where it was left, after the recovery's pause
@@ -78,8 +78,8 @@ from runner.stepping import Episode, episode_steps
 from runner.trackers.base import Tracker
 
 REPLANNER_GROUP = "skillmotion.replanners"  # entry points: name -> factory(library path) -> Replanner
-EVENT_KINDS = ("fall_predicted", "fall_dismissed", "recovery_takeover", "recovery_stable", "recovery_failed", "recovery_handback",
-               "replan")
+EVENT_KINDS = ("fall_predicted", "fall_dismissed", "recovery_takeover", "recovery_stable", "recovery_failed",
+               "recovery_handback", "replan")
 HANDBACK_MAX_ERROR_RAD = 0.1
 """Mean absolute joint error (rad) to the interrupted reference under which a stable robot is handed back
 to its tracker without replanning: above the tracking error TWIST2 itself runs with (CHOREO's runs of
@@ -229,8 +229,8 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
                     ep.emit(Event(time=ep.t, kind="fall_dismissed", text=f"{ep.spec.name} stays up for "
                                   f"{policy.lookahead.horizon_s:.2f} s in a look-ahead on the nominal model"))
                 continue
-            pred = Prediction(time=pred.time, cause=f"{pred.cause}; look-ahead: {outlook.cause} at {outlook.time:.2f} s",
-                              values=pred.values)
+            pred = Prediction(time=pred.time, values=pred.values,
+                              cause=f"{pred.cause}; look-ahead: {outlook.cause} at {outlook.time:.2f} s")
         open_pred = False
         phase.cut_s = t_take = ep.t
         k_take = ep.k
