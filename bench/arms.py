@@ -94,6 +94,10 @@ def recovery_rates(records: list[dict[str, Any]], arm: str = "recovery", plain: 
     key = lambda r: (r["task_id"], r["tracker"], r["seed"])  # noqa: E731
     mine = [r for r in records if r["variant"] == arm and "recovery" in r]
     plain_ok = {key(r) for r in records if r["variant"] == plain and r.get("success")}
+    plain_run = {key(r) for r in records if r["variant"] == plain}
+    name = lambda r: f"{r['task_id']} seed {r['seed']}"  # noqa: E731
+    saved = sorted(name(r) for r in mine if r.get("success") and key(r) in plain_run - plain_ok)
+    lost = sorted(name(r) for r in mine if not r.get("success") and key(r) in plain_ok)
     predicted = sum(r["recovery"]["takeovers"] for r in mine)
     caught = sum(r["recovery"]["caught"] for r in mine)
     alarms = [r for r in mine if key(r) in plain_ok]
@@ -102,7 +106,7 @@ def recovery_rates(records: list[dict[str, Any]], arm: str = "recovery", plain: 
             "handbacks": total("handbacks"), "unconfirmed": total("unconfirmed"),
             "recovery_rate": rate(caught, predicted),
             "false_alarm_rate": rate(sum(1 for r in alarms if r["recovery"]["takeovers"]), len(alarms)),
-            "saved": sum(1 for r in mine if r.get("success") and key(r) not in plain_ok)}
+            "saved": len(saved), "saved_episodes": saved, "lost": len(lost), "lost_episodes": lost}
 
 
 def recovery_markdown(rates: dict[str, Any]) -> str:
@@ -118,7 +122,13 @@ def recovery_markdown(rates: dict[str, Any]) -> str:
             f"{rates.get('unconfirmed', 0)} predictions the confirmation rule did not confirm, "
             f"{rates.get('handbacks', 0)} hand-backs, {rates['replans']} replans. Recovery rate (predicted falls caught): {pct(rates['recovery_rate'])}. False-alarm rate "
             f"(episodes with a takeover among those plain CHOREO completes on the same task and seed): "
-            f"{pct(rates['false_alarm_rate'])}. Episodes completed only with recovery: {rates['saved']}.\n")
+            f"{pct(rates['false_alarm_rate'])}. Episodes completed only with recovery: {rates['saved']}"
+            + _named(rates.get("saved_episodes", ())) + "; completed only without it: "
+            + f"{rates.get('lost', 0)}" + _named(rates.get("lost_episodes", ())) + ".\n")
+
+
+def _named(episodes: Any) -> str:
+    return f" ({', '.join(episodes)})" if episodes else ""
 
 
 def routing_summary(records: list[dict[str, Any]], arm: str = "routing") -> dict[str, Any]:
