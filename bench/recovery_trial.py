@@ -9,7 +9,10 @@ benchmark did (same task, trial seed, perturbation draw and initial noise), and 
 supervisor with each recovery controller (``RecoveryConfig.controller``) and the default predictor
 and confirmation. Per controller: takeovers, catches, completed plans among the falls (saves), and
 among the completed episodes those with a takeover (false alarms) and those no longer completed
-(losses). Faster than the whole arm, for choosing a controller; the arm itself is the measurement.
+(losses). ``--predictor``, ``--confirm``, ``--recovery`` and ``--lookahead`` change the policy's
+settings; ``--only TASK:SEED,...`` picks episodes by name (e.g. those an arm saved or lost, which its
+report lists). Episodes run through the shared executor (``--workers``). Faster than the whole arm,
+for choosing settings; the arm itself is the measurement.
 """
 
 from __future__ import annotations
