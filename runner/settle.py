@@ -26,7 +26,10 @@ never falling stays up. In the whole arm it completed 370 of 390 episodes agains
 is within the noise of these runs. A predictor earlier by lower
 tilt thresholds (``--predictor '{"tilt_excess_rad": 0.3, "joint_tilt_rad": 0.12, "joint_angmom": 4.0}'``)
 completed 7 of the 22 but took over in 21 of the 120 and lost 4 of them: more lost than saved at the
-benchmark's fall rate, so the calibrated thresholds stay.
+benchmark's fall rate, so the calibrated thresholds stay. With the 0.8 s blend the same holds: the tilt
+and rotation thresholds times 0.8 (``--predictor '{"tilt_excess_rad": 0.36, "angmom": 6.4,
+"joint_tilt_rad": 0.16, "joint_angmom": 4.0}'``) completed 7 of the 22 and lost 4 of the 120 (21 with
+a takeover), against 5 and 1 with the defaults.
 """
 
 from __future__ import annotations
