@@ -61,7 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
     p.add_argument("--perturb", default="nominal", metavar="PROFILE",
                    help="perturbation profile, drawn per episode from --seed: "
-                        + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()) + " (default nominal)")
+                        + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()).replace("%", "%%")
+                        + " (default nominal)")
     p.add_argument("--recover", action="store_true",
                    help="watch every step for a predicted fall; on one, a recovery controller takes over until the "
                         "robot is stable (--recovery-controller); then the tracker resumes the reference, or the "

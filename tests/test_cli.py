@@ -29,6 +29,30 @@ def test_help_lists_the_commands():
     assert "--select" in sub.stdout and "Exit codes" in sub.stdout
 
 
+def _subparsers(parser, path=()):
+    """(command path, parser) for every command and subcommand under ``parser``."""
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*path, name), sub
+                yield from _subparsers(sub, (*path, name))
+
+
+def test_every_command_and_subcommand_has_help_that_renders():
+    """A help text is a %-format string: a literal '%' in one (a profile's '+-10 %') broke ``run --help``."""
+    from skillmotion.cli import build_parser
+
+    commands = list(_subparsers(build_parser()))
+    assert len(commands) >= 10 and ("run",) in [c for c, _ in commands]
+    for path, sub in commands:
+        text = sub.format_help()
+        assert "usage:" in text, path
+    out = subprocess.run([sys.executable, "-m", "skillmotion.cli", "run", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "--perturb PROFILE" in out.stdout and "+-10 %" in out.stdout and not out.stderr
+
+
 def test_validate_exit_codes_and_json(wave, tmp_path):
     good = write_asset(wave, tmp_path / "good.skm.zarr")
     bad = tmp_path / "bad.mcap"
