@@ -8,8 +8,8 @@
   TWIST2 (no switch), and it separates from CHOREO only on a library built with several trackers
   (``skillmotion convert --check-tracking twist2,holosoma-wbt-ppo,holosoma-loco``).
 * ``recovery``: CHOREO's composition executed with a fall predictor watching every step; on a
-  prediction the tracker in control settles to a stand (``runner.settle``), and once stable the rest of the plan is composed again by
-  CHOREO from the measured state (``skillmotion.replanning.LibraryReplanner`` on the same library)
+  prediction the tracker in control settles to a stand (``runner.settle``), and once stable the rest
+  of the plan is composed again by CHOREO from the measured state (``skillmotion.replanning.LibraryReplanner`` on the same library)
   and the episode goes on (or, when the robot is stable near the interrupted reference, its tracker resumes it
   without a replan). Every prediction takes over (``RecoveryPolicy``'s default).
   Success is unchanged: every skill of the task's plan completes.
@@ -38,9 +38,12 @@ def arm_config(variant: str, config: Any) -> Any:
     return config
 
 
-def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: Any, tracker: str) -> dict[str, Any]:
+def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: Any, tracker: str, *,
+            policy: Any = None) -> dict[str, Any]:
     """One episode of arm ``variant`` on the composed ``asset``: the episode record (a dict) with the
-    supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``."""
+    supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``.
+    ``policy``: the recovery arm's ``RecoveryPolicy`` (default: the supervisor's; ``bench.recovery_trial``
+    gives others)."""
     from runner.jobs import is_routed, recovery_tracker_for, tracker_for
     from runner.reference import Reference
     from runner.routing import RoutedTracker, RoutingError
@@ -58,10 +61,11 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
             except RoutingError as exc:
                 return {"error": f"{exc.code} {exc.message}"}
         return run_supervised(reference, runner_tracker, episode_config, plan=plan).to_dict()
+    policy = policy or DEFAULT_POLICY
     replanner = LibraryReplanner(source, config=config)
-    return run_supervised(reference, tracker_for(tracker).fork(), episode_config, policy=DEFAULT_POLICY,
+    return run_supervised(reference, tracker_for(tracker).fork(), episode_config, policy=policy,
                           replanner=replanner, plan=plan,
-                          recovery_tracker=recovery_tracker_for(DEFAULT_POLICY.recovery.controller)).to_dict()
+                          recovery_tracker=recovery_tracker_for(policy.recovery.controller)).to_dict()
 
 
 def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:

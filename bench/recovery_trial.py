@@ -64,10 +64,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
           lookahead: dict[str, Any] | None = None) -> dict[str, Any]:
     """One case under the recovery arm with ``controller``: its success and recovery counts."""
     from bench import long_horizon as lh
-    from runner.jobs import recovery_tracker_for, tracker_for
-    from runner.reference import Reference
-    from runner.supervise import run_supervised
-    from skillmotion.replanning import LibraryReplanner
+    from bench.arms import run_arm
 
     job = lh.EpisodeJob(task_id=case["task_id"], plan=tuple(case["plan"]), method="choreo", variant="recovery",
                         library=library, seed=case["seed"], perturb=case["perturb"],
@@ -76,14 +73,11 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     if c.episode is None:
         return {**case, "controller": controller, "composed": False}
     config, _ = lh.bench_composer("recovery", "twist2")
-    policy = policy_for(controller, predictor, confirm, recovery, lookahead)
-    loco = recovery_tracker_for(controller)
-    out = run_supervised(Reference.of_asset(c.composed.asset), tracker_for("twist2").fork(), c.episode[1],
-                         policy=policy, replanner=LibraryReplanner(c.source, config=config), plan=list(case["plan"]),
-                         recovery_tracker=loco)
-    rec = out.recovery or {}
-    return {**case, "controller": controller, "composed": True, "success": bool(out.record.success),
-            "fall_cause": out.record.fall_cause,
+    out = run_arm("recovery", c.composed.asset, c.source, config, c.episode[1], "twist2",
+                  policy=policy_for(controller, predictor, confirm, recovery, lookahead))
+    rec = out.get("recovery") or {}
+    return {**case, "controller": controller, "composed": True, "success": bool(out["success"]),
+            "fall_cause": out.get("fall_cause"),
             **{k: rec.get(k, 0) for k in ("predictions", "lookaheads", "dismissed", "takeovers", "caught", "failed", "handbacks", "replans")},
             "recoveries": [{k: r.get(k) for k in ("controller", "drift_m_s", "takeover_s", "state", "elapsed_s",
                                                   "reason", "pose_error_rad", "predicted")} for r in rec.get("recoveries", [])]}

@@ -9,8 +9,8 @@ supervisor drives one such episode and, between its control steps:
   emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default at once: the
   lead decides what can be caught), and where the policy asks for it a look-ahead on the nominal model
   shows the tracker falling (``runner.lookahead``; else ``fall_dismissed``), the recovery controller
-  takes over (``recovery_takeover``; by default the tracker in control settles to a stand, ``runner.settle``; or holosoma LOCO,
-  ``runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
+  takes over (``recovery_takeover``; by default the tracker in control settles to a stand,
+  ``runner.settle``; or holosoma LOCO, ``runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
   stands within ``handback_max_error_rad`` (mean joint error) of the interrupted reference, the
   tracker resumes that reference where it was left, after the recovery's pause
   (``recovery_handback``, no replan), or the ``Replanner`` it was handed composes the
