@@ -62,6 +62,7 @@ def append_exit_to_standing(traj: Trajectory, profile: str, *, transition_s: flo
 
 
 STANDING_ID = "skillmotion/stand"
+STANDING_CONVERTER = "skillmotion.standing"  # the provenance converter of every asset make_standing_asset builds
 
 
 def make_standing_asset(profile: str = "unitree_g1_29dof", *, seconds: float = 3.0, fps: float = 30.0,
@@ -85,7 +86,7 @@ def make_standing_asset(profile: str = "unitree_g1_29dof", *, seconds: float = 3
         from skillmotion_io.normalize import level_and_contacts
 
         traj, facts = level_and_contacts(traj, kinematics_for(profile))
-    prov = Provenance(source_kind="synthetic", converter="skillmotion.standing", converter_version="0.1.0",
+    prov = Provenance(source_kind="synthetic", converter=STANDING_CONVERTER, converter_version="0.1.0",
                       created=utc_now(), details={"pose": "profile home pose", **facts})
     return make_asset(asset_id=asset_id, trajectory=traj, label="stand", aliases=("standing", "idle", "stand still"),
                       provenance=prov, embodiment=profile)

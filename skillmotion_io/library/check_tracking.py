@@ -43,7 +43,7 @@ from skillmotion_io.library.compact import fsync_tree
 from skillmotion_io.library.locks import writers_held_off
 from skillmotion_io.library.store import INDEX_FILE, IndexEntry, Library
 from skillmotion_io.model import Admission, ExitFeasibility
-from skillmotion_io.standing import STANDING_ID
+from skillmotion_io.standing import STANDING_CONVERTER, STANDING_ID
 
 COMMIT_EVERY = 128  # assets per index commit in place: what an interrupted run keeps
 
@@ -181,7 +181,7 @@ def plan(entries: list[IndexEntry], names: tuple[str, ...]) -> tuple[list[Item],
     not_checked = {"standing": 0, "not_gated": 0, "invalid": 0}
     for e in entries:
         adm = Admission.from_dict(e.metadata["execution"]["admission"])
-        if e.id == STANDING_ID or e.metadata["semantic"]["provenance"].get("converter") == "skillmotion.standing":
+        if e.id == STANDING_ID or e.metadata["semantic"]["provenance"].get("converter") == STANDING_CONVERTER:
             not_checked["standing"] += 1
         elif not passed_validation(adm):
             not_checked["not_gated" if adm.status == "pending" else "invalid"] += 1
