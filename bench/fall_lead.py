@@ -39,11 +39,11 @@ def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt
     from bench.fall_calibration import scaled
     from runner.fall_predict import DEFAULT_PREDICTOR, first_warning
 
+    falls = [r for r in runs if not r["completed"]]
+    done = [r for r in runs if r["completed"]]
     out = []
     for f in factors:
         cfg = scaled(DEFAULT_PREDICTOR, f)
-        falls = [r for r in runs if not r["completed"]]
-        done = [r for r in runs if r["completed"]]
         leads = []
         for r in falls:
             k = first_warning(r["series"], cfg)
