@@ -72,9 +72,31 @@ def plain_run(task: dict, library: str, perturb: str, seed: int) -> dict[str, An
         low = None if ep.ref_low_z is None else partial(ep.ref_low_z, ep.ref.frame)
         predictor.update(ep.t, measure(ep.model, ep.data, ep.feet), ep.ref, low)
         series.append({**{k: round(v, 5) for k, v in predictor.last_values.items()},
+                       **{k: round(v, 5) for k, v in tracking_values(ep).items()},
                        "condition": float(ep.fall_condition is not None)})
     return {"task_id": task["id"], "composed": True, "completed": ep.fall is None and ep.failure is None,
             "series": series}
+
+
+def tracking_values(ep: Any) -> dict[str, float]:
+    """Signs of a robot not following its reference, beyond the predictor's (which ``judge`` ignores):
+    mean absolute joint error (all joints, the legs'), the actuators' mean effort as a share of their
+    force limit and the share at the limit, the pelvis's horizontal velocity error and its horizontal
+    distance from the reference root. Recorded so that ``bench.fall_signs`` can ask whether any of them
+    warns earlier than the predictor."""
+    import numpy as np
+
+    from runner.g1_constants import JOINT_NAMES
+
+    legs = [i for i, n in enumerate(JOINT_NAMES) if n.split("_")[1] in ("hip", "knee", "ankle")]
+    p, r = ep.proprio, ep.ref
+    err = np.abs(np.asarray(p.q) - np.asarray(r.joint_pos))
+    limit = np.maximum(np.abs(ep.model.actuator_forcerange[:, 1]), 1e-9)
+    effort = np.abs(ep.data.actuator_force) / limit
+    return {"joint_error_rad": float(err.mean()), "leg_joint_error_rad": float(err[legs].mean()),
+            "effort_frac": float(effort.mean()), "saturated_frac": float(np.mean(effort >= 0.98)),
+            "velocity_error_m_s": float(np.hypot(*(np.asarray(p.root_lin_vel)[:2] - np.asarray(r.root_lin_vel)[:2]))),
+            "drift_m": float(np.hypot(*(np.asarray(p.root_pos)[:2] - np.asarray(r.root_pos)[:2])))}
 
 
 def false_alarms(runs: list[dict], config: PredictorConfig, rule: ConfirmRule | None = None,

@@ -2,8 +2,8 @@
 
     python -m bench.fall_lead --records bench/out/long_horizon_sim2real_x3/records.jsonl --completed 120
 
-Replays plain CHOREO episodes of a ``bench long-horizon`` records file (every fall, and the first
-``--completed`` completed ones) with the predictor's signs recorded each control step
+Replays plain CHOREO episodes of a ``bench long-horizon`` records file (every fall or the first
+``--falls``, and the first ``--completed`` completed ones) with the predictor's signs recorded each control step
 (``bench.fall_calibration.plain_run``), then judges the recordings again under the default
 thresholds scaled by each ``--scales`` factor (``bench.fall_calibration.scaled``: smaller warns
 earlier). Per factor: the falls warned at least ``--lead`` seconds before their fall condition
@@ -70,6 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.fall_lead", description=__doc__.split("\n\n")[0])
     ap.add_argument("--records", type=Path, help="a bench long-horizon records.jsonl (not needed with --load)")
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
+    ap.add_argument("--falls", type=int, default=None,
+                    help="falls to replay, the file's first (default: every one)")
     ap.add_argument("--completed", type=int, default=120, help="completed episodes to replay (default 120)")
     ap.add_argument("--scales", default="0.5,0.6,0.7,0.8,0.9,1", help="threshold factors (default 0.5 ... 1)")
     ap.add_argument("--lead", type=float, default=0.5,
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.load:
         runs = json.loads(args.load.read_text())
     else:
-        jobs = [(c, args.library) for c in cases(args.records, None, args.completed)]
+        jobs = [(c, args.library) for c in cases(args.records, args.falls, args.completed)]
         with tqdm(total=len(jobs), desc="plain runs", unit="episode", file=sys.stderr, disable=args.json) as bar, \
                 make_executor(args.workers) as executor:
             runs = map_unordered(_replay, jobs, executor, on_done=lambda _: bar.update())

@@ -13,6 +13,12 @@ among the completed episodes those with a takeover (false alarms) and those no l
 settings; ``--only TASK:SEED,...`` picks episodes by name (e.g. those an arm saved or lost, which its
 report lists). Episodes run through the shared executor (``--workers``). Faster than the whole arm,
 for choosing settings; the arm itself is the measurement.
+
+``--lead S,...`` replaces the predictor, for the falls only: the controller takes over ``S`` seconds
+before the plain run's fall time (the onset of its fall condition; up to then the episode is the plain
+one, step for step), and from its first takeover on the default predictor watches. Saves at a lead are
+what a predictor that warned that early, in exactly these episodes and no others, would let the
+controller make: a bound on what any predictor gives this controller.
 """
 
 from __future__ import annotations
@@ -21,11 +27,13 @@ import argparse
 import json
 import sys
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
+from runner.fall_predict import FallPredictor, Prediction, PredictorConfig
 from skillmotion_io.executor import make_executor, map_unordered
 
 
@@ -39,7 +47,8 @@ def cases(records: Path, falls: int | None, completed: int, only: frozenset[str]
     fell = [r for r in plain if not r["success"]][:falls]
     done = [r for r in plain if r["success"]][:completed]
     return [{"task_id": r["task_id"], "plan": r["plan"], "seed": r["seed"], "perturb": r.get("perturb", "nominal"),
-             "joint_noise_rad": r.get("joint_noise_rad", 0.0), "plain_success": r["success"]}
+             "joint_noise_rad": r.get("joint_noise_rad", 0.0), "plain_success": r["success"],
+             "plain_fall_time": r.get("fall_time")}
             for r in fell + done]
 
 
@@ -59,10 +68,27 @@ def policy_for(controller: str, predictor: dict[str, Any] | None = None, confirm
                    lookahead=LookaheadConfig.from_dict({**DEFAULT_POLICY.lookahead.to_dict(), **(lookahead or {})}))
 
 
+class ScheduledPredictor(FallPredictor):
+    """Predicts a fall at episode time ``at``, once and with no sign before it; then as ``FallPredictor``."""
+
+    def __init__(self, scene: Any, control_dt: float, config: PredictorConfig, at: float) -> None:
+        self.at, self.fired = at, False
+        super().__init__(scene, control_dt, config)
+
+    def update(self, t: float, measured: Any, reference: Any, ref_low_z: Any = None) -> Prediction | None:
+        if self.fired:
+            return super().update(t, measured, reference, ref_low_z)
+        if t + 1e-9 < self.at:
+            return None
+        self.fired = True
+        return Prediction(time=t, cause=f"scheduled takeover at {self.at:.2f} s", values={})
+
+
 def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[str, Any] | None = None,
           confirm: dict[str, Any] | None = None, recovery: dict[str, Any] | None = None,
-          lookahead: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One case under the recovery arm with ``controller``: its success and recovery counts."""
+          lookahead: dict[str, Any] | None = None, lead: float | None = None) -> dict[str, Any]:
+    """One case under the recovery arm with ``controller``: its success and recovery counts. With ``lead``
+    (s; falls only) the takeover is scheduled that long before the plain run's fall time."""
     from bench import long_horizon as lh
     from bench.arms import run_arm
 
@@ -73,10 +99,15 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
     if c.episode is None:
         return {**case, "controller": controller, "composed": False}
     config, _ = lh.bench_composer("recovery", "twist2")
+    make = None
+    if lead is not None:
+        at = max(float(case["plain_fall_time"]) - lead, 0.0)
+        make = partial(ScheduledPredictor, at=at)
     out = run_arm("recovery", c.composed.asset, c.source, config, c.episode[1], "twist2",
-                  policy=policy_for(controller, predictor, confirm, recovery, lookahead))
+                  policy=policy_for(controller, predictor, confirm, recovery, lookahead), make_predictor=make)
     rec = out.get("recovery") or {}
-    return {**case, "controller": controller, "composed": True, "success": bool(out["success"]),
+    return {**case, "controller": controller if lead is None else f"{controller}, lead {lead:g} s",
+            "composed": True, "success": bool(out["success"]),
             "fall_cause": out.get("fall_cause"),
             **{k: rec.get(k, 0) for k in ("predictions", "lookaheads", "dismissed", "takeovers", "caught", "failed", "handbacks", "replans")},
             "recoveries": [{k: r.get(k) for k in ("controller", "drift_m_s", "takeover_s", "state", "elapsed_s",
@@ -84,7 +115,7 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
 
 
 def _trial(job: tuple[Any, ...]) -> dict[str, Any]:
-    """``trial`` on one (case, library, controller, predictor, confirm, recovery, lookahead): an executor's job."""
+    """``trial`` on one (case, library, controller, predictor, confirm, recovery, lookahead, lead): an executor's job."""
     return trial(*job)
 
 
@@ -125,6 +156,9 @@ def main(argv: list[str] | None = None) -> int:
                     help='recovery settings to change, e.g. \'{"settle_s": 0.6}\' (runner.recovery.RecoveryConfig)')
     ap.add_argument("--lookahead", type=json.loads, default={}, metavar="JSON",
                     help='look-ahead settings to change, e.g. \'{"horizon_s": 1.0}\' (runner.lookahead.LookaheadConfig)')
+    ap.add_argument("--lead", default="", metavar="S,...",
+                    help="falls only: take over S seconds before the plain run's fall time instead of when predicted "
+                         "(a bound on what any predictor gives the controller; module docstring)")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: the shared executor's, one per core)")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
@@ -135,10 +169,18 @@ def main(argv: list[str] | None = None) -> int:
             policy_for(controller, args.predictor, args.confirm, args.recovery, args.lookahead)
         except (ValueError, TypeError) as exc:
             ap.error(str(exc))
+    try:
+        leads: list[float | None] = [float(x) for x in args.lead.split(",") if x] or [None]
+    except ValueError:
+        ap.error(f"--lead {args.lead!r}: not a list of seconds")
+    if any(x is not None and x < 0 for x in leads):
+        ap.error(f"--lead {args.lead!r}: a lead is at least 0 s")
     only = frozenset(x for x in args.only.split(",") if x)
     picked = cases(args.records, args.falls, args.completed, only)
-    jobs = [(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead)
-            for k in args.controllers.split(",") for c in picked]
+    if leads != [None]:
+        picked = [c for c in picked if not c["plain_success"] and c["plain_fall_time"] is not None]
+    jobs = [(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead, lead)
+            for lead in leads for k in args.controllers.split(",") for c in picked]
     with tqdm(total=len(jobs), desc="recovery trials", unit="episode", file=sys.stderr, disable=args.json) as bar, \
             make_executor(args.workers) as executor:
         results = map_unordered(_trial, jobs, executor, on_done=lambda _: bar.update())

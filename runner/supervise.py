@@ -36,7 +36,7 @@ continue on schedule; observation noise and action delay do not apply to LOCO.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any, cast
@@ -73,6 +73,7 @@ from runner.recovery import (
 )
 from runner.reference import Reference
 from runner.routing import RoutedTracker, ShiftedReference, apply_spec, private_scene
+from runner.scene import Scene
 from runner.settle import make_controller
 from runner.stepping import Episode, episode_steps
 from runner.trackers.base import Tracker
@@ -166,10 +167,13 @@ class _Counts:
 def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig = DEFAULT_CONFIG,
                    loggers: tuple[EpisodeLogger, ...] = (), *, policy: RecoveryPolicy | None = None,
                    replanner: Replanner | None = None, plan: Sequence[str] | None = None,
-                   recovery_tracker: Tracker | None = None) -> Supervised:
+                   recovery_tracker: Tracker | None = None,
+                   make_predictor: Callable[[Scene, float, PredictorConfig], FallPredictor] = FallPredictor) -> Supervised:
     """One episode of ``reference``: routed when ``tracker`` is a ``RoutedTracker``, watched and recovered
     when ``policy`` is given (``replanner`` composes the rest of ``plan``, the skill labels in order;
-    default: the reference's skill segment names)."""
+    default: the reference's skill segment names). ``make_predictor(scene, control_dt, policy.predictor)``
+    makes the episode's fall predictor (another than ``FallPredictor``: e.g. a benchmark's scheduled
+    takeover)."""
     table = tracker if isinstance(tracker, RoutedTracker) else None
     routed = table  # the routed tracker of the current phase (a replan routes its remainder by plan index)
     scene = private_scene(tracker.spec) if (routed is not None or policy is not None) else None
@@ -180,7 +184,7 @@ def run_supervised(reference: Reference, tracker: Tracker, config: EpisodeConfig
     metrics.open(ep)
     tracker.reset(reference, ep.observation)
     phases = [Phase(reference, 0.0, 0, metrics, 0)]
-    predictor = FallPredictor(ep.scene, ep.dt, policy.predictor) if policy is not None else None
+    predictor = make_predictor(ep.scene, ep.dt, policy.predictor) if policy is not None else None
     controller = make_controller(policy.recovery, recovery_tracker) if policy is not None else None
     confirm = Confirmation(policy.confirm if policy else DEFAULT_CONFIRM, ep.dt)
     progress, counts = PlanProgress(plan), _Counts()

@@ -305,3 +305,27 @@ def test_after_a_replan_each_remaining_skill_keeps_its_tracker_by_plan_index(lib
     assert routed.trackers["twist2"] is table.trackers["twist2"]
     squat = table.for_remainder(replanner.replan(["squat"], measured_state(scene, d)), 1)
     assert set(squat.per_segment) == {"holosoma-wbt-ppo"} and squat.schedule == ()
+
+
+def test_a_scheduled_takeover_on_a_calm_walk_settles_replans_and_completes(library):
+    """The benchmark's scheduled predictor (``bench.recovery_trial --lead``) through ``make_predictor``: on
+    the nominal walk, where nothing predicts a fall, the takeover comes at the scheduled 1.0 s; TWIST2
+    settles to a stand, the walk is replanned from the measured state and completed, and no later sign
+    takes over again."""
+    from functools import partial
+
+    from skillmotion_bench.recovery_trial import ScheduledPredictor
+
+    with Library(library) as lib:
+        asset = lib.get(WALK)
+    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
+                         policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                         make_predictor=partial(ScheduledPredictor, at=1.0))
+    rec, c = out.record, out.recovery
+    assert c is not None and (c["predictions"], c["takeovers"], c["caught"], c["replans"]) == (1, 1, 1, 1)
+    assert c["recoveries"][0]["takeover_s"] == pytest.approx(1.0, abs=0.021)
+    assert c["recoveries"][0]["predicted"]["cause"] == "scheduled takeover at 1.00 s"
+    assert rec.success and c["plan_completed"] == [True]
+    plain = run_supervised(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
+                           policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"])
+    assert plain.recovery is not None and plain.recovery["takeovers"] == 0  # the default predictor: no alarm
