@@ -109,10 +109,11 @@ def plan_and_compose(library: Path, *, instruction: str | None = None, labels: S
     if not labels and not (instruction or "").strip():
         raise UsageError("give an instruction or --plan label1,label2,...")
     with Library(library) as lib:
-        vocabulary = Vocabulary.from_entries(SkillSource.from_library(lib, set()).entries)
+        stand = config.bridge.stand_label
+        vocabulary = Vocabulary.from_entries(SkillSource.from_library(lib, set(), stand_label=stand).entries)
         plan = (plan_from_labels(list(labels), vocabulary) if labels
                 else make_planner(planner).plan(instruction or "", vocabulary))
-        source = SkillSource.from_library(lib, set(plan.labels))
+        source = SkillSource.from_library(lib, set(plan.labels), stand_label=stand)
         composed = compose_labels(plan.labels, source, method=method, config=config, instruction=instruction,
                                   verifier=verifier)  # the spliced clips read their frames from the open library
     written = write_composed(composed.asset, output) if output else composed.asset

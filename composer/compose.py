@@ -127,7 +127,8 @@ class Composer:
     def _bridge(self, placed: Placed, exit_frame: int, clip: Clip, entry: int, *,
                 fixed: float | tuple[float, float]) -> tuple[Placed, list, float]:
         if self.standing is None:
-            raise CompositionError("the library has no standing asset for bridges (label 'stand'): add one with "
+            raise CompositionError(f"the library has no standing asset for bridges (label "
+                                   f"{self.cfg.bridge.stand_label!r}): add one with "
                                    "'skillmotion library add-standing LIB'", field="bridge")
         stand = self.standing
         n_stand = standing_frames(self.cfg, stand)

@@ -13,6 +13,8 @@ import json
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from skillmotion_io.standing import STANDING_LABEL
+
 
 @dataclass(frozen=True, kw_only=True)
 class CostConfig:
@@ -44,7 +46,7 @@ class SeamConfig:
 @dataclass(frozen=True, kw_only=True)
 class BridgeConfig:
     stand_s: float = 1.0  # seconds of standing inside a bridge
-    stand_label: str = "stand"
+    stand_label: str = STANDING_LABEL  # the label of the library's standing asset
 
 
 @dataclass(frozen=True, kw_only=True)

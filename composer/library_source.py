@@ -18,6 +18,7 @@ from composer.clip import Clip
 from composer.errors import CompositionError
 from skillmotion_io.library.profiles import read_profiles
 from skillmotion_io.library.store import Library
+from skillmotion_io.standing import STANDING_LABEL
 
 RUNNABLE = ("admitted", "repaired")  # quarantined assets are never returned to composition
 
@@ -40,7 +41,7 @@ class SkillSource:
 
     @classmethod
     def from_library(cls, lib: Library, labels: set[str] | None = None, *, embodiment: str | None = None,
-                     stand_label: str = "stand") -> SkillSource:
+                     stand_label: str = STANDING_LABEL) -> SkillSource:
         """The admitted assets of ``labels`` (all when None) and the standing asset, screened from the index.
 
         The vocabulary and the embodiment come from the index (every admitted asset), so

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -32,8 +33,10 @@ class LibraryReplanner:
     def from_library(cls, library: Path, labels: set[str] | None = None, **kwargs: object) -> LibraryReplanner:
         from skillmotion_io.library.store import Library
 
+        config = cast(ComposerConfig, kwargs.get("config", DEFAULT_CONFIG))
         with Library(Path(library)) as lib:
-            return cls(SkillSource.from_library(lib, labels), **kwargs)  # type: ignore[arg-type]
+            source = SkillSource.from_library(lib, labels, stand_label=config.bridge.stand_label)
+            return cls(source, **kwargs)  # type: ignore[arg-type]
 
     def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned",
                avoid: Sequence[str] = ()) -> Reference:

@@ -62,6 +62,7 @@ def append_exit_to_standing(traj: Trajectory, profile: str, *, transition_s: flo
 
 
 STANDING_ID = "skillmotion/stand"
+STANDING_LABEL = "stand"  # the label the composer finds its bridge asset by (BridgeConfig.stand_label)
 STANDING_CONVERTER = "skillmotion.standing"  # the provenance converter of every asset make_standing_asset builds
 
 
@@ -88,5 +89,5 @@ def make_standing_asset(profile: str = "unitree_g1_29dof", *, seconds: float = 3
         traj, facts = level_and_contacts(traj, kinematics_for(profile))
     prov = Provenance(source_kind="synthetic", converter=STANDING_CONVERTER, converter_version="0.1.0",
                       created=utc_now(), details={"pose": "profile home pose", **facts})
-    return make_asset(asset_id=asset_id, trajectory=traj, label="stand", aliases=("standing", "idle", "stand still"),
+    return make_asset(asset_id=asset_id, trajectory=traj, label=STANDING_LABEL, aliases=("standing", "idle", "stand still"),
                       provenance=prov, embodiment=profile)

@@ -197,3 +197,25 @@ def test_candidates_without_evidence_are_verified_by_simulation(walks, squat, tw
     assert any("verified by simulation survived" in w for w in bp.warnings)
     off = Composer(clips, standing=None, profile=PROFILE, verifier=verifier).compose(["squat", "walk"]).boundaries[0]
     assert off.verification is None  # candidates = 0: no simulation
+
+
+def test_the_configured_standing_label_finds_the_bridge_asset(walks, squat, tmp_path):
+    """A library whose standing asset carries another label ('idle pose'): with ``bridge.stand_label`` set to
+    it, a boundary that calls for a bridge (delta 0) is bridged; with the default label the composer finds
+    no standing asset and seams, saying how to add one."""
+    from composer.api import plan_and_compose
+    from skillmotion_io.library.store import Library
+    from skillmotion_io.standing import STANDING_LABEL, make_standing_asset
+
+    stand = make_standing_asset()
+    assert stand.semantic.label == STANDING_LABEL == DEFAULT_CONFIG.bridge.stand_label
+    lib = tmp_path / "lib.skm-lib"
+    with Library(lib, mode="a") as store:
+        store.add_many([admit(a, motion=True) for a in (walks[0], squat)])
+        store.add(admit(stand.replace(semantic=replace(stand.semantic, label="idle pose")), motion=True))
+    bridging = replace(DEFAULT_CONFIG, delta=0.0)
+    own = replace(bridging, bridge=replace(bridging.bridge, stand_label="idle pose"))
+    b = plan_and_compose(lib, labels=["walk", "squat"], config=own).composed.asset.semantic.provenance.composition
+    assert b.boundaries[0].decision == "bridge" and "idle pose" not in b.plan
+    d = plan_and_compose(lib, labels=["walk", "squat"], config=bridging).composed.asset.semantic.provenance.composition
+    assert d.boundaries[0].decision == "seam" and any("add-standing" in w for w in d.boundaries[0].warnings)
