@@ -1,6 +1,6 @@
 """How early can the fall predictor warn, at what false-alarm cost? Its signs recorded on a run's own episodes.
 
-    python -m bench.fall_lead --records bench/out/long_horizon_sim2real_x3/records.jsonl --completed 120
+    python -m bench.fall_lead --records bench/out/long_horizon_sim2real_x3/records.jsonl --falls 22 --completed 120
 
 Replays plain CHOREO episodes of a ``bench long-horizon`` records file (every fall or the first
 ``--falls``, and the first ``--completed`` completed ones) with the predictor's signs recorded each control step

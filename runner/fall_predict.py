@@ -63,7 +63,7 @@ Those figures are LOCO's, whose takeover costs the tracker's lead and whose fals
 episodes. Since recovery settles the tracker in control instead (``runner.settle``), a false alarm
 costs a pause and a retry, while the lead decides the catch: on the 22 falls of the 130-task
 sim2real run (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl
---falls 30 --completed 0``) settling completed 5 plans taking over at once and 1 with
+--falls 22 --completed 0``) settling completed 5 plans taking over at once and 1 with
 ``--confirm '{"by_condition": true, "hold_s": 0.1}'``. So the supervisor's default (``runner.supervise.RecoveryPolicy``) takes over at
 the first prediction (``PREDICTOR_ONLY``); ``ConfirmRule()`` remains for studies of
 LOCO. The two conditions on the angular-momentum sign (``own_angmom_min``,

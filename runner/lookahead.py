@@ -22,7 +22,7 @@ falls from the false alarms. With ``python -m bench.recovery_trial --records
 bench/out/long_horizon_sim2real_x3/records.jsonl --controllers tracker --lookahead '{"horizon_s": 1.0}'``,
 and the 0.4 s settle then in force:
 
-* on the 22 falls of plain CHOREO (``--falls 30 --completed 0``), none was saved, against 5 without the
+* on the 22 falls of plain CHOREO (``--falls 22 --completed 0``), none was saved, against 5 without the
   look-ahead. The early warnings that settling catches are the very ones whose nominal rollout stays up:
   the drawn robot is weaker than the model. The takeover came later, and was too late;
 * on the 4 completed episodes that recovery lost in that arm's run (``--only`` with their ``TASK:SEED``), the

@@ -12,7 +12,7 @@ model), upright at the measured heading, every velocity zero. The robot is then 
 exactly as under LOCO (``RecoveryController.judge``), never before the blend has ended.
 
 Measured (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl
---falls 30 --completed 0 --controllers tracker,loco,auto``: the 22 episodes of 390 in which plain CHOREO
+--falls 22 --completed 0 --controllers tracker,loco,auto``: the 22 episodes of 390 in which plain CHOREO
 fell under the sim2real profile, every prediction taking over): settling completed 5 of the 22 plans
 (7 of 23 takeovers caught), LOCO 1 (1 of 22), the automatic choice 4 (5 of 23). A catch needs lead: the
 5 saved were taken over 0.54-1.74 s before the plain run's fall time (the onset of its fall
@@ -30,6 +30,13 @@ benchmark's fall rate, so the calibrated thresholds stay. With the 0.8 s blend t
 and rotation thresholds times 0.8 (``--predictor '{"tilt_excess_rad": 0.36, "angmom": 6.4,
 "joint_tilt_rad": 0.16, "joint_angmom": 4.0}'``) completed 7 of the 22 and lost 4 of the 120 (21 with
 a takeover), against 5 and 1 with the defaults.
+
+What limits this controller is the warning, not the catch. Taking over a fixed time before the plain
+run's fall time instead of at the prediction (``--lead 0.5,1,1.5,2,3``, falls only) completed 5, 9, 18,
+18 and 14 of the 22 plans: warned 1.5 s ahead, settling and the retry save most falls, 5 of the 7 in
+``bolt`` among them (the same asset retried from a stand). No sign recorded from the robot warns that
+early at a tolerable false-alarm rate (``bench.fall_signs``: at most 4 of the 22 falls for 7 of 120
+completed runs warned, by thresholds chosen on those very runs).
 """
 
 from __future__ import annotations
