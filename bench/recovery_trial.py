@@ -191,8 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     print("| controller | falls saved | takeovers caught | completed runs with a takeover | completed runs lost |")
     print("|---|---|---|---|---|")
     for k, s in doc["summary"].items():
-        print(f"| {k} | {s['saved']}/{s['falls']} | {s['caught']}/{s['takeovers']} | "
-              f"{s['false_alarms']}/{s['completed']} | {s['lost']}/{s['completed']} |")
+        alarms, lost = (f"{s['false_alarms']}/{s['completed']}", f"{s['lost']}/{s['completed']}") if s["completed"] \
+            else ("-", "-")
+        print(f"| {k} | {s['saved']}/{s['falls']} | {s['caught']}/{s['takeovers']} | {alarms} | {lost} |")
     return 0
 
 
