@@ -150,6 +150,12 @@ def test_library_ls_show_stats(sources, tmp_path):
     assert text.returncode == 0 and "7 assets" in text.stdout
     missing = run("library", "show", str(lib_path), "nope")
     assert missing.returncode == 1 and "SKM602" in missing.stderr
+    # the words the command's help uses work too: list, count, remove
+    assert json.loads(run("library", "list", str(lib_path), "--json").stdout) == rows
+    assert json.loads(run("library", "count", str(lib_path), "--json").stdout) == stats
+    gone = run("library", "remove", str(lib_path), some, "--json")
+    assert gone.returncode == 0, gone.stderr
+    assert some not in {r["id"] for r in json.loads(run("library", "list", str(lib_path), "--json").stdout)}
 
 
 def test_segmentation_of_long_clips(shared_motions, tmp_path):

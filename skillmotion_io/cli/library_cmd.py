@@ -21,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Query a library store (*.skm-lib) by label, alias, status and attributes; "
                                    "remove assets and compact the store.")
     lsub = p.add_subparsers(dest="library_command", metavar="ACTION", required=True)
-    ls = lsub.add_parser("ls", help="one line per asset (filters combine)")
+    ls = lsub.add_parser("ls", aliases=["list"], help="one line per asset (filters combine)")
     ls.add_argument("library", type=Path)
     ls.add_argument("--label", help="label or alias (case-insensitive)")
     ls.add_argument("--status", choices=["pending", "admitted", "quarantined", "repaired"])
@@ -34,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     show.add_argument("id")
     show.add_argument("--json", action="store_true")
     show.set_defaults(func=run_show)
-    stats = lsub.add_parser("stats", help="counts by status, dataset, source kind and label, and how many "
+    stats = lsub.add_parser("stats", aliases=["count"], help="counts by status, dataset, source kind and label, and how many "
                                           "duplicate source files were merged")
     stats.add_argument("library", type=Path)
     stats.add_argument("--json", action="store_true")
@@ -50,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     stand.add_argument("--json", action="store_true")
     stand.set_defaults(func=run_add_standing)
     rm = lsub.add_parser(
-        "rm", help="remove assets by id (their rows stay until 'library compact')",
+        "rm", aliases=["remove"], help="remove assets by id (their rows stay until 'library compact')",
         description="Remove the assets ID... from LIB in one atomic commit: the index is replaced in one rename, "
                     "so a reader sees all of them or none of them, and each removal is recorded under the index's "
                     "'removed' (id, partition, rows, generation). If any ID is not in the library, nothing is "
