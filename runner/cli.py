@@ -78,7 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "simplified (vertices merged on a 4 mm grid) or none (an ellipsoid per body: the "
                         f"smallest file); default {DEFAULT_MESHES}")
     p.add_argument("--mcap", type=Path, help="write the MCAP log here (single asset)")
-    p.add_argument("--log-dir", type=Path, default=Path("runs"), help="where logs go by default (default runs/)")
+    p.add_argument("--log-dir", "-o", type=Path, default=Path("runs"), help="where logs go by default (default runs/)")
     p.add_argument("--log", choices=LOG_POLICIES, default=None,
                    help="which runs keep their logs: all (default for one asset), failures (default for "
                         "batches), none")

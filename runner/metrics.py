@@ -91,7 +91,7 @@ class EpisodeMetrics:
         if seg != self.last_segment:
             s = reference.segments[seg]
             ep.emit(Event(time=t_end, kind="seam" if s.kind in SEAM_KINDS else "segment_start",
-                          text=f"{s.kind} {s.name}"))
+                          text=s.name if s.kind in s.name.split() else f"{s.kind} {s.name}"))  # no "seam seam into"
             self.last_segment = seg
         if self.is_seam[seg]:
             self.seam_dq = jump_now if self.seam_dq is None else max(self.seam_dq, jump_now)

@@ -329,3 +329,17 @@ def test_a_scheduled_takeover_on_a_calm_walk_settles_replans_and_completes(libra
     plain = run_supervised(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
                            policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"])
     assert plain.recovery is not None and plain.recovery["takeovers"] == 0  # the default predictor: no alarm
+
+
+def test_a_composed_run_names_each_segment_once_in_its_events(library):
+    """Entering a seam is a ``seam`` event whose text is the seam's name ('seam into squat'), not the kind
+    twice ('seam seam into squat'); entering a skill is a ``segment_start`` event 'skill squat'."""
+    with Library(library) as lib:
+        asset = compose_labels(["walk", "squat"], SkillSource.from_library(lib, {"walk", "squat"})).asset
+    rec = run_episode(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig())
+    texts = {(e.kind, e.text) for e in rec.events if e.kind in ("seam", "segment_start")}
+    names = {(s.kind, s.name) for s in Reference.of_asset(asset).segments}
+    assert ("segment_start", "skill squat") in texts and ("skill", "squat") in names
+    seams = [t for k, t in texts if k == "seam"]
+    assert seams and all(t.split()[0] != t.split()[1] for t in seams)
+    assert set(seams) <= {n for k, n in names if k != "skill"}
