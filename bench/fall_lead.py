@@ -72,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--falls", type=int, default=None,
                     help="falls to replay, the file's first (default: every one)")
+    ap.add_argument("--tasks", default="*", metavar="GLOB",
+                    help="only tasks whose id matches, e.g. 'lh-*' for the manifest's (default: every task)")
     ap.add_argument("--completed", type=int, default=120, help="completed episodes to replay (default 120)")
     ap.add_argument("--scales", default="0.5,0.6,0.7,0.8,0.9,1", help="threshold factors (default 0.5 ... 1)")
     ap.add_argument("--lead", type=float, default=0.5,
@@ -88,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.load:
         runs = json.loads(args.load.read_text())
     else:
-        jobs = [(c, args.library) for c in cases(args.records, args.falls, args.completed)]
+        jobs = [(c, args.library) for c in cases(args.records, args.falls, args.completed, tasks=args.tasks)]
         with tqdm(total=len(jobs), desc="plain runs", unit="episode", file=sys.stderr, disable=args.json) as bar, \
                 make_executor(args.workers) as executor:
             runs = map_unordered(_replay, jobs, executor, on_done=lambda _: bar.update())

@@ -24,6 +24,7 @@ controller make: a bound on what any predictor gives this controller.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import sys
 from dataclasses import replace
@@ -37,11 +38,14 @@ from runner.fall_predict import FallPredictor, Prediction, PredictorConfig
 from skillmotion_io.executor import make_executor, map_unordered
 
 
-def cases(records: Path, falls: int | None, completed: int, only: frozenset[str] = frozenset()) -> list[dict[str, Any]]:
+def cases(records: Path, falls: int | None, completed: int, only: frozenset[str] = frozenset(),
+          tasks: str = "*") -> list[dict[str, Any]]:
     """The plain CHOREO episodes of ``records`` to try: falls first (``falls`` at most; None: all), then
-    ``completed`` completed ones; with ``only`` (``TASK:SEED`` names), just those episodes."""
+    ``completed`` completed ones, of the tasks whose id matches the glob ``tasks``; with ``only``
+    (``TASK:SEED`` names), just those episodes."""
     rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
-    plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")]
+    plain = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")
+             and fnmatch.fnmatchcase(r["task_id"], tasks)]
     if only:
         plain = [r for r in plain if f"{r['task_id']}:{r['seed']}" in only]
     fell = [r for r in plain if not r["success"]][:falls]
@@ -144,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--falls", type=int, default=12, help="plain CHOREO falls to try (default 12)")
     ap.add_argument("--completed", type=int, default=16, help="completed plain CHOREO episodes to try (default 16)")
+    ap.add_argument("--tasks", default="*", metavar="GLOB",
+                    help="only tasks whose id matches, e.g. 'lh-*' for the manifest's (default: every task)")
     ap.add_argument("--only", default="", metavar="TASK:SEED,...",
                     help="just these episodes (e.g. lh-5-006:1), falls and completed alike")
     ap.add_argument("--controllers", default="tracker,loco,auto", help="RecoveryConfig.controller values")
@@ -176,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     if any(x is not None and x < 0 for x in leads):
         ap.error(f"--lead {args.lead!r}: a lead is at least 0 s")
     only = frozenset(x for x in args.only.split(",") if x)
-    picked = cases(args.records, args.falls, args.completed, only)
+    picked = cases(args.records, args.falls, args.completed, only, args.tasks)
     if leads != [None]:
         picked = [c for c in picked if not c["plain_success"] and c["plain_fall_time"] is not None]
     jobs = [(c, args.library, k, args.predictor, args.confirm, args.recovery, args.lookahead, lead)
