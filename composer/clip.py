@@ -7,12 +7,14 @@ frames are read on first use, when it is spliced. Both give the same states, bit
 
 Feasible exits follow the admission gate's exit check (``boundary.exit.feasibility``):
 when leaving at the last frame was not survivable, only frames up to the latest
-feasible one are offered; when none was, the clip cannot be left at all.
+feasible one are offered; when none was, the clip cannot be left at all. That field holds one
+tracker's check; ``composer.evidence.feasible_exits`` applies the same rule to the executing tracker's
+own ``latest_feasible_exit_frame`` where its evidence records one.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import cached_property
 from typing import Any
 
@@ -26,6 +28,15 @@ from skillmotion_io.model.execution import ExecutionDescriptor
 from skillmotion_io.motion_state import CandidateProfile, MotionFeatures
 
 ARRAYS = ("q", "qd", "qdd", "pos", "quat", "vel", "acc", "yaw", "yaw_rate", "contacts", "confidence")
+
+
+def exits_up_to(candidates: Sequence[int], latest: int | None) -> tuple[int, ...]:
+    """The exit candidates at or before ``latest``, the latest frame leaving survived from (None: none
+    did, so no exit); with no candidate that early, ``latest`` itself (SPEC.md section 6)."""
+    if latest is None:
+        return ()
+    allowed = tuple(int(f) for f in candidates if f <= latest)
+    return allowed or (int(latest),)
 
 
 class Clip:
@@ -179,15 +190,12 @@ class Clip:
 
     @cached_property
     def exit_frames(self) -> tuple[int, ...]:
-        """Exit candidates the physical check allows (all of them when no check ran)."""
-        frames = tuple(self.boundary.exit.candidates)
+        """Exit candidates the physical check of ``boundary.exit.feasibility`` allows (all of them when no
+        check ran); ``composer.evidence.feasible_exits`` reads the executing tracker's own check first."""
         feas = self.boundary.exit.feasibility
         if feas is None or feas.feasible:
-            return frames
-        if feas.latest_feasible_frame is None:
-            return ()
-        allowed = tuple(f for f in frames if f <= feas.latest_feasible_frame)
-        return allowed or (feas.latest_feasible_frame,)
+            return tuple(self.boundary.exit.candidates)
+        return exits_up_to(self.boundary.exit.candidates, feas.latest_feasible_frame)
 
     def velocity_local(self, frame: int) -> np.ndarray:
         """Root velocity at ``frame`` in that frame's heading frame (alignment-invariant)."""

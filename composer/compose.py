@@ -30,6 +30,7 @@ from composer.clip import Clip
 from composer.config import DEFAULT_CONFIG, ComposerConfig
 from composer.cost import mismatch
 from composer.errors import CompositionError
+from composer.evidence import feasible_exits
 from composer.program import (
     Piece,
     Placed,
@@ -96,12 +97,15 @@ class Composer:
         return best, best.entry_frames[0]
 
     def _exits(self, placed: Placed, entry: int) -> tuple[list[int], tuple[str, ...]]:
-        """Feasible exit frames after ``entry``; with none, the last frame (as plain concatenation) and a warning."""
+        """Feasible exit frames after ``entry`` for the tracker that executes the clip; with none, the last frame
+        (as plain concatenation) and a warning."""
         c = placed.clip
-        frames = [a for a in c.exit_frames if a > entry + 1]
+        ev = self.search(c.joint_names).evidence(c)
+        frames = [a for a in feasible_exits(c, ev) if a > entry + 1]
         if frames:
             return frames, ()
-        why = " (its exit check found no survivable exit)" if c.asset.boundary.exit.feasibility else ""
+        checked = ev.exits_recorded or c.asset.boundary.exit.feasibility is not None
+        why = " (its exit check found no survivable exit)" if checked else ""
         return [c.n - 1], (f"{c.id} has no feasible exit frame after its entry frame {entry}{why}: "
                            "left at its last frame",)
 

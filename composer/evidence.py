@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from composer.clip import Clip
+from composer.clip import Clip, exits_up_to
 from composer.config import EvidenceConfig
 from skillmotion_io.admission import RAN, TRACKABILITY_CHECK
 from skillmotion_io.model.boundary import BoundaryPair
@@ -50,6 +50,8 @@ class ExecutionEvidence:
     peak_joint_error: float | None
     exit_feasible: bool | None
     start_frames: tuple[int, ...]
+    exits_recorded: bool = False  # the entry records this tracker's own exits (latest_feasible_exit_frame)
+    latest_feasible_exit: int | None = None  # ... the latest exit frame leaving survived from (None: none)
 
     @classmethod
     def of(cls, asset: Described, tracker: str) -> ExecutionEvidence:
@@ -64,8 +66,18 @@ class ExecutionEvidence:
         exit_ok = feas.feasible if feas is not None and feas.tracker == tracker else None
         start = m.get("start_frames", m.get("start_frame", 0))
         starts = tuple(int(f) for f in (start if isinstance(start, (list, tuple)) else [start]))
+        recorded = "latest_feasible_exit_frame" in m
+        latest = m.get("latest_feasible_exit_frame")
         return cls(tracker, str(found.result), _float(m.get("mean_joint_error")), _float(m.get("peak_joint_error")),
-                   exit_ok, starts)
+                   exit_ok, starts, recorded, None if latest is None else int(latest))
+
+
+def feasible_exits(clip: Clip, ev: ExecutionEvidence) -> tuple[int, ...]:
+    """The exit candidates of ``clip`` that the tracker executing it (``ev``'s) may be spliced out of: its
+    own exit check where its evidence records one, else ``boundary.exit.feasibility`` (SPEC.md 7.1)."""
+    if ev.exits_recorded:
+        return exits_up_to(clip.boundary.exit.candidates, ev.latest_feasible_exit)
+    return clip.exit_frames
 
 
 def _float(v: Any) -> float | None:

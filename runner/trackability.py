@@ -111,6 +111,8 @@ class ExitTrackabilityCheck:
             feasibility = None
             result = "fail"
         measured["checked_exit_frames"] = checked
+        if feasibility is not None:  # this tracker's own exits (boundary.exit.feasibility keeps one tracker's)
+            measured["latest_feasible_exit_frame"] = feasibility.latest_feasible_frame
         evidence = Evidence(check=TRACKABILITY_CHECK, result=result, tool=f"skillmotion.runner/{cfg.tracker}",
                             tool_version=LIBRARY_VERSION, time=utc_now(), measured=measured)
         return TrackabilityResult(evidence=evidence, exit_feasibility=feasibility)

@@ -19,6 +19,7 @@ from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as skillmotion
 from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.model import Evidence
+from skillmotion_io.model.boundary import ExitFeasibility
 from skillmotion_io.profiles import get_profile
 
 PROFILE = "unitree_g1_29dof"
@@ -73,10 +74,12 @@ def test_a_seam_between_endpoints_at_a_joint_limit_passes_and_stays_inside(squat
         (0.05 - DEFAULT_CONFIG.bounds.limit_tolerance) / 0.1)
 
 
-def _with_evidence(asset, *, mean: float, peak: float, result: str = "pass", tracker: str = "twist2"):
+def _with_evidence(asset, *, mean: float, peak: float, result: str = "pass", tracker: str = "twist2",
+                   extra: dict | None = None):
     ev = Evidence(check="physical_trackability", result=result, tool=f"skillmotion.runner/{tracker}",
                   tool_version="test", time="2026-01-01T00:00:00Z",
-                  measured={"tracker": tracker, "start_frame": 0, "mean_joint_error": mean, "peak_joint_error": peak})
+                  measured={"tracker": tracker, "start_frame": 0, "mean_joint_error": mean, "peak_joint_error": peak,
+                            **(extra or {})})
     adm = replace(asset.execution.admission, evidence=asset.execution.admission.evidence + (ev,))
     return asset.replace(execution=replace(asset.execution, admission=adm))
 
@@ -219,3 +222,36 @@ def test_the_configured_standing_label_finds_the_bridge_asset(walks, squat, tmp_
     assert b.boundaries[0].decision == "bridge" and "idle pose" not in b.plan
     d = plan_and_compose(lib, labels=["walk", "squat"], config=bridging).composed.asset.semantic.provenance.composition
     assert d.boundaries[0].decision == "seam" and any("add-standing" in w for w in d.boundaries[0].warnings)
+
+
+def test_exits_follow_the_executing_trackers_own_exit_check(walks, squat):
+    """The walk's boundary feasibility is TWIST2's (every exit survivable); WBT's own entry says leaving
+    survived only from an early frame. Routed to WBT, the walk is left there; routed to TWIST2, it is
+    left inside its exit window as before (SPEC.md section 7.1)."""
+    from composer.config import RoutingConfig
+    from composer.evidence import feasible_exits
+
+    walk = walks[0]
+    last, early = walk.trajectory.num_frames - 1, walk.boundary.exit.candidates[0] - 20
+    feas = ExitFeasibility(feasible=True, latest_feasible_frame=last, tracker="twist2", transition_s=0.5,
+                           stand_s=1.5, checked_frames=(last,))
+    walk = walk.replace(boundary=replace(walk.boundary, exit=replace(walk.boundary.exit, feasibility=feas)))
+    walk = _with_evidence(walk, mean=0.06, peak=0.12, extra={"checked_exit_frames": [last],
+                                                              "latest_feasible_exit_frame": last})
+    walk = _with_evidence(walk, mean=0.06, peak=0.12, result="warn", tracker="holosoma-wbt-ppo",
+                          extra={"checked_exit_frames": [last, early], "latest_feasible_exit_frame": early})
+    clip = Clip(walk)
+    wbt, twist2 = ExecutionEvidence.of(walk, "holosoma-wbt-ppo"), ExecutionEvidence.of(walk, "twist2")
+    assert wbt.exits_recorded and wbt.latest_feasible_exit == early
+    assert feasible_exits(clip, wbt) == (early,) and feasible_exits(clip, twist2) == clip.exit_frames
+    old = replace(wbt, exits_recorded=False, latest_feasible_exit=None)  # an entry from before the field
+    assert feasible_exits(clip, old) == clip.exit_frames
+
+    def left_at(tracker: str) -> int:
+        cfg = replace(DEFAULT_CONFIG, tracker=tracker, routing=RoutingConfig(trackers=(tracker,)))
+        out = Composer({"walk": [Clip(walk)], "squat": [Clip(squat)]}, standing=None, profile=PROFILE,
+                       config=cfg).compose(["walk", "squat"])
+        return out.boundaries[0].exit_frame
+
+    assert left_at("holosoma-wbt-ppo") == early
+    assert left_at("twist2") in walk.boundary.exit.candidates

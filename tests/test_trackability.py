@@ -39,6 +39,8 @@ def test_a_clip_that_survives_only_because_it_stops_gets_an_infeasible_exit():
     checked = result.exit_feasibility.checked_frames
     assert checked[0] == short.trajectory.num_frames - 1 and len(checked) == 2 and checked[1] < checked[0]
     assert result.evidence.measured["exit_falls_after_clip_s"] > 0
+    assert "latest_feasible_exit_frame" in result.evidence.measured  # the tracker's own exits, in its entry
+    assert result.evidence.measured["latest_feasible_exit_frame"] is None
     admitted = admit(short, trackability=check)
     assert admitted.status == "admitted"  # the skill itself is executable; only splicing out of it is not
     assert admitted.boundary.exit.feasibility == result.exit_feasibility
@@ -70,6 +72,8 @@ def test_several_trackers_each_record_evidence_and_only_all_failing_quarantines(
     admitted = admit(walk, trackability=(pd, kinematic))  # pd falls within the 3 s walk; a replay does not
     entries = [e for e in admitted.execution.admission.evidence if e.check == "physical_trackability"]
     assert [(e.measured["tracker"], e.result) for e in entries] == [("pd", "fail"), ("kinematic", "pass")]
+    last = walk.trajectory.num_frames - 1  # a pass survived leaving at the last frame; a fail never got there
+    assert [e.measured.get("latest_feasible_exit_frame", "-") for e in entries] == ["-", last]
     assert admitted.status == "admitted"
     assert admitted.boundary.exit.feasibility is not None
     assert admitted.boundary.exit.feasibility.tracker == "kinematic"  # the first tracker that gave one

@@ -122,6 +122,13 @@ def test_physical_trackability_evidence(wave):
     assert codes(start_frame=_DROP, start_frames=[0, T]) == ["SKM514"]
     assert codes(checked_exit_frames=[T]) == ["SKM514"]
 
+    assert codes(latest_feasible_exit_frame=T - 1) == []  # this tracker's own exits
+    assert codes("warn", checked_exit_frames=[T - 1, T - 16], latest_feasible_exit_frame=T - 16) == []
+    assert codes("warn", latest_feasible_exit_frame=None) == []  # no exit survived
+    assert codes(latest_feasible_exit_frame=T - 2) == ["SKM512"]  # not a frame the check tried
+    assert codes(latest_feasible_exit_frame="last") == ["SKM512"]
+    assert codes(latest_feasible_exit_frame=T) == ["SKM514"]
+
     report = validate_asset(_with_evidence(wave, **{**gate, "tracker": None, "mean_joint_error": -1}))
     assert sorted(f.field for f in report.findings) == ["execution.admission.evidence[0].measured.mean_joint_error",
                                                         "execution.admission.evidence[0].measured.tracker"]

@@ -89,6 +89,15 @@ def _entry_findings(i: int, ev: dict[str, Any], num_frames: int) -> list[Finding
             malformed("checked_exit_frames", "is not an array of frame indices")
         else:
             frames.append(("checked_exit_frames", cf))
+    latest = m.get("latest_feasible_exit_frame")
+    if latest is not None:
+        checked = m.get("checked_exit_frames")
+        if not _is_integer(latest):
+            malformed("latest_feasible_exit_frame", "is not an integer frame index or null")
+        elif not 0 <= latest < num_frames:
+            frames.append(("latest_feasible_exit_frame", [latest]))  # SKM514, below
+        elif isinstance(checked, list) and not any(_is_number(f) and f == latest for f in checked):
+            malformed("latest_feasible_exit_frame", f"{latest:g} is not one of checked_exit_frames")
     for key, values in frames:
         if not all(_is_integer(v) for v in values):
             malformed(key, "holds a value that is not an integer frame index")
@@ -97,7 +106,8 @@ def _entry_findings(i: int, ev: dict[str, Any], num_frames: int) -> list[Finding
         if outside:
             out.append(Finding.make(
                 "SKM514", f"{where}.{key}",
-                f"physical_trackability evidence: {key} {outside[0] if key == 'start_frame' else outside[:5]} "
+                f"physical_trackability evidence: {key} "
+                f"{outside[0] if key in ('start_frame', 'latest_feasible_exit_frame') else outside[:5]} "
                 f"outside the clip's frames [0, {num_frames})",
                 outside[:20]))
     return out

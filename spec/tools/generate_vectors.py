@@ -138,7 +138,8 @@ def tracked_pass(asset: SkillAsset) -> SkillAsset:
     last = asset.trajectory.num_frames - 1
     return with_evidence(asset, trackability(
         "twist2", "pass", start_frame=0, mean_joint_error=0.0712, peak_joint_error=0.2315, fall_time=None,
-        fall_cause=None, clip_duration_s=round(last / asset.trajectory.fps, 3), checked_exit_frames=[last]))
+        fall_cause=None, clip_duration_s=round(last / asset.trajectory.fps, 3), checked_exit_frames=[last],
+        latest_feasible_exit_frame=last))
 
 
 # ---------------------------------------------------------------------------- valid
@@ -211,10 +212,11 @@ def valid_vectors(d: Path) -> dict[str, list[str]]:
         trackability("twist2", "warn", start_frame=0, mean_joint_error=0.0712, peak_joint_error=0.2315,
                      fall_time=round(last / fps + 0.84, 3), fall_cause="pelvis at 0.31 m",
                      clip_duration_s=round(last / fps, 3), checked_exit_frames=[last, last - 15],
-                     exit_falls_after_clip_s=0.84),
+                     latest_feasible_exit_frame=last - 15, exit_falls_after_clip_s=0.84),
         trackability("holosoma-wbt-ppo", "pass", start_frames=[0, 30], mean_joint_error=0.0538,
                      peak_joint_error=0.142, fall_time=None, fall_cause=None,
-                     clip_duration_s=round(last / fps, 3), checked_exit_frames=[last]))
+                     clip_duration_s=round(last / fps, 3), checked_exit_frames=[last],
+                     latest_feasible_exit_frame=last))
     write_asset(evidenced, d / "execution_evidence.skm.zarr")
     out["execution_evidence.skm.zarr"] = []
 
@@ -401,6 +403,10 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
                 edit=measured(peak_joint_error=0.05))
     zarr_vector("SKM514_evidence_start_frame_outside_clip.skm.zarr", ["SKM514"], asset=tracked,
                 edit=measured(start_frame=T))
+    zarr_vector("SKM514_evidence_latest_exit_frame_outside_clip.skm.zarr", ["SKM514"], asset=tracked,
+                edit=measured(latest_feasible_exit_frame=T))
+    zarr_vector("SKM512_evidence_latest_exit_frame_not_checked.skm.zarr", ["SKM512"], asset=tracked,
+                edit=measured(latest_feasible_exit_frame=T - 2))
 
     def tracker_not_a_string(m: dict) -> None:
         m["semantic"]["provenance"]["composition"]["segments"][0]["tracker"] = 7
