@@ -138,10 +138,13 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--quantiles, --taus and --holds are comma-separated numbers: {exc}")
     if not all(0 < q < 1 for q in quantiles) or any(t < 0 for t in taus) or any(h < 1 for h in holds) or args.lead < 0:
         ap.error("quantiles lie in (0, 1), time constants and the lead are >= 0, holds are >= 1 step")
-    runs = json.loads(args.load.read_text())
+    try:
+        runs = json.loads(args.load.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        ap.error(f"--load {args.load}: not JSON ({exc})")
     try:
         rows = sweep(runs, args.lead, args.window, quantiles, taus, holds, args.false_alarms, pairs=not args.singles)
-    except (ValueError, KeyError, IndexError) as exc:
+    except (ValueError, KeyError, IndexError, TypeError) as exc:
         ap.error(f"--load {args.load}: not runs recorded by bench.fall_lead --save ({exc})")
     if args.json:
         print(json.dumps({"load": str(args.load), "lead_s": args.lead, "window_s": args.window,
