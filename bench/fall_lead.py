@@ -23,6 +23,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from skillmotion_io.atomic import atomic_file
 from skillmotion_io.executor import make_executor, map_unordered
 
 
@@ -88,7 +89,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"{'--load' if args.load else '--records'} {source}: no such file" if source else
                  "give --records (a records.jsonl to replay) or --load (runs saved by --save)")
     if args.load:
-        runs = json.loads(args.load.read_text())
+        try:
+            runs = json.loads(args.load.read_text())
+        except (ValueError, UnicodeDecodeError) as exc:
+            ap.error(f"--load {args.load}: not JSON ({exc})")
     else:
         jobs = [(c, args.library) for c in cases(args.records, args.falls, args.completed, tasks=args.tasks)]
         with tqdm(total=len(jobs), desc="plain runs", unit="episode", file=sys.stderr, disable=args.json) as bar, \
@@ -96,8 +100,12 @@ def main(argv: list[str] | None = None) -> int:
             runs = map_unordered(_replay, jobs, executor, on_done=lambda _: bar.update())
         runs = [r for r in runs if r.get("composed")]
     if args.save:
-        args.save.write_text(json.dumps(runs))
-    rows = frontier(runs, [float(x) for x in args.scales.split(",")], args.lead)
+        with atomic_file(args.save) as tmp:  # a killed save never leaves half a file
+            tmp.write_text(json.dumps(runs))
+    try:
+        rows = frontier(runs, [float(x) for x in args.scales.split(",")], args.lead)
+    except (KeyError, TypeError, IndexError) as exc:
+        ap.error(f"--load {args.load}: not runs recorded by --save ({exc})")
     if args.json:
         print(json.dumps({"records": str(args.records), "lead_s": args.lead, "frontier": rows}))
         return 0
