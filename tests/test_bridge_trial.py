@@ -1,0 +1,34 @@
+"""The bridge study (bench.bridge_trial): which records it reruns, and the settings it may change."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from skillmotion_bench.bridge_trial import bridged, configured
+from skillmotion_bench.long_horizon import bench_composer
+
+
+def test_bridged_picks_choreo_episodes_with_a_reached_bridge_and_direct_switchings_results(tmp_path):
+    def rec(variant, task, seed, decisions, success=True):
+        return {"variant": variant, "task_id": task, "seed": seed, "success": success,
+                "boundaries": [{"decision": d, "reached": r} for d, r in decisions]}
+
+    rows = [rec("choreo", "a", 0, [("seam", True), ("bridge", True)]),
+            rec("choreo", "b", 0, [("seam", True), ("bridge", False)]),  # the bridge was never reached
+            rec("choreo", "c", 1, [("seam", True)]),
+            rec("direct", "a", 0, [("direct", True)], success=False)]
+    path = tmp_path / "records.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    picked, direct = bridged(path)
+    assert [(r["task_id"], r["seed"]) for r in picked] == [("a", 0)] and direct == {("a", 0): False}
+
+
+def test_configured_changes_only_the_named_settings():
+    base = bench_composer("choreo", "twist2")[0]
+    cfg = configured(base, {"delta": 1e9, "stand_s": 2.0, "stretch": [1.5, 3]})
+    assert (cfg.delta, cfg.bridge.stand_s, cfg.search.stretch) == (1e9, 2.0, (1.5, 3.0))
+    assert configured(base, {}) == base and cfg.cost == base.cost
+    with pytest.raises(ValueError, match="unknown field 'seam_s'"):
+        configured(base, {"seam_s": 1.0})
