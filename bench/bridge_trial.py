@@ -4,7 +4,7 @@
         --settings '{"delta": 1e9}' --workers 2
 
 From a ``bench long-horizon`` records file it takes the CHOREO episodes in which a boundary was bridged
-(reached and decided ``bridge``) and composes each again exactly as the benchmark did (same task, fixed
+(reached and decided ``bridge``; with ``--all``, every CHOREO episode) and composes each again exactly as the benchmark did (same task, fixed
 assets if any, trial seed, perturbation draw and initial noise), with ``--settings`` changing the
 composer's ``delta`` (d at or above it bridges; a huge value seams everywhere), the bridge's
 ``stand_s`` or the seam ``stretch`` factors. Each is run through the stepping core as the benchmark
@@ -28,11 +28,12 @@ from skillmotion_io.executor import make_executor, map_unordered
 SETTINGS = ("delta", "stand_s", "stretch")
 
 
-def bridged(records: Path) -> tuple[list[dict[str, Any]], dict[tuple[str, int], bool]]:
-    """The CHOREO records with a reached bridge, and direct switching's success per (task, seed)."""
+def bridged(records: Path, every: bool = False) -> tuple[list[dict[str, Any]], dict[tuple[str, int], bool]]:
+    """The CHOREO records with a reached bridge (``every``: all of them), and direct switching's success per
+    (task, seed)."""
     rows = [json.loads(line) for line in records.read_text().splitlines() if line.strip()]
     picked = [r for r in rows if r.get("variant") == "choreo" and not r.get("error")
-              and any(b.get("decision") == "bridge" and b.get("reached") for b in r["boundaries"])]
+              and (every or any(b.get("decision") == "bridge" and b.get("reached") for b in r["boundaries"]))]
     direct = {(r["task_id"], r["seed"]): bool(r["success"]) for r in rows if r.get("variant") == "direct"}
     return picked, direct
 
@@ -77,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--settings", type=json.loads, default={}, metavar="JSON",
                     help="composer settings to change: delta, stand_s, stretch (e.g. '{\"delta\": 1e9}')")
+    ap.add_argument("--all", action="store_true", help="every CHOREO episode of the records, not only those that bridged")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: the shared executor's, one per core)")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     args = ap.parse_args(argv)
@@ -90,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         configured(bench_composer("choreo", "twist2")[0], args.settings)
     except (ValueError, TypeError) as exc:
         ap.error(str(exc))
-    picked, direct = bridged(args.records)
+    picked, direct = bridged(args.records, every=args.all)
     jobs = [(r, args.library, args.settings) for r in picked]
     with tqdm(total=len(jobs), desc="bridged episodes", unit="episode", file=sys.stderr, disable=args.json) as bar, \
             make_executor(args.workers) as executor:
@@ -103,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(doc))
         return 0
-    print(f"{doc['episodes']} CHOREO episodes with a bridge: completed {doc['recorded_completed']} as recorded, "
+    print(f"{doc['episodes']} CHOREO episodes{'' if args.all else ' with a bridge'}: completed {doc['recorded_completed']} as recorded, "
           f"{doc['completed']} with {json.dumps(args.settings)}, {doc['direct_completed']} by direct switching")
     return 0
 

@@ -23,6 +23,7 @@ def test_bridged_picks_choreo_episodes_with_a_reached_bridge_and_direct_switchin
     path.write_text("".join(json.dumps(r) + "\n" for r in rows))
     picked, direct = bridged(path)
     assert [(r["task_id"], r["seed"]) for r in picked] == [("a", 0)] and direct == {("a", 0): False}
+    assert [r["task_id"] for r in bridged(path, every=True)[0]] == ["a", "b", "c"]
 
 
 def test_configured_changes_only_the_named_settings():
