@@ -18,6 +18,7 @@ import argparse
 import json
 import sys
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -57,17 +58,11 @@ def trial(job: tuple[dict[str, Any], str, dict[str, Any]]) -> dict[str, Any]:
     record, library, settings = job
     from bench import long_horizon as lh
 
-    base = lh.bench_composer
-    lh.bench_composer = lambda variant, tracker: (lambda c, v: (configured(c, settings), v))(*base(variant, tracker))
-    try:
-        episode = lh.EpisodeJob(task_id=record["task_id"], plan=tuple(record["plan"]), method="choreo",
-                                variant="choreo", library=library, seed=record["seed"],
-                                assets=tuple(record["fixed_assets"]) if record.get("fixed_assets") else None,
-                                perturb=record.get("perturb", "nominal"),
-                                joint_noise_rad=record.get("joint_noise_rad", 0.0))
-        out = lh.run_job(episode)
-    finally:
-        lh.bench_composer = base
+    episode = lh.EpisodeJob(task_id=record["task_id"], plan=tuple(record["plan"]), method="choreo",
+                            variant="choreo", library=library, seed=record["seed"],
+                            assets=tuple(record["fixed_assets"]) if record.get("fixed_assets") else None,
+                            perturb=record.get("perturb", "nominal"), joint_noise_rad=record.get("joint_noise_rad", 0.0))
+    out = lh.run_job(episode, configure=partial(configured, settings=settings))
     return {"task_id": record["task_id"], "seed": record["seed"], "recorded": bool(record["success"]),
             "success": bool(out["success"])}
 

@@ -141,24 +141,26 @@ def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: 
     return out
 
 
-def run_job(job: EpisodeJob) -> dict[str, Any]:
+def run_job(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> dict[str, Any]:
     """One episode's record (never raises: a composition or runtime failure is a recorded failure)."""
-    return run_jobs([job])[0]
+    return run_jobs([job], configure)[0]
 
 
-def run_jobs(jobs: list[EpisodeJob]) -> list[dict[str, Any]]:
+def run_jobs(jobs: list[EpisodeJob], configure: Callable[[Any], Any] | None = None) -> list[dict[str, Any]]:
     """Records of many jobs in one worker: each composed here, the episodes of each tracker run as one
-    lockstep batch (``runner.batch``), each record the one its job gets alone; in job order."""
+    lockstep batch (``runner.batch``), each record the one its job gets alone; in job order.
+    ``configure``: changes the variant's composer settings (a study's, e.g. ``bench.bridge_trial``; the
+    benchmark itself passes none)."""
     from runner.batch import EpisodeJob as BatchJob
     from runner.batch import run_episodes
     from runner.jobs import tracker_for
 
-    composed = [_compose(job) for job in jobs]
+    composed = [_compose(job, configure) for job in jobs]
     by_tracker: dict[str, list[int]] = {}
     batch_jobs: dict[int, BatchJob] = {}
     for i, (job, c) in enumerate(zip(jobs, composed)):
         if c.episode is not None and job.variant in ARMS:  # the supervisor's single-episode path
-            config, _ = bench_composer(job.variant, job.tracker)
+            config = _settings(job, configure)[0]
             done = run_arm(job.variant, c.composed.asset, c.source, config, c.episode[1], job.tracker)
             if done.get("error"):
                 c.record.update(success=False, fell=False, error=done["error"], progress=0.0)
@@ -187,7 +189,13 @@ class _Composed:
     episode: tuple[Any, Any] | None = None  # (reference, episode config) when there is one to run
 
 
-def _compose(job: EpisodeJob) -> _Composed:
+def _settings(job: EpisodeJob, configure: Callable[[Any], Any] | None) -> tuple[Any, Any]:
+    """The job's composer settings (changed by ``configure`` where given) and its verifier."""
+    config, verifier = bench_composer(job.variant, job.tracker)
+    return (configure(config) if configure is not None else config), verifier
+
+
+def _compose(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> _Composed:
     """The job's record so far and its composed reference (or the composition's failure, recorded)."""
     import time
 
@@ -206,7 +214,7 @@ def _compose(job: EpisodeJob) -> _Composed:
         record["fixed_assets"] = list(job.assets)
     try:
         source = _source(job.library)
-        config, verifier = bench_composer(job.variant, job.tracker)
+        config, verifier = _settings(job, configure)
         # the ablation's unvalidated variant executes whatever is built, invalid or not, and records what broke
         unvalidated = not config.bridge_validation
         composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier,

@@ -33,3 +33,27 @@ def test_configured_changes_only_the_named_settings():
     assert configured(base, {}) == base and cfg.cost == base.cost
     with pytest.raises(ValueError, match="unknown field 'seam_s'"):
         configured(base, {"seam_s": 1.0})
+
+
+
+def test_the_benchmarks_episodes_take_a_change_of_settings(shared_motions, twist2_policy, tmp_path):
+    """``bench.long_horizon.run_jobs(configure=...)`` composes with the changed settings: a walk into a
+    squat is seamed by default and bridged with delta 0, each executed and recorded as the benchmark does."""
+    from dataclasses import replace
+
+    from skillmotion_bench import long_horizon as lh
+    from skillmotion_io.admission import admit
+    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.library.store import Library
+    from skillmotion_io.standing import make_standing_asset
+
+    lib = tmp_path / "lib.skm-lib"
+    with Library(lib, mode="a") as store:
+        for label, rel in (("walk", "gmt/motions/walk_stand.pkl"), ("squat", "gmt/motions/squat.pkl")):
+            res = convert_file(SourceFile(path=shared_motions / rel, dataset="gmt", licence=None, explicit=True))
+            store.add_many([a.replace(semantic=replace(a.semantic, label=label)) for a in res.assets])
+        store.add(admit(make_standing_asset(), motion=True))
+    job = lh.EpisodeJob(task_id="t", plan=("walk", "squat"), method="choreo", variant="choreo", library=str(lib))
+    plain, bridged = lh.run_jobs([job])[0], lh.run_jobs([job], lambda cfg: replace(cfg, delta=0.0))[0]
+    assert [b["decision"] for b in plain["boundaries"]] == ["seam"]
+    assert [b["decision"] for b in bridged["boundaries"]] == ["bridge"]
