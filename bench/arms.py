@@ -44,6 +44,7 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
     supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``.
     ``policy``: the recovery arm's ``RecoveryPolicy`` (default: the supervisor's; ``bench.recovery_trial``
     gives others); ``make_predictor``: makes the fall predictor instead (``runner.supervise.run_supervised``)."""
+    from runner.fall_predict import FallPredictor
     from runner.jobs import is_routed, recovery_tracker_for, tracker_for
     from runner.reference import Reference
     from runner.routing import RoutedTracker, RoutingError
@@ -62,11 +63,11 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
                 return {"error": f"{exc.code} {exc.message}"}
         return run_supervised(reference, runner_tracker, episode_config, plan=plan).to_dict()
     policy = policy or DEFAULT_POLICY
-    extra = {} if make_predictor is None else {"make_predictor": make_predictor}
     replanner = LibraryReplanner(source, config=config)
     return run_supervised(reference, tracker_for(tracker).fork(), episode_config, policy=policy,
                           replanner=replanner, plan=plan,
-                          recovery_tracker=recovery_tracker_for(policy.recovery.controller), **extra).to_dict()
+                          recovery_tracker=recovery_tracker_for(policy.recovery.controller),
+                          make_predictor=make_predictor or FallPredictor).to_dict()
 
 
 def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:

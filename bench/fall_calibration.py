@@ -25,6 +25,7 @@ from dataclasses import replace
 from functools import partial
 from typing import Any
 
+import numpy as np
 from tqdm import tqdm
 
 from runner.fall_predict import (
@@ -37,7 +38,9 @@ from runner.fall_predict import (
     first_warning,
     measure,
 )
+from runner.g1_constants import JOINT_NAMES
 
+LEG_JOINTS = [i for i, n in enumerate(JOINT_NAMES) if n.split("_")[1] in ("hip", "knee", "ankle")]  # hips, knees, ankles
 SCALED = ("tilt_excess_rad", "angmom", "joint_tilt_rad", "joint_angmom")  # the signs a dynamic skill raises
 
 
@@ -84,16 +87,11 @@ def tracking_values(ep: Any) -> dict[str, float]:
     force limit and the share at the limit, the pelvis's horizontal velocity error and its horizontal
     distance from the reference root. Recorded so that ``bench.fall_signs`` can ask whether any of them
     warns earlier than the predictor."""
-    import numpy as np
-
-    from runner.g1_constants import JOINT_NAMES
-
-    legs = [i for i, n in enumerate(JOINT_NAMES) if n.split("_")[1] in ("hip", "knee", "ankle")]
     p, r = ep.proprio, ep.ref
     err = np.abs(np.asarray(p.q) - np.asarray(r.joint_pos))
     limit = np.maximum(np.abs(ep.model.actuator_forcerange[:, 1]), 1e-9)
     effort = np.abs(ep.data.actuator_force) / limit
-    return {"joint_error_rad": float(err.mean()), "leg_joint_error_rad": float(err[legs].mean()),
+    return {"joint_error_rad": float(err.mean()), "leg_joint_error_rad": float(err[LEG_JOINTS].mean()),
             "effort_frac": float(effort.mean()), "saturated_frac": float(np.mean(effort >= 0.98)),
             "velocity_error_m_s": float(np.hypot(*(np.asarray(p.root_lin_vel)[:2] - np.asarray(r.root_lin_vel)[:2]))),
             "drift_m": float(np.hypot(*(np.asarray(p.root_pos)[:2] - np.asarray(r.root_pos)[:2])))}

@@ -105,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         rows = frontier(runs, [float(x) for x in args.scales.split(",")], args.lead)
     except (KeyError, TypeError, IndexError) as exc:
+        if not args.load:
+            raise  # replayed runs of the wrong shape are a bug here, not the user's input
         ap.error(f"--load {args.load}: not runs recorded by --save ({exc})")
     if args.json:
         print(json.dumps({"records": str(args.records), "lead_s": args.lead, "frontier": rows}))
