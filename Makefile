@@ -1,10 +1,11 @@
 # The two quick-start commands: `make demo` and `make test`. Each creates the
 # virtual environment it needs and installs everything into it.
+SHELL := /bin/bash
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test lint bench vectors clean vulkan
+.PHONY: demo test test-quick test-latest lock lint bench vectors clean vulkan
 
 # mypy over every package under the name it is installed as: spec/ and bench/ install as
 # skillmotion_spec and skillmotion_bench, so they are checked through links of those names.
@@ -14,11 +15,45 @@ MYPY = mkdir -p $(TYPECHECK) && ln -sfn ../../spec $(TYPECHECK)/skillmotion_spec
   MYPYPATH=$(TYPECHECK) $(BIN)/mypy -p skillmotion_spec -p skillmotion_io -p composer -p runner -p viewer \
   -p sources -p skillmotion -p skillmotion_bench --ignore-missing-imports
 
-$(BIN)/.installed: pyproject.toml
+# Everything installs from the hash-pinned lock (requirements/lock.txt, Python 3.11 on Linux x86_64), through
+# uv, itself pinned by requirements/bootstrap.txt. torch is the CPU build (torch==2.13.0+cpu): uv looks for it
+# in TORCH_FIND_LINKS, by default the folder pip's own configuration names (pip config get global.find-links);
+# elsewhere pass UV_EXTRA_INDEX_URL set to PyTorch's CPU wheel index.
+LOCK := requirements/lock.txt
+TORCH_FIND_LINKS ?= $(shell $(PYTHON) -m pip config get global.find-links 2>/dev/null)
+UV = $(BIN)/uv
+UV_INSTALL = $(if $(strip $(TORCH_FIND_LINKS)),UV_FIND_LINKS="$(strip $(TORCH_FIND_LINKS))") $(UV) pip
+LOCK_ARGS = pyproject.toml --extra all --extra dev --generate-hashes --python-version 3.11 \
+  --python-platform x86_64-manylinux_2_28 --no-header
+
+$(BIN)/.installed: pyproject.toml $(LOCK) requirements/bootstrap.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[all,dev]'
+	$(BIN)/python -m pip install --quiet --require-hashes -r requirements/bootstrap.txt
+	$(UV_INSTALL) sync --quiet --python $(BIN)/python --require-hashes $(LOCK)
+	$(UV_INSTALL) install --quiet --python $(BIN)/python --no-deps -e .
 	touch $@
+
+# Regenerate the lock from pyproject.toml, keeping every pin that still satisfies it; to upgrade one package:
+# make lock LOCK_UPGRADE='--upgrade-package mujoco'. Then `make test` reinstalls from it.
+LOCK_UPGRADE ?=
+lock: $(BIN)/.installed
+	$(UV_INSTALL) compile $(LOCK_ARGS) $(LOCK_UPGRADE) -o $(LOCK)
+
+# The suite against the newest versions pyproject.toml allows, in a venv of its own (not part of CI): upgrades
+# are tried on purpose. Tests holding golden figures report under their own heading (tests/golden.py).
+LATEST_VENV := .venv-latest
+test-latest:
+	$(PYTHON) -m venv $(LATEST_VENV)
+	$(LATEST_VENV)/bin/python -m pip install --quiet --require-hashes -r requirements/bootstrap.txt
+	$(if $(strip $(TORCH_FIND_LINKS)),UV_FIND_LINKS="$(strip $(TORCH_FIND_LINKS))") $(LATEST_VENV)/bin/uv pip \
+	  compile $(LOCK_ARGS) --upgrade -o $(LATEST_VENV)/latest.txt
+	$(if $(strip $(TORCH_FIND_LINKS)),UV_FIND_LINKS="$(strip $(TORCH_FIND_LINKS))") $(LATEST_VENV)/bin/uv pip \
+	  sync --python $(LATEST_VENV)/bin/python --require-hashes $(LATEST_VENV)/latest.txt
+	$(LATEST_VENV)/bin/uv pip install --python $(LATEST_VENV)/bin/python --no-deps -e .
+	diff <(grep -E '^[A-Za-z0-9_.-]+==' $(LOCK)) <(grep -E '^[A-Za-z0-9_.-]+==' $(LATEST_VENV)/latest.txt) || true
+	SKM_LATEST=1 $(LATEST_VENV)/bin/ruff check .
+	$(subst $(BIN)/mypy,$(LATEST_VENV)/bin/mypy,$(MYPY))
+	SKM_LATEST=1 $(LATEST_VENV)/bin/python -m pytest
 
 demo: $(BIN)/.installed
 	$(BIN)/skillmotion demo --out demo_out
@@ -36,6 +71,10 @@ test: $(BIN)/.installed vulkan
 	$(MYPY)
 	$(BIN)/python -m pytest
 
+# The quick check: everything but the tests that run MuJoCo episodes or real policies (marked slow).
+test-quick: $(BIN)/.installed
+	$(BIN)/python -m pytest -m "not slow"
+
 lint: $(BIN)/.installed
 	$(BIN)/ruff check .
 	$(MYPY)
@@ -49,4 +88,4 @@ vectors: $(BIN)/.installed
 	$(BIN)/python spec/tools/generate_vectors.py
 
 clean:
-	rm -rf $(VENV) demo_out bench/out .pytest_cache .ruff_cache
+	rm -rf $(VENV) $(LATEST_VENV) demo_out bench/out .pytest_cache .ruff_cache

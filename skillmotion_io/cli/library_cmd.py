@@ -184,26 +184,29 @@ def run_stats(args: argparse.Namespace) -> int:
         rows = [_row(e) for e in lib.entries.values()]
         dead, removed = sum(dead_rows(lib).values()), len(lib.removed)
         merged = duplicates_merged(lib.entries)
-    stats = {
-        "id": str(args.library), "assets": len(rows), "frames": sum(r["frames"] for r in rows),
-        "dead_rows": dead, "removed_since_compaction": removed, "duplicates_merged": merged,
-        "duration_s": round(sum(r["duration_s"] for r in rows), 2),
+    duration_s = round(sum(r["duration_s"] for r in rows), 2)
+    counts: dict[str, dict[str, int]] = {
         "status": dict(Counter(r["status"] for r in rows)),
         "datasets": dict(Counter(r["dataset"] for r in rows).most_common()),
         "source_kinds": dict(Counter(r["source_kind"] for r in rows)),
         "motion_types": dict(Counter(r["motion_type"] for r in rows)),
         "labels": dict(Counter(r["label"] for r in rows).most_common()),
     }
+    stats: dict[str, object] = {
+        "id": str(args.library), "assets": len(rows), "frames": sum(r["frames"] for r in rows),
+        "dead_rows": dead, "removed_since_compaction": removed, "duplicates_merged": merged,
+        "duration_s": duration_s, **counts,
+    }
     if args.json:
         print_json(stats)
         return EXIT_OK
-    print(f"{stats['id']}: {stats['assets']} assets, {stats['frames']} frames, {stats['duration_s'] / 60:.1f} min"
+    print(f"{args.library}: {len(rows)} assets, {stats['frames']} frames, {duration_s / 60:.1f} min"
           + (f"; {dead} rows of removed or replaced assets ('skillmotion library compact' frees them)" if dead else "")
           + (f"; {merged} duplicate source files merged into the assets they repeat (provenance.also_from)"
              if merged else ""))
     for key in ("status", "datasets", "source_kinds", "motion_types"):
-        print(f"  {key:<13} " + ", ".join(f"{k} {v}" for k, v in stats[key].items()))
-    print(f"  {'labels':<13} " + ", ".join(f"{k} {v}" for k, v in list(stats["labels"].items())[:15]))
+        print(f"  {key:<13} " + ", ".join(f"{k} {v}" for k, v in counts[key].items()))
+    print(f"  {'labels':<13} " + ", ".join(f"{k} {v}" for k, v in list(counts["labels"].items())[:15]))
     return EXIT_OK
 
 
