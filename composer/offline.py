@@ -13,7 +13,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from composer.plan import Plan, PlanningError, PlanStep
+from composer.errors import PlanningError
+from composer.plan import Plan, PlanStep
 from composer.vocabulary import Vocabulary, phrase_key, require_vocabulary, resolve_phrase, tokens
 
 __all__ = ["MAX_REPEAT", "SEQUENCING_PHRASES", "STRIP_CHARS", "OfflinePlanner", "split_instruction"]

@@ -1,4 +1,4 @@
-"""What a planner produces: a :class:`Plan` of ordered library labels, and the error when it cannot.
+"""What a planner produces: a :class:`Plan` of ordered library labels.
 
 Every planner (the offline sentence splitter in :mod:`composer.offline`, the LLM client in
 :mod:`composer.llm`, the ``--plan a,b`` path in :mod:`composer.planner`) returns the same types, so the
@@ -9,32 +9,14 @@ HTTP client. :data:`PLAN_SCHEMA` is the fixed shape an LLM planner must reply in
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
-
-from skillmotion_io.errors import SkillMotionError
 
 if TYPE_CHECKING:
     from composer.vocabulary import Vocabulary
 
-__all__ = ["PLAN_SCHEMA", "Plan", "PlanStep", "Planner", "PlanningError"]
-
-
-class PlanningError(SkillMotionError):
-    """An instruction cannot be turned into a plan the library can serve.
-
-    ``phrase`` is the part of the instruction at fault and ``suggestions`` the nearest known labels,
-    where there are any, so a caller can offer them without parsing the message.
-    """
-
-    code = "SKM801"
-
-    def __init__(self, message: str, *, phrase: str | None = None,
-                 suggestions: Sequence[str] = (), code: str | None = None) -> None:
-        super().__init__(message, code=code)
-        self.phrase = phrase
-        self.suggestions = tuple(suggestions)
+__all__ = ["PLAN_SCHEMA", "Plan", "PlanStep", "Planner"]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -10,8 +10,8 @@ This module is the stage's front door: :func:`make_planner` (what ``--planner NA
 :func:`plan_from_labels` (what ``--plan a,b,c`` does) and the public names of the modules that do the
 work, re-exported so callers need one import:
 
-- :mod:`composer.plan`: :class:`Plan`, :class:`PlanStep`, :class:`Planner`, :class:`PlanningError`
-  and :data:`PLAN_SCHEMA`;
+- :mod:`composer.plan`: :class:`Plan`, :class:`PlanStep`, :class:`Planner` and :data:`PLAN_SCHEMA`;
+- :mod:`composer.errors`: :class:`PlanningError`;
 - :mod:`composer.vocabulary`: :class:`Vocabulary` and how a phrase resolves to a label;
 - :mod:`composer.offline`: :class:`OfflinePlanner`, deterministic and needing no service, so CI and
   demos are reproducible;
@@ -24,9 +24,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from composer.errors import PlanningError
 from composer.llm import LlmPlanner, parse_plan_reply
 from composer.offline import MAX_REPEAT, SEQUENCING_PHRASES, OfflinePlanner
-from composer.plan import PLAN_SCHEMA, Plan, Planner, PlanningError, PlanStep
+from composer.plan import PLAN_SCHEMA, Plan, Planner, PlanStep
 from composer.vocabulary import AMBIGUITY_MARGIN, FILLER_WORDS, Vocabulary, require_vocabulary, resolve_phrase
 
 __all__ = [

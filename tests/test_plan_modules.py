@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import composer.planner as facade
-from composer import llm, offline, plan, vocabulary
+from composer import errors, llm, offline, plan, vocabulary
 from composer.planner import OfflinePlanner, Vocabulary, plan_from_labels
 
 
@@ -20,7 +20,7 @@ def test_plan_round_trips_through_its_dict():
 
 def test_facade_names_are_the_modules_objects():
     assert facade.Plan is plan.Plan and facade.PlanStep is plan.PlanStep
-    assert facade.PlanningError is plan.PlanningError and facade.PLAN_SCHEMA is plan.PLAN_SCHEMA
+    assert facade.PlanningError is errors.PlanningError and facade.PLAN_SCHEMA is plan.PLAN_SCHEMA
     assert facade.Vocabulary is vocabulary.Vocabulary
     assert facade.OfflinePlanner is offline.OfflinePlanner
     assert facade.LlmPlanner is llm.LlmPlanner and facade.parse_plan_reply is llm.parse_plan_reply
