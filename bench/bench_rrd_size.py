@@ -63,7 +63,8 @@ class Captured:
 
 
 def capture(clip: Path, tracker: str, work: Path) -> tuple[Captured, Path]:
-    from runner.execute import EpisodeConfig, run_episode
+    from runner.episode_config import EpisodeConfig
+    from runner.execute import run_episode
     from runner.jobs import tracker_for
     from runner.reference import Reference
     from skillmotion_io.codecs import write_asset

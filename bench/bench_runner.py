@@ -37,7 +37,8 @@ from typing import Any, cast
 import numpy as np
 
 from runner.batch import BatchStats, EpisodeJob, run_episodes
-from runner.execute import EpisodeConfig, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import run_episode
 from runner.logs.mcap_log import McapEpisodeLogger
 from runner.logs.rerun_log import RerunEpisodeLogger
 from runner.reference import Reference

@@ -30,7 +30,8 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from runner.execute import EpisodeConfig, start_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import start_episode
 from runner.logs.base import EpisodeLogger
 from runner.records import EpisodeRecord
 from runner.reference import Reference

@@ -3,16 +3,15 @@
 The loop is: the tracker turns proprioception and the reference into PD targets;
 MuJoCo's actuators apply the PD law for ``decimation`` physics steps; the state is
 read back, checked for divergence and falls, and handed to the loggers. The steps
-themselves are the stepping core's (``runner.stepping.Episode``) and what is added up
-is ``runner.metrics``', so an episode run here and one run in a batch
-(``runner.batch``) are the same episode. NaN or diverging physics ends the episode
+themselves are the stepping core's (``runner.stepping.Episode``), what is added up is
+``runner.metrics``' and the settings are ``runner.episode_config``'s, so an episode run here and
+one run in a batch (``runner.batch``) are the same episode. NaN or diverging physics ends the episode
 as a failure with its reason, never an exception.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from runner.episode_config import EpisodeConfig
 from runner.logs.base import EpisodeLogger
 from runner.metrics import SEAM_KINDS, EpisodeMetrics
 from runner.records import EpisodeRecord
@@ -29,15 +28,7 @@ from runner.stepping import (
 )
 from runner.trackers.base import Tracker
 
-
-@dataclass(frozen=True, kw_only=True)
-class EpisodeConfig:
-    seed: int = 0
-    joint_noise_rad: float = 0.0  # std of Gaussian noise on the initial joint positions
-    extra_time_s: float = 0.0  # keep running (holding the last frame) after the reference ends
-    initial_qpos: tuple[float, ...] | None = None  # start here (MuJoCo qpos) instead of the first frame
-    initial_qvel: tuple[float, ...] | None = None
-    perturb: str = "nominal"  # a runner.perturb profile, drawn per episode from ``seed``
+DEFAULT_EPISODE = EpisodeConfig()  # seed 0, no noise, nominal physics
 
 
 def start_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig,
@@ -58,7 +49,7 @@ def advance(ep: Episode, tracker: Tracker) -> None:
     ep.after_physics()
 
 
-def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = EpisodeConfig(),
+def run_episode(reference: Reference, tracker: Tracker, config: EpisodeConfig = DEFAULT_EPISODE,
                 loggers: tuple[EpisodeLogger, ...] = ()) -> EpisodeRecord:
     """Run ``tracker`` on ``reference`` until the reference (plus ``extra_time_s``) ends, it falls or fails."""
     ep, metrics = start_episode(reference, tracker, config, loggers)

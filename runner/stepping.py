@@ -23,11 +23,12 @@ schedule) has every contact count.
 from __future__ import annotations
 
 from functools import partial
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 
+from runner.episode_config import EpisodeConfig
 from runner.falls import FallDetector, Touch
 from runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES
 from runner.perturb import Perturbation
@@ -36,9 +37,6 @@ from runner.reference import RefState
 from runner.scene import Scene, build_scene
 from runner.trackers.base import Proprio, TrackerSpec
 from skillmotion_io.kinematics import CollisionGeometry
-
-if TYPE_CHECKING:
-    from runner.execute import EpisodeConfig
 
 INITIAL_CLEARANCE_M = 0.001  # the lowest collision geometry starts this far above the floor
 MAX_JOINT_SPEED = 100.0  # rad/s (m/s for the root): beyond this the simulation has diverged

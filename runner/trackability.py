@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from runner.batch import EpisodeJob, run_episodes
-from runner.execute import EpisodeConfig
+from runner.episode_config import EpisodeConfig
 from runner.records import EpisodeRecord, Segment
 from runner.reference import Reference
 from runner.trackers import make_tracker

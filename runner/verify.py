@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runner.execute import EpisodeConfig, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import run_episode
 from runner.jobs import tracker_for
 from runner.reference import Reference
 from skillmotion_io.model import Trajectory

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from runner.batch import PER_EPISODE_NOTE, BatchStats, EpisodeJob, policy_batch, run_episodes
-from runner.execute import EpisodeConfig, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import run_episode
 from runner.reference import Reference
 from runner.trackers import make_tracker
 from skillmotion_io.convert_job import SourceFile, convert_file

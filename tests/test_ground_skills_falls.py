@@ -8,7 +8,8 @@ import pytest
 from test_runner import converted
 
 from runner import falls
-from runner.execute import ContactClassifier, EpisodeConfig, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import ContactClassifier, run_episode
 from runner.falls import PELVIS_LOW_M, REF_FLOOR_TOLERANCE_M, FallDetector, Touch, pelvis_limit_m
 from runner.g1_constants import JOINT_NAMES, PROFILE
 from runner.reference import Reference

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import runner.lookahead as lookahead_module
-from runner.execute import EpisodeConfig, advance, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import advance, run_episode
 from runner.jobs import tracker_for
 from runner.lookahead import LookaheadConfig, look_ahead
 from runner.reference import Reference

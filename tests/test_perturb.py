@@ -10,7 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from runner.execute import EpisodeConfig, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import run_episode
 from runner.logs.mcap_log import McapEpisodeLogger, read_episode_mcap
 from runner.perturb import PROFILES, Perturbation
 from runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord

@@ -185,7 +185,7 @@ def test_switch_schedule_hands_over_inside_transitions():
 
 
 def test_a_routed_composition_runs_with_hand_over_and_warm_start(library):
-    from runner.execute import EpisodeConfig
+    from runner.episode_config import EpisodeConfig
     from runner.stepping import Episode
 
     asset = _compose(library, ("holosoma-loco", "holosoma-wbt-ppo"))
@@ -281,7 +281,7 @@ def test_a_warm_started_twist2_builds_its_observation_from_now(twist2_policy):
 
 
 def test_an_episode_hands_over_from_holosoma_physics_to_twist2s(twist2_policy):
-    from runner.execute import EpisodeConfig
+    from runner.episode_config import EpisodeConfig
     from runner.stepping import Episode
 
     asset = _wave_routed("holosoma-loco", "twist2")
@@ -308,7 +308,7 @@ def test_a_hand_over_keeps_the_drawn_motor_strength_and_saturation_follows_the_s
     """Under the dynamics profile a switch gives the model the incoming spec's gains and force limits
     times the episode's drawn motor strength: what an episode of that spec alone with the same draw has;
     the saturation and safety meters read the limits in force."""
-    from runner.execute import EpisodeConfig
+    from runner.episode_config import EpisodeConfig
     from runner.metrics import EpisodeMetrics
     from runner.stepping import Episode
 

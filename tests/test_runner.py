@@ -9,7 +9,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from runner.execute import EpisodeConfig, initial_state, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import initial_state, run_episode
 from runner.falls import PERSIST_STEPS, FallDetector, Touch
 from runner.g1_constants import JOINT_NAMES
 from runner.reference import Reference

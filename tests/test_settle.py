@@ -7,7 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from runner.execute import EpisodeConfig, advance
+from runner.episode_config import EpisodeConfig
+from runner.execute import advance
 from runner.fall_predict import judge
 from runner.jobs import tracker_for
 from runner.recovery import RecoveryConfig, RecoveryController, measured_state

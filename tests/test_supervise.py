@@ -12,7 +12,8 @@ import pytest
 
 from composer.api import compose_labels
 from composer.library_source import SkillSource
-from runner.execute import EpisodeConfig, run_episode
+from runner.episode_config import EpisodeConfig
+from runner.execute import run_episode
 from runner.jobs import RunJob, run_jobs, tracker_for
 from runner.logs.mcap_log import read_episode_mcap
 from runner.recovery import RecoveryConfig

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from runner.execute import EpisodeConfig
+from runner.episode_config import EpisodeConfig
 from runner.records import Event
 from runner.stepping import Episode
 from runner.trackers.base import Proprio, Tracker

@@ -1,0 +1,19 @@
+"""How one episode is run: its seed, initial-state noise and perturbation, extra time and start state.
+
+It sits below both the stepping core (:mod:`runner.stepping`, which reads it) and the episode
+driver (:mod:`runner.execute`, which takes it), so neither imports the other for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeConfig:
+    seed: int = 0
+    joint_noise_rad: float = 0.0  # std of Gaussian noise on the initial joint positions
+    extra_time_s: float = 0.0  # keep running (holding the last frame) after the reference ends
+    initial_qpos: tuple[float, ...] | None = None  # start here (MuJoCo qpos) instead of the first frame
+    initial_qvel: tuple[float, ...] | None = None
+    perturb: str = "nominal"  # a runner.perturb profile, drawn per episode from ``seed``
