@@ -9,7 +9,7 @@ from pathlib import Path
 from skillmotion_bench import driver, speed
 from skillmotion_bench.tasks import MANIFEST
 
-EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "speed", "all")
+EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "speed", "stale", "all")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "admitted assets from the motion clips, LOCO rollouts of the fixed set and the wide plan, and "
                     "generative samples, all through the TWIST2 gate; resumable; use it with --library); all: every "
                     "experiment but library and speed; speed: runner, composer and gate speed as one JSON object "
-                    "(--quick for a small run). Episodes "
+                    "(--quick for a small run); stale: the committed reports the current checkout would not reproduce "
+                    "(made under another lock, other versions or CPU, or on another library than --library or the "
+                    "benchmark library under --out). Episodes "
                     "run in parallel through the shared executor, are recorded as JSON lines and resume when rerun.")
     p.add_argument("experiment", choices=EXPERIMENTS)
     p.add_argument("--out", type=Path, default=Path("bench/out"), help="work folder: library, records, failure "
@@ -79,9 +81,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.experiment == "speed":
-        measured = speed.run(args)
+        from skillmotion_bench import provenance
+
+        measured = {**speed.run(args), **provenance.report_stamp(None)}
         print(json.dumps(measured, default=str) if args.json else speed.summary(measured))
         return 0
+    if args.experiment == "stale":
+        return _stale(args)
     results = {}
     for exp in (("long-horizon", "ablation", "trackers", "sources", "ungated") if args.experiment == "all"
                 else (args.experiment,)):
@@ -105,4 +111,22 @@ def run(args: argparse.Namespace) -> int:
             print(Path(results[exp]["report"]).read_text())
     if args.json:
         print(json.dumps(results, indent=1, default=str))
+    return 0
+
+
+def _stale(args: argparse.Namespace) -> int:
+    """List the reports under --results made elsewhere; exit 0 either way (a listing, not a check)."""
+    from skillmotion_bench import provenance
+
+    lib = Path(args.library) if args.library else Path(args.out) / "library.skm-lib"
+    stale = provenance.stale_reports(Path(args.results), lib if lib.exists() else None)
+    if args.json:
+        print(json.dumps({"results": str(args.results), "library": str(lib) if lib.exists() else None,
+                          "stale": [s.to_dict() for s in stale]}, indent=1))
+        return 0
+    if not lib.exists():
+        print(f"no library at {lib}: the library hashes are not compared (build it, or pass --library)")
+    for s in stale:
+        print(f"{s.report}: " + "; ".join(s.reasons))
+    print(f"{len(stale)} stale report(s) under {args.results}")
     return 0

@@ -21,7 +21,7 @@ from typing import Any
 from tqdm import tqdm
 
 from skillmotion_bench import long_horizon as lh
-from skillmotion_bench import paper
+from skillmotion_bench import paper, provenance
 from skillmotion_bench import protocol as protocol_mod
 from skillmotion_bench import tasks as task_mod
 from skillmotion_bench.arms import ARMS, recovery_markdown, recovery_rates, routing_markdown, routing_summary
@@ -89,7 +89,7 @@ def run_episodes(jobs: list[lh.EpisodeJob], records_path: Path, *, workers: int 
                disable=not sys.stderr.isatty())
     with open(records_path, "a") as fh:
         def finished(record: dict) -> None:
-            fh.write(json.dumps(record) + "\n")
+            fh.write(json.dumps(provenance.stamp_record(record)) + "\n")
             fh.flush()
             done[record["key"]] = record
             bar.update(1)
@@ -175,7 +175,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
             "boundaries": sum(len(t["plan"]) - 1 for t in tasks), "library_assets": n_assets, "wall_s": wall,
             "workers": args.workers or "all cores", "machine": f"{platform.machine()}, {platform.python_version()}",
             "episodes": len(records), "episodes_sim_s": sum(r.get("duration_s") or 0.0 for r in records),
-            "record_problems": problems, **proto.meta()}
+            "record_problems": problems, **proto.meta(), **provenance.report_stamp(lib)}
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)
     title = ("Ablation (paper Table 4)" if ablation else "Long-horizon composition (paper Table 1)") \
@@ -194,6 +194,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
         summary["routing"] = routing_summary(records)
         md += routing_markdown(summary["routing"])
     md += v2_markdown(summary, lengths, meta)
+    md += "\n" + provenance.environment_markdown(records)
     if problems:
         md += "\nRecord problems: " + "; ".join(problems[:10]) + "\n"
     if fixed:
@@ -304,7 +305,7 @@ def trackers(args: Any) -> dict:
     lines += ["", "The paper's trackers with no counterpart here: " + ", ".join(paper.trackers_not_run(names)) + ".",
               "", "`kinematic` sets the state from the reference (no dynamics): the ceiling, not a tracker. "
               "`holosoma-loco` follows only the root's velocity, so its joint error is not comparable.", ""]
-    return _write("trackers", lines, {"rows": rows, "assets": ids, "records": records, "wall_s": wall}, args)
+    return _write("trackers", lines, {"rows": rows, "assets": ids, "records": records, "wall_s": wall}, args, lib)
 
 
 def sources(args: Any) -> dict:
@@ -343,13 +344,15 @@ def sources(args: Any) -> dict:
                  f"{fmt(total['executed'])} | {paper.source_cell('total')} |")
     if not any(r["imported"] for r in rows if r["source"] == "generative"):
         lines += ["", "No generative assets in this library: add samples with `skillmotion generate` or build it with `skillmotion bench library`."]
-    return _write("sources", lines, {"rows": rows, "records": records, "wall_s": wall}, args)
+    return _write("sources", lines, {"rows": rows, "records": records, "wall_s": wall}, args, lib)
 
 
-def _write(name: str, lines: list[str], data: dict, args: Any) -> dict:
+def _write(name: str, lines: list[str], data: dict, args: Any, lib: Path | None = None) -> dict:
     report_dir = Path(args.results)
     report_dir.mkdir(parents=True, exist_ok=True)
-    (report_dir / f"{name}.md").write_text("\n".join(lines) + "\n")
-    (report_dir / f"{name}.json").write_text(json.dumps({"commit": _git_commit(), **data}, indent=1,
+    stamp = provenance.report_stamp(lib)
+    (report_dir / f"{name}.md").write_text("\n".join(lines) + "\n\n"
+                                          + provenance.environment_markdown(data.get("records") or []))
+    (report_dir / f"{name}.json").write_text(json.dumps({"commit": _git_commit(), **stamp, **data}, indent=1,
                                                         default=str) + "\n")
     return {"report": str(report_dir / f"{name}.md"), **{k: v for k, v in data.items() if k != "records"}}

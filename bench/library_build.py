@@ -370,7 +370,10 @@ def run(args: Any) -> dict[str, Any]:
     report_dir.mkdir(parents=True, exist_ok=True)
     command = " ".join(["skillmotion", "bench", "library", *sys.argv[3:]]) if len(sys.argv) > 2 \
         else f"skillmotion bench library --scale {scale.name}"
-    summary = {"command": command, "commit": _git_commit(), **summary}
+    from skillmotion_bench import provenance
+
+    summary = {"command": command, "commit": _git_commit(), **summary,
+               **provenance.report_stamp(Path(args.out) / f"library_{scale.name}" / "library.skm-lib")}
     write_bytes_atomic(report_dir / f"library_{scale.name}.md", markdown(summary, command).encode())
     write_bytes_atomic(report_dir / f"library_{scale.name}.json", (json.dumps(summary, indent=1) + "\n").encode())
     return {"report": str(report_dir / f"library_{scale.name}.md"), **summary}

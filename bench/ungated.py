@@ -85,6 +85,7 @@ def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker
 
 
 def run(args: Any) -> dict:
+    from skillmotion_bench import provenance
     from skillmotion_bench.driver import RESULTS, _git_commit, library_labels, run_episodes
     from skillmotion_bench.report import long_horizon_markdown
 
@@ -105,7 +106,7 @@ def run(args: Any) -> dict:
             "library_assets": n_assets, "wall_s": time.perf_counter() - started,
             "workers": args.workers or "all cores", "machine": sys.platform,
             "episodes": len(records), "episodes_sim_s": sum(r.get("duration_s") or 0.0 for r in records),
-            "record_problems": lh.check_records(records, list(EXECUTED), tasks)}
+            "record_problems": lh.check_records(records, list(EXECUTED), tasks), **provenance.report_stamp(lib)}
     md = long_horizon_markdown(f"Composition without the physical gate ({n} seeded {LENGTH}-action plans)",
                                summary, meta, [LENGTH], None)
     md += ("\nThe library: every file of the motion folder converted with `--segment` (3-8 s pieces) and no "
@@ -121,6 +122,7 @@ def run(args: Any) -> dict:
                f"(up to {lh.VERIFY_CANDIDATES} candidates each; {v['candidates_run']} candidate runs, "
                f"{v['verify_s_per_verified_boundary']:.2f} s per verified boundary; at {v['none_survived']} "
                "boundaries no candidate survived and the ranking stood).\n")
+    md += "\n" + provenance.environment_markdown(records)
     report_dir = Path(getattr(args, "results", RESULTS))
     report_dir.mkdir(parents=True, exist_ok=True)
     (report_dir / "ungated.md").write_text(md)

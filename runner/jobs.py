@@ -108,7 +108,17 @@ def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1) 
             out[i] = _load_error(job, exc)
     for i, record in zip(assets, run_assets([(assets[i], jobs[i]) for i in assets], slots=slots, threads=threads)):
         out[i] = record
-    return [r for r in out if r is not None]
+    return [_with_source(r, job, assets.get(i)) for i, (r, job) in enumerate(zip(out, jobs)) if r is not None]
+
+
+def _with_source(record: dict[str, Any], job: RunJob, asset: SkillAsset | None) -> dict[str, Any]:
+    """The record with what it ran (the file, or the library and id, and the content checksum) and the
+    environment that ran it, so a batch's records trace back to their inputs and versions."""
+    from skillmotion_io.environment_stamp import stamp_dict
+
+    source: dict[str, Any] = {"library": job.library, "id": job.asset} if job.library else {"path": job.asset}
+    source["content_sha256"] = asset.trajectory.content_sha256() if asset is not None else None
+    return {**record, "source": source, "environment": stamp_dict()}
 
 
 def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:

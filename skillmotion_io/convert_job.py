@@ -18,6 +18,7 @@ from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import damaged_file_error, detect_format
+from skillmotion_io.converters.registry import is_companion
 from skillmotion_io.errors import ConversionError, SkillMotionError
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset
@@ -95,7 +96,8 @@ def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
             continue
         for p in matches:
             if p.is_dir():
-                for f in sorted(x for x in p.rglob("*") if x.is_file() and not x.name.startswith(".")):
+                for f in sorted(x for x in p.rglob("*") if x.is_file() and not x.name.startswith(".")
+                                and not is_companion(x)):
                     files.append(SourceFile(path=f, dataset=dataset_for(f, p), explicit=False,
                                             licence=licence_for(f)))
             else:

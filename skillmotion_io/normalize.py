@@ -234,7 +234,8 @@ def normalize_clip(clip: ConvertedClip, *, dataset: str, licence: str | None, co
             traj, kinematics, None if clip.contacts is None else np.asarray(traj.contacts, dtype=np.float64))
     stem = clip.source_path.stem
     clip_name = clip.name if clip.name and clip.name != stem else None
-    auto_label, auto_aliases = label_from_name(clip_name or stem, dataset_category(clip.source_path))
+    auto_label, auto_aliases = (clip.label, clip.aliases) if clip.label else \
+        label_from_name(clip_name or stem, dataset_category(clip.source_path))
     prov = Provenance(
         source_kind="motion_library", converter=converter, converter_version=converter_version, dataset=dataset,
         original_file=clip.source_path.name, original_sha256=file_sha256(clip.source_path), licence=licence,

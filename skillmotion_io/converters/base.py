@@ -37,6 +37,8 @@ class ConvertedClip:
     root_quat_wxyz: np.ndarray
     facts: dict[str, object] = field(default_factory=dict)
     name: str | None = None  # the clip's name when a file holds several
+    label: str | None = None  # the clip's label when the source records one (else derived from its name)
+    aliases: tuple[str, ...] = ()  # with ``label``: the aliases the source records
     body_names: tuple[str, ...] | None = None
     body_pos: np.ndarray | None = None
     body_quat_wxyz: np.ndarray | None = None
@@ -57,6 +59,11 @@ class SourceConverter(abc.ABC):
     @abc.abstractmethod
     def sniff(self, path: Path) -> bool:
         """Cheap content check: could ``path`` be in this format?"""
+
+    def is_companion(self, path: Path) -> bool:
+        """Whether ``path`` is a companion file that this format's reader reads beside a source file (a
+        sidecar holding the rate): a directory walk neither converts it nor reports it. Default: none."""
+        return False
 
     def claims(self, path: Path, head: bytes) -> bool:
         """Whether the file's name or its leading bytes ``head`` say it is meant to be in this format.

@@ -13,6 +13,7 @@ load raises.
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 from skillmotion_io.converters.base import DEFAULT_PRIORITY, ENTRY_POINT_GROUP, SourceConverter
 from skillmotion_io.core.errors import UsageError
@@ -36,3 +37,8 @@ def get_converter(format_id: str) -> SourceConverter:
         known = ", ".join(sorted(converters)) or "none (is the skillmotion distribution installed?)"
         raise UsageError(f"unknown format {format_id!r}; known: {known}", field="--format")
     return converters[format_id]()
+
+
+def is_companion(path: Path) -> bool:
+    """Whether a registered format reads ``path`` beside a source file (a sidecar): not a source itself."""
+    return any(get_converter(fid).is_companion(path) for fid in available_converters())

@@ -31,11 +31,24 @@ def numpy_text_error(exc: Exception) -> str:
     return str(exc).split("; use `usecols`")[0]
 
 
-def sidecar_fps(path: Path) -> float | None:
+def read_sidecar(path: Path) -> dict | None:
+    """The sidecar ``NAME.json`` beside ``NAME.csv`` (``{"fps": N}``, and the label and aliases that
+    ``skillmotion export`` writes there), or None when there is none or it is not such a document."""
     side = path.with_suffix(".json")
-    if side.is_file():
-        fps = json.loads(side.read_text()).get("fps")
-        return float(fps) if fps else None
+    if not side.is_file():
+        return None
+    try:
+        doc = json.loads(side.read_text())
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and "fps" in doc else None
+
+
+def sidecar_fps(path: Path) -> float | None:
+    side = read_sidecar(path)
+    if side is not None:
+        fps = side.get("fps")
+        return float(fps) if isinstance(fps, int | float) and fps > 0 else None
     clip = manifest_clip(path)
     return float(clip["fps"]) if clip and clip.get("fps") else None
 
@@ -47,6 +60,10 @@ class UnitreeCsvConverter(SourceConverter):
     quaternion_order = "xyzw"
     default_fps: float | None = None
     suffixes = (".csv",)
+
+    def is_companion(self, path: Path) -> bool:
+        return path.suffix.lower() == ".json" and path.with_suffix(".csv").is_file() \
+            and read_sidecar(path.with_suffix(".csv")) is not None
 
     def sniff(self, path: Path) -> bool:
         if path.suffix.lower() != ".csv":
@@ -75,7 +92,10 @@ class UnitreeCsvConverter(SourceConverter):
         if rate is None or rate <= 0:
             raise conversion_error(path, "the file stores no frame rate: pass --fps or add a sidecar", field="fps")
         quat = unit_quaternions(path, to_wxyz(data[:, 3:7], self.quaternion_order), "root_quat")
-        return [ConvertedClip(source_path=path, fps=float(rate), joint_names=get_profile(profile_name).joint_names,
+        side = read_sidecar(path) or {}
+        label = side.get("label") if isinstance(side.get("label"), str) and side.get("label") else None
+        aliases = tuple(a for a in side.get("aliases") or () if isinstance(a, str)) if label else ()
+        return [ConvertedClip(label=label, aliases=aliases, source_path=path, fps=float(rate), joint_names=get_profile(profile_name).joint_names,
                               joint_pos=data[:, 7:], root_pos=data[:, :3], root_quat_wxyz=quat,
                               facts={"source_profile": profile_name, "quaternion_order": self.quaternion_order,
                                      "root_quat_norm_deviation": quat_norm_deviation(data[:, 3:7])})]

@@ -3,7 +3,8 @@
 The layout :class:`skillmotion_io.converters.unitree_csv.UnitreeCsvConverter` reads (and
 mjlab's ``csv_to_npz`` and Unitree's tools take). The file stores no rate: Unitree's LAFAN1
 retargets are 30 Hz and g1_moves 60 Hz, so the exporter writes one of those and records it
-in a sidecar ``NAME.json`` (``{"fps": N}``), which the converter reads.
+in a sidecar ``NAME.json`` (``{"fps": N, "label": ..., "aliases": [...]}``), which the converter reads,
+so a round trip through a folder keeps the rate and the label.
 """
 
 from __future__ import annotations
@@ -27,11 +28,11 @@ class UnitreeCsvExporter(MotionExporter):
     format_id = "unitree-csv"
     description = ("Unitree retarget CSV: no header, 36 columns (root x,y,z; root quaternion x,y,z,w; 29 joints "
                    "in the G1 order), 8 decimals; 30 Hz (Unitree's LAFAN1 retargets) unless --fps 60 "
-                   "(g1_moves); the rate goes to a sidecar NAME.json, {\"fps\": N}")
+                   "(g1_moves); the rate, label and aliases go to a sidecar NAME.json, {\"fps\": N, \"label\": ...}")
     suffix = ".csv"
     default_fps = 30.0
     rates = (30.0, 60.0)
-    drops = (*COMMON_DROPS, "velocities (readers derive them)", "body states", "the frame rate inside the file "
+    drops = (*(d for d in COMMON_DROPS if d != "labels and aliases"), "velocities (readers derive them)", "body states", "the frame rate inside the file "
              "(written to the sidecar NAME.json instead)")
 
     def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
@@ -42,5 +43,6 @@ class UnitreeCsvExporter(MotionExporter):
         np.savetxt(buf, rows, delimiter=",", fmt=f"%.{DECIMALS}f")
         sidecar = path.with_suffix(".json")
         write_bytes_atomic(path, buf.getvalue().encode())
-        write_bytes_atomic(sidecar, (json.dumps({"fps": m.fps}) + "\n").encode())
+        side = {"fps": m.fps, "label": asset.semantic.label, "aliases": list(asset.semantic.aliases)}
+        write_bytes_atomic(sidecar, (json.dumps(side) + "\n").encode())
         return ExportedFile(asset.id, path, self.format_id, m.fps, m.num_frames, extra_files=(sidecar,))
