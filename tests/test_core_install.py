@@ -122,9 +122,8 @@ def test_require_names_the_extra():
 def test_numpy_kinematics_agree_with_mujoco(core_library):
     """The core install's forward kinematics (MJCF read with NumPy) and MuJoCo's, on a real clip."""
     pytest.importorskip("mujoco")
-    from skillmotion_io.kinematics import MujocoKinematics
+    from skillmotion_io.kinematics import MjcfKinematics, MujocoKinematics
     from skillmotion_io.library.store import Library
-    from skillmotion_io.mjcf_kinematics import MjcfKinematics
 
     library = Library(core_library)
     traj = library.get(library.ids()[0]).trajectory

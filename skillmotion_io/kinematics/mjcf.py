@@ -1,10 +1,10 @@
-"""Forward kinematics read from an MJCF file with NumPy, for installs without MuJoCo.
+"""The NumPy backend: forward kinematics read from an MJCF file, for installs without MuJoCo.
 
 Converting, validating and exporting need where bodies and collision geometry are, not
 dynamics, so the core install computes them from the model's kinematic tree: body
 frames, hinge and slide joints, a free root, and the colliding primitives (spheres,
 capsules, boxes, cylinders, ellipsoids; mesh geoms are visual and dropped, as
-:func:`skillmotion_io.kinematics.strip_visuals` drops them for MuJoCo). It follows
+:func:`skillmotion_io.kinematics.mujoco.strip_visuals` drops them for MuJoCo). It follows
 ``mj_kinematics`` step by step, so it agrees with MuJoCo to rounding
 (tests/test_core_install.py compares the two on real clips). Frames are computed for all
 time steps at once.
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io.kinematics import BodyStates, RobotKinematics
+from skillmotion_io.kinematics.base import BodyStates, RobotKinematics
 from skillmotion_io.rotations import quat_mul, quat_normalize
 
 _GEOM_DEFAULTS = {"type": "sphere", "contype": "1", "conaffinity": "1", "pos": "0 0 0", "quat": "1 0 0 0",
