@@ -16,6 +16,7 @@ from composer.api import ComposeOutcome, plan_and_compose
 from composer.compose import METHODS
 from composer.config import DEFAULT_CONFIG, ComposerConfig, RoutingConfig
 from composer.verify import load_verifier
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, print_json
 from skillmotion_io.errors import UsageError
 
@@ -42,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--planner", choices=("offline", "llm"), default="offline",
                    help="offline: deterministic parser (default); llm: an OpenAI-compatible endpoint "
                         "(SKILLMOTION_LLM_BASE_URL, SKILLMOTION_LLM_MODEL, SKILLMOTION_LLM_API_KEY)")
-    p.add_argument("--delta", type=float, default=DEFAULT_CONFIG.delta, help="d threshold: seam below, bridge at "
+    p.add_argument("--delta", type=args_.THRESHOLD, default=DEFAULT_CONFIG.delta, help="d threshold: seam below, bridge at "
                    f"or above (default {DEFAULT_CONFIG.delta})")
     p.add_argument("--no-continuity", action="store_true", help="ablation: weighted costs do not rank candidates")
     p.add_argument("--no-compatibility", action="store_true",
@@ -55,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         "twist2,holosoma-wbt-ppo,holosoma-loco): candidates are ranked by their own tracker's "
                         "evidence, ties go to the earlier name, and each segment of the result names its tracker "
                         "(transitions the incoming skill's). Default: --tracker alone for the whole sequence")
-    p.add_argument("--verify", type=int, default=0, metavar="N",
+    p.add_argument("--verify", type=args_.COUNT_OR_ZERO, default=0, metavar="N",
                    help="CHOREO: execute up to N candidate transitions per boundary briefly in MuJoCo (the "
                         "predecessor's last second, the transition, the successor's first second) where the best "
                         "has no evidence for the tracker or the runner-up is close, and keep the first that survives "

@@ -19,6 +19,7 @@ from composer.cli import exit_code, outcome_dict, print_outcome
 from runner.cli import print_single
 from skillmotion.pipeline import compose_into, run_reference
 from skillmotion_io.admission import admit
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, library_summary, print_asset, print_library
 from skillmotion_io.codecs import write_asset
@@ -47,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output directory (default: demo_out)")
     p.add_argument("--motions", type=Path, default=None, help="a motions folder laid out like ../shared/motions")
     p.add_argument("--generated", action="store_true", help="use generated clips even where real ones exist")
-    p.add_argument("--clips", type=int, default=4, help="how many real clips to convert (default: 4)")
+    p.add_argument("--clips", type=args_.COUNT, default=4, help="how many real clips to convert (default: 4)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 

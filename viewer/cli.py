@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
 from skillmotion_io.errors import UsageError
 
@@ -51,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--screenshot", type=Path, metavar="OUT.png",
                    help="render the layout to a PNG in a headless Rerun viewer (needs Vulkan; software "
                         "rendering works: Mesa's llvmpipe)")
-    p.add_argument("--frame", type=int, metavar="N",
+    p.add_argument("--frame", type=args_.frame_index, metavar="N",
                    help="with --screenshot: the frame to show (a run's N-th control step; negative counts from "
                         "the end; default 0)")
     p.add_argument("--scene-only", action="store_true", help="with --screenshot: capture the 3D view only")

@@ -19,6 +19,8 @@ from skillmotion_io.library.store import Library, is_library
 from skillmotion_io.model.asset import SkillAsset
 
 EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
+CODE_NO_INPUT = "SKM001"  # a named input (file, folder, library) does not exist: the same code in every command
+_documents = [0]
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
@@ -35,6 +37,17 @@ def print_json(obj: Any) -> None:
     by dataset, an integer) are written as ``json.dumps`` writes them (``"null"``, ``"3"``)."""
     option = orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
     sys.stdout.write(orjson.dumps(obj, option=option).decode() + "\n")
+    _documents[0] += 1
+
+
+def documents_printed() -> int:
+    """How many JSON documents this process printed (a failure after one prints no second one)."""
+    return _documents[0]
+
+
+def no_input(path: str | Path, what: str = "no such file or directory") -> UsageError:
+    """The error for a named input that does not exist (SKM001, exit 2), the same in every command."""
+    return UsageError(what, code=CODE_NO_INPUT, path=path)
 
 
 def interactive() -> bool:
@@ -55,14 +68,18 @@ def load_asset(spec: str, library: Path | None) -> tuple[str, SkillAsset]:
     """An asset from a path, or from an id when ``--library`` is given."""
     path = Path(spec)
     if library is not None and not path.exists():
+        if not Path(library).exists():
+            raise no_input(library, "no such library")
         with Library(library) as lib:
             return f"{library}#{spec}", lib.get(spec)
     if "#" in spec and not path.exists():
         lib_path, asset_id = spec.split("#", 1)
+        if not Path(lib_path).exists():
+            raise no_input(lib_path, "no such library")
         with Library(lib_path) as lib:
             return spec, lib.get(asset_id)
     if not path.exists():
-        raise UsageError("no such file (to name an asset by id, add --library LIB)", path=spec)
+        raise no_input(spec, "no such file (to name an asset by id, add --library LIB)")
     return spec, read_asset(path)
 
 

@@ -8,6 +8,7 @@ import textwrap
 from functools import partial
 from pathlib import Path
 
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import (
     EXIT_INVALID,
     EXIT_OK,
@@ -57,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--library", "-L", type=Path, metavar="LIB", help="a library: SRC may then be asset ids in it")
     p.add_argument("--format", "-f", required=True, metavar="F", help=f"the format to write: {formats}")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT", help="output file or directory")
-    p.add_argument("--fps", type=float, help="rate to write at (default: the format's, see above)")
+    p.add_argument("--fps", type=args_.RATE, help="rate to write at (default: the format's, see above)")
     p.add_argument("--select", metavar="GLOB", help="with a library: only ids matching this glob (e.g. 'composed/*')")
     p.add_argument("--include-quarantined", action="store_true",
                    help="with a library: also export assets the admission gate quarantined")

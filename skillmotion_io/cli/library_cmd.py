@@ -9,6 +9,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, print_asset
 from skillmotion_io.errors import LibraryError
@@ -46,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "to the library. The composer inserts it between skills too different to seam directly.")
     stand.add_argument("library", type=Path)
     stand.add_argument("--profile", default="unitree_g1_29dof")
-    stand.add_argument("--seconds", type=float, default=3.0)
+    stand.add_argument("--seconds", type=args_.SECONDS, default=3.0, help="how long the pose is held (default 3)")
     stand.add_argument("--json", action="store_true")
     stand.set_defaults(func=run_add_standing)
     rm = lsub.add_parser(
@@ -121,7 +122,7 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
     ct.add_argument("--out", type=Path, metavar="NEWLIB",
                     help="write the result as a new library here (a missing path or an empty directory) and "
                          "leave LIB as it is")
-    ct.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    ct.add_argument("--workers", type=args_.WORKERS, default=None, help="worker processes (default: CPU count)")
     ct.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler")
     ct.add_argument("--json", action="store_true",
                     help="print the figures as one JSON document: per tracker assets checked, passed, warned, "

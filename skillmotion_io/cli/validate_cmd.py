@@ -9,6 +9,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import (
     EXIT_INVALID,
     EXIT_OK,
@@ -16,9 +17,11 @@ from skillmotion_io.cli.common import (
     add_json_flag,
     discover,
     error,
+    no_input,
     print_json,
     progress,
 )
+from skillmotion_io.errors import UsageError
 from skillmotion_io.executor import make_executor, map_unordered
 from skillmotion_io.validation.codes import CODES
 from skillmotion_io.validation.findings import Finding, Report
@@ -33,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Check SkillMotion assets (*.skm.zarr, *.skm.zip, *.mcap) and libraries (*.skm-lib) "
                     "against the spec, layer by layer: container, schema and version, arrays, embodiment, "
                     "consistency, boundaries. Each finding has a stable code (see spec/SPEC.md section 8).",
-        epilog="Exit codes: 0 all valid, 1 something invalid, 2 usage error. "
+        epilog="Exit codes: 0 all valid, 1 something invalid, 2 usage error (SKM001: a PATH that does not exist). "
+               "PATH may be LIB#ID, the form reports name library assets by, to check one asset. "
                "Example: skillmotion validate library.skm-lib --select SKM3,SKM501 --json")
     p.add_argument("paths", nargs="+", metavar="PATH", help="asset files, directories (searched) or libraries")
     add_json_flag(p)
@@ -42,14 +46,40 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also run layer 6: forward kinematics against the floor (ground penetration, foot "
                         "skating, accelerations); needs the robot model (skillmotion assets fetch mjlab)")
     p.add_argument("--select", metavar="CODES", help="comma-separated codes or prefixes to report (e.g. SKM3,SKM501)")
-    p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
+    p.add_argument("--workers", type=args_.WORKERS, default=None, help="parallel worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead")
     p.add_argument("--quiet", "-q", action="store_true", help="print only invalid files and the summary")
     p.set_defaults(func=run)
 
 
-def _validate_one(path: Path, options: ValidationOptions) -> list[dict[str, Any]]:
-    return [r.to_dict(strict=options.strict) for r in validate_path(path, options)]
+def _validate_one(target: tuple[Path, str | None], options: ValidationOptions) -> list[dict[str, Any]]:
+    path, asset_id = target
+    reports = [r.to_dict(strict=options.strict) for r in validate_path(path, options)]
+    return reports if asset_id is None else [r for r in reports if r["id"] == asset_id]
+
+
+def targets(specs: list[str]) -> list[tuple[Path, str | None]]:
+    """What to check: each path (folders searched), or a library and one asset id for ``LIB#ID`` (the form
+    validate prints). A path that does not exist is a usage error (SKM001), as in every command."""
+    from skillmotion_io.library.store import Library, is_library
+
+    out: list[tuple[Path, str | None]] = []
+    for spec in specs:
+        path = Path(spec)
+        if not path.exists() and "#" in spec:
+            lib_path, asset_id = spec.split("#", 1)
+            if not Path(lib_path).exists():
+                raise no_input(lib_path, "no such library")
+            if not is_library(lib_path):
+                raise UsageError("not a library (LIB#ID names an asset in a library folder)", path=lib_path)
+            with Library(lib_path) as lib:
+                lib.entry(asset_id)  # an unknown id: SKM602, naming similar ids
+            out.append((Path(lib_path), asset_id))
+        elif not path.exists() and not path.is_symlink():
+            raise no_input(spec)
+        else:
+            out.extend((p, None) for p in discover([spec]))
+    return out
 
 
 def parse_select(text: str | None) -> tuple[str, ...] | None:
@@ -69,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         error(str(exc))
         return EXIT_USAGE
     options = ValidationOptions(select=select, strict=args.strict, motion=args.motion)
-    paths = list(discover(args.paths))
+    paths = targets(args.paths)
     if not paths:
         error("no SkillMotion assets or libraries found under " + ", ".join(args.paths))
         return EXIT_USAGE

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from sources.cli_options import add_ingest_options
 from sources.ingest import finish_command
@@ -28,12 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", "--library", dest="library", type=Path, required=True, metavar="LIBRARY")
     p.add_argument("--model", type=Path, metavar="DIR", help="a model directory or card (default: built in)")
     p.add_argument("--labels", help="comma-separated labels (default: every label the model knows)")
-    p.add_argument("--per-label", type=int, default=DEFAULT_PER_LABEL,
+    p.add_argument("--per-label", type=args_.COUNT, default=DEFAULT_PER_LABEL,
                    help=f"motions per label (default {DEFAULT_PER_LABEL})")
-    p.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
-    p.add_argument("--guidance", type=float, help="classifier-free guidance scale (default: the card's)")
-    p.add_argument("--steps", type=int, help="DDIM steps (default: the card's)")
-    p.add_argument("--limit", type=int, metavar="N", help="keep only the first N motions (e.g. to track-check a few)")
+    p.add_argument("--seed", type=args_.SEED, default=0, help="sampling seed (default 0)")
+    p.add_argument("--guidance", type=args_.FINITE, help="classifier-free guidance scale (default: the card's)")
+    p.add_argument("--steps", type=args_.COUNT, help="DDIM steps (default: the card's)")
+    p.add_argument("--limit", type=args_.COUNT, metavar="N", help="keep only the first N motions (e.g. to track-check a few)")
     p.add_argument("--list-labels", action="store_true", help="print the model's labels and card and exit")
     add_ingest_options(p, report_name="generate_report.json", workers_help="worker processes for admission (default 1)")
     p.set_defaults(func=run)

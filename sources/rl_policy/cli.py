@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.errors import UsageError
 from sources.cli_options import add_ingest_options
@@ -29,8 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plan", choices=("wide",), help="instead of a set, a plan of --count schedules drawn "
                    "(seeded, deterministic) from the named grammar: speeds, turns in place and while walking, curves, "
                    "stop-and-go, side steps, backwards, diagonals")
-    p.add_argument("--count", type=int, default=1000, help="rollouts in the plan (default 1000)")
-    p.add_argument("--seed", type=int, default=0, help="the plan's seed (default 0)")
+    p.add_argument("--count", type=args_.COUNT, default=1000, help="rollouts in the plan (default 1000)")
+    p.add_argument("--seed", type=args_.SEED, default=0, help="the plan's seed (default 0)")
     p.add_argument("--only", nargs="+", metavar="NAME", help="run only these rollouts (names or globs)")
     p.add_argument("--tracker", metavar="NAME", help="override the set's policy: a tracker name or a declarative "
                                                     "spec (.json) whose observation reads the command")
