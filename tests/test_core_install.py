@@ -21,7 +21,7 @@ import pytest
 from skillmotion_io.extras import EXTRA_OF_MODULE, MissingExtra, require
 
 REPO = Path(__file__).resolve().parents[1]
-BLOCKED = ("mujoco", "rerun", "matplotlib", "onnxruntime", "torch", "onnx", "dask", "distributed", "pyarrow")
+BLOCKED = ("mujoco", "rerun", "matplotlib", "onnxruntime", "torch", "onnx", "dask", "distributed")  # pyarrow is core
 CLIP = "g1_moves/dance/J_Dance2_Salsa/retarget/J_Dance2_Salsa.csv"
 
 SITECUSTOMIZE = f'''

@@ -58,10 +58,10 @@ def test_crash_before_index_commit_keeps_the_library(tmp_path, monkeypatch):
     with Library(path, mode="a") as lib:
         lib.add_many(first)
 
-    def crash(self, doc):
-        raise OSError("killed before the index was replaced")
+    def crash(self, generation, **record):
+        raise OSError("killed before the commit record was written")
 
-    monkeypatch.setattr(store.Library, "_write_index", crash)
+    monkeypatch.setattr(store.Library, "_write_record", crash)
     with Library(path, mode="a") as lib, pytest.raises(OSError):
         lib.add_many(second)  # rows were written; the commit point was not reached
     monkeypatch.undo()
@@ -105,15 +105,60 @@ def test_partitions_separate_embodiments(tmp_path):
 
 
 def test_damaged_index_is_a_coded_error(tmp_path):
+    """A commit record of the wrong shape or a damaged index chunk: SKM601 naming it, never a traceback."""
     path = tmp_path / "l.skm-lib"
     with Library(path, mode="a") as lib:
         lib.add(generated_clip("wave", seconds=1.0))
-    (path / "index.json").write_text(json.dumps({"kind": "something-else"}))
+    record = sorted((path / "index" / "log").glob("*.json"))[-1]
+    good = record.read_bytes()
+    for doc in ({"kind": "something-else"}, [], {**json.loads(good), "generation": "two"},
+                {**json.loads(good), "chunks": "x"}, {**json.loads(good), "partitions": []}):
+        record.write_text(json.dumps(doc))
+        with pytest.raises(LibraryError) as err:
+            Library(path)
+        assert err.value.code == "SKM601", doc
+        [report] = validate_path(path)
+        assert report.codes == ["SKM601"]
+    record.write_bytes(good)
+    chunk = next((path / "index" / "chunks").glob("*.parquet"))
+    chunk.write_bytes(chunk.read_bytes()[:40])  # a damaged chunk: the snapshot cannot be read, and says which
     with pytest.raises(LibraryError) as err:
         Library(path)
-    assert err.value.code == "SKM601"
-    [report] = validate_path(path)
-    assert report.codes == ["SKM601"]
+    assert err.value.code == "SKM601" and chunk.name in err.value.message
+
+
+def test_a_torn_commit_leaves_the_previous_snapshot(tmp_path):
+    path = tmp_path / "l.skm-lib"
+    with Library(path, mode="a") as lib:
+        lib.add(generated_clip("wave", seconds=1.0).replace(id="one"))
+        lib.add(generated_clip("squat", seconds=1.0).replace(id="two"))
+    record = sorted((path / "index" / "log").glob("*.json"))[-1]
+    record.write_bytes(record.read_bytes()[:37])  # torn: a copy or a file system without atomic writes
+    lib = Library(path)
+    assert lib.ids() == ["one"] and lib.generation == int(record.stem) - 1
+    with Library(path, mode="a") as lib:  # the next writer takes the torn generation's place
+        lib.add(generated_clip("squat", seconds=1.0).replace(id="two"))
+    assert Library(path).ids() == ["one", "two"] and all(r.is_valid() for r in validate_path(path))
+
+
+@pytest.mark.parametrize("doc", [[], None, {"format_version": "0.2", "kind": "skillmotion-library", "assets": "x",
+                                            "partitions": {}},
+                                 {"format_version": "0.2", "kind": "skillmotion-library", "partitions": {},
+                                  "assets": [{"id": "a", "offset": 0, "length": 1, "metadata": {}}]},
+                                 {"format_version": "0.2", "kind": "skillmotion-library", "generation": "two",
+                                  "partitions": {}, "assets": []}])
+def test_a_legacy_index_of_the_wrong_shape_is_skm601(tmp_path, doc, capsys):
+    from skillmotion_io.cli.main import main
+
+    path = tmp_path / "old.skm-lib"
+    path.mkdir()
+    (path / "index.json").write_text(json.dumps(doc))
+    with pytest.raises(LibraryError) as err:
+        Library(path)
+    assert err.value.code == "SKM601" and "index.json" in str(err.value.path)
+    assert main(["library", "ls", str(path)]) == 1
+    captured = capsys.readouterr()
+    assert "SKM601" in captured.err and "internal error" not in captured.err and len(captured.err.splitlines()) == 1
 
 
 def test_get_many_reads_the_same_assets_in_the_order_asked(tmp_path):

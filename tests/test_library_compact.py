@@ -21,6 +21,7 @@ from skillmotion_io.spec_resources import schema_registry
 from skillmotion_io.synthetic import generated_clip
 from skillmotion_io.validation.validator import validate_path
 from skillmotion_spec import SCHEMA_DIR
+from tests.library_edit import edit_index, latest_record_path
 
 CREATED = "2026-01-01T00:00:00Z"
 BLOCK_ROWS = 512  # rows per copy step: several steps per partition, so kills land inside one too
@@ -106,11 +107,11 @@ def test_rm_is_one_recorded_commit_and_unknown_ids_change_nothing(prepared, tmp_
     assert all({"partition", "offset", "length"} <= set(r) for r in lib.removed)
     replaced = _assets()[1].trajectory.num_frames  # a/1's first version
     assert sum(dead_rows(lib).values()) == sum(r["length"] for r in lib.removed) + replaced
-    index = (path / "index.json").read_bytes()
+    index = latest_record_path(path).read_bytes()
     with Library(path, mode="a") as w, pytest.raises(LibraryError) as err:
         w.remove(["a/2", "no/such"], missing_ok=False)
     assert err.value.code == "SKM602" and "no/such" in err.value.message
-    assert (path / "index.json").read_bytes() == index  # nothing removed, nothing rewritten
+    assert latest_record_path(path).read_bytes() == index  # nothing removed, nothing rewritten
     assert all(r.is_valid() for r in validate_path(path))
 
 
@@ -125,8 +126,8 @@ def test_compaction_frees_the_rows_and_keeps_every_asset(prepared, tmp_path):
     assert len(result.partitions_rewritten) == 2 and len(result.partitions_dropped) == 1
     assert sorted(result.arrays_removed) == sorted([p for p, _ in old["partitions"].values()] + old["profiles"])
     assert not any(p.name.startswith(".") and p.name != ".lock" for p in path.iterdir())
-    schema = json.loads((SCHEMA_DIR / "library_index.schema.json").read_text())
-    for index in (src / "index.json", path / "index.json"):  # 'removed' before, 'array' after
+    schema = json.loads((SCHEMA_DIR / "library_commit.schema.json").read_text())
+    for index in (latest_record_path(src), latest_record_path(path)):  # chunks before, 'array' after
         Draft202012Validator(schema, registry=schema_registry()).validate(json.loads(index.read_text()))
     again = compact_library(path)
     assert again.generation == again.generation_before and not again.partitions_rewritten
@@ -197,10 +198,14 @@ def test_an_array_path_outside_the_partition_is_refused(prepared, tmp_path):
     path = tmp_path / "lib.skm-lib"
     shutil.copytree(src, path)
     compact_library(path)
-    doc = json.loads((path / "index.json").read_text())
-    pid = next(iter(doc["partitions"]))
-    doc["partitions"][pid]["array"] = "../../elsewhere/frames"
-    (path / "index.json").write_text(json.dumps(doc))
+    pids = []
+
+    def foreign(doc, rows):
+        pids.append(next(iter(doc["partitions"])))
+        doc["partitions"][pids[0]]["array"] = "../../elsewhere/frames"
+
+    edit_index(path, foreign)
+    pid = pids[0]
     with pytest.raises(LibraryError) as err:
         Library(path)
     assert err.value.code == "SKM601" and err.value.field == f"partitions.{pid}.array"

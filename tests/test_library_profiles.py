@@ -8,7 +8,6 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import orjson
 import pytest
 import zarr
 
@@ -23,6 +22,7 @@ from skillmotion_io.library.profiles import profile_of, read_profiles
 from skillmotion_io.library.reindex import reindex_library
 from skillmotion_io.library.store import Library
 from skillmotion_io.standing import make_standing_asset
+from tests.library_edit import edit_index, latest_record_path, strip_profiles
 
 FIELDS = ("frames", "q", "qd", "qdd", "height", "v_heading", "contacts", "confidence", "vertical", "root_speed",
           "joint_speed", "speed_p95")
@@ -51,12 +51,7 @@ def _copy(src: Path, dst: Path) -> Path:
 
 def _strip_profiles(path: Path) -> None:
     """The library as a writer from before boundary profiles left it: no records, no arrays."""
-    doc = orjson.loads((path / "index.json").read_bytes())
-    for part in doc["partitions"].values():
-        part.pop("profiles", None)
-    for entry in doc["assets"]:
-        entry.pop("profile", None)
-    (path / "index.json").write_bytes(orjson.dumps(doc))
+    edit_index(path, strip_profiles)
     for arr in path.glob("parts/*/profiles*"):
         shutil.rmtree(arr)
 
@@ -122,9 +117,9 @@ def test_reindex_stores_the_same_profiles_once_and_atomically(real_library, tmp_
         for aid, p in ours.profiles.items():
             assert lib.entry(aid).profile.sha256 == ref.entry(aid).profile.sha256
             assert np.array_equal(p.q, theirs.profiles[aid].q)
-    index = (bare / "index.json").read_bytes()
+    index = latest_record_path(bare).read_bytes()
     again = reindex_library(bare)
-    assert again.profiled == 0 and again.kept == len(ours.profiles) and (bare / "index.json").read_bytes() == index
+    assert again.profiled == 0 and again.kept == len(ours.profiles) and latest_record_path(bare).read_bytes() == index
     assert _compositions(bare, PLANS[:2])[0] == _compositions(real_library, PLANS[:2])[0]
 
 
@@ -138,10 +133,13 @@ def test_a_stale_profile_is_not_used_and_the_asset_is_read(real_library, tmp_pat
         q = np.array(old.trajectory.joint_pos)
         q[:, 3] += 0.05  # the asset changes
         lib.add(old.replace(trajectory=old.trajectory.with_arrays(joint_pos=q)), replace=True)
-    doc = orjson.loads((lib_path / "index.json").read_bytes())
-    entry = next(e for e in doc["assets"] if e["id"] == aid)
-    entry["profile"] = old_record  # ... and its profile still describes the old content
-    (lib_path / "index.json").write_bytes(orjson.dumps(doc))
+
+    def keep_old_record(doc, rows):  # ... and its profile still describes the old content
+        row = next(r for r in rows if r["id"] == aid)
+        row.update(profile_offset=old_record["offset"], profile_count=old_record["count"],
+                   profile_content_sha256=old_record["content_sha256"], profile_sha256=old_record["sha256"])
+
+    edit_index(lib_path, keep_old_record)
     with Library(lib_path) as lib:
         read = read_profiles(lib, lib.ids())
         assert read.stale == [aid] and not read.missing and not read.damaged
@@ -222,11 +220,15 @@ def test_the_compose_benchmark_reads_only_the_spliced_clips_from_disk(real_libra
 
 def test_a_profiles_array_outside_its_partition_is_refused(real_library, tmp_path, capsys):
     lib_path = _copy(real_library, tmp_path / "foreign.skm-lib")
-    doc = orjson.loads((lib_path / "index.json").read_bytes())
-    pid = next(iter(doc["partitions"]))
-    doc["partitions"][pid]["profiles"]["array"] = "../../elsewhere/profiles"
-    (lib_path / "index.json").write_bytes(orjson.dumps(doc))
+    pids = []
+
+    def foreign(doc, rows):
+        pids.append(next(iter(doc["partitions"])))
+        doc["partitions"][pids[0]]["profiles"]["array"] = "../../elsewhere/profiles"
+
+    edit_index(lib_path, foreign)
+    pid = pids[0]
     assert cli_main(["library", "reindex", str(lib_path)]) == 1
     err = capsys.readouterr().err
-    assert "SKM601" in err and f"partitions.{pid}.profiles.array" in err and "index.json" in err
+    assert "SKM601" in err and f"partitions.{pid}.profiles.array" in err and "index/log/" in err
     assert "Traceback" not in err

@@ -20,7 +20,7 @@ from __future__ import annotations
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from fnmatch import fnmatchcase
 from functools import partial
 from pathlib import Path
@@ -247,5 +247,6 @@ def _commit(lib: Library, checked: list[Checked]) -> None:
         if c.feasibility is not None:
             boundary = meta["boundary"]
             meta["boundary"] = {**boundary, "exit": {**boundary["exit"], "feasibility": c.feasibility.to_dict()}}
-        entries[c.id] = replace(e, metadata=meta)
+        entries[c.id] = IndexEntry.of(meta, partition=e.partition, offset=e.offset, length=e.length,
+                                      profile=e.profile, generation=lib.generation + 1)
     lib._commit(dict(lib.partitions), entries)

@@ -25,12 +25,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import zarr
 
 from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.commit import drop_superseded
 from skillmotion_io.library.locks import no_readers
 from skillmotion_io.library.profiles import DTYPE, ProfileArray, ProfileRecord, write_rows
-from skillmotion_io.library.store import CHUNK_ROWS, INDEX_FILE, IndexEntry, Library, Partition, is_library
+from skillmotion_io.library.store import CHUNK_ROWS, INDEX_FILE, Library, Partition, is_library
 
 BLOCK_ROWS = CHUNK_ROWS * 16  # rows copied per write (whole chunks)
 ARRAY_NAME = re.compile(r"^(frames|profiles)(-\d+)?$")
@@ -112,8 +112,7 @@ def compact_library(path: str | Path, *, on_step: Callable[[str], None] | None =
             fsync_tree(lib.path / "parts", files=False)
             step("synced")
             entries = {aid: e if e.partition not in moved else
-                       IndexEntry(id=e.id, partition=e.partition, offset=moved[e.partition][aid], length=e.length,
-                                  metadata=e.metadata, profile=records.get(aid))
+                       replace(e, offset=moved[e.partition][aid], profile=records.get(aid))
                        for aid, e in lib.entries.items()}
             lib._commit(parts, entries, removed=[])
             lib._arrays.clear()
@@ -142,8 +141,7 @@ def _rewrite(lib: Library, part: Partition, array_path: str, block_rows: int,
         else:
             spans.append([e.offset, e.offset + e.length])
     old = lib._frames(part.pid)
-    new = zarr.create_array(lib._store, name=array_path, shape=(total, part.width), dtype=np.dtype(part.dtype),
-                            chunks=(CHUNK_ROWS, part.width), zarr_format=3, overwrite=True)
+    new = lib.create_rows(array_path, (total, part.width), np.dtype(part.dtype), CHUNK_ROWS)
     block = max(CHUNK_ROWS, block_rows // CHUNK_ROWS * CHUNK_ROWS)
     buf = np.empty((0, part.width), dtype=new.dtype)
     written = 0
@@ -171,7 +169,7 @@ def _rewrite_profiles(lib: Library, part: Partition, generation: int) -> tuple[P
     if old is None or not live:
         return replace(part, profiles=None), {}
     try:
-        rows = np.asarray(zarr.open_array(lib._store, path=old.array, mode="r")[0:old.num_rows], dtype=DTYPE)
+        rows = np.asarray(lib.open_rows(old.array)[0:old.num_rows], dtype=DTYPE)
     except Exception:
         return replace(part, profiles=None), {}
     blocks, records, offset = [], {}, 0
@@ -196,6 +194,7 @@ def remove_strays(lib: Library, result: CompactionResult | Any) -> None:
     """
     for tmp in lib.path.glob(f".{INDEX_FILE}.tmp-*"):
         tmp.unlink(missing_ok=True)
+    drop_superseded(lib)  # index chunks, records and metadata files the snapshot no longer names
     named = {p.array_path for p in lib.partitions.values()} | \
         {p.profiles.array for p in lib.partitions.values() if p.profiles is not None}
     parts_dir = lib.path / "parts"

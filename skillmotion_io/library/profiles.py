@@ -18,20 +18,18 @@ or frames do not match are damaged: readers then load that asset's frames instea
 from __future__ import annotations
 
 import hashlib
-import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Protocol
 
 import numpy as np
 import zarr
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.index import IndexEntry, Partition, ProfileArray, ProfileRecord
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.motion_state import CandidateProfile, candidate_profile
 
-if TYPE_CHECKING:
-    from skillmotion_io.library.store import Library
+__all__ = ["ProfileArray", "ProfileRecord", "ProfileStore", "append_profiles", "read_profiles"]
 
 CHUNK_ROWS = 4096
 DTYPE = np.dtype("<f8")
@@ -85,75 +83,37 @@ def profile_of(asset: SkillAsset) -> CandidateProfile:
     return candidate_profile(asset.trajectory, asset.boundary.entry.candidates)
 
 
-@dataclass(frozen=True, kw_only=True)
-class ProfileArray:
-    """A partition's profile rows: the array, its committed row count and column layout."""
+class ProfileStore(Protocol):
+    """What profile reading and writing needs of a library: its entries, partitions and arrays."""
 
-    array: str
-    num_rows: int
-    columns: dict[str, tuple[int, int]]
+    entries: Mapping[str, IndexEntry]
+    partitions: dict[str, Partition]
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"array": self.array, "num_rows": self.num_rows, "columns": {k: list(v) for k, v in self.columns.items()}}
+    def entry(self, asset_id: str) -> IndexEntry: ...
 
-    @classmethod
-    def from_dict(cls, pid: str, d: dict[str, Any]) -> ProfileArray:
-        field_name = f"partitions.{pid}.profiles"
-        try:
-            array = str(d["array"])
-            out = cls(array=array, num_rows=int(d["num_rows"]),
-                      columns={k: (int(v[0]), int(v[1])) for k, v in d["columns"].items()})
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise LibraryError(f"partition {pid}: malformed profiles record ({exc})", code="SKM601",
-                               field=field_name) from None
-        if not re.fullmatch(rf"parts/{re.escape(pid)}/profiles(-\d+)?", array):
-            raise LibraryError(f"partition {pid}: profiles array {array!r} is not parts/{pid}/profiles[-N]",
-                               code="SKM601", field=f"{field_name}.array")
-        return out
+    def open_rows(self, path: str, *, write: bool = False) -> zarr.Array: ...
 
-
-@dataclass(frozen=True, kw_only=True)
-class ProfileRecord:
-    """Where an asset's profile rows are, what they were computed from, and their own checksum."""
-
-    offset: int
-    count: int
-    content_sha256: str  # of the asset's arrays when the profile was computed
-    sha256: str  # of the rows (little-endian float64, C order)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"offset": self.offset, "count": self.count, "content_sha256": self.content_sha256,
-                "sha256": self.sha256}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> ProfileRecord | None:
-        """The record, or None when absent or malformed (the asset is then read as unprofiled)."""
-        try:
-            return None if d is None else cls(offset=int(d["offset"]), count=int(d["count"]),
-                                              content_sha256=str(d["content_sha256"]), sha256=str(d["sha256"]))
-        except (KeyError, TypeError, ValueError):
-            return None
+    def create_rows(self, path: str, shape: tuple[int, int], dtype: np.dtype, chunk_rows: int) -> zarr.Array: ...
 
 
 def default_profile_path(pid: str) -> str:
     return f"parts/{pid}/profiles"
 
 
-def write_rows(lib: Library, path: str, start: int, block: np.ndarray, *, fresh: bool) -> None:
+def write_rows(lib: ProfileStore, path: str, start: int, block: np.ndarray, *, fresh: bool) -> None:
     """Write ``block`` at row ``start`` of the profile array ``path`` (created anew when ``fresh``)."""
     width = block.shape[1]
     if fresh:
-        arr = zarr.create_array(lib._store, name=path, shape=(start + len(block), width), dtype=DTYPE,
-                                chunks=(CHUNK_ROWS, width), zarr_format=3, overwrite=True)
+        arr = lib.create_rows(path, (start + len(block), width), DTYPE, CHUNK_ROWS)
     else:
-        arr = zarr.open_array(lib._store, path=path, mode="r+")
+        arr = lib.open_rows(path, write=True)
         if arr.shape[0] < start + len(block):
             arr.resize((start + len(block), width))
     if len(block):
         arr[start:start + len(block)] = block
 
 
-def append_profiles(lib: Library, pid: str, assets: list[SkillAsset], current: ProfileArray | None
+def append_profiles(lib: ProfileStore, pid: str, assets: list[SkillAsset], current: ProfileArray | None
                     ) -> tuple[ProfileArray, dict[str, ProfileRecord]]:
     """Compute the assets' profiles and append them to the partition's profile rows (uncommitted)."""
     n_joints = assets[0].trajectory.num_joints
@@ -193,21 +153,21 @@ class ProfileRead:
                 f"instead; 'skillmotion library reindex {library}' stores them")
 
 
-def check_profile(lib: Library, aid: str, block: np.ndarray, record: ProfileRecord,
+def check_profile(lib: ProfileStore, aid: str, block: np.ndarray, record: ProfileRecord,
                   columns: dict[str, tuple[int, int]]) -> tuple[str, CandidateProfile | None]:
     """``ok``, ``stale`` or ``damaged``, and the profile when ok."""
     e = lib.entries[aid]
-    if record.content_sha256 != e.metadata["trajectory"].get("content_sha256"):
+    if record.content_sha256 != e.content_sha256:
         return "stale", None
     if len(block) != record.count or rows_sha256(block) != record.sha256:
         return "damaged", None
     profile = from_rows(block, columns)
-    if profile.frames.tolist() != list(e.metadata["boundary"]["entry"]["candidates"]):
+    if profile.frames.tolist() != list(e.entry_candidates):
         return "stale", None
     return "ok", profile
 
 
-def read_profiles(lib: Library, ids: Iterable[str]) -> ProfileRead:
+def read_profiles(lib: ProfileStore, ids: Iterable[str]) -> ProfileRead:
     """The verified profiles of ``ids``: one read of each partition's profile rows."""
     out = ProfileRead()
     by_part: dict[str, list[str]] = {}
@@ -221,7 +181,7 @@ def read_profiles(lib: Library, ids: Iterable[str]) -> ProfileRead:
         arr = lib.partitions[pid].profiles
         assert arr is not None
         try:
-            rows = np.asarray(zarr.open_array(lib._store, path=arr.array, mode="r")[0:arr.num_rows], dtype=DTYPE)
+            rows = np.asarray(lib.open_rows(arr.array)[0:arr.num_rows], dtype=DTYPE)
             if rows.shape != (arr.num_rows, max(stop for _, stop in arr.columns.values())):
                 raise ValueError(f"shape {rows.shape}")
         except Exception:  # a missing or damaged array: every asset it holds is read from its frames

@@ -104,9 +104,9 @@ def _rebuild(lib: Library, pid: str, usable: dict[str, CandidateProfile], todo: 
     part = lib.partitions[pid]
     live: list[IndexEntry] = sorted((e for e in lib.entries.values() if e.partition == pid), key=lambda e: e.offset)
     columns = part.profiles.columns if part.profiles is not None else \
-        profile_columns(len(live[0].metadata["trajectory"]["joint_names"]))
+        profile_columns(len((part.shared or live[0].metadata["trajectory"])["joint_names"]))
     blocks: dict[str, np.ndarray] = {}
-    content = {e.id: str(e.metadata["trajectory"].get("content_sha256")) for e in live}  # verified equal
+    content = {e.id: str(e.content_sha256) for e in live}  # verified equal
     for e in live:
         if e.id not in todo:
             blocks[e.id] = to_rows(usable[e.id], columns)
