@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: demo test test-quick test-latest lock lint bench vectors clean vulkan
+.PHONY: demo test test-quick test-latest lock lint bench vectors clean vulkan chromium
 
 # mypy over every package under the name it is installed as: spec/ and bench/ install as
 # skillmotion_spec and skillmotion_bench, so they are checked through links of those names.
@@ -66,7 +66,15 @@ vulkan:
 	    (apt-get update -qq && apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null) || \
 	    echo "note: mesa-vulkan-drivers/libvulkan1 not installed; headless screenshot tests will skip"; }
 
-test: $(BIN)/.installed vulkan
+# The catalogue's browser tests drive Debian's Chromium headless (viewer/catalogue/headless.py).
+# Installed when missing and possible (root, Debian); without it those tests skip with the reason.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || \
+	  { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+	    (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) || \
+	    echo "note: chromium not installed; the catalogue's browser tests will skip"; }
+
+test: $(BIN)/.installed vulkan chromium
 	$(BIN)/ruff check .
 	$(MYPY)
 	$(BIN)/python -m pytest

@@ -1,0 +1,183 @@
+"""Drive headless Chromium over the DevTools protocol: the catalogue's browser tests and timings.
+
+The system's Chromium (Debian's ``chromium``) is started with a private profile and a
+DevTools port; one page is driven through its WebSocket (the ``websockets`` package, a dev
+dependency). ``python -m viewer.catalogue.headless SITE`` prints the page's own timings
+(``performance.now()``): load to first cards, and one filter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import contextlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome")
+
+
+def find_chromium() -> str | None:
+    """The browser executable: $SKILLMOTION_CHROMIUM, else the first of :data:`CHROMIUM_NAMES` on PATH."""
+    explicit = os.environ.get("SKILLMOTION_CHROMIUM")
+    if explicit:
+        return explicit if Path(explicit).is_file() else None
+    return next((p for p in map(shutil.which, CHROMIUM_NAMES) if p), None)
+
+
+class BrowserError(RuntimeError):
+    pass
+
+
+class Browser:
+    """One headless Chromium with one page; use as a context manager."""
+
+    def __init__(self, executable: str, *, width: int = 1400, height: int = 900) -> None:
+        self.profile = tempfile.mkdtemp(prefix="skm-chromium-")
+        args = [executable, "--headless=new", "--remote-debugging-port=0", f"--user-data-dir={self.profile}",
+                "--no-first-run", "--no-default-browser-check", "--disable-gpu", "--disable-extensions",
+                f"--window-size={width},{height}", "--allow-file-access-from-files", "about:blank"]
+        if hasattr(os, "geteuid") and os.geteuid() == 0:
+            args.insert(1, "--no-sandbox")  # Chromium refuses to run as root with its sandbox
+        self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        self._next = 0
+        self._stack = contextlib.ExitStack()
+        self.errors: list[str] = []  # exceptions the page threw
+        try:
+            self.ws = self._connect()
+            self.call("Page.enable")
+            self.call("Runtime.enable")
+            self.call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1,
+                      mobile=False)
+        except BaseException:
+            self.close()
+            raise
+
+    def _connect(self) -> Any:
+        from websockets.sync.client import connect
+
+        assert self.proc.stderr is not None
+        deadline = time.monotonic() + 30
+        port = None
+        while port is None and time.monotonic() < deadline:
+            line = self.proc.stderr.readline()
+            if not line and self.proc.poll() is not None:
+                raise BrowserError(f"chromium exited with {self.proc.returncode} before DevTools listened")
+            m = re.search(r"DevTools listening on ws://[^:]+:(\d+)/", line)
+            port = int(m.group(1)) if m else None
+        if port is None:
+            raise BrowserError("chromium did not open its DevTools port within 30 s")
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
+            pages = [t for t in json.loads(r.read()) if t.get("type") == "page"]
+        if not pages:
+            raise BrowserError("chromium has no page to drive")
+        return self._stack.enter_context(connect(pages[0]["webSocketDebuggerUrl"], max_size=None, open_timeout=10))
+
+    def __enter__(self) -> Browser:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._stack.close()
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        shutil.rmtree(self.profile, ignore_errors=True)
+
+    def call(self, method: str, **params: Any) -> dict[str, Any]:
+        self._next += 1
+        self.ws.send(json.dumps({"id": self._next, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv(timeout=60))
+            if msg.get("method") == "Runtime.exceptionThrown":
+                detail = msg["params"]["exceptionDetails"]
+                self.errors.append(str(detail.get("exception", {}).get("description", detail.get("text"))))
+            if msg.get("id") == self._next:
+                if "error" in msg:
+                    raise BrowserError(f"{method}: {msg['error'].get('message')}")
+                return msg.get("result", {})
+
+    def evaluate(self, expression: str) -> Any:
+        """The value of a JavaScript expression (awaited when it is a promise); a thrown error raises."""
+        res = self.call("Runtime.evaluate", expression=expression, awaitPromise=True, returnByValue=True)
+        if "exceptionDetails" in res:
+            detail = res["exceptionDetails"]
+            raise BrowserError(f"{expression[:60]}: {detail.get('exception', {}).get('description', detail)}")
+        return res["result"].get("value")
+
+    def open(self, url: str, ready: str, timeout_s: float = 30.0) -> None:
+        """Navigate to ``url`` and wait until the expression ``ready`` is truthy."""
+        self.call("Page.navigate", url=url)
+        self.wait_for(ready, timeout_s)
+
+    def wait_for(self, expression: str, timeout_s: float = 10.0) -> Any:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                value = self.evaluate(expression)
+            except BrowserError:
+                value = None
+            if value:
+                return value
+            time.sleep(0.05)
+        raise BrowserError(f"timed out waiting for {expression}" + (f"; the page threw: {self.errors[0]}"
+                                                                      if self.errors else ""))
+
+    def screenshot(self, clip: dict[str, float] | None = None) -> bytes:
+        params: dict[str, Any] = {"format": "png"}
+        if clip is not None:
+            params["clip"] = {**clip, "scale": 1}
+        return base64.b64decode(self.call("Page.captureScreenshot", **params)["data"])
+
+    def hover(self, x: float, y: float) -> None:
+        self.call("Input.dispatchMouseEvent", type="mouseMoved", x=x, y=y)
+
+
+LOADED = "typeof SKM !== 'undefined' && SKM.state.timing.loaded_ms"
+
+
+def page_timings(site: Path, executable: str, search: str | None = None) -> dict[str, Any]:
+    """The page's own timings for ``site``: navigation to first cards, and one filter (the first status
+    facet value, or a search for ``search``), each measured with ``performance.now()`` in the page."""
+    with Browser(executable) as b:
+        b.open((site.resolve() / "index.html").as_uri(), LOADED, timeout_s=60)
+        loaded = b.evaluate("SKM.state.timing")
+        total = b.evaluate("SKM.state.assets.length")
+        if search is not None:
+            ms = b.evaluate(f"(() => {{ SKM.state.search = {json.dumps(search)}; return SKM.apply(); }})()")
+        else:
+            ms = b.evaluate("(() => { const v = SKM.state.assets[0].status; const t0 = performance.now(); "
+                            "SKM.toggleFacet('status', v, true); return performance.now() - t0; })()")
+        shown = b.evaluate("SKM.state.matches.length")
+    return {"assets": total, "loaded_ms": round(loaded["loaded_ms"], 1), "render_ms": round(loaded["render_ms"], 1),
+            "filter_ms": round(ms, 1), "matches_after_filter": shown}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description="time a catalogue site in headless Chromium")
+    p.add_argument("site", type=Path)
+    p.add_argument("--search", help="time this search instead of a status filter")
+    args = p.parse_args(argv)
+    exe = find_chromium()
+    if exe is None:
+        print("no chromium on PATH (apt-get install chromium)", file=sys.stderr)
+        return 2
+    print(json.dumps(page_timings(args.site, exe, args.search)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
