@@ -8,12 +8,14 @@ BIN := $(VENV)/bin
 .PHONY: demo test test-quick test-latest lock lint bench vectors clean vulkan chromium
 
 # mypy over every package under the name it is installed as: spec/ and bench/ install as
-# skillmotion_spec and skillmotion_bench, so they are checked through links of those names.
+# skillmotion_spec and skillmotion_bench, so they are checked through links of those names. The studies
+# (bench/studies, not installed) run as scripts, so they are checked as the top-level modules they run as.
 TYPECHECK := build/typecheck
 MYPY = mkdir -p $(TYPECHECK) && ln -sfn ../../spec $(TYPECHECK)/skillmotion_spec && \
   ln -sfn ../../bench $(TYPECHECK)/skillmotion_bench && \
   MYPYPATH=$(TYPECHECK) $(BIN)/mypy -p skillmotion_spec -p skillmotion_io -p composer -p runner -p viewer \
-  -p sources -p skillmotion -p skillmotion_bench --ignore-missing-imports
+  -p sources -p skillmotion -p skillmotion_bench --exclude /studies/ --ignore-missing-imports && \
+  MYPYPATH=$(TYPECHECK):bench/studies $(BIN)/mypy --explicit-package-bases bench/studies --ignore-missing-imports
 
 # Everything installs from the hash-pinned lock (requirements/lock.txt, Python 3.11 on Linux x86_64), through
 # uv, itself pinned by requirements/bootstrap.txt. torch is the CPU build (torch==2.13.0+cpu): uv looks for it

@@ -42,8 +42,8 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
             policy: Any = None, make_predictor: Any = None) -> dict[str, Any]:
     """One episode of arm ``variant`` on the composed ``asset``: the episode record (a dict) with the
     supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``.
-    ``policy``: the recovery arm's ``RecoveryPolicy`` (default: the supervisor's; ``bench.recovery_trial``
-    gives others); ``make_predictor``: makes the fall predictor instead (``runner.supervise.run_supervised``)."""
+    ``policy``: the recovery arm's ``RecoveryPolicy`` (default: the supervisor's; the study
+    ``bench/studies/recovery_trial.py`` gives others); ``make_predictor``: makes the fall predictor instead (``runner.supervise.run_supervised``)."""
     from runner.fall_predict import FallPredictor
     from runner.jobs import is_routed, recovery_tracker_for, tracker_for
     from runner.reference import Reference

@@ -7,7 +7,7 @@ step is one ``mj_step(..., nstep=decimation)`` call in C.
 
 The model's own physics settings are kept (every collision geom collides with every other,
 Newton solver, tolerance 1e-8). Nearly all of a step's time is the constraint solver on the
-foot contacts (about 40 rows, 1-2 Newton iterations); ``bench/physics_cost.py`` measured the
+foot contacts (about 40 rows, 1-2 Newton iterations); ``bench/studies/physics_cost.py`` measured the
 alternatives with TWIST2 on the tracker benchmark's 30 trajectories and the 10 walks: floor-only
 collisions change 19 of the 40 records (same successes, mean joint error 0.0857 -> 0.0852 and
 0.0708 -> 0.0711 rad), tolerance 1e-6 and the CG solver change all 40, and none of them, nor

@@ -1,12 +1,12 @@
-"""The bridge study (bench.bridge_trial): which records it reruns, and the settings it may change."""
+"""The bridge study (bench/studies/bridge_trial.py): which records it reruns, and the settings it may change."""
 
 from __future__ import annotations
 
 import json
 
 import pytest
+from bridge_trial import bridged, configured
 
-from skillmotion_bench.bridge_trial import bridged, configured
 from skillmotion_bench.long_horizon import bench_composer
 
 

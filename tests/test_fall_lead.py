@@ -1,9 +1,9 @@
-"""The fall-lead frontier (bench.fall_lead) judged on recorded series: the lead is counted back from the
+"""The fall-lead frontier (bench/studies/fall_lead.py) judged on recorded series: the lead is counted back from the
 onset of the fall condition the recording ends in, and smaller thresholds warn earlier and more often."""
 
 from __future__ import annotations
 
-from skillmotion_bench.fall_lead import frontier, onset
+from fall_lead import frontier, onset
 
 CALM = {"height_drop_m": 0.0, "tilt_excess_rad": 0.0, "angmom": 0.0, "angmom_abs": 0.0, "unsupported_s": 0.0}
 

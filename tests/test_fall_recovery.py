@@ -8,8 +8,8 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 import pytest
+from fall_prediction import Push, pushed_episode, summary
 
-from bench.fall_prediction import Push, pushed_episode, summary
 from runner.fall_predict import DEFAULT_PREDICTOR, Prediction, PredictorConfig, reference_feet_down, tilt
 from runner.falls import PERSIST_STEPS
 from runner.recovery import (
@@ -218,7 +218,8 @@ def test_loco_warm_start_continues_from_a_hand_over():
 def test_recorded_signs_judged_again_warn_where_the_live_predictor_did(shared_motions, twist2_policy):
     """Calibration judges recorded values again (runner.fall_predict.first_warning): under the live
     thresholds it warns at the step the predictor did; higher thresholds warn later or not at all."""
-    from bench.fall_calibration import scaled
+    from fall_calibration import scaled
+
     from runner.fall_predict import first_warning
 
     ref = reference(shared_motions, WALK)

@@ -1,4 +1,4 @@
-"""The sign sweep (bench.fall_signs) on recorded series: a value that rises well before the falls'
+"""The sign sweep (bench/studies/fall_signs.py) on recorded series: a value that rises well before the falls'
 fall condition and never in completed runs is found as an early sign; one that rises only just before
 counts as late; a value that warns completed runs too is held to the false-alarm budget."""
 
@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from skillmotion_bench.fall_signs import first_held, low_pass, sweep
+from fall_signs import first_held, low_pass, sweep
 
 N, ONSET = 200, 150  # steps of 0.02 s; the falls' condition begins at step 150 (3 s)
 

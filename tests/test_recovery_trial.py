@@ -1,11 +1,11 @@
-"""Which episodes the recovery studies replay (bench.recovery_trial.cases): falls first, then completed
+"""Which episodes the recovery studies replay (bench/studies/recovery_trial.py: cases): falls first, then completed
 ones, of the plain CHOREO rows only, filtered by a task glob or by name."""
 
 from __future__ import annotations
 
 import json
 
-from skillmotion_bench.recovery_trial import cases
+from recovery_trial import cases
 
 
 def test_cases_pick_plain_falls_then_completed_by_task_glob_and_name(tmp_path):

@@ -309,13 +309,13 @@ def test_after_a_replan_each_remaining_skill_keeps_its_tracker_by_plan_index(lib
 
 
 def test_a_scheduled_takeover_on_a_calm_walk_settles_replans_and_completes(library):
-    """The benchmark's scheduled predictor (``bench.recovery_trial --lead``) through ``make_predictor``: on
+    """The benchmark's scheduled predictor (``bench/studies/recovery_trial.py --lead``) through ``make_predictor``: on
     the nominal walk, where nothing predicts a fall, the takeover comes at the scheduled 1.0 s; TWIST2
     settles to a stand, the walk is replanned from the measured state and completed, and no later sign
     takes over again."""
     from functools import partial
 
-    from skillmotion_bench.recovery_trial import ScheduledPredictor
+    from recovery_trial import ScheduledPredictor
 
     with Library(library) as lib:
         asset = lib.get(WALK)

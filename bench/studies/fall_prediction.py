@@ -13,9 +13,9 @@ it gives the lead time instead (persistent rule fired minus warning, over warned
 object of ``runner.fall_predict.ConfirmRule`` fields; default the predictor alone, ``{"by_condition":
 false, "hold_s": 0}``) says when a warning becomes a takeover: lead times are then the takeover's.
 
-    python -m bench.fall_prediction --clips twist2/example_motions/0807_yanjie_walk_008.pkl \
+    python bench/studies/fall_prediction.py --clips twist2/example_motions/0807_yanjie_walk_008.pkl \
         --forces 0,200,300,400 --directions 0,90,180
-    python -m bench.fall_prediction --clips gmt/motions/walk_stand.pkl --forces 300,400 \
+    python bench/studies/fall_prediction.py --clips gmt/motions/walk_stand.pkl --forces 300,400 \
         --directions 0,90,180,270 --recover --recovery-config '{"strategy": "stand"}' --summary
 """
 
@@ -49,8 +49,6 @@ from runner.scene import Scene, build_scene
 from runner.stepping import ContactClassifier, initial_state, proprio_of, step_physics
 from runner.trackers import make_tracker
 from runner.trackers.base import Tracker, TrackerSpec
-
-DEFAULT_MOTIONS = Path(__file__).resolve().parents[2] / "shared" / "motions"
 
 
 @dataclass(frozen=True)
@@ -161,6 +159,7 @@ def _json_option(ap: argparse.ArgumentParser, flag: str, text: str, cls: Any) ->
         ap.error(f"{flag}: {exc}")
 
 def main(argv: list[str] | None = None) -> int:
+    from skillmotion_bench.driver import DEFAULT_MOTIONS
     from skillmotion_io.convert_job import SourceFile, convert_file
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -1,7 +1,7 @@
 """Calibrate the fall predictor's thresholds against false alarms on plain composed runs.
 
 A false alarm is a prediction in an episode the tracker completes without help. The pushed
-clips of ``bench.fall_prediction`` say how early real falls are predicted; this script says how
+clips of ``fall_prediction`` say how early real falls are predicted; this script says how
 often plain runs are warned: CHOREO compositions of the long-horizon manifest's tasks, run with
 TWIST2 under a perturbation profile (default the benchmark's ``push``) through the stepping core,
 the predictor's values recorded every step. Tasks split by a hash of their id into a calibration
@@ -13,7 +13,7 @@ smallest factor with no warning on a completed calibration run. The fall conditi
 the predictor alone, confirmed by the fall condition, confirmed by a hold time) are judged on the
 same runs (``first_takeover``). Prints one JSON document.
 
-    python -m bench.fall_calibration --tasks 48 --scales 1,1.25,1.5,1.75,2 --holds 0.2,0.3,0.5
+    python bench/studies/fall_calibration.py --tasks 48 --scales 1,1.25,1.5,1.75,2 --holds 0.2,0.3,0.5
 """
 
 from __future__ import annotations
@@ -52,10 +52,10 @@ def scaled(config: PredictorConfig, factor: float) -> PredictorConfig:
 def plain_run(task: dict, library: str, perturb: str, seed: int) -> dict[str, Any]:
     """One plain (unsupervised) CHOREO episode of ``task`` with TWIST2: completed or not, and the
     predictor's values at every control step."""
-    from bench import long_horizon as lh
     from runner.execute import advance
     from runner.jobs import tracker_for
     from runner.stepping import Episode
+    from skillmotion_bench import long_horizon as lh
 
     job = lh.EpisodeJob(task_id=task["id"], plan=tuple(task["plan"]), method="choreo", variant="choreo",
                         library=library, seed=seed, perturb=perturb, joint_noise_rad=0.02)
@@ -85,7 +85,7 @@ def tracking_values(ep: Any) -> dict[str, float]:
     """Signs of a robot not following its reference, beyond the predictor's (which ``judge`` ignores):
     mean absolute joint error (all joints, the legs'), the actuators' mean effort as a share of their
     force limit and the share at the limit, the pelvis's horizontal velocity error and its horizontal
-    distance from the reference root. Recorded so that ``bench.fall_signs`` can ask whether any of them
+    distance from the reference root. Recorded so that ``fall_signs`` can ask whether any of them
     warns earlier than the predictor."""
     p, r = ep.proprio, ep.ref
     err = np.abs(np.asarray(p.q) - np.asarray(r.joint_pos))
@@ -125,11 +125,11 @@ def confirm_rules(holds: list[float]) -> dict[str, ConfirmRule]:
 def main(argv: list[str] | None = None) -> int:
     from pathlib import Path
 
-    from bench import protocol
-    from bench import tasks as task_mod
+    from skillmotion_bench import protocol
+    from skillmotion_bench import tasks as task_mod
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--library", default=str(Path(__file__).resolve().parent / "out" / "library.skm-lib"),
+    ap.add_argument("--library", default=str(Path(__file__).resolve().parents[1] / "out" / "library.skm-lib"),
                     help="the benchmark library (default: the one bench long-horizon builds)")
     ap.add_argument("--tasks", type=int, default=48, help="manifest tasks to run at most (plan lengths in turn)")
     ap.add_argument("--perturb", default="push")

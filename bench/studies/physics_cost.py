@@ -1,6 +1,6 @@
 """What a G1 physics step costs, and whether a cheaper setting changes tracking outcomes.
 
-    python -m skillmotion_bench.physics_cost [--variants baseline,floor_only,...] [--json]
+    python bench/studies/physics_cost.py [--variants baseline,floor_only,...] [--json]
 
 Each variant is the tracker's scene with one MuJoCo setting changed (the cached scene is never
 touched: the episode gets a copy). Every variant runs TWIST2 on the tracker benchmark's 30

@@ -1,6 +1,6 @@
 """Recovery controllers compared on a long-horizon run's own episodes: the plain CHOREO falls, and completed ones.
 
-    python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl \
+    python bench/studies/recovery_trial.py --records bench/out/long_horizon_sim2real_x3/records.jsonl \
         --falls 12 --completed 16 --controllers tracker,loco,auto
 
 From a ``bench long-horizon`` records file it takes the plain CHOREO episodes that fell (up to
@@ -93,8 +93,8 @@ def trial(case: dict[str, Any], library: str, controller: str, predictor: dict[s
           lookahead: dict[str, Any] | None = None, lead: float | None = None) -> dict[str, Any]:
     """One case under the recovery arm with ``controller``: its success and recovery counts. With ``lead``
     (s; falls only) the takeover is scheduled that long before the plain run's fall time."""
-    from bench import long_horizon as lh
-    from bench.arms import run_arm
+    from skillmotion_bench import long_horizon as lh
+    from skillmotion_bench.arms import run_arm
 
     job = lh.EpisodeJob(task_id=case["task_id"], plan=tuple(case["plan"]), method="choreo", variant="recovery",
                         library=library, seed=case["seed"], perturb=case["perturb"],
@@ -143,7 +143,7 @@ def summary(results: list[dict[str, Any]]) -> dict[str, dict[str, int]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.recovery_trial", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python bench/studies/recovery_trial.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--records", type=Path, required=True, help="a bench long-horizon records.jsonl")
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--falls", type=int, default=12, help="plain CHOREO falls to try (default 12)")

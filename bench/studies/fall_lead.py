@@ -1,11 +1,11 @@
 """How early can the fall predictor warn, at what false-alarm cost? Its signs recorded on a run's own episodes.
 
-    python -m bench.fall_lead --records bench/out/long_horizon_sim2real_x3/records.jsonl --falls 22 --completed 120
+    python bench/studies/fall_lead.py --records bench/out/long_horizon_sim2real_x3/records.jsonl --falls 22 --completed 120
 
 Replays plain CHOREO episodes of a ``bench long-horizon`` records file (every fall or the first
 ``--falls``, and the first ``--completed`` completed ones) with the predictor's signs recorded each control step
-(``bench.fall_calibration.plain_run``), then judges the recordings again under the default
-thresholds scaled by each ``--scales`` factor (``bench.fall_calibration.scaled``: smaller warns
+(``fall_calibration.plain_run``), then judges the recordings again under the default
+thresholds scaled by each ``--scales`` factor (``fall_calibration.scaled``: smaller warns
 earlier). Per factor: the falls warned at least ``--lead`` seconds before their fall condition
 began (the fall time a record gives; the persistent rule declares the fall 0.5 s later): the lead
 the caught sim2real falls had (``runner.settle``); the falls warned at all; and
@@ -37,7 +37,8 @@ def onset(series: list[dict[str, float]]) -> int:
 
 def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt: float = 0.02) -> list[dict[str, Any]]:
     """Per threshold factor: falls warned ``lead_s`` early, falls warned, completed runs warned."""
-    from bench.fall_calibration import scaled
+    from fall_calibration import scaled
+
     from runner.fall_predict import DEFAULT_PREDICTOR, first_warning
 
     falls = [r for r in runs if not r["completed"]]
@@ -58,17 +59,17 @@ def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt
 
 
 def _replay(job: tuple[dict[str, Any], str]) -> dict[str, Any]:
-    """One case of ``bench.recovery_trial.cases`` replayed with the signs recorded: an executor's job."""
-    from bench.fall_calibration import plain_run
+    """One case of ``recovery_trial.cases`` replayed with the signs recorded: an executor's job."""
+    from fall_calibration import plain_run
 
     c, library = job
     return plain_run({"id": c["task_id"], "plan": c["plan"]}, library, c["perturb"], c["seed"])
 
 
 def main(argv: list[str] | None = None) -> int:
-    from bench.recovery_trial import cases
+    from recovery_trial import cases
 
-    ap = argparse.ArgumentParser(prog="python -m bench.fall_lead", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python bench/studies/fall_lead.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--records", type=Path, help="a bench long-horizon records.jsonl (not needed with --load)")
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--falls", type=int, default=None,

@@ -1,13 +1,13 @@
 """Could any recorded sign warn early enough? Each value, and each pair together, swept over thresholds.
 
-    python -m bench.fall_lead --records bench/out/long_horizon_sim2real_x3/records.jsonl --falls 22 \
+    python bench/studies/fall_lead.py --records bench/out/long_horizon_sim2real_x3/records.jsonl --falls 22 \
         --completed 120 --save bench/out/fall_lead_runs.json
-    python -m bench.fall_signs --load bench/out/fall_lead_runs.json --lead 1.5 --false-alarms 10
+    python bench/studies/fall_signs.py --load bench/out/fall_lead_runs.json --lead 1.5 --false-alarms 10
 
-Settling catches a fall when it takes over early enough (``bench.recovery_trial --lead``), so what a
+Settling catches a fall when it takes over early enough (``recovery_trial --lead``), so what a
 predictor needs is a sign that warns that early in the falls and rarely in the runs the tracker
-completes. The runs ``bench.fall_lead --save`` records carry, per control step, the predictor's
-values and the tracking values of ``bench.fall_calibration.tracking_values``. Here every value alone,
+completes. The runs ``fall_lead --save`` records carry, per control step, the predictor's
+values and the tracking values of ``fall_calibration.tracking_values``. Here every value alone,
 and every pair of values both above their thresholds, is judged at thresholds taken from the
 completed runs' own distribution (the ``--quantiles`` of each value over all their steps), low-passed
 with each ``--taus`` time constant and held for each ``--holds`` number of steps. A fall counts as
@@ -29,8 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from skillmotion_bench.fall_lead import onset
+from fall_lead import onset
 
 SKIPPED = ("condition", "unsupported_s")  # the fall condition itself; a duration, not a level
 
@@ -117,8 +116,8 @@ def floats(text: str) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.fall_signs", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--load", type=Path, required=True, help="runs saved by python -m bench.fall_lead --save")
+    ap = argparse.ArgumentParser(prog="python bench/studies/fall_signs.py", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--load", type=Path, required=True, help="runs saved by python bench/studies/fall_lead.py --save")
     ap.add_argument("--lead", type=float, default=1.5, help="the least lead (s) before the fall condition (default 1.5)")
     ap.add_argument("--window", type=float, default=2.5, help="... and at most this much more (s; default 2.5)")
     ap.add_argument("--false-alarms", type=int, default=10, help="completed runs a sign may warn (default 10)")
@@ -145,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         rows = sweep(runs, args.lead, args.window, quantiles, taus, holds, args.false_alarms, pairs=not args.singles)
     except (ValueError, KeyError, IndexError, TypeError) as exc:
-        ap.error(f"--load {args.load}: not runs recorded by bench.fall_lead --save ({exc})")
+        ap.error(f"--load {args.load}: not runs recorded by fall_lead.py --save ({exc})")
     if args.json:
         print(json.dumps({"load": str(args.load), "lead_s": args.lead, "window_s": args.window,
                           "max_false_alarms": args.false_alarms, "signs": [r.to_dict() for r in rows]}))

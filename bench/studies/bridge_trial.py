@@ -1,6 +1,6 @@
 """CHOREO's bridged episodes again, with the composer's transition settings changed.
 
-    python -m bench.bridge_trial --records bench/out/long_horizon_fixed_sim2real_x3/records.jsonl \
+    python bench/studies/bridge_trial.py --records bench/out/long_horizon_fixed_sim2real_x3/records.jsonl \
         --settings '{"delta": 1e9}' --workers 2
 
 From a ``bench long-horizon`` records file it takes the CHOREO episodes in which a boundary was bridged
@@ -56,7 +56,7 @@ def configured(config: Any, settings: dict[str, Any]) -> Any:
 def trial(job: tuple[dict[str, Any], str, dict[str, Any]]) -> dict[str, Any]:
     """One record's episode again under ``settings``: its success (an executor's job)."""
     record, library, settings = job
-    from bench import long_horizon as lh
+    from skillmotion_bench import long_horizon as lh
 
     episode = lh.EpisodeJob(task_id=record["task_id"], plan=tuple(record["plan"]), method="choreo",
                             variant="choreo", library=library, seed=record["seed"],
@@ -68,7 +68,7 @@ def trial(job: tuple[dict[str, Any], str, dict[str, Any]]) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.bridge_trial", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python bench/studies/bridge_trial.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--records", type=Path, required=True, help="a bench long-horizon records.jsonl")
     ap.add_argument("--library", default="bench/out/library.skm-lib", help="the library the run composed from")
     ap.add_argument("--settings", type=json.loads, default={}, metavar="JSON",
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     if not isinstance(args.settings, dict):
         ap.error("--settings: a JSON object, e.g. '{\"delta\": 1e9}'")
     try:
-        from bench.long_horizon import bench_composer
+        from skillmotion_bench.long_horizon import bench_composer
 
         configured(bench_composer("choreo", "twist2")[0], args.settings)
     except (ValueError, TypeError) as exc:
