@@ -17,6 +17,7 @@ from runner.perturb import PROFILES, perturbation_profile
 from runner.recovery import CONTROLLERS as RECOVERY_CONTROLLERS
 from runner.routing import RoutingError
 from runner.trackers import TRACKERS, is_spec_file
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import (
     EXIT_INVALID,
     EXIT_OK,
@@ -24,6 +25,7 @@ from skillmotion_io.cli.common import (
     add_json_flag,
     error,
     interactive,
+    no_input,
     print_json,
 )
 from skillmotion_io.errors import UsageError
@@ -50,15 +52,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--select", metavar="PATTERN", action="append", default=[],
                    help="in a library, run assets whose id matches this glob or whose label or alias equals it "
                         "(repeatable)")
-    p.add_argument("--limit", type=int, help="run at most this many assets")
+    p.add_argument("--limit", type=args_.COUNT, help="run at most this many assets")
     p.add_argument("--tracker", "-t", default=None,
                    help="tracker name or a declarative tracker spec (.json, see runner/trackers/declarative.py), "
                         "or several separated by commas (default twist2); a composed asset whose segments name "
                         "a tracker runs with the one they name (SPEC.md section 5): this one runs the segments "
                         "that name none")
     p.add_argument("--policy", type=Path, help="policy file for the tracker (default: the asset manager's copy)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (initial joint noise); same seed, same record")
-    p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
+    p.add_argument("--seed", type=args_.SEED, default=0, help="random seed (initial joint noise); same seed, same record")
+    p.add_argument("--noise", type=args_.ANGLE_STD, default=0.0, metavar="RAD", help="std of initial joint noise (rad)")
     p.add_argument("--perturb", default="nominal", metavar="PROFILE",
                    help="perturbation profile, drawn per episode from --seed: "
                         + "; ".join(f"{k}: {v.description}" for k, v in PROFILES.items()).replace("%", "%%")
@@ -82,8 +84,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--log", choices=LOG_POLICIES, default=None,
                    help="which runs keep their logs: all (default for one asset), failures (default for "
                         "batches), none")
-    p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
+    p.add_argument("--workers", type=args_.WORKERS, default=None, help="parallel worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler instead")
+    p.add_argument("--force", action="store_true", help="replace existing --rrd and --mcap files")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -147,6 +150,8 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
     if unknown:
         raise UsageError(f"unknown tracker {unknown[0]!r}; known: {', '.join(TRACKERS)}", field="tracker")
     perturbation_profile(args.perturb)  # an unknown profile is a usage error naming the profiles
+    if args.policy is not None:
+        _check_policy(args.policy, trackers)
     targets: list[tuple[str, str | None]] = []
     libraries: list[str] = []
     skipped: dict[str, list[str]] = {}
@@ -162,12 +167,13 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
         elif Path(spec).exists():
             targets.append((spec, None))
         else:
-            raise UsageError("no such asset file (to name an asset by id, add --library LIB)", path=spec)
+            raise no_input(spec, "no such asset file (to name an asset by id, add --library LIB)")
     if not targets:
         raise _nothing_to_run(libraries, skipped, args.select)
     single = len(targets) * len(trackers) == 1
     if (args.rrd or args.mcap) and not single:
         raise UsageError("--rrd and --mcap name one run's files; for batches use --log-dir")
+    _check_outputs(args, [a for a, lib in targets if lib is None] + libraries)
     log = args.log or ("all" if single else "failures")
     recover = bool(getattr(args, "recover", False))
     if recover and any(lib is None for _, lib in targets) and args.library is None:
@@ -179,6 +185,37 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
                    meshes=args.meshes, recover=recover, recover_with=args.recovery_controller,
                    replan_library=str(args.library) if recover and args.library else None)
             for t in trackers for a, lib in targets]
+
+
+def _check_policy(policy: Path, trackers: list[str]) -> None:
+    """A --policy file exists and each tracker can load it: a usage error naming the file, not a parser's
+    exception from inside a worker."""
+    from runner.jobs import tracker_for
+    from skillmotion_io.errors import SkillMotionError
+
+    if not policy.is_file():
+        raise no_input(policy, "no such policy file")
+    for name in trackers:
+        try:
+            tracker_for(name, str(policy))
+        except SkillMotionError:
+            raise
+        except Exception as exc:
+            raise UsageError(f"tracker {name} cannot load this policy: {type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0][:200] if str(exc) else ''}", path=policy,
+                             field="--policy") from None
+
+
+def _check_outputs(args: argparse.Namespace, inputs: list[str]) -> None:
+    """The run's log files may be written, before any simulation (the output policy, ``cli.outputs``)."""
+    from skillmotion_io.cli.outputs import check_output, check_writable
+
+    named = [(o, p) for o, p in (("--rrd", args.rrd), ("--mcap", args.mcap)) if p is not None]
+    for i, (option, path) in enumerate(named):
+        check_output(path, force=args.force, option=option, inputs=inputs, others=[p for _, p in named[:i]])
+    if (args.log or "all") != "none" and len(named) < 2:
+        check_output(args.log_dir, kind="directory", option="--log-dir", inputs=inputs)
+        check_writable(args.log_dir / "run.mcap", "--log-dir")
 
 
 def tracker_table(records: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -23,9 +23,55 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = composer_cli.register(sub)
     p.add_argument("--run", action="store_true", help="execute the result in MuJoCo with --tracker, as "
                    "'skillmotion run' does (its logs go to --rrd and --mcap, or under runs/)")
+    p.add_argument("--conditions", type=conditions_name, default="nominal", metavar="nominal|PROFILE",
+                   help="what execution will meet, for CHOREO's choice of transition by estimated risk: nominal "
+                   "(default: the CHOREO paper's seams and bridges, which nothing separates from the other kinds "
+                   "nominally) or one of the runner's perturbation profiles (latency, push, noise, dynamics, "
+                   "sim2real: short blends, cuts and seams where long synthetic motion is the risk); recorded in "
+                   "the composition")
     p.add_argument("--rrd", type=Path, help="Rerun recording of the --run execution")
     p.add_argument("--mcap", type=Path, help="MCAP log of the --run execution")
+    p.add_argument("--force", action="store_true", help="replace an existing --output file or folder (and --rrd, "
+                   "--mcap); without it an existing one is refused (a library output is added to, never replaced)")
     p.set_defaults(func=run)
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """What ``compose`` is asked to do is possible and its outputs are safe to write, before any composing."""
+    from skillmotion_io.cli.common import no_input
+    from skillmotion_io.cli.outputs import check_output
+    from skillmotion_io.library.store import LIBRARY_SUFFIX, is_library
+
+    if args.plan and (args.instruction or "").strip():
+        raise UsageError("give an instruction or --plan, not both (the plan would silently replace the "
+                         "instruction)", field="plan")
+    check_trackers((args.tracker, *composer_cli.tracker_names(args.trackers)))
+    if not args.library.exists():
+        raise no_input(args.library, "no such library")
+    written: list[Path] = []
+    if args.output is not None:
+        if is_library(args.output) or args.output.name.endswith(LIBRARY_SUFFIX):
+            same = args.output.exists() and args.output.resolve() == args.library.resolve()
+            check_output(args.output, kind="library", inputs=() if same else [args.library])
+        else:
+            kind = "folder" if args.output.name.endswith(".skm.zarr") else "file"
+            check_output(args.output, kind=kind, force=args.force, inputs=[args.library])
+        written.append(args.output)
+    for option, path in (("--rrd", args.rrd), ("--mcap", args.mcap)):
+        if path is not None:
+            if not args.run:
+                raise UsageError(f"{option} names the log of --run: add --run", field=option)
+            check_output(path, force=args.force, option=option, inputs=[args.library], others=written)
+            written.append(path)
+
+
+def conditions_name(text: str) -> str:
+    """``--conditions``: nominal or a perturbation profile the runner knows."""
+    from runner.perturb import PROFILES
+
+    if text not in PROFILES:
+        raise argparse.ArgumentTypeError(f"unknown conditions {text!r} (choose from {', '.join(PROFILES)})")
+    return text
 
 
 def check_trackers(names: tuple[str, ...]) -> None:
@@ -51,7 +97,7 @@ def run_tracker(asset: SkillAsset, default: str) -> str:
 def run(args: argparse.Namespace) -> int:
     from skillmotion.pipeline import run_reference
 
-    check_trackers(composer_cli.tracker_names(args.trackers))
+    check_arguments(args)
     outcome = composer_cli.compose_from_args(args)
     if not args.run:
         if args.json:

@@ -46,9 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "../shared/motions (or --motions DIR, or $SKILLMOTION_MOTIONS) when present, "
                     "else generated clips.")
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output directory (default: demo_out)")
-    p.add_argument("--motions", type=Path, default=None, help="a motions folder laid out like ../shared/motions")
+    p.add_argument("--motions", type=Path, default=None, help="a motions folder laid out like ../shared/motions "
+                   "(it must hold the demo clips)")
     p.add_argument("--generated", action="store_true", help="use generated clips even where real ones exist")
-    p.add_argument("--clips", type=args_.COUNT, default=4, help="how many real clips to convert (default: 4)")
+    p.add_argument("--clips", type=args_.COUNT, default=4, help=f"how many real clips to convert, 1 to {len(DEMO_CLIPS)} (default: 4)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -67,6 +68,13 @@ def find_motions(explicit: Path | None) -> Path | None:
 
 DEMO_SEGMENT_S = (3.0, 8.0)  # long clips (the salsa runs 36 s) are cut into skill-sized pieces
 DEMO_PLAN = "walk, then squat, then wave, then dance"
+DEMO_ORDER = ("walk", "squat", "wave", "dance")
+
+
+def _plan(assets: list[SkillAsset]) -> str:
+    """DEMO_PLAN over the skills the converted clips hold (fewer with --clips below 4)."""
+    labels = {name for a in assets for name in (a.semantic.label, *a.semantic.aliases)}
+    return ", then ".join(s for s in DEMO_ORDER if s in labels) or DEMO_PLAN
 
 
 def real_clips(motions: Path, count: int) -> list[SkillAsset]:
@@ -101,7 +109,25 @@ def _pick_tracker() -> str:
         return "holosoma-wbt-ppo"
 
 
+def _check_arguments(args: argparse.Namespace) -> None:
+    """--motions names a motions folder that holds demo clips, and --out a folder the demo may write."""
+    from skillmotion_io.cli.common import no_input
+    from skillmotion_io.cli.outputs import check_output
+    from skillmotion_io.errors import UsageError
+
+    if args.motions is not None:
+        if not args.motions.exists():
+            raise no_input(args.motions, "no such motions folder")
+        if not any((args.motions / rel).is_file() for rel in DEMO_CLIPS):
+            raise UsageError("holds none of the demo clips (" + ", ".join(DEMO_CLIPS) + "); pass a folder laid "
+                             "out like ../shared/motions, or --generated", path=args.motions, field="--motions")
+    if args.clips > len(DEMO_CLIPS):
+        raise UsageError(f"--clips {args.clips}: the demo has {len(DEMO_CLIPS)} clips", field="--clips")
+    check_output(args.out, kind="directory", option="--out")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_arguments(args)
     out: Path = args.out
     motions = None if args.generated else find_motions(args.motions)
     _tracker_mirror(motions)
@@ -138,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"[4/{steps}] skillmotion info:")
         print_library(library_summary(library))
         print_asset(asset_summary(assets[0], str(files[0])))
-    plan = DEMO_PLAN if motions is not None else "wave, then squat, then walk forward"
+    plan = _plan(assets) if motions is not None else "wave, then squat, then walk forward"
     sequence = out / "sequence.skm.zip"
     say(f'[5/{steps}] skillmotion compose "{plan}"')
     outcome = compose_into(library, instruction=plan, output=sequence)

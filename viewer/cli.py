@@ -15,6 +15,7 @@ import numpy as np
 from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
+from skillmotion_io.cli.outputs import check_output
 from skillmotion_io.errors import UsageError
 
 DEFAULT_WINDOW = "1280x720"
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "--mcap) shows the executed robot with the reference as a translucent ghost, tracking "
                     "error, torques, events (a fall) and the run's summary. Open the file with 'rerun FILE.rrd', "
                     "or use --spawn. What it writes: the recording, at --rrd OUT or else PATH's stem + .rrd in "
-                    "the current directory (an existing file of that name is replaced); with --screenshot and "
+                    "the current directory (an existing file is replaced only with --force); with --screenshot and "
                     "neither --rrd nor --spawn, only the PNG: the recording it renders from goes to a temporary "
                     "directory that is removed afterwards, whether the picture succeeds or not.",
         epilog="Examples: skillmotion view seq.skm.zip  |  skillmotion view run.mcap --compare other.mcap  |  "
@@ -58,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scene-only", action="store_true", help="with --screenshot: capture the 3D view only")
     p.add_argument("--window-size", default=DEFAULT_WINDOW, metavar="WxH",
                    help=f"with --screenshot: the viewer's size in points (default {DEFAULT_WINDOW})")
+    p.add_argument("--force", action="store_true", help="replace an existing recording or screenshot")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -97,6 +99,12 @@ def run(args: argparse.Namespace) -> int:
     if args.rrd is not None and args.rrd.suffix != ".rrd":
         raise UsageError("--rrd writes a Rerun recording: name it *.rrd", path=str(args.rrd))
     keep = args.screenshot is None or args.rrd is not None or args.spawn  # else only the PNG was asked for
+    inputs = [Path(s.split("#", 1)[0]) for s in (args.path, args.compare) if s]
+    if keep:
+        check_output(args.rrd or Path.cwd() / f"{stem}.rrd", force=args.force, option="--rrd", inputs=inputs)
+    if args.screenshot is not None:
+        check_output(args.screenshot, force=args.force, option="--screenshot", inputs=inputs,
+                     others=[args.rrd or Path.cwd() / f"{stem}.rrd"] if keep else [])
     with contextlib.ExitStack() as scratch:
         if keep:
             out = args.rrd or Path.cwd() / f"{stem}.rrd"

@@ -7,6 +7,7 @@ import sys
 import textwrap
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import (
@@ -18,9 +19,10 @@ from skillmotion_io.cli.common import (
     print_json,
     progress,
 )
-from skillmotion_io.errors import UsageError
+from skillmotion_io.cli.outputs import check_output, refuse_existing
+from skillmotion_io.errors import SkillMotionError, UsageError
 from skillmotion_io.exporters import available_exporters, get_exporter
-from skillmotion_io.exporters.job import ExportReport, Source, export_sources, library_sources
+from skillmotion_io.exporters.job import ExportReport, Source, export_sources, library_sources, plan_targets
 from skillmotion_io.library.store import Library, is_library
 from skillmotion_io.model.asset import SkillAsset
 
@@ -51,9 +53,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "states come from forward kinematics of the mjlab G1 model, in its body order. Each file "
                     "is written atomically. What a format cannot hold is left out on purpose and listed "
                     "below and in the report.", WIDTH) + "\n\nFormats:\n" + _formats_text(),
-        epilog="Exit codes: 0 every selected asset written, 1 an asset could not be written (the others still "
-               "are; the report lists it with its code), 2 usage error (unknown format, a rate the format is "
-               "not written at, an output name without the format's suffix).")
+        epilog="Exit codes: 0 every selected asset written, 1 an asset could not be read or written (the others "
+               "still are; the report lists it with its code, SKM107 for damaged data), 2 usage error (unknown "
+               "format, a rate the format is not written at, an output name without the format's suffix, an "
+               "existing output file without --force: SKM002, an output inside a library or an input: SKM003).")
     p.add_argument("sources", nargs="+", metavar="SRC", help="asset file, LIB#ID, ID (with --library) or library")
     p.add_argument("--library", "-L", type=Path, metavar="LIB", help="a library: SRC may then be asset ids in it")
     p.add_argument("--format", "-f", required=True, metavar="F", help=f"the format to write: {formats}")
@@ -62,6 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--select", metavar="GLOB", help="with a library: only ids matching this glob (e.g. 'composed/*')")
     p.add_argument("--include-quarantined", action="store_true",
                    help="with a library: also export assets the admission gate quarantined")
+    p.add_argument("--force", action="store_true", help="replace existing output files (and their sidecars)")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -71,39 +75,67 @@ def _same(asset: SkillAsset) -> SkillAsset:
 
 
 def _resolve(specs: list[str], library: Path | None, select: str | None, stack: list[Library]
-             ) -> tuple[list[Source], bool]:
-    """The assets named by ``specs``, and whether exactly one asset was named (not a library)."""
+             ) -> tuple[list[Source], bool, list[dict[str, str]]]:
+    """The assets named by ``specs``, whether exactly one asset was named (not a library), and the named
+    files that could not be read (with several sources each fails alone, as a damaged library asset does)."""
     sources: list[Source] = []
+    failed: list[dict[str, str]] = []
     single = len(specs) == 1
+    libraries = 0
     for spec in specs:
         path = Path(spec)
         if is_library(path) and "#" not in spec and (library is None or path.exists()):
             lib = Library(path)
             stack.append(lib)
             sources.extend(library_sources(lib, select))
-            single = False
+            single, libraries = False, libraries + 1
             continue
-        _, asset = load_asset(spec, library)
+        try:
+            _, asset = load_asset(spec, library)
+        except UsageError:
+            raise  # a missing file or library: the command line is wrong
+        except SkillMotionError as exc:
+            if single:
+                raise
+            failed.append({"id": spec, "code": exc.code, "error": exc.message})
+            continue
         sources.append(Source(asset.id, asset.status, partial(_same, asset)))
-    return sources, single
+    if select is not None and not libraries:
+        raise UsageError("--select picks assets of a library: name a library as SRC", field="--select")
+    return sources, single, failed
+
+
+def _check_outputs(args: argparse.Namespace, exporter: Any, sources: list[Source], single: bool) -> None:
+    """The output policy (``cli.outputs``) before anything is written: outside libraries and inputs, a
+    directory for several assets, and no existing file (or sidecar) replaced without --force."""
+    out: Path = args.output
+    inputs = [Path(s.split("#", 1)[0]) for s in args.sources] + ([args.library] if args.library else [])
+    check_output(out, kind="directory" if out.is_dir() or not single else "file", force=args.force,
+                 inputs=inputs)
+    if not single and not out.exists() and out.name.lower().endswith(exporter.suffix):
+        raise UsageError(f"several assets go into a folder, one file each, and {out.name} is named like one "
+                         f"{exporter.suffix} file: name a folder", path=out, field="-o")
+    targets = [t for t in plan_targets(sources, exporter, out, single=single,
+                                       include_quarantined=args.include_quarantined) if t is not None]
+    refuse_existing([f for t in targets for f in exporter.files_for(t)], force=args.force)
 
 
 def run(args: argparse.Namespace) -> int:
     exporter = get_exporter(args.format)
-    if args.fps is not None and args.fps <= 0:
-        raise UsageError(f"--fps {args.fps:g}: a frame rate must be positive", field="--fps")
     opened: list[Library] = []
     try:
-        sources, single = _resolve(args.sources, args.library, args.select, opened)
-        if not sources:
+        sources, single, unreadable = _resolve(args.sources, args.library, args.select, opened)
+        if not sources and not unreadable:
             raise UsageError("nothing to export: the library holds no asset" + (
                 f" matching {args.select!r}" if args.select else ""), field="SRC")
+        _check_outputs(args, exporter, sources, single)
         bar = progress(len(sources), "exporting")
         try:
             report = export_sources(sources, exporter, args.output, fps=args.fps, single=single,
                                     include_quarantined=args.include_quarantined, on_done=lambda: bar.update(1))
         finally:
             bar.close()
+        report.failed[:0] = unreadable
     finally:
         for lib in opened:
             lib.close()

@@ -24,21 +24,16 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.errors import UsageError
+from skillmotion_io.library.store import is_library
 
 CODE_OUTPUT_EXISTS = "SKM002"
 CODE_CANNOT_WRITE = "SKM003"
-INDEX_FILE = "index.json"
-LIBRARY_SUFFIX = ".skm-lib"
-
-
-def _is_library_dir(path: Path) -> bool:
-    return path.is_dir() and ((path / INDEX_FILE).is_file() or path.name.endswith(LIBRARY_SUFFIX))
 
 
 def enclosing_library(path: Path) -> Path | None:
     """The library folder ``path`` lies inside (not ``path`` itself), if any."""
     for parent in path.resolve().parents:
-        if _is_library_dir(parent):
+        if is_library(parent):
             return parent
     return None
 
@@ -96,7 +91,7 @@ def check_output(path: Path, *, force: bool = False, option: str = "-o", kind: s
 
 def _check_existing(path: Path, *, force: bool, option: str, kind: str) -> None:
     if kind == "library":
-        if not _is_library_dir(path) and path.is_dir() and any(path.iterdir()):
+        if not is_library(path) and path.is_dir() and any(path.iterdir()):
             raise cannot_write(path, "a folder that is not a library and not empty", option)
         if not path.is_dir():
             raise cannot_write(path, "a file is in the way of the library folder", option)

@@ -52,6 +52,11 @@ class MotionExporter(abc.ABC):
     default_fps: float | None = None  # None: the asset's own rate
     rates: tuple[float, ...] | None = None  # the only rates the format is used at; None: any plausible rate
     drops: tuple[str, ...] = COMMON_DROPS  # what the format cannot hold
+    sidecar_suffixes: tuple[str, ...] = ()  # files written beside the motion file (NAME.json), checked as outputs too
+
+    def files_for(self, path: Path) -> tuple[Path, ...]:
+        """Every file that writing to ``path`` creates or replaces: the motion file and its sidecars."""
+        return (path, *(path.with_suffix(s) for s in self.sidecar_suffixes))
 
     def rate(self, asset: SkillAsset, fps: float | None) -> float:
         """The rate to write ``asset`` at: ``fps``, else the format's default, else the asset's own."""

@@ -79,17 +79,13 @@ def export_sources(sources: list[Source], exporter: MotionExporter, out: Path, *
     report = ExportReport(exporter.format_id, out, exporter.drops)
     if not single and out.exists() and not out.is_dir():
         raise UsageError("exporting several assets needs a directory, and this is a file", path=out, field="-o")
-    used: set[Path] = set()
-    for src in sources:
+    for src, target in zip(sources, plan_targets(sources, exporter, out, single=single,
+                                                 include_quarantined=include_quarantined), strict=True):
         try:
-            if not single and src.status == "quarantined" and not include_quarantined:
+            if target is None:
                 report.skipped.append({"id": src.asset_id, "reason": "quarantined (--include-quarantined "
                                                                      "exports it)"})
                 continue
-            if single:
-                target = single_target(out, src.asset_id, exporter)
-            else:
-                target = _unique(out / relative_name(src.asset_id, exporter.suffix), used)
             asset = src.load()
             report.exported.append(exporter.write(asset, target, fps=exporter.rate(asset, fps)))
         except UsageError:
@@ -102,6 +98,22 @@ def export_sources(sources: list[Source], exporter: MotionExporter, out: Path, *
             if on_done is not None:
                 on_done()
     return report
+
+
+def plan_targets(sources: list[Source], exporter: MotionExporter, out: Path, *, single: bool,
+                 include_quarantined: bool = False) -> list[Path | None]:
+    """The file each source goes to (None: skipped as quarantined), known before anything is written so that
+    the command can refuse existing files first."""
+    used: set[Path] = set()
+    targets: list[Path | None] = []
+    for src in sources:
+        if single:
+            targets.append(single_target(out, src.asset_id, exporter))
+        elif src.status == "quarantined" and not include_quarantined:
+            targets.append(None)
+        else:
+            targets.append(_unique(out / relative_name(src.asset_id, exporter.suffix), used))
+    return targets
 
 
 def _unique(path: Path, used: set[Path]) -> Path:

@@ -35,6 +35,8 @@ class UnitreeCsvExporter(MotionExporter):
     drops = (*(d for d in COMMON_DROPS if d != "labels and aliases"), "velocities (readers derive them)", "body states", "the frame rate inside the file "
              "(written to the sidecar NAME.json instead)")
 
+    sidecar_suffixes = (".json",)
+
     def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
         self.check_path(path)
         m = sample(asset, fps, self.format_id)
