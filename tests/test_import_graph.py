@@ -1,12 +1,14 @@
 """The import graph of the first-party packages: no cycles, and every layer imports only downwards.
 
 The packages are those ``pyproject.toml`` ships (``[tool.setuptools] packages`` and
-``package-dir``); their modules are parsed with ``ast``, nothing is imported. An import
-of ``a.b.c`` also runs the ``__init__`` of ``a`` and ``a.b``, so it is an edge to those
-packages too (except to packages that enclose the importing module, which are already
-being imported). For cycles only module-level imports count (an import inside a function
-runs when it is called); imports under ``if TYPE_CHECKING:`` never run and count for
-neither. For layering every import counts, wherever it is written.
+``package-dir``), and beside them the studies (``bench/studies``, not installed, run as scripts: each
+is the top-level module named after its file). Modules are parsed with ``ast``, nothing is imported.
+An import of ``a.b.c`` also runs the ``__init__`` of ``a`` and ``a.b``, so it is an edge to those
+packages too (except to packages that enclose the importing module, which are already being
+imported). Every import counts, for cycles and for layering alike, wherever it is written: at module
+level, inside a function (it runs when called) or under ``if TYPE_CHECKING:`` (a type checker follows
+it, and the two files can no longer be read apart). A cycle is reported file by file, each edge with
+the line and the kind of its import.
 
 Layers, bottom up: ``skillmotion_spec`` → ``skillmotion_io`` → ``composer``, ``runner``
 (independent of each other) → ``viewer`` and the application packages (every other
@@ -25,6 +27,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 LIBRARY_LAYERS = ("skillmotion_spec", "skillmotion_io", "composer", "runner", "viewer")
+STUDIES = ROOT / "bench" / "studies"
+
+# Cycles still being taken apart, by the package that holds them: any cycle whose modules all lie in
+# one of these packages is allowed, with the reason; one that no longer exists fails the test, so that
+# its entry is removed.
+KNOWN_CYCLES = {
+    "skillmotion_io.library": "the library store, its index, profiles and commit modules reach into each "
+                              "other; a store interface for the profiles is replacing the private attributes",
+}
+
+MODULE, FUNCTION, TYPE_CHECKING = "module level", "inside a function", "under TYPE_CHECKING"
 
 
 @dataclass(frozen=True)
@@ -32,7 +45,12 @@ class Import:
     module: str  # the importing module
     target: str  # the first-party module or package imported
     line: int
-    module_level: bool
+    kind: str  # MODULE, FUNCTION or TYPE_CHECKING
+
+    @property
+    def module_level(self) -> bool:
+        """Whether the import runs when its module is imported."""
+        return self.kind == MODULE
 
 
 def _package_dir(name: str, package_dir: dict[str, str]) -> Path:
@@ -66,31 +84,57 @@ def modules() -> dict[str, Path]:
     return out
 
 
+def studies() -> dict[str, Path]:
+    """Each study's module name (its file's stem: ``python bench/studies/x.py`` puts its folder on the
+    path) -> its file."""
+    return {path.stem: path for path in sorted(STUDIES.glob("*.py"))}
+
+
+@cache
+def sources() -> dict[str, Path]:
+    """Every module parsed: the installed ones and the studies."""
+    installed, scripts = modules(), studies()
+    assert not set(installed) & set(scripts), "a study is named like an installed module"
+    return {**installed, **scripts}
+
+
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
         isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
-def _walk(node: ast.AST, module_level: bool, out: list[tuple[ast.Import | ast.ImportFrom, bool]]) -> None:
+def _walk(node: ast.AST, kind: str, out: list[tuple[ast.Import | ast.ImportFrom, str]]) -> None:
     for child in ast.iter_child_nodes(node):
         if isinstance(child, ast.If) and _is_type_checking(child.test):
+            for sub in child.body:
+                _walk_stmt(sub, TYPE_CHECKING, out)
             for sub in child.orelse:
-                _walk_stmt(sub, module_level, out)
+                _walk_stmt(sub, kind, out)
             continue
-        _walk_stmt(child, module_level, out)
+        _walk_stmt(child, kind, out)
 
 
-def _walk_stmt(node: ast.AST, module_level: bool, out: list[tuple[ast.Import | ast.ImportFrom, bool]]) -> None:
+def _walk_stmt(node: ast.AST, kind: str, out: list[tuple[ast.Import | ast.ImportFrom, str]]) -> None:
     if isinstance(node, ast.Import | ast.ImportFrom):
-        out.append((node, module_level))
+        out.append((node, kind))
         return
-    inner = module_level and not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
+    inner = FUNCTION if kind == MODULE and isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda) \
+        else kind
     _walk(node, inner, out)
+
+
+@cache
+def statements(module: str) -> tuple[tuple[ast.Import | ast.ImportFrom, str], ...]:
+    """Every import statement of ``module`` with its kind, in the order written."""
+    path = sources()[module]
+    found: list[tuple[ast.Import | ast.ImportFrom, str]] = []
+    _walk(ast.parse(path.read_text(), filename=str(path)), MODULE, found)
+    return tuple(found)
 
 
 def _resolve(module: str, is_package: bool, node: ast.Import | ast.ImportFrom) -> list[str]:
     """The first-party modules an import statement names (``from a import b``: ``a.b`` when a module)."""
-    known = modules()
+    known = sources()
     if isinstance(node, ast.Import):
         return [alias.name for alias in node.names]
     base = node.module or ""
@@ -105,13 +149,10 @@ def _resolve(module: str, is_package: bool, node: ast.Import | ast.ImportFrom) -
 
 @cache
 def imports() -> tuple[Import, ...]:
-    known = modules()
+    known = sources()
     out = []
     for module, path in known.items():
-        tree = ast.parse(path.read_text(), filename=str(path))
-        found: list[tuple[ast.Import | ast.ImportFrom, bool]] = []
-        _walk(tree, True, found)
-        for node, module_level in found:
+        for node, kind in statements(module):
             for name in _resolve(module, path.name == "__init__.py", node):
                 parts = name.split(".")
                 # the module itself and the packages that import runs (not those enclosing the importer)
@@ -120,12 +161,12 @@ def imports() -> tuple[Import, ...]:
                     if target == module or module.startswith(target + "."):
                         break
                     if target in known:
-                        out.append(Import(module, target, node.lineno, module_level))
+                        out.append(Import(module, target, node.lineno, kind))
     return tuple(out)
 
 
-def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
-    """Strongly connected components with more than one module (Tarjan), each as one cycle through it."""
+def _components(edges: dict[str, set[str]]) -> list[set[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
@@ -156,7 +197,12 @@ def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
     for v in sorted(edges):
         if v not in index:
             visit(v)
-    return [_one_cycle(sorted(c)[0], c, edges) for c in components]
+    return components
+
+
+def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Each strongly connected component with more than one module, as one cycle through it."""
+    return [_one_cycle(sorted(c)[0], c, edges) for c in _components(edges)]
 
 
 def _one_cycle(start: str, component: set[str], edges: dict[str, set[str]]) -> list[str]:
@@ -181,7 +227,7 @@ def _one_cycle(start: str, component: set[str], edges: dict[str, set[str]]) -> l
 
 def forbidden(importer: str) -> set[str]:
     """Top-level packages that ``importer``'s top-level package must not import."""
-    apps = {top for top in {m.split(".")[0] for m in modules()} if top not in LIBRARY_LAYERS}
+    apps = {top for top in {m.split(".")[0] for m in sources()} if top not in LIBRARY_LAYERS}
     return {
         "skillmotion_spec": {"skillmotion_io", "composer", "runner", "viewer", *apps},
         "skillmotion_io": {"composer", "runner", "viewer", *apps},
@@ -196,15 +242,68 @@ def test_packages_are_found():
     assert set(LIBRARY_LAYERS) <= tops
     assert "skillmotion_io.codecs.zarr_asset" in modules()
     assert any(i.target.startswith("skillmotion_io.") for i in imports())
+    kinds = {i.kind for i in imports()}
+    assert kinds == {MODULE, FUNCTION, TYPE_CHECKING}, kinds
+    assert "recovery_trial" in studies() and not any("studies" in m for m in modules())
+    assert any(i.module == "fall_lead" and i.target == "fall_calibration" for i in imports())
+
+
+def _edge_text(a: str, b: str) -> str:
+    """Where ``a`` imports ``b``: each line and kind of import."""
+    where = sorted({(i.line, i.kind) for i in imports() if i.module == a and i.target == b})
+    path = sources()[a].relative_to(ROOT)
+    return f"{a} -> {b} ({', '.join(f'{path}:{line} {kind}' for line, kind in where)})"
+
+
+def _known(component: set[str]) -> str | None:
+    return next((p for p in KNOWN_CYCLES if all(m == p or m.startswith(p + ".") for m in component)), None)
 
 
 def test_no_import_cycles():
     edges: dict[str, set[str]] = {}
     for imp in imports():
-        if imp.module_level:
-            edges.setdefault(imp.module, set()).add(imp.target)
-    cycles = _cycles(edges)
-    assert not cycles, "import cycles (module-level imports):\n" + "\n".join(" -> ".join(c) for c in cycles)
+        edges.setdefault(imp.module, set()).add(imp.target)
+    components = _components(edges)
+    reports = []
+    for component in components:
+        if _known(component) is None:
+            cycle = _one_cycle(sorted(component)[0], component, edges)
+            reports.append("\n  ".join(_edge_text(a, b) for a, b in zip(cycle, cycle[1:])))
+    assert not reports, "import cycles (every import counts):\n  " + "\n\n  ".join(reports)
+    held = {_known(c) for c in components}
+    stale = sorted(set(KNOWN_CYCLES) - held)
+    assert not stale, f"no cycle is left in {stale}: remove them from KNOWN_CYCLES"
+
+
+def test_a_cycle_is_found_at_every_import_level():
+    """Imports under TYPE_CHECKING and inside functions are edges too (the kinds the cycles between
+    composer.plan and composer.vocabulary, and between the two kinematics modules, went through)."""
+    edges = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _cycles(edges) == [["a", "b", "c", "a"]]
+    tree = ast.parse("import typing\nif typing.TYPE_CHECKING:\n    import y\nelse:\n    import x\n"
+                     "def f():\n    import z\n    if True:\n        import w\n")
+    found: list[tuple[ast.Import | ast.ImportFrom, str]] = []
+    _walk(tree, MODULE, found)
+    assert [(n.names[0].name, kind) for n, kind in found] == [
+        ("typing", MODULE), ("y", TYPE_CHECKING), ("x", MODULE), ("z", FUNCTION), ("w", FUNCTION)]
+
+
+def test_studies_import_the_installed_suite_and_nothing_installed_imports_them():
+    """A study imports ``skillmotion_bench``, never the ``bench`` folder (which would load every module it
+    reaches a second time, under another name, and run only from the repository root)."""
+    package_dir = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-dir"]
+    folders = {Path(d).parts[0] for name, d in package_dir.items() if name and Path(d).parts[0] != name}
+    assert "bench" in folders
+    wrong = []
+    for module in sources():
+        for node, _ in statements(module):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            if not getattr(node, "level", 0) and any(n.split(".")[0] in folders for n in names):
+                wrong.append(f"{sources()[module].relative_to(ROOT)}:{node.lineno} imports {names[0]}")
+    assert not wrong, "imports naming a folder, not its installed package:\n" + "\n".join(wrong)
+    installed_importing_studies = sorted(f"{i.module} imports {i.target}" for i in imports()
+                                         if i.module in modules() and i.target in studies())
+    assert not installed_importing_studies
 
 
 def test_layers_import_only_downwards():
@@ -214,8 +313,8 @@ def test_layers_import_only_downwards():
         key = (imp.module, imp.line)
         if target_top in forbidden(top) and len(imp.target) > len(bad[key].target if key in bad else ""):
             bad[key] = imp
-    lines = [f"{modules()[imp.module].relative_to(ROOT)}:{imp.line}: {imp.module} imports {imp.target}"
-             f"{'' if imp.module_level else ' (inside a function)'}" for imp in bad.values()]
+    lines = [f"{sources()[imp.module].relative_to(ROOT)}:{imp.line}: {imp.module} imports {imp.target}"
+             f" ({imp.kind})" for imp in bad.values()]
     assert not lines, "layering violations:\n" + "\n".join(sorted(lines))
 
 
