@@ -9,11 +9,18 @@ line on stderr with a code and, under ``--json``, one error document on stdout.
 
 from __future__ import annotations
 
-import argparse
 import sys
-from typing import Any, NoReturn
 
-from skillmotion import interrupts
+if sys.argv and sys.argv[0].endswith(("bin/skillmotion", "skillmotion/__main__.py")):  # the command itself:
+    import signal  # Ctrl-C while its modules load ends it with the one line (nothing to clean up yet)
+
+    signal.signal(signal.SIGINT, lambda *_: (sys.stderr.write("skillmotion: SKM004 interrupted\n"),
+                                             __import__("os")._exit(130)))
+
+import argparse  # noqa: E402
+from typing import Any, NoReturn  # noqa: E402
+
+from skillmotion import interrupts  # noqa: E402
 
 COMMANDS_GROUP = "skillmotion.commands"
 EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
@@ -87,7 +94,7 @@ def _add_missing_extra_command(sub: argparse._SubParsersAction, missing: Any) ->
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    interrupts.install(json_output="--json" in argv)
+    previous = interrupts.install(json_output="--json" in argv)
     try:
         return _main(argv)
     except KeyboardInterrupt:
@@ -95,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         if interrupts.interrupted():  # a real SIGINT: end the workers now; the watchdog bounds the teardown
             interrupts.end_children()
         return interrupts.EXIT_INTERRUPTED
+    finally:
+        interrupts.restore(previous)
 
 
 def _main(argv: list[str]) -> int:

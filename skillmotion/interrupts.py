@@ -26,12 +26,25 @@ MESSAGE = "interrupted"
 _state: dict[str, Any] = {"pid": None, "interrupted": False, "reported": False, "json": False}
 
 
-def install(*, json_output: bool = False) -> None:
-    """Take over SIGINT for this process (the command's main process only)."""
-    _state.update(pid=os.getpid(), interrupted=False, reported=False, json=json_output)
+def install(*, json_output: bool = False) -> Any:
+    """Take over SIGINT for this process (the command's main process only); returns what :func:`restore`
+    needs to put the previous handlers back (for callers of ``main()`` inside a longer-lived process)."""
+    _state.update(pid=os.getpid(), interrupted=False, reported=False, json=json_output, document_printed=False)
+    previous = (signal.getsignal(signal.SIGINT), threading.excepthook)
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, _on_sigint)
     threading.excepthook = _thread_excepthook
+    return previous
+
+
+def restore(previous: Any) -> None:
+    """The handlers from before :func:`install`, unless an interruption is being handled (its watchdog stays)."""
+    if _state["interrupted"]:
+        return
+    handler, hook = previous
+    if threading.current_thread() is threading.main_thread() and handler is not None:
+        signal.signal(signal.SIGINT, handler)
+    threading.excepthook = hook
 
 
 def interrupted() -> bool:
