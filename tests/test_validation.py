@@ -33,7 +33,9 @@ def test_select_and_strict(walk):
     fps50 = walk.replace(trajectory=walk.trajectory.with_arrays(fps=50.0))  # also breaks velocities
     report = validate_asset(fps50)
     assert set(report.codes) >= {"SKM307", "SKM501"}
-    only3 = validate_asset(fps50, ValidationOptions(select=("SKM3",)))
+    # the metadata still restates the old rate and duration (SKM309, SKM310): a prefix leaves them out
+    assert set(validate_asset(fps50, ValidationOptions(select=("SKM3",))).codes) == {"SKM307", "SKM309", "SKM310"}
+    only3 = validate_asset(fps50, ValidationOptions(select=("SKM307",)))
     assert only3.codes == ["SKM307"]
     assert only3.is_valid() and not only3.is_valid(strict=True)
 

@@ -33,10 +33,9 @@ _TABLE: tuple[tuple[str, Severity, str, str], ...] = (
     ("SKM101", _E, "container", "container unreadable: not a Zarr group, zip store or MCAP file, or missing"),
     ("SKM102", _E, "container", "metadata is not valid JSON"),
     ("SKM103", _E, "container", "SkillMotion metadata missing from the container"),
-    ("SKM104", _E, "container", "required array missing"),
+    ("SKM104", _E, "arrays", "required array missing"),
     ("SKM105", _E, "container", "array data unreadable (truncated or corrupt chunk)"),
     ("SKM106", _E, "container", "MCAP stream truncated; the complete messages before the cut were recovered"),
-    ("SKM107", _E, "container", "content checksum does not match the arrays"),
     ("SKM108", _E, "container", "MCAP frame messages missing, duplicated or out of order"),
     # layer 2: schema and version
     ("SKM201", _E, "schema", "metadata violates the JSON Schema"),
@@ -53,6 +52,9 @@ _TABLE: tuple[tuple[str, Severity, str, str], ...] = (
     ("SKM306", _E, "arrays", "frame rate outside the plausible range [1, 1000] Hz"),
     ("SKM307", _W, "arrays", "frame rate is not the canonical 30 Hz"),
     ("SKM308", _E, "arrays", "body arrays and trajectory.body_names disagree"),
+    ("SKM107", _E, "arrays", "content checksum does not match the arrays"),
+    ("SKM309", _E, "arrays", "execution.interface.reference_rate_hz differs from trajectory.fps"),
+    ("SKM310", _W, "arrays", "semantic.attributes.duration_s differs from (T - 1) / fps"),
     # layer 4: embodiment
     ("SKM401", _E, "embodiment", "unknown embodiment profile"),
     ("SKM402", _E, "embodiment", "joint names do not match the embodiment profile"),
@@ -76,6 +78,11 @@ _TABLE: tuple[tuple[str, Severity, str, str], ...] = (
     ("SKM512", _E, "execution", "physical_trackability evidence field missing, or not of its type or range"),
     ("SKM513", _E, "execution", "physical_trackability evidence: peak joint error below the mean joint error"),
     ("SKM514", _E, "execution", "physical_trackability evidence names a frame outside the clip"),
+    # layer 5: boundary and composition metadata against the clip
+    ("SKM515", _E, "boundary", "boundary profile frame is not its window's boundary frame"),
+    ("SKM516", _E, "boundary", "composition segments do not cover [0, T) in order without gaps or overlaps"),
+    ("SKM517", _E, "boundary", "exit feasibility: latest_feasible_frame not one of checked_frames, or a frame "
+                               "outside the clip"),
     # libraries
     ("SKM601", _E, "library", "library index unreadable or inconsistent with its arrays"),
     ("SKM602", _E, "library", "asset id unknown in the library"),

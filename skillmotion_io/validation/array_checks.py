@@ -12,7 +12,9 @@ from skillmotion_io.validation.findings import Finding
 
 QUAT_NORM_TOLERANCE = 1e-3
 MIN_FPS, MAX_FPS = 1.0, 1000.0
-FPS_CANONICAL_TOLERANCE = 1e-6
+FPS_CANONICAL_TOLERANCE = 1e-6  # Hz: "30 Hz" means 30 within this
+RATE_TOLERANCE_HZ = 1e-6  # reference_rate_hz restates fps
+DURATION_TOLERANCE_S = 1e-3  # duration_s restates (T - 1) / fps, rounded to the millisecond at most
 
 
 def check_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray],
@@ -86,6 +88,7 @@ def check_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray],
                                          "index": list(map(int, idx))}))
 
     fps = float(traj["fps"])
+    out += _metadata_rates(meta, fps, frame_count_ok=not any(f.code == "SKM305" for f in out))
     if not MIN_FPS <= fps <= MAX_FPS:
         out.append(Finding.make("SKM306", "trajectory.fps",
                                 f"{fps} Hz is outside [{MIN_FPS:g}, {MAX_FPS:g}] Hz", fps))
@@ -93,6 +96,23 @@ def check_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray],
         out.append(Finding.make("SKM307", "trajectory.fps",
                                 f"{fps:g} Hz; the canonical rate is {CANONICAL_FPS:g} Hz", fps))
     return out, good
+
+
+def _metadata_rates(meta: dict[str, Any], fps: float, *, frame_count_ok: bool) -> list[Finding]:
+    """SKM309 and SKM310: the rate and duration the metadata restates agree with fps and T."""
+    out: list[Finding] = []
+    ref = meta["execution"]["interface"]["reference_rate_hz"]
+    if abs(float(ref) - fps) > RATE_TOLERANCE_HZ:
+        out.append(Finding.make("SKM309", "execution.interface.reference_rate_hz",
+                                f"reference_rate_hz {ref:g} differs from trajectory.fps {fps:g}", ref))
+    T = int(meta["trajectory"]["num_frames"])
+    duration = meta["semantic"]["attributes"]["duration_s"]
+    expected = (T - 1) / fps
+    if frame_count_ok and abs(float(duration) - expected) > DURATION_TOLERANCE_S:
+        out.append(Finding.make("SKM310", "semantic.attributes.duration_s",
+                                f"duration_s {duration:g} s; (num_frames - 1) / fps is {expected:g} s",
+                                {"stored": duration, "expected": expected}))
+    return out
 
 
 def check_checksum(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> list[Finding]:

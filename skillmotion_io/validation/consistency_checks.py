@@ -105,6 +105,10 @@ def check_consistency(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> li
 
 
 def check_boundaries(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> list[Finding]:
+    """SKM506-SKM508, SKM515 and SKM517 for both boundaries, SKM516 for a composition's segments.
+
+    Precedence (SPEC.md section 11.1): a window that fails SKM506 is not checked further; a
+    profile whose frame fails SKM515 is not compared with the arrays (SKM508)."""
     T = int(meta["trajectory"]["num_frames"])
     out: list[Finding] = []
     windows = {}
@@ -122,17 +126,63 @@ def check_boundaries(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> lis
             out.append(Finding.make("SKM507", f"boundary.{side}.candidates",
                                     f"candidate frames {outside[:5]} lie outside the window [{start}, {end})",
                                     outside[:20]))
-        frame = b["profile"]["frame"]
-        q = arrays.get("joint_pos")
-        if q is not None and 0 <= frame < T:
-            stored = np.asarray(b["profile"]["joint_pos"], dtype=np.float64)
-            if stored.shape != q[frame].shape or np.abs(stored - q[frame]).max() > BOUNDARY_PROFILE_TOLERANCE:
-                out.append(Finding.make("SKM508", f"boundary.{side}.profile.joint_pos",
-                                        f"profile joint positions differ from joint_pos at frame {frame}"))
-        elif not 0 <= frame < T:
-            out.append(Finding.make("SKM506", f"boundary.{side}.profile.frame",
-                                    f"profile frame {frame} is outside the clip's {T} frames", frame))
+        out += _profile_findings(side, b["profile"], start if side == "entry" else end - 1, arrays)
     if "entry" in windows and "exit" in windows and windows["exit"][1] <= windows["entry"][0]:
         out.append(Finding.make("SKM506", "boundary.exit.window", "exit window ends before the entry window starts",
                                 [list(windows["entry"]), list(windows["exit"])]))
+    feasibility = meta["boundary"]["exit"].get("feasibility")
+    if isinstance(feasibility, dict):
+        out += _feasibility_findings(feasibility, T)
+    composition = meta["semantic"]["provenance"].get("composition")
+    if isinstance(composition, dict):
+        out += _segment_findings(composition["segments"], T)
     return out
+
+
+def _profile_findings(side: str, profile: dict[str, Any], boundary_frame: int,
+                      arrays: dict[str, np.ndarray]) -> list[Finding]:
+    frame = profile["frame"]
+    if frame != boundary_frame:
+        which = "start" if side == "entry" else "end - 1"
+        return [Finding.make("SKM515", f"boundary.{side}.profile.frame",
+                             f"profile frame {frame} is not the {side} window's {which}, frame {boundary_frame}",
+                             frame)]
+    q = arrays.get("joint_pos")
+    if q is None:
+        return []
+    stored = np.asarray(profile["joint_pos"], dtype=np.float64)
+    if stored.shape != q[frame].shape or np.abs(stored - q[frame]).max() > BOUNDARY_PROFILE_TOLERANCE:
+        return [Finding.make("SKM508", f"boundary.{side}.profile.joint_pos",
+                             f"profile joint positions differ from joint_pos at frame {frame}")]
+    return []
+
+
+def _feasibility_findings(feasibility: dict[str, Any], T: int) -> list[Finding]:
+    field = "boundary.exit.feasibility"
+    checked = feasibility.get("checked_frames")
+    latest = feasibility["latest_feasible_frame"]
+    frames = ([] if checked is None else list(checked)) + ([] if latest is None else [latest])
+    outside = [f for f in frames if not 0 <= f < T]
+    if outside:
+        return [Finding.make("SKM517", field, f"frames {outside[:5]} lie outside the clip's {T} frames", outside[:20])]
+    if latest is not None and checked is not None and latest not in checked:
+        return [Finding.make("SKM517", f"{field}.latest_feasible_frame",
+                             f"latest_feasible_frame {latest} is not one of checked_frames {list(checked)[:10]}",
+                             latest)]
+    return []
+
+
+def _segment_findings(segments: list[dict[str, Any]], T: int) -> list[Finding]:
+    expected = 0
+    for i, seg in enumerate(segments):
+        start, end = seg["start_frame"], seg["end_frame"]
+        if start != expected or end <= start:
+            what = (f"starts at frame {start}, where the previous segment ended at {expected}" if start != expected
+                    else f"is empty ([{start}, {end}))")
+            return [Finding.make("SKM516", f"semantic.provenance.composition.segments[{i}]",
+                                 f"segment {seg['name']!r} {what}", [start, end])]
+        expected = end
+    if expected != T:
+        return [Finding.make("SKM516", "semantic.provenance.composition.segments",
+                             f"the segments end at frame {expected}; the clip has {T} frames", expected)]
+    return []

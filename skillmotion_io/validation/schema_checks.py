@@ -110,18 +110,39 @@ def check_version_and_schema(meta: dict[str, Any]) -> tuple[list[Finding], bool]
             "SKM203", "/format_version",
             f"format version {version} is newer than this reader's {CURRENT}; unknown fields are ignored",
             str(version)))
+    must = _must_understand(meta)
     errors = sorted(fast_validator("asset").iter_errors(meta), key=lambda e: [str(p) for p in e.instance_path])
+    not_understood: list[str] = []
     for err in errors:
-        findings.append(Finding.make("SKM201", _pointer(err.instance_path), err.message[:300]))
-    if errors:
+        pointer = _pointer(err.instance_path)
+        owner = _listed_under(pointer, must) if relation == "newer-minor" else None
+        if owner is not None:  # a newer MINOR's value (a new enum value, say) of a must-understand field
+            if owner not in not_understood:
+                not_understood.append(owner)
+            continue
+        findings.append(Finding.make("SKM201", pointer, err.message[:300]))
+    if any(f.code == "SKM201" for f in findings):
         return findings, False
-    for pointer in meta.get("must_understand", []):
-        if not understands(pointer):
-            findings.append(Finding.make(
-                "SKM204", pointer, f"field {pointer} is marked must-understand and this reader "
-                f"(format {CURRENT}) does not implement it"))
+    not_understood += [p for p in must if p not in not_understood and not understands(p)]
+    for pointer in not_understood:
+        findings.append(Finding.make(
+            "SKM204", pointer, f"field {pointer} is marked must-understand and this reader "
+            f"(format {CURRENT}) does not implement it or its value"))
     if relation != "newer-minor":
         for pointer in unknown_fields(meta):
-            findings.append(Finding.make("SKM205", pointer, f"unknown field {pointer} is ignored"))
-    fatal = any(f.code == "SKM204" for f in findings)
-    return findings, not fatal
+            if _listed_under(pointer, not_understood) is None:  # SKM204 already names it
+                findings.append(Finding.make("SKM205", pointer, f"unknown field {pointer} is ignored"))
+    return findings, not not_understood
+
+
+def _must_understand(meta: dict[str, Any]) -> list[str]:
+    listed = meta.get("must_understand", [])
+    return [p for p in listed if isinstance(p, str)] if isinstance(listed, list) else []
+
+
+def _listed_under(pointer: str, listed: list[str]) -> str | None:
+    """The entry of ``listed`` that ``pointer`` equals or lies inside, if any."""
+    for entry in listed:
+        if pointer == entry or pointer.startswith(entry.rstrip("/") + "/"):
+            return entry
+    return None

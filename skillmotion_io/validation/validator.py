@@ -39,6 +39,10 @@ class ValidationOptions:
 
 
 DEFAULT_OPTIONS = ValidationOptions()
+# The checksum is verified only over arrays that all passed their structural checks (SPEC.md section
+# 4.4): a missing, unreadable, misshapen, mistyped, miscounted or non-finite array is reported by its
+# own code, never also as SKM107 (SKM303's NaN payload bits, say, must not decide the finding).
+CHECKSUM_PRECONDITIONS = ("SKM104", "SKM105", "SKM301", "SKM302", "SKM303", "SKM305", "SKM308")
 
 
 def _run_layers(raw: RawAsset, options: ValidationOptions) -> Report:
@@ -55,8 +59,11 @@ def _run_layers(raw: RawAsset, options: ValidationOptions) -> Report:
     findings, good = check_arrays(meta, raw.arrays, raw.unreadable)
     report.extend(findings)
     if len(good) == len(raw.arrays) and not raw.unreadable and not any(
-            f.code in ("SKM104", "SKM308") for f in findings):
-        report.extend(check_checksum(meta, good))
+            f.code in CHECKSUM_PRECONDITIONS for f in findings):
+        mismatch = check_checksum(meta, good)
+        report.extend(mismatch)
+        if mismatch:  # the arrays are not those the metadata describes: nothing later would be meaningful
+            return report
     if options.structure_only:
         return report
     profile, findings = load_profile(meta)

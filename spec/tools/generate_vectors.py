@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import sys
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -47,6 +48,8 @@ from skillmotion_io.model.composition import Composition, CompositionBoundary, C
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
 from skillmotion_io.synthetic import generated_clip
 from skillmotion_io.version import FORMAT_VERSION
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the vector modules beside this file
 
 CREATED = "2026-01-01T00:00:00Z"
 _DROP = object()  # a metadata edit's marker: remove the member
@@ -87,6 +90,21 @@ def write_raw_mcap(asset: SkillAsset, path: Path, order: list[int] | None = None
             t = int(round(seq * 1e9 / asset.trajectory.fps))
             w.add_message(cid, log_time=t, data=msgs[i], publish_time=t, sequence=seq)
         w.finish()
+
+
+def zarr_vector_writer(d: Path, out: dict[str, list[str]], default: SkillAsset
+                       ) -> Callable[..., Path]:
+    """A function writing ``asset`` (``default`` unless given) as vector NAME under ``d``, its metadata
+    edited by ``edit``, and recording its expected ``codes`` in ``out``."""
+    def vector(name: str, codes: list[str], asset: SkillAsset = default,
+               edit: Callable[[dict], None] | None = None) -> Path:
+        p = d / name
+        write_asset(asset, p)
+        if edit is not None:
+            write_meta(p, edit)
+        out[name] = codes
+        return p
+    return vector
 
 
 def admitted(asset: SkillAsset) -> SkillAsset:
@@ -253,6 +271,9 @@ def valid_vectors(d: Path) -> dict[str, list[str]]:
     with Library(d / "library.skm-lib", mode="a") as lib:
         lib.add_many([base, bodies.replace(id="generated/walk-bodies"), full.replace(id="generated/squat-full")])
     out["library.skm-lib"] = []
+    import decision_vectors  # uses this module's helpers: imported once they are defined
+
+    out.update(decision_vectors.valid(d))
     return out
 
 
@@ -263,14 +284,7 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
     walk = clip("walk_forward")
     T = base.trajectory.num_frames
 
-    def zarr_vector(name: str, codes: list[str], asset: SkillAsset = base,
-                    edit: Callable[[dict], None] | None = None) -> Path:
-        p = d / name
-        write_asset(asset, p)
-        if edit is not None:
-            write_meta(p, edit)
-        out[name] = codes
-        return p
+    zarr_vector = zarr_vector_writer(d, out, base)
 
     (d / "SKM101_not_a_zip.skm.zip").write_bytes(b"this is not a zip archive\n" * 4)
     out["SKM101_not_a_zip.skm.zip"] = ["SKM101"]
@@ -337,8 +351,9 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
                 edit=lambda m: m["trajectory"].__setitem__("num_frames", T + 5))
     write_asset(clip("wave", seconds=20.0, fps=0.5), d / "SKM306_rate_0.5hz.skm.zarr")
     out["SKM306_rate_0.5hz.skm.zarr"] = ["SKM306"]
-    zarr_vector("SKM308_body_names_without_arrays.skm.zarr", ["SKM308"],
-                edit=lambda m: m["trajectory"].__setitem__("body_names", ["pelvis"]))
+    zarr_vector("SKM308_body_names_without_arrays.skm.zarr", ["SKM308"],  # with body_pos's unit (else SKM201)
+                edit=lambda m: m["trajectory"].update(body_names=["pelvis"], units={**m["trajectory"]["units"],
+                                                                                     "body_pos": "m"}))
     zarr_vector("SKM401_unknown_profile.skm.zarr", ["SKM401"],
                 edit=lambda m: m["execution"].__setitem__("embodiment", "unitree_h1_19dof"))
 
@@ -419,6 +434,9 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
         lib.add(base)
     (p / "index.json").write_text(f'{{"format_version": "{FORMAT_VERSION}", "kind": "skillmotion-library", "assets": [')
     out[p.name] = ["SKM601"]
+    import decision_vectors
+
+    out.update(decision_vectors.invalid(d))
     return out
 
 
@@ -427,6 +445,11 @@ def rebuilt(asset: SkillAsset, **changes: np.ndarray) -> SkillAsset:
     """The asset with some positions replaced and every derived array and boundary following them."""
     traj = rebuild_trajectory(asset.trajectory, **changes)
     return asset.replace(trajectory=traj, boundary=compute_boundaries(traj))
+
+
+def write_measured(vector: Path, values: dict[str, list[dict[str, object]]]) -> None:
+    """``NAME.measured.json``: the values each finding of a motion vector reports (SPEC.md section 13)."""
+    vector.with_name(vector.name + ".measured.json").write_text(json.dumps(values, indent=2, sort_keys=True) + "\n")
 
 
 def motion_vectors(d: Path) -> dict[str, list[str]]:
@@ -442,17 +465,26 @@ def motion_vectors(d: Path) -> dict[str, list[str]]:
     sunk[:, 2] -= 0.2
     write_asset(rebuilt(base, root_pos=sunk), d / "SKM509_sunk_20cm.skm.zarr")
     out["SKM509_sunk_20cm.skm.zarr"] = ["SKM509"]
+    # 0.2 m below the standing clip, whose lowest foot geometry reaches 0.5 mm below the floor; every frame
+    write_measured(d / "SKM509_sunk_20cm.skm.zarr", {"SKM509": [{"depth_m": 0.2005, "frames_over_limit": 61,
+                                                            "tolerance": 0.001}]})
 
     dragged = np.array(base.trajectory.root_pos)
     dragged[:, 0] += np.arange(len(dragged)) / base.trajectory.fps * 1.0  # the standing body slides at 1 m/s
     write_asset(rebuilt(base, root_pos=dragged), d / "SKM510_feet_dragged.skm.zarr")
     out["SKM510_feet_dragged.skm.zarr"] = ["SKM510"]
+    # both feet on the floor slide at 1 m/s over all 61 frames: 61 / 30 s from frame 0
+    write_measured(d / "SKM510_feet_dragged.skm.zarr", {"SKM510": [
+        {"foot": foot, "duration_s": round(61 / 30, 6), "start_frame": 0, "mean_speed_mps": 1.0, "tolerance": 0.001}
+        for foot in ("left", "right")]})
 
     spiked = np.array(base.trajectory.joint_pos)
     elbow = base.trajectory.joint_names.index("left_elbow_joint")
     spiked[30, elbow] += 0.6  # one frame: 2 x 0.6 rad x 30^2 = 1080 rad/s^2
     write_asset(rebuilt(base, joint_pos=spiked), d / "SKM511_joint_spike.skm.zarr")
     out["SKM511_joint_spike.skm.zarr"] = ["SKM511"]
+    write_measured(d / "SKM511_joint_spike.skm.zarr", {"SKM511": [{"joint": "left_elbow_joint", "frame": 30,
+                                                              "acc": 1080.0, "tolerance": 1e-6}]})
     return out
 
 
