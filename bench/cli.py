@@ -64,6 +64,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="long-horizon: run each (task, method, tracker) K times, trial seeds --seed .. --seed+K-1, "
                    "each with 0.02 rad initial joint noise and its own perturbation draw; per-task success fractions "
                    "are compared by sign and Wilcoxon signed-rank tests (default 1, or 3 with --budget small)")
+    p.add_argument("--trial-noise", type=float, default=None, metavar="RAD",
+                   help="long-horizon: the initial joint noise of every trial (default 0.02 rad with --seeds above "
+                   "1, else none); '--seeds 1 --seed 3 --trial-noise 0.02' runs trial seed 3 of a '--seeds 3 --seed 3' "
+                   "run alone (the same episodes and record keys)")
     p.add_argument("--budget", choices=("full", "small"), default="full",
                    help="long-horizon: small is a reduced run (3 tasks per manifest length, 3 seeds unless given: "
                    "under 15 minutes on 2 cores once the library is built); reports get a _small suffix")

@@ -121,7 +121,7 @@ def methods(args: Any) -> list[str]:
     from skillmotion_io.errors import UsageError
 
     given = [m.strip() for m in (getattr(args, "methods", None) or "").split(",") if m.strip()]
-    known = [*lh.METHODS, *ARMS]
+    known = [*lh.METHODS, *lh.CHOREO_ROWS, *ARMS]
     unknown = [m for m in given if m not in known]
     if unknown:
         raise UsageError(f"--methods: unknown method {unknown[0]!r}; known: {', '.join(known)}", field="methods")
@@ -152,7 +152,7 @@ def long_horizon(args: Any, *, ablation: bool = False) -> dict:
         name += "_fixed"
     name += proto.suffix
     variants = list(lh.VARIANTS) if ablation else methods(args)
-    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation or v in ARMS else v,
+    jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method="choreo" if ablation or v in ARMS or v in lh.CHOREO_ROWS else v,
                           variant=v,
                           library=str(lib), tracker=tr, seed=sd, perturb=proto.perturb,
                           joint_noise_rad=proto.joint_noise_rad,

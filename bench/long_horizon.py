@@ -43,7 +43,10 @@ VARIANTS: dict[str, dict[str, Any]] = {  # the ablation (the CHOREO paper's Tabl
     "no-compatibility": {"compatibility": False},
     "no-bridge-validation": {"bridge_validation": False},
 }
-TRANSITION_KINDS = ("seam", "bridge", "blend")
+TRANSITION_KINDS = ("seam", "bridge", "blend", "cut")
+# further CHOREO rows: CHOREO composing for declared conditions other than the protocol's (every other CHOREO row
+# declares the protocol's perturbation profile, ``compose --conditions``)
+CHOREO_ROWS: dict[str, dict[str, Any]] = {"choreo-nominal": {"conditions": "nominal"}}
 VERIFIED = "choreo+verify"  # CHOREO checking close or unproven candidates by simulation (up to VERIFY_CANDIDATES)
 VERIFY_CANDIDATES = 3
 
@@ -91,9 +94,12 @@ def bench_config(variant: str):
     return replace(cfg, **VARIANTS.get(variant, {}))
 
 
-def bench_composer(variant: str, tracker: str):
-    """The variant's composer settings for ``tracker``, and the simulation verifier it asks for (or None)."""
-    config = replace(bench_config(variant), tracker=tracker)
+def bench_composer(variant: str, tracker: str, conditions: str = "nominal"):
+    """The variant's composer settings for ``tracker``, executing under ``conditions`` (the protocol's
+    perturbation profile, which CHOREO declares unless the row says otherwise), and the simulation verifier
+    it asks for (or None)."""
+    config = replace(bench_config(variant), tracker=tracker, conditions=conditions)
+    config = replace(config, **CHOREO_ROWS.get(variant, {}))
     if config.verify.candidates <= 0:
         return config, None
     from composer.verify import load_verifier
@@ -133,7 +139,8 @@ def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: 
         fall_here = (fail_t is not None and reached and not entered)
         latency = sum(comp.segments[i].end_frame - comp.segments[i].start_frame for i in trans) / 30.0
         cb = comp.boundaries[b]
-        out.append({"index": b, "decision": cb.decision, "d": cb.d, "reached": bool(reached),
+        out.append({"index": b, "decision": cb.decision, "d": cb.d, "seam_s": cb.seam_s, "half_life_s": cb.half_life_s,
+                    "risk": cb.risk, "reached": bool(reached),
                     "transition_completed": bool(transition_done), "entered": bool(entered),
                     "success": bool(entered), "dq_exec": max(dqs) if (dqs and reached) else None,
                     "latency_s": latency, "fall_attributed": bool(fall_here),
@@ -191,7 +198,7 @@ class _Composed:
 
 def _settings(job: EpisodeJob, configure: Callable[[Any], Any] | None) -> tuple[Any, Any]:
     """The job's composer settings (changed by ``configure`` where given) and its verifier."""
-    config, verifier = bench_composer(job.variant, job.tracker)
+    config, verifier = bench_composer(job.variant, job.tracker, job.perturb)
     return (configure(config) if configure is not None else config), verifier
 
 
@@ -217,9 +224,11 @@ def _compose(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> 
         config, verifier = _settings(job, configure)
         # the ablation's unvalidated variant executes whatever is built, invalid or not, and records what broke
         unvalidated = not config.bridge_validation
-        composed = compose_labels(list(job.plan), source, method=job.method, config=config, verifier=verifier,
-                                  validate=not unvalidated,
+        composing = time.perf_counter()
+        composed = compose_labels(list(job.plan), source, method="choreo" if job.method in CHOREO_ROWS else job.method,
+                                  config=config, verifier=verifier, validate=not unvalidated,
                                   fixed_assets=dict(zip(job.plan, job.assets)) if job.assets else None)
+        record["compose_s"] = time.perf_counter() - composing
     except Exception as exc:  # a plan the method cannot compose is an episode failure, kept in the denominator
         record.update(success=False, fell=False, error=f"composition failed: {type(exc).__name__}: {exc}",
                       boundaries=[{"index": i, "reached": i == 0, "transition_completed": False, "entered": False,
@@ -309,10 +318,29 @@ def summarise(records: list[dict], variants: list[str]) -> dict[str, Any]:
             "latency_s": sum(lat) / len(lat) if lat else None,
             "hazard": rate(sum(b["fall_attributed"] for b in attempted), len(attempted)),
             "wall_s": sum(r.get("wall_s", 0.0) for r in recs),
+            "by_kind": by_kind(attempted, len(bounds)),
+            "compose_ms_per_boundary": _compose_ms(recs),
         }
     robustness.extend(table, by)
     ref_variant = "choreo" if "choreo" in variants else variants[-1]
     return {"table": table, "paired": robustness.paired(by, variants, ref_variant)}
+
+
+def by_kind(attempted: list[dict], planned: int) -> dict[str, dict[str, Any]]:
+    """Per transition kind chosen: its share of the attempted boundaries and its boundary hazard (falls
+    attributed to the boundary over boundaries of that kind attempted), with Wilson intervals."""
+    kinds = sorted({str(b.get("decision")) for b in attempted})
+    return {k: {"share": rate(sum(1 for b in attempted if str(b.get("decision")) == k), len(attempted)),
+                "hazard": rate(sum(1 for b in attempted if str(b.get("decision")) == k and b["fall_attributed"]),
+                               sum(1 for b in attempted if str(b.get("decision")) == k))} for k in kinds}
+
+
+def _compose_ms(records: list[dict]) -> float | None:
+    """Mean composition time per planned boundary, in ms (records that time their composition)."""
+    timed = [r for r in records if r.get("compose_s") is not None and len(r["plan"]) > 1]
+    if not timed:
+        return None
+    return 1000.0 * sum(r["compose_s"] for r in timed) / sum(len(r["plan"]) - 1 for r in timed)
 
 
 def check_records(records: list[dict], variants: list[str], tasks: list[dict], *,

@@ -4,7 +4,8 @@ The options combine as follows. ``--lengths`` keeps the manifest's tasks of thos
 with ``--extended N``, adds N seeded tasks per length (``tasks.extended``), so ``--lengths 16,32
 --extended 20`` runs 40 longer plans and no manifest task. ``--seeds K`` runs every (task, method,
 tracker) K times, trial seeds ``--seed`` .. ``--seed + K - 1``, each with 0.02 rad of initial
-joint noise and its own perturbation draw (the same for every method of a task). ``--budget
+joint noise (``--trial-noise`` sets it, so that one trial seed of a K-seed run can be run alone)
+and its own perturbation draw (the same for every method of a task). ``--budget
 small`` is a reduced run: 3 tasks per manifest length and 3 seeds unless given.
 """
 
@@ -83,7 +84,10 @@ def from_args(args: Any) -> Protocol:
     if parsed and min(parsed) < 2:
         raise UsageError("a plan length must be at least 2 (one boundary)", field="lengths")
     seed = int(getattr(args, "seed", 0) or 0)
+    noise = getattr(args, "trial_noise", None)
+    if noise is not None and not 0.0 <= noise <= 0.5:
+        raise UsageError(f"--trial-noise is a joint noise std in rad, 0 to 0.5, not {noise}", field="trial_noise")
     return Protocol(trackers=trackers, seeds=tuple(range(seed, seed + k)), perturb=perturb,
-                    joint_noise_rad=TRIAL_NOISE_RAD if k > 1 else 0.0,
+                    joint_noise_rad=(TRIAL_NOISE_RAD if k > 1 else 0.0) if noise is None else float(noise),
                     limit=getattr(args, "limit", 0) or budget.get("limit", 0), lengths=parsed,
                     extended=getattr(args, "extended", 0) or 0, budget=getattr(args, "budget", None) or "full")

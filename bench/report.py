@@ -146,6 +146,7 @@ def v2_markdown(summary: dict, lengths: list[int], meta: dict[str, Any]) -> str:
                          f"[{100 * lo:.0f}, {100 * hi:.0f}] / " + ("-" if both is None else f"{100 * both:.1f} %"))
         lines.append(f"| {name} | {_pct(hp.get('boundary_failure'))} | {_pct(hp.get('skill_failure'))} | "
                      + " | ".join(cells) + " |")
+    lines += kinds_markdown(summary)
     for tracker, other in summary.get("trackers", {}).items():
         lines += ["", f"## Tracker {tracker} (same tasks, seeds and perturbation)", "",
                   "| method | SR all | switch SR | fall rate | progress | boundary failure h |", "|---|---|---|---|---|---|"]
@@ -156,3 +157,20 @@ def v2_markdown(summary: dict, lengths: list[int], meta: dict[str, Any]) -> str:
                          f"{_pct(row['hazard_prediction']['boundary_failure'])} |")
     lines.append("")
     return "\n".join(lines)
+
+
+def kinds_markdown(summary: dict) -> list[str]:
+    """Per method: each transition kind's share of the attempted boundaries and its boundary hazard, and the
+    composition time per boundary."""
+    lines = ["", "## Transition kinds", "",
+             "Per method, each kind of transition chosen: its share of the attempted boundaries and its boundary "
+             "hazard (falls attributed to the boundary, over boundaries of that kind attempted); composition "
+             "time per planned boundary (mean over episodes that time it, ms).", "",
+             "| method | kind | share of attempted boundaries | boundary hazard | compose ms per boundary |",
+             "|---|---|---|---|---|"]
+    for name, row in summary["table"].items():
+        ms = row.get("compose_ms_per_boundary")
+        for kind, cell in (row.get("by_kind") or {}).items():
+            lines.append(f"| {name} | {kind} | {_pct(cell['share'])} | {_pct(cell['hazard'])} | "
+                         f"{'-' if ms is None else f'{ms:.0f}'} |")
+    return lines

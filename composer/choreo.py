@@ -14,7 +14,7 @@ plan that plain concatenation can compose is never refused.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import groupby
 from operator import itemgetter
 
@@ -26,6 +26,8 @@ from composer.cost import mismatch, mismatch_matrix, stack_states
 from composer.entry import supported_entries, supported_entries_of, supported_entry, supported_frames
 from composer.evidence import ExecutionEvidence, offstart_penalties, predicted_error, route
 from composer.seams import quintic_seams, seam_durations
+from composer.transition_risk import PriorRiskModel, choose_option
+from composer.transitions import QUINTIC_PEAK_SPEED, FamilyBuilder, TransitionOption
 from composer.validation import JointBounds, bend_into_limits, check_batch
 
 MAX_REJECTED_RECORDED = 8
@@ -49,12 +51,15 @@ class Choice:
     entry_frame: int
     d: float
     terms: dict[str, float]
-    decision: str  # seam | bridge
+    decision: str  # seam | bridge | blend | cut
     score: float
     evidence: dict[str, float]
-    seam_s: tuple[float, ...]  # seam: (T,); bridge: (T_in, T_out)
+    seam_s: tuple[float, ...]  # seam: (T,); bridge: (T_in, T_out); blend, cut: ()
     warnings: tuple[str, ...] = ()
     rejected: tuple[str, ...] = field(default=())
+    half_life_s: float | None = None  # blend: the offset's half-life
+    risk: float | None = None  # the estimated probability of failing at this boundary (``composer.transition_risk``)
+    risk_source: str | None = None  # which model estimated it, for which conditions and tracker
 
 
 class SeamChecker:
@@ -270,15 +275,64 @@ class BoundarySearch:
             if fallback is None or excess < fallback[0]:
                 fallback = (excess, rank, decision, times)
         if found:
-            return found
+            return [self.by_risk(prev, ch, bridge_in, bridge_out, exits, entries) for ch in found]
         assert fallback is not None, "a boundary always has at least one candidate"
         excess, rank, decision, times = fallback
         i, j = pairs[rank]
         c, b = entries[j]
         warning = (f"no candidate transition passed validation ({len(pairs)} checked); using the least-violating "
                    f"{decision} (violation score {excess:.3f})")
-        return [self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times,
-                             rejected, (warning,))]
+        ch = self._choice(prev, exits[i], c, b, d[i, j], score[i, j], pen_terms[j], decision, times, rejected,
+                          (warning,))
+        return [self.by_risk(prev, ch, bridge_in, bridge_out, exits, entries)]
+
+    def by_risk(self, prev: Clip, ch: Choice, bridge_in: dict[int, SeamPlan], bridge_out: dict[int, SeamPlan],
+                exits: list[int], entries: list[tuple[Clip, int]]) -> Choice:
+        """The choice with the transition of least estimated risk for its splice pair, under the declared
+        conditions, from the whole family (``composer.transitions``): the paper's choice unless another is
+        safer by more than the tolerance."""
+        cfg, fps, c, b = self.cfg, prev.fps, ch.clip, ch.entry_frame
+        model = PriorRiskModel(cfg.risk, cfg.conditions, self.tracker_of(c))
+        builder = FamilyBuilder(self.bounds, cfg.family, cfg.bounds, cfg.search.saturation_knee, fps)
+        a = tuple(x[0] for x in _joint_state(prev, np.array([ch.exit_frame])))
+        e = (c.q[b], c.qd[b], c.qdd[b])
+        paper_n = (int(round(ch.seam_s[0] * fps)),) if ch.decision == "seam" else ()
+        options = [builder.cut(a, e, ch.d), *builder.blends(a, (c.q[b:], c.qd[b:], c.qdd[b:]), ch.d),
+                   *builder.seams(a, e, ch.d, cfg.seam.max_s * max(cfg.search.stretch), paper_n)]
+        bridge = self._bridge_option(prev, ch, bridge_in, bridge_out, exits, entries)
+        if bridge is not None:
+            options.append(bridge)
+        if ch.decision == "seam":
+            preferred = next(k for k, o in enumerate(options) if o.kind == "seam" and o.seam_s == (paper_n[0] / fps,))
+        else:
+            preferred = len(options) - 1
+        stand_s = cfg.bridge.stand_s
+        risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
+        k = choose_option(options, risks, preferred, cfg.risk.tolerance)
+        if k == preferred:
+            return replace(ch, risk=risks[k], risk_source=model.source)
+        o = options[k]
+        return replace(ch, decision=o.kind, seam_s=o.seam_s, half_life_s=o.half_life_s, risk=risks[k],
+                       risk_source=model.source)
+
+    def _bridge_option(self, prev: Clip, ch: Choice, bridge_in: dict[int, SeamPlan], bridge_out: dict[int, SeamPlan],
+                       exits: list[int], entries: list[tuple[Clip, int]]) -> TransitionOption | None:
+        """The standing bridge of the choice's pair as a family member (None: no standing asset, or the pair was
+        ranked too low for its bridge to be built); its times are the chosen ones when the paper bridged."""
+        stand = self.standing
+        i = exits.index(ch.exit_frame)
+        j = next((j for j, (k, f) in enumerate(entries) if k is ch.clip and f == ch.entry_frame), None)
+        if stand is None or j is None or i not in bridge_in or j not in bridge_out:
+            return None
+        pin, pout = bridge_in[i], bridge_out[j]
+        last = standing_frames(self.cfg, stand) - 1
+        vel = np.where(np.isfinite(self.bounds.velocity), self.bounds.velocity, np.inf)
+        peak = max(float(np.max(QUINTIC_PEAK_SPEED * np.abs(prev.q[ch.exit_frame] - stand.q[0]) / vel)) / pin.duration_s,
+                   float(np.max(QUINTIC_PEAK_SPEED * np.abs(stand.q[last] - ch.clip.q[ch.entry_frame]) / vel))
+                   / pout.duration_s)
+        times = ch.seam_s if ch.decision == "bridge" else (pin.duration_s, pout.duration_s)
+        return TransitionOption("bridge", times, None, times[0] + times[1], ch.d, peak, pin.excess + pout.excess,
+                                pin.problems + pout.problems)
 
     def _choice(self, prev: Clip, exit_frame: int, c: Clip, b: int, d: float, score: float, pen: dict[str, float],
                 decision: str, times: tuple[float, ...], rejected: list[str],

@@ -81,7 +81,8 @@ def config_from_args(args: argparse.Namespace) -> ComposerConfig:
     return replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
                    compatibility=not args.no_compatibility, bridge_validation=not args.no_bridge_validation,
                    tracker=trackers[0] if trackers else args.tracker, routing=RoutingConfig(trackers=trackers),
-                   verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)))
+                   verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)),
+                   conditions=getattr(args, "conditions", DEFAULT_CONFIG.conditions))
 
 
 def compose_from_args(args: argparse.Namespace) -> ComposeOutcome:
@@ -127,6 +128,8 @@ def _print(plan: Any, composed: Any, out: Path | None, written: Any) -> None:
     for b in comp.boundaries:
         print(f"  boundary {b.index}: {b.from_asset} @ {b.exit_frame} -> {b.to_asset} @ {b.entry_frame}: "
               f"d = {b.d:.2f} -> {b.decision}" + (f" ({b.seam_s:.2f} s)" if b.seam_s else "")
+              + (f", half-life {b.half_life_s:.2f} s" if b.half_life_s else "")
+              + (f", risk {100 * b.risk:.2f} % ({b.risk_source})" if b.risk is not None else "")
               + (f", {len(b.rejected)} candidates rejected" if b.rejected else "")
               + (f"; verified {b.verification['tried']} in {b.verification['wall_s']:.2f} s" if b.verification
                  else ""))

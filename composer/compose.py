@@ -36,11 +36,13 @@ from composer.program import (
     Placed,
     Program,
     blend_piece,
+    inertialization_piece,
     place_after,
     place_first,
     seam_piece,
     skill_piece,
 )
+from composer.transitions import FamilyBuilder, blend_frames
 from composer.validation import JointBounds, bend_into_limits, widened_limits
 from composer.verify import TransitionVerifier
 from skillmotion_io.model import Trajectory
@@ -223,11 +225,35 @@ class Composer:
             choices, verification = self._verified(placed, entry, choices)
         return self._apply(program, placed, entry, choices[0], index, exit_warnings, verification)
 
-    def _transition(self, placed: Placed, ch: Choice) -> tuple[Placed, list, float]:
+    def _transition(self, placed: Placed, ch: Choice) -> tuple[Placed, list, float, int]:
+        """The pieces of the choice's transition, its seconds, and the successor frame its skill piece starts at
+        (after a blend, which replaces the successor's first frames)."""
         if ch.decision == "seam":
             nxt, piece, seam_s = self._seam(placed, ch.exit_frame, ch.clip, ch.entry_frame, fixed=ch.seam_s[0])
-            return nxt, [piece], seam_s
-        return self._bridge(placed, ch.exit_frame, ch.clip, ch.entry_frame, fixed=(ch.seam_s[0], ch.seam_s[1]))
+            return nxt, [piece], seam_s, ch.entry_frame
+        if ch.decision == "cut":
+            return place_after(placed, ch.exit_frame, ch.clip, ch.entry_frame, 1.0 / ch.clip.fps), [], 0.0, \
+                ch.entry_frame
+        if ch.decision == "blend":
+            assert ch.half_life_s is not None
+            return self._inertialization(placed, ch)
+        nxt, pieces, seam_s = self._bridge(placed, ch.exit_frame, ch.clip, ch.entry_frame,
+                                           fixed=(ch.seam_s[0], ch.seam_s[1]))
+        return nxt, pieces, seam_s, ch.entry_frame
+
+    def _inertialization(self, placed: Placed, ch: Choice) -> tuple[Placed, list, float, int]:
+        """The successor from its entry frame at once, the offset from the exit state decaying with the chosen
+        half-life (``composer.transitions``), bent away from joint stops as CHOREO's seams are."""
+        assert ch.half_life_s is not None
+        c, b, h = ch.clip, ch.entry_frame, ch.half_life_s
+        nxt = place_after(placed, ch.exit_frame, c, b, 1.0 / c.fps)
+        n = min(blend_frames(h, c.fps), c.n - 1 - b)
+        a = placed.world_state(ch.exit_frame)
+        builder = FamilyBuilder(self.search(c.joint_names).bounds, self.cfg.family, self.cfg.bounds,
+                                self.cfg.search.saturation_knee, c.fps)
+        piece = inertialization_piece(nxt, b, b + n, a, h, builder.blend_q((a["q"], a["qd"]), c.q[b:b + n],
+                                                                           c.qd[b:b + n], h))
+        return nxt, [piece], n / c.fps, b + n
 
     def _worth_verifying(self, choices: list[Choice], search: BoundarySearch) -> bool:
         """Verify where the best has no evidence for the tracker, or the runner-up is within the margin."""
@@ -243,12 +269,12 @@ class Composer:
         c = placed.clip
         survived, wall = [], 0.0
         for ch in choices:
-            nxt, pieces, _ = self._transition(placed, ch)
+            nxt, pieces, _, start = self._transition(placed, ch)
             mini = Program(fps=c.fps, joint_names=c.asset.trajectory.joint_names)
             mini.add(skill_piece(placed, max(entry, ch.exit_frame - int(round(v.lead_s * c.fps))), ch.exit_frame + 1))
             for p in pieces:
                 mini.add(p)
-            mini.add(skill_piece(nxt, ch.entry_frame, min(ch.clip.n, ch.entry_frame + int(round(v.follow_s * c.fps)))))
+            mini.add(skill_piece(nxt, start, min(ch.clip.n, ch.entry_frame + int(round(v.follow_s * c.fps)))))
             tracker = self.search(c.asset.trajectory.joint_names).tracker_of(ch.clip)  # routed: the successor's
             res = self.verifier(mini.render()[0], tracker=tracker, name=f"verify {c.id} -> {ch.clip.id}")
             wall += res.wall_s
@@ -264,16 +290,17 @@ class Composer:
 
     def _apply(self, program: Program, placed: Placed, entry: int, ch: Choice, index: int,
                warnings: tuple[str, ...], verification: dict | None = None) -> tuple[Placed, int, CompositionBoundary]:
-        nxt, pieces, seam_s = self._transition(placed, ch)
+        nxt, pieces, seam_s, start = self._transition(placed, ch)
         program.add(skill_piece(placed, entry, ch.exit_frame + 1))
         for p in pieces:
             program.add(p)
-        return nxt, ch.entry_frame, CompositionBoundary(
+        return nxt, start, CompositionBoundary(
             index=index, from_asset=placed.clip.id, to_asset=ch.clip.id, d=ch.d, terms=ch.terms,
             decision=ch.decision, seam_s=seam_s, exit_frame=ch.exit_frame, entry_frame=ch.entry_frame,
             rejected=ch.rejected, score=ch.score, evidence=ch.evidence,
             tracker=self.search(placed.clip.asset.trajectory.joint_names).tracker_of(ch.clip),
-            warnings=warnings + ch.warnings, verification=verification)
+            warnings=warnings + ch.warnings, verification=verification, half_life_s=ch.half_life_s,
+            risk=ch.risk, risk_source=ch.risk_source)
 
     # ------------------------------------------------------------------ motion matching
     def _motion_match(self, program: Program, placed: Placed, entry: int, label: str,

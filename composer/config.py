@@ -148,6 +148,41 @@ class RoutingConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FamilyConfig:
+    """The transition family CHOREO chooses from at each boundary (``composer.transitions``): a cut,
+    inertialization blends of these half-lives, quintic seams of the shortest duration the joint
+    limits allow times each factor (up to the longest seam the CHOREO rule may stretch to), and
+    the standing bridge."""
+
+    half_lives_s: tuple[float, ...] = (0.05, 0.1, 0.2)
+    seam_factors: tuple[float, ...] = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RiskConfig:
+    """The prior transition-risk model (``composer.transition_risk``): per boundary,
+        hazard = exposure * sum(d x seconds of synthetic reference) + switch * d * min(1, peak speed fraction),
+        risk = 1 - exp(-hazard),
+    with one coefficient pair for nominal execution and one for perturbed execution (any of the
+    runner's perturbation profiles). The perturbed pair is read off the fixed-asset sim2real run
+    with TWIST2, trial seeds 0-2: CHOREO's standing bridges (d >= delta, about 2.5 s of synthetic
+    reference) failed 11 of 154, its seams 2 of 1,402, and direct switching's cuts none of 1,566
+    (d of a few units), so exposure ~ 0.07 / (8 x 2.5 s) and switch ~ 0.001 / 5. Nominally no
+    transition kind failed (CHOREO's 55 bridges, every method's boundary hazard 0), so both are 0
+    and the CHOREO paper's own rule decides. Options within ``tolerance`` of the least risk count
+    as equally safe: the paper's choice is kept when it is among them, else the one asking the
+    lowest peak joint speed (the smoothest). The tolerance is what those records can resolve: the
+    95 % Wilson upper bound of no failure in 1,566 boundaries is 0.25 %."""
+
+    nominal_exposure: float = 0.0
+    nominal_switch: float = 0.0
+    perturbed_exposure: float = 0.0035  # per (unit of d x second)
+    perturbed_switch: float = 0.0002  # per unit of d at full joint speed
+    standing_d_per_s: float = 1.0  # a bridge's standing counts as this much d per second of synthetic reference
+    tolerance: float = 0.0025  # risk differences under this are not told apart (0.25 percentage point)
+
+
+@dataclass(frozen=True, kw_only=True)
 class ComposerConfig:
     delta: float = 4.8  # d below this: a quintic seam; at or above: a standing bridge
     cost: CostConfig = CostConfig()
@@ -158,6 +193,9 @@ class ComposerConfig:
     entry: EntryConfig = EntryConfig()
     search: SearchConfig = SearchConfig()
     verify: VerifyConfig = VerifyConfig()
+    family: FamilyConfig = FamilyConfig()
+    risk: RiskConfig = RiskConfig()
+    conditions: str = "nominal"  # what execution will meet: nominal, or one of the runner's perturbation profiles
     tracker: str = "twist2"  # the tracker whose execution evidence ranks candidates (without routing)
     routing: RoutingConfig = RoutingConfig()
     hermite_window_s: float = 0.5  # the fixed-window baseline

@@ -14,7 +14,7 @@ import numpy as np
 
 from composer.align import alignment_for, planar_transform
 from composer.clip import Clip
-from composer.seams import hermite_seam, quintic_coefficients, quintic_seam
+from composer.seams import hermite_seam, quintic_coefficients, quintic_seam, spring_offset
 from skillmotion_io import rotations
 from skillmotion_io.build import make_trajectory
 from skillmotion_io.model import Trajectory
@@ -131,6 +131,23 @@ def blend_piece(placed: Placed, start: int, stop: int, a: dict[str, np.ndarray],
     return piece
 
 
+def inertialization_piece(placed: Placed, start: int, stop: int, a: dict[str, np.ndarray], half_life_s: float,
+                          q: np.ndarray) -> Piece:
+    """CHOREO's inertialization blend: the successor's frames [start, stop) with joints ``q`` (the successor's
+    plus the decaying offset, ``composer.transitions.FamilyBuilder.blend_q``) and the root height's offset
+    from the exit state ``a`` decaying by the same spring (position and vertical velocity continuous)."""
+    piece = skill_piece(placed, start, stop)
+    c = placed.clip
+    t = np.arange(1, piece.n + 1) / c.fps
+    z, vz = piece.pos[0, 2], c.vel[start, 2]
+    dz = spring_offset(np.array([a["pos"][2] - (z - vz / c.fps)]), np.array([a["vel"][2] - vz]), half_life_s, t)
+    piece.q = q
+    piece.pos = piece.pos.copy()
+    piece.pos[:, 2] += dz[:, 0]
+    piece.kind, piece.name = "blend", f"blend into {c.label}"
+    return piece
+
+
 @dataclass
 class Program:
     fps: float
@@ -161,5 +178,5 @@ class Program:
         return traj, tuple(segments)
 
 
-__all__ = ["Piece", "Placed", "Program", "blend_piece", "place_after", "place_first", "quintic_coefficients",
+__all__ = ["Piece", "Placed", "Program", "blend_piece", "inertialization_piece", "place_after", "place_first", "quintic_coefficients",
            "seam_piece", "skill_piece"]

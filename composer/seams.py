@@ -1,4 +1,5 @@
-"""Seam operators: the quintic (C2) seam of the CHOREO paper's Eqs. 4-6, and the cubic Hermite baseline.
+"""Seam operators: the quintic (C2) seam of the CHOREO paper's Eqs. 4-6, the cubic Hermite baseline, and the
+decaying offset of an inertialization blend.
 
 A quintic per coordinate matches position, velocity and acceleration at both ends:
 x(t) = c0 + c1 t + ... + c5 t^5 with six coefficients from the two end states.
@@ -8,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+LN2 = float(np.log(2.0))
 
 
 def quintic_coefficients(x0: ArrayLike, v0: ArrayLike, a0: ArrayLike, x1: ArrayLike, v1: ArrayLike,
@@ -77,3 +80,11 @@ def seam_durations(dq_max: np.ndarray, dh: np.ndarray, dxy: np.ndarray, *, min_s
     need = np.maximum.reduce([1.875 * dq_max / joint_speed, 1.875 * np.abs(dh) / height_speed,
                               1.875 * np.abs(dxy) / planar_speed, np.full(np.shape(dq_max), min_s)])
     return np.minimum(need, max_s)
+
+
+def spring_offset(x0: np.ndarray, v0: np.ndarray, half_life_s: float, t: np.ndarray) -> np.ndarray:
+    """(len(t), D) offset of a critically damped spring from (x0, v0) at times ``t``: position and velocity
+    continuous at t = 0, decaying with ``half_life_s`` (exact, as in dead blending and inertialization)."""
+    y = 2.0 * LN2 / half_life_s
+    j1 = v0 + y * x0
+    return np.exp(-y * t)[:, None] * (x0[None] + j1[None] * t[:, None])

@@ -53,7 +53,7 @@ class CompositionBoundary:
     to_asset: str
     d: float  # boundary mismatch at the chosen splice pair
     terms: dict[str, float]  # its parts: q, qd, h, v, c
-    decision: str  # seam | bridge | direct | hermite | blend
+    decision: str  # seam | bridge | blend | cut (CHOREO) | direct | hermite (baselines)
     seam_s: float
     exit_frame: int  # splice frame in the predecessor
     entry_frame: int  # splice frame in the successor
@@ -63,6 +63,9 @@ class CompositionBoundary:
     tracker: str | None = None  # the tracker whose evidence ranked the candidates
     warnings: tuple[str, ...] = ()  # what the composer had to settle for (least-violating transition, no bridge)
     verification: dict[str, float] | None = None  # simulation check: tried, survived, chosen (rank; -1), wall_s
+    half_life_s: float | None = None  # a blend's offset half-life
+    risk: float | None = None  # the chosen transition's estimated probability of failing here
+    risk_source: str | None = None  # the model (and conditions, tracker) that estimated it
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"index": self.index, "from_asset": self.from_asset, "to_asset": self.to_asset,
@@ -78,6 +81,11 @@ class CompositionBoundary:
             out["warnings"] = list(self.warnings)
         if self.verification is not None:
             out["verification"] = {k: float(v) if k == "wall_s" else int(v) for k, v in self.verification.items()}
+        if self.half_life_s is not None:
+            out["half_life_s"] = float(self.half_life_s)
+        if self.risk is not None:
+            out["risk"] = float(self.risk)
+            out["risk_source"] = self.risk_source
         return out
 
     @classmethod
@@ -88,7 +96,9 @@ class CompositionBoundary:
                    rejected=tuple(d.get("rejected", ())), score=None if d.get("score") is None else float(d["score"]),
                    evidence={k: float(v) for k, v in d.get("evidence", {}).items()}, tracker=d.get("tracker"),
                    warnings=tuple(d.get("warnings", ())),
-                   verification=None if d.get("verification") is None else dict(d["verification"]))
+                   verification=None if d.get("verification") is None else dict(d["verification"]),
+                   half_life_s=None if d.get("half_life_s") is None else float(d["half_life_s"]),
+                   risk=None if d.get("risk") is None else float(d["risk"]), risk_source=d.get("risk_source"))
 
 
 @dataclass(frozen=True, kw_only=True)
