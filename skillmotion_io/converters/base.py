@@ -79,6 +79,27 @@ class SourceConverter(abc.ABC):
         """Read the clips of ``path`` (a file may hold several); raise ConversionError."""
 
 
+class SignedFormatConverter(SourceConverter):
+    """A binary format known by its file suffix and, for a damaged file, its leading bytes.
+
+    ``claims`` is either the suffix (any case) or ``signature(head)``; ``sniff`` is the exact
+    suffix and then :meth:`sniff_content`, so a subclass names its suffix and signature and
+    says only what its content must hold.
+    """
+
+    signature: staticmethod[[bytes], bool] | None = None  # e.g. ``staticmethod(npz_signature)``
+
+    def claims(self, path: Path, head: bytes) -> bool:
+        return super().claims(path, head) or (self.signature is not None and self.signature(head))
+
+    def sniff(self, path: Path) -> bool:
+        return path.suffix in self.suffixes and self.sniff_content(path)
+
+    @abc.abstractmethod
+    def sniff_content(self, path: Path) -> bool:
+        """Cheap content check of a file with the format's suffix."""
+
+
 ZIP_MAGIC = b"PK\x03\x04"
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from skillmotion_io.converters.base import (
     ConvertedClip,
-    SourceConverter,
+    SignedFormatConverter,
     check_finite,
     check_frames,
     conversion_error,
@@ -55,21 +55,23 @@ def _bodies(path: Path, data: dict[str, np.ndarray], names: list[str], drop: tup
     return tuple(names[i] for i in keep), pos, quat
 
 
-class BeyondMimicNpzConverter(SourceConverter):
+class NpzConverter(SignedFormatConverter):
+    """An NPZ format: ``.npz``, or a zip whose first member is a ``.npy`` array."""
+
+    suffixes = (".npz",)
+    signature = staticmethod(npz_signature)
+
+
+class BeyondMimicNpzConverter(NpzConverter):
     """joint_pos/joint_vel (T,29) and body_* over 30 bodies in MuJoCo depth-first order, body 0 the root."""
 
     format_id = "beyondmimic-npz"
     priority = 50
     description = "BeyondMimic/mjlab NPZ (fps, joint_pos, body_pos_w, body_quat_w w,x,y,z; body 0 = pelvis)"
-    suffixes = (".npz",)
 
-    def claims(self, path: Path, head: bytes) -> bool:
-        return super().claims(path, head) or npz_signature(head)
-
-    def sniff(self, path: Path) -> bool:
+    def sniff_content(self, path: Path) -> bool:
         keys = _keys(path)
-        return path.suffix == ".npz" and {"joint_pos", "body_pos_w", "body_quat_w"} <= keys and \
-            "joint_names" not in keys and "meta" not in keys
+        return {"joint_pos", "body_pos_w", "body_quat_w"} <= keys and "joint_names" not in keys and "meta" not in keys
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         data = _load(path)
@@ -90,20 +92,15 @@ class BeyondMimicNpzConverter(SourceConverter):
                               body_quat_wxyz=bquat, facts={"stored_joint_vel": "joint_vel" in data})]
 
 
-class HolosomaNpzConverter(SourceConverter):
+class HolosomaNpzConverter(NpzConverter):
     """joint_pos is the MuJoCo qpos (root xyz, root quat w,x,y,z, joints); bodies looked up by name."""
 
     format_id = "holosoma-npz"
     priority = 40
     description = "holosoma NPZ (qpos/qvel layout, joint_names, body_names; 'world' body dropped)"
-    suffixes = (".npz",)
 
-    def claims(self, path: Path, head: bytes) -> bool:
-        return super().claims(path, head) or npz_signature(head)
-
-    def sniff(self, path: Path) -> bool:
-        keys = _keys(path)
-        return path.suffix == ".npz" and {"joint_pos", "joint_names", "body_names"} <= keys
+    def sniff_content(self, path: Path) -> bool:
+        return {"joint_pos", "joint_names", "body_names"} <= _keys(path)
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         data = _load(path)
@@ -126,7 +123,7 @@ class HolosomaNpzConverter(SourceConverter):
                               body_pos=bpos, body_quat_wxyz=bquat, facts=facts)]
 
 
-class HdmiNpzConverter(SourceConverter):
+class HdmiNpzConverter(NpzConverter):
     """BeyondMimic's keys plus object_contact; fps, joint_names and body_names in a meta.json beside it."""
 
     format_id = "hdmi-npz"
@@ -142,11 +139,10 @@ class HdmiNpzConverter(SourceConverter):
 
     def claims(self, path: Path, head: bytes) -> bool:
         """An NPZ with a meta.json beside it (other damaged NPZs are BeyondMimic's or holosoma's)."""
-        return (path.suffix.lower() == ".npz" or npz_signature(head)) and self.meta_path(path) is not None
+        return super().claims(path, head) and self.meta_path(path) is not None
 
-    def sniff(self, path: Path) -> bool:
-        return path.suffix == ".npz" and self.meta_path(path) is not None and \
-            {"joint_pos", "body_pos_w"} <= _keys(path)
+    def sniff_content(self, path: Path) -> bool:
+        return self.meta_path(path) is not None and {"joint_pos", "body_pos_w"} <= _keys(path)
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         meta_file = self.meta_path(path)

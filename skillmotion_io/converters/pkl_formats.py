@@ -10,7 +10,7 @@ import numpy as np
 
 from skillmotion_io.converters.base import (
     ConvertedClip,
-    SourceConverter,
+    SignedFormatConverter,
     check_finite,
     check_frames,
     conversion_error,
@@ -57,20 +57,21 @@ def _xyzw_clip(path: Path, motion: dict, *, joints: str, root_pos: str, root_rot
                                 **(facts or {})})
 
 
-class PhcPklConverter(SourceConverter):
+class PklConverter(SignedFormatConverter):
+    """A pickle format: ``.pkl``, or a binary pickle's leading bytes."""
+
+    suffixes = (".pkl",)
+    signature = staticmethod(pickle_signature)
+
+
+class PhcPklConverter(PklConverter):
     """``{clip_name: {root_trans_offset, root_rot (x,y,z,w), dof (T,23), fps}}`` through joblib."""
 
     format_id = "phc-pkl"
     priority = 60
     description = "PHC/ASAP joblib PKL ({clip: {root_trans_offset, root_rot x,y,z,w, dof, fps}}), 23 or 29 DoF"
-    suffixes = (".pkl",)
 
-    def claims(self, path: Path, head: bytes) -> bool:
-        return super().claims(path, head) or pickle_signature(head)
-
-    def sniff(self, path: Path) -> bool:
-        if path.suffix != ".pkl":
-            return False
+    def sniff_content(self, path: Path) -> bool:
         data = _try(load_joblib, path)
         return isinstance(data, dict) and bool(data) and all(
             isinstance(v, dict) and all(k in v for k in PHC_KEYS) for v in data.values())
@@ -90,20 +91,14 @@ class PhcPklConverter(SourceConverter):
         return clips
 
 
-class GmrPklConverter(SourceConverter):
+class GmrPklConverter(PklConverter):
     """``{fps (float), root_pos, root_rot (x,y,z,w), dof_pos (T,23|29), local_body_pos, link_body_list}``."""
 
     format_id = "gmr-pkl"
     priority = 70
     description = "GMR-style PKL (fps often non-integer, root_pos, root_rot x,y,z,w, dof_pos), 23 or 29 DoF"
-    suffixes = (".pkl",)
 
-    def claims(self, path: Path, head: bytes) -> bool:
-        return super().claims(path, head) or pickle_signature(head)
-
-    def sniff(self, path: Path) -> bool:
-        if path.suffix != ".pkl":
-            return False
+    def sniff_content(self, path: Path) -> bool:
         data = _try(load_pickle, path)
         return isinstance(data, dict) and all(k in data for k in GMR_KEYS)
 
