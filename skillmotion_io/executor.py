@@ -29,7 +29,7 @@ def make_executor(workers: int | None = None, scheduler: str | None = None) -> I
             from distributed import Client
         except ImportError as exc:
             raise UsageError("--scheduler needs Dask: pip install 'skillmotion[dask]'") from exc
-        client = Client(scheduler)
+        client = _connect(Client, scheduler)
         try:
             yield client.get_executor()
         finally:
@@ -46,6 +46,28 @@ def make_executor(workers: int | None = None, scheduler: str | None = None) -> I
         stop_now(pool)
         raise
     pool.shutdown(wait=True)
+
+
+SCHEDULER_TIMEOUT_S = 10
+
+
+def _connect(client_type: Any, scheduler: str) -> Any:
+    """A client of the scheduler at ``scheduler``; an unreachable or malformed address is a usage error naming it.
+    Dask's scratch space goes to the temporary folder, not ``dask-scratch-space`` in the working directory."""
+    import tempfile
+
+    import dask
+
+    if "://" not in scheduler and ":" not in scheduler:
+        raise UsageError(f"--scheduler {scheduler!r}: expected an address such as tcp://host:8786",
+                         field="--scheduler")
+    dask.config.set({"temporary-directory": tempfile.gettempdir()})
+    try:
+        return client_type(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UsageError(f"cannot reach the Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT_S} s: "
+                         f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+                         field="--scheduler") from None
 
 
 def stop_now(pool: ProcessPoolExecutor) -> None:

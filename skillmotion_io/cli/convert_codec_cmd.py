@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, add_library_flag, load_asset, print_json
+from skillmotion_io.cli.outputs import check_output
 from skillmotion_io.codecs import codec_for, write_asset
-from skillmotion_io.errors import UsageError
 from skillmotion_io.library.store import LIBRARY_SUFFIX, Library, is_library
 
 
@@ -26,16 +26,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    where, asset = load_asset(args.src, args.library)
     dst: Path = args.dst
-    if dst.name.endswith(LIBRARY_SUFFIX) or is_library(dst):
+    src_path = Path(args.src.split("#", 1)[0]) if not Path(args.src).exists() else Path(args.src)
+    inputs = [src_path] + ([args.library] if args.library else [])
+    into_library = dst.name.endswith(LIBRARY_SUFFIX) or is_library(dst)
+    if into_library:
+        check_output(dst, kind="library", inputs=inputs, option="OUT")
+    else:
+        codec_for(dst)  # a usage error for an unknown suffix, before anything is read or written
+        check_output(dst, kind="folder" if dst.name.endswith(".skm.zarr") else "file", force=args.force,
+                     inputs=inputs, option="OUT")
+    where, asset = load_asset(args.src, args.library)
+    if into_library:
         with Library(dst, mode="a") as lib:
             added = lib.add_many([asset], replace=args.force)
         result = {"id": asset.id, "from": where, "to": f"{dst}#{asset.id}", "written": bool(added)}
     else:
-        codec_for(dst)  # a usage error for an unknown suffix, before anything is written
-        if dst.exists() and not args.force:
-            raise UsageError("exists; pass --force to replace it", path=dst)
         write_asset(asset, dst)
         result = {"id": asset.id, "from": where, "to": str(dst), "written": True}
     if args.json:

@@ -32,9 +32,9 @@ class SkillMotionError(Exception):
         self.findings: list = []  # validation findings behind this error, when there are any
 
     def __str__(self) -> str:
-        where = self.path or "<memory>"
-        field = f" [{self.field}]" if self.field else ""
-        return f"{where}{field}: {self.code} {self.message}"
+        """``PATH [FIELD]: CODE message``; an error about no file (an asset in memory) names none."""
+        where = f"{self.path or ''}{f' [{self.field}]' if self.field else ''}"
+        return f"{where}: {self.code} {self.message}" if where else f"{self.code} {self.message}"
 
 
 class ContainerError(SkillMotionError):
