@@ -155,7 +155,9 @@ def test_cli_json_is_one_document_and_rebuilds_in_place(library, tmp_path, capsy
     assert doc["assets"] == 10 and doc["url"] is None and doc["by_status"]["quarantined"] == 1
     assert doc["size_bytes"] > 0
     (out / "previews" / "stale.js").write_text("")
-    assert main(["catalogue", str(library), "-o", str(out), "--workers", "1", "--json"]) == 0
+    assert main(["catalogue", str(library), "-o", str(out), "--workers", "1"]) == 2
+    assert "SKM002" in capsys.readouterr().err  # an existing catalogue is replaced with --force only
+    assert main(["catalogue", str(library), "-o", str(out), "--workers", "1", "--json", "--force"]) == 0
     capsys.readouterr()
     assert not (out / "previews" / "stale.js").exists()  # the old site was replaced as a whole
 
@@ -164,12 +166,16 @@ def test_cli_refuses_bad_input_with_one_line(library, tmp_path, capsys):
     foreign = tmp_path / "notes"
     foreign.mkdir()
     (foreign / "keep.txt").write_text("mine")
-    assert main(["catalogue", str(library), "-o", str(foreign)]) == 2
+    assert main(["catalogue", str(library), "-o", str(foreign), "--force"]) == 2
     err = capsys.readouterr().err
-    assert "SKM000" in err and "not a catalogue" in err and len(err.strip().splitlines()) == 1
+    assert "SKM003" in err and "not a catalogue" in err and len(err.strip().splitlines()) == 1
     assert (foreign / "keep.txt").read_text() == "mine"
-    assert main(["catalogue", str(tmp_path), "-o", str(tmp_path / "x")]) == 2
-    assert "not a SkillMotion library" in capsys.readouterr().err
+    assert main(["catalogue", str(library), "-o", str(library / "site")]) == 2
+    assert "inside the library" in capsys.readouterr().err
+    assert main(["catalogue", str(tmp_path), "-o", str(tmp_path / "x")]) == 1
+    assert "SKM601 not a SkillMotion library" in capsys.readouterr().err
+    assert main(["catalogue", str(tmp_path / "missing"), "-o", str(tmp_path / "x")]) == 2
+    assert "SKM001" in capsys.readouterr().err
     assert main(["catalogue", str(library), "-o", str(tmp_path / "y"), "--runs", str(tmp_path / "none")]) == 2
-    assert "--runs" in capsys.readouterr().err
+    assert "SKM001 no such folder of recorded runs" in capsys.readouterr().err
     assert not (tmp_path / "y").exists()

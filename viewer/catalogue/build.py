@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.atomic import atomic_directory
+from skillmotion_io.cli.common import no_input
+from skillmotion_io.cli.outputs import cannot_write
 from skillmotion_io.errors import UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.kinematics import kinematics_for
@@ -99,7 +101,9 @@ def find_runs(folder: Path, ids: Sequence[str]) -> dict[str, list[Path]]:
     from runner.jobs import safe_name
 
     if not folder.is_dir():
-        raise UsageError(f"--runs: {folder} is not a directory", path=folder, field="runs")
+        raise no_input(folder, "no such folder of recorded runs") if not folder.exists() else \
+            UsageError("--runs names a file; it takes the folder the runs were logged into", path=folder,
+                       field="runs")
     stems = {safe_name(i) + ".": i for i in ids}
     found: dict[str, list[Path]] = {}
     for path in sorted(p for p in folder.rglob("*") if p.suffix in (".rrd", ".mcap") and p.is_file()):
@@ -108,20 +112,19 @@ def find_runs(folder: Path, ids: Sequence[str]) -> dict[str, list[Path]]:
     return found
 
 
-def _refuse_foreign(out: Path) -> None:
-    """The output is replaced only when it is missing, empty, or an earlier catalogue."""
+def refuse_foreign(out: Path) -> None:
+    """The output is replaced only when it is missing, empty, or an earlier catalogue: never another folder."""
     if not out.exists():
         return
     if not out.is_dir():
-        raise UsageError("exists and is not a directory: cannot hold the catalogue", path=out, field="output")
+        raise cannot_write(out, "a file is in the way of the catalogue folder", "-o")
     summary = out / SUMMARY_FILE
     try:
         earlier = json.loads(summary.read_text()).get("kind") == KIND if summary.is_file() else False
     except (OSError, ValueError):
         earlier = False
     if not earlier and any(out.iterdir()):
-        raise UsageError(f"not empty and not a catalogue (no {SUMMARY_FILE}): refusing to replace it",
-                         path=out, field="output")
+        raise cannot_write(out, f"a folder that is not empty and not a catalogue (no {SUMMARY_FILE})", "-o")
 
 
 def _page_data(library: Path, records: list[dict[str, Any]], skeleton: dict[str, Any]) -> dict[str, Any]:
@@ -135,9 +138,10 @@ def _size(folder: Path) -> int:
 
 def build_catalogue(library: Path, out: Path, *, runs: Mapping[str, Sequence[Path]] | None = None,
                     workers: int | None = None, scheduler: str | None = None) -> CatalogueSummary:
-    """Write the catalogue of ``library`` to ``out`` (replacing an earlier catalogue there)."""
+    """Write the catalogue of ``library`` to ``out``, replacing an earlier catalogue there (the command
+    asks for ``--force`` first); any other folder in the way is refused."""
     start = time.perf_counter()
-    _refuse_foreign(out)
+    refuse_foreign(out)
     with Library(library) as lib:
         ids = lib.ids()
         profile = lib.entry(ids[0]).metadata["execution"]["embodiment"] if ids else DEFAULT_PROFILE

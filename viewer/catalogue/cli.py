@@ -7,8 +7,8 @@ import functools
 import http.server
 from pathlib import Path
 
-from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
-from skillmotion_io.errors import UsageError
+from skillmotion_io.cli.common import EXIT_OK, add_json_flag, no_input, print_json
+from skillmotion_io.errors import LibraryError, UsageError
 from skillmotion_io.library.store import Library, is_library
 
 
@@ -23,8 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "a scrubber), segment tables of composed assets, links to recorded runs, faceted filters, "
                     "search and sorting, and the skillmotion command for the assets selected. The site needs no "
                     "network: open DIR/index.html from disk or serve DIR with any static file server. DIR is "
-                    "replaced as a whole when the build succeeds; an existing DIR must be empty or an earlier "
-                    "catalogue.",
+                    "written as a whole when the build succeeds; an earlier catalogue there is replaced with "
+                    "--force, any other folder is refused.",
         epilog="Examples: skillmotion catalogue demo_out/library.skm-lib -o demo_out/catalogue  |  "
                "skillmotion catalogue lib.skm-lib -o site --runs runs/ --serve")
     p.add_argument("library", type=Path, metavar="LIB", help="the library to show")
@@ -32,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=Path, metavar="DIR",
                    help="link each asset's recorded runs: the .rrd and .mcap logs under DIR that 'skillmotion run' "
                         "named after it")
+    p.add_argument("--force", action="store_true", help="replace an earlier catalogue at DIR")
     p.add_argument("--serve", action="store_true", help="serve the site on localhost after writing it")
     p.add_argument("--port", type=int, default=8000, help="port for --serve (default 8000; 0: any free port)")
     p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
@@ -41,14 +42,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from viewer.catalogue.build import build_catalogue, find_runs
+    from skillmotion_io.cli.outputs import check_output
+    from viewer.catalogue.build import build_catalogue, find_runs, refuse_foreign
 
+    if not args.library.exists():
+        raise no_input(args.library)
     if not is_library(args.library):
-        raise UsageError("not a SkillMotion library", path=args.library, field="library")
+        raise LibraryError("not a SkillMotion library (no index.json)", path=args.library, code="SKM601")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be at least 1 (got {args.workers})", field="workers")
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port must be 0-65535 (got {args.port})", field="port")
+    refuse_foreign(args.output)
+    check_output(args.output, force=args.force, option="-o", kind="folder", inputs=[args.library])
     runs = None
     if args.runs is not None:
         with Library(args.library) as lib:

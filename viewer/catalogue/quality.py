@@ -23,9 +23,9 @@ from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation.motion_checks import check_motion
 
 FLOAT_HEIGHT_M = 0.05  # every collision geometry higher than this above the floor (as deep as SKM509 allows below)
-FLOAT_MIN_S = 0.5  # ... for longer than a jump's flight: the reference hovers (or was never levelled)
+FLOAT_MIN_S = 1.0  # ... for longer than any jump's flight (0.6 s in the high jumps of the public clips): it hovers
 LIMIT_MARGIN_RAD = 0.01  # within this of a joint limit counts as at the limit
-LIMIT_MIN_S = 0.25  # ... for at least this long (one frame touching it is rounding)
+LIMIT_MIN_S = 0.5  # ... for at least this long (a swing touching it on the way is not held there)
 FLAGS = ("floating", "ground_penetration", "foot_skating", "joint_limit", "glitch")
 MOTION_FLAG = {"SKM509": "ground_penetration", "SKM510": "foot_skating", "SKM511": "glitch"}
 

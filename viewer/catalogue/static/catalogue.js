@@ -4,7 +4,7 @@
 "use strict";
 
 const SKM = (() => {
-  const PAGE = 60;  // cards added at a time (the rest come as the list is scrolled)
+  const PAGE = 30;  // cards added at a time (the rest come as the list is scrolled)
   const DURATIONS = [[0, 2, "< 2 s"], [2, 5, "2-5 s"], [5, 10, "5-10 s"], [10, 30, "10-30 s"], [30, 1e9, ">= 30 s"]];
   const FACETS = [
     ["status", "status"], ["tracker", "tracker evidence"], ["flags", "quality flags"], ["source", "source"],
@@ -13,8 +13,7 @@ const SKM = (() => {
   const SHOWN_VALUES = 12;  // facet values listed before "more"
   const state = {
     doc: null, assets: [], byN: new Map(), chosen: {}, search: "", sort: "id", matches: [], shown: 0,
-    selected: [], cards: new Map(), previews: new Map(), waiting: new Map(), expanded: new Set(),
-    timing: {}, copied: null,
+    selected: [], cards: new Map(), previews: new Map(), waiting: new Map(),     timing: {}, copied: null,
   };
   const $ = (id) => document.getElementById(id);
   const el = (tag, cls, text) => {
@@ -47,14 +46,18 @@ const SKM = (() => {
     return a;
   }
 
-  function passes(a, skip) {
-    if (state.search && !state.search.split(/\s+/).every((w) => a.text.includes(w))) return false;
+  function failures(a, words) {  // the facets whose choice `a` misses (-1 when the search misses it)
+    if (words.length && !words.every((w) => a.text.includes(w))) return -1;
+    let missed = 0, which = null;
     for (const [key] of FACETS) {
-      if (key === skip) continue;
       const chosen = state.chosen[key];
-      if (chosen && chosen.size && !a.facets[key].some((v) => chosen.has(v))) return false;
+      if (chosen && chosen.size && !a.facets[key].some((v) => chosen.has(v))) {
+        missed += 1;
+        which = key;
+        if (missed > 1) break;
+      }
     }
-    return true;
+    return missed === 0 ? null : missed === 1 ? which : -1;
   }
 
   const SORTS = {
@@ -66,19 +69,23 @@ const SKM = (() => {
     flags: (a, b) => b.flags.length - a.flags.length || SORTS.id(a, b),
   };
 
-  function counts(key) {
-    const out = new Map();
-    for (const a of state.assets) {
-      if (!passes(a, key)) continue;
-      for (const v of a.facets[key]) out.set(v, (out.get(v) || 0) + 1);
-    }
-    return out;
-  }
-
   function apply() {
+    // one pass: an asset every choice admits counts in every facet and matches; one that misses a single
+    // facet's choice counts in that facet alone (facet counts say what choosing there would give)
     const t0 = performance.now();
-    state.matches = state.assets.filter((a) => passes(a, null)).sort(SORTS[state.sort]);
-    renderFacets();
+    const words = state.search ? state.search.split(/\s+/) : [];
+    const tally = Object.fromEntries(FACETS.map(([key]) => [key, new Map()]));
+    const add = (a, key) => { for (const v of a.facets[key]) tally[key].set(v, (tally[key].get(v) || 0) + 1); };
+    const matches = [];
+    for (const a of state.assets) {
+      const missed = failures(a, words);
+      if (missed === null) {
+        matches.push(a);
+        for (const [key] of FACETS) add(a, key);
+      } else if (missed !== -1) add(a, missed);
+    }
+    state.matches = matches.sort(SORTS[state.sort]);
+    renderFacets(tally);
     state.shown = 0;
     $("cards").replaceChildren();
     showMore();
@@ -87,35 +94,41 @@ const SKM = (() => {
     return state.timing.filter_ms;
   }
 
-  function renderFacets() {
+  function buildFacets() {  // once: values in the order of their count over the whole library
     const nav = $("facets");
-    nav.replaceChildren();
+    state.facetCounts = [];
     for (const [key, title] of FACETS) {
-      const all = new Map();
-      for (const a of state.assets) for (const v of a.facets[key]) all.set(v, 0);
-      const n = counts(key);
-      const values = [...all.keys()].sort((x, y) => (n.get(y) || 0) - (n.get(x) || 0) || String(x).localeCompare(y));
+      const total = new Map();
+      for (const a of state.assets) for (const v of a.facets[key]) total.set(v, (total.get(v) || 0) + 1);
+      const values = [...total.keys()].sort((x, y) => total.get(y) - total.get(x) || String(x).localeCompare(y));
       const box = el("div", "facet");
       box.dataset.facet = key;
       box.append(el("h3", "", title));
-      const chosen = state.chosen[key] || new Set();
-      const limit = state.expanded.has(key) ? values.length : SHOWN_VALUES;
-      for (const v of values.slice(0, limit)) {
-        const label = el("label", (n.get(v) || 0) ? "" : "zero");
-        const box2 = el("input");
-        box2.type = "checkbox";
-        box2.checked = chosen.has(v);
-        box2.dataset.value = v;
-        box2.addEventListener("change", () => toggleFacet(key, v, box2.checked));
-        label.append(box2, el("span", "", v), el("span", "n", String(n.get(v) || 0)));
+      values.forEach((v, i) => {
+        const label = el("label", i < SHOWN_VALUES ? "" : "extra");
+        const pick = el("input");
+        pick.type = "checkbox";
+        pick.dataset.value = v;
+        pick.addEventListener("change", () => toggleFacet(key, v, pick.checked));
+        const count = el("span", "n", "");
+        label.append(pick, el("span", "", v), count);
         box.append(label);
-      }
-      if (values.length > limit) {
-        const more = el("button", "more-values", `${values.length - limit} more`);
-        more.addEventListener("click", () => { state.expanded.add(key); renderFacets(); });
+        state.facetCounts.push([key, v, label, count]);
+      });
+      if (values.length > SHOWN_VALUES) {
+        const more = el("button", "more-values", `${values.length - SHOWN_VALUES} more`);
+        more.addEventListener("click", () => { box.classList.add("expanded"); more.remove(); });
         box.append(more);
       }
       nav.append(box);
+    }
+  }
+
+  function renderFacets(tally) {  // the counts in place
+    for (const [key, v, label, count] of state.facetCounts) {
+      const n = tally[key].get(v) || 0;
+      if (count.textContent !== String(n)) count.textContent = String(n);
+      label.classList.toggle("zero", n === 0);
     }
   }
 
@@ -149,63 +162,36 @@ const SKM = (() => {
     return c;
   }
 
-  function info(a) {
-    const box = el("div", "info");
-    const id = el("div", "id");
-    const pick = el("input");
-    pick.type = "checkbox";
-    pick.className = "pick";
-    pick.checked = state.selected.includes(a.id);
-    pick.title = "select for the command";
-    pick.addEventListener("change", () => select(a, pick.checked));
-    id.append(pick, el("span", "", a.id));
-    const label = el("div", "label", a.label + " ");
-    if (a.aliases.length) label.append(el("span", "alias", `(${a.aliases.join(", ")})`));
-    const meta = el("div", "meta",
-      `${a.dataset || "no dataset"} · ${a.licence || "no licence"} · ${a.source} · ${fmt(a.duration, 2)} s @ ${a.fps} fps`);
-    const status = el("div", "");
-    status.append(el("span", `badge st-${a.status}`, a.status));
-    if (a.codes.length) status.append(" ", el("span", "meta", a.codes.join(" ")));
-    box.append(id, label, meta, status);
-    if (a.reasons) {
-      const r = el("div", "reason", a.reasons);
-      r.title = a.reasons;
-      box.append(r);
-    }
-    if (a.trackers.length) box.append(trackerTable(a));
-    const flags = el("div", "flags");
-    if (a.flags.length) {
-      a.flags.forEach((f) => {
-        const chip = el("span", "flag", f.replace("_", " "));
-        chip.title = a.flag_notes.filter((m) => m).join("\n");
-        flags.append(chip);
-      });
-    } else flags.append(el("span", "clean", "no quality flags"));
-    box.append(flags);
-    if (a.composition) box.append(compositionTable(a.composition));
-    if (a.runs && a.runs.length) {
-      const runs = el("div", "runs", "runs: ");
-      a.runs.forEach((href) => {
-        const link = el("a", "", href.split("/").pop());
-        link.href = href;
-        runs.append(link);
-      });
-      box.append(runs);
-    }
-    return box;
+  const esc = (x) => String(x).replace(/[&<>"']/g, (ch) => `&#${ch.charCodeAt(0)};`);
+
+  function table(head, rows) {  // rows of [text, class] cells, as HTML
+    return `<table><tr>${head.map((h) => `<th>${esc(h)}</th>`).join("")}</tr>` +
+      rows.map((cells) => `<tr>${cells.map(([text, cls]) => `<td class="${cls || ""}">${esc(text)}</td>`).join("")}</tr>`)
+        .join("") + "</table>";
   }
 
-  function table(head, rows) {
-    const t = el("table");
-    const hr = el("tr");
-    head.forEach((h) => hr.append(el("th", "", h)));
-    t.append(hr);
-    rows.forEach((cells) => {
-      const tr = el("tr");
-      cells.forEach(([text, cls]) => tr.append(el("td", cls || "", text)));
-      t.append(tr);
-    });
-    return t;
+  function info(a) {  // one string of HTML: thousands of cards are built while filtering
+    const box = el("div", "info");
+    const alias = a.aliases.length ? ` <span class="alias">(${esc(a.aliases.join(", "))})</span>` : "";
+    const flags = a.flags.length
+      ? a.flags.map((f) => `<span class="flag" title="${esc(a.flag_notes.join("\n"))}">${esc(f.replace("_", " "))}</span>`)
+        .join("")
+      : '<span class="clean">no quality flags</span>';
+    const runs = a.runs && a.runs.length
+      ? `<div class="runs">runs: ${a.runs.map((h) => `<a href="${esc(h)}">${esc(h.split("/").pop())}</a>`).join("")}</div>` : "";
+    box.innerHTML = `<div class="id"><input type="checkbox" class="pick" title="select for the command">` +
+      `<span>${esc(a.id)}</span></div><div class="label">${esc(a.label)}${alias}</div>` +
+      `<div class="meta">${esc(a.dataset || "no dataset")} · ${esc(a.licence || "no licence")} · ${esc(a.source)} · ` +
+      `${fmt(a.duration, 2)} s @ ${esc(a.fps)} fps</div>` +
+      `<div><span class="badge st-${esc(a.status)}">${esc(a.status)}</span>` +
+      (a.codes.length ? ` <span class="meta">${esc(a.codes.join(" "))}</span>` : "") + "</div>" +
+      (a.reasons ? `<div class="reason" title="${esc(a.reasons)}">${esc(a.reasons)}</div>` : "") +
+      (a.trackers.length ? trackerTable(a) : "") + `<div class="flags">${flags}</div>` +
+      (a.composition ? compositionTable(a.composition) : "") + runs;
+    const pick = box.querySelector(".pick");
+    pick.checked = state.selected.includes(a.id);
+    pick.addEventListener("change", () => select(a, pick.checked));
+    return box;
   }
 
   function trackerTable(a) {
@@ -216,14 +202,12 @@ const SKM = (() => {
   }
 
   function compositionTable(comp) {
-    const d = el("details");
-    d.append(el("summary", "", `composed (${comp.method}): ${comp.segments.length} segments, ` +
-      `${comp.boundaries.length} boundaries`));
-    d.append(table(["segment", "kind", "frames", "asset"], comp.segments.map((s) => [
-      [s.name], [s.kind], [`${s.start}-${s.end}`], [s.asset || "-"]])));
-    d.append(table(["boundary", "decision", "d", "risk"], comp.boundaries.map((b) => [
-      [`${b.from} → ${b.to}`], [b.decision], [fmt(b.d)], [fmt(b.risk)]])));
-    return d;
+    return `<details><summary>composed (${esc(comp.method)}): ${comp.segments.length} segments, ` +
+      `${comp.boundaries.length} boundaries</summary>` +
+      table(["segment", "kind", "frames", "asset"], comp.segments.map((s) => [
+        [s.name], [s.kind], [`${s.start}-${s.end}`], [s.asset || "-"]])) +
+      table(["boundary", "decision", "d", "risk"], comp.boundaries.map((b) => [
+        [`${b.from} → ${b.to}`], [b.decision], [fmt(b.d)], [fmt(b.risk)]])) + "</details>";
   }
 
   // ------------------------------------------------------------------ previews
@@ -445,6 +429,7 @@ const SKM = (() => {
     state.doc = doc;
     state.assets = doc.assets.map(prepare);
     state.assets.forEach((a) => state.byN.set(a.n, a));
+    state.values = Object.fromEntries(FACETS.map(([key]) => [key, [...new Set(state.assets.flatMap((a) => a.facets[key]))]]));
     $("library").textContent = doc.library;
     $("search").addEventListener("input", (e) => { state.search = e.target.value.trim().toLowerCase(); apply(); });
     $("sort").addEventListener("change", (e) => { state.sort = e.target.value; apply(); });
@@ -455,6 +440,7 @@ const SKM = (() => {
     new IntersectionObserver((items) => {
       if (items.some((i) => i.isIntersecting) && state.shown < state.matches.length) showMore();
     }).observe($("more"));
+    buildFacets();
     apply();
     updateCommand();
     state.timing.render_ms = performance.now() - t0;
