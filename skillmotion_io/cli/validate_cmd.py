@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog="Exit codes: 0 all valid, 1 something invalid, 2 usage error (SKM001: a PATH that does not exist). "
                "PATH may be LIB#ID, the form reports name library assets by, to check one asset. "
                "Example: skillmotion validate library.skm-lib --select SKM3,SKM501 --json")
-    p.add_argument("paths", nargs="+", metavar="PATH", help="asset files, directories (searched) or libraries")
+    p.add_argument("paths", nargs="*", metavar="PATH", help="asset files, directories (searched) or libraries")
+    p.add_argument("--explain", metavar="CODE",
+                   help="print what finding CODE means: its rule, section and layer from the spec's own table")
     add_json_flag(p)
     p.add_argument("--strict", action="store_true", help="warnings make a file invalid too")
     p.add_argument("--motion", action="store_true",
@@ -92,7 +94,23 @@ def parse_select(text: str | None) -> tuple[str, ...] | None:
     return selectors
 
 
+def _explain(code: str, as_json: bool) -> int:
+    from skillmotion_io.validation.explain import explain, format_explanation
+
+    explanation = explain(code)
+    if as_json:
+        print_json(explanation.to_dict())
+    else:
+        print(format_explanation(explanation))
+    return EXIT_OK
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.explain:
+        return _explain(args.explain, args.json)
+    if not args.paths:
+        error("validate: give at least one PATH (or --explain CODE)")
+        return EXIT_USAGE
     try:
         select = parse_select(args.select)
     except ValueError as exc:
