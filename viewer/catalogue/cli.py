@@ -7,6 +7,7 @@ import functools
 import http.server
 from pathlib import Path
 
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, no_input, print_json
 from skillmotion_io.errors import LibraryError, UsageError
 from skillmotion_io.library.store import Library, is_library
@@ -34,8 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "named after it")
     p.add_argument("--force", action="store_true", help="replace an earlier catalogue at DIR")
     p.add_argument("--serve", action="store_true", help="serve the site on localhost after writing it")
-    p.add_argument("--port", type=int, default=8000, help="port for --serve (default 8000; 0: any free port)")
-    p.add_argument("--workers", type=int, default=None, help="parallel worker processes (default: CPU count)")
+    p.add_argument("--port", type=args_.PORT, default=8000, help="port for --serve (default 8000; 0: any free port)")
+    p.add_argument("--workers", type=args_.WORKERS, default=None, help="parallel worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="build on a Dask distributed scheduler instead")
     add_json_flag(p)
     p.set_defaults(func=run)
