@@ -14,12 +14,17 @@ damage it carries read side by side.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import shutil
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
+from unittest.mock import patch
 
 import numpy as np
 import zarr
@@ -105,6 +110,20 @@ def zarr_vector_writer(d: Path, out: dict[str, list[str]], default: SkillAsset
         out[name] = codes
         return p
     return vector
+
+
+@contextmanager
+def deterministic_library() -> Iterator[None]:
+    """Library writes with a fixed commit time and chunk names numbered in order, so that library
+    vectors regenerate byte for byte (the store names chunks randomly and stamps its commits)."""
+    from skillmotion_io.library import snapshot
+
+    counter = itertools.count()
+    fixed = time.strptime(CREATED, "%Y-%m-%dT%H:%M:%SZ")
+    clock = SimpleNamespace(strftime=lambda fmt, t=fixed: time.strftime(fmt, t), gmtime=lambda *_: fixed)
+    names = SimpleNamespace(token_hex=lambda n: f"{next(counter):0{2 * n}x}")
+    with patch.object(snapshot, "time", clock), patch.object(snapshot, "secrets", names):
+        yield
 
 
 def admitted(asset: SkillAsset) -> SkillAsset:
@@ -268,7 +287,7 @@ def valid_vectors(d: Path) -> dict[str, list[str]]:
                 d / "fast_joint.skm.zarr")
     out["fast_joint.skm.zarr"] = ["SKM404"]
 
-    with Library(d / "library.skm-lib", mode="a") as lib:
+    with deterministic_library(), Library(d / "library.skm-lib", mode="a") as lib:
         lib.add_many([base, bodies.replace(id="generated/walk-bodies"), full.replace(id="generated/squat-full")])
     out["library.skm-lib"] = []
     import decision_vectors  # uses this module's helpers: imported once they are defined
@@ -430,7 +449,7 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
                 edit=tracker_not_a_string)
 
     p = d / "SKM601_broken_index.skm-lib"
-    with Library(p, mode="a") as lib:
+    with deterministic_library(), Library(p, mode="a") as lib:
         lib.add(base)
     (p / "index.json").write_text(f'{{"format_version": "{FORMAT_VERSION}", "kind": "skillmotion-library", "assets": [')
     out[p.name] = ["SKM601"]
@@ -501,6 +520,9 @@ def generate(out: Path) -> dict[str, dict[str, list[str]]]:
         for name, codes in expected.items():
             (d / f"{name}.expected.json").write_text(json.dumps(sorted(set(codes))) + "\n")
         result[kind] = expected
+    import boundary_vectors  # composition boundaries' transition records
+
+    boundary_vectors.write(out, result)
     return result
 
 
