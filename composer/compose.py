@@ -11,7 +11,11 @@ asset and entry frame of the successor) and the transition:
   quintic out); transitions are built for hundreds of candidates at once and judged by
   what they add beyond their endpoints (``composer.choreo``). It never refuses a plan
   that plain concatenation composes: failing everything, it takes the least-violating
-  candidate and records a warning.
+  candidate and records a warning. For the chosen splice pair it then weighs the whole
+  transition family (a cut, inertialization blends, quintic seams from the shortest the
+  joint limits allow, the standing bridge: ``composer.transitions``) by estimated risk under
+  the declared conditions (``ComposerConfig.conditions``; ``composer.transition_risk``):
+  nominally the paper's choice stands, perturbed the least risky one is taken.
 * ``direct``: plain concatenation (last frame, then first frame).
 * ``hermite``: a cubic Hermite seam over a fixed window at every boundary.
 * ``stand-bridge``: a standing bridge with fixed 0.5 s quintics at every boundary.

@@ -146,3 +146,39 @@ def test_a_blend_composition_is_continuous_where_a_cut_jumps(source):
         assert seg is not None
         jump = np.abs(np.diff(q[seg.start_frame - 1:seg.end_frame + 1], axis=0)).max()
         assert jump * 30.0 <= np.max(_bounds(source).velocity) + 1e-6
+
+
+def test_the_benchmark_reports_each_kinds_share_and_hazard():
+    from skillmotion_bench.long_horizon import by_kind
+
+    attempted = [{"decision": "blend", "fall_attributed": False}, {"decision": "blend", "fall_attributed": True},
+                 {"decision": "seam", "fall_attributed": False}, {"decision": "cut", "fall_attributed": False}]
+    kinds = by_kind(attempted, 5)
+    assert kinds["blend"]["share"]["k"] == 2 and kinds["blend"]["share"]["n"] == 4
+    assert kinds["blend"]["hazard"]["k"] == 1 and kinds["blend"]["hazard"]["n"] == 2
+    assert kinds["seam"]["hazard"]["k"] == 0 and set(kinds) == {"blend", "seam", "cut"}
+
+
+def test_choreo_declares_the_protocols_conditions_and_the_nominal_row_does_not():
+    from skillmotion_bench.long_horizon import bench_composer
+
+    assert bench_composer("choreo", "twist2", "sim2real")[0].conditions == "sim2real"
+    assert bench_composer("choreo-nominal", "twist2", "sim2real")[0].conditions == "nominal"
+    assert bench_composer("direct", "twist2", "sim2real")[0].conditions == "sim2real"  # baselines ignore it
+
+
+def test_trial_noise_runs_one_seed_of_a_repeated_run_alone():
+    from argparse import Namespace
+
+    from skillmotion_bench.long_horizon import EpisodeJob
+    from skillmotion_bench.protocol import from_args
+    from skillmotion_io.errors import UsageError
+
+    one = from_args(Namespace(perturb="sim2real", seeds=1, seed=3, trial_noise=0.02))
+    three = from_args(Namespace(perturb="sim2real", seeds=3, seed=3))
+    assert one.seeds == (3,) and one.joint_noise_rad == three.joint_noise_rad == 0.02
+    job = dict(task_id="t", plan=("a", "b"), method="direct", variant="direct", library="L", seed=3, perturb="sim2real")
+    assert EpisodeJob(**job, joint_noise_rad=one.joint_noise_rad).key == \
+        EpisodeJob(**job, joint_noise_rad=three.joint_noise_rad).key
+    with pytest.raises(UsageError, match="--trial-noise"):
+        from_args(Namespace(perturb="sim2real", seeds=1, trial_noise=-1.0))
