@@ -296,7 +296,7 @@ class BoundarySearch:
         builder = FamilyBuilder(self.bounds, cfg.family, cfg.bounds, cfg.search.saturation_knee, fps)
         a = tuple(x[0] for x in _joint_state(prev, np.array([ch.exit_frame])))
         e = (c.q[b], c.qd[b], c.qdd[b])
-        paper_n = (int(round(ch.seam_s[0] * fps)),) if ch.decision == "seam" else ()
+        paper_n: tuple[int, ...] = (int(round(ch.seam_s[0] * fps)),) if ch.decision == "seam" else ()
         options = [builder.cut(a, e, ch.d), *builder.blends(a, (c.q[b:], c.qd[b:], c.qdd[b:]), ch.d),
                    *builder.seams(a, e, ch.d, cfg.seam.max_s * max(cfg.search.stretch), paper_n)]
         bridge = self._bridge_option(prev, ch, bridge_in, bridge_out, exits, entries)
@@ -304,7 +304,8 @@ class BoundarySearch:
             options.append(bridge)
         if ch.decision == "seam":
             preferred = next(k for k, o in enumerate(options) if o.kind == "seam" and o.seam_s == (paper_n[0] / fps,))
-        else:
+        else:  # the paper bridged: its bridge is the last option
+            assert bridge is not None, "a bridge the paper chose is a family member"
             preferred = len(options) - 1
         stand_s = cfg.bridge.stand_s
         risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
@@ -330,7 +331,7 @@ class BoundarySearch:
         peak = max(float(np.max(QUINTIC_PEAK_SPEED * np.abs(prev.q[ch.exit_frame] - stand.q[0]) / vel)) / pin.duration_s,
                    float(np.max(QUINTIC_PEAK_SPEED * np.abs(stand.q[last] - ch.clip.q[ch.entry_frame]) / vel))
                    / pout.duration_s)
-        times = ch.seam_s if ch.decision == "bridge" else (pin.duration_s, pout.duration_s)
+        times = (ch.seam_s[0], ch.seam_s[1]) if ch.decision == "bridge" else (pin.duration_s, pout.duration_s)
         return TransitionOption("bridge", times, None, times[0] + times[1], ch.d, peak, pin.excess + pout.excess,
                                 pin.problems + pout.problems)
 

@@ -107,7 +107,7 @@ class FamilyBuilder:
         grid = sorted(set(seam_grid(shortest, longest_s, self.family.seam_factors, self.fps)) | set(extra_frames))
         out = []
         for n in grid:
-            inner = quintic_seams(*(x[None] for x in a), *(x[None] for x in b), n, self.fps)
+            inner = quintic_seams(a[0][None], a[1][None], a[2][None], b[0][None], b[1][None], b[2][None], n, self.fps)
             ends = np.stack([a[0], b[0]])[None]
             inner = bend_into_limits(inner, ends, self.bounds, self.knee)
             q = np.concatenate([a[0][None, None], inner, b[0][None, None]], axis=1)
