@@ -80,3 +80,18 @@ def labelled_library(shared_motions):
         return path
 
     return build
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``golden`` hold figures measured under the locked versions (requirements/lock.txt).
+    Under other versions (``make test-latest``) they are expected to differ: they report as xfail, with the
+    versions, under their own heading, instead of failing without explanation."""
+    from lockfile import drift
+
+    moved = drift()
+    if not moved:
+        return
+    reason = "golden figures hold for the locked versions; installed: " + ", ".join(moved)
+    for item in items:
+        if item.get_closest_marker("golden") is not None:
+            item.add_marker(pytest.mark.xfail(reason=reason, strict=False))

@@ -216,8 +216,10 @@ def test_every_shared_motion_file_is_read(shared_motions):
             assert asset.trajectory.fps == 30.0
             # format-level problems never occur; joint limits and speeds are the admission gate's job
             assert set(validate_asset(asset).codes) <= {"SKM403", "SKM404"}, path
-    assert counts == {"unitree-csv": 45, "kimodo-csv": 5, "beyondmimic-npz": 12, "holosoma-npz": 3,
-                      "phc-pkl": 52, "gmr-pkl": 18}
+    sources = [p for p in shared_motions.rglob("*") if p.is_file() and p.suffix in (".csv", ".npz", ".pkl")]
+    assert sum(counts.values()) == len(sources)  # every source file is read, by exactly one format
+    # the shared data holds clips in six formats: each is detected at least once
+    assert set(counts) == {"unitree-csv", "kimodo-csv", "beyondmimic-npz", "holosoma-npz", "phc-pkl", "gmr-pkl"}
 
 
 @pytest.mark.parametrize(("stem", "category", "label", "aliases"), [

@@ -210,8 +210,7 @@ def test_twist2_on_a_real_crawl_falls_only_for_what_the_reference_does_not_do(sh
     monkeypatch.setattr(falls.FallDetector, "condition", spy)
     rec = run_episode(ref, make_tracker("twist2"))
     assert "left_wrist_yaw_link" in referenced_contacts  # the robot's hands met the floor where the reference's did
-    if rec.success:
-        return
+    assert not rec.success, "TWIST2 completed the crawl: the clip no longer shows the fall this test examines"
     frame = min(int(rec.fall_time * ref.fps), ref.num_frames - 1)
     cause = rec.fall_cause
     if cause.endswith("touches the floor") or "on the floor for over" in cause:

@@ -71,8 +71,10 @@ def _record(ref: Reference, tracker, **config) -> dict:
     return d
 
 
+@pytest.mark.golden
 def test_nominal_leaves_the_record_as_it_was(walk3, twist2_policy):
-    """Figures of this episode measured before perturbation profiles existed (same machine, MuJoCo 3)."""
+    """Figures of this episode measured before perturbation profiles existed (same machine, MuJoCo 3; they
+    hold under the lock's MuJoCo 4.2.0 and onnxruntime 1.32.0 too)."""
     tracker = make_tracker("twist2")
     rec = _record(walk3, tracker, seed=3, joint_noise_rad=0.02)
     assert rec == _record(walk3, tracker, seed=3, joint_noise_rad=0.02, perturb="nominal")
