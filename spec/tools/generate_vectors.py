@@ -451,7 +451,11 @@ def invalid_vectors(d: Path) -> dict[str, list[str]]:
     p = d / "SKM601_broken_index.skm-lib"
     with deterministic_library(), Library(p, mode="a") as lib:
         lib.add(base)
-    (p / "index.json").write_text(f'{{"format_version": "{FORMAT_VERSION}", "kind": "skillmotion-library", "assets": [')
+    chunks = sorted((p / "index" / "chunks").glob("*.parquet"))  # the index of a format 0.3 library
+    for chunk in chunks:
+        chunk.write_bytes(b"not a parquet file\n")
+    if not chunks:
+        (p / "index.json").write_text(f'{{"format_version": "{FORMAT_VERSION}", "kind": "skillmotion-library", "assets": [')
     out[p.name] = ["SKM601"]
     import decision_vectors
 
