@@ -166,6 +166,11 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
             targets.append((spec, str(args.library)))
         elif Path(spec).exists():
             targets.append((spec, None))
+        elif "#" in spec:  # LIB#ID, the form commands print library assets by
+            lib_path, asset_id = spec.split("#", 1)
+            if not Path(lib_path).exists():
+                raise no_input(lib_path, "no such library")
+            targets.append((asset_id, lib_path))
         else:
             raise no_input(spec, "no such asset file (to name an asset by id, add --library LIB)")
     if not targets:

@@ -29,7 +29,8 @@ _state: dict[str, Any] = {"pid": None, "interrupted": False, "reported": False, 
 def install(*, json_output: bool = False) -> Any:
     """Take over SIGINT for this process (the command's main process only); returns what :func:`restore`
     needs to put the previous handlers back (for callers of ``main()`` inside a longer-lived process)."""
-    _state.update(pid=os.getpid(), interrupted=False, reported=False, json=json_output, document_printed=False)
+    _state.update(pid=os.getpid(), interrupted=False, reported=False, json=json_output, document_printed=False,
+                  documents_before=_documents_printed())
     previous = (signal.getsignal(signal.SIGINT), threading.excepthook)
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, _on_sigint)
@@ -92,10 +93,14 @@ def mark_document_printed() -> None:
     _state["document_printed"] = True
 
 
-def document_printed() -> bool:
-    """Whether a JSON document is already on stdout (the command's own, or an error document)."""
+def _documents_printed() -> int:
     common = sys.modules.get("skillmotion_io.cli.common")
-    return bool(_state.get("document_printed") or (common is not None and common.documents_printed()))
+    return int(common.documents_printed()) if common is not None else 0
+
+
+def document_printed() -> bool:
+    """Whether this command put a JSON document on stdout already (its own, or an error document)."""
+    return bool(_state.get("document_printed") or _documents_printed() > _state.get("documents_before", 0))
 
 
 def finish() -> None:

@@ -12,7 +12,8 @@ from typing import Any
 
 from skillmotion_io.cli.main import main
 
-CLIPS = ("gmt/motions/squat.pkl", "gmt/motions/walk_stand.pkl")
+CLIPS = ("gmt/motions/squat.pkl", "gmt/motions/walk_stand.pkl", "gmt/motions/basic_walk.pkl")  # 1173 frames: 
+# more than two chunks of rows, so that some chunk holds one asset's rows alone
 EXIT_CODES = {0, 1, 2, 130}  # SPEC.md section 15
 
 
