@@ -29,6 +29,7 @@ import shlex
 import sys
 import time
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,54 @@ SMOOTH_LOSS = 3.0  # at 800 steps: jitter (2nd differences) 0.92 -> 0.26 (data 0
 
 
 # -- training -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class TrainingRun:
+    """What a finished training run recorded, for its card."""
+
+    data: Windows
+    mean: np.ndarray
+    std: np.ndarray
+    windows: int
+    assets_sha: str
+    windows_sha: str
+    parameters: int
+    steps_done: int
+    stopped_by: str  # "steps" or "time"
+    wall_s: float
+    losses: list[float]
+    v_losses: list[float]
+    curve: list[list[float]]
+    onnx_sha: str
+    export_err: float
+    torch_version: str
+
+
+def learning_rate(step: int, lr: float, steps: int) -> float:
+    """Linear warm-up over the first tenth of the steps (at most 200), then cosine down to 0.1 ``lr``."""
+    warmup = min(200, steps // 10)
+    if step < warmup:
+        return lr * (step + 1) / warmup
+    return lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * (step - warmup) / max(1, steps - warmup))))
+
+
+def step_loss(model: Any, x0: Any, cond: Any, t: Any, noise: Any, ab: Any, smooth_loss: float) -> tuple[Any, Any]:
+    """The training loss of one batch (v-prediction MSE, plus ``smooth_loss`` times the clean estimate's
+    frame-difference errors, as MDM's velocity loss) and its v-prediction term alone."""
+    import torch
+
+    a = ab[t][:, None, None]
+    xt = a.sqrt() * x0 + (1 - a).sqrt() * noise
+    v_target = a.sqrt() * noise - (1 - a).sqrt() * x0
+    v_hat = model(xt, t.float(), cond)
+    v_loss = torch.mean((v_hat - v_target) ** 2)
+    loss = v_loss
+    if smooth_loss:
+        x0_hat = a.sqrt() * xt - (1 - a).sqrt() * v_hat
+        loss = loss + smooth_loss * (torch.mean((x0_hat.diff(dim=2) - x0.diff(dim=2)) ** 2)
+                                     + torch.mean((x0_hat.diff(n=2, dim=2) - x0.diff(n=2, dim=2)) ** 2))
+    return loss, v_loss
 
 
 def train(args: argparse.Namespace) -> dict[str, Any]:
@@ -102,13 +151,6 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         p.requires_grad_(False)
     params = sum(p.numel() for p in model.parameters())
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-4)
-    warmup = min(200, args.steps // 10)
-
-    def lr_at(step: int) -> float:
-        if step < warmup:
-            return args.lr * (step + 1) / warmup
-        return args.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * (step - warmup) / max(1, args.steps - warmup))))
-
     started = time.perf_counter()
     losses, v_losses, curve, stopped_by = [], [], [], "steps"
     for step in range(args.steps):
@@ -122,18 +164,9 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
         cond = torch.from_numpy(np.where(rng.random(args.batch) < args.p_uncond, L, lab).astype(np.int64))
         t = torch.randint(0, NUM_TRAIN_STEPS, (args.batch,), generator=gen)
         noise = torch.randn(x0.shape, generator=gen)
-        a = ab[t][:, None, None]
-        xt = a.sqrt() * x0 + (1 - a).sqrt() * noise
-        v_target = a.sqrt() * noise - (1 - a).sqrt() * x0
-        v_hat = model(xt, t.float(), cond)
-        v_loss = torch.mean((v_hat - v_target) ** 2)
-        loss = v_loss
-        if args.smooth_loss:  # the clean estimate's frame-to-frame changes, as MDM's velocity loss
-            x0_hat = a.sqrt() * xt - (1 - a).sqrt() * v_hat
-            loss = loss + args.smooth_loss * (torch.mean((x0_hat.diff(dim=2) - x0.diff(dim=2)) ** 2)
-                                              + torch.mean((x0_hat.diff(n=2, dim=2) - x0.diff(n=2, dim=2)) ** 2))
+        loss, v_loss = step_loss(model, x0, cond, t, noise, ab, args.smooth_loss)
         for g in opt.param_groups:
-            g["lr"] = lr_at(step)
+            g["lr"] = learning_rate(step, args.lr, args.steps)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -148,13 +181,22 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
             curve.append([step + 1, round(float(np.mean(losses[-100:])), 5)])
             print(f"step {step + 1}/{args.steps} loss {curve[-1][1]:.4f} "
                   f"{time.perf_counter() - started:.0f} s", file=sys.stderr)
-    steps_done = len(losses)
     wall = time.perf_counter() - started
 
     args.out.mkdir(parents=True, exist_ok=True)
     onnx_path = args.out / ONNX_FILE
     export_err = export_onnx(ema, L, onnx_path, rng)
-    onnx_sha = file_sha256(onnx_path)
+    return model_card(args, TrainingRun(
+        data=data, mean=mean, std=std, windows=int(len(norm)), assets_sha=assets_sha, windows_sha=windows_sha,
+        parameters=params, steps_done=len(losses), stopped_by=stopped_by, wall_s=wall, losses=losses,
+        v_losses=v_losses, curve=curve, onnx_sha=file_sha256(onnx_path), export_err=export_err,
+        torch_version=torch.__version__))
+
+
+def model_card(args: argparse.Namespace, run: TrainingRun) -> dict[str, Any]:
+    """The JSON card beside the ONNX file: everything needed to sample, and how the weights were made."""
+    data, mean, std, L = run.data, run.mean, run.std, len(run.data.vocabulary)
+    onnx_sha, losses, v_losses = run.onnx_sha, run.losses, run.v_losses
     command = f"python -m {MODULE} " + " ".join(shlex.quote(a) for a in args.argv)
     return {
         "format": CARD_FORMAT, "version": 1, "id": f"skillmotion-diffusion-g1@{onnx_sha[:12]}",
@@ -177,28 +219,28 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
                      "prediction": "v"},
         "sampler": {"kind": "ddim", "steps": SAMPLER_STEPS, "eta": 0.0, "guidance": GUIDANCE},
         "model": {"architecture": "1-D temporal U-Net, FiLM (timestep + label embedding), self-attention at 15 frames",
-                  "channels": list(CHANNELS), "embedding_dim": EMB_DIM, "parameters": params},
+                  "channels": list(CHANNELS), "embedding_dim": EMB_DIM, "parameters": run.parameters},
         "training": {
-            "command": command, "seed": args.seed, "steps": steps_done, "steps_planned": args.steps,
-            "stopped_by": stopped_by, "batch": args.batch, "lr": args.lr, "optimiser": "AdamW (wd 1e-4), "
+            "command": command, "seed": args.seed, "steps": run.steps_done, "steps_planned": args.steps,
+            "stopped_by": run.stopped_by, "batch": args.batch, "lr": args.lr, "optimiser": "AdamW (wd 1e-4), "
             "warmup then cosine to 0.1 lr, grad clip 1", "ema": args.ema, "p_uncond": args.p_uncond,
             "smooth_loss": args.smooth_loss,
             "augmentation": "left-right mirror, p 0.5", "label_sampling": "p ~ sqrt(windows per label)",
-            "wall_time_s": round(wall, 1), "final_loss": round(float(np.mean(losses[-200:])), 5),
+            "wall_time_s": round(run.wall_s, 1), "final_loss": round(float(np.mean(losses[-200:])), 5),
             "final_v_loss": round(float(np.mean(v_losses[-200:])), 5),
             "final_loss_definition": "mean training loss over the last 200 steps (normalised features): "
                                      "v-prediction MSE + smooth_loss x (MSE of the clean estimate's first and "
                                      "second frame differences); final_v_loss is the first term alone",
-            "loss_curve": curve, "threads": 1, "deterministic_algorithms": True,
-            "torch": torch.__version__, "python": platform.python_version(), "machine": platform.machine(),
-            "onnx_max_abs_diff_vs_torch": export_err},
+            "loss_curve": run.curve, "threads": 1, "deterministic_algorithms": True,
+            "torch": run.torch_version, "python": platform.python_version(), "machine": platform.machine(),
+            "onnx_max_abs_diff_vs_torch": run.export_err},
         "data": {
-            "library": str(args.library), "assets": len(data.assets), "windows": int(len(norm)),
+            "library": str(args.library), "assets": len(data.assets), "windows": run.windows,
             "per_label": data.per_label, "statuses": ["admitted", "repaired"],
-            "assets_sha256": assets_sha,
+            "assets_sha256": run.assets_sha,
             "assets_sha256_definition": "sha256 of the compact JSON list of sorted [asset id, trajectory "
                                         "content_sha256] pairs",
-            "windows_sha256": windows_sha,
+            "windows_sha256": run.windows_sha,
             "windows_sha256_definition": "sha256 of the normalised float32 windows (N, T, F) C-order bytes "
                                          "followed by the int64 label indices",
             "training_data_licences": data.licences},
