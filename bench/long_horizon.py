@@ -156,7 +156,7 @@ def run_job(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> d
 def run_jobs(jobs: list[EpisodeJob], configure: Callable[[Any], Any] | None = None) -> list[dict[str, Any]]:
     """Records of many jobs in one worker: each composed here, the episodes of each tracker run as one
     lockstep batch (``runner.batch``), each record the one its job gets alone; in job order.
-    ``configure``: changes the variant's composer settings (a study's, e.g. ``bench.bridge_trial``; the
+    ``configure``: changes the variant's composer settings (a study's, e.g. ``bench/studies/bridge_trial.py``; the
     benchmark itself passes none)."""
     from runner.batch import EpisodeJob as BatchJob
     from runner.batch import run_episodes
