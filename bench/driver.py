@@ -233,7 +233,7 @@ def _run_many(jobs: list[tuple[str, str, str, float | None, int]]) -> list[dict]
     """(library, asset id, tracker, horizon, seed) -> a compact episode record, for each job; the
     episodes of each tracker run as one lockstep batch (``runner.batch``)."""
     from runner.batch import EpisodeJob, run_episodes
-    from runner.execute import EpisodeConfig
+    from runner.episode_config import EpisodeConfig
     from runner.jobs import tracker_for
     from runner.reference import Reference
     from skillmotion_io.library.store import Library

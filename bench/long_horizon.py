@@ -207,7 +207,7 @@ def _compose(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> 
     import time
 
     from composer.api import compose_labels
-    from runner.execute import EpisodeConfig
+    from runner.episode_config import EpisodeConfig
     from runner.perturb import perturbation_profile
     from runner.reference import Reference
 

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from runner.batch import run_lockstep
-from runner.execute import EpisodeConfig
+from runner.episode_config import EpisodeConfig
 from runner.metrics import EpisodeMetrics
 from runner.records import EpisodeRecord
 from runner.reference import Reference
