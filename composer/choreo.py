@@ -60,6 +60,7 @@ class Choice:
     half_life_s: float | None = None  # blend: the offset's half-life
     risk: float | None = None  # the estimated probability of failing at this boundary (``composer.transition_risk``)
     risk_source: str | None = None  # which model estimated it, for which conditions and tracker
+    family: tuple[Choice, ...] = ()  # the pair's other transitions, least risky first (for verification by draws)
 
 
 class SeamChecker:
@@ -310,11 +311,16 @@ class BoundarySearch:
         stand_s = cfg.bridge.stand_s
         risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
         k = choose_option(options, risks, preferred, cfg.risk.tolerance)
-        if k == preferred:
-            return replace(ch, risk=risks[k], risk_source=model.source)
-        o = options[k]
-        return replace(ch, decision=o.kind, seam_s=o.seam_s, half_life_s=o.half_life_s, risk=risks[k],
-                       risk_source=model.source)
+
+        def as_choice(i: int) -> Choice:
+            if i == preferred:
+                return replace(ch, risk=risks[i], risk_source=model.source)
+            o = options[i]
+            return replace(ch, decision=o.kind, seam_s=o.seam_s, half_life_s=o.half_life_s, risk=risks[i],
+                           risk_source=model.source)
+
+        others = sorted((i for i, o in enumerate(options) if i != k and o.ok), key=lambda i: (risks[i], i))
+        return replace(as_choice(k), family=tuple(as_choice(i) for i in others[:max(cfg.verify.options - 1, 0)]))
 
     def _bridge_option(self, prev: Clip, ch: Choice, bridge_in: dict[int, SeamPlan], bridge_out: dict[int, SeamPlan],
                        exits: list[int], entries: list[tuple[Clip, int]]) -> TransitionOption | None:

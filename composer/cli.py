@@ -78,11 +78,13 @@ def tracker_names(text: str | None) -> tuple[str, ...]:
 
 def config_from_args(args: argparse.Namespace) -> ComposerConfig:
     trackers = tracker_names(getattr(args, "trackers", None))
-    return replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
+    cfg = replace(DEFAULT_CONFIG, delta=args.delta, continuity=not args.no_continuity,
                    compatibility=not args.no_compatibility, bridge_validation=not args.no_bridge_validation,
                    tracker=trackers[0] if trackers else args.tracker, routing=RoutingConfig(trackers=trackers),
                    verify=replace(DEFAULT_CONFIG.verify, candidates=max(args.verify, 0)),
                    conditions=getattr(args, "conditions", DEFAULT_CONFIG.conditions))
+    draws = getattr(args, "verify_draws", 0) or 0
+    return replace(cfg, verify=replace(cfg.verify, draws=draws)) if draws else cfg
 
 
 def compose_from_args(args: argparse.Namespace) -> ComposeOutcome:
@@ -92,7 +94,8 @@ def compose_from_args(args: argparse.Namespace) -> ComposeOutcome:
     return plan_and_compose(args.library, instruction=args.instruction,
                             labels=[x.strip() for x in args.plan.split(",")] if args.plan else None,
                             planner=args.planner, method=args.method, config=config_from_args(args),
-                            verifier=load_verifier() if args.verify > 0 else None, output=args.output)
+                            verifier=load_verifier() if args.verify > 0 or getattr(args, "verify_draws", 0) else None,
+                            output=args.output)
 
 
 def outcome_dict(outcome: ComposeOutcome) -> dict[str, Any]:

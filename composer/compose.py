@@ -48,7 +48,7 @@ from composer.program import (
 )
 from composer.transitions import FamilyBuilder, blend_frames
 from composer.validation import JointBounds, bend_into_limits, widened_limits
-from composer.verify import TransitionVerifier
+from composer.verify import DrawVerifier, TransitionVerifier
 from skillmotion_io.model import Trajectory
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
 from skillmotion_io.profiles import get_profile
@@ -78,7 +78,7 @@ class Composer:
         self.cfg = config
         self.method = method
         self._search: BoundarySearch | None = None
-        self.verifier = verifier if config.verify.candidates > 0 else None
+        self.verifier = verifier if config.verify.candidates > 0 or config.verify.draws > 0 else None
 
     def search(self, names: tuple[str, ...]) -> BoundarySearch:
         if self._search is None:
@@ -223,10 +223,13 @@ class Composer:
         clips = self.clips[label] if self.cfg.compatibility else self.clips[label][:1]
         entries = [(k, b) for k in clips for b in (k.entry_frames if self.cfg.compatibility else k.entry_frames[:1])]
         search = self.search(names)
-        choices = search.choose(c, exits, entries, want=max(self.cfg.verify.candidates, 1) if self.verifier else 1)
+        v = self.cfg.verify
+        choices = search.choose(c, exits, entries, want=max(v.candidates, 1) if self.verifier else 1)
         verification = None
-        if self.verifier is not None and self._worth_verifying(choices, search):
+        if self.verifier is not None and v.candidates > 0 and self._worth_verifying(choices, search):
             choices, verification = self._verified(placed, entry, choices)
+        if self.verifier is not None and v.draws > 0 and self.cfg.conditions != "nominal" and choices[0].family:
+            choices, verification = self._verified_by_draws(placed, entry, choices[0])
         return self._apply(program, placed, entry, choices[0], index, exit_warnings, verification)
 
     def _transition(self, placed: Placed, ch: Choice) -> tuple[Placed, list, float, int]:
@@ -269,18 +272,11 @@ class Composer:
         """Execute each candidate briefly (predecessor's end, transition, successor's start); the first
         that survives goes first. None surviving: the ranking stands, with a warning."""
         assert self.verifier is not None
-        v = self.cfg.verify
         c = placed.clip
         survived, wall = [], 0.0
         for ch in choices:
-            nxt, pieces, _, start = self._transition(placed, ch)
-            mini = Program(fps=c.fps, joint_names=c.asset.trajectory.joint_names)
-            mini.add(skill_piece(placed, max(entry, ch.exit_frame - int(round(v.lead_s * c.fps))), ch.exit_frame + 1))
-            for p in pieces:
-                mini.add(p)
-            mini.add(skill_piece(nxt, start, min(ch.clip.n, ch.entry_frame + int(round(v.follow_s * c.fps)))))
             tracker = self.search(c.asset.trajectory.joint_names).tracker_of(ch.clip)  # routed: the successor's
-            res = self.verifier(mini.render()[0], tracker=tracker, name=f"verify {c.id} -> {ch.clip.id}")
+            res = self.verifier(self._mini(placed, entry, ch), tracker=tracker, name=f"verify {c.id} -> {ch.clip.id}")
             wall += res.wall_s
             survived.append(bool(res.survived))
             if res.survived:
@@ -291,6 +287,37 @@ class Composer:
             warn = f"none of the {len(survived)} candidates verified by simulation survived; the ranking stands"
             return [replace(choices[0], warnings=choices[0].warnings + (warn,))], record
         return [choices[k]], record
+
+    def _mini(self, placed: Placed, entry: int, ch: Choice) -> Trajectory:
+        """The short reference a verifier executes: the predecessor's last ``lead_s``, the transition and the
+        successor's first ``follow_s``."""
+        v, c = self.cfg.verify, placed.clip
+        nxt, pieces, _, start = self._transition(placed, ch)
+        mini = Program(fps=c.fps, joint_names=c.asset.trajectory.joint_names)
+        mini.add(skill_piece(placed, max(entry, ch.exit_frame - int(round(v.lead_s * c.fps))), ch.exit_frame + 1))
+        for p in pieces:
+            mini.add(p)
+        mini.add(skill_piece(nxt, start, min(ch.clip.n, ch.entry_frame + int(round(v.follow_s * c.fps)))))
+        return mini.render()[0]
+
+    def _verified_by_draws(self, placed: Placed, entry: int, ch: Choice) -> tuple[list[Choice], dict]:
+        """The least risky transitions of the chosen pair executed under ``verify.draws`` draws of the declared
+        conditions, in one batch; the one surviving most draws is kept (ties: the least risky by the prior),
+        its risk the share of draws it fell in."""
+        v = self.cfg.verify
+        verifier = self.verifier
+        if not isinstance(verifier, DrawVerifier):
+            raise CompositionError("the transition verifier cannot run perturbation draws", field="verify")
+        options = [replace(ch, family=()), *ch.family]
+        tracker = self.search(placed.clip.joint_names).tracker_of(ch.clip)
+        survived, wall = verifier.draws([self._mini(placed, entry, o) for o in options], tracker=tracker,
+                                        conditions=self.cfg.conditions, k=v.draws)
+        k = max(range(len(options)), key=lambda i: (survived[i], -i))
+        best = replace(options[k], risk=1.0 - survived[k] / v.draws,
+                       risk_source=f"verified:{v.draws} draws({self.cfg.conditions}):{tracker}")
+        record = {"tried": len(options), "survived": sum(1 for s in survived if s == v.draws), "chosen": k,
+                  "wall_s": round(wall, 4)}
+        return [best], record
 
     def _apply(self, program: Program, placed: Placed, entry: int, ch: Choice, index: int,
                warnings: tuple[str, ...], verification: dict | None = None) -> tuple[Placed, int, CompositionBoundary]:

@@ -126,6 +126,8 @@ class VerifyConfig:
     or the runner-up scores within ``margin`` of it."""
 
     candidates: int = 0  # distinct successor assets executed per boundary, best first
+    draws: int = 0  # under perturbed conditions: the family's least risky options executed under this many draws
+    options: int = 3  # how many of the family's options those draws check (least risky first)
     margin: float = 1.0
     lead_s: float = 1.0  # of the predecessor before the splice
     follow_s: float = 1.0  # of the successor after the entry

@@ -11,7 +11,7 @@ entry-point group ``skillmotion.transition_verifiers`` (the runner registers ``m
 from __future__ import annotations
 
 from importlib.metadata import entry_points
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 from composer.errors import CompositionError
 from skillmotion_io.model import Trajectory
@@ -31,6 +31,16 @@ class Verification(Protocol):
 class TransitionVerifier(Protocol):
     def __call__(self, reference: Trajectory, *, tracker: str, name: str) -> Verification:
         """Execute ``reference`` (a predecessor's end, a transition, a successor's start) with ``tracker``."""
+
+
+@runtime_checkable
+class DrawVerifier(Protocol):
+    """A verifier that also runs many short references under a perturbation profile, K seeded draws each,
+    as one batch (the runner's lockstep batch): what choosing a transition under declared conditions uses."""
+
+    def draws(self, references: list[Trajectory], *, tracker: str, conditions: str, k: int
+              ) -> tuple[list[int], float]:
+        """For each reference, how many of its ``k`` draws of ``conditions`` it survived; and the wall time."""
 
 
 def load_verifier(name: str = "mujoco") -> TransitionVerifier:

@@ -19,6 +19,8 @@ from runner.jobs import tracker_for
 from runner.reference import Reference
 from skillmotion_io.model import Trajectory
 
+DRAW_NOISE_RAD = 0.02  # initial joint noise of each draw, as the benchmark's repeated trials
+
 
 @dataclass(frozen=True)
 class TransitionRun:
@@ -35,6 +37,23 @@ class MujocoTransitionVerifier:
 
     def __init__(self, seed: int = 0) -> None:
         self.seed = seed
+
+    def draws(self, references: list[Trajectory], *, tracker: str, conditions: str, k: int
+              ) -> tuple[list[int], float]:
+        """``composer.verify.DrawVerifier``: every reference under ``k`` draws of the perturbation profile
+        ``conditions`` (seeds ``seed`` .. ``seed + k - 1``, 0.02 rad initial joint noise), all in one lockstep
+        batch; per reference the draws survived, and the batch's wall time."""
+        import time
+
+        from runner.batch import EpisodeJob, run_episodes
+
+        started = time.perf_counter()
+        jobs = [EpisodeJob(Reference(ref, f"verify {i} draw {j}"),
+                           EpisodeConfig(seed=self.seed + j, perturb=conditions, joint_noise_rad=DRAW_NOISE_RAD))
+                for i, ref in enumerate(references) for j in range(k)]
+        recs = run_episodes(jobs, tracker_for(tracker))
+        return [sum(bool(r.success) for r in recs[i * k:(i + 1) * k]) for i in range(len(references))], \
+            time.perf_counter() - started
 
     def __call__(self, reference: Trajectory, *, tracker: str, name: str) -> TransitionRun:
         rec = run_episode(Reference(reference, name), tracker_for(tracker), EpisodeConfig(seed=self.seed))

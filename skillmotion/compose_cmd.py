@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from composer import cli as composer_cli
+from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
 from skillmotion_io.errors import UsageError
 from skillmotion_io.model import SkillAsset
@@ -35,6 +36,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "nominally) or one of the runner's perturbation profiles (latency, push, noise, dynamics, "
                    "sim2real: short blends, cuts and seams where long synthetic motion is the risk); recorded in "
                    "the composition")
+    p.add_argument("--verify-draws", type=args_.COUNT_OR_ZERO, default=0, metavar="K",
+                   help="with --conditions PROFILE: execute the 3 least risky transitions of each boundary's chosen "
+                   "exit and entry under K draws of PROFILE in MuJoCo (one batch; about 6 s per boundary with K = 4 "
+                   "on 2 cores) and keep the one surviving most; its risk becomes the share of draws it fell in")
     p.add_argument("--rrd", type=Path, help="Rerun recording of the --run execution")
     p.add_argument("--mcap", type=Path, help="MCAP log of the --run execution")
     p.add_argument("--force", action="store_true", help="replace an existing --output file or folder (and --rrd, "

@@ -182,3 +182,14 @@ def test_trial_noise_runs_one_seed_of_a_repeated_run_alone():
         EpisodeJob(**job, joint_noise_rad=three.joint_noise_rad).key
     with pytest.raises(UsageError, match="--trial-noise"):
         from_args(Namespace(perturb="sim2real", seeds=1, trial_noise=-1.0))
+
+
+@pytest.mark.slow
+def test_verifying_the_family_under_perturbation_draws_records_what_it_ran(source):
+    from composer.verify import load_verifier
+
+    cfg = replace(DEFAULT_CONFIG, conditions="sim2real", verify=replace(DEFAULT_CONFIG.verify, draws=2, options=2))
+    composed = compose_labels(["wave", "walk"], source, config=cfg, verifier=load_verifier())
+    b = composed.asset.semantic.provenance.composition.boundaries[0]
+    assert b.verification is not None and b.verification["tried"] == 2 and 0 <= b.verification["chosen"] < 2
+    assert b.risk_source == "verified:2 draws(sim2real):twist2" and b.risk in (0.0, 0.5, 1.0)
