@@ -11,6 +11,7 @@ output.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -41,7 +42,8 @@ def _drop_risk_source(m: dict) -> None:
 def write(out: Path, result: dict[str, dict[str, list[str]]]) -> None:
     """Write the vectors under ``out``/valid and ``out``/invalid with their expected codes, adding them to
     ``result`` (by kind)."""
-    vectors = (("valid", "risk_blend_boundary.skm.zarr", [], None),
+    vectors: tuple[tuple[str, str, list[str], Callable[[dict], None] | None], ...] = (
+        ("valid", "risk_blend_boundary.skm.zarr", [], None),
                ("invalid", "SKM201_risk_without_source.skm.zarr", ["SKM201"], _drop_risk_source))
     for kind, name, codes, edit in vectors:
         p = out / kind / name
