@@ -29,6 +29,7 @@ from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.synthetic import SKILLS, generated_clip
 from skillmotion_io.validation.validator import validate_path
+from viewer.catalogue.build import CatalogueSummary
 
 # one clip from each of four datasets, in four formats (unitree-csv, kimodo-csv, gmr-pkl, phc-pkl)
 DEMO_CLIPS = (
@@ -126,12 +127,22 @@ def _check_arguments(args: argparse.Namespace) -> None:
     check_output(args.out, kind="directory", option="--out")
 
 
+def write_catalogue(library: Path, site: Path, composed: SkillAsset, logs: list[Path]) -> CatalogueSummary:
+    """The composed sequence joins the library through the gate, and the library's catalogue is written
+    with the sequence's run logs linked from its card."""
+    from composer.api import write_composed
+    from viewer.catalogue.build import build_catalogue
+
+    written = write_composed(composed, library)
+    return build_catalogue(library, site, runs={written.id: [p for p in logs if p.exists()]})
+
+
 def run(args: argparse.Namespace) -> int:
     _check_arguments(args)
     out: Path = args.out
     motions = None if args.generated else find_motions(args.motions)
     _tracker_mirror(motions)
-    steps = 6
+    steps = 7
     if motions is not None:
         source = f"real clips from {motions}"
         assets = real_clips(motions, args.clips)
@@ -177,12 +188,19 @@ def run(args: argparse.Namespace) -> int:
     rrd, mcap = out / "sequence.rrd", out / "sequence.mcap"
     say(f"[6/{steps}] skillmotion run {sequence} --tracker {tracker} (MuJoCo), logging to {rrd} and {mcap}")
     record = run_reference(outcome.written, tracker, rrd=rrd, mcap=mcap)
+    if not args.json:
+        print_single(record)
+        print(f"open the recording with: rerun {rrd}   (or skillmotion view {mcap} --spawn)")
+    site = out / "catalogue"
+    say(f"[7/{steps}] skillmotion catalogue {library} -o {site} (the sequence joins the library, its run linked)")
+    catalogue = write_catalogue(library, site, outcome.composed.asset, [rrd, mcap])
     if args.json:
         print_json({"source": source, "library": library_summary(library),
                     "assets": [asset_summary(a, f"{library}#{a.id}") for a in assets],
                     "validated": len(reports), "invalid": [r.to_dict() for r in invalid],
-                    "composed": outcome_dict(outcome), "run": record})
+                    "composed": outcome_dict(outcome), "run": record, "catalogue": catalogue.to_dict()})
     else:
-        print_single(record)
-        print(f"open the recording with: rerun {rrd}   (or skillmotion view {mcap} --spawn)")
+        print(f"      {catalogue.assets} assets, {catalogue.size_bytes / 1e6:.1f} MB; open the catalogue with: "
+              f"xdg-open {site / 'index.html'}   (or serve it: skillmotion catalogue {library} -o {site} --force "
+              "--serve)")
     return EXIT_INVALID if invalid or record.get("error") else EXIT_OK

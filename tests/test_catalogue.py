@@ -37,9 +37,9 @@ def site(library, tmp_path_factory) -> Path:
 
 
 def page_data(site: Path) -> dict:
-    text = (site / "data.js").read_text()
-    assert text.startswith("SKM.load(") and text.rstrip().endswith(");")
-    return json.loads(text[len("SKM.load("):text.rstrip().rindex(")")])
+    text = (site / "data.js").read_text().rstrip()
+    assert text.startswith("SKM.load(JSON.parse(") and text.endswith("));")
+    return json.loads(json.loads(text[len("SKM.load(JSON.parse("):-len("));")]))
 
 
 def test_one_card_per_asset_with_its_descriptors(library, site):

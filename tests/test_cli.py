@@ -151,9 +151,10 @@ def test_demo_on_generated_clips(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     assert "generated clips" in res.stdout and "0 invalid" in res.stdout
     lib = Library(tmp_path / "out" / "library.skm-lib")
-    assert len(lib) == 4  # three generated skills and the standing bridge asset
+    assert len(lib) == 5  # three generated skills, the standing bridge asset and the composed sequence
     assert "completed" in res.stdout or "FELL" in res.stdout  # the composed sequence ran in MuJoCo
     assert (tmp_path / "out" / "sequence.rrd").stat().st_size > 1_000_000
+    assert (tmp_path / "out" / "catalogue" / "index.html").is_file() and "open the catalogue with" in res.stdout
     assert run("validate", str(tmp_path / "out")).returncode == 0
 
 

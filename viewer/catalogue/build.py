@@ -154,7 +154,8 @@ def build_catalogue(library: Path, out: Path, *, runs: Mapping[str, Sequence[Pat
         _runs_for(records, runs or {}, out)
         skeleton = skeleton_for(kinematics_for(profile)).to_dict()
         doc = json.dumps(_page_data(library, records, skeleton), separators=(",", ":"))
-        (tmp / "data.js").write_text(f"SKM.load({doc});\n")
+        # a JSON string parsed by JSON.parse loads faster than the same object as a JavaScript literal
+        (tmp / "data.js").write_text(f"SKM.load(JSON.parse({json.dumps(doc)}));\n")
         static = resources.files("viewer.catalogue") / "static"
         for name in STATIC_FILES:
             (tmp / name).write_bytes((static / name).read_bytes())

@@ -166,15 +166,45 @@ def page_timings(site: Path, executable: str, search: str | None = None) -> dict
             "filter_ms": round(ms, 1), "matches_after_filter": shown}
 
 
+def screenshot(site: Path, executable: str, out: Path, *, search: str | None = None, sort: str | None = None,
+               select: tuple[str, ...] = (), hover: int = 0) -> None:
+    """A PNG of the page as a user sees it: after ``search``, sorted by ``sort``, with ``select`` ids selected
+    (the run command shown) and the ``hover``-th card's preview playing for a second."""
+    with Browser(executable, width=1400, height=860) as b:
+        b.open((site.resolve() / "index.html").as_uri(), LOADED, timeout_s=60)
+        if sort:
+            b.evaluate(f"(() => {{ const s = document.getElementById('sort'); s.value = {json.dumps(sort)}; "
+                       "s.dispatchEvent(new Event('change')); })()")
+        if search:
+            b.evaluate(f"(() => {{ const s = document.getElementById('search'); s.value = {json.dumps(search)}; "
+                       "s.dispatchEvent(new Event('input')); })()")
+        for asset_id in select:
+            b.evaluate(f"(() => {{ const a = SKM.state.assets.find(x => x.id === {json.dumps(asset_id)}); "
+                       "if (a) SKM.select(a, true); })()")
+        time.sleep(1.0)  # the visible previews load and draw their first frame
+        x, y = b.evaluate(f"(() => {{ const c = document.querySelectorAll('.card canvas')[{hover}]"
+                          ".getBoundingClientRect(); return [c.x + c.width / 2, c.y + c.height / 2]; })()")
+        b.hover(x, y)
+        time.sleep(1.0)
+        out.write_bytes(b.screenshot())
+
+
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description="time a catalogue site in headless Chromium")
+    p = argparse.ArgumentParser(description="time a catalogue site in headless Chromium, or take a screenshot")
     p.add_argument("site", type=Path)
-    p.add_argument("--search", help="time this search instead of a status filter")
+    p.add_argument("--search", help="time this search instead of a status filter (with --screenshot: search first)")
+    p.add_argument("--screenshot", type=Path, metavar="OUT.png", help="write a screenshot instead of timing")
+    p.add_argument("--sort", help="with --screenshot: sort by this (id, label, duration, error, status, flags)")
+    p.add_argument("--select", action="append", default=[], metavar="ID", help="with --screenshot: select this id")
+    p.add_argument("--hover", type=int, default=0, metavar="N", help="with --screenshot: play the N-th card")
     args = p.parse_args(argv)
     exe = find_chromium()
     if exe is None:
         print("no chromium on PATH (apt-get install chromium)", file=sys.stderr)
         return 2
+    if args.screenshot is not None:
+        screenshot(args.site, exe, args.screenshot, search=args.search, sort=args.sort, select=tuple(args.select), hover=args.hover)
+        return 0
     print(json.dumps(page_timings(args.site, exe, args.search)))
     return 0
 

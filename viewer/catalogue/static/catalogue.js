@@ -111,7 +111,7 @@ const SKM = (() => {
         pick.dataset.value = v;
         pick.addEventListener("change", () => toggleFacet(key, v, pick.checked));
         const count = el("span", "n", "");
-        label.append(pick, el("span", "", v), count);
+        label.append(pick, el("span", "", key === "flags" ? v.replace(/_/g, " ") : v), count);
         box.append(label);
         state.facetCounts.push([key, v, label, count]);
       });
@@ -157,6 +157,11 @@ const SKM = (() => {
     c.dataset.n = a.n;
     c.dataset.id = a.id;
     c.append(previewBox(a), info(a));
+    if (a.composition) {  // across the whole card: its table is wider than the text column
+      const comp = el("div", "comp");
+      comp.innerHTML = compositionTable(a.composition);
+      c.append(comp);
+    }
     state.cards.set(a.n, c);
     c.classList.toggle("selected", state.selected.includes(a.id));
     return c;
@@ -174,7 +179,7 @@ const SKM = (() => {
     const box = el("div", "info");
     const alias = a.aliases.length ? ` <span class="alias">(${esc(a.aliases.join(", "))})</span>` : "";
     const flags = a.flags.length
-      ? a.flags.map((f) => `<span class="flag" title="${esc(a.flag_notes.join("\n"))}">${esc(f.replace("_", " "))}</span>`)
+      ? a.flags.map((f) => `<span class="flag" title="${esc(a.flag_notes.join("\n"))}">${esc(f.replace(/_/g, " "))}</span>`)
         .join("")
       : '<span class="clean">no quality flags</span>';
     const runs = a.runs && a.runs.length
@@ -187,7 +192,7 @@ const SKM = (() => {
       (a.codes.length ? ` <span class="meta">${esc(a.codes.join(" "))}</span>` : "") + "</div>" +
       (a.reasons ? `<div class="reason" title="${esc(a.reasons)}">${esc(a.reasons)}</div>` : "") +
       (a.trackers.length ? trackerTable(a) : "") + `<div class="flags">${flags}</div>` +
-      (a.composition ? compositionTable(a.composition) : "") + runs;
+      runs;
     const pick = box.querySelector(".pick");
     pick.checked = state.selected.includes(a.id);
     pick.addEventListener("change", () => select(a, pick.checked));
@@ -205,9 +210,9 @@ const SKM = (() => {
     return `<details><summary>composed (${esc(comp.method)}): ${comp.segments.length} segments, ` +
       `${comp.boundaries.length} boundaries</summary>` +
       table(["segment", "kind", "frames", "asset"], comp.segments.map((s) => [
-        [s.name], [s.kind], [`${s.start}-${s.end}`], [s.asset || "-"]])) +
+        [s.name], [s.kind, "num"], [`${s.start}-${s.end}`, "num"], [s.asset || "-"]])) +
       table(["boundary", "decision", "d", "risk"], comp.boundaries.map((b) => [
-        [`${b.from} → ${b.to}`], [b.decision], [fmt(b.d)], [fmt(b.risk)]])) + "</details>";
+        [`${b.from} → ${b.to}`], [b.decision, "num"], [fmt(b.d), "num"], [fmt(b.risk), "num"]])) + "</details>";
   }
 
   // ------------------------------------------------------------------ previews
