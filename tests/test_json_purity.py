@@ -71,7 +71,7 @@ def one_document(capfd, argv: list[str], code: int = 0) -> object:
 
 
 COVERED = {"convert", "validate", "info", "library", "convert-codec", "assets", "export", "run", "compose",
-           "view", "rollout", "generate", "bench", "demo"}
+           "view", "rollout", "generate", "bench", "demo", "catalogue"}
 
 
 def test_every_registered_command_has_a_case():
@@ -182,3 +182,9 @@ def test_bench_long_horizon_on_a_tiny_library(library, tmp_path, capfd):
 def test_demo(shared_motions, twist2_policy, tmp_path, capfd):
     summary = one_document(capfd, ["demo", "--motions", shared_motions, "--out", tmp_path / "demo", "--json"])
     assert summary["run"]["tracker"] == "twist2" and summary["composed"]["asset"].startswith("composed/")
+    assert summary["catalogue"]["kind"] == "skillmotion-catalogue"
+
+
+def test_catalogue(library, tmp_path, capfd):
+    doc = one_document(capfd, ["catalogue", library, "-o", tmp_path / "site", "--workers", "1", "--json"])
+    assert doc["assets"] == doc["previews"] > 0 and doc["url"] is None
