@@ -76,7 +76,7 @@ def stale_reports(results: Path, lib: Path | None) -> list[StaleReport]:
             continue
         if not isinstance(doc, dict):
             continue
-        meta = doc.get("meta") if isinstance(doc.get("meta"), dict) else doc
+        meta: dict[str, Any] = doc["meta"] if isinstance(doc.get("meta"), dict) else doc
         reasons = differences(meta.get("environment"))
         recorded_lib = meta.get("library_sha256")
         if current_lib is not None and recorded_lib != current_lib:

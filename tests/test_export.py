@@ -229,7 +229,7 @@ def test_a_library_exports_into_a_directory_skipping_quarantined(assets, tmp_pat
     assert report["skipped"] == [{"id": "gmt/bad.pkl", "reason": "quarantined (--include-quarantined exports it)"}]
     for a in assets:
         csv = out / relative_name(a.id, ".csv")
-        assert csv.is_file() and json.loads(csv.with_suffix(".json").read_text()) == {"fps": 60.0}
+        assert csv.is_file() and json.loads(csv.with_suffix(".json").read_text())["fps"] == 60.0
     # one id from the library, by --library
     single = tmp_path / "one.pkl"
     assert main(["export", assets[1].id, "--library", str(lib), "--format", "gmr-pkl", "-o", str(single)]) == 0
@@ -280,3 +280,23 @@ def test_an_asset_of_another_robot_is_refused_with_a_code(assets, tmp_path):
     with pytest.raises(ConversionError) as info:
         get_exporter("beyondmimic-npz").write(other, tmp_path / "m.npz", fps=50.0)
     assert info.value.code == "SKM701"
+
+
+def test_unitree_csv_round_trips_through_a_folder_with_its_sidecars(assets, tmp_path, capsys):
+    """The exporter's sidecar NAME.json is the CSV's companion: a directory walk, with or without --format,
+    reads the rate and the label from it and does not convert it as a source of its own."""
+    out = tmp_path / "csv"
+    src = tmp_path / "src.skm.zarr"
+    write_asset(assets[0], src)
+    assert main(["export", str(src), "--format", "unitree-csv", "-o", str(out / "clip.csv")]) == 0
+    side = json.loads((out / "clip.json").read_text())
+    assert side["label"] == assets[0].semantic.label and side["fps"] == 30.0
+    for extra in ([], ["--format", "unitree-csv"]):
+        lib = tmp_path / f"lib{len(extra)}.skm-lib"
+        capsys.readouterr()
+        assert main(["convert", str(out), "-o", str(lib), *extra, "--json"]) == 0
+        report = json.loads(capsys.readouterr().out)
+        assert not report["failed"] and not report["skipped"], report
+        with Library(lib) as back:
+            (only,) = back.ids()
+            assert back.get(only).semantic.label == assets[0].semantic.label
