@@ -149,21 +149,33 @@ class Browser:
 LOADED = "typeof SKM !== 'undefined' && SKM.state.timing.loaded_ms"
 
 
+def _task_ms(b: Browser) -> float:
+    """The page's main-thread busy time so far in CPU milliseconds (DevTools' TaskDuration in thread ticks):
+    what the page's work costs whatever else the machine runs."""
+    metrics = {m["name"]: m["value"] for m in b.call("Performance.getMetrics")["metrics"]}
+    return float(metrics["TaskDuration"]) * 1000.0
+
+
 def page_timings(site: Path, executable: str, search: str | None = None) -> dict[str, Any]:
     """The page's own timings for ``site``: navigation to first cards, and one filter (the first status
-    facet value, or a search for ``search``), each measured with ``performance.now()`` in the page."""
+    facet value, or a search for ``search``) with the layout of the cards it shows, each measured with
+    ``performance.now()`` in the page (wall) and as main-thread CPU time."""
     with Browser(executable) as b:
+        b.call("Performance.enable", timeDomain="threadTicks")
         b.open((site.resolve() / "index.html").as_uri(), LOADED, timeout_s=60)
         loaded = b.evaluate("SKM.state.timing")
+        load_cpu = _task_ms(b)
         total = b.evaluate("SKM.state.assets.length")
-        if search is not None:
-            ms = b.evaluate(f"(() => {{ SKM.state.search = {json.dumps(search)}; return SKM.apply(); }})()")
-        else:
-            ms = b.evaluate("(() => { const v = SKM.state.assets[0].status; const t0 = performance.now(); "
-                            "SKM.toggleFacet('status', v, true); return performance.now() - t0; })()")
+        change = (f"SKM.state.search = {json.dumps(search)}; SKM.apply();" if search is not None else
+                  "SKM.toggleFacet('status', SKM.state.assets[0].status, true);")
+        before = _task_ms(b)
+        ms = b.evaluate(f"(() => {{ const t0 = performance.now(); {change} document.body.offsetHeight; "
+                        "return performance.now() - t0; })()")
+        filter_cpu = _task_ms(b) - before
         shown = b.evaluate("SKM.state.matches.length")
     return {"assets": total, "loaded_ms": round(loaded["loaded_ms"], 1), "render_ms": round(loaded["render_ms"], 1),
-            "filter_ms": round(ms, 1), "matches_after_filter": shown}
+            "load_cpu_ms": round(load_cpu, 1), "filter_ms": round(ms, 1), "filter_cpu_ms": round(filter_cpu, 1),
+            "matches_after_filter": shown}
 
 
 def screenshot(site: Path, executable: str, out: Path, *, search: str | None = None, sort: str | None = None,

@@ -4,7 +4,7 @@
 "use strict";
 
 const SKM = (() => {
-  const PAGE = 30;  // cards added at a time (the rest come as the list is scrolled)
+  const PAGE = 24;  // cards added at a time (the rest come as the list is scrolled)
   const DURATIONS = [[0, 2, "< 2 s"], [2, 5, "2-5 s"], [5, 10, "5-10 s"], [10, 30, "10-30 s"], [30, 1e9, ">= 30 s"]];
   const FACETS = [
     ["status", "status"], ["tracker", "tracker evidence"], ["flags", "quality flags"], ["source", "source"],
