@@ -114,13 +114,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         select = parse_select(args.select)
     except ValueError as exc:
-        error(str(exc))
-        return EXIT_USAGE
+        raise UsageError(str(exc), field="--select") from None
     options = ValidationOptions(select=select, strict=args.strict, motion=args.motion)
     paths = targets(args.paths)
     if not paths:
-        error("no SkillMotion assets or libraries found under " + ", ".join(args.paths))
-        return EXIT_USAGE
+        raise UsageError("no SkillMotion assets or libraries found under " + ", ".join(args.paths), code="SKM001")
     started = time.perf_counter()
     bar = progress(len(paths), "validating")
     workers = args.workers if len(paths) >= PARALLEL_THRESHOLD or args.scheduler else 1
