@@ -179,3 +179,27 @@ def test_cli_refuses_bad_input_with_one_line(library, tmp_path, capsys):
     assert main(["catalogue", str(library), "-o", str(tmp_path / "y"), "--runs", str(tmp_path / "none")]) == 2
     assert "SKM001 no such folder of recorded runs" in capsys.readouterr().err
     assert not (tmp_path / "y").exists()
+
+
+def test_serve_prints_its_address_and_serves_the_site(library, tmp_path):
+    import subprocess
+    import sys
+    import urllib.request
+
+    out = tmp_path / "served"
+    proc = subprocess.Popen([sys.executable, "-m", "skillmotion", "catalogue", str(library), "-o", str(out),
+                             "--workers", "1", "--serve", "--port", "0"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        line = ""
+        while "serving the catalogue at" not in line:
+            line = proc.stdout.readline()
+            assert line, "the command ended before serving"
+        url = line.split(" at ", 1)[1].split()[0]
+        with urllib.request.urlopen(url + "index.html", timeout=10) as r:
+            assert b'src="data.js"' in r.read()
+        with urllib.request.urlopen(url + "data.js", timeout=10) as r:
+            assert r.read().startswith(b"SKM.load(")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
