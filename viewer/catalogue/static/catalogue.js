@@ -306,7 +306,7 @@ const SKM = (() => {
     if (!state.previews.has(view.a.n)) return;
     const { canvas } = view;
     const g = canvas.getContext("2d");
-    const W = canvas.width, H = canvas.height, s = H / 1.6;
+    const W = canvas.width, H = canvas.height, s = H / 1.8;
     const p = frameAt(view);
     const cx = p[0], cy = p[1];  // follow the pelvis over the floor
     const rx = -Math.sin(AZ), ry = Math.cos(AZ), fx = Math.cos(AZ), fy = Math.sin(AZ);
