@@ -324,6 +324,14 @@ const SKM = (() => {
     }
     const names = state.doc.skeleton.points;
     const q = names.map((_, k) => proj(p[3 * k], p[3 * k + 1], p[3 * k + 2]));
+    g.fillStyle = "rgba(40, 48, 60, 0.28)";  // each foot's shadow on the floor: a gap under it is height
+    names.forEach((name, k) => {
+      if (!name.endsWith("_ankle") && !name.endsWith("_toe")) return;
+      const [x, y] = proj(p[3 * k], p[3 * k + 1], 0);
+      g.beginPath();
+      g.ellipse(x, y, 4, 2, 0, 0, 2 * Math.PI);
+      g.fill();
+    });
     const bones = state.doc.skeleton.bones.map(([a, b]) => [a, b, (q[a][2] + q[b][2]) / 2])
       .sort((u, v) => u[2] - v[2]);
     g.lineCap = "round";
