@@ -45,7 +45,15 @@ class CardJob:
     library: str
     asset_id: str
     number: int
-    site: str  # the temporary site directory the preview goes into
+
+
+@dataclass(frozen=True)
+class Card:
+    """What a worker returns for one asset: its card and its preview file's text (None: no preview). Workers
+    write nothing, so a Dask cluster's workers need no access to the site folder."""
+
+    record: dict[str, Any]
+    preview: str | None
 
 
 @dataclass(frozen=True)
@@ -65,8 +73,8 @@ class CatalogueSummary:
                 "by_status": self.by_status, "flagged": self.flagged}
 
 
-def card_batch(jobs: list[CardJob]) -> list[dict[str, Any]]:
-    """The cards of one batch of assets (one library read), their preview files written."""
+def card_batch(jobs: list[CardJob]) -> list[Card]:
+    """The cards of one batch of assets (one library read)."""
     if not jobs:
         return []
     out = []
@@ -78,12 +86,12 @@ def card_batch(jobs: list[CardJob]) -> list[dict[str, Any]]:
         record["n"] = job.number
         record.update(flags_record(quality_flags(asset, kinematics)))
         skeleton = skeleton_for(kinematics)
+        preview = None
         if len(skeleton.names) >= 2:
             points, rate = preview_points(asset, kinematics, skeleton)
             record["preview"] = {"frames": int(points.shape[0]), "fps": round(rate, 3)}
-            doc = f"SKM.preview({job.number},{json.dumps(encode_points(points))});\n"
-            (Path(job.site) / PREVIEW_DIR / f"{job.number}.js").write_text(doc)
-        out.append(record)
+            preview = f"SKM.preview({job.number},{json.dumps(encode_points(points))});\n"
+        out.append(Card(record, preview))
     return out
 
 
@@ -147,10 +155,15 @@ def build_catalogue(library: Path, out: Path, *, runs: Mapping[str, Sequence[Pat
         profile = lib.entry(ids[0]).metadata["execution"]["embodiment"] if ids else DEFAULT_PROFILE
     with atomic_directory(out) as tmp:
         (tmp / PREVIEW_DIR).mkdir()
-        jobs = [CardJob(str(library), aid, n, str(tmp)) for n, aid in enumerate(ids)]
+        jobs = [CardJob(str(library), aid, n) for n, aid in enumerate(ids)]
+
+        def write_preview(card: Card) -> None:
+            if card.preview is not None:
+                (tmp / PREVIEW_DIR / f"{card.record['n']}.js").write_text(card.preview)
+
         with make_executor(workers, scheduler) as executor:
             size = batch_size_for(len(jobs), executor, workers, most=32)
-            records = map_batched(card_batch, jobs, executor, size)
+            records = [c.record for c in map_batched(card_batch, jobs, executor, size, on_done=write_preview)]
         _runs_for(records, runs or {}, out)
         skeleton = skeleton_for(kinematics_for(profile)).to_dict()
         doc = json.dumps(_page_data(library, records, skeleton), separators=(",", ":"))
