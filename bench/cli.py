@@ -9,7 +9,8 @@ from pathlib import Path
 from skillmotion_bench import driver, speed
 from skillmotion_bench.tasks import MANIFEST
 
-EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "speed", "stale", "all")
+EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "speed", "stale", "scale",
+               "all")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,10 +51,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(default 30)")
     p.add_argument("--extended", type=int, default=0, metavar="N",
                    help="N further seeded tasks per length, for comparisons between methods")
-    p.add_argument("--assets", choices=("default", "fixed"), default="default",
+    p.add_argument("--assets", type=_assets_arg, default="default", metavar="default|fixed|N",
                    help="default: each method chooses its assets; fixed: each task's assets drawn once (seeded) "
                    "and recorded in a version-2 manifest beside the plan, every method composing those same "
-                   "assets (CHOREO still chooses exits and entries within them); reports get a _fixed suffix")
+                   "assets (CHOREO still chooses exits and entries within them); reports get a _fixed suffix; "
+                   "scale: N, the library's size (e.g. 500, 3000, 30000, 100000)")
     p.add_argument("--perturb", default="nominal", metavar="PROFILE",
                    help="long-horizon: the runner's perturbation profile for every episode, drawn per (task, seed) "
                    "and the same for every method: nominal, latency (one control step of action delay), push "
@@ -83,7 +85,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _assets_arg(text: str) -> str | int:
+    """--assets: default, fixed, or a positive number of assets (scale)."""
+    if text in ("default", "fixed"):
+        return text
+    try:
+        n = int(text.replace(",", "").replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give default, fixed or a number of assets") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: give at least 1 asset")
+    return n
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.experiment == "scale":
+        from skillmotion_bench import scale
+
+        if not isinstance(args.assets, int):
+            raise SystemExit("skillmotion bench scale: give the library's size with --assets N (e.g. --assets 3000)")
+        measured = scale.run_scale(args.assets, out=Path(args.out), motions=Path(args.motions))
+        print(json.dumps(measured) if args.json else scale.summary(measured))
+        return 0
     if args.experiment == "speed":
         from skillmotion_bench import provenance
 

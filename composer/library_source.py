@@ -11,16 +11,83 @@ source says so in a note.
 from __future__ import annotations
 
 from collections import Counter, defaultdict
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
+
+import orjson
 
 from composer.clip import Clip
 from composer.errors import CompositionError
 from skillmotion_io.library.profiles import read_profiles
-from skillmotion_io.library.store import Library
+from skillmotion_io.library.store import IndexEntry, Library
 from skillmotion_io.standing import STANDING_LABEL
 
 RUNNABLE = ("admitted", "repaired")  # quarantined assets are never returned to composition
+
+
+class IndexedMetadata(Mapping[str, Any]):
+    """What a clip ranked from its boundary profile reads of its metadata, from the index columns: id, label,
+    trajectory (rate, frames, joint names, checksum), execution; the boundary's entry candidates too. The
+    rest of the boundary (exits, feasibility) is read from the full metadata document when first asked for,
+    which only the clips a composition goes through need."""
+
+    def __init__(self, lib: Library, entry: IndexEntry) -> None:
+        self._entry = entry
+        part = lib.partitions[entry.partition]
+        names = (part.shared or {}).get("joint_names")
+        row = entry.row
+        self._light: dict[str, Any] = {
+            "id": entry.id, "semantic": {"label": entry.label, "aliases": list(entry.aliases)},
+            "trajectory": {"fps": row["fps"], "num_frames": row["num_frames"], "content_sha256": row["content_sha256"],
+                           "joint_names": names if names is not None else entry.metadata["trajectory"]["joint_names"]},
+            "execution": orjson.loads(row["execution"]) if row.get("execution") else None,
+            "boundary": _Boundary(entry)}
+
+    def __getitem__(self, key: str) -> Any:
+        value = self._light.get(key)
+        return value if value is not None else self._entry.metadata[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entry.metadata)
+
+    def __len__(self) -> int:
+        return len(self._entry.metadata)
+
+
+class _Boundary(Mapping[str, Any]):
+    """An entry's boundary: its entry candidates from the index, anything else from the metadata document."""
+
+    def __init__(self, entry: IndexEntry) -> None:
+        self._entry = entry
+
+    def __getitem__(self, key: str) -> Any:
+        if key == "entry":
+            return _EntryCandidates(self._entry)
+        return self._entry.metadata["boundary"][key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entry.metadata["boundary"])
+
+    def __len__(self) -> int:
+        return len(self._entry.metadata["boundary"])
+
+
+class _EntryCandidates(Mapping[str, Any]):
+    def __init__(self, entry: IndexEntry) -> None:
+        self._entry = entry
+
+    def __getitem__(self, key: str) -> Any:
+        if key == "candidates":
+            return list(self._entry.entry_candidates)
+        return self._entry.metadata["boundary"]["entry"][key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entry.metadata["boundary"]["entry"])
+
+    def __len__(self) -> int:
+        return len(self._entry.metadata["boundary"]["entry"])
 
 
 @dataclass
@@ -48,20 +115,20 @@ class SkillSource:
         that ``labels=set()`` reads no arrays and needs no standing asset. Clips read their
         frames from ``lib`` when they are spliced: keep it open while composing.
         """
+        ids, cols = lib.entries.columns(("status", "label", "aliases", "embodiment"))
         entries, wanted = [], defaultdict(list)
         embodiment_of: dict[str, str] = {}
-        for aid in lib.ids():
-            e = lib.entry(aid)
-            if e.status not in RUNNABLE:
+        for aid, status, label, aliases, emb_of in zip(ids, cols["status"], cols["label"], cols["aliases"],
+                                                       cols["embodiment"]):
+            if status not in RUNNABLE:
                 continue
-            sem = e.metadata["semantic"]
-            if sem["label"] != "composed":  # composed references are not skills to compose from
-                entries.append((sem["label"], tuple(sem.get("aliases", ()))))
-            embodiment_of[aid] = e.metadata["execution"]["embodiment"]
-            if sem["label"] == "composed" or labels == set():
+            if label != "composed":  # composed references are not skills to compose from
+                entries.append((label, tuple(aliases or ())))
+            embodiment_of[aid] = emb_of
+            if label == "composed" or labels == set():
                 continue
-            if labels is None or sem["label"] in labels or sem["label"] == stand_label:
-                wanted[sem["label"]].append(aid)
+            if labels is None or label in labels or label == stand_label:
+                wanted[label].append(aid)
         clips: dict[str, list[Clip]] = {}
         others: dict[str, set[str]] = defaultdict(set)
         # the embodiment most of the requested skills are for (of the whole library when none are requested)
@@ -82,7 +149,7 @@ class SkillSource:
             for aid in ids:
                 profile = read.profiles.get(aid)
                 clip = loaded[aid] if profile is None else \
-                    Clip.indexed(lib.entry(aid).metadata, profile, partial(lib.get, aid))
+                    Clip.indexed(IndexedMetadata(lib, lib.entry(aid)), profile, partial(lib.get, aid))
                 clips.setdefault(label, []).append(clip)
         stands = sorted(clips.get(stand_label, []), key=lambda c: c.id)
         note = read.note(lib.path)

@@ -15,6 +15,9 @@ from pathlib import Path
 
 from skillmotion_io.admission import admit_many, cached_trackability_checks
 from skillmotion_io.aliases import load_alias_file
+from skillmotion_io.asset_intake import FORMAT_ID as ASSET_FORMAT
+from skillmotion_io.asset_intake import read_for_library
+from skillmotion_io.codecs import is_asset_path
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import damaged_file_error, detect_format
@@ -95,9 +98,10 @@ def expand_sources(specs: list[str]) -> tuple[list[SourceFile], list[str]]:
             missing.append(spec)
             continue
         for p in matches:
-            if p.is_dir():
-                for f in sorted(x for x in p.rglob("*") if x.is_file() and not x.name.startswith(".")
-                                and not is_companion(x)):
+            if p.is_dir() and not is_asset_path(p):  # a .skm.zarr folder is one asset file
+                stores = [d for d in p.rglob("*") if d.is_dir() and is_asset_path(d)]
+                for f in sorted([*stores, *(x for x in p.rglob("*") if x.is_file() and not x.name.startswith(".")
+                                            and not is_companion(x) and not any(d in x.parents for d in stores))]):
                     files.append(SourceFile(path=f, dataset=dataset_for(f, p), explicit=False,
                                             licence=licence_for(f)))
             else:
@@ -175,6 +179,11 @@ def _convert(source: SourceFile, format_id: str | None, fps: float | None,
 
     def work() -> None:
         nonlocal format_id
+        if is_asset_path(source.path):  # a SkillMotion asset file: validated, gated only if it never was
+            asset, needs_gate = read_for_library(source.path)
+            result.format_id, result.reason = ASSET_FORMAT, "a SkillMotion asset file"
+            (pieces if needs_gate else result.assets).append(asset)
+            return
         kinematics = kinematics_for(CANONICAL_PROFILE) if levelling else None
         if format_id is None:
             detection = detect_format(source.path)
@@ -219,4 +228,4 @@ def converted_sources(entries: dict) -> set[tuple[str, str]]:
 
 def already_converted(done: set[tuple[str, str]], source: Path) -> bool:
     """Whether these exact bytes under this name were converted before."""
-    return bool(done) and (source.name, file_sha256(source)) in done
+    return bool(done) and source.is_file() and (source.name, file_sha256(source)) in done

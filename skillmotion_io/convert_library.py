@@ -33,6 +33,7 @@ from skillmotion_io.convert_job import (
 from skillmotion_io.errors import ConversionError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.fingerprint import Deduplicator
+from skillmotion_io.library.compact import compact_library
 from skillmotion_io.library.store import Library
 from skillmotion_io.profiles import CANONICAL_PROFILE
 
@@ -59,6 +60,7 @@ def convert_sources(files: Sequence[SourceFile], library: Path, *, missing: Sequ
         load_alias_file(alias_file)  # a bad alias file is a usage error before any work
     if trackability:
         load_trackability_checks(trackability)  # an unknown name is a usage error before any work
+    fresh = not library.exists()
     lib = Library(library, mode="a")
     dedup = Deduplicator(lib)
     add = (lambda batch: lib.add_many(batch, replace=True)) if keep_duplicates else dedup.add
@@ -90,24 +92,31 @@ def convert_sources(files: Sequence[SourceFile], library: Path, *, missing: Sequ
                         todo, executor, min(FILES_PER_TASK, batch_size_for(len(todo), executor, n)), on_done=done)
         if pending:
             add(pending)
+        held = set(lib.ids())
     finally:
         lib.close()
-    report = conversion_report(results, unchanged, list(missing), time.perf_counter() - started, library)
+    if fresh and dedup.merges:  # duplicates that gave way left rows no asset uses: a fresh library has none
+        compact_library(library)
+    report = conversion_report(results, unchanged, list(missing), time.perf_counter() - started, library,
+                               held=held)
     report["duplicates_merged"] = dedup.merges
     write_bytes_atomic(report_path or library / "convert_report.json", json.dumps(report, indent=2).encode())
     return report
 
 
 def conversion_report(results: list[FileResult], unchanged: int, missing: list[str], seconds: float,
-                      library: Path) -> dict[str, Any]:
-    """The report of a conversion: counts, formats, each asset's status and each failed or skipped file."""
+                      library: Path, held: set[str] | None = None) -> dict[str, Any]:
+    """The report of a conversion: counts, formats, each asset's status and each failed or skipped file.
+
+    Statuses and frames count the assets the library holds (``held``: duplicates merged away are not)."""
     assets = [a for r in results for a in r.assets]
-    status = Counter(a.status for a in assets)
+    kept = list({a.id: a for a in assets if held is None or a.id in held}.values())
+    status = Counter(a.status for a in kept)
     return {
         "library": str(library), "seconds": round(seconds, 3), "files": len(results) + unchanged,
         "files_unchanged": unchanged, "assets": len(assets), "admitted": status.get("admitted", 0),
         "repaired": status.get("repaired", 0), "quarantined": status.get("quarantined", 0),
-        "frames": sum(a.trajectory.num_frames for a in assets),
+        "frames": sum(a.trajectory.num_frames for a in kept),
         "formats": dict(Counter(r.format_id for r in results if r.format_id)),
         "assets_detail": [{"id": a.id, "status": a.status, "source": a.semantic.provenance.original_file,
                            "reasons": list(a.execution.admission.reasons)} for a in assets],

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from test_converters import write_source
 
+from skillmotion_io.library.compact import dead_rows
 from skillmotion_io.library.store import Library
 from skillmotion_io.validation.validator import validate_path
 
@@ -124,7 +125,9 @@ def test_convert_all_shared_motions(shared_motions, tmp_path):
     assert res.returncode == 0, res.stderr
     report = json.loads(res.stdout)
     assert report["assets"] == 135 and not report["failed"]
-    assert report["admitted"] + report["repaired"] + report["quarantined"] == 135
+    held = len(Library(lib_path))  # the statuses count what the library holds, merged duplicates not
+    assert report["admitted"] + report["repaired"] + report["quarantined"] == held == 135 - report["assets_merged"]
+    assert not any(dead_rows(Library(lib_path)).values())  # a fresh convert leaves no dead rows
     for a in report["assets_detail"]:
         if a["status"] != "admitted":
             assert a["reasons"], a  # never without a stated reason

@@ -1,4 +1,4 @@
-"""``skillmotion library ls|show|stats|add-standing|rm|compact|reindex|check-tracking``: what a library holds, and
+"""``skillmotion library ls|show|stats|add|add-standing|rm|compact|reindex|check-tracking|upgrade``: what a library holds, and
 its upkeep."""
 
 from __future__ import annotations
@@ -9,7 +9,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import orjson
+
 from skillmotion_io.cli import args as args_
+from skillmotion_io.cli import library_add_cmd
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, print_asset
 from skillmotion_io.errors import LibraryError
@@ -24,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     lsub = p.add_subparsers(dest="library_command", metavar="ACTION", required=True)
     ls = lsub.add_parser("ls", aliases=["list"], help="one line per asset (filters combine)")
     ls.add_argument("library", type=Path)
-    ls.add_argument("--label", help="label or alias (case-insensitive)")
+    ls.add_argument("--label", "--select", dest="label", metavar="LABEL",
+                    help="label or alias (case-insensitive), found over the index columns")
     ls.add_argument("--status", choices=["pending", "admitted", "quarantined", "repaired"])
     ls.add_argument("--motion-type", choices=["locomotion", "stationary"])
     ls.add_argument("--dataset")
@@ -94,6 +98,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                               "(missing, stale, damaged), partitions rewritten, generation before and after, seconds")
     reindex.set_defaults(func=run_reindex)
     _register_check_tracking(lsub)
+    library_add_cmd.register(lsub)
 
 
 def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
@@ -132,20 +137,19 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
 
 
 def _row(e: IndexEntry) -> dict[str, Any]:
-    meta = e.metadata
-    sem = meta["semantic"]
-    return {"id": e.id, "label": sem["label"], "aliases": sem["aliases"], "status": e.status, "frames": e.length,
-            "duration_s": round(sem["attributes"]["duration_s"], 3), "motion_type": sem["attributes"]["motion_type"],
-            "dataset": sem["provenance"].get("dataset"), "source_kind": sem["provenance"]["source_kind"],
-            "reasons": meta["execution"]["admission"].get("reasons", [])}
+    """One listing row, from the index columns alone (no metadata document is read)."""
+    r = e.row
+    return {"id": e.id, "label": e.label, "aliases": list(e.aliases), "status": e.status, "frames": e.length,
+            "duration_s": round(float(r["duration_s"] or 0.0), 3), "motion_type": r["motion_type"],
+            "dataset": r["dataset"], "source_kind": r["source_kind"],
+            "reasons": orjson.loads(r["execution"] or "{}").get("admission", {}).get("reasons", [])}
 
 
 def run_ls(args: argparse.Namespace) -> int:
     with Library(args.library) as lib:
         def keep(e: IndexEntry) -> bool:
-            sem = e.metadata["semantic"]
-            return (args.motion_type is None or sem["attributes"]["motion_type"] == args.motion_type) and \
-                (args.dataset is None or sem["provenance"].get("dataset") == args.dataset)
+            return (args.motion_type is None or e.row["motion_type"] == args.motion_type) and \
+                (args.dataset is None or e.row["dataset"] == args.dataset)
 
         rows = [_row(e) for e in lib.query(label=args.label, status=args.status, predicate=keep)]
     if args.json:
@@ -230,7 +234,7 @@ def run_rm(args: argparse.Namespace) -> int:
     from skillmotion_io.library.compact import dead_rows
 
     if not is_library(args.library):
-        raise LibraryError("not a SkillMotion library (no index.json)", path=args.library, code="SKM601")
+        raise LibraryError("not a SkillMotion library (no index)", path=args.library, code="SKM601")
     removed = list(dict.fromkeys(args.ids))
     with Library(args.library, mode="a") as lib:
         lib.remove(removed, missing_ok=False)

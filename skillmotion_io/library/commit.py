@@ -54,17 +54,25 @@ def packed_rows(asset: SkillAsset) -> np.ndarray:
     return np.concatenate([np.asarray(a).reshape(T, -1) for a in traj.arrays().values()], axis=1)
 
 
+Staged = dict[str, list[tuple[SkillAsset, np.ndarray]]]
+
+
 def _stage(lib: Library, assets: Iterable[SkillAsset], replace: bool
-           ) -> tuple[dict[str, list[tuple[SkillAsset, np.ndarray]]], dict[str, dict[str, tuple[int, int]]]]:
-    pending: dict[str, list[tuple[SkillAsset, np.ndarray]]] = {}
+           ) -> tuple[Staged, dict[str, dict[str, tuple[int, int]]], list[tuple[SkillAsset, IndexEntry]]]:
+    """Assets whose rows are to be written, by partition, with their layouts; and the replacements whose
+    frames and entry candidates are those stored (only metadata changes: their rows are reused)."""
+    pending: Staged = {}
     layouts: dict[str, dict[str, tuple[int, int]]] = {}
+    same_rows: list[tuple[SkillAsset, IndexEntry]] = []
     staged: set[str] = set()
     for asset in assets:
         if asset.id in staged:
             raise LibraryError(f"asset id {asset.id!r} given twice in one write", path=lib.path, code="SKM601")
+        staged.add(asset.id)
         old = lib.entries.get(asset.id)
+        content = asset.trajectory.content_sha256()
         if old is not None and not replace:
-            if old.content_sha256 == asset.trajectory.content_sha256():
+            if old.content_sha256 == content:
                 continue
             raise LibraryError(f"asset {asset.id!r} already exists with other content "
                                "(pass replace=True to overwrite)", path=lib.path, code="SKM601")
@@ -72,10 +80,13 @@ def _stage(lib: Library, assets: Iterable[SkillAsset], replace: bool
         known = lib.partitions.get(pid)
         if known is not None and known.columns != columns:
             raise LibraryError(f"asset {asset.id!r} does not fit partition {pid}", path=lib.path, code="SKM601")
+        if old is not None and old.content_sha256 == content and old.partition == pid and old.profile is not None \
+                and old.entry_candidates == tuple(asset.boundary.entry.candidates):
+            same_rows.append((asset, old))
+            continue
         layouts[pid] = columns
         pending.setdefault(pid, []).append((asset, packed_rows(asset)))
-        staged.add(asset.id)
-    return pending, layouts
+    return pending, layouts, same_rows
 
 
 def _ensure_frames(lib: Library, pid: str, width: int, dtype: np.dtype, rows: int) -> Any:
@@ -90,8 +101,8 @@ def _ensure_frames(lib: Library, pid: str, width: int, dtype: np.dtype, rows: in
 
 
 def add_assets(lib: Library, assets: Iterable[SkillAsset], *, replace: bool) -> int:
-    pending, layouts = _stage(lib, assets, replace)
-    if not pending:
+    pending, layouts, same_rows = _stage(lib, assets, replace)
+    if not pending and not same_rows:
         return 0
     generation = lib.generation + 1
     snapshot.remove_uncommitted(lib.path, lib.generation)
@@ -121,6 +132,14 @@ def add_assets(lib: Library, assets: Iterable[SkillAsset], *, replace: bool) -> 
         parts[pid] = Partition(pid=pid, dtype=str(block.dtype), columns=layouts[pid], num_rows=offset,
                                array=part.array if part else None, profiles=profiles, shared=shared)
         snapshot.write_shared(lib.path, pid, shared)
+    for asset, old in same_rows:  # new metadata over the rows and profile already stored
+        meta = asset.to_metadata()
+        row = asset_row(meta, generation=generation, partition=old.partition, offset=old.offset, length=old.length,
+                        profile=old.profile.to_dict() if old.profile else None, meta_file=meta_file,
+                        meta_row=len(docs))
+        docs.append((asset.id, orjson.dumps(strip(meta, parts[old.partition].shared or {}))))
+        added[asset.id] = IndexEntry(id=asset.id, partition=old.partition, offset=old.offset, length=old.length,
+                                     row=row, profile=old.profile, document=meta)
     write_metadata(docs, lib.path / meta_file)
     _commit_rows(lib, generation, parts, [e.row for e in added.values()], added=added, removed_ids=set(),
                  removed=lib.removed)

@@ -121,6 +121,20 @@ class EntryMap(Mapping[str, IndexEntry]):
                 out.append(e)
         return out
 
+    def columns(self, names: tuple[str, ...]) -> tuple[list[str], dict[str, list[Any]]]:
+        """The ids of the live entries, in iteration order, and those index columns of theirs (one
+        conversion per column, no entry made): what a screen over every asset reads."""
+        hidden = self.dropped | self.overlay.keys()
+        keep = None if not hidden else [i for i, aid in enumerate(self._ids) if aid not in hidden]
+        table = self.table if keep is None else self.table.take(pa.array(keep, pa.int64()))
+        ids = self._ids if keep is None else [self._ids[i] for i in keep]
+        cols = {name: table.column(name).to_pylist() for name in names}
+        for e in self.overlay.values():
+            ids = [*ids, e.id] if ids is self._ids else ids + [e.id]
+            for name in names:
+                cols[name].append(e.row[name])
+        return list(ids), cols
+
     def with_changes(self, added: dict[str, IndexEntry], removed: set[str]) -> EntryMap:
         """The entries after a commit that added (or replaced) ``added`` and removed ``removed``."""
         overlay = {aid: e for aid, e in self.overlay.items() if aid not in removed and aid not in added}

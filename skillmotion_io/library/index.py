@@ -129,12 +129,13 @@ class IndexEntry:
 
     @classmethod
     def of(cls, metadata: dict[str, Any], *, partition: str, offset: int, length: int,
-           profile: ProfileRecord | None, generation: int = 0) -> IndexEntry:
+           profile: ProfileRecord | None, generation: int = 0, checksum: bool = True) -> IndexEntry:
         """An entry for a metadata document held in memory (written, or read from a 0.2 index)."""
         from skillmotion_io.library.table import asset_row
 
         row = asset_row(metadata, generation=generation, partition=partition, offset=offset, length=length,
-                        profile=profile.to_dict() if profile else None, meta_file="", meta_row=-1)
+                        profile=profile.to_dict() if profile else None, meta_file="", meta_row=-1,
+                        checksum=checksum)
         return cls(id=str(metadata["id"]), partition=partition, offset=offset, length=length, row=row,
                    profile=profile, document=metadata)
 
@@ -179,6 +180,10 @@ class IndexEntry:
                    profile_content_sha256=p and p.content_sha256, profile_sha256=p and p.sha256)
         if generation is not None:
             row["generation"] = generation
+        if row["metadata_sha256"] is None:
+            from skillmotion_io.library.table import metadata_sha256
+
+            row["metadata_sha256"] = metadata_sha256(self.metadata)
         return row
 
     def to_dict(self) -> dict[str, Any]:

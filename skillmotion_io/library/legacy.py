@@ -58,7 +58,7 @@ def _entry(a: Any, k: int, partitions: dict[str, Partition], path: Path) -> Inde
         meta["semantic"]["label"], meta["execution"]["admission"]["status"], meta["trajectory"]["num_frames"]
         return IndexEntry.of(meta, partition=a["partition"], offset=_int(a["offset"], path, f"{fld}.offset"),
                              length=_int(a["length"], path, f"{fld}.length"),
-                             profile=ProfileRecord.from_dict(a.get("profile")))
+                             profile=ProfileRecord.from_dict(a.get("profile")), checksum=False)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise _bad(path, f"{fld}.metadata malformed ({type(exc).__name__}: {exc})", f"{fld}.metadata") from None
 

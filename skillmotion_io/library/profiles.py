@@ -20,7 +20,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import zarr
@@ -180,19 +180,44 @@ def read_profiles(lib: ProfileStore, ids: Iterable[str]) -> ProfileRead:
     for pid, aids in by_part.items():
         arr = lib.partitions[pid].profiles
         assert arr is not None
+        width = max(stop for _, stop in arr.columns.values())
+        records = {aid: lib.entries[aid].profile for aid in aids}
         try:
-            rows = np.asarray(lib.open_rows(arr.array)[0:arr.num_rows], dtype=DTYPE)
-            if rows.shape != (arr.num_rows, max(stop for _, stop in arr.columns.values())):
-                raise ValueError(f"shape {rows.shape}")
+            rows = _read_spans(lib.open_rows(arr.array), [r for r in records.values() if r is not None],
+                               arr.num_rows, width)
         except Exception:  # a missing or damaged array: every asset it holds is read from its frames
             out.damaged.extend(aids)
             continue
         for aid in aids:
-            rec = lib.entries[aid].profile
+            rec = records[aid]
             assert rec is not None
-            verdict, profile = check_profile(lib, aid, rows[rec.offset:rec.offset + rec.count], rec, arr.columns)
+            block = rows.get(rec.offset)
+            block = block if block is not None and len(block) == rec.count else np.empty((0, width))
+            verdict, profile = check_profile(lib, aid, block, rec, arr.columns)
             if profile is not None:
                 out.profiles[aid] = profile
             else:
                 (out.stale if verdict == "stale" else out.damaged).append(aid)
+    return out
+
+
+def _read_spans(array: zarr.Array, records: list[ProfileRecord], num_rows: int, width: int) -> dict[int, np.ndarray]:
+    """The rows of each record (by offset), reading only the spans that hold them (gaps under a chunk are
+    read through): screening a few labels of a large library reads their rows, not the whole array."""
+    if array.shape[1] != width or array.shape[0] < num_rows:
+        raise ValueError(f"shape {array.shape}")
+    ordered = sorted(records, key=lambda r: r.offset)
+    spans: list[list[Any]] = []  # [lo, hi, records]
+    for r in ordered:
+        lo, hi = r.offset, min(r.offset + r.count, num_rows)
+        if spans and lo - spans[-1][1] < CHUNK_ROWS:
+            spans[-1][1] = max(spans[-1][1], hi)
+            spans[-1][2].append(r)
+        else:
+            spans.append([lo, hi, [r]])
+    out: dict[int, np.ndarray] = {}
+    for lo, hi, held in spans:
+        block = np.asarray(array[lo:hi], dtype=DTYPE)
+        for r in held:
+            out[r.offset] = block[r.offset - lo:r.offset - lo + r.count]
     return out

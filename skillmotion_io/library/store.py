@@ -41,6 +41,7 @@ from skillmotion_io.library.entries import EntryMap
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
 from skillmotion_io.library.legacy import INDEX_FILE, read_legacy
 from skillmotion_io.library.locks import reader_lock
+from skillmotion_io.library.resident import parsing, released
 from skillmotion_io.library.table import MetadataFiles, metadata_sha256
 from skillmotion_io.model.asset import SkillAsset
 
@@ -94,6 +95,7 @@ class Library:
         self._lock_fh: Any = None
         self._reader_fd: int | None = None
         self.record: snapshot.Record | None = None
+        self._resident = False
         if mode == "a":
             self._refuse_foreign()
             self.path.mkdir(parents=True, exist_ok=True)
@@ -129,6 +131,9 @@ class Library:
         if fd is not None:
             os.close(fd)  # closing releases the shared lock
             self._reader_fd = None
+        if getattr(self, "_resident", False):
+            self._resident = False
+            released()
 
     def __del__(self) -> None:  # a reader nobody closed must not hold back compaction for ever
         self.close()
@@ -159,7 +164,9 @@ class Library:
     def _load_index(self) -> None:
         self._documents = Documents(self.path)
         if not snapshot.has_log(self.path):
-            legacy = read_legacy(self.path)
+            self._resident = True  # a 0.2 index parses into many objects: kept out of the collector's way
+            with parsing():
+                legacy = read_legacy(self.path)
             self.format_version, self.generation = legacy.format_version, legacy.generation
             self.partitions, self.removed = legacy.partitions, legacy.removed
             self.entries = EntryMap(None, self._loader, overlay=legacy.entries)

@@ -29,7 +29,7 @@ SCHEMA = pa.schema([
     ("id", pa.string()), ("generation", pa.int64()), ("removed", pa.bool_()),
     ("label", pa.string()), ("aliases", pa.list_(pa.string())), ("dataset", pa.string()),
     ("source_kind", pa.string()), ("status", pa.string()), ("embodiment", pa.string()),
-    ("num_frames", pa.int64()), ("fps", pa.float64()), ("content_sha256", pa.string()),
+    ("motion_type", pa.string()), ("duration_s", pa.float64()), ("num_frames", pa.int64()), ("fps", pa.float64()), ("content_sha256", pa.string()),
     ("metadata_sha256", pa.string()), ("partition", pa.string()), ("offset", pa.int64()), ("length", pa.int64()),
     ("profile_offset", pa.int64()), ("profile_count", pa.int64()), ("profile_content_sha256", pa.string()),
     ("profile_sha256", pa.string()), ("entry_candidates", pa.list_(pa.int64())), ("evidence", pa.string()),
@@ -56,24 +56,27 @@ def evidence_summary(execution: dict[str, Any]) -> dict[str, str]:
 
 
 def asset_row(metadata: dict[str, Any], *, generation: int, partition: str, offset: int, length: int,
-              profile: dict[str, Any] | None, meta_file: str, meta_row: int) -> dict[str, Any]:
-    """The index row of one asset, from its full metadata document."""
+              profile: dict[str, Any] | None, meta_file: str, meta_row: int, checksum: bool = True
+              ) -> dict[str, Any]:
+    """The index row of one asset, from its full metadata document (``checksum``: with the document's
+    checksum; without, it is computed when the row is written)."""
     sem, traj, execution = metadata["semantic"], metadata["trajectory"], metadata["execution"]
     prov = sem.get("provenance") or {}
-    light_execution = {k: v for k, v in execution.items()}
+    attributes = sem.get("attributes") or {}
     return {"id": metadata["id"], "generation": generation, "removed": False, "label": sem["label"],
             "aliases": list(sem.get("aliases") or []), "dataset": prov.get("dataset"),
             "source_kind": prov.get("source_kind"), "status": execution["admission"]["status"],
-            "embodiment": execution.get("embodiment"), "num_frames": int(traj["num_frames"]),
+            "embodiment": execution.get("embodiment"), "motion_type": attributes.get("motion_type"),
+            "duration_s": attributes.get("duration_s"), "num_frames": int(traj["num_frames"]),
             "fps": float(traj["fps"]), "content_sha256": traj.get("content_sha256"),
-            "metadata_sha256": metadata_sha256(metadata), "partition": partition, "offset": offset,
+            "metadata_sha256": metadata_sha256(metadata) if checksum else None, "partition": partition, "offset": offset,
             "length": length, "profile_offset": profile and profile["offset"],
             "profile_count": profile and profile["count"],
             "profile_content_sha256": profile and profile["content_sha256"],
             "profile_sha256": profile and profile["sha256"],
             "entry_candidates": [int(f) for f in metadata["boundary"]["entry"]["candidates"]],
             "evidence": orjson.dumps(evidence_summary(execution)).decode(),
-            "execution": orjson.dumps(light_execution).decode(), "meta_file": meta_file, "meta_row": meta_row}
+            "execution": orjson.dumps(execution).decode(), "meta_file": meta_file, "meta_row": meta_row}
 
 
 def tombstone_row(asset_id: str, *, generation: int, partition: str, offset: int, length: int) -> dict[str, Any]:

@@ -527,6 +527,7 @@ def generate(out: Path) -> dict[str, dict[str, list[str]]]:
     import boundary_vectors  # composition boundaries' transition records
 
     boundary_vectors.write(out, result)
+    __import__("library_vectors").write(out, result)  # the library index: torn commit, damaged chunk, 0.2
     return result
 
 

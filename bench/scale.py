@@ -1,0 +1,219 @@
+"""``skillmotion bench scale --assets N``: a library of N distinct assets, and what opening, listing, adding to
+and composing from it cost.
+
+The library is built from the segmented real clips of ../shared/motions (converted once into
+``OUT/scale_base.skm-lib``, kept for later runs): asset k is real clip ``k mod R`` with seeded
+joint-position noise of 1e-4 rad (its own content checksum) under its own id, and keeps its
+clip's label, so each label is served by proportionally more assets. It is added 1,000 assets
+per commit, without the physical gate. Then, each in a fresh process (spawned, so a measure
+includes no state of the build): opening the library, ``library ls --select LABEL`` (the
+command's own query and rows), and the 8-skill composition of ``bench_compose`` including the
+open, with that process's peak RSS; in this process: adding one asset (five times, median) and
+1,000 assets, each one commit. Index bytes are those of ``index/`` and ``meta/``; for N up to
+3,000 the format-0.2 ``index.json`` of the same assets is written beside it and opened too, as
+the baseline.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import resource
+import shutil
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULT_MOTIONS = Path(__file__).resolve().parents[1].parent / "shared" / "motions"
+COMMIT = 1000  # assets per commit while building
+NOISE_RAD = 1e-4
+LABEL = "walk"
+BASELINE_MOST = 3000  # the 0.2 baseline is written up to this size (its index.json is ~8 KB an asset)
+TARGETS = {"compose_ms": {500: 100.0, 3000: 100.0, 100000: 500.0}, "add_1_ms": 50.0, "open_ms_100000": 100.0,
+           "peak_rss_mib_100000": 1024.0}
+
+
+def base_library(motions: Path, out: Path) -> Path:
+    """The real segmented clips, converted once (kept in ``out``)."""
+    from skillmotion.pipeline import convert_into_library
+
+    base = out / "scale_base.skm-lib"
+    if not base.exists():
+        report = convert_into_library([motions], base, segment=True, workers=2)
+        if report["failed"]:
+            raise SystemExit(f"converting {motions} failed: {report['failed'][:2]}")
+    return base
+
+
+def _real(base: Path) -> list[Any]:
+    from skillmotion_io.library.store import Library
+
+    with Library(base) as lib:
+        ids = [e.id for e in lib.entries.values() if e.status in ("admitted", "repaired") and e.label != "stand"]
+        return lib.get_many(sorted(ids))
+
+
+def variant(real: list[Any], k: int, prefix: str = "scale") -> Any:
+    """Asset k: real clip k mod R with seeded joint noise, under its own id."""
+    src = real[k % len(real)]
+    rng = np.random.default_rng(k)
+    q = np.asarray(src.trajectory.joint_pos)
+    q = q + rng.normal(0.0, NOISE_RAD, q.shape).astype(q.dtype)
+    return src.replace(id=f"{prefix}/{k:06d}/{src.id}", trajectory=src.trajectory.with_arrays(joint_pos=q))
+
+
+def build(n: int, real: list[Any], path: Path) -> float:
+    """A library of ``n`` variants and the standing asset; the seconds it took."""
+    from skillmotion_io.admission import admit
+    from skillmotion_io.library.store import Library
+    from skillmotion_io.standing import make_standing_asset
+
+    started = time.perf_counter()
+    with Library(path, mode="a") as lib:
+        for lo in range(0, n, COMMIT):
+            lib.add_many([variant(real, k) for k in range(lo, min(n, lo + COMMIT))])
+        lib.add(admit(make_standing_asset(), motion=True))
+    return time.perf_counter() - started
+
+
+def _index_bytes(path: Path) -> int:
+    return sum(f.stat().st_size for d in ("index", "meta") for f in (path / d).rglob("*") if f.is_file())
+
+
+def _reads(path: str, repeats: int, queue: Any) -> None:
+    """In a fresh process: open, ls --select, compose (medians), and the peak RSS."""
+    from skillmotion_bench.bench_compose import compose_from_disk
+    from skillmotion_io.cli.library_cmd import _row
+    from skillmotion_io.library.store import Library
+
+    opens, lists, composes, parts = [], [], [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        with Library(path) as lib:
+            len(lib)
+            opens.append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        with Library(path) as lib:
+            rows = [_row(e) for e in lib.query(label=LABEL)]
+        lists.append((time.perf_counter() - t0) * 1e3)
+        _, figures = compose_from_disk(Path(path))
+        composes.append(figures["total_ms"])
+        parts.append(figures)
+    mid = sorted(parts, key=lambda f: f["total_ms"])[(len(parts) - 1) // 2]
+    queue.put({"open_ms": statistics.median(opens), "ls_select_ms": statistics.median(lists),
+               "ls_select_rows": len(rows), "compose_ms": statistics.median(composes),
+               "compose_parts_ms": {k: round(float(v), 1) for k, v in mid.items()},
+               "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
+
+
+def _in_child(path: Path, repeats: int) -> dict[str, Any]:
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_reads, args=(str(path), repeats, queue))
+    proc.start()
+    out = queue.get()
+    proc.join()
+    return out
+
+
+def _adds(path: Path, real: list[Any], n: int) -> dict[str, float]:
+    from skillmotion_io.library.store import Library
+
+    ones = []
+    for j in range(5):
+        asset = variant(real, n + j, prefix="added")
+        with Library(path, mode="a") as lib:
+            t0 = time.perf_counter()
+            lib.add(asset)
+            ones.append((time.perf_counter() - t0) * 1e3)
+    batch = [variant(real, n + 10 + j, prefix="added") for j in range(1000)]
+    with Library(path, mode="a") as lib:
+        t0 = time.perf_counter()
+        lib.add_many(batch)
+        thousand = (time.perf_counter() - t0) * 1e3
+    return {"add_1_ms": statistics.median(ones), "add_1_max_ms": max(ones), "add_1000_ms": thousand}
+
+
+def _baseline_open(path: Path) -> dict[str, float]:
+    """The same entries as a format-0.2 index.json, and opening it (the previous format, in this process)."""
+    import orjson
+
+    from skillmotion_io.library.store import Library
+
+    legacy = path.with_name(path.name.replace(".skm-lib", "-0.2.skm-lib"))
+    shutil.rmtree(legacy, ignore_errors=True)
+    legacy.mkdir()
+    (legacy / "parts").symlink_to((path / "parts").resolve())
+    with Library(path) as lib:
+        doc = {"format_version": "0.2", "kind": "skillmotion-library", "generation": lib.generation,
+               "partitions": {pid: p.to_dict() for pid, p in lib.partitions.items()},
+               "assets": [e.to_dict() for e in lib.entries.values()]}
+    (legacy / "index.json").write_bytes(orjson.dumps(doc))
+    opens = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        with Library(legacy) as lib:
+            len(lib)
+        opens.append((time.perf_counter() - t0) * 1e3)
+    size = (legacy / "index.json").stat().st_size
+    shutil.rmtree(legacy)
+    return {"open_ms": statistics.median(opens), "index_bytes": size}
+
+
+def run_scale(n: int, *, out: Path, motions: Path = DEFAULT_MOTIONS, repeats: int = 3, keep: bool = False
+              ) -> dict[str, Any]:
+    """Build a library of ``n`` assets under ``out`` and measure it (the library is deleted unless ``keep``)."""
+    out.mkdir(parents=True, exist_ok=True)
+    real = _real(base_library(motions, out))
+    path = out / f"scale{n}.skm-lib"
+    shutil.rmtree(path, ignore_errors=True)
+    try:
+        built_s = build(n, real, path)
+        index_bytes = _index_bytes(path)
+        result: dict[str, Any] = {"assets": n, "real_clips": len(real), "build_s": round(built_s, 1),
+                                  "index_bytes": index_bytes, "index_bytes_per_asset": round(index_bytes / n, 1),
+                                  **_in_child(path, repeats)}
+        result.update(_adds(path, real, n))
+        if n <= BASELINE_MOST:
+            result["baseline_0_2"] = _baseline_open(path)
+    finally:
+        if not keep:
+            shutil.rmtree(path, ignore_errors=True)
+    result["targets"] = _verdicts(result)
+    return {k: round(v, 1) if isinstance(v, float) else v for k, v in result.items()}
+
+
+def _verdicts(r: dict[str, Any]) -> dict[str, str]:
+    """Each target that applies at this size: met, or missed by how much."""
+    def verdict(value: float, limit: float) -> str:
+        return f"met ({value:.1f} < {limit:g})" if value < limit else f"missed by {value - limit:.1f} ({value:.1f})"
+
+    n, out = r["assets"], {}
+    if n in TARGETS["compose_ms"]:
+        out["compose_ms"] = verdict(r["compose_ms"], TARGETS["compose_ms"][n])
+    out["add_1_ms"] = verdict(r["add_1_ms"], TARGETS["add_1_ms"])
+    if n >= 100000:
+        out["open_ms"] = verdict(r["open_ms"], TARGETS["open_ms_100000"])
+        out["peak_rss_mib"] = verdict(r["peak_rss_mib"], TARGETS["peak_rss_mib_100000"])
+    return out
+
+
+def summary(r: dict[str, Any]) -> str:
+    lines = [f"{r['assets']} assets ({r['real_clips']} real clips varied), built in {r['build_s']} s; index "
+             f"{r['index_bytes'] / 1e6:.2f} MB ({r['index_bytes_per_asset']} B an asset)",
+             f"  open                 {r['open_ms']:8.1f} ms",
+             f"  ls --select {LABEL:<8} {r['ls_select_ms']:8.1f} ms ({r['ls_select_rows']} rows)",
+             f"  add 1 asset          {r['add_1_ms']:8.1f} ms (median of 5; max {r['add_1_max_ms']:.1f})",
+             f"  add 1,000 assets     {r['add_1000_ms']:8.1f} ms",
+             f"  compose 8 skills     {r['compose_ms']:8.1f} ms incl. open (open {r['compose_parts_ms']['open_ms']}, "
+             f"screen {r['compose_parts_ms']['screen_ms']}, compose {r['compose_parts_ms']['compose_ms']}; "
+             f"{r['compose_parts_ms']['candidates']} candidates)",
+             f"  peak RSS             {r['peak_rss_mib']:8.1f} MiB (the reading process)"]
+    if "baseline_0_2" in r:
+        b = r["baseline_0_2"]
+        lines.append(f"  format 0.2 baseline: open {b['open_ms']:.1f} ms, index.json {b['index_bytes'] / 1e6:.2f} MB "
+                     f"({b['open_ms'] / max(r['open_ms'], 1e-9):.0f}x the open)")
+    lines += [f"  target {k}: {v}" for k, v in r["targets"].items()]
+    return "\n".join(lines)
