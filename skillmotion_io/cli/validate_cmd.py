@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "validate", help="check files, directories or libraries against the spec",
         description="Check SkillMotion assets (*.skm.zarr, *.skm.zip, *.mcap) and libraries (*.skm-lib) "
                     "against the spec, layer by layer: container, schema and version, arrays, embodiment, "
-                    "consistency, boundaries. Each finding has a stable code (see spec/SPEC.md section 8).",
+                    "consistency, boundaries. Each finding has a stable code (spec/SPEC.md section 11; --explain CODE "
+                    "prints its rule).",
         epilog="Exit codes: 0 all valid, 1 something invalid, 2 usage error (SKM001: a PATH that does not exist). "
                "PATH may be LIB#ID, the form reports name library assets by, to check one asset. "
                "Example: skillmotion validate library.skm-lib --select SKM3,SKM501 --json")
