@@ -7,9 +7,9 @@ checksum helper (:func:`skillmotion_io.model.trajectory.content_sha256`) and, on
 the asset and the chunks of the partition's row array that are missing from the store (a deleted
 chunk reads back as the fill value, so the mismatch is the only sign of it).
 
-Cost: one SHA-256 over the asset's bytes, measured by ``bench.bench_integrity`` (in the report).
-``SKILLMOTION_VERIFY=0`` turns the check off for trusted, read-mostly stores (documented in
-SPEC.md section 15); it is off only when asked for, never silently.
+Cost: one SHA-256 over the asset's bytes; ``bench/bench_integrity.py`` measured bulk reads of 1,000
+assets about 1.35x slower with it, single reads within noise. ``SKILLMOTION_VERIFY=0`` turns the check
+off for trusted, read-mostly stores (SPEC.md section 15); it is off only when asked for, never silently.
 """
 
 from __future__ import annotations

@@ -69,7 +69,7 @@ def test_validate_exit_codes_and_json(wave, tmp_path):
     usage = run("validate", "--select", "XYZ9", str(good))
     assert usage.returncode == 2 and "XYZ9" in usage.stderr
     empty = run("validate", str(tmp_path / "nothing-here"))
-    assert empty.returncode == 1  # a named file that does not exist is invalid input (SKM101)
+    assert empty.returncode == 2 and "SKM001" in empty.stderr  # a missing input, as in every command
     (tmp_path / "emptydir").mkdir()
     assert run("validate", str(tmp_path / "emptydir")).returncode == 2
 

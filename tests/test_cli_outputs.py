@@ -196,3 +196,9 @@ def test_report_json_is_the_one_document(library, tmp_path, capsys, shared_motio
     code, out, _ = call(capsys, "convert", str(shared_motions / "gmt/motions/squat.pkl"), "-o",
                         str(tmp_path / "b.skm-lib"), "--json")
     assert code == 0 and json.loads(out)["files"] == 1
+
+
+def test_convert_fps_that_contradicts_a_stored_rate_fails_the_file(shared_motions, tmp_path, capsys):
+    code, out, _ = call(capsys, "convert", str(shared_motions / "gmt/motions/squat.pkl"), "-o",
+                        str(tmp_path / "a.skm-lib"), "--fps", "1000")
+    assert code == 1 and "stores 60 Hz and --fps says 1000" in out and not (tmp_path / "a.skm-lib").exists()

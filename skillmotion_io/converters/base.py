@@ -198,3 +198,18 @@ def quat_norm_deviation(quat: np.ndarray) -> float:
 
 def conversion_error(path: Path, message: str, field: str | None = None) -> ConversionError:
     return ConversionError(message, path=path, field=field)
+
+
+def source_rate(path: Path, stored: object, given: float | None) -> float | None:
+    """The clip's frame rate: the one the file stores, else ``--fps`` (``given``). ``--fps`` is for files
+    that store none: one that contradicts a stored rate fails the file rather than retiming the motion."""
+    try:
+        rate = float(stored) if stored is not None else None  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        rate = None
+    if rate is None or not np.isfinite(rate) or rate <= 0:
+        return given
+    if given is not None and abs(given - rate) > 1e-6 * rate:
+        raise conversion_error(path, f"the file stores {rate:g} Hz and --fps says {given:g}: --fps is for files "
+                               "that store no rate (drop it, or convert this file apart)", field="fps")
+    return rate

@@ -17,6 +17,7 @@ from skillmotion_io.converters.base import (
     joint_names_for_dof,
     npz_signature,
     require_keys,
+    source_rate,
     unit_quaternions,
 )
 from skillmotion_io.profiles import get_profile
@@ -39,7 +40,7 @@ def _keys(path: Path) -> set[str]:
 
 
 def _fps(path: Path, data: dict[str, np.ndarray], fps: float | None) -> float:
-    rate = fps if fps else float(np.ravel(data["fps"])[0]) if "fps" in data else None
+    rate = source_rate(path, np.ravel(data["fps"])[0] if "fps" in data else None, fps)
     if rate is None or not np.isfinite(rate) or rate <= 0:
         raise conversion_error(path, "no valid frame rate stored: pass --fps", field="fps")
     return float(rate)
@@ -165,7 +166,7 @@ class HdmiNpzConverter(NpzConverter):
         names, bpos, bquat = _bodies(path, data, body_names)
         assert bpos is not None and bquat is not None and names is not None
         root = names.index("pelvis") if "pelvis" in names else 0
-        rate = fps or meta.get("fps") or (float(np.ravel(data["fps"])[0]) if "fps" in data else None)
+        rate = source_rate(path, meta.get("fps") or (np.ravel(data["fps"])[0] if "fps" in data else None), fps)
         if not rate:
             raise conversion_error(path, "no frame rate in meta.json or the NPZ: pass --fps", field="fps")
         facts: dict[str, object] = {"stored_joint_vel": "joint_vel" in data, "meta": meta_file.name}

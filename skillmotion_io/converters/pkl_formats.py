@@ -18,6 +18,7 @@ from skillmotion_io.converters.base import (
     pickle_signature,
     quat_norm_deviation,
     require_keys,
+    source_rate,
     unit_quaternions,
 )
 from skillmotion_io.converters.safe_pickle import load_joblib, load_pickle
@@ -83,7 +84,7 @@ class PhcPklConverter(PklConverter):
         clips = []
         for name, motion in data.items():
             require_keys(path, motion, PHC_KEYS)
-            rate = fps or float(motion.get("fps", 0)) or None
+            rate = source_rate(path, motion.get("fps"), fps)
             if not rate:
                 raise conversion_error(path, f"clip {name!r} stores no fps: pass --fps", field="fps")
             clips.append(_xyzw_clip(path, motion, joints="dof", root_pos="root_trans_offset", root_rot="root_rot",
@@ -107,8 +108,8 @@ class GmrPklConverter(PklConverter):
         if not isinstance(data, dict):
             raise conversion_error(path, "expected a dict of arrays")
         require_keys(path, data, GMR_KEYS)
-        rate = fps or float(data["fps"])
-        if not np.isfinite(rate) or rate <= 0:
+        rate = source_rate(path, data["fps"], fps)
+        if rate is None or not np.isfinite(rate) or rate <= 0:
             raise conversion_error(path, f"fps {rate} is not a positive rate", field="fps")
         return [_xyzw_clip(path, data, joints="dof_pos", root_pos="root_pos", root_rot="root_rot", fps=rate,
                            facts={"source_fps_exact": float(data["fps"])})]

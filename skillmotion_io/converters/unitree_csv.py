@@ -18,6 +18,7 @@ from skillmotion_io.converters.base import (
     conversion_error,
     manifest_clip,
     quat_norm_deviation,
+    source_rate,
     unit_quaternions,
 )
 from skillmotion_io.profiles import get_profile
@@ -88,7 +89,7 @@ class UnitreeCsvConverter(SourceConverter):
         if not np.isfinite(data).all():
             bad = int(np.argwhere(~np.isfinite(data))[0][0])
             raise conversion_error(path, f"non-finite values, first in frame {bad}", field=f"row {bad}")
-        rate = fps or sidecar_fps(path) or self.default_fps
+        rate = source_rate(path, sidecar_fps(path), fps) or self.default_fps
         if rate is None or rate <= 0:
             raise conversion_error(path, "the file stores no frame rate: pass --fps or add a sidecar", field="fps")
         quat = unit_quaternions(path, to_wxyz(data[:, 3:7], self.quaternion_order), "root_quat")
