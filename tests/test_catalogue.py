@@ -203,3 +203,26 @@ def test_serve_prints_its_address_and_serves_the_site(library, tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_the_core_install_builds_the_same_catalogue(library, site, tmp_path):
+    """Without MuJoCo (the core install) forward kinematics come from the NumPy reading of the same model:
+    the same flags and the same previews."""
+    import os
+    import subprocess
+    import sys
+
+    from test_core_install import SITECUSTOMIZE
+
+    (tmp_path / "sitecustomize.py").write_text(SITECUSTOMIZE)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))}
+    blocked = subprocess.run([sys.executable, "-c", "import mujoco"], capture_output=True, text=True, env=env)
+    assert "No module named 'mujoco'" in blocked.stderr
+    out = tmp_path / "core"
+    res = subprocess.run([sys.executable, "-m", "skillmotion", "catalogue", str(library), "-o", str(out),
+                          "--workers", "1"], capture_output=True, text=True, env=env)
+    assert res.returncode == 0, res.stderr
+    core, full = page_data(out)["assets"], page_data(site)["assets"]
+    assert [a["flags"] for a in core] == [a["flags"] for a in full]
+    for a in full:
+        assert (out / "previews" / f"{a['n']}.js").read_text() == (site / "previews" / f"{a['n']}.js").read_text()
