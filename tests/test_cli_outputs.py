@@ -202,3 +202,10 @@ def test_convert_fps_that_contradicts_a_stored_rate_fails_the_file(shared_motion
     code, out, _ = call(capsys, "convert", str(shared_motions / "gmt/motions/squat.pkl"), "-o",
                         str(tmp_path / "a.skm-lib"), "--fps", "1000")
     assert code == 1 and "stores 60 Hz and --fps says 1000" in out and not (tmp_path / "a.skm-lib").exists()
+
+
+def test_check_tracking_out_inside_the_library_is_refused(library, capsys):
+    before = digest(library)
+    code, _, err = call(capsys, "library", "check-tracking", str(library), "--trackers", "pd", "--out",
+                        str(library / "sub.skm-lib"))
+    assert code == 2 and "inside the library" in err and digest(library) == before

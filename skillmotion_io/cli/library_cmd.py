@@ -15,6 +15,7 @@ from skillmotion_io.cli import args as args_
 from skillmotion_io.cli import library_add_cmd
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, print_asset
+from skillmotion_io.cli.outputs import outside_library
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library.store import IndexEntry, Library, is_library
 
@@ -124,7 +125,7 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
                     help="the trackability checks to run, in order (e.g. holosoma-wbt-ppo,holosoma-loco; the "
                          "names --check-tracking takes); the first that records an exit feasibility gives it")
     ct.add_argument("--ids", metavar="GLOB", help="only assets whose id matches this glob (e.g. 'gmt/*')")
-    ct.add_argument("--out", type=Path, metavar="NEWLIB",
+    ct.add_argument("--out", type=outside_library, metavar="NEWLIB",
                     help="write the result as a new library here (a missing path or an empty directory) and "
                          "leave LIB as it is")
     ct.add_argument("--workers", type=args_.WORKERS, default=None, help="worker processes (default: CPU count)")

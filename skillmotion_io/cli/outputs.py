@@ -43,6 +43,18 @@ def _inside(path: Path, other: Path) -> bool:
     return a == b or b in a.parents
 
 
+def outside_library(text: str) -> Path:
+    """An argparse type for an output that must not lie inside a library folder (a new library, a report)."""
+    import argparse
+
+    path = Path(text)
+    lib = enclosing_library(path)
+    if lib is not None:
+        raise argparse.ArgumentTypeError(f"{text} is inside the library {lib}; write "
+                                         "outputs outside library folders")
+    return path
+
+
 def cannot_write(path: Path | str, reason: str, option: str | None = None) -> UsageError:
     return UsageError(f"cannot write here: {reason}", code=CODE_CANNOT_WRITE, path=path, field=option)
 
