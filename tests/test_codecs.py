@@ -130,3 +130,32 @@ def test_read_asset_reports_every_error(wave, tmp_path):
     assert err.value.code == "SKM201"
     assert len(err.value.findings) == 2
     assert "and 1 more" in str(err.value)
+
+
+def test_an_mcap_frame_message_that_is_json_but_not_an_object_is_skm108(wave, tmp_path):
+    """Every frame message of a valid file is a JSON object; one that is valid JSON of another shape
+    (a list, a number) is an undecodable frame (SKM108), never a crash of the reader."""
+    from mcap.writer import CompressionType, Writer
+
+    good = tmp_path / "good.mcap"
+    write_asset(wave, good)
+    bad = tmp_path / "bad.mcap"
+    with open(good, "rb") as src, open(bad, "wb") as fh:
+        reader = make_reader(src)
+        w = Writer(fh, use_chunking=False, compression=CompressionType.NONE)
+        w.start(profile="skillmotion", library="test")
+        for meta in reader.iter_metadata():
+            w.add_metadata(meta.name, dict(meta.metadata))
+        cid = None
+        for i, (schema, channel, message) in enumerate(reader.iter_messages()):
+            if cid is None:
+                sid = w.register_schema(name=schema.name, encoding=schema.encoding, data=schema.data)
+                cid = w.register_channel(topic=channel.topic, message_encoding=channel.message_encoding, schema_id=sid)
+            data = b"[1, 2, 3]" if i == 2 else message.data
+            w.add_message(cid, log_time=message.log_time, data=data, publish_time=message.publish_time,
+                          sequence=message.sequence)
+        w.finish()
+    [copied] = validate_path(good)
+    assert "SKM108" not in copied.codes
+    [report] = validate_path(bad)
+    assert "SKM108" in report.codes, report.codes

@@ -131,8 +131,13 @@ def scan_mcap(stream: BinaryIO) -> McapScan:
                 channel_ids.add(record.id)
             elif isinstance(record, Message) and record.channel_id in channel_ids:
                 try:
-                    scan.frames.append(orjson.loads(record.data))
+                    frame = orjson.loads(record.data)
                 except orjson.JSONDecodeError:
+                    scan.bad_messages += 1
+                    continue
+                if isinstance(frame, dict):
+                    scan.frames.append(frame)
+                else:  # valid JSON that is not a frame object: as undecodable as a broken message (SKM108)
                     scan.bad_messages += 1
             elif isinstance(record, Footer):
                 scan.complete = True
