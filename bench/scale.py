@@ -31,8 +31,10 @@ COMMIT = 1000  # assets per commit while building
 NOISE_RAD = 1e-4
 LABEL = "walk"
 BASELINE_MOST = 3000  # the 0.2 baseline is written up to this size (its index.json is ~8 KB an asset)
-TARGETS = {"compose_ms": {500: 100.0, 3000: 100.0, 100000: 500.0}, "add_1_ms": 50.0, "open_ms_100000": 100.0,
-           "peak_rss_mib_100000": 1024.0}
+COMPOSE_TARGET_MS = {500: 100.0, 3000: 100.0, 100000: 500.0}  # composing 8 skills, open included
+ADD_1_TARGET_MS = 50.0
+OPEN_TARGET_MS_100000 = 100.0
+PEAK_RSS_TARGET_MIB_100000 = 1024.0
 
 
 def base_library(motions: Path, out: Path) -> Path:
@@ -88,21 +90,24 @@ def _reads(path: str, repeats: int, queue: Any) -> None:
     from skillmotion_io.cli.library_cmd import _row
     from skillmotion_io.library.store import Library
 
-    opens, lists, composes, parts = [], [], [], []
+    opens, lists, composes, parts, cpu_open, cpu_list = [], [], [], [], [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         with Library(path) as lib:
             len(lib)
             opens.append((time.perf_counter() - t0) * 1e3)
-        t0 = time.perf_counter()
+            cpu_open.append((time.process_time() - c0) * 1e3)
+        t0, c0 = time.perf_counter(), time.process_time()
         with Library(path) as lib:
             rows = [_row(e) for e in lib.query(label=LABEL)]
         lists.append((time.perf_counter() - t0) * 1e3)
+        cpu_list.append((time.process_time() - c0) * 1e3)
         _, figures = compose_from_disk(Path(path))
         composes.append(figures["total_ms"])
         parts.append(figures)
     mid = sorted(parts, key=lambda f: f["total_ms"])[(len(parts) - 1) // 2]
-    queue.put({"open_ms": statistics.median(opens), "ls_select_ms": statistics.median(lists),
+    queue.put({"open_ms": statistics.median(opens), "open_cpu_ms": statistics.median(cpu_open),
+               "ls_select_ms": statistics.median(lists), "ls_select_cpu_ms": statistics.median(cpu_list),
                "ls_select_rows": len(rows), "compose_ms": statistics.median(composes),
                "compose_parts_ms": {k: round(float(v), 1) for k, v in mid.items()},
                "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
@@ -121,19 +126,21 @@ def _in_child(path: Path, repeats: int) -> dict[str, Any]:
 def _adds(path: Path, real: list[Any], n: int) -> dict[str, float]:
     from skillmotion_io.library.store import Library
 
-    ones = []
+    ones, cpu = [], []
     for j in range(5):
         asset = variant(real, n + j, prefix="added")
         with Library(path, mode="a") as lib:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             lib.add(asset)
             ones.append((time.perf_counter() - t0) * 1e3)
+            cpu.append((time.process_time() - c0) * 1e3)
     batch = [variant(real, n + 10 + j, prefix="added") for j in range(1000)]
     with Library(path, mode="a") as lib:
         t0 = time.perf_counter()
         lib.add_many(batch)
         thousand = (time.perf_counter() - t0) * 1e3
-    return {"add_1_ms": statistics.median(ones), "add_1_max_ms": max(ones), "add_1000_ms": thousand}
+    return {"add_1_ms": statistics.median(ones), "add_1_cpu_ms": statistics.median(cpu), "add_1_max_ms": max(ones),
+            "add_1000_ms": thousand}
 
 
 def _baseline_open(path: Path) -> dict[str, float]:
@@ -159,7 +166,7 @@ def _baseline_open(path: Path) -> dict[str, float]:
         opens.append((time.perf_counter() - t0) * 1e3)
     size = (legacy / "index.json").stat().st_size
     shutil.rmtree(legacy)
-    return {"open_ms": statistics.median(opens), "index_bytes": size}
+    return {"open_ms": round(statistics.median(opens), 1), "index_bytes": size}
 
 
 def run_scale(n: int, *, out: Path, motions: Path = DEFAULT_MOTIONS, repeats: int = 3, keep: bool = False
@@ -191,25 +198,27 @@ def _verdicts(r: dict[str, Any]) -> dict[str, str]:
         return f"met ({value:.1f} < {limit:g})" if value < limit else f"missed by {value - limit:.1f} ({value:.1f})"
 
     n, out = r["assets"], {}
-    if n in TARGETS["compose_ms"]:
-        out["compose_ms"] = verdict(r["compose_ms"], TARGETS["compose_ms"][n])
-    out["add_1_ms"] = verdict(r["add_1_ms"], TARGETS["add_1_ms"])
+    if n in COMPOSE_TARGET_MS:
+        out["compose_ms"] = verdict(r["compose_ms"], COMPOSE_TARGET_MS[n])
+    out["add_1_ms"] = verdict(r["add_1_ms"], ADD_1_TARGET_MS)
     if n >= 100000:
-        out["open_ms"] = verdict(r["open_ms"], TARGETS["open_ms_100000"])
-        out["peak_rss_mib"] = verdict(r["peak_rss_mib"], TARGETS["peak_rss_mib_100000"])
+        out["open_ms"] = verdict(r["open_ms"], OPEN_TARGET_MS_100000)
+        out["peak_rss_mib"] = verdict(r["peak_rss_mib"], PEAK_RSS_TARGET_MIB_100000)
     return out
 
 
 def summary(r: dict[str, Any]) -> str:
     lines = [f"{r['assets']} assets ({r['real_clips']} real clips varied), built in {r['build_s']} s; index "
              f"{r['index_bytes'] / 1e6:.2f} MB ({r['index_bytes_per_asset']} B an asset)",
-             f"  open                 {r['open_ms']:8.1f} ms",
-             f"  ls --select {LABEL:<8} {r['ls_select_ms']:8.1f} ms ({r['ls_select_rows']} rows)",
-             f"  add 1 asset          {r['add_1_ms']:8.1f} ms (median of 5; max {r['add_1_max_ms']:.1f})",
+             f"  open                 {r['open_ms']:8.1f} ms (CPU {r.get('open_cpu_ms', 0):.1f})",
+             f"  ls --select {LABEL:<8} {r['ls_select_ms']:8.1f} ms ({r['ls_select_rows']} rows; CPU "
+             f"{r.get('ls_select_cpu_ms', 0):.1f})",
+             f"  add 1 asset          {r['add_1_ms']:8.1f} ms (median of 5; max {r['add_1_max_ms']:.1f}; CPU "
+             f"{r['add_1_cpu_ms']:.1f})",
              f"  add 1,000 assets     {r['add_1000_ms']:8.1f} ms",
              f"  compose 8 skills     {r['compose_ms']:8.1f} ms incl. open (open {r['compose_parts_ms']['open_ms']}, "
              f"screen {r['compose_parts_ms']['screen_ms']}, compose {r['compose_parts_ms']['compose_ms']}; "
-             f"{r['compose_parts_ms']['candidates']} candidates)",
+             f"{r['compose_parts_ms']['candidates']:.0f} candidates; CPU {r['compose_parts_ms']['cpu_ms']})",
              f"  peak RSS             {r['peak_rss_mib']:8.1f} MiB (the reading process)"]
     if "baseline_0_2" in r:
         b = r["baseline_0_2"]

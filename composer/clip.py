@@ -14,7 +14,7 @@ own ``latest_feasible_exit_frame`` where its evidence records one.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import cached_property
 from typing import Any
 
@@ -55,7 +55,7 @@ class Clip:
 
     def __init__(self, asset: SkillAsset) -> None:
         traj = asset.trajectory
-        self._meta: dict[str, Any] | None = None
+        self._meta: Mapping[str, Any] | None = None
         self._load: Callable[[], SkillAsset] | None = None
         self._asset: SkillAsset | None = None
         self._boundary: BoundaryPair | None = None
@@ -67,7 +67,7 @@ class Clip:
         self._attach(asset)
 
     @classmethod
-    def indexed(cls, metadata: dict[str, Any], profile: CandidateProfile, load: Callable[[], SkillAsset]) -> Clip:
+    def indexed(cls, metadata: Mapping[str, Any], profile: CandidateProfile, load: Callable[[], SkillAsset]) -> Clip:
         """A clip known by its index entry and boundary profile; ``load`` reads the asset when its frames
         are needed (its checksum must be the one ``metadata`` records)."""
         self = cls.__new__(cls)

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import glob
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from skillmotion_io.admission import admit_many, cached_trackability_checks
 from skillmotion_io.aliases import load_alias_file
@@ -214,7 +215,7 @@ def _convert(source: SourceFile, format_id: str | None, fps: float | None,
     return result, pieces
 
 
-def converted_sources(entries: dict) -> set[tuple[str, str]]:
+def converted_sources(entries: Mapping[str, Any]) -> set[tuple[str, str]]:
     """(file name, SHA-256) of every source a library's assets were converted from, the duplicates
     merged into them (``provenance.also_from``) included."""
     out = set()

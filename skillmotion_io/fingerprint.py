@@ -21,6 +21,7 @@ renamed.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -130,7 +131,7 @@ def merged(kept: SkillAsset, duplicate: SkillAsset, match: Match) -> SkillAsset 
                                          provenance=provenance))
 
 
-def duplicates_merged(entries: dict[str, Any]) -> int:
+def duplicates_merged(entries: Mapping[str, Any]) -> int:
     """How many source files a library's assets hold beyond their own (``also_from`` entries)."""
     return sum(len(e.metadata["semantic"]["provenance"].get("also_from", ())) for e in entries.values())
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, error, no_input, print_json
 from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.model import SkillAsset
 
 
 def register(lsub: argparse._SubParsersAction) -> None:
@@ -53,7 +54,8 @@ def run_add(args: argparse.Namespace) -> int:
     files, other = asset_files(args.files)
     failed = [{"path": str(p), "code": "SKM101", "error": "not a SkillMotion asset file (.skm.zip, .skm.zarr, "
                ".mcap) nor a folder holding one: convert source formats with 'skillmotion convert'"} for p in other]
-    ready, to_gate = [], []
+    ready: list[SkillAsset] = []
+    to_gate: list[SkillAsset] = []
     for path in files:
         try:
             asset, needs_gate = read_for_library(path)

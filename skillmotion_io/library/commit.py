@@ -141,7 +141,7 @@ def add_assets(lib: Library, assets: Iterable[SkillAsset], *, replace: bool) -> 
         added[asset.id] = IndexEntry(id=asset.id, partition=old.partition, offset=old.offset, length=old.length,
                                      row=row, profile=old.profile, document=meta)
     write_metadata(docs, lib.path / meta_file)
-    _commit_rows(lib, generation, parts, [e.row for e in added.values()], added=added, removed_ids=set(),
+    _commit_rows(lib, generation, parts, [dict(e.row) for e in added.values()], added=added, removed_ids=set(),
                  removed=lib.removed)
     return len(added)
 
@@ -185,7 +185,8 @@ def _write_checkpoint(lib: Library, generation: int, entries: EntryMap, removed:
     """Every live row and removal record, in one file; metadata not yet in a file is written first."""
     unfiled = [e for e in entries.overlay.values() if not e.row.get("meta_file")]
     meta_file = snapshot.new_name(snapshot.META_DIR, generation)
-    docs, overlay_rows = [], []
+    docs: list[tuple[str, bytes]] = []
+    overlay_rows: list[dict[str, Any]] = []
     for e in entries.overlay.values():
         if not e.row.get("meta_file"):
             shared = lib.partitions[e.partition].shared or {}

@@ -86,8 +86,11 @@ def profile_of(asset: SkillAsset) -> CandidateProfile:
 class ProfileStore(Protocol):
     """What profile reading and writing needs of a library: its entries, partitions and arrays."""
 
-    entries: Mapping[str, IndexEntry]
-    partitions: dict[str, Partition]
+    @property
+    def entries(self) -> Mapping[str, IndexEntry]: ...
+
+    @property
+    def partitions(self) -> dict[str, Partition]: ...
 
     def entry(self, asset_id: str) -> IndexEntry: ...
 

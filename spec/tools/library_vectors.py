@@ -71,7 +71,7 @@ def write(out: Path, result: dict[str, dict[str, list[str]]]) -> None:
     legacy = out / "valid" / "library_format_0_2.skm-lib"
     _as_0_2(torn, legacy)
 
-    vectors = (("valid", torn, []), ("invalid", damaged, ["SKM601"]), ("invalid", shape, ["SKM601"]),
+    vectors: tuple[tuple[str, Path, list[str]], ...] = (("valid", torn, []), ("invalid", damaged, ["SKM601"]), ("invalid", shape, ["SKM601"]),
                ("valid", legacy, []))
     for kind, p, codes in vectors:
         for lock in p.rglob(".lock"):
