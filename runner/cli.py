@@ -216,6 +216,10 @@ def _check_outputs(args: argparse.Namespace, inputs: list[str]) -> None:
     from skillmotion_io.cli.outputs import check_output, check_writable
 
     named = [(o, p) for o, p in (("--rrd", args.rrd), ("--mcap", args.mcap)) if p is not None]
+    for option, path in named:
+        if path.suffix != option.replace("--", "."):
+            raise UsageError(f"{option} names a {'Rerun recording' if option == '--rrd' else 'MCAP log'}: end it "
+                             f"with {option.replace('--', '.')}", path=path, field=option)
     for i, (option, path) in enumerate(named):
         check_output(path, force=args.force, option=option, inputs=inputs, others=[p for _, p in named[:i]])
     if (args.log or "all") != "none" and len(named) < 2:

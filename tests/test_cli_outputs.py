@@ -209,3 +209,8 @@ def test_check_tracking_out_inside_the_library_is_refused(library, capsys):
     code, _, err = call(capsys, "library", "check-tracking", str(library), "--trackers", "pd", "--out",
                         str(library / "sub.skm-lib"))
     assert code == 2 and "inside the library" in err and digest(library) == before
+
+
+def test_run_log_names_carry_their_format(asset_file, tmp_path, capsys):
+    code, _, err = call(capsys, "run", str(asset_file), "--tracker", "kinematic", "--rrd", str(tmp_path / "o.mcap"))
+    assert code == 2 and "end it with .rrd" in err and not (tmp_path / "o.mcap").exists()
