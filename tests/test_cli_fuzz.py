@@ -35,7 +35,11 @@ pytestmark = pytest.mark.shared
 FUZZ_EXAMPLES = int(os.environ.get("SKILLMOTION_FUZZ_EXAMPLES", "45"))
 NUMBERS = ("nan", "inf", "-inf", "-1", "0", "1", "2", "0.5", "30", "1e9", "x", "")
 INPUTS = ("{lib}", "{lib}#gmt/squat.pkl", "{lib}#nope", "{file}", "{damaged}", "{damaged}#gmt/basic_walk.pkl",
-          "nope.skm.zip", "nope.skm-lib", "nope.skm-lib#gmt/squat.pkl", "{text}", "{emptydir}")
+          "nope.skm.zip", "nope.skm-lib", "nope.skm-lib#gmt/squat.pkl", "{text}", "{emptydir}", "{badlog}",
+          "{badlog}#gmt/squat.pkl", "{badpart}", "{badchunk}", "{badmeta}")
+# index files of the wrong shape or cut short (SKM601 expected, never an internal error): (name, glob, bytes)
+INDEX_DAMAGE = (("badlog", "index/log/*.json", b"[]"), ("badpart", "index/partitions/*.json", b'{"columns": "x"}'),
+                ("badchunk", "index/chunks/*.parquet", b"PAR1 cut"), ("badmeta", "meta/*.parquet", b"x"))
 OUTPUTS = ("out.skm.zip", "out.skm.zarr", "out.mcap", "out.csv", "outdir", "{lib}/x.skm.zip", "{lib}/index.json",
            "{textdir}/x.csv", "existing.skm.zip", "existing.csv", "existing.json", "existingdir", "existing.skm.zarr")
 
@@ -112,12 +116,20 @@ def world(shared_motions, tmp_path_factory) -> dict[str, Path]:
         frames = store._frames(e.partition)
         last = (e.offset + e.length - 1) // frames.chunks[0]
         (Path(frames.store.root) / frames.path / frames.metadata.encode_chunk_key((last, 0))).unlink()
+    found = {}
+    for name, pattern, data in INDEX_DAMAGE:
+        copy = root / f"{name}.skm-lib"
+        shutil.copytree(lib, copy)
+        targets = sorted(copy.glob(pattern))
+        if targets:
+            targets[-1].write_bytes(data)
+        found[name] = copy
     text = root / "notes.txt"
     text.write_text("not an asset")
     (root / "emptydir").mkdir()
     (root / "textdir").write_text("a file where a folder would go")
     return {"lib": lib, "file": file, "damaged": damaged, "text": text, "emptydir": root / "emptydir",
-            "textdir": root / "textdir", "clip": shared_motions / "gmt/motions/squat.pkl"}
+            "textdir": root / "textdir", "clip": shared_motions / "gmt/motions/squat.pkl", **found}
 
 
 def _fill(argv: list[str], world: dict[str, Path]) -> list[str]:
@@ -159,7 +171,8 @@ def _existing(cwd: Path, world: dict[str, Path]) -> None:
 @given(draw=invocations())
 def test_fuzzed_commands_fail_cleanly_and_change_nothing_given(world, draw):
     argv = _fill(draw, world)
-    watched = {k: digest(world[k]) for k in ("lib", "file", "damaged", "text", "emptydir", "textdir")}
+    watched = {k: digest(world[k]) for k in ("lib", "file", "damaged", "text", "emptydir", "textdir",
+                                             *(name for name, _, _ in INDEX_DAMAGE))}
     cwd = Path(tempfile.mkdtemp(prefix="skm-fuzz-"))
     _existing(cwd, world)
     existing = _snapshot(cwd)
