@@ -42,7 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Execute SkillMotion assets on the Unitree G1 in MuJoCo through a tracking controller. "
                     "One asset: prints its episode summary and writes a Rerun .rrd and an MCAP log (by default "
                     "under runs/). A library without ids: runs every admitted asset (or those --select picks) "
-                    "in parallel and prints a table per tracker. Trackers: "
+                    "in parallel and prints a table per tracker. Records (and --json) come in input order, each input once per "
+                    "tracker in --tracker order; each names its source (file, or library and id, and the content "
+                    "checksum) and the versions that ran it. Trackers: "
                     + "; ".join(f"{k}: {v}" for k, v in TRACKERS.items()) + ".",
         epilog="Examples: skillmotion run demo_out/library --select 'twist2/*' --tracker twist2,pd  |  "
                "skillmotion run g1_moves/J_Dance2_Salsa.csv --library demo_out/library --rrd salsa.rrd")
@@ -249,19 +251,17 @@ def _fmt(x: Any, spec: str = ".3f") -> str:
 
 def run(args: argparse.Namespace) -> int:
     jobs = _jobs(args)
-    records: list[dict[str, Any]] = []
     bar = tqdm(total=len(jobs), desc="running", unit="episode", file=sys.stderr,
                disable=not interactive() or len(jobs) < 2)
     workers = args.workers if len(jobs) > 1 or args.scheduler else 1
     with make_executor(workers, args.scheduler) as executor:
         def done(record: dict[str, Any]) -> None:
-            records.append(record)
             bar.update(1)
 
-        # each worker runs a lockstep batch of jobs (runner.batch); results in job order
-        map_batched(run_jobs, jobs, executor, batch_size_for(len(jobs), executor, workers), on_done=done)
+        # each worker runs a lockstep batch of jobs (runner.batch); the records in job order: the inputs' order,
+        # each input once per tracker (a record's "source" names the file, or the library and id, it ran)
+        records = map_batched(run_jobs, jobs, executor, batch_size_for(len(jobs), executor, workers), on_done=done)
     bar.close()
-    records.sort(key=lambda r: (r["tracker"], r["asset"]))
     if args.tracker is not None:  # an explicit --tracker that a segment table overrode: one line each
         for note in dict.fromkeys(r["tracker_note"] for r in records if r.get("tracker_note")):
             print(f"note: {note}", file=sys.stderr)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from functools import partial
 from pathlib import Path
@@ -135,8 +136,11 @@ class Library:
             self._resident = False
             released()
 
-    def __del__(self) -> None:  # a reader nobody closed must not hold back compaction for ever
-        self.close()
+    def __del__(self, _finalizing: Callable[[], bool] = sys.is_finalizing) -> None:
+        # a reader nobody closed must not hold back compaction for ever; at interpreter exit the modules
+        # close() needs may be gone already, and the process's exit releases its locks anyway
+        if not _finalizing():
+            self.close()
 
     def _refuse_foreign(self) -> None:
         """A library is created only where nothing else is: a missing or empty directory (or our own start)."""
