@@ -61,6 +61,13 @@ def test_json_batch_with_two_trackers_and_failure_logs(library, tmp_path):
         assert {"asset", "tracker", "success", "fall_time", "mean_joint_error"} <= set(r)
     by = {(r["tracker"], r["asset"]): r for r in records}
     assert by[("twist2", "twist2/0807_yanjie_walk_008.pkl")]["success"]
+    # input order, once per tracker in --tracker order; each record names its source and the versions
+    assert [r["tracker"] for r in records] == ["twist2", "twist2", "pd", "pd"]
+    assert [r["asset"] for r in records[:2]] == [r["asset"] for r in records[2:]]
+    for r in records:
+        assert r["source"]["library"] == str(library) and r["source"]["id"] == r["asset"]
+        assert len(r["source"]["content_sha256"]) == 64
+        assert r["environment"]["packages"]["mujoco"] and r["environment"]["lock_sha256"]
     failures = [r for r in records if not r["success"]]
     assert failures and all(r["tracker"] == "pd" for r in failures)
     kept = sorted(p.name for p in logs.iterdir())
