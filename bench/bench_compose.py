@@ -26,6 +26,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.environment_stamp import stamp_dict
+
 DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "motions"
 INSTRUCTION = "walk, then squat, then kick, then dance, then walk, then jump forward, then karate, then walk"
 
@@ -244,7 +246,7 @@ def main() -> None:
     finally:
         shutil.rmtree(root, ignore_errors=True)
     if args.json:
-        print(json.dumps({"from_disk": timing.to_dict(), "in_memory": rows}, indent=2))
+        print(json.dumps({"from_disk": timing.to_dict(), "in_memory": rows, "environment": stamp_dict()}, indent=2))
         return
     print(f"plan: {' -> '.join(rows[0]['plan'])}")
     for r, t in zip(rows, timing.sizes):

@@ -17,6 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from skillmotion_io.environment_stamp import stamp_dict
+
 DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "motions"
 
 
@@ -46,7 +48,7 @@ def main() -> None:
         sys.exit(0)
     rows = [convert(args.motions, w, seg) for seg in (False, True) for w in (1, 2)]
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps({"rows": rows, "environment": stamp_dict()}, indent=2))
         return
     print(f"skillmotion convert on {args.motions} (whole command, process start-up included)")
     for r in rows:

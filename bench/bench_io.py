@@ -25,6 +25,7 @@ import numpy as np
 
 from skillmotion_io.codecs import load_raw, write_asset
 from skillmotion_io.codecs.mcap_asset import write_mcap
+from skillmotion_io.environment_stamp import stamp_dict
 from skillmotion_io.library.store import Library
 from skillmotion_io.synthetic import SKILLS, generated_clip
 from skillmotion_io.validation.validator import validate_asset, validate_path, validate_raw
@@ -172,6 +173,7 @@ def main() -> None:
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
+    results["environment"] = stamp_dict()
     if args.save:
         args.save.parent.mkdir(parents=True, exist_ok=True)
         args.save.write_text(json.dumps(results, indent=2) + "\n")

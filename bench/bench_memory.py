@@ -22,6 +22,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from skillmotion_io.environment_stamp import stamp_dict
+
 WARMUP = 10
 
 
@@ -95,6 +97,7 @@ def main() -> None:
         return
 
     results = {"episodes": args.episodes, "clip_seconds": args.seconds, "python": platform.python_version(),
+               "environment": stamp_dict(),
                "logged": run_child(args.episodes, args.seconds, True),
                "baseline": run_child(args.episodes, args.seconds, False)}
     for mode in ("logged", "baseline"):

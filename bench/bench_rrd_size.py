@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.environment_stamp import stamp_dict
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 DEFAULT_CLIP = "twist2/example_motions/0807_yanjie_walk_008.pkl"
@@ -109,7 +111,8 @@ def main() -> int:
             args.save_records.write_bytes(pickle.dumps(vars(cap)))
         rows = measure(cap, Path(tmp))
     summary = {"clip": args.clip, "tracker": args.tracker, "steps": len(cap.steps),
-               "duration_s": round(float(cap.steps[-1].time), 2) if cap.steps else 0.0, "files": rows}
+               "duration_s": round(float(cap.steps[-1].time), 2) if cap.steps else 0.0, "files": rows,
+               "environment": stamp_dict()}
     if args.json:
         print(json.dumps(summary))
         return 0

@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from skillmotion_bench import bench_runner as br
+from skillmotion_io.environment_stamp import stamp_dict
 
 CONFIGS = ("off", "mcap", "rerun", "both")
 LABELS = {"off": "runner, logging off", "mcap": "runner, MCAP only", "rerun": "runner, Rerun only",
@@ -172,7 +173,7 @@ def main() -> None:
     if args.memory_child:
         print(json.dumps(br.memory_child(args.memory_child, args.motions, args.clip).to_dict()))
         return
-    r = measure(args)
+    r = {**measure(args), "environment": stamp_dict()}
     print(json.dumps(r, indent=2, default=str) if args.json else report(r))
 
 
