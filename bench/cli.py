@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "on the same tasks (e.g. twist2,holosoma-wbt-ppo with --lengths 2,3: the WBT arm; default twist2)")
     p.add_argument("--methods", metavar="LIST",
                    help="long-horizon: the rows to run, separated by commas: direct, hermite, stand-bridge, "
-                   "motion-matching, choreo, and the arms routing (CHOREO routing skills between twist2, "
+                   "motion-matching, choreo (choosing transitions by risk under the --perturb profile), "
+                   "choreo-nominal (CHOREO composing for nominal conditions: the paper's seams and bridges), "
+                   "and the arms routing (CHOREO routing skills between twist2, "
                    "holosoma-wbt-ppo and holosoma-loco by evidence) and recovery (CHOREO with fall prediction, the "
                    "tracker settling to a stand, and replanning); default the five methods")
     p.add_argument("--seed", type=int, default=0)
