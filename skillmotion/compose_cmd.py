@@ -30,12 +30,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "nominally) or one of the runner's perturbation profiles (latency, push, noise, dynamics, "
                    "sim2real: short blends, cuts and seams where long synthetic motion is the risk); recorded in "
                    "the composition")
-    p.add_argument("--conditions", type=conditions_name, default="nominal", metavar="nominal|PROFILE",
-                   help="what execution will meet, for CHOREO's choice of transition by estimated risk: nominal "
-                   "(default: the CHOREO paper's seams and bridges, which nothing separates from the other kinds "
-                   "nominally) or one of the runner's perturbation profiles (latency, push, noise, dynamics, "
-                   "sim2real: short blends, cuts and seams where long synthetic motion is the risk); recorded in "
-                   "the composition")
     p.add_argument("--verify-draws", type=args_.COUNT_OR_ZERO, default=0, metavar="K",
                    help="with --conditions PROFILE: execute the 3 least risky transitions of each boundary's chosen "
                    "exit and entry under K draws of PROFILE in MuJoCo (one batch; about 6 s per boundary with K = 4 "
@@ -74,15 +68,6 @@ def check_arguments(args: argparse.Namespace) -> None:
                 raise UsageError(f"{option} names the log of --run: add --run", field=option)
             check_output(path, force=args.force, option=option, inputs=[args.library], others=written)
             written.append(path)
-
-
-def conditions_name(text: str) -> str:
-    """``--conditions``: nominal or a perturbation profile the runner knows."""
-    from runner.perturb import PROFILES
-
-    if text not in PROFILES:
-        raise argparse.ArgumentTypeError(f"unknown conditions {text!r} (choose from {', '.join(PROFILES)})")
-    return text
 
 
 def conditions_name(text: str) -> str:
