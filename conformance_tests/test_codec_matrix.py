@@ -38,6 +38,7 @@ def _assert_same(a: SkillAsset, b: SkillAsset) -> None:
     assert a.to_metadata() == b.to_metadata()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("source", SOURCES, ids=[s.name for s in SOURCES])
 @pytest.mark.parametrize(("first", "second"), list(itertools.product(CODECS, CODECS)))
 def test_write_read_matrix(source: Path, first: str, second: str, tmp_path: Path):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 from skillmotion_spec import CONFORMANCE_DIR, SPEC_DIR
 
 
@@ -13,6 +15,7 @@ def _files(root: Path) -> dict[str, bytes]:
             if p.is_file() and p.name != ".lock"}
 
 
+@pytest.mark.slow
 def test_generator_reproduces_committed_vectors_byte_for_byte(tmp_path: Path):
     spec = importlib.util.spec_from_file_location("generate_vectors", SPEC_DIR / "tools" / "generate_vectors.py")
     module = importlib.util.module_from_spec(spec)

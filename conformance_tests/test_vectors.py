@@ -57,6 +57,7 @@ def test_motion_vector(vector: Path, expected: list[str]):
     assert plain == []
 
 
+@pytest.mark.slow
 def test_cli_motion_flag_runs_layer_6():
     sunk = next(str(v) for v, _ in MOTION if v.name.startswith("SKM509"))
     off = subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", "validate", sunk], capture_output=True)
@@ -66,6 +67,7 @@ def test_cli_motion_flag_runs_layer_6():
     assert [f["code"] for f in json.loads(on.stdout)[0]["findings"]] == ["SKM509"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("vector", "expected"), VALID + INVALID, ids=[v.name for v, _ in VALID + INVALID])
 def test_schema_implementations_agree(vector: Path, expected: list[str]):
     """jsonschema (pure Python, the reference) and jsonschema-rs (the fast path) agree."""
@@ -77,6 +79,7 @@ def test_schema_implementations_agree(vector: Path, expected: list[str]):
     assert validator("asset").is_valid(raw.metadata) == fast_validator("asset").is_valid(raw.metadata)
 
 
+@pytest.mark.slow
 def test_cli_exit_codes_on_vectors():
     valid = [str(v) for v, _ in VALID]
     invalid = [str(v) for v, _ in INVALID]

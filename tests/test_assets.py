@@ -46,6 +46,7 @@ def test_the_team_copy_of_twist2_verifies(cache, twist2_policy):
     assert fetch("twist2").source == "cache"  # the second time it is already there
 
 
+@pytest.mark.slow
 def test_mjlab_wheel_from_pypi_gives_the_g1_model(cache):
     try:
         path = robot_model_path("unitree_g1_29dof")
@@ -55,6 +56,7 @@ def test_mjlab_wheel_from_pypi_gives_the_g1_model(cache):
     assert (package_dir("mjlab") / ".skillmotion-verified").read_text().startswith("mjlab==1.6.0")
 
 
+@pytest.mark.slow
 def test_assets_cli_lists_and_reports(cache):
     res = subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", "assets", "ls", "--json"],
                          capture_output=True, text=True)

@@ -52,6 +52,7 @@ def _record(rec) -> dict:
     return d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tracker_name", ["twist2", "pd"])
 def test_batch_gives_the_single_episode_records(references, twist2_policy, tracker_name):
     tracker = make_tracker(tracker_name)
@@ -99,6 +100,7 @@ def test_a_batch_one_policy_runs_per_episode_and_says_so(references):
     assert stats.policy_calls == stats.episode_steps
 
 
+@pytest.mark.slow
 def test_the_gate_checks_many_assets_as_it_checks_each():
     from runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
     from skillmotion_io.synthetic import generated_clip
@@ -139,6 +141,7 @@ def test_rollouts_in_a_batch_are_the_rollouts_alone():
     assert len({r.num_frames for r in together}) == 3
 
 
+@pytest.mark.slow
 def test_perturbed_episodes_in_a_batch_are_the_episodes_alone(references, twist2_policy):
     from dataclasses import replace
 

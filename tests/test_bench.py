@@ -46,6 +46,7 @@ def small_library(shared_motions, twist2_policy, tmp_path_factory) -> Path:
     return lib
 
 
+@pytest.mark.slow
 def test_reduced_long_horizon_protocol_end_to_end(small_library, tmp_path):
     out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
     res = skillmotion("bench", "long-horizon", "--library", str(small_library), "--manifest", str(manifest),
@@ -88,6 +89,7 @@ def test_record_checks_catch_duplicates_and_missing_episodes():
     assert summary["table"]["choreo"]["sr"]["k"] == 1
 
 
+@pytest.mark.slow
 def test_reduced_tracker_and_source_tables(small_library, tmp_path):
     res = skillmotion("bench", "trackers", "--library", str(small_library), "--subset", "2", "--out",
                       str(tmp_path / "o"), "--results", str(tmp_path / "r"), "--workers", "2", "--json")
@@ -169,6 +171,7 @@ def test_unvalidated_composition_is_returned_with_its_findings_and_bounds_record
     assert bounds.cells(summary)["no-bridge-validation"].startswith("1/2 references (")
 
 
+@pytest.mark.slow
 def test_reduced_ablation_executes_the_unvalidated_variant(small_library, tmp_path):
     out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
     res = skillmotion("bench", "ablation", "--library", str(small_library), "--manifest", str(manifest),
@@ -195,6 +198,7 @@ def test_fixed_asset_draw_is_seeded_per_task():
     assert a[0]["assets"][0] == a[0]["assets"][2] and all(x in ("w1", "w2", "w3") for x in a[0]["assets"][::2])
 
 
+@pytest.mark.slow
 def test_reduced_fixed_asset_protocol_composes_the_same_assets_with_every_method(small_library, tmp_path):
     out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
     v2 = tmp_path / "manifest_v2.json"

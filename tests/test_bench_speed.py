@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from skillmotion.cli import main
 
 
+@pytest.mark.slow
 def test_bench_speed_prints_one_json_object_and_the_batched_gate_matches(shared_motions, twist2_policy, capsys):
     assert main(["bench", "speed", "--quick", "--parts", "gate", "--motions", str(shared_motions), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

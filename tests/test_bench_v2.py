@@ -97,6 +97,7 @@ def test_protocol_options_resolve_and_bad_ones_are_usage_errors():
     assert choreo.episode_seed == s0.episode_seed
 
 
+@pytest.mark.slow
 def test_perturbed_repeated_two_tracker_run_end_to_end_and_resume(small_library, tmp_path):  # noqa: F811
     out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
     cmd = ("bench", "long-horizon", "--library", str(small_library), "--manifest", str(manifest), "--lengths", "2",
@@ -135,6 +136,7 @@ def test_perturbed_repeated_two_tracker_run_end_to_end_and_resume(small_library,
     assert again.returncode == 0 and len(load_records(out / name / "records.jsonl")) == 20
 
 
+@pytest.mark.slow
 def test_extended_longer_plans_report_the_hazard_prediction(small_library, tmp_path):  # noqa: F811
     out, results, manifest = tmp_path / "out", tmp_path / "results", tmp_path / "manifest.json"
     res = skillmotion("bench", "long-horizon", "--library", str(small_library), "--manifest", str(manifest),
@@ -152,6 +154,7 @@ def test_extended_longer_plans_report_the_hazard_prediction(small_library, tmp_p
     assert "L=4 measured / predicted" in (results / "long_horizon_push.md").read_text()
 
 
+@pytest.mark.slow
 def test_unknown_profile_in_the_benchmark_is_a_usage_error(tmp_path):
     res = skillmotion("bench", "long-horizon", "--perturb", "storm", "--out", str(tmp_path))
     assert res.returncode == 2 and "unknown perturbation profile 'storm'" in res.stderr

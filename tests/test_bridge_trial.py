@@ -36,6 +36,7 @@ def test_configured_changes_only_the_named_settings():
 
 
 
+@pytest.mark.slow
 def test_the_benchmarks_episodes_take_a_change_of_settings(shared_motions, twist2_policy, tmp_path):
     """``bench.long_horizon.run_jobs(configure=...)`` composes with the changed settings: a walk into a
     squat is seamed by default and bridged with delta 0, each executed and recorded as the benchmark does."""

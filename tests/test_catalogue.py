@@ -181,6 +181,7 @@ def test_cli_refuses_bad_input_with_one_line(library, tmp_path, capsys):
     assert not (tmp_path / "y").exists()
 
 
+@pytest.mark.slow
 def test_serve_prints_its_address_and_serves_the_site(library, tmp_path):
     import subprocess
     import sys

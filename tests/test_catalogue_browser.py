@@ -46,6 +46,7 @@ def cards(b: Browser) -> int:
     return b.evaluate("document.querySelectorAll('#cards .card').length")
 
 
+@pytest.mark.slow
 def test_cards_render_with_evidence_and_flags(page):
     assert cards(page) == 10
     assert page.evaluate("document.getElementById('count').textContent") == "10 of 10 assets"
@@ -98,6 +99,7 @@ def _pixels(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
 
 
+@pytest.mark.slow
 def test_a_preview_animates_on_hover(page):
     walk = "generated/walk-0"
     clip = _canvas_clip(page, walk)
@@ -159,6 +161,7 @@ def test_the_copied_command_selects_exactly_the_chosen_assets(page, site):
     page.evaluate("document.getElementById('select-none').click(); SKM.state.search = ''; SKM.apply()")
 
 
+@pytest.mark.slow
 def test_the_site_works_from_a_static_server(site):
     import functools
     import http.server

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library
@@ -20,6 +22,7 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(cli(*args), capture_output=True, text=True, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_help_lists_the_commands():
     out = run("--help")
     assert out.returncode == 0
@@ -40,6 +43,7 @@ def _subparsers(parser, path=()):
                 yield from _subparsers(sub, (*path, name))
 
 
+@pytest.mark.slow
 def test_every_command_and_subcommand_has_help_that_renders():
     """A help text is a %-format string: a literal '%' in one (a profile's '+-10 %') broke ``run --help``."""
     from skillmotion.cli import build_parser
@@ -53,6 +57,7 @@ def test_every_command_and_subcommand_has_help_that_renders():
     assert out.returncode == 0 and "--perturb PROFILE" in out.stdout and "+-10 %" in out.stdout and not out.stderr
 
 
+@pytest.mark.slow
 def test_validate_exit_codes_and_json(wave, tmp_path):
     good = write_asset(wave, tmp_path / "good.skm.zarr")
     bad = tmp_path / "bad.mcap"
@@ -74,6 +79,7 @@ def test_validate_exit_codes_and_json(wave, tmp_path):
     assert run("validate", str(tmp_path / "emptydir")).returncode == 2
 
 
+@pytest.mark.slow
 def test_validate_directory_in_parallel(wave, tmp_path):
     for i in range(20):
         write_asset(wave.replace(id=f"w/{i}"), tmp_path / "many" / f"w{i}.skm.zip")
@@ -83,6 +89,7 @@ def test_validate_directory_in_parallel(wave, tmp_path):
     assert sorted(r["id"] for r in json.loads(res.stdout)) == sorted(f"w/{i}" for i in range(20))
 
 
+@pytest.mark.slow
 def test_strict_makes_warnings_fail(wave, tmp_path):
     fast = wave.replace(trajectory=wave.trajectory.with_arrays(fps=50.0,
                                                                joint_vel=wave.trajectory.joint_vel * 50 / 30,
@@ -94,6 +101,7 @@ def test_strict_makes_warnings_fail(wave, tmp_path):
     assert res.returncode == 1 and "SKM307" in res.stdout
 
 
+@pytest.mark.slow
 def test_info_on_asset_library_and_id(wave, walk, tmp_path):
     path = write_asset(wave, tmp_path / "w.mcap")
     res = run("info", "--json", str(path))
@@ -115,6 +123,7 @@ def test_info_on_asset_library_and_id(wave, walk, tmp_path):
     assert nofile.returncode == 2 and "--library" in nofile.stderr
 
 
+@pytest.mark.slow
 def test_convert_codec_between_all_containers(wave, tmp_path):
     src = write_asset(wave, tmp_path / "w.skm.zarr")
     assert run("convert-codec", str(src), str(tmp_path / "w.mcap")).returncode == 0
@@ -131,6 +140,7 @@ def test_convert_codec_between_all_containers(wave, tmp_path):
     assert run("convert-codec", str(src), str(tmp_path / "w.npz")).returncode == 2
 
 
+@pytest.mark.slow
 def test_bad_files_never_produce_a_traceback(tmp_path):
     cases = {"garbage.skm.zip": b"PK\x03\x04garbage", "empty.mcap": b"", "text.skm.zip": b"hello"}
     for name, data in cases.items():
@@ -146,6 +156,7 @@ def test_bad_files_never_produce_a_traceback(tmp_path):
             assert str(tmp_path / path) in (res.stdout + res.stderr)
 
 
+@pytest.mark.slow
 def test_demo_on_generated_clips(tmp_path):
     res = run("demo", "--generated", "--out", str(tmp_path / "out"))
     assert res.returncode == 0, res.stdout + res.stderr
@@ -158,6 +169,7 @@ def test_demo_on_generated_clips(tmp_path):
     assert run("validate", str(tmp_path / "out")).returncode == 0
 
 
+@pytest.mark.slow
 def test_demo_on_real_clips(shared_motions, tmp_path):
     res = run("demo", "--motions", str(shared_motions), "--out", str(tmp_path / "out"), "--json")
     assert res.returncode == 0, res.stderr

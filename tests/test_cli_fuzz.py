@@ -168,6 +168,7 @@ def _existing(cwd: Path, world: dict[str, Path]) -> None:
 
 @settings(max_examples=FUZZ_EXAMPLES, deadline=None, derandomize=os.environ.get("SKILLMOTION_FUZZ_RANDOM") is None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@pytest.mark.slow
 @given(draw=invocations())
 def test_fuzzed_commands_fail_cleanly_and_change_nothing_given(world, draw):
     argv = _fill(draw, world)

@@ -48,6 +48,7 @@ def _interrupt(argv: list[str], delay: float, cwd: Path) -> tuple[int, float, st
     return proc.returncode, elapsed, err
 
 
+@pytest.mark.slow
 def test_convert_interrupted_at_several_points(shared_motions, tmp_path):
     lib = tmp_path / "lib.skm-lib"
     argv = ["convert", str(shared_motions / "gmt"), str(shared_motions / "twist2"), "-o", str(lib),
@@ -69,6 +70,7 @@ def test_convert_interrupted_at_several_points(shared_motions, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name != "lib.skm-lib"]
 
 
+@pytest.mark.slow
 def test_run_interrupted_during_episodes(shared_motions, tmp_path):
     lib = tmp_path / "lib.skm-lib"
     assert subprocess.run([str(EXE), "convert", str(shared_motions / "gmt"), "-o", str(lib)],

@@ -40,6 +40,7 @@ def assert_same(back: SkillAsset, asset: SkillAsset) -> None:
     assert validate_asset(back).is_valid()
 
 
+@pytest.mark.slow
 @given(ANY_ASSET)
 @settings(max_examples=50, deadline=None)
 def test_generated_assets_are_valid(asset):
@@ -47,6 +48,7 @@ def test_generated_assets_are_valid(asset):
     assert report.is_valid(), [(f.code, f.message) for f in report.findings]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".skm.zarr", ".skm.zip", ".mcap"])
 @given(asset=ANY_ASSET)
 @SETTINGS
@@ -60,6 +62,7 @@ def test_codec_round_trip(tmp_path_factory, suffix, asset):
     assert report.is_valid(), [(f.code, f.message) for f in report.findings]
 
 
+@pytest.mark.slow
 @given(batch=st.lists(ANY_ASSET, min_size=1, max_size=3, unique_by=lambda a: a.id))
 @SETTINGS
 def test_library_round_trip(tmp_path_factory, batch):

@@ -213,6 +213,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "skillmotion_io.cli.main", *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_compose_cli_plans_composes_and_writes(real_source, tmp_path):
     lib = tmp_path / "lib.skm-lib"
     with Library(lib, mode="a") as out:

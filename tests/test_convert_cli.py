@@ -33,6 +33,7 @@ def sources(tmp_path: Path) -> Path:
     return tmp_path / "src"
 
 
+@pytest.mark.slow
 def test_convert_directory_admits_everything_and_skips_the_rest(sources, tmp_path):
     lib_path = tmp_path / "lib.skm-lib"
     res = run("convert", str(sources), "-o", str(lib_path), "--json", "--workers", "2")
@@ -54,6 +55,7 @@ def test_convert_directory_admits_everything_and_skips_the_rest(sources, tmp_pat
     assert Library(lib_path).generation == lib.generation  # nothing rewritten
 
 
+@pytest.mark.slow
 def test_bad_inputs_name_the_file_and_the_batch_goes_on(sources, tmp_path):
     d = sources / "mydata"
     (d / "broken.csv").write_text("1,2,3\n")
@@ -78,6 +80,7 @@ def test_bad_inputs_name_the_file_and_the_batch_goes_on(sources, tmp_path):
     assert all(r.is_valid() for r in validate_path(lib_path))
 
 
+@pytest.mark.slow
 def test_interrupted_conversion_resumes(sources, tmp_path):
     lib_path = tmp_path / "lib.skm-lib"
     half = tmp_path / "half" / "mydata"
@@ -91,6 +94,7 @@ def test_interrupted_conversion_resumes(sources, tmp_path):
     assert len(Library(lib_path)) == 7 and res["assets"] == 7 - first
 
 
+@pytest.mark.slow
 def test_dask_cluster_runs_the_same_job(sources, tmp_path, capsys):
     """An in-process Dask cluster (no worker processes to start, nothing timed) converts what the local path does."""
     import logging
@@ -119,6 +123,7 @@ def test_dask_cluster_runs_the_same_job(sources, tmp_path, capsys):
             "content_sha256"]
 
 
+@pytest.mark.slow
 def test_convert_all_shared_motions(shared_motions, tmp_path):
     lib_path = tmp_path / "all.skm-lib"
     res = run("convert", str(shared_motions), "-o", str(lib_path), "--json")
@@ -138,6 +143,7 @@ def test_convert_all_shared_motions(shared_motions, tmp_path):
     assert {e.metadata["semantic"]["provenance"]["source_kind"] for e in lib.entries.values()} == {"motion_library"}
 
 
+@pytest.mark.slow
 def test_library_ls_show_stats(sources, tmp_path):
     lib_path = tmp_path / "lib.skm-lib"
     assert run("convert", str(sources), "-o", str(lib_path)).returncode == 0
@@ -161,6 +167,7 @@ def test_library_ls_show_stats(sources, tmp_path):
     assert some not in {r["id"] for r in json.loads(run("library", "list", str(lib_path), "--json").stdout)}
 
 
+@pytest.mark.slow
 def test_segmentation_of_long_clips(shared_motions, tmp_path):
     lib_path = tmp_path / "seg.skm-lib"
     src = shared_motions / "g1_moves" / "dance" / "J_Dance2_Salsa"
@@ -180,6 +187,7 @@ def test_segmentation_of_long_clips(shared_motions, tmp_path):
     assert all(r.is_valid() for r in validate_path(lib_path))
 
 
+@pytest.mark.slow
 def test_user_alias_file_sets_labels_and_aliases(sources, tmp_path):
     aliases = tmp_path / "aliases.json"
     aliases.write_text(json.dumps({"labels": {"*.csv": "salsa"}, "aliases": {"salsa": ["latin dance"]}}))

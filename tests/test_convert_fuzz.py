@@ -56,6 +56,7 @@ def damage(data: bytes, kind: str, rng: np.random.Generator) -> bytes:
     raise ValueError(kind)
 
 
+@pytest.mark.slow
 def test_damaged_files_are_reported_with_a_code_and_the_library_validates(shared_motions, tmp_path):
     src = tmp_path / "src" / "fuzzed"
     src.mkdir(parents=True)
@@ -115,6 +116,7 @@ def test_damaged_files_are_reported_with_a_code_and_the_library_validates(shared
     ("x.data", b"PK\x03\x04\x14\x00\x00\x00\x00\x00" + bytes(16) + b"\x0d\x00\x00\x00joint_pos.npy", "npz"),
     ("notes.pickle", b"\x80\x04\x95\x10", "pkl"),
 ])
+@pytest.mark.slow
 def test_a_damaged_file_in_a_folder_fails_and_unknown_ones_are_skipped(tmp_path, name, content, claimed):
     d = tmp_path / "d"
     d.mkdir()

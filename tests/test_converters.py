@@ -202,6 +202,7 @@ def test_malicious_pickle_is_refused(tmp_path):
     assert "refusing to load" in str(err.value)
 
 
+@pytest.mark.slow
 def test_every_shared_motion_file_is_read(shared_motions):
     counts: dict[str, int] = {}
     for path in sorted(p for p in shared_motions.rglob("*") if p.is_file()):

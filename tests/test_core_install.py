@@ -64,6 +64,7 @@ def test_the_extras_are_really_absent_there(core_env):
         assert res.returncode == 1 and "ModuleNotFoundError" in res.stderr, module
 
 
+@pytest.mark.slow
 def test_validate_the_conformance_vectors_without_extras(core_env):
     valid = sorted(p for p in (REPO / "spec" / "conformance" / "valid").iterdir()
                    if p.name.endswith((".skm.zarr", ".skm.zip", ".mcap", ".skm-lib")))
@@ -86,6 +87,7 @@ def core_library(core_env, shared_motions, tmp_path_factory) -> Path:
     return lib
 
 
+@pytest.mark.slow
 def test_convert_validate_info_export_a_real_clip_without_extras(core_env, core_library, tmp_path):
     res = core(core_env, "validate", str(core_library), "--motion", "--json")
     assert res.returncode == 0, res.stderr
@@ -102,6 +104,7 @@ def test_convert_validate_info_export_a_real_clip_without_extras(core_env, core_
         assert np.isfinite(npz["body_lin_vel_w"]).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["run", "view"])
 def test_a_command_needing_an_extra_names_it(core_env, command):
     res = core(core_env, command, "anything.skm.zarr", "--json")

@@ -33,6 +33,7 @@ def pair(shared_motions):
             _convert(shared_motions / PAIR.format("training", "npz")))
 
 
+@pytest.mark.slow
 def test_converting_g1_moves_gives_one_asset_per_clip(shared_motions, tmp_path, capsys):
     root = shared_motions / "g1_moves"
     files = sorted(p for p in root.rglob("*") if p.suffix in (".csv", ".npz"))

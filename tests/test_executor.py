@@ -33,6 +33,7 @@ def test_results_come_back_in_item_order_in_processes_and_here():
     assert batch_size_for(100, None) == 64 and batch_size_for(10, object(), workers=2) == 5  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_neither_starts_its_queue_nor_lets_running_jobs_finish(tmp_path):
     """Ten 0.5 s jobs on two workers; the caller is interrupted when the first result arrives. Two more were
     running then and none was queued to start: at most three marks, even after the others' time has passed."""

@@ -127,6 +127,7 @@ def _mujoco_pass(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray):
     return pos, quat, lin, ang
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("format_id", ["beyondmimic-npz", "holosoma-npz"])
 def test_body_states_agree_with_an_independent_mujoco_pass(format_id, assets, model_path, tmp_path):
     model = mujoco.MjModel.from_xml_path(str(model_path))  # the full model, meshes and all

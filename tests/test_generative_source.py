@@ -197,12 +197,14 @@ def test_the_generate_command(tmp_path, two_labels, capsys):
     assert main(["generate", "-o", str(lib_path), "--labels", "no such skill"]) == 2
 
 
+@pytest.mark.slow
 def test_sampling_needs_no_torch():
     code = ("import sys; from sources.generative import DiffusionGenerator as D; g = D(); "
             "g(g.labels[0], 1, 0); assert 'torch' not in sys.modules, 'torch was imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+@pytest.mark.slow
 def test_importing_the_generative_source_loads_neither_torch_nor_mujoco():
     code = ("import sys, sources.generative, sources.generative.train; "
             "loaded = [m for m in ('torch', 'mujoco') if m in sys.modules]; assert not loaded, loaded")

@@ -8,6 +8,7 @@ root jump. A tracker started inside such a glitch falls at once.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.glitches import find_edge_glitches
@@ -42,6 +43,7 @@ def test_fast_interior_motion_is_not_a_glitch():
     assert not find_edge_glitches(q, root).trimmed
 
 
+@pytest.mark.slow
 def test_the_real_glitches_are_found_and_only_they(shared_motions):
     trimmed = {}
     for path in sorted(shared_motions.rglob("*")):

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 LIBRARY_LAYERS = ("skillmotion_spec", "skillmotion_io", "composer", "runner", "viewer")
@@ -237,6 +239,7 @@ def forbidden(importer: str) -> set[str]:
     }.get(importer, set())
 
 
+@pytest.mark.slow
 def test_packages_are_found():
     tops = {m.split(".")[0] for m in modules()}
     assert set(LIBRARY_LAYERS) <= tops

@@ -148,6 +148,7 @@ def test_generate(tmp_path, capfd):
     assert doc["motions"] == 1
 
 
+@pytest.mark.slow
 def test_bench_sources_building_its_library(shared_motions, twist2_policy, loco_policy, tmp_path, capfd,
                                             monkeypatch):
     """The benchmark library built by ``bench`` itself (convert with the physical gate, standing,
@@ -172,6 +173,7 @@ def test_bench_sources_building_its_library(shared_motions, twist2_policy, loco_
     assert all((lib / f"{name}_report.json").is_file() for name in ("convert", "rollout", "generate"))
 
 
+@pytest.mark.slow
 def test_bench_long_horizon_on_a_tiny_library(library, tmp_path, capfd):
     doc = one_document(capfd, ["bench", "long-horizon", "--library", library, "--manifest", tmp_path / "m.json",
                                "--lengths", "2", "--limit", "1", "--tracker", "kinematic", "--workers", "1",
@@ -179,6 +181,7 @@ def test_bench_long_horizon_on_a_tiny_library(library, tmp_path, capfd):
     assert doc["long-horizon"]["meta"]["tasks"] == 1
 
 
+@pytest.mark.slow
 def test_demo(shared_motions, twist2_policy, tmp_path, capfd):
     summary = one_document(capfd, ["demo", "--motions", shared_motions, "--out", tmp_path / "demo", "--json"])
     assert summary["run"]["tracker"] == "twist2" and summary["composed"]["asset"].startswith("composed/")

@@ -104,6 +104,7 @@ def tiny(shared_motions, twist2_policy):
     return Scale("tiny", motion_files=None, fixed_set=False, rollouts=3, per_label=2, gen_labels=("squat",)), clip
 
 
+@pytest.mark.slow
 def test_a_tiny_build_end_to_end_resumes_and_counts_right(tiny, tmp_path):
     from skillmotion_bench.library_build import build_library
     from skillmotion_io.library.store import Library
@@ -167,6 +168,7 @@ def _evidence(lib, asset_id):
         return library.get(asset_id).execution.admission.evidence
 
 
+@pytest.mark.slow
 def test_rollout_command_lists_a_plan_and_refuses_a_set_beside_it(tmp_path):
     import subprocess
     import sys

@@ -46,6 +46,7 @@ def _digest(root: Path) -> dict[str, str]:
             for p in sorted(root.rglob("*")) if p.is_file()}
 
 
+@pytest.mark.slow
 def test_adds_one_entry_per_asset_keeps_profiles_valid_and_a_rerun_skips(ungated, tmp_path, capsys):
     path = _copy(ungated, tmp_path)
     code, doc = _run(capsys, str(path), "--trackers", "holosoma-loco")
@@ -109,6 +110,7 @@ def test_an_asset_one_tracker_failed_is_admitted_when_another_passes_it(ungated,
         assert asset.boundary.exit.feasibility is not None and asset.boundary.exit.feasibility.tracker == "holosoma-loco"
 
 
+@pytest.mark.slow
 def test_twist2_evidence_and_its_exit_feasibility_are_kept(shared_motions, twist2_policy, tmp_path, capsys):
     path = tmp_path / "lib.skm-lib"
     clip = str(shared_motions / CLIPS["walk"][0])

@@ -141,6 +141,7 @@ def test_compaction_frees_the_rows_and_keeps_every_asset(prepared, tmp_path):
     assert all(r.is_valid() for r in validate_path(path))
 
 
+@pytest.mark.slow
 def test_sigkill_at_every_step_leaves_the_old_or_the_new_library(prepared, tmp_path):
     src, keep = prepared
     old = _old(src)

@@ -41,6 +41,7 @@ def _observe(path: Path) -> tuple[int, frozenset[str]]:
         return lib.generation, frozenset(ids)
 
 
+@pytest.mark.slow
 def test_two_converts_and_a_compose_at_once(shared_motions, tmp_path, capsys):
     for rel in BASE + SET_A + SET_B:
         if not (shared_motions / rel).is_file():
@@ -77,6 +78,7 @@ def test_two_converts_and_a_compose_at_once(shared_motions, tmp_path, capsys):
           f"{len(final)} assets at the end, none lost")
 
 
+@pytest.mark.slow
 def test_two_converts_creating_one_library_make_it_once(shared_motions, tmp_path):
     """The library is created under the writer lock: neither creator wipes what the other committed."""
     lib = tmp_path / "new.skm-lib"

@@ -72,6 +72,7 @@ def _compositions(path: Path, plans: list[list[str]], methods: tuple[str, ...] =
     return out, notes, reads
 
 
+@pytest.mark.slow
 def test_add_writes_each_assets_profile_as_the_composer_computes_it(real_library):
     with Library(real_library) as lib:
         read = read_profiles(lib, lib.ids())
@@ -89,6 +90,7 @@ def test_add_writes_each_assets_profile_as_the_composer_computes_it(real_library
             assert lib.entry(aid).profile.content_sha256 == asset.trajectory.content_sha256()
 
 
+@pytest.mark.slow
 def test_compositions_are_identical_with_and_without_profiles(real_library, tmp_path):
     bare = _copy(real_library, tmp_path / "bare.skm-lib")
     _strip_profiles(bare)
@@ -103,6 +105,7 @@ def test_compositions_are_identical_with_and_without_profiles(real_library, tmp_
         assert loaded <= len(plan) + 1 < total and (total > 100 or "karate" not in plan), (loaded, total)
 
 
+@pytest.mark.slow
 def test_reindex_stores_the_same_profiles_once_and_atomically(real_library, tmp_path, capsys):
     bare = _copy(real_library, tmp_path / "bare.skm-lib")
     _strip_profiles(bare)
@@ -123,6 +126,7 @@ def test_reindex_stores_the_same_profiles_once_and_atomically(real_library, tmp_
     assert _compositions(bare, PLANS[:2])[0] == _compositions(real_library, PLANS[:2])[0]
 
 
+@pytest.mark.slow
 def test_a_stale_profile_is_not_used_and_the_asset_is_read(real_library, tmp_path):
     """An asset replaced by a writer that kept its old profile: the record's checksum no longer matches."""
     lib_path = _copy(real_library, tmp_path / "stale.skm-lib")
@@ -153,6 +157,7 @@ def test_a_stale_profile_is_not_used_and_the_asset_is_read(real_library, tmp_pat
     assert reindex_library(lib_path).stale == 1 and not read_profiles(Library(lib_path), [aid]).unusable
 
 
+@pytest.mark.slow
 def test_damaged_profile_rows_or_arrays_fall_back_to_the_frames(real_library, tmp_path):
     lib_path = _copy(real_library, tmp_path / "damaged.skm-lib")
     with Library(lib_path) as lib:
@@ -177,6 +182,7 @@ def test_damaged_profile_rows_or_arrays_fall_back_to_the_frames(real_library, tm
     assert _compositions(lib_path, plans)[0] == _compositions(bare, plans)[0]
 
 
+@pytest.mark.slow
 def test_compaction_carries_the_live_assets_profiles(real_library, tmp_path):
     lib_path = _copy(real_library, tmp_path / "compact.skm-lib")
     with Library(lib_path, mode="a") as lib:

@@ -176,6 +176,7 @@ def test_noise_reaches_the_tracker_not_the_measurement(walk3):
         == run_episode(walk3, pd, EpisodeConfig()).mean_joint_error  # pd ignores what it observes
 
 
+@pytest.mark.slow
 def test_unknown_profile_is_a_usage_error_naming_the_profiles(walk3):
     with pytest.raises(UsageError) as err:
         run_episode(walk3, make_tracker("pd"), EpisodeConfig(perturb="storm"))

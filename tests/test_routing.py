@@ -60,6 +60,7 @@ def _skill_trackers(asset) -> dict[str, str | None]:
     return {s.asset_id: s.tracker for s in asset.semantic.provenance.composition.segments if s.kind == "skill"}
 
 
+@pytest.mark.slow
 def test_the_gate_records_evidence_per_tracker(library):
     with Library(library) as lib:
         for aid in (WALK, SQUAT):

@@ -56,6 +56,7 @@ def test_run_rejects_an_unknown_detail(walk, capsys):
     assert exc.value.code == 2 and "invalid choice: 'fine'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_view_meshes_and_the_run_ghost(walk, tmp_path, capsys, model_path):
     mcap = tmp_path / "walk.mcap"
     _cli(capsys, "run", str(walk), "--tracker", "kinematic", "--mcap", str(mcap))

@@ -33,6 +33,7 @@ def library(shared_motions, twist2_policy, tmp_path_factory) -> Path:
     return lib
 
 
+@pytest.mark.slow
 def test_single_run_prints_a_summary_and_writes_readable_logs(library, tmp_path):
     rrd, mcap = tmp_path / "walk.rrd", tmp_path / "walk.mcap"
     res = skillmotion("run", "twist2/0807_yanjie_walk_008.pkl", "--library", str(library), "--rrd", str(rrd),
@@ -50,6 +51,7 @@ def test_single_run_prints_a_summary_and_writes_readable_logs(library, tmp_path)
     assert rrd_row_counts(rrd)["/joints/q/left_knee_joint"] == steps
 
 
+@pytest.mark.slow
 def test_json_batch_with_two_trackers_and_failure_logs(library, tmp_path):
     logs = tmp_path / "logs"
     res = skillmotion("run", str(library), "--tracker", "twist2,pd", "--log", "failures", "--log-dir", str(logs),
@@ -75,6 +77,7 @@ def test_json_batch_with_two_trackers_and_failure_logs(library, tmp_path):
     assert all(".pd." in name for name in kept)
 
 
+@pytest.mark.slow
 def test_table_output_summarises_per_tracker(library, tmp_path):
     res = skillmotion("run", str(library), "--tracker", "twist2,pd", "--log", "none", "--workers", "1")
     assert res.returncode == 0, res.stderr
@@ -85,6 +88,7 @@ def test_table_output_summarises_per_tracker(library, tmp_path):
     assert rows["pd"][1] == "2"
 
 
+@pytest.mark.slow
 def test_unknown_tracker_and_missing_asset_are_usage_errors(library):
     res = skillmotion("run", "x", "--library", str(library), "--tracker", "nope")
     assert res.returncode == 2 and "unknown tracker" in res.stderr
@@ -93,6 +97,7 @@ def test_unknown_tracker_and_missing_asset_are_usage_errors(library):
     assert json.loads(res.stdout)[0]["error"].startswith("SKM602")
 
 
+@pytest.mark.slow
 def test_a_killed_run_leaves_a_recoverable_mcap(shared_motions, twist2_policy, tmp_path):
     long_clip = shared_motions / "g1_moves" / "dance" / "J_Dance2_Salsa" / "retarget" / "J_Dance2_Salsa.csv"
     lib = tmp_path / "lib.skm-lib"

@@ -226,6 +226,7 @@ def test_killed_run_keeps_flushed_steps(tmp_path, header):
     assert ep.tf_messages in (len(ep.steps), len(ep.steps) - 1)  # the cut may fall inside one step
 
 
+@pytest.mark.slow
 def test_cut_at_any_byte_never_garbles(tmp_path, header):
     path = tmp_path / "run.mcap"
     steps = make_steps(3)

@@ -226,6 +226,7 @@ def _write(path: Path, episode: Episode, model_path: Path, steps: int = 20, **kw
     return path
 
 
+@pytest.mark.slow
 def test_ghost_reuses_the_robot_meshes(episode: Episode, model_path: Path):
     """Each mesh is in the file once, under /robot; the ghost is its second instance, posed as the reference."""
     from runner.logs.rerun_meshes import load_robot
@@ -257,6 +258,7 @@ def test_ghost_reuses_the_robot_meshes(episode: Episode, model_path: Path):
     np.testing.assert_allclose(ref_t[k], episode.ref_body_pos[k, b], atol=1e-5)
 
 
+@pytest.mark.slow
 def test_mesh_detail_and_ghost_options(tmp_path: Path, episode: Episode, model_path: Path):
     sizes = {}
     for detail in ("full", "simplified", "none"):

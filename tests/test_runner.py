@@ -105,6 +105,7 @@ def test_initial_state_starts_just_above_the_floor(wave):
     assert not d.qvel.any()
 
 
+@pytest.mark.slow
 def test_twist2_tracks_a_real_walk_and_pd_does_not(walk8, twist2_policy):
     ref = Reference(walk8.trajectory, walk8.id)
     rec = run_episode(ref, make_tracker("twist2"))
@@ -117,6 +118,7 @@ def test_twist2_tracks_a_real_walk_and_pd_does_not(walk8, twist2_policy):
     assert pd.segments[0].completed is False
 
 
+@pytest.mark.slow
 def test_same_seed_gives_identical_records(walk8, twist2_policy):
     ref = Reference(walk8.trajectory, walk8.id)
     tracker = make_tracker("twist2")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 
+import pytest
 from test_import_graph import ROOT, sources
 
 MAX_MODULE_LINES = 500
@@ -69,6 +70,7 @@ def test_functions_are_found_with_their_length():
     assert len(sources()) > 100
 
 
+@pytest.mark.slow
 def test_no_module_over_500_lines_and_no_function_over_80():
     modules, functions = measured()
     over = [f"{m}: {n} lines" for m, n in sorted(modules.items()) if m not in MODULE_EXCEPTIONS]
@@ -77,6 +79,7 @@ def test_no_module_over_500_lines_and_no_function_over_80():
                       "(split it, or name a table of data in the exceptions):\n" + "\n".join(over))
 
 
+@pytest.mark.slow
 def test_every_exception_is_still_needed():
     modules, functions = measured()
     stale = sorted(set(MODULE_EXCEPTIONS) - set(modules)) + sorted(set(FUNCTION_EXCEPTIONS) - set(functions))

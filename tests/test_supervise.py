@@ -57,6 +57,7 @@ def _routed(library: Path, walk: str, squat: str):
         asset.semantic.provenance, composition=Composition.from_dict(doc))))
 
 
+@pytest.mark.slow
 def test_a_routed_sequence_hands_over_inside_the_transition_and_logs_the_switch(library, tmp_path, capsys):
     path = tmp_path / "routed.skm.zip"
     write_asset(_routed(library, "twist2", "holosoma-wbt-ppo"), path)
@@ -88,6 +89,7 @@ def test_a_segment_naming_an_unavailable_tracker_is_skm803_and_exit_2(library, t
     assert not (tmp_path / "bad.mcap").exists()
 
 
+@pytest.mark.slow
 def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(library):
     with Library(library) as lib:
         asset = lib.get(WALK)
@@ -105,6 +107,7 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
     assert watched == plain
 
 
+@pytest.mark.slow
 def test_a_prediction_confirmed_by_the_fall_condition_takes_over_too_late(library):
     """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls. Under the
     confirmation rule that waits for the fall condition (runner.fall_predict.ConfirmRule()) the predictions
@@ -129,6 +132,7 @@ def test_a_prediction_confirmed_by_the_fall_condition_takes_over_too_late(librar
     assert ev[1][1] < ev[-2][1] <= alone.fall_time + 1e-6  # no earlier than the condition the plain run fell by
 
 
+@pytest.mark.slow
 def test_run_recover_auto_steps_out_of_a_shove_with_loco_and_completes_the_walk(library, capsys):
     """``run --recover --recovery-controller auto``: at the first prediction the centre of mass drifts about 2 m/s beyond the
     walk, above ``step_above_m_s``, so LOCO steps (the tracker settling in place falls: ``--recover``)."""
@@ -147,6 +151,7 @@ def test_run_recover_auto_steps_out_of_a_shove_with_loco_and_completes_the_walk(
     assert not settled["success"] and settled["fall_cause"].startswith("recovery failed: fell")
 
 
+@pytest.mark.slow
 def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, tmp_path):
     """The shove of the walk with every prediction taking over (the default) and LOCO recovering: LOCO
     catches it 0.5 s after the push, the robot stands 0.12 rad (mean joint error) from the walk, too far to
@@ -221,6 +226,7 @@ def test_a_recovery_that_does_not_become_stable_is_a_failure_with_its_reason(lib
     assert c["plan_completed"] == [False]
 
 
+@pytest.mark.slow
 def test_the_bench_arms_on_a_shoved_two_skill_plan(library):
     """The recovery arm scores the task's plan (not the replanned segments) and counts its takeovers; on a
     library gated with TWIST2 alone the routing arm gives every skill to TWIST2: CHOREO's composition."""
@@ -247,6 +253,7 @@ def test_the_bench_arms_on_a_shoved_two_skill_plan(library):
     assert rates["false_alarm_rate"]["n"] == 0  # plain CHOREO did not complete this (task, seed)
 
 
+@pytest.mark.slow
 def test_a_segment_table_naming_one_tracker_wins_over_tracker_with_a_note(library, tmp_path, capsys):
     """Every segment names holosoma-wbt-ppo: the asset runs with it whatever --tracker says (SPEC.md
     section 5), an explicit conflicting --tracker gets one note line; a table naming the tracker that
@@ -308,6 +315,7 @@ def test_after_a_replan_each_remaining_skill_keeps_its_tracker_by_plan_index(lib
     assert set(squat.per_segment) == {"holosoma-wbt-ppo"} and squat.schedule == ()
 
 
+@pytest.mark.slow
 def test_a_scheduled_takeover_on_a_calm_walk_settles_replans_and_completes(library):
     """The benchmark's scheduled predictor (``bench/studies/recovery_trial.py --lead``) through ``make_predictor``: on
     the nominal walk, where nothing predicts a fall, the takeover comes at the scheduled 1.0 s; TWIST2
@@ -332,6 +340,7 @@ def test_a_scheduled_takeover_on_a_calm_walk_settles_replans_and_completes(libra
     assert plain.recovery is not None and plain.recovery["takeovers"] == 0  # the default predictor: no alarm
 
 
+@pytest.mark.slow
 def test_a_composed_run_names_each_segment_once_in_its_events(library):
     """Entering a seam is a ``seam`` event whose text is the seam's name ('seam into squat'), not the kind
     twice ('seam seam into squat'); entering a skill is a ``segment_start`` event 'skill squat'."""
