@@ -103,3 +103,15 @@ def test_add_standing_refusal_keeps_the_standing_asset(shared_motions, tmp_path,
     for seconds in ("-3", "0", "nan", "1e9"):
         assert call(capsys, "library", "add-standing", str(lib), "--seconds", seconds)[0] == 2
     assert digest(lib) == before
+
+
+def test_a_second_add_standing_needs_force(shared_motions, tmp_path, capsys):
+    """The library already holds the standing asset (build_library adds it): replacing it takes --force."""
+    from cli_robust_support import build_library, digest
+
+    lib = build_library(shared_motions, tmp_path)
+    before = digest(lib)
+    code, _, err = call(capsys, "library", "add-standing", str(lib), "--seconds", "2")
+    assert code == 2 and "SKM002" in err and "--force" in err
+    assert digest(lib) == before
+    assert call(capsys, "library", "add-standing", str(lib), "--seconds", "2", "--force")[0] == 0

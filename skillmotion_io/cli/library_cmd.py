@@ -53,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     stand.add_argument("library", type=Path)
     stand.add_argument("--profile", default="unitree_g1_29dof")
     stand.add_argument("--seconds", type=args_.SECONDS, default=3.0, help="how long the pose is held (default 3)")
+    stand.add_argument("--force", action="store_true", help="replace a standing asset the library already holds")
     stand.add_argument("--json", action="store_true")
     stand.set_defaults(func=run_add_standing)
     rm = lsub.add_parser(
@@ -220,6 +221,15 @@ def run_add_standing(args: argparse.Namespace) -> int:
     from skillmotion_io.admission import admit
     from skillmotion_io.standing import make_standing_asset
 
+    from skillmotion_io.cli.outputs import CODE_OUTPUT_EXISTS
+    from skillmotion_io.errors import UsageError
+    from skillmotion_io.standing import STANDING_ID
+
+    if is_library(args.library) and not args.force:
+        with Library(args.library) as held:
+            if STANDING_ID in held.ids():
+                raise UsageError(f"already holds {STANDING_ID}; pass --force to replace it", code=CODE_OUTPUT_EXISTS,
+                                 path=args.library, field="force")
     asset = admit(make_standing_asset(args.profile, seconds=args.seconds), motion=True)
     with Library(args.library, mode="a") as lib:
         lib.add(asset, replace=True)
