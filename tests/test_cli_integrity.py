@@ -86,7 +86,8 @@ def test_validate_reads_the_lib_id_form_it_prints(library, capsys):
 
 @pytest.mark.parametrize("command", [["info"], ["validate"], ["convert-codec", "IN", "out.skm.zip"],
                                      ["export", "IN", "-f", "unitree-csv", "-o", "o.csv"], ["view"],
-                                     ["run", "IN", "--tracker", "kinematic"]])
+                                     ["run", "IN", "--tracker", "kinematic"], ["library", "ls"],
+                                     ["library", "stats"]])
 def test_a_missing_input_is_the_same_everywhere(command, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     argv = [a if a != "IN" else "nope.skm.zip" for a in command]

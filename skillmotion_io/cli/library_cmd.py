@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ import orjson
 
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli import library_add_cmd
-from skillmotion_io.cli.common import EXIT_OK, print_json
+from skillmotion_io.cli.common import EXIT_OK, no_input, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, print_asset
 from skillmotion_io.cli.outputs import outside_library
 from skillmotion_io.errors import LibraryError
@@ -34,17 +35,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     ls.add_argument("--motion-type", choices=["locomotion", "stationary"])
     ls.add_argument("--dataset")
     ls.add_argument("--json", action="store_true")
-    ls.set_defaults(func=run_ls)
+    ls.set_defaults(func=existing_library(run_ls))
     show = lsub.add_parser("show", help="the summary of one asset")
     show.add_argument("library", type=Path)
     show.add_argument("id")
     show.add_argument("--json", action="store_true")
-    show.set_defaults(func=run_show)
+    show.set_defaults(func=existing_library(run_show))
     stats = lsub.add_parser("stats", aliases=["count"], help="counts by status, dataset, source kind and label, and how many "
                                           "duplicate source files were merged")
     stats.add_argument("library", type=Path)
     stats.add_argument("--json", action="store_true")
-    stats.set_defaults(func=run_stats)
+    stats.set_defaults(func=existing_library(run_stats))
     stand = lsub.add_parser(
         "add-standing", help="add the standing asset the composer uses for bridges",
         description="Build a standing pose held for a few seconds from the embodiment profile's home pose, level "
@@ -67,7 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     rm.add_argument("library", type=Path)
     rm.add_argument("ids", nargs="+", metavar="ID")
     rm.add_argument("--json", action="store_true", help="print {library, removed, generation, dead_rows} as JSON")
-    rm.set_defaults(func=run_rm)
+    rm.set_defaults(func=existing_library(run_rm))
     compact = lsub.add_parser(
         "compact", help="rewrite partitions without the rows of removed or replaced assets",
         description="Free the rows that no asset refers to any more (removed with 'library rm', or replaced by a "
@@ -83,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     compact.add_argument("--json", action="store_true",
                          help="print the figures as JSON: generation before and after, rows and bytes before and "
                               "after, partitions rewritten and dropped, arrays removed and kept, seconds")
-    compact.set_defaults(func=run_compact)
+    compact.set_defaults(func=existing_library(run_compact))
     reindex = lsub.add_parser(
         "reindex", help="store the boundary profiles the composer screens candidates with",
         description="Compute the boundary profile (the motion state at each entry candidate) of every asset that "
@@ -98,7 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     reindex.add_argument("--json", action="store_true",
                          help="print the figures as JSON: assets, profiles computed and kept, why they were computed "
                               "(missing, stale, damaged), partitions rewritten, generation before and after, seconds")
-    reindex.set_defaults(func=run_reindex)
+    reindex.set_defaults(func=existing_library(run_reindex))
     _register_check_tracking(lsub)
     library_add_cmd.register(lsub)
 
@@ -135,7 +136,7 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
                     help="print the figures as one JSON document: per tracker assets checked, passed, warned, "
                          "failed and skipped; assets not checked by why; assets whose status changed; generation "
                          "before and after; seconds")
-    ct.set_defaults(func=run_check_tracking)
+    ct.set_defaults(func=existing_library(run_check_tracking))
 
 
 def _row(e: IndexEntry) -> dict[str, Any]:
@@ -146,6 +147,16 @@ def _row(e: IndexEntry) -> dict[str, Any]:
             "dataset": r["dataset"], "source_kind": r["source_kind"],
             "reasons": orjson.loads(r["execution"] or "{}").get("admission", {}).get("reasons", [])}
 
+
+
+def existing_library(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """``run`` for a LIB that must exist: a missing one is a missing input (SKM001, exit 2), as in every
+    command; one that exists but holds no index stays SKM601."""
+    def checked(args: argparse.Namespace) -> int:
+        if not Path(args.library).exists():
+            raise no_input(args.library, "no such library")
+        return run(args)
+    return checked
 
 def run_ls(args: argparse.Namespace) -> int:
     with Library(args.library) as lib:
@@ -219,11 +230,9 @@ def run_stats(args: argparse.Namespace) -> int:
 
 def run_add_standing(args: argparse.Namespace) -> int:
     from skillmotion_io.admission import admit
-    from skillmotion_io.standing import make_standing_asset
-
     from skillmotion_io.cli.outputs import CODE_OUTPUT_EXISTS
     from skillmotion_io.errors import UsageError
-    from skillmotion_io.standing import STANDING_ID
+    from skillmotion_io.standing import STANDING_ID, make_standing_asset
 
     if is_library(args.library) and not args.force:
         with Library(args.library) as held:
