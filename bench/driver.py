@@ -51,9 +51,10 @@ def ensure_library(out: Path, motions: Path, *, rollouts: bool = True) -> Path:
     physical gate, the standing asset, and (with ``rollouts``) the RL-policy rollouts and the
     generative model's samples, gated too."""
     from skillmotion.pipeline import add_generated, add_rollouts, add_standing, convert_into_library
+    from skillmotion_io.library.store import holds_index
 
     lib = out / "library.skm-lib"
-    if (lib / "index.json").exists():
+    if holds_index(lib):
         return lib
     out.mkdir(parents=True, exist_ok=True)
     # the physical gate (TWIST2 executes every asset and its exit) keeps untrackable clips out, as in the CHOREO paper

@@ -86,9 +86,9 @@ def scale_named(name: str) -> Scale:
 # ---------------------------------------------------------------------------- library facts
 def _present(lib: Path) -> set[str]:
     """Ids already in the library (admitted or not: a quarantined asset was judged, it is not redone)."""
-    from skillmotion_io.library.store import Library
+    from skillmotion_io.library.store import Library, holds_index
 
-    if not (lib / "index.json").exists():
+    if not holds_index(lib):
         return set()
     with Library(lib) as library:
         return set(library.ids())
@@ -289,7 +289,9 @@ def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, wo
     plan = RolloutPlan("wide", count=scale.rollouts, seed=scale.plan_seed) if scale.rollouts else None
     out.mkdir(parents=True, exist_ok=True)
     lib = out / "library.skm-lib"
-    before = library_counts(lib)["admitted"] if (lib / "index.json").exists() else 0
+    from skillmotion_io.library.store import holds_index
+
+    before = library_counts(lib)["admitted"] if holds_index(lib) else 0
     tick = on_job or (lambda: None)
     stages: dict[str, Any] = {"motions": _motions(lib, files, n, tick), "standing": _standing(lib)}
     if scale.fixed_set:

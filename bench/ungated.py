@@ -33,11 +33,11 @@ def build_library(out: Path, motions: Path, workers: int | None, scheduler: str 
     from skillmotion_io.admission import admit
     from skillmotion_io.convert_job import convert_file, expand_sources
     from skillmotion_io.executor import make_executor, map_unordered
-    from skillmotion_io.library.store import Library
+    from skillmotion_io.library.store import Library, holds_index
     from skillmotion_io.standing import make_standing_asset
 
     lib = out / "ungated.skm-lib"
-    if (lib / "index.json").exists():
+    if holds_index(lib):
         return lib
     files, _ = expand_sources([str(motions)])
     with make_executor(workers, scheduler) as ex:

@@ -16,7 +16,8 @@ from skillmotion.cli import main
 def test_bench_speed_prints_one_json_object_and_the_batched_gate_matches(shared_motions, twist2_policy, capsys):
     assert main(["bench", "speed", "--quick", "--parts", "gate", "--motions", str(shared_motions), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"runner", "compose", "gate"}
+    assert set(out) == {"runner", "compose", "gate", "environment", "library_sha256"}
+    assert out["environment"]["packages"]["mujoco"] and out["environment"]["cores"] >= 1
     assert out["runner"]["bare_us_per_step"] is None and "missing" in out["runner"]
     assert out["compose"]["ms_8_skills_500_assets_incl_load"] is None
     gate = out["gate"]

@@ -90,11 +90,10 @@ def test_validate_directory_in_parallel(wave, tmp_path):
 
 
 @pytest.mark.slow
-def test_strict_makes_warnings_fail(wave, tmp_path):
-    fast = wave.replace(trajectory=wave.trajectory.with_arrays(fps=50.0,
-                                                               joint_vel=wave.trajectory.joint_vel * 50 / 30,
-                                                               root_lin_vel=wave.trajectory.root_lin_vel * 50 / 30,
-                                                               root_ang_vel=wave.trajectory.root_ang_vel * 50 / 30))
+def test_strict_makes_warnings_fail(tmp_path):
+    from skillmotion_io.synthetic import generated_clip
+
+    fast = generated_clip("wave", seconds=3.0, fps=50.0, seed=1, created="2026-01-01T00:00:00Z")  # valid, not 30 Hz
     path = write_asset(fast, tmp_path / "fast.mcap")
     assert run("validate", str(path)).returncode == 0
     res = run("validate", "--strict", str(path))

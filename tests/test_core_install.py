@@ -111,8 +111,9 @@ def test_a_command_needing_an_extra_names_it(core_env, command):
     extra = {"run": "sim", "view": "view"}[command]
     assert res.returncode == 2, res.stderr
     assert f"skillmotion {command} needs the [{extra}] extra: pip install 'skillmotion[{extra}]'" in res.stderr
-    assert "Traceback" not in res.stderr and res.stdout == ""
-    assert len(res.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    doc = json.loads(res.stdout)  # --json: one error document on stdout, for scripts
+    assert doc["ok"] is False and doc["exit_code"] == 2 and f"[{extra}] extra" in doc["message"]
 
 
 def test_require_names_the_extra():

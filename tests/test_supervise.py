@@ -96,13 +96,14 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
     plain = run_episode(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(seed=3)).to_dict()
     via_jobs = run_jobs([RunJob(asset=WALK, library=str(library), seed=3, log="none")])[0]
     assert "recovery" not in via_jobs and "routing" not in via_jobs
+    assert via_jobs.pop("source")["id"] == WALK and via_jobs.pop("environment")["packages"]["mujoco"]
     for rec in (plain, via_jobs):
         rec.pop("wall_s"), rec.pop("logs", None)
     assert via_jobs == plain
     # a recovering run that predicts nothing is the same episode, plus its (zero) counts
     watched = run_jobs([RunJob(asset=WALK, library=str(library), seed=3, log="none", recover=True)])[0]
     counts = watched.pop("recovery")
-    watched.pop("wall_s"), watched.pop("logs")
+    watched.pop("wall_s"), watched.pop("logs"), watched.pop("source"), watched.pop("environment")
     assert (counts["predictions"], counts["takeovers"], counts["replans"]) == (0, 0, 0)
     assert watched == plain
 
@@ -282,7 +283,7 @@ def test_a_segment_table_naming_one_tracker_wins_over_tracker_with_a_note(librar
     write_asset(plain_asset, tmp_path / "plain.skm.zip")
     same = run_jobs([RunJob(asset=str(tmp_path / "same.skm.zip"), log="none")])
     plain = run_jobs([RunJob(asset=str(tmp_path / "plain.skm.zip"), log="none")])
-    drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_s", "asset")}  # noqa: E731
+    drop = lambda r: {k: v for k, v in r.items() if k not in ("wall_s", "asset", "source")}  # noqa: E731
     assert "tracker_note" not in same[0] and "tracker_note" not in plain[0]
     assert drop(same[0]) == drop(plain[0]) and same[0]["tracker"] == "twist2"
 

@@ -121,8 +121,8 @@ def test_library_entry_by_hash_and_by_id(capsys, tmp_path, model_path):
     with Library(lib, mode="a") as store:
         store.add_many([wave, walk])
     j = wave.trajectory.joint_names.index("right_shoulder_roll_joint")
-    for args in ([f"{lib}#{wave.id}"], [wave.id, "--library", str(lib)]):
-        rrd = tmp_path / "entry.rrd"
+    for i, args in enumerate(([f"{lib}#{wave.id}"], [wave.id, "--library", str(lib)])):
+        rrd = tmp_path / f"entry{i}.rrd"  # a new file each time: an existing one is replaced only with --force
         out = view(capsys, *args, "--rrd", str(rrd))
         assert out["sources"][0]["name"] == wave.id
         _, q = rrd_scalars(rrd, "joints/q/right_shoulder_roll_joint", index="frame")

@@ -50,12 +50,20 @@ LIBRARY_SUFFIX = ".skm-lib"
 GROUP_KEY = "skillmotion_library"
 CHUNK_ROWS = 512
 KIND = snapshot.KIND
-__all__ = ["CHUNK_ROWS", "INDEX_FILE", "IndexEntry", "Library", "Partition", "is_library", "open_library"]
+__all__ = ["CHUNK_ROWS", "INDEX_FILE", "IndexEntry", "Library", "Partition", "holds_index", "is_library",
+           "open_library"]
 
 
 def is_library(path: str | Path) -> bool:
     p = Path(path)
     return p.is_dir() and ((p / INDEX_FILE).is_file() or snapshot.has_log(p) or p.name.endswith(LIBRARY_SUFFIX))
+
+
+def holds_index(path: str | Path) -> bool:
+    """Whether ``path`` is a library something was committed to: a 0.3 commit log or a 0.2 ``index.json``
+    (a folder named like a library but still empty is not)."""
+    p = Path(path)
+    return p.is_dir() and ((p / INDEX_FILE).is_file() or snapshot.has_log(p))
 
 
 class Documents:
