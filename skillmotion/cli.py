@@ -116,11 +116,8 @@ def _main(argv: list[str]) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import traceback
-
     from skillmotion_io.cli.outputs import redirect_mujoco_log
     from skillmotion_io.errors import SkillMotionError, UsageError
-    from skillmotion_io.extras import missing_extra
 
     redirect_mujoco_log()
     try:
@@ -134,14 +131,45 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     except KeyboardInterrupt:
         raise
+    except OSError as exc:
+        unwritable = _unwritable(exc)
+        if unwritable is None:
+            return _internal(exc, args)
+        return fail(unwritable[1], code="SKM003", exit_code=EXIT_USAGE, path=unwritable[0], where=unwritable[0])
     except Exception as exc:
-        missing = missing_extra(exc, args.command)  # an optional extra's module, imported as the command ran
-        if missing is not None:
-            return fail(missing.message, code=missing.code, exit_code=EXIT_USAGE, where=_where(missing))
-        if args.debug:
-            traceback.print_exc()
-        return fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for a traceback)",
-                    code=CODE_INTERNAL, exit_code=EXIT_INVALID)
+        return _internal(exc, args)
+
+
+def _unwritable(exc: OSError) -> tuple[str, str] | None:
+    """(the place, the problem) for a write the filesystem refused mid-command (SKM003, as the output policy
+    reports it up front); the place is the folder when the file was one of our own (``.skm-*``, ``*.tmp-*``,
+    a library's ``.lock``), which the user never named."""
+    import errno
+
+    reasons = {errno.EACCES: "permission denied", errno.EPERM: "permission denied",
+               errno.EROFS: "read-only filesystem", errno.ENOSPC: "no space left on the device",
+               errno.EDQUOT: "disk quota exceeded"}
+    if exc.errno not in reasons:
+        return None
+    name = str(exc.filename or "")
+    base = name.rstrip("/").rsplit("/", 1)[-1]
+    if base.startswith(".skm-") or ".tmp-" in base or base == ".lock":
+        name = name.rstrip("/").rsplit("/", 1)[0] if "/" in name.rstrip("/") else "."
+    return name or "?", f"cannot write: {reasons[exc.errno]}"
+
+
+def _internal(exc: Exception, args: argparse.Namespace) -> int:
+    import traceback
+
+    from skillmotion_io.extras import missing_extra
+
+    missing = missing_extra(exc, args.command)  # an optional extra's module, imported as the command ran
+    if missing is not None:
+        return fail(missing.message, code=missing.code, exit_code=EXIT_USAGE, where=_where(missing))
+    if args.debug:
+        traceback.print_exc()
+    return fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for a traceback)",
+                code=CODE_INTERNAL, exit_code=EXIT_INVALID)
 
 
 def _where(exc: Any) -> str | None:
