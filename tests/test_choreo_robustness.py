@@ -153,7 +153,8 @@ def test_composing_a_freshly_converted_library_needs_no_standing_asset(shared_mo
     assert out.exists()
     capsys.readouterr()
     # a bridge is called for (delta 0) and there is no standing asset: a seam, and the boundary says how to fix it
-    assert skillmotion(["compose", "--plan", ",".join(labels), "-L", str(lib), "-o", str(out), "--delta", "0"]) == 0
+    assert skillmotion(["compose", "--plan", ",".join(labels), "-L", str(lib), "-o", str(out), "--delta", "0",
+                        "--force"]) == 0  # replacing the first composition
     from skillmotion_io.io import read_asset
 
     b = read_asset(out).semantic.provenance.composition.boundaries[0]

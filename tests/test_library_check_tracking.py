@@ -132,9 +132,9 @@ def test_bad_input_is_one_line_with_its_code(ungated, tmp_path, capsys):
     assert main(["library", "check-tracking", str(path), "--trackers", "holosoma-loco,gmt"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "SKM000" in err and "'gmt'" in err
-    assert main(["library", "check-tracking", str(tmp_path / "missing"), "--trackers", "holosoma-loco"]) == 1
+    assert main(["library", "check-tracking", str(tmp_path / "missing"), "--trackers", "holosoma-loco"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "SKM601" in err and not (tmp_path / "missing").exists()
+    assert err.count("\n") == 1 and "SKM001" in err and not (tmp_path / "missing").exists()  # a missing input
     assert main(["library", "check-tracking", str(path), "--trackers", "holosoma-loco", "--ids", "nope/*"]) == 1
     assert "SKM602" in capsys.readouterr().err
     assert _digest(path) == before

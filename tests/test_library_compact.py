@@ -187,8 +187,8 @@ def test_cli_rm_and_compact_json(prepared, tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["rows_freed"] > 0 and doc["generation"] == doc["generation_before"] + 1
     assert len(Library(path)) == len(keep) - 2 and all(r.is_valid() for r in validate_path(path))
-    assert main(["library", "compact", str(tmp_path / "missing.skm-lib")]) == 1
-    assert "SKM601" in capsys.readouterr().err and not (tmp_path / "missing.skm-lib").exists()
+    assert main(["library", "compact", str(tmp_path / "missing.skm-lib")]) == 2
+    assert "SKM001" in capsys.readouterr().err and not (tmp_path / "missing.skm-lib").exists()  # a missing input
     with pytest.raises(SystemExit):  # the help states the guarantee
         main(["library", "compact", "--help"])
     assert "never a mix" in capsys.readouterr().out

@@ -356,7 +356,7 @@ def test_screenshots_show_the_robot_and_differ_by_frame(squat, headless_viewer, 
     shots = {}
     for frame in (0, deepest):
         png = tmp_path / f"squat_{frame}.png"
-        out = view(capsys, str(path), "--rrd", str(tmp_path / "squat.rrd"), "--screenshot", str(png),
+        out = view(capsys, str(path), "--rrd", str(tmp_path / f"squat_{frame}.rrd"), "--screenshot", str(png),
                    "--frame", str(frame), "--scene-only", "--window-size", "800x600")
         sh = out["screenshot"]
         assert sh["frame"] == frame and sh["time_s"] == pytest.approx(frame / asset.trajectory.fps)
