@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from skillmotion_bench import driver, speed
+from skillmotion_bench import driver, speed_options
 from skillmotion_bench.tasks import MANIFEST
 
 EXPERIMENTS = ("long-horizon", "ablation", "trackers", "sources", "ungated", "library", "speed", "stale", "scale",
@@ -83,7 +83,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler")
     p.add_argument("--json", action="store_true")
-    speed.register(p)
+    speed_options.register(p)
     p.set_defaults(func=run)
 
 
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(measured) if args.json else scale.summary(measured))
         return 0
     if args.experiment == "speed":
-        from skillmotion_bench import provenance
+        from skillmotion_bench import provenance, speed
 
         measured = {**speed.run(args), **provenance.report_stamp(None)}
         print(json.dumps(measured, default=str) if args.json else speed.summary(measured))

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_bench import bench_runner as br
+from skillmotion_bench.speed_options import PARTS
 
 GATE_SEGMENT_S = (3.0, 8.0)
 GATE_SEED = 7
@@ -148,7 +149,6 @@ def measure_compose(*, motions: Path, quick: bool) -> dict[str, Any]:
     return compose_speed_json(motions=motions, repeats=1 if quick else 5)
 
 
-PARTS = ("runner", "compose", "gate")
 
 
 def skipped(part: str) -> dict[str, Any]:
@@ -157,17 +157,6 @@ def skipped(part: str) -> dict[str, Any]:
             "compose": ("ms_8_skills_500_assets_incl_load", "ms_8_skills_3000_assets_incl_load"),
             "gate": ("assets", "s", "speedup_vs_sequential")}[part]
     return {**dict.fromkeys(keys), "missing": "not measured in this run (--parts)"}
-
-
-def register(p: argparse.ArgumentParser) -> None:
-    """The ``bench speed`` options (added to the bench command's parser)."""
-    g = p.add_argument_group("speed")
-    g.add_argument("--quick", action="store_true", help="speed: a small run (4 s of the walk, one repeat, "
-                   "one gate file, compose with one repeat)")
-    g.add_argument("--repeats", type=int, default=3, help="speed: timed runs per configuration, best counts")
-    g.add_argument("--gate-files", type=int, default=3, metavar="N",
-                   help="speed: motion files sampled for the gate (each segmented into 3-8 s pieces; default 3)")
-    g.add_argument("--parts", default=",".join(PARTS), help="speed: which of runner,compose,gate to measure")
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
@@ -200,5 +189,5 @@ def summary(speed: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["GateSpeed", "RunnerSpeed", "measure_compose", "measure_gate", "measure_runner", "register",
+__all__ = ["GateSpeed", "RunnerSpeed", "measure_compose", "measure_gate", "measure_runner",
            "run", "summary"]

@@ -12,7 +12,7 @@ from typing import Any
 from tqdm import tqdm
 
 from runner.jobs import LOG_POLICIES, RunJob, run_jobs
-from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
+from runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 from runner.perturb import PROFILES, perturbation_profile
 from runner.recovery import CONTROLLERS as RECOVERY_CONTROLLERS
 from runner.routing import RoutingError

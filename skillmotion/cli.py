@@ -93,6 +93,7 @@ def _add_missing_extra_command(sub: argparse._SubParsersAction, missing: Any) ->
 
 
 def main(argv: list[str] | None = None) -> int:
+    process_entry = argv is None  # the console script (its process ends with us), not a caller in-process
     argv = list(sys.argv[1:] if argv is None else argv)
     previous = interrupts.install(json_output="--json" in argv)
     try:
@@ -104,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         return interrupts.EXIT_INTERRUPTED
     finally:
         interrupts.restore(previous)
+        if process_entry and not interrupts.interrupted():
+            interrupts.ignore_after_the_command()
 
 
 def _main(argv: list[str]) -> int:

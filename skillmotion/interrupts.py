@@ -48,6 +48,14 @@ def restore(previous: Any) -> None:
     threading.excepthook = hook
 
 
+def ignore_after_the_command() -> None:
+    """Ignore SIGINT once the command has finished, in a process about to exit: the interpreter's teardown
+    resets a Python handler to the default action, so a Ctrl-C in those last milliseconds would kill the
+    process by the signal, without the one line; the work is done by then and nothing is left to stop."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def interrupted() -> bool:
     return bool(_state["interrupted"])
 

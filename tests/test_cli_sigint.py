@@ -19,6 +19,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.shared]
 
 EXE = Path(sys.executable).with_name("skillmotion")
 LINE = "skillmotion: SKM004 interrupted\n"
+PYTHON_STARTING = "Fatal Python error: init_import_site"  # CPython's own report of a SIGINT during its start-up
 BOUND_S = 2.0
 # start-up (imports), the first files, workers busy, commits under way; the early ones repeated, where a
 # hang was rare (once in 9 tries before)
@@ -58,6 +59,8 @@ def test_convert_interrupted_at_several_points(shared_motions, tmp_path):
         code, elapsed, err = _interrupt(argv, delay, tmp_path)
         if code == 0:
             continue  # the rerun finished before the signal
+        if err.startswith(PYTHON_STARTING):
+            continue  # the interpreter itself was still starting: none of the command's code had run yet
         interrupted += 1
         assert code == 130 and err == LINE and elapsed < BOUND_S, (delay, code, elapsed, err)
         if lib.exists():

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from runner.logs.rerun_meshes import DEFAULT_MESHES, MESH_DETAILS
+from runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
 from skillmotion_io.cli.outputs import check_output

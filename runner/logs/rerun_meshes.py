@@ -17,14 +17,13 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
+from runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 from runner.logs.rerun_style import rgba8
 from skillmotion_io.rotations import quat_rotate
 
 DEFAULT_PROFILE = "unitree_g1_29dof"  # the embodiment whose model is used when none is given
 VISUAL_GROUP = 2  # mjlab's g1.xml puts its visual meshes in geom group 2 (collision: group 3)
 MESH_CELL_M = 0.004  # vertex-clustering grid: the G1's STL meshes shrink 4x (197k -> 46k vertices)
-MESH_DETAILS = ("full", "simplified", "none")
-DEFAULT_MESHES = "simplified"
 # The grid each detail clusters on (0: the model's meshes as they are). ``none`` keeps no mesh, but
 # its body shapes are fitted to the simplified ones (the box of a body barely moves).
 _DETAIL_CELL_M = {"full": 0.0, "simplified": MESH_CELL_M, "none": MESH_CELL_M}

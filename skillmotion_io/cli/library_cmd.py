@@ -46,17 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     stats.add_argument("library", type=Path)
     stats.add_argument("--json", action="store_true")
     stats.set_defaults(func=existing_library(run_stats))
-    stand = lsub.add_parser(
-        "add-standing", help="add the standing asset the composer uses for bridges",
-        description="Build a standing pose held for a few seconds from the embodiment profile's home pose, level "
-                    "it onto the floor with forward kinematics, admit it like any asset (label 'stand') and add it "
-                    "to the library. The composer inserts it between skills too different to seam directly.")
-    stand.add_argument("library", type=Path)
-    stand.add_argument("--profile", default="unitree_g1_29dof")
-    stand.add_argument("--seconds", type=args_.SECONDS, default=3.0, help="how long the pose is held (default 3)")
-    stand.add_argument("--force", action="store_true", help="replace a standing asset the library already holds")
-    stand.add_argument("--json", action="store_true")
-    stand.set_defaults(func=run_add_standing)
+    _register_add_standing(lsub)
     rm = lsub.add_parser(
         "rm", aliases=["remove"], help="remove assets by id (their rows stay until 'library compact')",
         description="Remove the assets ID... from LIB in one atomic commit: the index is replaced in one rename, "
@@ -147,6 +137,20 @@ def _row(e: IndexEntry) -> dict[str, Any]:
             "dataset": r["dataset"], "source_kind": r["source_kind"],
             "reasons": orjson.loads(r["execution"] or "{}").get("admission", {}).get("reasons", [])}
 
+
+
+def _register_add_standing(lsub: argparse._SubParsersAction) -> None:
+    stand = lsub.add_parser(
+        "add-standing", help="add the standing asset the composer uses for bridges",
+        description="Build a standing pose held for a few seconds from the embodiment profile's home pose, level "
+                    "it onto the floor with forward kinematics, admit it like any asset (label 'stand') and add it "
+                    "to the library. The composer inserts it between skills too different to seam directly.")
+    stand.add_argument("library", type=Path)
+    stand.add_argument("--profile", default="unitree_g1_29dof")
+    stand.add_argument("--seconds", type=args_.SECONDS, default=3.0, help="how long the pose is held (default 3)")
+    stand.add_argument("--force", action="store_true", help="replace a standing asset the library already holds")
+    stand.add_argument("--json", action="store_true")
+    stand.set_defaults(func=run_add_standing)
 
 
 def existing_library(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
