@@ -39,7 +39,8 @@ class EnvironmentStamp:
         return d
 
 
-def _version(dist: str) -> str | None:
+def installed_version(dist: str) -> str | None:
+    """The installed version of distribution ``dist`` (None: not installed)."""
     try:
         return metadata.version(dist)
     except metadata.PackageNotFoundError:
@@ -67,7 +68,7 @@ def lock_sha256(path: Path = LOCK_FILE) -> str | None:
 def current() -> EnvironmentStamp:
     """This process's stamp (computed once)."""
     return EnvironmentStamp(python=platform.python_version(),
-                            packages={d: _version(d) for d in STAMPED_DISTRIBUTIONS},
+                            packages={d: installed_version(d) for d in STAMPED_DISTRIBUTIONS},
                             cpu=cpu_model(), cores=os.cpu_count() or 1, lock_sha256=lock_sha256())
 
 

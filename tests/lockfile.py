@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import re
 from functools import cache
-from importlib import metadata
 from pathlib import Path
 
 from packaging.utils import canonicalize_name
 
+from skillmotion_io.environment_stamp import STAMPED_DISTRIBUTIONS, installed_version
+
 REPO = Path(__file__).resolve().parents[1]
 LOCK = REPO / "requirements" / "lock.txt"
-# the distributions whose versions decide recorded figures (skillmotion_io.environment_stamp)
-FIGURE_DISTRIBUTIONS = ("numpy", "mujoco", "onnxruntime", "zarr", "mcap", "rerun-sdk", "torch")
+# the distributions whose versions decide recorded figures: those every result's stamp names
+FIGURE_DISTRIBUTIONS = STAMPED_DISTRIBUTIONS
+installed = installed_version
 
 _PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;\\]+)")
 
@@ -30,13 +32,6 @@ def pins() -> dict[str, str]:
         if m:
             out[canonicalize_name(m.group(1))] = m.group(2)
     return out
-
-
-def installed(dist: str) -> str | None:
-    try:
-        return metadata.version(dist)
-    except metadata.PackageNotFoundError:
-        return None
 
 
 def drift(dists: tuple[str, ...] = FIGURE_DISTRIBUTIONS) -> list[str]:
