@@ -147,6 +147,7 @@ def _baseline_open(path: Path) -> dict[str, float]:
     """The same entries as a format-0.2 index.json, and opening it (the previous format, in this process)."""
     import orjson
 
+    from skillmotion_io.library.legacy import legacy_document
     from skillmotion_io.library.store import Library
 
     legacy = path.with_name(path.name.replace(".skm-lib", "-0.2.skm-lib"))
@@ -154,9 +155,7 @@ def _baseline_open(path: Path) -> dict[str, float]:
     legacy.mkdir()
     (legacy / "parts").symlink_to((path / "parts").resolve())
     with Library(path) as lib:
-        doc = {"format_version": "0.2", "kind": "skillmotion-library", "generation": lib.generation,
-               "partitions": {pid: p.to_dict() for pid, p in lib.partitions.items()},
-               "assets": [e.to_dict() for e in lib.entries.values()]}
+        doc = legacy_document(lib.generation, lib.partitions, lib.entries.values())
     (legacy / "index.json").write_bytes(orjson.dumps(doc))
     opens = []
     for _ in range(3):

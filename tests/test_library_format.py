@@ -17,6 +17,7 @@ import pytest
 from skillmotion_io import write_asset
 from skillmotion_io.cli.main import main
 from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.legacy import legacy_document
 from skillmotion_io.library.store import Library
 from skillmotion_io.library.table import metadata_sha256
 from skillmotion_io.synthetic import generated_clip
@@ -121,9 +122,7 @@ def _as_0_2(src: Path, dest: Path) -> Path:
     shutil.copytree(src / "parts", dest / "parts")
     shutil.copy(src / "zarr.json", dest / "zarr.json")
     with Library(src) as lib:
-        doc = {"format_version": "0.2", "kind": "skillmotion-library", "generation": lib.generation,
-               "partitions": {pid: p.to_dict() for pid, p in lib.partitions.items()},
-               "assets": [e.to_dict() for e in lib.entries.values()], "removed": lib.removed}
+        doc = legacy_document(lib.generation, lib.partitions, lib.entries.values(), removed=lib.removed)
     (dest / "index.json").write_bytes(orjson.dumps(doc))
     return dest
 

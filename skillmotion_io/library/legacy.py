@@ -1,4 +1,5 @@
-"""Reading a format-0.2 library: one ``index.json`` holding every asset's metadata.
+"""Reading a format-0.2 library: one ``index.json`` holding every asset's metadata (and, for tests, vectors
+and the benchmark's baseline, the document a 0.2 writer would have left: :func:`legacy_document`).
 
 It is parsed whole and checked for shape: valid JSON of the wrong shape (``[]``, ``null``,
 ``"assets": "x"``, an entry without ``partition``, ``"generation": "two"``) is an SKM601 error
@@ -8,6 +9,7 @@ naming the field, never an internal error. Such a library opens for reading;
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -61,6 +63,18 @@ def _entry(a: Any, k: int, partitions: dict[str, Partition], path: Path) -> Inde
                              profile=ProfileRecord.from_dict(a.get("profile")), checksum=False)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise _bad(path, f"{fld}.metadata malformed ({type(exc).__name__}: {exc})", f"{fld}.metadata") from None
+
+
+def legacy_document(generation: int, partitions: Mapping[str, Partition], entries: Iterable[IndexEntry],
+                    removed: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    """The ``index.json`` document a format-0.2 writer would have left for these partitions and entries
+    (``removed`` only when given: 0.2 writers before removals existed wrote none)."""
+    doc: dict[str, Any] = {"format_version": "0.2", "kind": KIND, "generation": generation,
+                           "partitions": {pid: p.to_dict() for pid, p in partitions.items()},
+                           "assets": [e.to_dict() for e in entries]}
+    if removed is not None:
+        doc["removed"] = removed
+    return doc
 
 
 def read_legacy(root: Path) -> LegacyIndex:

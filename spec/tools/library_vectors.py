@@ -21,6 +21,7 @@ from pathlib import Path
 
 from generate_vectors import clip, deterministic_library
 
+from skillmotion_io.library.legacy import legacy_document
 from skillmotion_io.library.store import Library
 
 LOG = "index/log"
@@ -42,9 +43,7 @@ def _as_0_2(src: Path, dest: Path) -> None:
     shutil.copytree(src / "parts", dest / "parts")
     shutil.copy(src / "zarr.json", dest / "zarr.json")
     with Library(src) as lib:
-        doc = {"format_version": "0.2", "kind": "skillmotion-library", "generation": lib.generation,
-               "partitions": {pid: p.to_dict() for pid, p in lib.partitions.items()},
-               "assets": [e.to_dict() for e in lib.entries.values()]}
+        doc = legacy_document(lib.generation, lib.partitions, lib.entries.values())
     (dest / "index.json").write_text(json.dumps(doc, sort_keys=True) + "\n")
 
 
