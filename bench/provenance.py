@@ -23,8 +23,9 @@ def library_sha256(lib: Path | None) -> str | None:
         return None
     from skillmotion_io.library.store import Library
 
-    with Library(lib) as library:
-        return library_content_hash(dict(library.entries))
+    with Library(lib) as library:  # the index's checksum column: no metadata document is read
+        ids, cols = library.entries.columns(("content_sha256",))
+    return library_content_hash(dict(zip(ids, cols["content_sha256"])))
 
 
 def report_stamp(lib: Path | None) -> dict[str, Any]:

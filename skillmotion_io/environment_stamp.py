@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import os
 import platform
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from functools import cache
 from importlib import metadata
@@ -97,13 +98,11 @@ def differences(recorded: dict[str, Any] | None, now: EnvironmentStamp | None = 
     return out
 
 
-def library_content_hash(entries: dict[str, Any]) -> str:
-    """A library's content hash: SHA-256 over its asset ids and their content checksums, in id order.
-
-    ``entries`` maps asset id to an index entry (anything with ``metadata['trajectory']['content_sha256']``).
-    Two libraries holding the same assets hash the same whatever their layout or history."""
+def library_content_hash(checksums: Mapping[str, str | None]) -> str:
+    """A library's content hash: SHA-256 over its asset ids and their content checksums (``checksums``: id ->
+    content_sha256, as the index's column holds them), in id order. Two libraries holding the same assets hash
+    the same whatever their layout or history."""
     h = hashlib.sha256()
-    for asset_id in sorted(entries):
-        checksum = entries[asset_id].metadata["trajectory"].get("content_sha256", "")
-        h.update(f"{asset_id}\0{checksum}\n".encode())
+    for asset_id in sorted(checksums):
+        h.update(f"{asset_id}\0{checksums[asset_id] or ''}\n".encode())
     return h.hexdigest()
