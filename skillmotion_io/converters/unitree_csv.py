@@ -45,8 +45,8 @@ def read_sidecar(path: Path) -> dict | None:
     return doc if isinstance(doc, dict) and "fps" in doc else None
 
 
-def sidecar_fps(path: Path) -> float | None:
-    side = read_sidecar(path)
+def sidecar_fps(path: Path, side: dict | None) -> float | None:
+    """The rate from ``side`` (the file's sidecar, read once by the caller), else from a dataset manifest."""
     if side is not None:
         fps = side.get("fps")
         return float(fps) if isinstance(fps, int | float) and fps > 0 else None
@@ -89,14 +89,16 @@ class UnitreeCsvConverter(SourceConverter):
         if not np.isfinite(data).all():
             bad = int(np.argwhere(~np.isfinite(data))[0][0])
             raise conversion_error(path, f"non-finite values, first in frame {bad}", field=f"row {bad}")
-        rate = source_rate(path, sidecar_fps(path), fps) or self.default_fps
+        side = read_sidecar(path)
+        rate = source_rate(path, sidecar_fps(path, side), fps) or self.default_fps
         if rate is None or rate <= 0:
             raise conversion_error(path, "the file stores no frame rate: pass --fps or add a sidecar", field="fps")
         quat = unit_quaternions(path, to_wxyz(data[:, 3:7], self.quaternion_order), "root_quat")
-        side = read_sidecar(path) or {}
-        label = side.get("label") if isinstance(side.get("label"), str) and side.get("label") else None
-        aliases = tuple(a for a in side.get("aliases") or () if isinstance(a, str)) if label else ()
-        return [ConvertedClip(label=label, aliases=aliases, source_path=path, fps=float(rate), joint_names=get_profile(profile_name).joint_names,
+        label = (side or {}).get("label")
+        label = label if isinstance(label, str) and label else None
+        aliases = tuple(a for a in (side or {}).get("aliases") or () if isinstance(a, str)) if label else ()
+        return [ConvertedClip(label=label, aliases=aliases, source_path=path, fps=float(rate),
+                              joint_names=get_profile(profile_name).joint_names,
                               joint_pos=data[:, 7:], root_pos=data[:, :3], root_quat_wxyz=quat,
                               facts={"source_profile": profile_name, "quaternion_order": self.quaternion_order,
                                      "root_quat_norm_deviation": quat_norm_deviation(data[:, 3:7])})]
