@@ -7,14 +7,16 @@ BIN := $(VENV)/bin
 
 .PHONY: demo test test-quick test-latest lock lint bench vectors clean vulkan chromium
 
-# mypy over every package under the name it is installed as: spec/ and bench/ install as
-# skillmotion_spec and skillmotion_bench, so they are checked through links of those names. The studies
-# (bench/studies, not installed) run as scripts, so they are checked as the top-level modules they run as.
+# mypy over every package under the name it is installed as. Six folders install under other names
+# (pyproject.toml's package-dir: spec/ as skillmotion_spec, composer/ as skillmotion_composer, ...), and mypy
+# finds modules by folder name, so it reads them through a tree of links named as installed, made from that
+# table (the one place the mapping is written). The studies (bench/studies, not installed) run as scripts, so
+# they are checked as the top-level modules they run as.
 TYPECHECK := build/typecheck
-MYPY = mkdir -p $(TYPECHECK) && ln -sfn ../../spec $(TYPECHECK)/skillmotion_spec && \
-  ln -sfn ../../bench $(TYPECHECK)/skillmotion_bench && \
-  MYPYPATH=$(TYPECHECK) $(BIN)/mypy -p skillmotion_spec -p skillmotion_io -p composer -p runner -p viewer \
-  -p sources -p skillmotion -p skillmotion_bench --exclude /studies/ --ignore-missing-imports && \
+MAPPED = $(shell $(PYTHON) -c 'import tomllib; d = tomllib.load(open("pyproject.toml", "rb"))["tool"]["setuptools"]["package-dir"]; print(" ".join(f"{k}={v}" for k, v in d.items() if k))')
+MYPY = mkdir -p $(TYPECHECK) && for m in $(MAPPED); do ln -sfn ../../$${m\#*=} $(TYPECHECK)/$${m%%=*}; done && \
+  MYPYPATH=$(TYPECHECK) $(BIN)/mypy -p skillmotion_spec -p skillmotion_io -p skillmotion_composer -p skillmotion_runner \
+  -p skillmotion_viewer -p skillmotion_sources -p skillmotion -p skillmotion_bench --exclude /studies/ --ignore-missing-imports && \
   MYPYPATH=$(TYPECHECK):bench/studies $(BIN)/mypy --explicit-package-bases bench/studies --ignore-missing-imports
 
 # Everything installs from the hash-pinned lock (requirements/lock.txt, Python 3.11 on Linux x86_64), through

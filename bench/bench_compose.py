@@ -103,9 +103,9 @@ class ComposeTiming:
 
 def compose_from_disk(path: Path) -> tuple[Any, dict[str, float | int]]:
     """The 8-skill composition as ``skillmotion compose`` does it, from a library not opened yet."""
-    from composer.api import compose_labels
-    from composer.library_source import SkillSource
-    from composer.planner import OfflinePlanner, Vocabulary
+    from skillmotion_composer.api import compose_labels
+    from skillmotion_composer.library_source import SkillSource
+    from skillmotion_composer.planner import OfflinePlanner, Vocabulary
     from skillmotion_io.library.store import Library
 
     c0, t0 = time.process_time(), time.perf_counter()
@@ -165,9 +165,9 @@ def compose_speed_json(*, motions: Path = DEFAULT, repeats: int = 5) -> dict[str
 
 
 def measure(path: Path, repeats: int) -> dict:
-    from composer.api import compose_labels
-    from composer.library_source import SkillSource
-    from composer.planner import OfflinePlanner, Vocabulary
+    from skillmotion_composer.api import compose_labels
+    from skillmotion_composer.library_source import SkillSource
+    from skillmotion_composer.planner import OfflinePlanner, Vocabulary
     from skillmotion_io.library.store import Library
 
     t0 = time.perf_counter()
@@ -189,7 +189,7 @@ def measure(path: Path, repeats: int) -> dict:
         best[method] = min(times)
         if method == "choreo":
             no_metrics = []
-            from composer.compose import Composer
+            from skillmotion_composer.compose import Composer
 
             clips = {label: source.clips_for(label) for label in dict.fromkeys(plan.labels)}
             for _ in range(repeats):
@@ -209,9 +209,9 @@ def _seam_check_ms(source, repeats: int, pairs: int = 256) -> float:
     """Building and checking ``pairs`` candidate quintic seams at once (all three durations each)."""
     import numpy as np
 
-    from composer.choreo import SeamChecker
-    from composer.config import DEFAULT_CONFIG
-    from composer.validation import JointBounds
+    from skillmotion_composer.choreo import SeamChecker
+    from skillmotion_composer.config import DEFAULT_CONFIG
+    from skillmotion_composer.validation import JointBounds
     from skillmotion_io.profiles import get_profile
 
     clips = [c for cs in source.clips.values() for c in cs]

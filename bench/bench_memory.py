@@ -51,8 +51,8 @@ def os_threads() -> int:
 
 
 def child(episodes: int, seconds: float, logged: bool) -> dict:
-    from runner.jobs import RunJob, run_asset
     from skillmotion_io.synthetic import SKILLS, generated_clip
+    from skillmotion_runner.jobs import RunJob, run_asset
 
     asset = generated_clip(SKILLS[0], seconds=seconds, seed=0, created="2026-01-01T00:00:00Z")
     out: dict = {"episodes": episodes, "logged": logged, "rss_mib": {}, "threads": {}}

@@ -65,13 +65,13 @@ class Captured:
 
 
 def capture(clip: Path, tracker: str, work: Path) -> tuple[Captured, Path]:
-    from runner.episode_config import EpisodeConfig
-    from runner.execute import run_episode
-    from runner.jobs import tracker_for
-    from runner.reference import Reference
     from skillmotion_io.codecs import write_asset
     from skillmotion_io.convert_job import SourceFile, convert_file
     from skillmotion_io.io import read_asset
+    from skillmotion_runner.episode_config import EpisodeConfig
+    from skillmotion_runner.execute import run_episode
+    from skillmotion_runner.jobs import tracker_for
+    from skillmotion_runner.reference import Reference
 
     asset = convert_file(SourceFile(path=clip, dataset=clip.parts[-3], licence=None, explicit=True)).assets[0]
     zarr = work / f"{clip.stem}.skm.zarr"
@@ -82,8 +82,8 @@ def capture(clip: Path, tracker: str, work: Path) -> tuple[Captured, Path]:
 
 
 def measure(cap: Captured, work: Path) -> list[dict[str, Any]]:
-    from runner.logs.rerun_log import MESH_DETAILS, RerunEpisodeLogger
-    from runner.logs.testing import rrd_component_rows
+    from skillmotion_runner.logs.rerun_log import MESH_DETAILS, RerunEpisodeLogger
+    from skillmotion_runner.logs.testing import rrd_component_rows
 
     rows = []
     for detail in MESH_DETAILS:

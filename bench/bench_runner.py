@@ -4,12 +4,12 @@ The walk is ../shared/motions/twist2/example_motions/0807_yanjie_walk_003.pkl co
 project's pipeline (``convert_file``, 492 frames, 16.4 s), tracked by ``twist2`` (50 Hz control,
 20 physics steps per control step). What is measured:
 
-* **core loop** (``bare_loop``): the stepping core (``runner.stepping.Episode``) with no observer,
+* **core loop** (``bare_loop``): the stepping core (``skillmotion_runner.stepping.Episode``) with no observer,
   so physics, policy, divergence, contact and fall checks but no metrics, records or logging.
   Real-time factor (RTF) = simulated s / wall s.
 * **runner** (``runner_once``): ``run_episode`` with no loggers, MCAP only, Rerun only, or both
   (files in a temporary directory); wall time is the whole call, loggers' open and close included.
-* **batch** (``batch_loop``): 16 episodes of the walk in lockstep (``runner.batch``) on one or two
+* **batch** (``batch_loop``): 16 episodes of the walk in lockstep (``skillmotion_runner.batch``) on one or two
   cores: simulated s per CPU s (one core) or per wall s (two threads).
 * **memory** (``memory_child``, in a fresh process) and a **profile** (``profile_runner``).
 
@@ -36,18 +36,18 @@ from typing import Any, cast
 
 import numpy as np
 
-from runner.batch import BatchStats, EpisodeJob, run_episodes
-from runner.episode_config import EpisodeConfig
-from runner.execute import run_episode
-from runner.logs.mcap_log import McapEpisodeLogger
-from runner.logs.rerun_log import RerunEpisodeLogger
-from runner.reference import Reference
-from runner.stepping import Episode
-from runner.trackers import make_tracker
-from runner.trackers.base import PolicyTracker, Tracker
 from skillmotion_io import rotations
 from skillmotion_io.build import make_trajectory
 from skillmotion_io.model import Trajectory
+from skillmotion_runner.batch import BatchStats, EpisodeJob, run_episodes
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import run_episode
+from skillmotion_runner.logs.mcap_log import McapEpisodeLogger
+from skillmotion_runner.logs.rerun_log import RerunEpisodeLogger
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers import make_tracker
+from skillmotion_runner.trackers.base import PolicyTracker, Tracker
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_MOTIONS = REPO.parent / "shared" / "motions"
@@ -281,7 +281,7 @@ def batch_loop(reference: Reference, tracker: Tracker, n: int = BATCH, threads: 
 
 
 def _process_batch(motions: Path, clip: str, seconds: float | None, n: int, barrier: Any) -> BatchTiming:
-    from runner.reference import Reference
+    from skillmotion_runner.reference import Reference
 
     walk, name = load_walk(motions, clip)
     reference = Reference(head(walk, seconds) if seconds else walk, name)
@@ -317,7 +317,7 @@ class PhysicsRates:
 
     n: int
     sequential_us: float  # mj_step on each model in turn, this thread
-    threads_us: float  # runner.batch.PhysicsPool: two Python threads (mj_step releases the GIL)
+    threads_us: float  # skillmotion_runner.batch.PhysicsPool: two Python threads (mj_step releases the GIL)
     rollout_us: float  # mujoco.rollout with a persistent two-thread pool, the held control
 
     def to_dict(self) -> dict[str, Any]:
@@ -330,7 +330,7 @@ def physics_rates(reference: Reference, tracker: Tracker, n: int = BATCH, steps:
     import mujoco
     from mujoco import rollout
 
-    from runner.batch import PhysicsPool
+    from skillmotion_runner.batch import PhysicsPool
 
     eps = [Episode(reference, tracker.spec, EpisodeConfig(seed=i, joint_noise_rad=0.01)) for i in range(n)]
     for ep in eps:

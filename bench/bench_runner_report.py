@@ -48,8 +48,8 @@ def run_memory_child(which: str, args: argparse.Namespace) -> dict[str, Any]:
 
 def measure(args: argparse.Namespace) -> dict[str, Any]:
     """Every measurement of the report, as one JSON-ready dict."""
-    from runner.reference import Reference
-    from runner.trackers import make_tracker
+    from skillmotion_runner.reference import Reference
+    from skillmotion_runner.trackers import make_tracker
 
     started = time.perf_counter()
     walk, name = br.load_walk(args.motions, args.clip)

@@ -4,7 +4,7 @@ For the ablation's "without bridge validation" variant: the composer builds its 
 bridges without checking them and the composed asset is executed even when invalid. Each
 episode records what validation would have found: the asset validator's error codes, and,
 per transition segment (seam, bridge, blend), the composer's own relative checks
-(``composer.validation.check_frames``: joint limit, velocity limit, acceleration beyond what
+(``skillmotion_composer.validation.check_frames``: joint limit, velocity limit, acceleration beyond what
 the segment's endpoints already reach).
 """
 
@@ -20,7 +20,7 @@ TRANSITIONS = ("seam", "bridge", "blend")
 
 def broken_bounds(composed: Any, config: Any, embodiment: str) -> dict[str, Any]:
     """``{"asset_codes": [...], "transitions": [{"segment", "kind", "bounds": [...]}], "broken": [...]}``."""
-    from composer.validation import JointBounds, check_frames
+    from skillmotion_composer.validation import JointBounds, check_frames
     from skillmotion_io.profiles import get_profile
 
     asset = composed.asset

@@ -30,7 +30,7 @@ from skillmotion_bench.report import long_horizon_markdown, plots, v2_markdown
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_MOTIONS = REPO.parent / "shared" / "motions"
 RESULTS = REPO / "bench" / "results"
-EPISODES_PER_TASK = 16  # episodes per executor task: one full lockstep batch (runner.batch)
+EPISODES_PER_TASK = 16  # episodes per executor task: one full lockstep batch (skillmotion_runner.batch)
 
 
 def _git_commit() -> str:
@@ -96,7 +96,7 @@ def run_episodes(jobs: list[lh.EpisodeJob], records_path: Path, *, workers: int 
             bar.update(1)
 
         with make_executor(workers, scheduler) as executor:
-            # a task is a lockstep batch of episodes (runner.batch); records still land one by one
+            # a task is a lockstep batch of episodes (skillmotion_runner.batch); records still land one by one
             size = min(EPISODES_PER_TASK, batch_size_for(len(todo), executor, workers))
             map_batched(lh.run_jobs, todo, executor, size, on_done=finished)
     bar.close()
@@ -232,12 +232,12 @@ def _subset(lib: Path, n: int, source_kind: str = "motion_library") -> list[str]
 
 def _run_many(jobs: list[tuple[str, str, str, float | None, int]]) -> list[dict]:
     """(library, asset id, tracker, horizon, seed) -> a compact episode record, for each job; the
-    episodes of each tracker run as one lockstep batch (``runner.batch``)."""
-    from runner.batch import EpisodeJob, run_episodes
-    from runner.episode_config import EpisodeConfig
-    from runner.jobs import tracker_for
-    from runner.reference import Reference
+    episodes of each tracker run as one lockstep batch (``skillmotion_runner.batch``)."""
     from skillmotion_io.library.store import Library
+    from skillmotion_runner.batch import EpisodeJob, run_episodes
+    from skillmotion_runner.episode_config import EpisodeConfig
+    from skillmotion_runner.jobs import tracker_for
+    from skillmotion_runner.reference import Reference
 
     assets = []
     for lib, aid, _, horizon, _ in jobs:
@@ -276,8 +276,8 @@ def _batch(jobs: list, args: Any) -> list[dict]:
 
 def trackers(args: Any) -> dict:
     """Table 3: the same 30 admitted trajectories, at most 3 s each, through every tracker."""
-    from runner.trackers import TRACKERS
     from skillmotion_bench.stats import rate
+    from skillmotion_runner.trackers import TRACKERS
 
     started = time.perf_counter()
     lib = benchmark_library(args)

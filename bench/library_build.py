@@ -7,7 +7,7 @@ the physical admission gate (TWIST2 executes it and its exit):
 1. the real clips of the motion folder, segmented into skill-sized pieces (as the benchmark
    library of :func:`skillmotion_bench.driver.ensure_library` is), and the standing asset;
 2. the fixed LOCO rollout set (its labels are the long-horizon manifest's locomotion labels)
-   and a seeded plan drawn from the wide schedule grammar (:mod:`sources.rl_policy.schedule_plan`);
+   and a seeded plan drawn from the wide schedule grammar (:mod:`skillmotion_sources.rl_policy.schedule_plan`);
 3. samples of the generative model for every label it knows, in rounds of seeds until the
    library holds the target number of admitted assets.
 
@@ -190,8 +190,8 @@ def _standing(lib: Path) -> dict[str, Any]:
 
 
 def _rollouts(lib: Path, rset: Any, workers: int, tick: Callable[[], None], desc: str) -> dict[str, Any]:
-    """The set's rollouts not yet in the library, through :func:`sources.rl_policy.convert_rollouts`."""
-    from sources.rl_policy import convert_rollouts
+    """The set's rollouts not yet in the library, through :func:`skillmotion_sources.rl_policy.convert_rollouts`."""
+    from skillmotion_sources.rl_policy import convert_rollouts
 
     started = _clock()
     have = _present(lib)
@@ -216,8 +216,8 @@ def _rollouts(lib: Path, rset: Any, workers: int, tick: Callable[[], None], desc
 def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
                 enough: Callable[[], bool]) -> dict[str, Any]:
     """Rounds of samples (seed 0, 1, ...) for every label, admitted in jobs, until ``enough()`` or the last round."""
-    from sources import generative
-    from sources.ingest import ingest, status_counts
+    from skillmotion_sources import generative
+    from skillmotion_sources.ingest import ingest, status_counts
 
     started = _clock()
     gen = generative.load_diffusion(None)
@@ -279,8 +279,8 @@ def build_library(scale: Scale, out: Path, motions: Path | Sequence[Path], *, wo
     manifest check.
     """
     from skillmotion_io.atomic import write_bytes_atomic
-    from sources.rl_policy import load_rollout_set
-    from sources.rl_policy.schedule_plan import RolloutPlan
+    from skillmotion_sources.rl_policy import load_rollout_set
+    from skillmotion_sources.rl_policy.schedule_plan import RolloutPlan
 
     started = time.perf_counter()
     load_before = os.getloadavg()[0]

@@ -82,7 +82,7 @@ class EpisodeJob:
 
 
 def bench_config(variant: str):
-    from composer.config import DEFAULT_CONFIG
+    from skillmotion_composer.config import DEFAULT_CONFIG
 
     window = TRANSITION_WINDOW_STEPS * 0.02
     cfg = replace(DEFAULT_CONFIG, hermite_window_s=window, fixed_seam_s=window,
@@ -102,14 +102,14 @@ def bench_composer(variant: str, tracker: str, conditions: str = "nominal"):
     config = replace(config, **CHOREO_ROWS.get(variant, {}))
     if config.verify.candidates <= 0:
         return config, None
-    from composer.verify import load_verifier
+    from skillmotion_composer.verify import load_verifier
 
     return config, load_verifier()
 
 
 @lru_cache(maxsize=2)
 def _source(library: str):
-    from composer.library_source import SkillSource
+    from skillmotion_composer.library_source import SkillSource
     from skillmotion_io.library.store import Library
 
     with Library(library) as lib:
@@ -118,7 +118,7 @@ def _source(library: str):
 
 def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: float | None) -> list[dict]:
     """Score each planned boundary from the composition's segment table and the run's segment outcomes."""
-    from runner.safety import SafetyMetrics
+    from skillmotion_runner.safety import SafetyMetrics
 
     skills = [i for i, s in enumerate(comp.segments) if s.kind == "skill"]
     out = []
@@ -155,12 +155,12 @@ def run_job(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> d
 
 def run_jobs(jobs: list[EpisodeJob], configure: Callable[[Any], Any] | None = None) -> list[dict[str, Any]]:
     """Records of many jobs in one worker: each composed here, the episodes of each tracker run as one
-    lockstep batch (``runner.batch``), each record the one its job gets alone; in job order.
+    lockstep batch (``skillmotion_runner.batch``), each record the one its job gets alone; in job order.
     ``configure``: changes the variant's composer settings (a study's, e.g. ``bench/studies/bridge_trial.py``; the
     benchmark itself passes none)."""
-    from runner.batch import EpisodeJob as BatchJob
-    from runner.batch import run_episodes
-    from runner.jobs import tracker_for
+    from skillmotion_runner.batch import EpisodeJob as BatchJob
+    from skillmotion_runner.batch import run_episodes
+    from skillmotion_runner.jobs import tracker_for
 
     composed = [_compose(job, configure) for job in jobs]
     by_tracker: dict[str, list[int]] = {}
@@ -172,7 +172,7 @@ def run_jobs(jobs: list[EpisodeJob], configure: Callable[[Any], Any] | None = No
             if done.get("error"):
                 c.record.update(success=False, fell=False, error=done["error"], progress=0.0)
                 continue
-            from runner.records import EpisodeRecord
+            from skillmotion_runner.records import EpisodeRecord
 
             _episode_record(replace(job, rrd_dir=None), c, EpisodeRecord.from_dict(done))  # no plain re-run
             rescore(c.record, done)
@@ -206,10 +206,10 @@ def _compose(job: EpisodeJob, configure: Callable[[Any], Any] | None = None) -> 
     """The job's record so far and its composed reference (or the composition's failure, recorded)."""
     import time
 
-    from composer.api import compose_labels
-    from runner.episode_config import EpisodeConfig
-    from runner.perturb import perturbation_profile
-    from runner.reference import Reference
+    from skillmotion_composer.api import compose_labels
+    from skillmotion_runner.episode_config import EpisodeConfig
+    from skillmotion_runner.perturb import perturbation_profile
+    from skillmotion_runner.reference import Reference
 
     started = time.perf_counter()
     record: dict[str, Any] = {"key": job.key, "task_id": job.task_id, "plan": list(job.plan), "method": job.method,
@@ -280,9 +280,9 @@ def _sha(source: Any, asset_id: str) -> str | None:
 
 def _failure_recording(job: EpisodeJob, ref: Any, config: Any) -> str:
     """Run the same (deterministic) episode again with a Rerun logger, for a person to look at."""
-    from runner.execute import run_episode
-    from runner.jobs import tracker_for
-    from runner.logs.rerun_log import RerunEpisodeLogger
+    from skillmotion_runner.execute import run_episode
+    from skillmotion_runner.jobs import tracker_for
+    from skillmotion_runner.logs.rerun_log import RerunEpisodeLogger
 
     name = hashlib.sha256(job.key.encode()).hexdigest()[:10]
     assert job.rrd_dir is not None  # called only for jobs that keep failure recordings

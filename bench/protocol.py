@@ -60,9 +60,9 @@ class Protocol:
 
 def from_args(args: Any) -> Protocol:
     """The protocol of parsed ``bench long-horizon`` options (a usage error for a bad value)."""
-    from runner.perturb import perturbation_profile
-    from runner.trackers import TRACKERS, is_spec_file
     from skillmotion_io.errors import UsageError
+    from skillmotion_runner.perturb import perturbation_profile
+    from skillmotion_runner.trackers import TRACKERS, is_spec_file
 
     budget = BUDGETS[getattr(args, "budget", None) or "full"]
     trackers = tuple(t.strip() for t in str(getattr(args, "tracker", MAIN_TRACKER)).split(",") if t.strip())

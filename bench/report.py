@@ -102,7 +102,7 @@ def _mean_max(cell: dict | None, fmt: str = ".2f") -> str:
 
 def v2_markdown(summary: dict, lengths: list[int], meta: dict[str, Any]) -> str:
     """The v2 protocol's sections: progress and safety, hazard-predicted success, further trackers."""
-    from runner.perturb import perturbation_profile
+    from skillmotion_runner.perturb import perturbation_profile
 
     profile = perturbation_profile(meta.get("perturb", "nominal"))
     seeds = meta.get("seeds") or [meta.get("seed", 0)]

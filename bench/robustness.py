@@ -1,7 +1,7 @@
 """The benchmark's v2 aggregates: repeated trials, hazard-predicted success, progress, safety.
 
 Nominal execution saturates the long-horizon benchmark (every method completes nearly every
-task), so the v2 protocol perturbs execution (``runner.perturb``) and repeats each (task,
+task), so the v2 protocol perturbs execution (``skillmotion_runner.perturb``) and repeats each (task,
 method) K times. What it adds to the summary, per method:
 
 * per-task success fractions over the K seeds, compared between methods on the same tasks by a
@@ -11,7 +11,7 @@ method) K times. What it adds to the summary, per method:
   where the two agree, failures are boundary failures that compound independently; and with the
   in-skill hazard h_s (attempted skills it fell in past their entry), (1 - h)^(L - 1) (1 - h_s)^L;
 * progress: the fraction of a plan's skills completed, per episode, averaged;
-* hardware safety at the boundaries (``runner.safety``): peak joint speed against its limit,
+* hardware safety at the boundaries (``skillmotion_runner.safety``): peak joint speed against its limit,
   time at torque saturation, peak torque, foot slip, over each attempted boundary's window.
 """
 

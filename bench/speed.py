@@ -7,7 +7,7 @@
 
 runner (``bench/bench_runner.py`` measures): the core loop's microseconds per control step on
 the TWIST2 walk, on one core; the runner with MCAP + Rerun logging against it (RTF ratio) and
-against itself without logging (overhead); a batch of 16 walks (``runner.batch``) in simulated
+against itself without logging (overhead); a batch of 16 walks (``skillmotion_runner.batch``) in simulated
 seconds per CPU second on one core, and per wall second on two cores (two physics threads or two
 processes of 8, whichever is faster), each over
 the core loop's simulated seconds per CPU second on one core (targets 1.5 and 2.5). Best of
@@ -64,8 +64,8 @@ def measure_runner(*, motions: Path = br.DEFAULT_MOTIONS, clip: str = br.DEFAULT
                    quick: bool = False) -> RunnerSpeed:
     import tempfile
 
-    from runner.reference import Reference
-    from runner.trackers import make_tracker
+    from skillmotion_runner.reference import Reference
+    from skillmotion_runner.trackers import make_tracker
 
     walk, name = br.load_walk(motions, clip)
     reference = Reference(br.head(walk, QUICK_SECONDS) if quick else walk, name)
@@ -116,8 +116,8 @@ def gate_sample(motions: Path, n_files: int, seed: int = GATE_SEED) -> list[Any]
 
 
 def measure_gate(*, motions: Path = br.DEFAULT_MOTIONS, n_files: int = 3, tracker: str = "twist2") -> GateSpeed:
-    from runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
     from skillmotion_io.convert_job import convert_files
+    from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 
     files = gate_sample(motions, n_files)
     results = convert_files(files, segment_range=GATE_SEGMENT_S)

@@ -54,7 +54,7 @@ def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker
     """Per method: how many plans composed, the first refusals' reasons, the composition time per
     boundary, and for ``choreo+verify`` what its simulation checks cost."""
 
-    from composer.api import compose_labels
+    from skillmotion_composer.api import compose_labels
 
     source = lh._source(str(lib))
     out = {}

@@ -6,13 +6,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from composer.compose import Composer, ComposeResult
-from composer.config import DEFAULT_CONFIG, ComposerConfig
-from composer.errors import CompositionError
-from composer.library_source import SkillSource
-from composer.metrics import reference_metrics
-from composer.plan import Plan
-from composer.verify import TransitionVerifier
+from skillmotion_composer.compose import Composer, ComposeResult
+from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
+from skillmotion_composer.errors import CompositionError
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.metrics import reference_metrics
+from skillmotion_composer.plan import Plan
+from skillmotion_composer.verify import TransitionVerifier
 from skillmotion_io.build import make_asset
 from skillmotion_io.model import Provenance, SkillAsset
 from skillmotion_io.model.composition import Composition
@@ -45,7 +45,7 @@ def compose_labels(labels: list[str], source: SkillSource, *, method: str = "cho
                    asset_id: str | None = None, verifier: TransitionVerifier | None = None,
                    validate: bool = True, fixed_assets: Mapping[str, str] | None = None) -> Composed:
     """Compose ``labels`` from ``source``; with ``config.verify.candidates`` > 0 and a ``verifier``
-    (``composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation.
+    (``skillmotion_composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation.
 
     The composed asset is validated and refused (``CompositionError``) when invalid; ``validate=False``
     (the benchmark's "without bridge validation" ablation only) returns it anyway, with the
@@ -102,7 +102,7 @@ def plan_and_compose(library: Path, *, instruction: str | None = None, labels: S
     """Plan ``instruction`` (with ``planner``), or resolve ``labels``, against ``library``'s vocabulary,
     compose the plan from its admitted assets and, given ``output``, write the result there
     (:func:`write_composed`): what ``skillmotion compose`` does."""
-    from composer.planner import Vocabulary, make_planner, plan_from_labels
+    from skillmotion_composer.planner import Vocabulary, make_planner, plan_from_labels
     from skillmotion_io.errors import UsageError
     from skillmotion_io.library.store import Library
 

@@ -2,12 +2,12 @@
 
 Candidates are ranked by the boundary mismatch d plus the execution evidence the
 successor carries for the configured tracker, or for its routed tracker when several are
-offered (``composer.evidence``), over entry
-frames where the robot is supported (``composer.entry``). The CHOREO paper's rule then picks
+offered (``skillmotion_composer.evidence``), over entry
+frames where the robot is supported (``skillmotion_composer.entry``). The CHOREO paper's rule then picks
 the transition of each candidate in ranked order: a quintic seam when d < delta, else
 a standing bridge. Seams are built for hundreds of candidates at once, at several
 durations, bent smoothly away from joint stops, and judged by what they add beyond
-their endpoints (``composer.validation``). The first candidate whose transition passes
+their endpoints (``skillmotion_composer.validation``). The first candidate whose transition passes
 wins. When none passes, the least-violating one is used and the boundary says so: a
 plan that plain concatenation can compose is never refused.
 """
@@ -20,15 +20,20 @@ from operator import itemgetter
 
 import numpy as np
 
-from composer.clip import Clip
-from composer.config import ComposerConfig
-from composer.cost import mismatch, mismatch_matrix, stack_states
-from composer.entry import supported_entries, supported_entries_of, supported_entry, supported_frames
-from composer.evidence import ExecutionEvidence, offstart_penalties, predicted_error, route
-from composer.seams import quintic_seams, seam_durations
-from composer.transition_risk import PriorRiskModel, choose_option
-from composer.transitions import QUINTIC_PEAK_SPEED, FamilyBuilder, TransitionOption
-from composer.validation import JointBounds, bend_into_limits, check_batch
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.config import ComposerConfig
+from skillmotion_composer.cost import mismatch, mismatch_matrix, stack_states
+from skillmotion_composer.entry import (
+    supported_entries,
+    supported_entries_of,
+    supported_entry,
+    supported_frames,
+)
+from skillmotion_composer.evidence import ExecutionEvidence, offstart_penalties, predicted_error, route
+from skillmotion_composer.seams import quintic_seams, seam_durations
+from skillmotion_composer.transition_risk import PriorRiskModel, choose_option
+from skillmotion_composer.transitions import QUINTIC_PEAK_SPEED, FamilyBuilder, TransitionOption
+from skillmotion_composer.validation import JointBounds, bend_into_limits, check_batch
 
 MAX_REJECTED_RECORDED = 8
 
@@ -58,7 +63,7 @@ class Choice:
     warnings: tuple[str, ...] = ()
     rejected: tuple[str, ...] = field(default=())
     half_life_s: float | None = None  # blend: the offset's half-life
-    risk: float | None = None  # the estimated probability of failing at this boundary (``composer.transition_risk``)
+    risk: float | None = None  # the estimated probability of failing at this boundary (``skillmotion_composer.transition_risk``)
     risk_source: str | None = None  # which model estimated it, for which conditions and tracker
     family: tuple[Choice, ...] = ()  # the pair's other transitions, least risky first (for verification by draws)
 
@@ -290,7 +295,7 @@ class BoundarySearch:
     def by_risk(self, prev: Clip, ch: Choice, bridge_in: dict[int, SeamPlan], bridge_out: dict[int, SeamPlan],
                 exits: list[int], entries: list[tuple[Clip, int]]) -> Choice:
         """The choice with the transition of least estimated risk for its splice pair, under the declared
-        conditions, from the whole family (``composer.transitions``): the paper's choice unless another is
+        conditions, from the whole family (``skillmotion_composer.transitions``): the paper's choice unless another is
         safer by more than the tolerance."""
         cfg, fps, c, b = self.cfg, prev.fps, ch.clip, ch.entry_frame
         model = PriorRiskModel(cfg.risk, cfg.conditions, self.tracker_of(c))

@@ -8,7 +8,7 @@ frames are read on first use, when it is spliced. Both give the same states, bit
 Feasible exits follow the admission gate's exit check (``boundary.exit.feasibility``):
 when leaving at the last frame was not survivable, only frames up to the latest
 feasible one are offered; when none was, the clip cannot be left at all. That field holds one
-tracker's check; ``composer.evidence.feasible_exits`` applies the same rule to the executing tracker's
+tracker's check; ``skillmotion_composer.evidence.feasible_exits`` applies the same rule to the executing tracker's
 own ``latest_feasible_exit_frame`` where its evidence records one.
 """
 
@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from composer.cost import STATE_FIELDS, BoundaryState
-from composer.errors import CompositionError
+from skillmotion_composer.cost import STATE_FIELDS, BoundaryState
+from skillmotion_composer.errors import CompositionError
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.model.boundary import BoundaryPair
 from skillmotion_io.model.execution import ExecutionDescriptor
@@ -191,7 +191,7 @@ class Clip:
     @cached_property
     def exit_frames(self) -> tuple[int, ...]:
         """Exit candidates the physical check of ``boundary.exit.feasibility`` allows (all of them when no
-        check ran); ``composer.evidence.feasible_exits`` reads the executing tracker's own check first."""
+        check ran); ``skillmotion_composer.evidence.feasible_exits`` reads the executing tracker's own check first."""
         feas = self.boundary.exit.feasibility
         if feas is None or feas.feasible:
             return tuple(self.boundary.exit.candidates)

@@ -9,12 +9,12 @@ asset and entry frame of the successor) and the transition:
   best-evidenced tracker: ``config.RoutingConfig``); d < delta: a quintic seam whose
   length grows with the gap, else a standing bridge (quintic into standing, stand,
   quintic out); transitions are built for hundreds of candidates at once and judged by
-  what they add beyond their endpoints (``composer.choreo``). It never refuses a plan
+  what they add beyond their endpoints (``skillmotion_composer.choreo``). It never refuses a plan
   that plain concatenation composes: failing everything, it takes the least-violating
   candidate and records a warning. For the chosen splice pair it then weighs the whole
   transition family (a cut, inertialization blends, quintic seams from the shortest the
-  joint limits allow, the standing bridge: ``composer.transitions``) by estimated risk under
-  the declared conditions (``ComposerConfig.conditions``; ``composer.transition_risk``):
+  joint limits allow, the standing bridge: ``skillmotion_composer.transitions``) by estimated risk under
+  the declared conditions (``ComposerConfig.conditions``; ``skillmotion_composer.transition_risk``):
   nominally the paper's choice stands, perturbed the least risky one is taken.
 * ``direct``: plain concatenation (last frame, then first frame).
 * ``hermite``: a cubic Hermite seam over a fixed window at every boundary.
@@ -29,13 +29,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from composer.choreo import BoundarySearch, Choice, standing_frames
-from composer.clip import Clip
-from composer.config import DEFAULT_CONFIG, ComposerConfig
-from composer.cost import mismatch
-from composer.errors import CompositionError
-from composer.evidence import feasible_exits
-from composer.program import (
+from skillmotion_composer.choreo import BoundarySearch, Choice, standing_frames
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
+from skillmotion_composer.cost import mismatch
+from skillmotion_composer.errors import CompositionError
+from skillmotion_composer.evidence import feasible_exits
+from skillmotion_composer.program import (
     Piece,
     Placed,
     Program,
@@ -46,9 +46,9 @@ from composer.program import (
     seam_piece,
     skill_piece,
 )
-from composer.transitions import FamilyBuilder, blend_frames
-from composer.validation import JointBounds, bend_into_limits, widened_limits
-from composer.verify import DrawVerifier, TransitionVerifier
+from skillmotion_composer.transitions import FamilyBuilder, blend_frames
+from skillmotion_composer.validation import JointBounds, bend_into_limits, widened_limits
+from skillmotion_composer.verify import DrawVerifier, TransitionVerifier
 from skillmotion_io.model import Trajectory
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
 from skillmotion_io.profiles import get_profile
@@ -250,7 +250,7 @@ class Composer:
 
     def _inertialization(self, placed: Placed, ch: Choice) -> tuple[Placed, list, float, int]:
         """The successor from its entry frame at once, the offset from the exit state decaying with the chosen
-        half-life (``composer.transitions``), bent away from joint stops as CHOREO's seams are."""
+        half-life (``skillmotion_composer.transitions``), bent away from joint stops as CHOREO's seams are."""
         assert ch.half_life_s is not None
         c, b, h = ch.clip, ch.entry_frame, ch.half_life_s
         nxt = place_after(placed, ch.exit_frame, c, b, 1.0 / c.fps)

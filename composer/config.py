@@ -121,7 +121,7 @@ class SearchConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class VerifyConfig:
-    """Simulation check of candidates (``composer.verify``): off unless ``candidates`` > 0 and a
+    """Simulation check of candidates (``skillmotion_composer.verify``): off unless ``candidates`` > 0 and a
     verifier is given. Runs when the best candidate's successor has no evidence for the tracker,
     or the runner-up scores within ``margin`` of it."""
 
@@ -151,7 +151,7 @@ class RoutingConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class FamilyConfig:
-    """The transition family CHOREO chooses from at each boundary (``composer.transitions``): a cut,
+    """The transition family CHOREO chooses from at each boundary (``skillmotion_composer.transitions``): a cut,
     inertialization blends of these half-lives, quintic seams of the shortest duration the joint
     limits allow times each factor (up to the longest seam the CHOREO rule may stretch to), and
     the standing bridge."""
@@ -162,7 +162,7 @@ class FamilyConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class RiskConfig:
-    """The prior transition-risk model (``composer.transition_risk``): per boundary,
+    """The prior transition-risk model (``skillmotion_composer.transition_risk``): per boundary,
         hazard = exposure * sum(d x seconds of synthetic reference) + switch * d * min(1, peak speed fraction),
         risk = 1 - exp(-hazard),
     with one coefficient pair for nominal execution and one for perturbed execution (any of the

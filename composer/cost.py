@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from composer.config import DEFAULT_COST, CostConfig
+from skillmotion_composer.config import DEFAULT_COST, CostConfig
 
 
 @dataclass(frozen=True, eq=False)

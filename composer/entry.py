@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from composer.clip import Clip
-from composer.config import EntryConfig
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.config import EntryConfig
 from skillmotion_io.motion_state import supported
 
 

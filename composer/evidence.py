@@ -20,8 +20,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from composer.clip import Clip, exits_up_to
-from composer.config import EvidenceConfig
+from skillmotion_composer.clip import Clip, exits_up_to
+from skillmotion_composer.config import EvidenceConfig
 from skillmotion_io.admission import RAN, TRACKABILITY_CHECK
 from skillmotion_io.model.boundary import BoundaryPair
 from skillmotion_io.model.execution import ExecutionDescriptor

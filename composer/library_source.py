@@ -18,8 +18,8 @@ from typing import Any
 
 import orjson
 
-from composer.clip import Clip
-from composer.errors import CompositionError
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.errors import CompositionError
 from skillmotion_io.library.profiles import read_profiles
 from skillmotion_io.library.store import IndexEntry, Library
 from skillmotion_io.standing import STANDING_LABEL

@@ -1,10 +1,10 @@
 """The LLM planner: any OpenAI-compatible chat-completions endpoint turns an instruction into a plan.
 
 It exists for instructions the offline rules cannot read (free paraphrase). The model sees only the
-library's labels and aliases and must reply with JSON of :data:`composer.plan.PLAN_SCHEMA`; the reply
+library's labels and aliases and must reply with JSON of :data:`skillmotion_composer.plan.PLAN_SCHEMA`; the reply
 is validated against that schema and the vocabulary (:func:`parse_plan_reply`), an invalid reply gets
 exactly one retry that shows the model its error, and then the planner fails with a
-:class:`composer.errors.PlanningError`. It never falls back to the offline planner: a plan the user did
+:class:`skillmotion_composer.errors.PlanningError`. It never falls back to the offline planner: a plan the user did
 not ask for is worse than a clear error. The HTTP client (:class:`ChatClient`) uses only the standard
 library, and every transport failure becomes a ``PlanningError`` naming the endpoint.
 """
@@ -20,9 +20,9 @@ from typing import Any
 
 from jsonschema import Draft202012Validator
 
-from composer.errors import PlanningError
-from composer.plan import PLAN_SCHEMA, Plan, PlanStep
-from composer.vocabulary import Vocabulary, nearest_labels, require_vocabulary
+from skillmotion_composer.errors import PlanningError
+from skillmotion_composer.plan import PLAN_SCHEMA, Plan, PlanStep
+from skillmotion_composer.vocabulary import Vocabulary, nearest_labels, require_vocabulary
 
 __all__ = ["ChatClient", "LlmPlanner", "parse_plan_reply"]
 

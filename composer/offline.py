@@ -4,8 +4,8 @@
 service get the same plan for the same instruction and library every time. It splits on sequencing
 words and punctuation ("walk forward, then squat, then wave twice"), never inside a label or alias
 that contains such a word ("rock and roll"), reads repetition counts ("twice", "3 times", "x2"), and
-resolves each step through :mod:`composer.vocabulary`. It does not understand free paraphrase; that
-is what :class:`composer.llm.LlmPlanner` is for.
+resolves each step through :mod:`skillmotion_composer.vocabulary`. It does not understand free paraphrase; that
+is what :class:`skillmotion_composer.llm.LlmPlanner` is for.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from composer.errors import PlanningError
-from composer.plan import Plan, PlanStep
-from composer.vocabulary import Vocabulary, phrase_key, require_vocabulary, resolve_phrase, tokens
+from skillmotion_composer.errors import PlanningError
+from skillmotion_composer.plan import Plan, PlanStep
+from skillmotion_composer.vocabulary import Vocabulary, phrase_key, require_vocabulary, resolve_phrase, tokens
 
 __all__ = ["MAX_REPEAT", "SEQUENCING_PHRASES", "STRIP_CHARS", "OfflinePlanner", "split_instruction"]
 
@@ -100,7 +100,7 @@ class OfflinePlanner:
 
     It needs no network and no model, which is what tests, CI and offline robots need; it understands
     sequencing words, repetitions, aliases and typos, not free paraphrase (use
-    :class:`composer.llm.LlmPlanner`).
+    :class:`skillmotion_composer.llm.LlmPlanner`).
     """
 
     name = "offline"

@@ -1,7 +1,7 @@
 """What a planner produces: a :class:`Plan` of ordered library labels.
 
-Every planner (the offline sentence splitter in :mod:`composer.offline`, the LLM client in
-:mod:`composer.llm`, the ``--plan a,b`` path in :mod:`composer.planner`) returns the same types, so the
+Every planner (the offline sentence splitter in :mod:`skillmotion_composer.offline`, the LLM client in
+:mod:`skillmotion_composer.llm`, the ``--plan a,b`` path in :mod:`skillmotion_composer.planner`) returns the same types, so the
 later stages of the composer and the ``compose --json`` report never depend on which planner ran. The
 types live here, apart from any planner, so that reading or writing a plan imports no parser and no
 HTTP client. :data:`PLAN_SCHEMA` is the fixed shape an LLM planner must reply in.
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 if TYPE_CHECKING:
-    from composer.vocabulary import Vocabulary
+    from skillmotion_composer.vocabulary import Vocabulary
 
 __all__ = ["PLAN_SCHEMA", "Plan", "PlanStep", "Planner"]
 

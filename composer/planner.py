@@ -10,12 +10,12 @@ This module is the stage's front door: :func:`make_planner` (what ``--planner NA
 :func:`plan_from_labels` (what ``--plan a,b,c`` does) and the public names of the modules that do the
 work, re-exported so callers need one import:
 
-- :mod:`composer.plan`: :class:`Plan`, :class:`PlanStep`, :class:`Planner` and :data:`PLAN_SCHEMA`;
-- :mod:`composer.errors`: :class:`PlanningError`;
-- :mod:`composer.vocabulary`: :class:`Vocabulary` and how a phrase resolves to a label;
-- :mod:`composer.offline`: :class:`OfflinePlanner`, deterministic and needing no service, so CI and
+- :mod:`skillmotion_composer.plan`: :class:`Plan`, :class:`PlanStep`, :class:`Planner` and :data:`PLAN_SCHEMA`;
+- :mod:`skillmotion_composer.errors`: :class:`PlanningError`;
+- :mod:`skillmotion_composer.vocabulary`: :class:`Vocabulary` and how a phrase resolves to a label;
+- :mod:`skillmotion_composer.offline`: :class:`OfflinePlanner`, deterministic and needing no service, so CI and
   demos are reproducible;
-- :mod:`composer.llm`: :class:`LlmPlanner`, which asks any OpenAI-compatible chat endpoint and
+- :mod:`skillmotion_composer.llm`: :class:`LlmPlanner`, which asks any OpenAI-compatible chat endpoint and
   validates its reply against the schema and the vocabulary, never falling back silently.
 """
 
@@ -24,11 +24,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from composer.errors import PlanningError
-from composer.llm import LlmPlanner, parse_plan_reply
-from composer.offline import MAX_REPEAT, SEQUENCING_PHRASES, OfflinePlanner
-from composer.plan import PLAN_SCHEMA, Plan, Planner, PlanStep
-from composer.vocabulary import AMBIGUITY_MARGIN, FILLER_WORDS, Vocabulary, require_vocabulary, resolve_phrase
+from skillmotion_composer.errors import PlanningError
+from skillmotion_composer.llm import LlmPlanner, parse_plan_reply
+from skillmotion_composer.offline import MAX_REPEAT, SEQUENCING_PHRASES, OfflinePlanner
+from skillmotion_composer.plan import PLAN_SCHEMA, Plan, Planner, PlanStep
+from skillmotion_composer.vocabulary import (
+    AMBIGUITY_MARGIN,
+    FILLER_WORDS,
+    Vocabulary,
+    require_vocabulary,
+    resolve_phrase,
+)
 
 __all__ = [
     "AMBIGUITY_MARGIN",

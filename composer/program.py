@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from composer.align import alignment_for, planar_transform
-from composer.clip import Clip
-from composer.seams import hermite_seam, quintic_coefficients, quintic_seam, spring_offset
+from skillmotion_composer.align import alignment_for, planar_transform
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.seams import hermite_seam, quintic_coefficients, quintic_seam, spring_offset
 from skillmotion_io import rotations
 from skillmotion_io.build import make_trajectory
 from skillmotion_io.model import Trajectory
@@ -134,7 +134,7 @@ def blend_piece(placed: Placed, start: int, stop: int, a: dict[str, np.ndarray],
 def inertialization_piece(placed: Placed, start: int, stop: int, a: dict[str, np.ndarray], half_life_s: float,
                           q: np.ndarray) -> Piece:
     """CHOREO's inertialization blend: the successor's frames [start, stop) with joints ``q`` (the successor's
-    plus the decaying offset, ``composer.transitions.FamilyBuilder.blend_q``) and the root height's offset
+    plus the decaying offset, ``skillmotion_composer.transitions.FamilyBuilder.blend_q``) and the root height's offset
     from the exit state ``a`` decaying by the same spring (position and vertical velocity continuous)."""
     piece = skill_piece(placed, start, stop)
     c = placed.clip

@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from composer.api import Composed, composed_asset, default_id
-from composer.clip import Clip
-from composer.compose import Composer, ComposeResult
-from composer.config import DEFAULT_CONFIG, ComposerConfig
-from composer.errors import CompositionError
-from composer.library_source import SkillSource
-from composer.program import Placed, Program, skill_piece
+from skillmotion_composer.api import Composed, composed_asset, default_id
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.compose import Composer, ComposeResult
+from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
+from skillmotion_composer.errors import CompositionError
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.program import Placed, Program, skill_piece
 from skillmotion_io import rotations
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.model import Provenance

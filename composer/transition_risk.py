@@ -1,6 +1,6 @@
 """Choosing a boundary's transition by its estimated risk under the declared execution conditions.
 
-The family of a boundary (``composer.transitions``) holds every baseline's kind of transition;
+The family of a boundary (``skillmotion_composer.transitions``) holds every baseline's kind of transition;
 which is safest depends on what execution will meet. Nominally the benchmark records no
 transition of any kind failing, so the CHOREO paper's rule (a quintic seam below delta, else a
 standing bridge) stands. Under latency, weaker motors, pushes and noise, the records show the
@@ -17,8 +17,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from composer.config import RiskConfig
-from composer.transitions import TransitionOption
+from skillmotion_composer.config import RiskConfig
+from skillmotion_composer.transitions import TransitionOption
 
 MODEL_VERSION = "prior-1"
 NOMINAL = "nominal"

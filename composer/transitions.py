@@ -14,9 +14,9 @@ transition between them can be any of:
 * ``bridge``: the standing bridge (a quintic into standing, standing, a quintic out).
 
 Each option is built (where it has frames), bent away from joint stops and checked like
-any CHOREO transition (``composer.validation``), and described by what a risk model needs:
+any CHOREO transition (``skillmotion_composer.validation``), and described by what a risk model needs:
 its seconds of synthetic reference, its mismatch and the peak joint speed it asks of the
-tracker as a fraction of the limit (``composer.transition_risk`` estimates the risk).
+tracker as a fraction of the limit (``skillmotion_composer.transition_risk`` estimates the risk).
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from composer.config import FamilyConfig, ValidationBounds
-from composer.seams import LN2, quintic_seams, spring_offset
-from composer.validation import JointBounds, bend_into_limits, check_batch
+from skillmotion_composer.config import FamilyConfig, ValidationBounds
+from skillmotion_composer.seams import LN2, quintic_seams, spring_offset
+from skillmotion_composer.validation import JointBounds, bend_into_limits, check_batch
 
 QUINTIC_PEAK_SPEED = 1.875  # peak speed of a rest-to-rest quintic over gap/T
 QUINTIC_PEAK_ACC = 5.7735  # peak acceleration of a rest-to-rest quintic over gap/T^2
@@ -89,7 +89,7 @@ def peak_speed_fraction(q: np.ndarray, fps: float, bounds: JointBounds) -> float
 
 
 class FamilyBuilder:
-    """Builds and checks a boundary's cut, blends and seams (the bridge comes from ``composer.choreo``)."""
+    """Builds and checks a boundary's cut, blends and seams (the bridge comes from ``skillmotion_composer.choreo``)."""
 
     def __init__(self, bounds: JointBounds, family: FamilyConfig, limits: ValidationBounds, knee: float,
                  fps: float) -> None:

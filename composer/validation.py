@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from composer.config import ValidationBounds
+from skillmotion_composer.config import ValidationBounds
 from skillmotion_io.profiles import EmbodimentProfile
 
 # scales that put the three kinds of excess on one footing for "least violating" ranking

@@ -13,7 +13,7 @@ from __future__ import annotations
 from importlib.metadata import entry_points
 from typing import Any, Protocol, runtime_checkable
 
-from composer.errors import CompositionError
+from skillmotion_composer.errors import CompositionError
 from skillmotion_io.model import Trajectory
 
 ENTRY_POINT_GROUP = "skillmotion.transition_verifiers"

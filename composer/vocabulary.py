@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from composer.errors import PlanningError
+from skillmotion_composer.errors import PlanningError
 
 __all__ = [
     "AMBIGUITY_MARGIN",

@@ -7,7 +7,7 @@ threads use two cores. Observations are built per episode. Episodes end on their
 (ragged lengths, falls, failures) and a finished slot takes the next job, so the batch
 stays full until the jobs run out.
 
-Each episode is a ``runner.stepping.Episode`` advanced through the same ``apply`` /
+Each episode is a ``skillmotion_runner.stepping.Episode`` advanced through the same ``apply`` /
 ``physics`` / ``after_physics`` calls as ``run_episode``, with its own copy of the
 tracker (``Tracker.fork``: own history, shared weights), own MjData and own random
 generator, so the same seed gives the same record as a single-episode run, bit for bit
@@ -30,13 +30,13 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from runner.episode_config import EpisodeConfig
-from runner.execute import start_episode
-from runner.logs.base import EpisodeLogger
-from runner.records import EpisodeRecord
-from runner.reference import Reference
-from runner.stepping import Episode
-from runner.trackers.base import PolicyInput, PolicyTracker, Tracker
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import start_episode
+from skillmotion_runner.logs.base import EpisodeLogger
+from skillmotion_runner.records import EpisodeRecord
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers.base import PolicyInput, PolicyTracker, Tracker
 
 R = TypeVar("R")
 DEFAULT_SLOTS = 16  # episodes in flight per process: where one TWIST2 ONNX call per step costs least per episode

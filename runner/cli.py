@@ -11,12 +11,6 @@ from typing import Any
 
 from tqdm import tqdm
 
-from runner.jobs import LOG_POLICIES, RunJob, run_jobs
-from runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
-from runner.perturb import PROFILES, perturbation_profile
-from runner.recovery import CONTROLLERS as RECOVERY_CONTROLLERS
-from runner.routing import RoutingError
-from runner.trackers import TRACKERS, is_spec_file
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import (
     EXIT_INVALID,
@@ -30,6 +24,12 @@ from skillmotion_io.cli.common import (
 )
 from skillmotion_io.errors import UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
+from skillmotion_runner.jobs import LOG_POLICIES, RunJob, run_jobs
+from skillmotion_runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
+from skillmotion_runner.perturb import PROFILES, perturbation_profile
+from skillmotion_runner.recovery import CONTROLLERS as RECOVERY_CONTROLLERS
+from skillmotion_runner.routing import RoutingError
+from skillmotion_runner.trackers import TRACKERS, is_spec_file
 
 RUNNABLE = ("admitted", "repaired")
 DEFAULT_TRACKER = "twist2"
@@ -71,7 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="watch every step for a predicted fall; on one, a recovery controller takes over until the "
                         "robot is stable (--recovery-controller); then the tracker resumes the reference, or the "
                         "rest of the plan is composed again from the measured state (from the asset's library, or "
-                        "--library) and the episode goes on; the interrupted skill is retried once (runner.supervise)")
+                        "--library) and the episode goes on; the interrupted skill is retried once (skillmotion_runner.supervise)")
     p.add_argument("--recovery-controller", choices=RECOVERY_CONTROLLERS, default="tracker", metavar="CONTROLLER",
                    help="with --recover: 'tracker' (default) settles the tracker in control to a stand; 'loco' hands "
                         "the robot to holosoma LOCO; 'auto' chooses LOCO where the centre of mass drifts off faster "
@@ -197,8 +197,8 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
 def _check_policy(policy: Path, trackers: list[str]) -> None:
     """A --policy file exists and each tracker can load it: a usage error naming the file, not a parser's
     exception from inside a worker."""
-    from runner.jobs import tracker_for
     from skillmotion_io.errors import SkillMotionError
+    from skillmotion_runner.jobs import tracker_for
 
     if not policy.is_file():
         raise no_input(policy, "no such policy file")
@@ -258,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
         def done(record: dict[str, Any]) -> None:
             bar.update(1)
 
-        # each worker runs a lockstep batch of jobs (runner.batch); the records in job order: the inputs' order,
+        # each worker runs a lockstep batch of jobs (skillmotion_runner.batch); the records in job order: the inputs' order,
         # each input once per tracker (a record's "source" names the file, or the library and id, it ran)
         records = map_batched(run_jobs, jobs, executor, batch_size_for(len(jobs), executor, workers), on_done=done)
     bar.close()

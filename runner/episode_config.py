@@ -1,7 +1,7 @@
 """How one episode is run: its seed, initial-state noise and perturbation, extra time and start state.
 
-It sits below both the stepping core (:mod:`runner.stepping`, which reads it) and the episode
-driver (:mod:`runner.execute`, which takes it), so neither imports the other for it.
+It sits below both the stepping core (:mod:`skillmotion_runner.stepping`, which reads it) and the episode
+driver (:mod:`skillmotion_runner.execute`, which takes it), so neither imports the other for it.
 """
 
 from __future__ import annotations
@@ -16,4 +16,4 @@ class EpisodeConfig:
     extra_time_s: float = 0.0  # keep running (holding the last frame) after the reference ends
     initial_qpos: tuple[float, ...] | None = None  # start here (MuJoCo qpos) instead of the first frame
     initial_qvel: tuple[float, ...] | None = None
-    perturb: str = "nominal"  # a runner.perturb profile, drawn per episode from ``seed``
+    perturb: str = "nominal"  # a skillmotion_runner.perturb profile, drawn per episode from ``seed``

@@ -3,20 +3,20 @@
 The loop is: the tracker turns proprioception and the reference into PD targets;
 MuJoCo's actuators apply the PD law for ``decimation`` physics steps; the state is
 read back, checked for divergence and falls, and handed to the loggers. The steps
-themselves are the stepping core's (``runner.stepping.Episode``), what is added up is
-``runner.metrics``' and the settings are ``runner.episode_config``'s, so an episode run here and
-one run in a batch (``runner.batch``) are the same episode. NaN or diverging physics ends the episode
+themselves are the stepping core's (``skillmotion_runner.stepping.Episode``), what is added up is
+``skillmotion_runner.metrics``' and the settings are ``skillmotion_runner.episode_config``'s, so an episode run here and
+one run in a batch (``skillmotion_runner.batch``) are the same episode. NaN or diverging physics ends the episode
 as a failure with its reason, never an exception.
 """
 
 from __future__ import annotations
 
-from runner.episode_config import EpisodeConfig
-from runner.logs.base import EpisodeLogger
-from runner.metrics import SEAM_KINDS, EpisodeMetrics
-from runner.records import EpisodeRecord
-from runner.reference import Reference
-from runner.stepping import (
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.logs.base import EpisodeLogger
+from skillmotion_runner.metrics import SEAM_KINDS, EpisodeMetrics
+from skillmotion_runner.records import EpisodeRecord
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.stepping import (
     DIVERGENCE_WARNINGS,
     INITIAL_CLEARANCE_M,
     MAX_JOINT_SPEED,
@@ -26,7 +26,7 @@ from runner.stepping import (
     initial_state,
     proprio_of,
 )
-from runner.trackers.base import Tracker
+from skillmotion_runner.trackers.base import Tracker
 
 DEFAULT_EPISODE = EpisodeConfig()  # seed 0, no noise, nominal physics
 

@@ -1,4 +1,4 @@
-"""Will the robot fall? Early signs, before the persistent-fall rule of ``runner.falls`` fires.
+"""Will the robot fall? Early signs, before the persistent-fall rule of ``skillmotion_runner.falls`` fires.
 
 The fall rule waits for its condition (pelvis low, a body on the floor) to hold 0.5 s, and the
 condition itself only arises once the robot is on its way down: too late to catch it. A
@@ -14,7 +14,7 @@ four signs, each judged against the reference so that a squat, a lean or a hop i
   beyond the reference's: the robot rotating as a whole in a way the motion does not. A robot that
   stays more upright than a reference bending and swinging (a lift, a spin) differs from it in
   angular momentum a lot, yet is not falling: under the sim2real profile these two conditions
-  removed every takeover of that kind (``python -m bench.recovery_trial``; see ``runner.settle``);
+  removed every takeover of that kind (``python -m bench.recovery_trial``; see ``skillmotion_runner.settle``);
 * a milder tilt (``joint_tilt_rad``) and a milder rotation (``joint_angmom``) together;
 * no foot on the floor for ``unsupported_s`` while the reference keeps one there.
 
@@ -40,7 +40,7 @@ of the GMT walk that the defaults catch (tests/test_fall_recovery.py) was no lon
 defaults stay; the factor is ``bench.fall_calibration.scaled``.
 
 :class:`ConfirmRule` can ask more than a prediction before the robot is taken from its tracker:
-that the reference-relative fall condition of ``runner.falls`` has begun (the persistent rule not yet
+that the reference-relative fall condition of ``skillmotion_runner.falls`` has begun (the persistent rule not yet
 fired), or that the prediction has held ``hold_s``; ``first_takeover`` judges recorded values
 (with the condition recorded as ``condition`` 0/1) under a rule, as ``first_warning`` does. On the
 benchmark's pushes (``bench long-horizon --perturb push --seeds 2 --budget small``) the predictor alone
@@ -60,11 +60,11 @@ alarm: the fall condition must agree, never time alone (a 0.1 s hold gives 0.32 
 three control steps from the 0.04 s that warned a held-out run). The 250 N shove of the GMT walk is no longer caught.
 
 Those figures are LOCO's, whose takeover costs the tracker's lead and whose false alarms end
-episodes. Since recovery settles the tracker in control instead (``runner.settle``), a false alarm
+episodes. Since recovery settles the tracker in control instead (``skillmotion_runner.settle``), a false alarm
 costs a pause and a retry, while the lead decides the catch: on the 22 falls of the 130-task
 sim2real run (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl
 --falls 22 --completed 0``) settling completed 5 plans taking over at once and 1 with
-``--confirm '{"by_condition": true, "hold_s": 0.1}'``. So the supervisor's default (``runner.supervise.RecoveryPolicy``) takes over at
+``--confirm '{"by_condition": true, "hold_s": 0.1}'``. So the supervisor's default (``skillmotion_runner.supervise.RecoveryPolicy``) takes over at
 the first prediction (``PREDICTOR_ONLY``); ``ConfirmRule()`` remains for studies of
 LOCO. The two conditions on the angular-momentum sign (``own_angmom_min``,
 ``angmom_tilt_excess_min``) were added after the calibration above and were not re-measured on
@@ -80,10 +80,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from runner.config_fields import convert_fields
-from runner.falls import REF_FLOOR_TOLERANCE_M, Persistence
-from runner.reference import RefState
-from runner.scene import Scene
+from skillmotion_runner.config_fields import convert_fields
+from skillmotion_runner.falls import REF_FLOOR_TOLERANCE_M, Persistence
+from skillmotion_runner.reference import RefState
+from skillmotion_runner.scene import Scene
 
 PELVIS_BODY = 1  # the floating base: its subtree is the whole robot
 FOOT_GEOM_MARK = "_foot"  # the foot collision geoms: left_foot1_collision ... right_foot7_collision
@@ -217,7 +217,7 @@ def first_warning(series: Sequence[Mapping[str, float]], cfg: PredictorConfig) -
 @dataclass(frozen=True, kw_only=True)
 class ConfirmRule:
     """When a prediction becomes a takeover: at once (``by_condition`` False, ``hold_s`` 0); when the fall
-    condition of ``runner.falls`` holds at the same step (``by_condition``); or once the prediction has
+    condition of ``skillmotion_runner.falls`` holds at the same step (``by_condition``); or once the prediction has
     been issued for ``hold_s`` (inf: never by time alone). The default takes over only where the fall
     condition agrees (module docstring: no held-out false alarm, and every confirmed rule measured
     caught the same, none)."""

@@ -2,7 +2,7 @@
 
 A job names its asset (a file, or an id in a library), the tracker and the logging
 policy; the worker loads everything itself. A worker is handed a list of jobs
-(``run_jobs``) and runs them as lockstep batches (``runner.batch``), so the shared
+(``run_jobs``) and runs them as lockstep batches (``skillmotion_runner.batch``), so the shared
 executor (local processes or Dask) distributes batches. Results are plain dicts (the
 episode record), so they cross process and Dask boundaries unchanged.
 """
@@ -15,12 +15,12 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from runner.execute import EpisodeConfig
-from runner.logs.base import EpisodeLogger
-from runner.records import EpisodeRecord
-from runner.reference import Reference
-from runner.trackers import Tracker, make_tracker
 from skillmotion_io.model import SkillAsset
+from skillmotion_runner.execute import EpisodeConfig
+from skillmotion_runner.logs.base import EpisodeLogger
+from skillmotion_runner.records import EpisodeRecord
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.trackers import Tracker, make_tracker
 
 LOG_POLICIES = ("all", "failures", "none")
 
@@ -33,13 +33,13 @@ class RunJob:
     policy_path: str | None = None
     seed: int = 0
     joint_noise_rad: float = 0.0
-    perturb: str = "nominal"  # a runner.perturb profile
+    perturb: str = "nominal"  # a skillmotion_runner.perturb profile
     log_dir: str | None = None  # where logs go when no explicit file is given
     log: str = "all"  # all | failures | none
     rrd: str | None = None  # explicit output files (single runs)
     mcap: str | None = None
-    meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (runner.logs.rerun_meshes.MESH_DETAILS)
-    recover: bool = False  # watch for falls, recover and replan (runner.supervise)
+    meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (skillmotion_runner.logs.rerun_meshes.MESH_DETAILS)
+    recover: bool = False  # watch for falls, recover and replan (skillmotion_runner.supervise)
     recover_with: str = "tracker"  # the recovery controller (RecoveryConfig.controller): tracker, loco or auto
     replan_library: str | None = None  # the library the replanner composes from (default: ``library``)
 
@@ -58,7 +58,7 @@ def tracker_for(name: str, policy_path: str | None = None) -> Tracker:
 def recovery_tracker_for(controller: str) -> Tracker | None:
     """The LOCO tracker a recovery controller (``RecoveryConfig.controller``) may hand the robot to, this
     process's one forked for the episode; None for settling, which keeps the tracker in control."""
-    from runner.recovery import RECOVERY_TRACKER
+    from skillmotion_runner.recovery import RECOVERY_TRACKER
 
     return None if controller == "tracker" else tracker_for(RECOVERY_TRACKER).fork()
 
@@ -95,7 +95,7 @@ def run_job(job: RunJob) -> dict[str, Any]:
 
 
 def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1) -> list[dict[str, Any]]:
-    """Run many jobs in this process, in lockstep batches per tracker (``runner.batch``); results in job
+    """Run many jobs in this process, in lockstep batches per tracker (``skillmotion_runner.batch``); results in job
     order. Never raises for a bad asset (its record says what went wrong)."""
     from skillmotion_io.errors import SkillMotionError
 
@@ -130,7 +130,7 @@ def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
 def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = None,
                threads: int = 1) -> list[dict[str, Any]]:
     """``run_asset`` for many (asset, job) pairs: the jobs of each tracker run as one lockstep batch."""
-    from runner.batch import DEFAULT_SLOTS, run_episodes
+    from skillmotion_runner.batch import DEFAULT_SLOTS, run_episodes
 
     items = list(items)  # the jobs as run (a segment table's tracker replaces the job's)
     out: list[dict[str, Any] | None] = [None] * len(items)
@@ -143,7 +143,7 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
                         f"{job.tracker} (--tracker applies to segments that name none)")
             job = replace(job, tracker=named, policy_path=None)
             items[i] = (asset, job)
-        if job.recover or is_routed(asset, job.tracker):  # one at a time, on the supervisor (runner.supervise)
+        if job.recover or is_routed(asset, job.tracker):  # one at a time, on the supervisor (skillmotion_runner.supervise)
             out[i] = _supervised(asset, job)
             continue
         groups.setdefault((job.tracker, job.policy_path), []).append(i)
@@ -163,7 +163,7 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
 def table_tracker(asset: SkillAsset, default: str) -> str | None:
     """The one tracker a composed asset's segment table has it run with when it does not route (segments
     naming none run ``default``): the named one wins over ``default``; None without a table or when routed."""
-    from runner.routing import segment_trackers
+    from skillmotion_runner.routing import segment_trackers
 
     named = segment_trackers(asset)
     ran = {n or default for n in named} if named is not None else set()
@@ -172,7 +172,7 @@ def table_tracker(asset: SkillAsset, default: str) -> str | None:
 
 def is_routed(asset: SkillAsset, default: str) -> bool:
     """Whether ``asset``'s segments route between trackers (segments naming none run ``default``)."""
-    from runner.routing import segment_trackers
+    from skillmotion_runner.routing import segment_trackers
 
     named = segment_trackers(asset)
     return named is not None and len({n or default for n in named}) > 1
@@ -181,17 +181,17 @@ def is_routed(asset: SkillAsset, default: str) -> bool:
 @lru_cache(maxsize=2)
 def replanner_for(library: str) -> Any:
     """One replanner per process and library (its skill source is loaded once)."""
-    from runner.supervise import load_replanner
+    from skillmotion_runner.supervise import load_replanner
 
     return load_replanner(library)
 
 
 def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
-    """A routed or recovering episode (``runner.supervise``); a tracker a segment names that cannot be
+    """A routed or recovering episode (``skillmotion_runner.supervise``); a tracker a segment names that cannot be
     made is the record's SKM803 error, like a bad asset's."""
-    from runner.routing import RoutedTracker
-    from runner.supervise import DEFAULT_POLICY, run_supervised
     from skillmotion_io.errors import SkillMotionError
+    from skillmotion_runner.routing import RoutedTracker
+    from skillmotion_runner.supervise import DEFAULT_POLICY, run_supervised
 
     reference = Reference.of_asset(asset)
     try:
@@ -223,7 +223,7 @@ def _episode_job(asset: SkillAsset, job: RunJob) -> tuple[Any, tuple[Path | None
     """The batch driver's job for ``asset`` under ``job`` (its loggers made when it starts), and its log paths."""
     from functools import partial
 
-    from runner.batch import EpisodeJob
+    from skillmotion_runner.batch import EpisodeJob
 
     rrd, mcap = _log_paths(job, asset.id)
     config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
@@ -233,12 +233,12 @@ def _episode_job(asset: SkillAsset, job: RunJob) -> tuple[Any, tuple[Path | None
 def _loggers(job: RunJob, rrd: Path | None, mcap: Path | None) -> tuple[EpisodeLogger, ...]:
     loggers: list[EpisodeLogger] = []
     if mcap is not None:
-        from runner.logs.mcap_log import McapEpisodeLogger
+        from skillmotion_runner.logs.mcap_log import McapEpisodeLogger
 
         mcap.parent.mkdir(parents=True, exist_ok=True)
         loggers.append(McapEpisodeLogger(mcap))
     if rrd is not None:
-        from runner.logs.rerun_log import RerunEpisodeLogger
+        from skillmotion_runner.logs.rerun_log import RerunEpisodeLogger
 
         rrd.parent.mkdir(parents=True, exist_ok=True)
         loggers.append(RerunEpisodeLogger(rrd, meshes=job.meshes))

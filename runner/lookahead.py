@@ -1,6 +1,6 @@
 """Look-ahead: before recovery takes the robot, simulate the tracker going on, on the nominal model.
 
-The fall predictor (``runner.fall_predict``) reads signs of one instant against the reference.
+The fall predictor (``skillmotion_runner.fall_predict``) reads signs of one instant against the reference.
 A deep squat the robot is late out of, or a lean it corrects a moment later, looks like the start
 of a fall, and a takeover there can turn a run the tracker would have finished into a fall: the
 settle reference pulls a robot out of a crouch toward a stand. The look-ahead
@@ -8,12 +8,12 @@ confirms a prediction by a rollout instead. From the robot's measured state, a c
 in control (``Tracker.clone``: its history and last action too) follows the episode's own reference
 for ``horizon_s`` on the *nominal* model of the tracker's spec. It never uses the episode's drawn
 dynamics, action delay, noise or future pushes, which a real robot would not know either. The
-takeover goes ahead only if the reference-relative fall condition of ``runner.falls`` arises in the
+takeover goes ahead only if the reference-relative fall condition of ``skillmotion_runner.falls`` arises in the
 rollout within the horizon. While a prediction holds and the rollout says the robot stays up, the
 look-ahead is run again every ``every_s``. A routed tracker's switches are not rolled out: the
 tracker active at the prediction goes on alone.
 
-A rollout is one short episode of the stepping core (``runner.stepping.Episode``) started from the
+A rollout is one short episode of the stepping core (``skillmotion_runner.stepping.Episode``) started from the
 measured state, so it costs ``horizon_s`` of simulated time, and it runs only while a prediction holds.
 On the nominal profile it reproduces the episode it was cloned from to the bit (tests/test_lookahead.py).
 
@@ -42,14 +42,14 @@ from typing import Any, cast
 
 import mujoco
 
-from runner.config_fields import convert_fields
-from runner.execute import EpisodeConfig, advance
-from runner.phases import Offset
-from runner.reference import Reference
-from runner.routing import ShiftedReference
-from runner.scene import build_scene
-from runner.stepping import Episode
-from runner.trackers.base import Tracker, TrackerSpec
+from skillmotion_runner.config_fields import convert_fields
+from skillmotion_runner.execute import EpisodeConfig, advance
+from skillmotion_runner.phases import Offset
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.routing import ShiftedReference
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers.base import Tracker, TrackerSpec
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -1,6 +1,6 @@
 """What an episode adds up as it runs, and the record it ends with; the loggers are fed from here.
 
-One :class:`EpisodeMetrics` observes one :class:`runner.stepping.Episode`: per control step
+One :class:`EpisodeMetrics` observes one :class:`skillmotion_runner.stepping.Episode`: per control step
 the joint error, torques and saturation, the per-segment error and joint jumps, segment and
 seam events, and (when loggers are attached) a ``StepRecord``; at the end the
 ``EpisodeRecord``. Whichever driver advanced the episode (one at a time or a batch), the
@@ -13,12 +13,19 @@ import time
 
 import numpy as np
 
-from runner.g1_constants import JOINT_NAMES
-from runner.logs.base import EpisodeLogger
-from runner.records import ENTRY_STEPS, EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
-from runner.reference import Reference
-from runner.safety import SATURATION_FRACTION, SafetyMeter
-from runner.stepping import Episode
+from skillmotion_runner.g1_constants import JOINT_NAMES
+from skillmotion_runner.logs.base import EpisodeLogger
+from skillmotion_runner.records import (
+    ENTRY_STEPS,
+    EpisodeHeader,
+    EpisodeRecord,
+    Event,
+    SegmentOutcome,
+    StepRecord,
+)
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.safety import SATURATION_FRACTION, SafetyMeter
+from skillmotion_runner.stepping import Episode
 
 SEAM_KINDS = ("seam", "bridge", "exit")
 
@@ -55,7 +62,7 @@ class EpisodeMetrics:
     def open(self, ep: Episode) -> None:
         """Before the first step: loggers get the header; the wall clock starts."""
         # a view of the model's force limits: those of the spec in control (a hand-over rewrites them in place,
-        # runner.routing.apply_spec), times the drawn motor strength when perturbed
+        # skillmotion_runner.routing.apply_spec), times the drawn motor strength when perturbed
         self.force_limit = ep.model.actuator_forcerange[:, 1]
         self.safety = SafetyMeter.for_scene(ep.scene, len(self.reference.segments), ep.dt)  # safety hook
         self.prev_q = ep.proprio.q

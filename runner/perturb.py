@@ -26,9 +26,9 @@ from dataclasses import dataclass, replace
 import mujoco
 import numpy as np
 
-from runner.records import Event
-from runner.scene import Scene
-from runner.trackers.base import Proprio
+from skillmotion_runner.records import Event
+from skillmotion_runner.scene import Scene
+from skillmotion_runner.trackers.base import Proprio
 
 PUSH_BODY = "pelvis"
 NEVER = 2**62  # the step of a push that does not come

@@ -1,6 +1,6 @@
 """One episode record over phases: the reference before and after each replan or hand-back.
 
-A supervised episode (``runner.supervise``) runs one MjData on one clock, but its reference
+A supervised episode (``skillmotion_runner.supervise``) runs one MjData on one clock, but its reference
 changes: a replan starts a composed remainder, a hand-back resumes the interrupted reference
 after the recovery's pause. Each is a :class:`Phase` with its own ``EpisodeMetrics`` on a
 reference delayed onto the episode's clock (:class:`Delayed`); :func:`combine` sums them into
@@ -15,13 +15,13 @@ from typing import Any, cast
 
 import numpy as np
 
-from runner.logs.base import EpisodeLogger
-from runner.metrics import EpisodeMetrics
-from runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
-from runner.reference import Reference, RefState
-from runner.routing import RoutedTracker
-from runner.stepping import Episode
-from runner.trackers.base import Proprio, Tracker
+from skillmotion_runner.logs.base import EpisodeLogger
+from skillmotion_runner.metrics import EpisodeMetrics
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
+from skillmotion_runner.reference import Reference, RefState
+from skillmotion_runner.routing import RoutedTracker
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers.base import Proprio, Tracker
 
 
 class Delayed:

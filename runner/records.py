@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from runner.safety import SafetyMetrics
+from skillmotion_runner.safety import SafetyMetrics
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,7 +102,7 @@ class SegmentOutcome:
     reached: bool = True  # execution got to its first frame
     dq_max: float | None = None  # largest per-control-step joint jump of the executed robot inside it
     entry_dq: float | None = None  # the same over its first ENTRY_STEPS steps: the switch into it
-    safety: SafetyMetrics | None = None  # hardware-safety measures over the segment (runner.safety)
+    safety: SafetyMetrics | None = None  # hardware-safety measures over the segment (skillmotion_runner.safety)
     entry_safety: SafetyMetrics | None = None  # the same over its first ENTRY_STEPS steps
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,7 +1,7 @@
 """Executable recovery by holosoma LOCO: when a fall is predicted, LOCO takes over until the robot is stable.
 
 This is the ``"loco"`` controller of ``RecoveryConfig.controller``; the default, ``"tracker"``, keeps the
-tracker in control and settles it to a stand (``runner.settle``, which measured more catches). The
+tracker in control and settles it to a stand (``skillmotion_runner.settle``, which measured more catches). The
 stability rule, the measured state, the replanner interface and plan progress here serve both.
 LOCO is a velocity-command walking policy. Strategies
 (``RecoveryConfig.strategy``):
@@ -34,13 +34,13 @@ term changed the count by at most one. LOCO was trained with other physics than 
 (TWIST2: 1 ms physics, decimation 20, its own PD gains; LOCO: 5 ms, decimation 4, the gains
 of its ONNX metadata, its armature), so ``takeover`` switches the episode's model to LOCO's
 spec and ``hand_back`` back to the spec that was in control, both with
-``runner.routing.apply_spec``: the model must be the episode's private copy
-(``runner.routing.private_scene``), never a shared compiled scene.
+``skillmotion_runner.routing.apply_spec``: the model must be the episode's private copy
+(``skillmotion_runner.routing.private_scene``), never a shared compiled scene.
 
 Stable means, for ``hold_s`` without a break: pelvis angular speed under ``max_ang_speed``,
 pelvis linear speed under ``max_lin_speed``, both feet on the floor, pelvis tilt under
 ``max_tilt_rad`` and pelvis above ``min_pelvis_z``. Not stable within ``timeout_s``, or fallen
-by the persistent-fall rule (``runner.falls``, against a standing pelvis height), is a failed
+by the persistent-fall rule (``skillmotion_runner.falls``, against a standing pelvis height), is a failed
 recovery. Once stable, the episode asks a ``Replanner`` for the rest of its plan, composed
 from the measured state (the application layer implements it with the composer).
 """
@@ -54,23 +54,28 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from runner.config_fields import convert_fields
-from runner.fall_predict import PELVIS_BODY, tilt
-from runner.falls import FallDetector
-from runner.g1_constants import JOINT_NAMES
-from runner.reference import Reference, RefState
-from runner.routing import apply_spec
-from runner.scene import Scene, build_scene
-from runner.stepping import ContactClassifier, proprio_of, step_physics
-from runner.trackers.base import Proprio, Tracker, TrackerSpec
-from runner.trackers.holosoma import LOCO_COMMAND_LIMIT, LOCO_STAND_EPS, LOCO_START_PHASE, HolosomaLocoTracker
 from skillmotion_io import rotations
 from skillmotion_io.build import make_trajectory
+from skillmotion_runner.config_fields import convert_fields
+from skillmotion_runner.fall_predict import PELVIS_BODY, tilt
+from skillmotion_runner.falls import FallDetector
+from skillmotion_runner.g1_constants import JOINT_NAMES
+from skillmotion_runner.reference import Reference, RefState
+from skillmotion_runner.routing import apply_spec
+from skillmotion_runner.scene import Scene, build_scene
+from skillmotion_runner.stepping import ContactClassifier, proprio_of, step_physics
+from skillmotion_runner.trackers.base import Proprio, Tracker, TrackerSpec
+from skillmotion_runner.trackers.holosoma import (
+    LOCO_COMMAND_LIMIT,
+    LOCO_STAND_EPS,
+    LOCO_START_PHASE,
+    HolosomaLocoTracker,
+)
 
 RECOVERY_TRACKER = "holosoma-loco"
 STANDING_PELVIS_Z = 0.75  # m: the pelvis height the fall rule judges a recovering robot against
 STRATEGIES = ("stand", "step")
-CONTROLLERS = ("tracker", "loco", "auto")  # who recovers: the tracker in control settling (runner.settle), or LOCO
+CONTROLLERS = ("tracker", "loco", "auto")  # who recovers: the tracker in control settling (skillmotion_runner.settle), or LOCO
 VELOCITY_SOURCES = ("com", "pelvis")
 WARM_STARTS = ("none", "target", "pose")
 PHASE_STARTS = ("fixed", "lead")
@@ -81,7 +86,7 @@ class RecoveryConfig:
     """When a recovering robot counts as stable, how long it may take, and how LOCO is commanded
     meanwhile (module docstring)."""
 
-    controller: str = "tracker"  # "tracker": the tracker in control settles to a stand (runner.settle); "loco"
+    controller: str = "tracker"  # "tracker": the tracker in control settles to a stand (skillmotion_runner.settle); "loco"
     settle_s: float = 0.8  # s, "tracker": the blend from the measured pose to the standing pose
     step_above_m_s: float = 0.6  # "auto": LOCO where the centre of mass drifts faster than this beyond the reference
     max_ang_speed: float = 0.5  # rad/s, pelvis
@@ -327,13 +332,13 @@ class RecoveryStatus:
 
 class RecoveryController:
     """LOCO on the episode's own model and data, commanded by the config's strategy; ``takeover`` ->
-    ``step`` until not running -> ``hand_back``. The default recovery is ``runner.settle.SettleController``."""
+    ``step`` until not running -> ``hand_back``. The default recovery is ``skillmotion_runner.settle.SettleController``."""
 
     kind = "loco"  # RecoveryConfig.controller
 
     def __init__(self, tracker: Tracker | None = None, config: RecoveryConfig = DEFAULT_RECOVERY) -> None:
         if tracker is None:
-            from runner.trackers import make_tracker
+            from skillmotion_runner.trackers import make_tracker
 
             tracker = make_tracker(RECOVERY_TRACKER)
         self.tracker, self.config = tracker, config
@@ -345,13 +350,13 @@ class RecoveryController:
                  ref_state: RefState | None = None) -> None:
         """Take the robot of ``data`` at episode time ``t`` from the tracker of spec ``in_control``.
 
-        ``scene`` is the episode's private scene (``runner.routing.private_scene``): its model is
+        ``scene`` is the episode's private scene (``skillmotion_runner.routing.private_scene``): its model is
         switched to LOCO's physics until ``hand_back``, both times the episode's drawn motor strength
-        ``motor_factor`` (``runner.perturb.Perturbation.motor_factor``). ``tracker``, the tracker in
+        ``motor_factor`` (``skillmotion_runner.perturb.Perturbation.motor_factor``). ``tracker``, the tracker in
         control, is not used: LOCO replaces it."""
         if scene.model is build_scene(in_control.scene_config()).model:
             raise ValueError("recovery switches the model's physics: give the episode's private scene "
-                             "(runner.routing.private_scene), not a shared one")
+                             "(skillmotion_runner.routing.private_scene), not a shared one")
         self.in_control, self.motor_factor = in_control, motor_factor
         apply_spec(scene.model, self.tracker.spec, motor_factor)
         data.qacc_warmstart[:] = 0.0  # another timestep: the last solution is no warm start there

@@ -17,11 +17,11 @@ from functools import cached_property
 
 import numpy as np
 
-from runner.g1_constants import JOINT_NAMES, PROFILE
-from runner.records import Segment
 from skillmotion_io import rotations
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset, Trajectory
+from skillmotion_runner.g1_constants import JOINT_NAMES, PROFILE
+from skillmotion_runner.records import Segment
 
 MEMO_SIZE = 8
 

@@ -45,12 +45,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from runner.records import Event, Segment
-from runner.reference import Reference, RefState
-from runner.scene import Scene, build_scene
-from runner.trackers import Proprio, Tracker, TrackerSpec, make_tracker
 from skillmotion_io.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
+from skillmotion_runner.records import Event, Segment
+from skillmotion_runner.reference import Reference, RefState
+from skillmotion_runner.scene import Scene, build_scene
+from skillmotion_runner.trackers import Proprio, Tracker, TrackerSpec, make_tracker
 
 TRANSITION_KINDS = ("seam", "bridge", "blend")
 SWITCH_EVENT = "tracker_switch"
@@ -118,10 +118,10 @@ def switch_schedule(segments: Sequence[Segment], trackers: Sequence[str], fps: f
 
 
 def apply_spec(model: mujoco.MjModel, spec: TrackerSpec, motor_factor: np.ndarray | None = None) -> None:
-    """Make ``model`` (a scene built by ``runner.scene``, actuator i on joint i of the tracker order)
+    """Make ``model`` (a scene built by ``skillmotion_runner.scene``, actuator i on joint i of the tracker order)
     simulate ``spec``'s physics: PD gains, force ranges, armature and the physics time step.
 
-    ``motor_factor`` (per actuator; ``runner.perturb.Perturbation.motor_factor``) is the episode's
+    ``motor_factor`` (per actuator; ``skillmotion_runner.perturb.Perturbation.motor_factor``) is the episode's
     drawn motor strength: the gains and force limits are the spec's times it, so a hand-over keeps
     the perturbation instead of replacing it."""
     scale = np.ones(model.nu) if motor_factor is None else np.asarray(motor_factor, dtype=np.float64)

@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from runner.g1_constants import FOOT_BODIES, JOINT_NAMES, PROFILE
 from skillmotion_io.profiles import get_profile
+from skillmotion_runner.g1_constants import FOOT_BODIES, JOINT_NAMES, PROFILE
 
 if TYPE_CHECKING:
-    from runner.scene import Scene
+    from skillmotion_runner.scene import Scene
 
 SATURATION_FRACTION = 0.999  # a motor at this fraction of its force limit is saturated (as the episode record)
 

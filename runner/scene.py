@@ -23,9 +23,9 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from runner.g1_constants import ARMATURE, JOINT_NAMES, PROFILE
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.kinematics import strip_visuals
+from skillmotion_runner.g1_constants import ARMATURE, JOINT_NAMES, PROFILE
 
 FLOOR_NAME = "floor"
 TORSO_BODY = "torso_link"

@@ -2,7 +2,7 @@
 
 A fall predicted under a general whole-body tracker (TWIST2) is mostly the tracker failing to follow a
 motion the perturbed robot cannot make there and then, not the tracker failing to balance. Handing
-the robot to another policy costs the warning's lead: holosoma LOCO (``runner.recovery``) runs other
+the robot to another policy costs the warning's lead: holosoma LOCO (``skillmotion_runner.recovery``) runs other
 physics and a walking gait that needs a swing phase to start (below: 1 of 22 sim2real falls caught).
 The tracker in control keeps the robot instead, reset (as at a routed hand-over) on
 a *settle reference*: from the measured pose at the takeover, the joints blend over ``settle_s``
@@ -46,8 +46,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from runner.fall_predict import FOOT_GEOM_MARK, PELVIS_BODY
-from runner.recovery import (
+from skillmotion_io import rotations
+from skillmotion_runner.fall_predict import FOOT_GEOM_MARK, PELVIS_BODY
+from skillmotion_runner.recovery import (
     DEFAULT_RECOVERY,
     MeasuredState,
     RecoveryConfig,
@@ -55,11 +56,10 @@ from runner.recovery import (
     RecoveryStatus,
     measured_state,
 )
-from runner.reference import RefState
-from runner.scene import Scene
-from runner.stepping import proprio_of
-from runner.trackers.base import Tracker, TrackerSpec
-from skillmotion_io import rotations
+from skillmotion_runner.reference import RefState
+from skillmotion_runner.scene import Scene
+from skillmotion_runner.stepping import proprio_of
+from skillmotion_runner.trackers.base import Tracker, TrackerSpec
 
 
 def smoothstep5(s: float) -> float:

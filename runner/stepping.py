@@ -16,7 +16,7 @@ The split exists so that a driver can hold N episodes and run the policy and the
 for all of them together; the per-episode judgement (divergence, contacts, falls) and what
 is recorded stay here, identical whichever driver advances the episode. NaN or diverging
 physics ends an episode as a failure with its reason, never an exception. Falls are judged
-against the reference (``runner.falls``); a reference without ``lowest_z`` (a command
+against the reference (``skillmotion_runner.falls``); a reference without ``lowest_z`` (a command
 schedule) has every contact count.
 """
 
@@ -28,15 +28,15 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from runner.episode_config import EpisodeConfig
-from runner.falls import FallDetector, Touch
-from runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES
-from runner.perturb import Perturbation
-from runner.records import Event
-from runner.reference import RefState
-from runner.scene import Scene, build_scene
-from runner.trackers.base import Proprio, TrackerSpec
 from skillmotion_io.kinematics import CollisionGeometry
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.falls import FallDetector, Touch
+from skillmotion_runner.g1_constants import BRIEF_CONTACT_BODIES, FOOT_BODIES, FOOT_CONTACT_BODIES
+from skillmotion_runner.perturb import Perturbation
+from skillmotion_runner.records import Event
+from skillmotion_runner.reference import RefState
+from skillmotion_runner.scene import Scene, build_scene
+from skillmotion_runner.trackers.base import Proprio, TrackerSpec
 
 INITIAL_CLEARANCE_M = 0.001  # the lowest collision geometry starts this far above the floor
 MAX_JOINT_SPEED = 100.0  # rad/s (m/s for the root): beyond this the simulation has diverged
@@ -49,7 +49,7 @@ NON_FINITE_TARGETS = "non-finite PD targets (the reference or the policy produce
 
 
 class SteppedReference(Protocol):
-    """What the core reads of a reference (``runner.reference.Reference``, or a command schedule's)."""
+    """What the core reads of a reference (``skillmotion_runner.reference.Reference``, or a command schedule's)."""
 
     name: str
 

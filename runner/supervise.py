@@ -1,23 +1,23 @@
 """Supervised episodes: routed trackers and recovery from predicted falls, in one episode record.
 
-The stepping core (``runner.stepping.Episode``) runs one reference with one tracker. A
+The stepping core (``skillmotion_runner.stepping.Episode``) runs one reference with one tracker. A
 supervisor drives one such episode and, between its control steps:
 
-* hands over between trackers at a routed composition's switches (``runner.routing``), each
+* hands over between trackers at a routed composition's switches (``skillmotion_runner.routing``), each
   switch an event;
 * with a :class:`RecoveryPolicy`, runs a ``FallPredictor`` after every step; on a prediction it
   emits ``fall_predicted``; once the policy's ``ConfirmRule`` confirms it (by default at once: the
   lead decides what can be caught), and where the policy asks for it a look-ahead on the nominal model
-  shows the tracker falling (``runner.lookahead``; else ``fall_dismissed``), the recovery controller
+  shows the tracker falling (``skillmotion_runner.lookahead``; else ``fall_dismissed``), the recovery controller
   takes over (``recovery_takeover``; by default the tracker in control settles to a stand,
-  ``runner.settle``; or holosoma LOCO, ``runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
+  ``skillmotion_runner.settle``; or holosoma LOCO, ``skillmotion_runner.recovery``), and once the robot is stable (``recovery_stable``) either, when it
   stands within ``handback_max_error_rad`` (mean joint error) of the interrupted reference, the
   tracker resumes that reference where it was left, after the recovery's pause
   (``recovery_handback``, no replan), or the ``Replanner`` it was handed composes the
   rest of the plan from the measured state (``replan``); the episode goes on with the same
   MjData, perturbation draw, step counter and loggers, on the replanned reference, so times
   continue and there is one MCAP and one Rerun recording. The interrupted skill is retried once
-  (``runner.recovery.PlanProgress``), played by another asset of its label where the library has
+  (``skillmotion_runner.recovery.PlanProgress``), played by another asset of its label where the library has
   one (the replanner is told to avoid the asset the robot fell in). A prediction in a skill that has
   had its retry takes nothing over: a second interruption could only skip the skill and so fail the
   plan, while the tracker may yet get through. A recovery that fails (timeout, fall) ends the
@@ -43,8 +43,8 @@ from typing import Any, cast
 
 import numpy as np
 
-from runner.execute import EpisodeConfig, advance
-from runner.fall_predict import (
+from skillmotion_runner.execute import EpisodeConfig, advance
+from skillmotion_runner.fall_predict import (
     DEFAULT_CONFIRM,
     DEFAULT_PREDICTOR,
     PREDICTOR_ONLY,
@@ -55,13 +55,21 @@ from runner.fall_predict import (
     PredictorConfig,
     measure,
 )
-from runner.falls import FallDetector
-from runner.logs.base import EpisodeLogger
-from runner.lookahead import NO_LOOKAHEAD, LookaheadConfig, look_ahead
-from runner.metrics import EpisodeMetrics
-from runner.phases import Delayed, Offset, Phase, combine, n_segments, phase_loggers, plan_completed
-from runner.records import EpisodeRecord, Event, SegmentOutcome, StepRecord
-from runner.recovery import (
+from skillmotion_runner.falls import FallDetector
+from skillmotion_runner.logs.base import EpisodeLogger
+from skillmotion_runner.lookahead import NO_LOOKAHEAD, LookaheadConfig, look_ahead
+from skillmotion_runner.metrics import EpisodeMetrics
+from skillmotion_runner.phases import (
+    Delayed,
+    Offset,
+    Phase,
+    combine,
+    n_segments,
+    phase_loggers,
+    plan_completed,
+)
+from skillmotion_runner.records import EpisodeRecord, Event, SegmentOutcome, StepRecord
+from skillmotion_runner.recovery import (
     DEFAULT_RECOVERY,
     MeasuredState,
     PlanProgress,
@@ -71,12 +79,12 @@ from runner.recovery import (
     Replanner,
     interrupted_asset,
 )
-from runner.reference import Reference
-from runner.routing import RoutedTracker, ShiftedReference, apply_spec, private_scene
-from runner.scene import Scene
-from runner.settle import make_controller
-from runner.stepping import Episode, episode_steps
-from runner.trackers.base import Tracker
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.routing import RoutedTracker, ShiftedReference, apply_spec, private_scene
+from skillmotion_runner.scene import Scene
+from skillmotion_runner.settle import make_controller
+from skillmotion_runner.stepping import Episode, episode_steps
+from skillmotion_runner.trackers.base import Tracker
 
 REPLANNER_GROUP = "skillmotion.replanners"  # entry points: name -> factory(library path) -> Replanner
 EVENT_KINDS = ("fall_predicted", "fall_dismissed", "recovery_takeover", "recovery_stable", "recovery_failed",
@@ -96,7 +104,7 @@ class RecoveryPolicy:
     recovery: RecoveryConfig = DEFAULT_RECOVERY
     confirm: ConfirmRule = PREDICTOR_ONLY  # when a prediction takes the robot from its tracker (at once)
     handback_max_error_rad: float = HANDBACK_MAX_ERROR_RAD  # a stable robot this near the reference resumes it
-    lookahead: LookaheadConfig = NO_LOOKAHEAD  # a rollout on the nominal model confirms a takeover (runner.lookahead)
+    lookahead: LookaheadConfig = NO_LOOKAHEAD  # a rollout on the nominal model confirms a takeover (skillmotion_runner.lookahead)
 
     def to_dict(self) -> dict[str, Any]:
         return {"predictor": self.predictor.to_dict(), "recovery": self.recovery.to_dict(),

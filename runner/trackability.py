@@ -5,7 +5,7 @@ standing and a stand (0.5 s + 1.5 s). Measured with TWIST2: jump_degree_level1,
 jump_forward_level4 and kick_level3 survive alone only because the clip stops, and
 fall 0.1-1.7 s after their end. When leaving at the last frame fails, earlier exit
 frames are tried, latest first, so the composer knows where it may still splice out.
-``check_many`` checks many assets with lockstep batches of these episodes (``runner.batch``).
+``check_many`` checks many assets with lockstep batches of these episodes (``skillmotion_runner.batch``).
 """
 
 from __future__ import annotations
@@ -13,16 +13,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from runner.batch import EpisodeJob, run_episodes
-from runner.episode_config import EpisodeConfig
-from runner.records import EpisodeRecord, Segment
-from runner.reference import Reference
-from runner.trackers import make_tracker
 from skillmotion_io.admission import TRACKABILITY_CHECK, TrackabilityResult
 from skillmotion_io.model import Evidence, ExitFeasibility, SkillAsset
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.standing import append_exit_to_standing
 from skillmotion_io.version import LIBRARY_VERSION
+from skillmotion_runner.batch import EpisodeJob, run_episodes
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.records import EpisodeRecord, Segment
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.trackers import make_tracker
 
 
 @dataclass(frozen=True, kw_only=True)

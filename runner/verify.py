@@ -1,4 +1,4 @@
-"""The composer's transition verifier, implemented with the runner (``composer.verify``).
+"""The composer's transition verifier, implemented with the runner (``skillmotion_composer.verify``).
 
 The runner implements the composer's protocol structurally and imports nothing from the
 composer: it is registered as the entry point ``mujoco`` of ``skillmotion.transition_verifiers``.
@@ -13,18 +13,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from runner.episode_config import EpisodeConfig
-from runner.execute import run_episode
-from runner.jobs import tracker_for
-from runner.reference import Reference
 from skillmotion_io.model import Trajectory
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import run_episode
+from skillmotion_runner.jobs import tracker_for
+from skillmotion_runner.reference import Reference
 
 DRAW_NOISE_RAD = 0.02  # initial joint noise of each draw, as the benchmark's repeated trials
 
 
 @dataclass(frozen=True)
 class TransitionRun:
-    """What ``composer.verify.Verification`` reads."""
+    """What ``skillmotion_composer.verify.Verification`` reads."""
 
     survived: bool
     mean_joint_error: float | None
@@ -40,12 +40,12 @@ class MujocoTransitionVerifier:
 
     def draws(self, references: list[Trajectory], *, tracker: str, conditions: str, k: int
               ) -> tuple[list[int], float]:
-        """``composer.verify.DrawVerifier``: every reference under ``k`` draws of the perturbation profile
+        """``skillmotion_composer.verify.DrawVerifier``: every reference under ``k`` draws of the perturbation profile
         ``conditions`` (seeds ``seed`` .. ``seed + k - 1``, 0.02 rad initial joint noise), all in one lockstep
         batch; per reference the draws survived, and the batch's wall time."""
         import time
 
-        from runner.batch import EpisodeJob, run_episodes
+        from skillmotion_runner.batch import EpisodeJob, run_episodes
 
         started = time.perf_counter()
         jobs = [EpisodeJob(Reference(ref, f"verify {i} draw {j}"),

@@ -1,6 +1,6 @@
 """``skillmotion compose``: the composer's command, plus ``--run`` to execute the result.
 
-The composer defines the options and the composition step (:mod:`composer.cli`); executing
+The composer defines the options and the composition step (:mod:`skillmotion_composer.cli`); executing
 the composed reference needs the runner, which the composer never imports, so the command is
 registered here, where both meet: ``--run`` hands the asset as written to
 :func:`skillmotion.pipeline.run_reference`. With ``--json`` the output is one document, the
@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from composer import cli as composer_cli
+from skillmotion_composer import cli as composer_cli
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
 from skillmotion_io.errors import UsageError
@@ -72,7 +72,7 @@ def check_arguments(args: argparse.Namespace) -> None:
 
 def conditions_name(text: str) -> str:
     """``--conditions``: nominal or a perturbation profile the runner knows."""
-    from runner.perturb import PROFILES
+    from skillmotion_runner.perturb import PROFILES
 
     if text not in PROFILES:
         raise argparse.ArgumentTypeError(f"unknown conditions {text!r} (choose from {', '.join(PROFILES)})")
@@ -81,7 +81,7 @@ def conditions_name(text: str) -> str:
 
 def check_trackers(names: tuple[str, ...]) -> None:
     """Every ``--trackers`` name is one the runner knows (before any composing)."""
-    from runner.trackers import TRACKERS, is_spec_file
+    from skillmotion_runner.trackers import TRACKERS, is_spec_file
 
     unknown = [n for n in names if n not in TRACKERS and not is_spec_file(n)]
     if unknown:
@@ -90,11 +90,11 @@ def check_trackers(names: tuple[str, ...]) -> None:
 
 
 def run_tracker(asset: SkillAsset, default: str) -> str:
-    """The tracker ``--run`` is given: the one the segment table runs it with (``runner.jobs.table_tracker``;
+    """The tracker ``--run`` is given: the one the segment table runs it with (``skillmotion_runner.jobs.table_tracker``;
     segments naming none run ``default``), else ``default``. A
-    composition routed between several trackers runs routed (``runner.supervise``: each segment by the
+    composition routed between several trackers runs routed (``skillmotion_runner.supervise``: each segment by the
     tracker it names, handed over inside transitions; segments naming none by ``default``)."""
-    from runner.jobs import table_tracker
+    from skillmotion_runner.jobs import table_tracker
 
     return table_tracker(asset, default) or default
 
@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({**composer_cli.outcome_dict(outcome), "run": record})
     else:
-        from runner.cli import print_single
+        from skillmotion_runner.cli import print_single
 
         print_single(record)
     return EXIT_INVALID if record.get("error") else EXIT_OK

@@ -15,9 +15,8 @@ import argparse
 import os
 from pathlib import Path
 
-from composer.cli import exit_code, outcome_dict, print_outcome
-from runner.cli import print_single
 from skillmotion.pipeline import compose_into, run_reference
+from skillmotion_composer.cli import exit_code, outcome_dict, print_outcome
 from skillmotion_io.admission import admit
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
@@ -29,7 +28,8 @@ from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.synthetic import SKILLS, generated_clip
 from skillmotion_io.validation.validator import validate_path
-from viewer.catalogue.build import CatalogueSummary
+from skillmotion_runner.cli import print_single
+from skillmotion_viewer.catalogue.build import CatalogueSummary
 
 # one clip from each of four datasets, in four formats (unitree-csv, kimodo-csv, gmr-pkl, phc-pkl)
 DEMO_CLIPS = (
@@ -130,8 +130,8 @@ def _check_arguments(args: argparse.Namespace) -> None:
 def write_catalogue(library: Path, site: Path, composed: SkillAsset, logs: list[Path]) -> CatalogueSummary:
     """The composed sequence joins the library through the gate, and the library's catalogue is written
     with the sequence's run logs linked from its card."""
-    from composer.api import write_composed
-    from viewer.catalogue.build import build_catalogue
+    from skillmotion_composer.api import write_composed
+    from skillmotion_viewer.catalogue.build import build_catalogue
 
     written = write_composed(composed, library)
     return build_catalogue(library, site, runs={written.id: [p for p in logs if p.exists()]})

@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING, Any
 from skillmotion_io.model import SkillAsset
 
 if TYPE_CHECKING:
-    from composer.api import ComposeOutcome
-    from composer.config import ComposerConfig
+    from skillmotion_composer.api import ComposeOutcome
+    from skillmotion_composer.config import ComposerConfig
 
 DEFAULT_SEGMENT_S = (3.0, 8.0)  # convert --segment: --min-seconds, --max-seconds
 DEFAULT_PER_LABEL = 5  # skillmotion generate --per-label
@@ -34,7 +34,7 @@ DEFAULT_PER_LABEL = 5  # skillmotion generate --per-label
 
 def _sources() -> tuple[ModuleType, ModuleType]:
     """The RL-policy and the generative source packages (the one place this module imports them)."""
-    from sources import generative, rl_policy
+    from skillmotion_sources import generative, rl_policy
 
     return rl_policy, generative
 
@@ -110,9 +110,9 @@ def compose_into(library: Path, *, instruction: str | None = None, labels: list[
     asset as written."""
     from dataclasses import replace
 
-    from composer.api import plan_and_compose
-    from composer.config import DEFAULT_CONFIG
-    from composer.verify import load_verifier
+    from skillmotion_composer.api import plan_and_compose
+    from skillmotion_composer.config import DEFAULT_CONFIG
+    from skillmotion_composer.verify import load_verifier
 
     cfg = config or DEFAULT_CONFIG
     if verify:
@@ -128,9 +128,9 @@ def run_reference(asset: SkillAsset | str | Path, tracker: str = "twist2", *, rr
     """Execute one asset (in memory, a file, or an id in ``library``) with ``tracker`` and return the
     episode record, as ``skillmotion run ASSET`` does: its logs go to ``rrd`` and ``mcap``, or
     when neither is given both go under ``log_dir``. A bad asset gives a record with ``error``."""
-    from runner.jobs import RunJob, run_asset, run_job
-    from runner.trackers import TRACKERS, is_spec_file
     from skillmotion_io.errors import UsageError
+    from skillmotion_runner.jobs import RunJob, run_asset, run_job
+    from skillmotion_runner.trackers import TRACKERS, is_spec_file
 
     if tracker not in TRACKERS and not is_spec_file(tracker):
         raise UsageError(f"unknown tracker {tracker!r}; known: {', '.join(TRACKERS)}", field="tracker")

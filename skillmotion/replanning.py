@@ -1,7 +1,7 @@
 """The runner's ``Replanner`` implemented with the composer: the rest of a plan from a measured state.
 
 The runner does not import the composer (nor the composer the runner): an episode that
-recovered from a predicted fall is handed a ``runner.recovery.Replanner``, and this adapter,
+recovered from a predicted fall is handed a ``skillmotion_runner.recovery.Replanner``, and this adapter,
 in the application layer, turns the runner's measured state into the composer's start state
 and the composed remainder into the runner's reference.
 """
@@ -14,12 +14,12 @@ from typing import cast
 
 import numpy as np
 
-from composer.api import Composed
-from composer.config import DEFAULT_CONFIG, ComposerConfig
-from composer.library_source import SkillSource
-from composer.replan import StartState, replan_labels
-from runner.recovery import MeasuredState
-from runner.reference import Reference
+from skillmotion_composer.api import Composed
+from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.replan import StartState, replan_labels
+from skillmotion_runner.recovery import MeasuredState
+from skillmotion_runner.reference import Reference
 
 
 class LibraryReplanner:
@@ -53,7 +53,7 @@ class LibraryReplanner:
         for label in remaining:
             for clip in self.source.clips_for(label):
                 return clip.asset.trajectory.joint_names
-        from composer.errors import CompositionError
+        from skillmotion_composer.errors import CompositionError
 
         raise CompositionError(f"no admitted asset carries the label {remaining[0] if remaining else '?'!r}",
                                field="plan")

@@ -2,15 +2,15 @@
 
 Two sources, each a subpackage:
 
-- :mod:`sources.rl_policy`: a pretrained RL policy (default: the holosoma LOCO walking
+- :mod:`skillmotion_sources.rl_policy`: a pretrained RL policy (default: the holosoma LOCO walking
   policy) rolled out in MuJoCo under seeded command schedules; ``skillmotion rollout``.
   It runs on the runner's scene, trackers and fall detector, through their public names.
-- :mod:`sources.generative`: a small label-conditioned motion diffusion model, sampled
+- :mod:`skillmotion_sources.generative`: a small label-conditioned motion diffusion model, sampled
   with onnxruntime and numpy; ``skillmotion generate``. Importing it loads neither torch
   nor MuJoCo (levelling a sample onto the floor loads MuJoCo when it runs); its training
-  script, :mod:`sources.generative.train`, needs the ``gen`` extra (torch).
+  script, :mod:`skillmotion_sources.generative.train`, needs the ``gen`` extra (torch).
 
-Both enter a library the same way (:mod:`sources.ingest`: job, admit, report), so a
+Both enter a library the same way (:mod:`skillmotion_sources.ingest`: job, admit, report), so a
 rollout and a sample are admitted, committed and counted like each other and like a
 converted clip. The package sits above ``skillmotion_io`` and the runner and below the
 application layer; nothing in ``skillmotion_io``, ``composer`` or ``runner`` imports it.

@@ -75,7 +75,7 @@ def add_composed(library: Path) -> str:
 
 def write_runs(folder: Path, asset_id: str) -> list[Path]:
     """Log files named as `skillmotion run` names them (their content does not matter to the catalogue)."""
-    from runner.jobs import safe_name
+    from skillmotion_runner.jobs import safe_name
 
     folder.mkdir(parents=True, exist_ok=True)
     files = [folder / f"{safe_name(asset_id)}.twist2.s0{suffix}" for suffix in (".rrd", ".mcap")]

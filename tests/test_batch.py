@@ -1,4 +1,4 @@
-"""Batched lockstep execution (runner.batch) against single episodes: same seed, same record.
+"""Batched lockstep execution (skillmotion_runner.batch) against single episodes: same seed, same record.
 
 The comparison is bit-identical (``EpisodeRecord.to_dict()`` equal apart from ``wall_s``):
 ONNX Runtime's CPU kernels give each row of a batch the float32 result that row gets alone,
@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runner.batch import PER_EPISODE_NOTE, BatchStats, EpisodeJob, policy_batch, run_episodes
-from runner.episode_config import EpisodeConfig
-from runner.execute import run_episode
-from runner.reference import Reference
-from runner.trackers import make_tracker
 from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.model import Trajectory
+from skillmotion_runner.batch import PER_EPISODE_NOTE, BatchStats, EpisodeJob, policy_batch, run_episodes
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import run_episode
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.trackers import make_tracker
 
 CLIPS = ("twist2/example_motions/0807_yanjie_walk_002.pkl", "gmt/motions/airkick_stand.pkl",
          "gmt/motions/dance.pkl")
@@ -102,8 +102,8 @@ def test_a_batch_one_policy_runs_per_episode_and_says_so(references):
 
 @pytest.mark.slow
 def test_the_gate_checks_many_assets_as_it_checks_each():
-    from runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
     from skillmotion_io.synthetic import generated_clip
+    from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 
     # pd stands about a second: the 0.6 s wave passes alone and tries earlier exits, the 3 s walk fails
     assets = [generated_clip("wave", seconds=0.6, seed=3), generated_clip("walk_forward", seconds=3.0, seed=2),
@@ -122,8 +122,8 @@ def test_the_gate_checks_many_assets_as_it_checks_each():
 
 def test_rollouts_in_a_batch_are_the_rollouts_alone():
     from skillmotion_io.errors import AssetError
-    from sources.rl_policy import Command, CommandSchedule, cached_source
-    from sources.rl_policy.simulate import RolloutRun, simulate, simulate_many
+    from skillmotion_sources.rl_policy import Command, CommandSchedule, cached_source
+    from skillmotion_sources.rl_policy.simulate import RolloutRun, simulate, simulate_many
 
     try:
         source = cached_source("holosoma-loco")

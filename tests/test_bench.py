@@ -130,12 +130,12 @@ def test_unvalidated_composition_is_returned_with_its_findings_and_bounds_record
     broken bounds are recorded; every other caller keeps the refusal."""
     from dataclasses import replace
 
-    import composer.api as api
-    from composer.clip import Clip
-    from composer.errors import CompositionError
-    from composer.library_source import SkillSource
+    import skillmotion_composer.api as api
     from skillmotion_bench import bounds
     from skillmotion_bench.long_horizon import bench_config
+    from skillmotion_composer.clip import Clip
+    from skillmotion_composer.errors import CompositionError
+    from skillmotion_composer.library_source import SkillSource
     from skillmotion_io.admission import admit
     from skillmotion_io.standing import make_standing_asset
 

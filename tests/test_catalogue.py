@@ -14,9 +14,9 @@ from skillmotion.cli import main
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.library.store import Library
 from skillmotion_io.synthetic import generated_clip
-from viewer.catalogue.build import SUMMARY_FILE, build_catalogue, find_runs
-from viewer.catalogue.preview import encode_points, preview_points, sample_frames, skeleton_for
-from viewer.catalogue.quality import floating, longest_run, quality_flags
+from skillmotion_viewer.catalogue.build import SUMMARY_FILE, build_catalogue, find_runs
+from skillmotion_viewer.catalogue.preview import encode_points, preview_points, sample_frames, skeleton_for
+from skillmotion_viewer.catalogue.quality import floating, longest_run, quality_flags
 
 
 @pytest.fixture(scope="module")

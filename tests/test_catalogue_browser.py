@@ -16,8 +16,8 @@ import pytest
 from catalogue_fixtures import QUARANTINED, TRACKED, add_composed, build_library
 
 from skillmotion.cli import build_parser
-from viewer.catalogue.build import build_catalogue
-from viewer.catalogue.headless import LOADED, Browser, find_chromium
+from skillmotion_viewer.catalogue.build import build_catalogue
+from skillmotion_viewer.catalogue.headless import LOADED, Browser, find_chromium
 
 CHROMIUM = find_chromium()
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (make chromium, or apt-get install "
@@ -132,7 +132,7 @@ def _command(page: Browser, kind: str) -> list[str]:
 
 
 def test_the_copied_command_selects_exactly_the_chosen_assets(page, site):
-    from runner.cli import _library_ids
+    from skillmotion_runner.cli import _library_ids
 
     page.evaluate("document.getElementById('select-none').click()")
     _select(page, "generated/walk-1", TRACKED, QUARANTINED)

@@ -8,13 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from composer.choreo import SeamChecker
-from composer.clip import Clip
-from composer.compose import Composer
-from composer.config import DEFAULT_CONFIG, EntryConfig
-from composer.entry import supported_frames
-from composer.evidence import ExecutionEvidence, asset_penalty
-from composer.validation import JointBounds, check_frames
+from skillmotion_composer.choreo import SeamChecker
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.compose import Composer
+from skillmotion_composer.config import DEFAULT_CONFIG, EntryConfig
+from skillmotion_composer.entry import supported_frames
+from skillmotion_composer.evidence import ExecutionEvidence, asset_penalty
+from skillmotion_composer.validation import JointBounds, check_frames
 from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as skillmotion
 from skillmotion_io.convert_job import SourceFile, convert_file
@@ -186,7 +186,7 @@ def test_candidates_without_evidence_are_verified_by_simulation(walks, squat, tw
     """The runner's MuJoCo verifier (an entry point the composer loads) executes the top candidates
     briefly; TWIST2 survives the first one; a PD controller with no policy survives none, and the
     boundary says the ranking stood."""
-    from composer.verify import load_verifier
+    from skillmotion_composer.verify import load_verifier
 
     verifier = load_verifier()
     clips = {"squat": [Clip(squat)], "walk": [Clip(w) for w in walks]}
@@ -207,7 +207,7 @@ def test_the_configured_standing_label_finds_the_bridge_asset(walks, squat, tmp_
     """A library whose standing asset carries another label ('idle pose'): with ``bridge.stand_label`` set to
     it, a boundary that calls for a bridge (delta 0) is bridged; with the default label the composer finds
     no standing asset and seams, saying how to add one."""
-    from composer.api import plan_and_compose
+    from skillmotion_composer.api import plan_and_compose
     from skillmotion_io.library.store import Library
     from skillmotion_io.standing import STANDING_LABEL, make_standing_asset
 
@@ -229,8 +229,8 @@ def test_exits_follow_the_executing_trackers_own_exit_check(walks, squat):
     """The walk's boundary feasibility is TWIST2's (every exit survivable); WBT's own entry says leaving
     survived only from an early frame. Routed to WBT, the walk is left there; routed to TWIST2, it is
     left inside its exit window as before (SPEC.md section 7.1)."""
-    from composer.config import RoutingConfig
-    from composer.evidence import feasible_exits
+    from skillmotion_composer.config import RoutingConfig
+    from skillmotion_composer.evidence import feasible_exits
 
     walk = walks[0]
     last, early = walk.trajectory.num_frames - 1, walk.boundary.exit.candidates[0] - 20

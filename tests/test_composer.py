@@ -10,15 +10,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from composer.align import alignment_for, planar_transform
-from composer.api import compose_labels
-from composer.clip import Clip
-from composer.compose import METHODS, Composer
-from composer.config import DEFAULT_CONFIG, CostConfig
-from composer.cost import BoundaryState, contact_term, mismatch, mismatch_matrix
-from composer.errors import CompositionError
-from composer.library_source import SkillSource
-from composer.seams import evaluate, quintic_coefficients, seam_duration
+from skillmotion_composer.align import alignment_for, planar_transform
+from skillmotion_composer.api import compose_labels
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.compose import METHODS, Composer
+from skillmotion_composer.config import DEFAULT_CONFIG, CostConfig
+from skillmotion_composer.cost import BoundaryState, contact_term, mismatch, mismatch_matrix
+from skillmotion_composer.errors import CompositionError
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.seams import evaluate, quintic_coefficients, seam_duration
 from skillmotion_io import rotations
 from skillmotion_io.admission import admit
 from skillmotion_io.library.store import Library

@@ -1,13 +1,13 @@
-"""Recovery, predictor and look-ahead settings read from JSON-like documents (runner.config_fields): an
+"""Recovery, predictor and look-ahead settings read from JSON-like documents (skillmotion_runner.config_fields): an
 unknown field or an unreadable value is an error that names the field."""
 
 from __future__ import annotations
 
 import pytest
 
-from runner.fall_predict import PredictorConfig
-from runner.lookahead import LookaheadConfig
-from runner.recovery import RecoveryConfig
+from skillmotion_runner.fall_predict import PredictorConfig
+from skillmotion_runner.lookahead import LookaheadConfig
+from skillmotion_runner.recovery import RecoveryConfig
 
 
 def test_config_documents_name_the_field_they_cannot_read():

@@ -10,9 +10,18 @@ import numpy as np
 import pytest
 from fall_prediction import Push, pushed_episode, summary
 
-from runner.fall_predict import DEFAULT_PREDICTOR, Prediction, PredictorConfig, reference_feet_down, tilt
-from runner.falls import PERSIST_STEPS
-from runner.recovery import (
+from skillmotion_io import rotations
+from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.standing import make_standing_asset
+from skillmotion_runner.fall_predict import (
+    DEFAULT_PREDICTOR,
+    Prediction,
+    PredictorConfig,
+    reference_feet_down,
+    tilt,
+)
+from skillmotion_runner.falls import PERSIST_STEPS
+from skillmotion_runner.recovery import (
     DEFAULT_RECOVERY,
     MeasuredState,
     RecoveryConfig,
@@ -21,15 +30,12 @@ from runner.recovery import (
     measured_state,
     standing_reference,
 )
-from runner.reference import Reference
-from runner.routing import private_scene
-from runner.scene import build_scene
-from runner.stepping import initial_state
-from runner.trackers import make_tracker
-from runner.trackers.twist2 import TWIST2_SPEC
-from skillmotion_io import rotations
-from skillmotion_io.convert_job import SourceFile, convert_file
-from skillmotion_io.standing import make_standing_asset
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.routing import private_scene
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.stepping import initial_state
+from skillmotion_runner.trackers import make_tracker
+from skillmotion_runner.trackers.twist2 import TWIST2_SPEC
 
 WALK = "twist2/example_motions/0807_yanjie_walk_008.pkl"
 GMT_WALK = "gmt/motions/walk_stand.pkl"
@@ -180,8 +186,8 @@ def test_measured_state_round_trips():
 
 
 def test_the_interrupted_skill_is_retried_once_then_skipped(wave):
-    from runner.records import Segment
-    from runner.recovery import PlanProgress, current_skill
+    from skillmotion_runner.records import Segment
+    from skillmotion_runner.recovery import PlanProgress, current_skill
 
     n = wave.trajectory.num_frames
     segs = (Segment(name="wave", kind="skill", start_frame=0, end_frame=30),
@@ -198,8 +204,8 @@ def test_the_interrupted_skill_is_retried_once_then_skipped(wave):
 def test_loco_warm_start_continues_from_a_hand_over():
     """The public warm start: LOCO's last action is what commands the given PD targets, with its own
     action scale; a phase starts it walking there, and its first observation carries both."""
-    from runner.stepping import proprio_of
-    from runner.trackers.holosoma import HolosomaLocoTracker
+    from skillmotion_runner.stepping import proprio_of
+    from skillmotion_runner.trackers.holosoma import HolosomaLocoTracker
 
     scene, d = _standing_twist2()
     loco = make_tracker("holosoma-loco")
@@ -216,11 +222,11 @@ def test_loco_warm_start_continues_from_a_hand_over():
 
 
 def test_recorded_signs_judged_again_warn_where_the_live_predictor_did(shared_motions, twist2_policy):
-    """Calibration judges recorded values again (runner.fall_predict.first_warning): under the live
+    """Calibration judges recorded values again (skillmotion_runner.fall_predict.first_warning): under the live
     thresholds it warns at the step the predictor did; higher thresholds warn later or not at all."""
     from fall_calibration import scaled
 
-    from runner.fall_predict import first_warning
+    from skillmotion_runner.fall_predict import first_warning
 
     ref = reference(shared_motions, WALK)
     ep = pushed_episode(ref, make_tracker("twist2"), Push(700.0, 0.0, 1.0, 0.2), with_series=True)
@@ -237,7 +243,7 @@ def test_a_confirmation_rule_takes_over_where_the_condition_agrees_or_the_predic
     """first_takeover on recorded values: a sign from step 2 on, the fall condition from step 9; the
     predictor alone takes over when the sign has persisted (step 6), the condition rule at step 9, a
     0.1 s hold at step 11; the rule round-trips, and a bad field is refused."""
-    from runner.fall_predict import (
+    from skillmotion_runner.fall_predict import (
         DEFAULT_CONFIRM,
         PREDICTOR_ONLY,
         ConfirmRule,

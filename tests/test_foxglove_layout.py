@@ -27,7 +27,7 @@ PART = re.compile(r'\.(\w+)|\[(\d+)\]|\[:\]\{(\w+)=="([^"]*)"\}')
 @pytest.fixture(scope="module")
 def run_log(tmp_path_factory, model_path) -> tuple[dict[str, Any], dict[str, Any]]:
     """(channels and joint names, the first message of each topic) of a real run log."""
-    from runner.jobs import RunJob, run_job
+    from skillmotion_runner.jobs import RunJob, run_job
 
     root = tmp_path_factory.mktemp("foxglove")
     asset = root / "walk.skm.zip"

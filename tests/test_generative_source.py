@@ -1,4 +1,4 @@
-"""Generated motion as SkillMotion assets (sources.generative): the committed diffusion model and
+"""Generated motion as SkillMotion assets (skillmotion_sources.generative): the committed diffusion model and
 any other generator go through the same adapter and admission gate.
 
 Sampling is onnxruntime + numpy (no torch, no training): 4 motions take well under a second.
@@ -18,7 +18,7 @@ from skillmotion_io.admission import admit
 from skillmotion_io.library.store import Library
 from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation.validator import validate_asset
-from sources.generative import (
+from skillmotion_sources.generative import (
     CARD_FILE,
     DEFAULT_MODEL_DIR,
     DiffusionGenerator,
@@ -67,7 +67,7 @@ def test_the_committed_model_and_its_card_are_complete(model):
     card = json.loads((DEFAULT_MODEL_DIR / CARD_FILE).read_text())
     assert SHA256.match(card["data"]["assets_sha256"]) and SHA256.match(card["data"]["windows_sha256"])
     assert isinstance(card["training"]["seed"], int)
-    assert card["training"]["command"].startswith("python -m sources.generative.train ")
+    assert card["training"]["command"].startswith("python -m skillmotion_sources.generative.train ")
     assert card["training"]["stopped_by"] == "steps"  # a time-capped run would not be reproducible
     assert card["training"]["final_loss"] > 0 and card["training"]["wall_time_s"] > 0
     assert card["files"]["onnx_sha256"] == file_sha256(model.onnx_path)
@@ -199,13 +199,13 @@ def test_the_generate_command(tmp_path, two_labels, capsys):
 
 @pytest.mark.slow
 def test_sampling_needs_no_torch():
-    code = ("import sys; from sources.generative import DiffusionGenerator as D; g = D(); "
+    code = ("import sys; from skillmotion_sources.generative import DiffusionGenerator as D; g = D(); "
             "g(g.labels[0], 1, 0); assert 'torch' not in sys.modules, 'torch was imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 @pytest.mark.slow
 def test_importing_the_generative_source_loads_neither_torch_nor_mujoco():
-    code = ("import sys, sources.generative, sources.generative.train; "
+    code = ("import sys, skillmotion_sources.generative, skillmotion_sources.generative.train; "
             "loaded = [m for m in ('torch', 'mujoco') if m in sys.modules]; assert not loaded, loaded")
     subprocess.run([sys.executable, "-c", code], check=True)

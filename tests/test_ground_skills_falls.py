@@ -7,17 +7,17 @@ import numpy as np
 import pytest
 from test_runner import converted
 
-from runner import falls
-from runner.episode_config import EpisodeConfig
-from runner.execute import ContactClassifier, run_episode
-from runner.falls import PELVIS_LOW_M, REF_FLOOR_TOLERANCE_M, FallDetector, Touch, pelvis_limit_m
-from runner.g1_constants import JOINT_NAMES, PROFILE
-from runner.reference import Reference
-from runner.scene import build_scene
-from runner.trackers import make_tracker
-from runner.trackers.twist2 import TWIST2_SPEC
 from skillmotion_io.build import make_trajectory
 from skillmotion_io.kinematics import CollisionGeometry, kinematics_for
+from skillmotion_runner import falls
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import ContactClassifier, run_episode
+from skillmotion_runner.falls import PELVIS_LOW_M, REF_FLOOR_TOLERANCE_M, FallDetector, Touch, pelvis_limit_m
+from skillmotion_runner.g1_constants import JOINT_NAMES, PROFILE
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.trackers import make_tracker
+from skillmotion_runner.trackers.twist2 import TWIST2_SPEC
 
 CRAWL = "holosoma/g1_29dof/whole_body_tracking/motion_crawl_slope.npz"
 FPS = 30.0

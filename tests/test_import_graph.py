@@ -10,8 +10,8 @@ level, inside a function (it runs when called) or under ``if TYPE_CHECKING:`` (a
 it, and the two files can no longer be read apart). A cycle is reported file by file, each edge with
 the line and the kind of its import.
 
-Layers, bottom up: ``skillmotion_spec`` → ``skillmotion_io`` → ``composer``, ``runner``
-(independent of each other) → ``viewer`` and the application packages (every other
+Layers, bottom up: ``skillmotion_spec`` → ``skillmotion_io`` → ``skillmotion_composer``, ``skillmotion_runner``
+(independent of each other) → ``skillmotion_viewer`` and the application packages (every other
 package: the CLI application, the benchmarks, the motion sources). Upper layers reach
 lower ones by import and lower ones reach upper ones only through entry points.
 """
@@ -28,7 +28,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-LIBRARY_LAYERS = ("skillmotion_spec", "skillmotion_io", "composer", "runner", "viewer")
+LIBRARY_LAYERS = ("skillmotion_spec", "skillmotion_io", "skillmotion_composer", "skillmotion_runner", "skillmotion_viewer")
 STUDIES = ROOT / "bench" / "studies"
 
 # Cycles still being taken apart, by the package that holds them: any cycle whose modules all lie in
@@ -231,11 +231,11 @@ def forbidden(importer: str) -> set[str]:
     """Top-level packages that ``importer``'s top-level package must not import."""
     apps = {top for top in {m.split(".")[0] for m in sources()} if top not in LIBRARY_LAYERS}
     return {
-        "skillmotion_spec": {"skillmotion_io", "composer", "runner", "viewer", *apps},
-        "skillmotion_io": {"composer", "runner", "viewer", *apps},
-        "composer": {"runner", "viewer", *apps},
-        "runner": {"composer", "viewer", *apps},
-        "viewer": apps,
+        "skillmotion_spec": {"skillmotion_io", "skillmotion_composer", "skillmotion_runner", "skillmotion_viewer", *apps},
+        "skillmotion_io": {"skillmotion_composer", "skillmotion_runner", "skillmotion_viewer", *apps},
+        "skillmotion_composer": {"skillmotion_runner", "skillmotion_viewer", *apps},
+        "skillmotion_runner": {"skillmotion_composer", "skillmotion_viewer", *apps},
+        "skillmotion_viewer": apps,
     }.get(importer, set())
 
 
@@ -280,7 +280,7 @@ def test_no_import_cycles():
 
 def test_a_cycle_is_found_at_every_import_level():
     """Imports under TYPE_CHECKING and inside functions are edges too (the kinds the cycles between
-    composer.plan and composer.vocabulary, and between the two kinematics modules, went through)."""
+    skillmotion_composer.plan and skillmotion_composer.vocabulary, and between the two kinematics modules, went through)."""
     edges = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert _cycles(edges) == [["a", "b", "c", "a"]]
     tree = ast.parse("import typing\nif typing.TYPE_CHECKING:\n    import y\nelse:\n    import x\n"

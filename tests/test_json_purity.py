@@ -44,8 +44,8 @@ def library(shared_motions, tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def loco_policy() -> None:
     """The holosoma LOCO policy the rollouts run (from the asset manager's cache or PyPI)."""
-    from runner.jobs import tracker_for
     from skillmotion_io.errors import SkillMotionError
+    from skillmotion_runner.jobs import tracker_for
 
     try:
         tracker_for("holosoma-loco")

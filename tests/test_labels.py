@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from composer.planner import OfflinePlanner, Vocabulary, plan_from_labels
+from skillmotion_composer.planner import OfflinePlanner, Vocabulary, plan_from_labels
 from skillmotion_io.normalize import label_from_name, singular
 
 MOCAP_NAMES = [

@@ -9,9 +9,9 @@ from dataclasses import replace
 import pytest
 
 from skillmotion_io.errors import UsageError
-from sources.rl_policy.schedule import describe, kind_of
-from sources.rl_policy.schedule_grammar import KINDS, draw, kind_at
-from sources.rl_policy.schedule_plan import RolloutPlan
+from skillmotion_sources.rl_policy.schedule import describe, kind_of
+from skillmotion_sources.rl_policy.schedule_grammar import KINDS, draw, kind_at
+from skillmotion_sources.rl_policy.schedule_plan import RolloutPlan
 
 # what the labelling rule must say of each kind's schedules (sides and speed words vary by draw)
 EXPECTED = {
@@ -68,7 +68,7 @@ def test_every_kind_is_drawn_with_the_labels_it_implies():
 
 
 def test_a_pause_between_moves_keeps_the_label_and_adds_the_tag():
-    from sources.rl_policy.schedule import Command, CommandSchedule
+    from skillmotion_sources.rl_policy.schedule import Command, CommandSchedule
 
     go_stop_go = CommandSchedule.of(Command(2, vx=0.5), Command(1.0), Command(2, vx=0.5), stand_start_s=1)
     label, aliases, tags = describe(go_stop_go)
@@ -87,7 +87,7 @@ def test_plan_arguments_are_checked():
 
 
 def test_a_plan_written_as_a_set_file_reads_back(tmp_path):
-    from sources.rl_policy.rollout_set import load_rollout_set
+    from skillmotion_sources.rl_policy.rollout_set import load_rollout_set
 
     plan = RolloutPlan("wide", count=12, seed=1)
     path = tmp_path / "wide.json"

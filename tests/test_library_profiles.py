@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import zarr
 
-from composer.api import compose_labels
-from composer.clip import Clip
-from composer.errors import CompositionError
-from composer.library_source import SkillSource
+from skillmotion_composer.api import compose_labels
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.errors import CompositionError
+from skillmotion_composer.library_source import SkillSource
 from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as cli_main
 from skillmotion_io.library.compact import compact_library

@@ -1,4 +1,4 @@
-"""The look-ahead (runner.lookahead): a clone of TWIST2 rolled forward on the nominal model reproduces the
+"""The look-ahead (skillmotion_runner.lookahead): a clone of TWIST2 rolled forward on the nominal model reproduces the
 episode it was cloned from, leaves that episode untouched, foresees the fall of a shoved walk, and, in a
 supervised episode, confirms the takeover it precedes."""
 
@@ -7,15 +7,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import runner.lookahead as lookahead_module
-from runner.episode_config import EpisodeConfig
-from runner.execute import advance, run_episode
-from runner.jobs import tracker_for
-from runner.lookahead import LookaheadConfig, look_ahead
-from runner.reference import Reference
-from runner.stepping import Episode
-from runner.supervise import RecoveryPolicy, run_supervised
+import skillmotion_runner.lookahead as lookahead_module
 from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import advance, run_episode
+from skillmotion_runner.jobs import tracker_for
+from skillmotion_runner.lookahead import LookaheadConfig, look_ahead
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.supervise import RecoveryPolicy, run_supervised
 
 WALK = "gmt/motions/walk_stand.pkl"
 

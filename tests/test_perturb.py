@@ -10,17 +10,17 @@ import sys
 import numpy as np
 import pytest
 
-from runner.episode_config import EpisodeConfig
-from runner.execute import run_episode
-from runner.logs.mcap_log import McapEpisodeLogger, read_episode_mcap
-from runner.perturb import PROFILES, Perturbation
-from runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
-from runner.reference import Reference
-from runner.scene import build_scene
-from runner.trackers import make_tracker
 from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.errors import UsageError
 from skillmotion_io.standing import make_standing_asset
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import run_episode
+from skillmotion_runner.logs.mcap_log import McapEpisodeLogger, read_episode_mcap
+from skillmotion_runner.perturb import PROFILES, Perturbation
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.trackers import make_tracker
 
 WALK = "twist2/example_motions/0807_yanjie_walk_008.pkl"
 
@@ -188,8 +188,8 @@ def test_unknown_profile_is_a_usage_error_naming_the_profiles(walk3):
 
 
 def test_perturbation_events_are_logged_in_mcap_and_rerun(stand6, twist2_policy, tmp_path):
-    from runner.logs.rerun_log import RerunEpisodeLogger
-    from runner.logs.testing import rrd_column
+    from skillmotion_runner.logs.rerun_log import RerunEpisodeLogger
+    from skillmotion_runner.logs.testing import rrd_column
 
     path, rrd = tmp_path / "push.mcap", tmp_path / "push.rrd"
     run_episode(stand6, make_tracker("twist2"), EpisodeConfig(seed=5, perturb="sim2real"),

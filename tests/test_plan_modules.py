@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 
-import composer.planner as facade
-from composer import errors, llm, offline, plan, vocabulary
-from composer.planner import OfflinePlanner, Vocabulary, plan_from_labels
+import skillmotion_composer.planner as facade
+from skillmotion_composer import errors, llm, offline, plan, vocabulary
+from skillmotion_composer.planner import OfflinePlanner, Vocabulary, plan_from_labels
 
 
 def test_plan_round_trips_through_its_dict():

@@ -10,7 +10,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 import pytest
 from jsonschema import Draft202012Validator
 
-from composer.planner import (
+from skillmotion_composer.planner import (
     PLAN_SCHEMA,
     LlmPlanner,
     OfflinePlanner,

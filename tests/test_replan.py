@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from composer.errors import CompositionError
-from composer.library_source import SkillSource
-from composer.replan import START_SEGMENT, StartState, replan_labels
+from skillmotion_composer.errors import CompositionError
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.replan import START_SEGMENT, StartState, replan_labels
 from skillmotion_io import rotations
 from skillmotion_io.library.store import Library
 from skillmotion_io.standing import make_standing_asset
@@ -76,12 +76,12 @@ def test_bad_replans_are_refused_with_the_field_named(source):
 
 def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
     """A real state: a standing robot under LOCO, handed back; the runner gets a Reference."""
-    from runner.recovery import RecoveryController, Replanner
-    from runner.reference import Reference
-    from runner.routing import private_scene
-    from runner.stepping import initial_state
-    from runner.trackers.twist2 import TWIST2_SPEC
     from skillmotion.replanning import LibraryReplanner
+    from skillmotion_runner.recovery import RecoveryController, Replanner
+    from skillmotion_runner.reference import Reference
+    from skillmotion_runner.routing import private_scene
+    from skillmotion_runner.stepping import initial_state
+    from skillmotion_runner.trackers.twist2 import TWIST2_SPEC
 
     scene = private_scene(TWIST2_SPEC)
     d = scene.new_data()
@@ -122,8 +122,8 @@ def test_a_retried_skill_avoids_the_asset_the_robot_fell_in_while_the_label_has_
 
 
 def test_the_interrupted_asset_and_the_spent_retry_are_read_from_the_reference(source):
-    from runner.recovery import PlanProgress, interrupted_asset
-    from runner.reference import Reference
+    from skillmotion_runner.recovery import PlanProgress, interrupted_asset
+    from skillmotion_runner.reference import Reference
 
     composed = replan_labels(["walk", "squat"], source, mid_walk_state(source))
     ref = Reference.of_asset(composed.asset)

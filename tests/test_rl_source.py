@@ -1,4 +1,4 @@
-"""RL-policy rollouts as SkillMotion assets (sources.rl_policy): the holosoma LOCO policy under command schedules.
+"""RL-policy rollouts as SkillMotion assets (skillmotion_sources.rl_policy): the holosoma LOCO policy under command schedules.
 
 Each rollout here is 1-3 s of simulation (about 50x real time), so the file runs in seconds.
 """
@@ -12,10 +12,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from runner.trackers.base import Tracker
 from skillmotion_io import rotations
 from skillmotion_io.validation.validator import validate_asset
-from sources.rl_policy import (
+from skillmotion_runner.trackers.base import Tracker
+from skillmotion_sources.rl_policy import (
     DEFAULT_SET,
     Command,
     CommandReference,
@@ -65,8 +65,8 @@ def test_standing_rollout_is_a_valid_asset_with_exact_contacts(loco, stand):
     assert (confidence == 1.0).all()
     assert (contacts.sum(axis=1) == 2).mean() > 0.9
     # the pelvis stays at the default pose's standing height (feet on the floor)
-    from runner.execute import initial_state
-    from runner.scene import build_scene
+    from skillmotion_runner.execute import initial_state
+    from skillmotion_runner.scene import build_scene
 
     scene = build_scene(loco.spec.scene_config())
     d = scene.new_data()
@@ -124,8 +124,8 @@ def test_same_seed_same_rollout(loco, stand):
 
 
 def test_command_reference_carries_the_schedule_to_trackers_unchanged():
-    from runner.trackers.declarative import TermContext, TermSpec
-    from runner.trackers.holosoma import HolosomaLocoTracker
+    from skillmotion_runner.trackers.declarative import TermContext, TermSpec
+    from skillmotion_runner.trackers.holosoma import HolosomaLocoTracker
 
     schedule = CommandSchedule.of(Command(1.0, vx=0.5, vy=-0.2), Command(1.0, yaw_rate=-0.7), stand_start_s=0.5)
     ref = CommandReference(schedule, DEFAULT_POSE, 0.75, offset_s=0.1)

@@ -16,12 +16,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from composer.api import compose_labels
-from composer.config import DEFAULT_CONFIG, RoutingConfig
-from composer.library_source import SkillSource
-from runner.records import Segment
-from runner.reference import Reference
-from runner.routing import (
+from skillmotion_composer.api import compose_labels
+from skillmotion_composer.config import DEFAULT_CONFIG, RoutingConfig
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_io import rotations
+from skillmotion_io.cli.main import main
+from skillmotion_io.library.store import Library
+from skillmotion_io.model.composition import Composition, CompositionSegment
+from skillmotion_runner.records import Segment
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.routing import (
     RoutedTracker,
     RoutingError,
     apply_spec,
@@ -29,12 +33,8 @@ from runner.routing import (
     segment_trackers,
     switch_schedule,
 )
-from runner.scene import build_scene
-from runner.trackers import make_tracker
-from skillmotion_io import rotations
-from skillmotion_io.cli.main import main
-from skillmotion_io.library.store import Library
-from skillmotion_io.model.composition import Composition, CompositionSegment
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.trackers import make_tracker
 
 CLIPS = ("gmt/motions/walk_stand.pkl", "gmt/motions/squat.pkl")
 TRACKERS = ("twist2", "holosoma-wbt-ppo", "holosoma-loco")
@@ -186,8 +186,8 @@ def test_switch_schedule_hands_over_inside_transitions():
 
 
 def test_a_routed_composition_runs_with_hand_over_and_warm_start(library):
-    from runner.episode_config import EpisodeConfig
-    from runner.stepping import Episode
+    from skillmotion_runner.episode_config import EpisodeConfig
+    from skillmotion_runner.stepping import Episode
 
     asset = _compose(library, ("holosoma-loco", "holosoma-wbt-ppo"))
     reference = Reference.of_asset(asset)
@@ -251,7 +251,7 @@ def _wave_routed(first: str, second: str):
 
 
 def test_a_warm_started_twist2_builds_its_observation_from_now(twist2_policy):
-    from runner.stepping import initial_state, proprio_of
+    from skillmotion_runner.stepping import initial_state, proprio_of
 
     asset = _wave_routed("holosoma-loco", "twist2")
     reference = Reference.of_asset(asset)
@@ -282,8 +282,8 @@ def test_a_warm_started_twist2_builds_its_observation_from_now(twist2_policy):
 
 
 def test_an_episode_hands_over_from_holosoma_physics_to_twist2s(twist2_policy):
-    from runner.episode_config import EpisodeConfig
-    from runner.stepping import Episode
+    from skillmotion_runner.episode_config import EpisodeConfig
+    from skillmotion_runner.stepping import Episode
 
     asset = _wave_routed("holosoma-loco", "twist2")
     reference = Reference.of_asset(asset)
@@ -309,9 +309,9 @@ def test_a_hand_over_keeps_the_drawn_motor_strength_and_saturation_follows_the_s
     """Under the dynamics profile a switch gives the model the incoming spec's gains and force limits
     times the episode's drawn motor strength: what an episode of that spec alone with the same draw has;
     the saturation and safety meters read the limits in force."""
-    from runner.episode_config import EpisodeConfig
-    from runner.metrics import EpisodeMetrics
-    from runner.stepping import Episode
+    from skillmotion_runner.episode_config import EpisodeConfig
+    from skillmotion_runner.metrics import EpisodeMetrics
+    from skillmotion_runner.stepping import Episode
 
     asset = _wave_routed("holosoma-loco", "twist2")
     reference = Reference.of_asset(asset)
@@ -345,8 +345,8 @@ def test_a_hand_over_keeps_the_drawn_motor_strength_and_saturation_follows_the_s
 
 
 def test_a_recovery_takeover_and_hand_back_keep_the_drawn_motor_strength():
-    from runner.recovery import RecoveryController
-    from runner.stepping import initial_state
+    from skillmotion_runner.recovery import RecoveryController
+    from skillmotion_runner.stepping import initial_state
 
     wbt = make_tracker("holosoma-wbt-ppo").spec
     scene = private_scene(wbt)

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from runner.jobs import RunJob
-from runner.logs.rerun_log import DEFAULT_MESHES, MESH_DETAILS
-from runner.logs.testing import rrd_component_rows, rrd_entity_paths
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.synthetic import generated_clip
+from skillmotion_runner.jobs import RunJob
+from skillmotion_runner.logs.rerun_log import DEFAULT_MESHES, MESH_DETAILS
+from skillmotion_runner.logs.testing import rrd_component_rows, rrd_entity_paths
 
 MESH = "Mesh3D:vertex_positions"
 SHAPE = "Ellipsoids3D:half_sizes"

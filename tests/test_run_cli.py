@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from runner.logs.mcap_log import read_episode_mcap
-from runner.logs.testing import rrd_entity_paths, rrd_row_counts
+from skillmotion_runner.logs.mcap_log import read_episode_mcap
+from skillmotion_runner.logs.testing import rrd_entity_paths, rrd_row_counts
 
 CLIPS = ("twist2/example_motions/0807_yanjie_walk_008.pkl", "gmt/motions/squat.pkl")
 

@@ -13,10 +13,10 @@ import rerun as rr
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType, Writer
 
-from runner.logs.mcap_log import McapEpisodeLogger, read_episode_mcap
-from runner.logs.mcap_stream import McapStream
-from runner.logs.rerun_figure import ghost_instances, split_columns
-from runner.records import EpisodeHeader, EpisodeRecord, Event, Segment, StepRecord
+from skillmotion_runner.logs.mcap_log import McapEpisodeLogger, read_episode_mcap
+from skillmotion_runner.logs.mcap_stream import McapStream
+from skillmotion_runner.logs.rerun_figure import ghost_instances, split_columns
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, Segment, StepRecord
 
 J, BODIES = 5, ("pelvis", "torso_link", "left_ankle_roll_link")
 

@@ -8,7 +8,7 @@ import orjson
 import pytest
 from mcap.reader import make_reader
 
-from runner.logs.mcap_log import (
+from skillmotion_runner.logs.mcap_log import (
     EVENTS_TOPIC,
     JOINT_STATES_TOPIC,
     STEP_TOPIC,
@@ -16,7 +16,14 @@ from runner.logs.mcap_log import (
     McapEpisodeLogger,
     read_episode_mcap,
 )
-from runner.records import EpisodeHeader, EpisodeRecord, Event, Segment, SegmentOutcome, StepRecord
+from skillmotion_runner.records import (
+    EpisodeHeader,
+    EpisodeRecord,
+    Event,
+    Segment,
+    SegmentOutcome,
+    StepRecord,
+)
 
 J = 29
 BODIES = ("pelvis", "torso_link", "left_ankle_roll_link")

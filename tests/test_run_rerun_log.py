@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from runner.logs.rerun_log import RerunEpisodeLogger
-from runner.logs.testing import (
+from skillmotion_runner.logs.rerun_log import RerunEpisodeLogger
+from skillmotion_runner.logs.testing import (
     rrd_column,
     rrd_component_rows,
     rrd_entity_paths,
@@ -22,7 +22,7 @@ from runner.logs.testing import (
     rrd_static,
     rrd_transforms,
 )
-from runner.records import EpisodeHeader, EpisodeRecord, Event, Segment, StepRecord
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, Segment, StepRecord
 
 STEPS = 300
 CHUNK = 100
@@ -229,8 +229,8 @@ def _write(path: Path, episode: Episode, model_path: Path, steps: int = 20, **kw
 @pytest.mark.slow
 def test_ghost_reuses_the_robot_meshes(episode: Episode, model_path: Path):
     """Each mesh is in the file once, under /robot; the ghost is its second instance, posed as the reference."""
-    from runner.logs.rerun_meshes import load_robot
     from skillmotion_io.rotations import quat_mul, quat_rotate
+    from skillmotion_runner.logs.rerun_meshes import load_robot
 
     robot = load_robot(str(model_path))
     meshes = rrd_component_rows(episode.path, MESH)
@@ -285,7 +285,7 @@ def test_mesh_detail_and_ghost_options(tmp_path: Path, episode: Episode, model_p
 
 
 def test_full_meshes_are_the_models_own(model_path: Path):
-    from runner.logs.rerun_meshes import load_robot
+    from skillmotion_runner.logs.rerun_meshes import load_robot
 
     full, simplified = load_robot(str(model_path), "full"), load_robot(str(model_path), "simplified")
     assert full.model is simplified.model  # one compiled model for every detail

@@ -9,17 +9,17 @@ import mujoco
 import numpy as np
 import pytest
 
-from runner.episode_config import EpisodeConfig
-from runner.execute import initial_state, run_episode
-from runner.falls import PERSIST_STEPS, FallDetector, Touch
-from runner.g1_constants import JOINT_NAMES
-from runner.reference import Reference
-from runner.scene import build_scene
-from runner.trackers import make_tracker
-from runner.trackers.declarative import DeclarativeTracker
-from runner.trackers.twist2 import TWIST2_SPEC
 from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.model import SkillAsset
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import initial_state, run_episode
+from skillmotion_runner.falls import PERSIST_STEPS, FallDetector, Touch
+from skillmotion_runner.g1_constants import JOINT_NAMES
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.trackers import make_tracker
+from skillmotion_runner.trackers.declarative import DeclarativeTracker
+from skillmotion_runner.trackers.twist2 import TWIST2_SPEC
 
 SPEC_DIR = Path(__file__).resolve().parents[1] / "runner" / "trackers" / "specs"
 
@@ -155,7 +155,7 @@ def test_declarative_spec_reproduces_twist2(walk8, twist2_policy):
     scene = build_scene(TWIST2_SPEC.scene_config())
     d = scene.new_data()
     initial_state(scene, d, ref, np.random.default_rng(0), 0.02)
-    from runner.execute import proprio_of
+    from skillmotion_runner.execute import proprio_of
 
     p = proprio_of(scene, d)
     a.reset(ref, p)
@@ -179,7 +179,7 @@ def test_twist2_observation_zeroes_ankle_velocities(walk8, twist2_policy):
     scene = build_scene(TWIST2_SPEC.scene_config())
     d = scene.new_data()
     initial_state(scene, d, ref, np.random.default_rng(0), 0.0)
-    from runner.execute import proprio_of
+    from skillmotion_runner.execute import proprio_of
 
     p = proprio_of(scene, d)
     p = dataclasses.replace(p, qd=np.ones(29))

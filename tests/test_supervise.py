@@ -1,4 +1,4 @@
-"""Supervised execution (runner.supervise) on real clips, real trackers and MuJoCo: a routed composition
+"""Supervised execution (skillmotion_runner.supervise) on real clips, real trackers and MuJoCo: a routed composition
 handing over between TWIST2 and holosoma WBT, and a pushed walk caught by LOCO and resumed by replanning."""
 
 from __future__ import annotations
@@ -10,16 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from composer.api import compose_labels
-from composer.library_source import SkillSource
-from runner.episode_config import EpisodeConfig
-from runner.execute import run_episode
-from runner.jobs import RunJob, run_jobs, tracker_for
-from runner.logs.mcap_log import read_episode_mcap
-from runner.recovery import RecoveryConfig
-from runner.reference import Reference
-from runner.supervise import RecoveryPolicy, run_supervised
 from skillmotion.replanning import LibraryReplanner
+from skillmotion_composer.api import compose_labels
+from skillmotion_composer.library_source import SkillSource
 from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
@@ -27,6 +20,13 @@ from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.composition import Composition
 from skillmotion_io.standing import make_standing_asset
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import run_episode
+from skillmotion_runner.jobs import RunJob, run_jobs, tracker_for
+from skillmotion_runner.logs.mcap_log import read_episode_mcap
+from skillmotion_runner.recovery import RecoveryConfig
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.supervise import RecoveryPolicy, run_supervised
 
 CLIPS = {"walk": "gmt/motions/walk_stand.pkl", "squat": "gmt/motions/squat.pkl"}
 WALK = "gmt/walk_stand.pkl"
@@ -111,10 +111,10 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
 @pytest.mark.slow
 def test_a_prediction_confirmed_by_the_fall_condition_takes_over_too_late(library):
     """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls. Under the
-    confirmation rule that waits for the fall condition (runner.fall_predict.ConfirmRule()) the predictions
+    confirmation rule that waits for the fall condition (skillmotion_runner.fall_predict.ConfirmRule()) the predictions
     of 1.5, 2.48 and 2.72 s take nothing over; LOCO takes over at 3.1 s, where the condition begins, and is
     too late: the reason the supervisor's default takes over at the first prediction."""
-    from runner.fall_predict import ConfirmRule
+    from skillmotion_runner.fall_predict import ConfirmRule
 
     with Library(library) as lib:
         asset = lib.get(WALK)
@@ -157,7 +157,7 @@ def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, 
     """The shove of the walk with every prediction taking over (the default) and LOCO recovering: LOCO
     catches it 0.5 s after the push, the robot stands 0.12 rad (mean joint error) from the walk, too far to
     hand back, so the walk is replanned from the measured state and completed; one MCAP on one clock."""
-    from runner.logs.mcap_log import McapEpisodeLogger
+    from skillmotion_runner.logs.mcap_log import McapEpisodeLogger
 
     with Library(library) as lib:
         asset = lib.get(WALK)
@@ -292,9 +292,9 @@ def test_after_a_replan_each_remaining_skill_keeps_its_tracker_by_plan_index(lib
     """walk (TWIST2) then squat (holosoma WBT): a remainder replanned from a standing state routes by plan
     index: from the walk, the walk to TWIST2 and its transition and the squat to WBT, with one hand-over;
     from the squat, every segment to WBT and no hand-over; the original table's tracker instances."""
-    from runner.recovery import measured_state
-    from runner.routing import RoutedTracker, private_scene
-    from runner.stepping import initial_state
+    from skillmotion_runner.recovery import measured_state
+    from skillmotion_runner.routing import RoutedTracker, private_scene
+    from skillmotion_runner.stepping import initial_state
 
     asset = _routed(library, "twist2", "holosoma-wbt-ppo")
     table = RoutedTracker.for_asset(asset, Reference.of_asset(asset), make=lambda n: tracker_for(n).fork())

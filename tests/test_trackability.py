@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 from skillmotion_io.admission import admit, load_trackability_check
 from skillmotion_io.library.store import Library
 from skillmotion_io.standing import append_exit_to_standing, quintic, standing_joint_pos
 from skillmotion_io.synthetic import generated_clip
+from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 
 
 def test_quintic_blend_has_zero_velocity_at_both_ends():

@@ -1,6 +1,6 @@
 """``skillmotion view``: every kind of PATH to an .rrd read back against its source, and real pictures.
 
-The recordings are read with ``rerun.chunk.RrdReader`` (the helpers of runner.logs.rerun_log);
+The recordings are read with ``rerun.chunk.RrdReader`` (the helpers of skillmotion_runner.logs.rerun_log);
 the pictures come from Rerun's own viewer, headless (software Vulkan where there is no GPU),
 and are skipped with the viewer's reason where it cannot start.
 """
@@ -16,8 +16,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from runner.logs.mcap_log import read_episode_mcap
-from runner.logs.testing import (
+from skillmotion_io.cli.main import main
+from skillmotion_io.codecs import write_asset
+from skillmotion_io.library.store import Library
+from skillmotion_io.synthetic import generated_clip
+from skillmotion_runner.logs.mcap_log import read_episode_mcap
+from skillmotion_runner.logs.testing import (
     rrd_column,
     rrd_component_rows,
     rrd_entity_paths,
@@ -27,10 +31,6 @@ from runner.logs.testing import (
     rrd_static,
     rrd_transforms,
 )
-from skillmotion_io.cli.main import main
-from skillmotion_io.codecs import write_asset
-from skillmotion_io.library.store import Library
-from skillmotion_io.synthetic import generated_clip
 
 KNEE = "left_knee_joint"
 CREATED = "2026-01-01T00:00:00Z"
@@ -130,9 +130,9 @@ def test_library_entry_by_hash_and_by_id(capsys, tmp_path, model_path):
 
 
 def test_composed_sequence_segments_and_boundaries(capsys, tmp_path, model_path):
-    from composer.api import compose_labels
-    from composer.config import DEFAULT_CONFIG
-    from composer.library_source import SkillSource
+    from skillmotion_composer.api import compose_labels
+    from skillmotion_composer.config import DEFAULT_CONFIG
+    from skillmotion_composer.library_source import SkillSource
     from skillmotion_io.admission import admit
     from skillmotion_io.standing import make_standing_asset
 
@@ -180,7 +180,7 @@ def test_composed_sequence_segments_and_boundaries(capsys, tmp_path, model_path)
 @pytest.fixture(scope="module")
 def runs(squat, model_path, tmp_path_factory) -> dict[str, Path]:
     """Two real runs of the runner on a generated walk: PD falls, the kinematic tracker cannot."""
-    from runner.jobs import RunJob, run_job
+    from skillmotion_runner.jobs import RunJob, run_job
 
     root = tmp_path_factory.mktemp("runs")
     asset = root / "walk.skm.zip"
@@ -334,7 +334,7 @@ def test_a_screenshot_writes_its_png_and_nothing_else(squat, capsys, tmp_path, m
 @pytest.fixture(scope="module")
 def headless_viewer() -> None:
     """Skip the picture tests, with the viewer's own reason, where it cannot start (no Vulkan)."""
-    from viewer.screenshot import HeadlessViewer, ScreenshotUnavailable
+    from skillmotion_viewer.screenshot import HeadlessViewer, ScreenshotUnavailable
 
     try:
         with HeadlessViewer(timeout_s=30) as v:

@@ -19,11 +19,11 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-from runner.logs.rerun_style import Q_COLOR, cell, table
 from skillmotion_io.model.asset import SkillAsset
-from viewer.composition_view import log_composition
-from viewer.recorder import FRAME, Logged, Recorder, part, time_index
-from viewer.scene import RobotScene, send_feet
+from skillmotion_runner.logs.rerun_style import Q_COLOR, cell, table
+from skillmotion_viewer.composition_view import log_composition
+from skillmotion_viewer.recorder import FRAME, Logged, Recorder, part, time_index
+from skillmotion_viewer.scene import RobotScene, send_feet
 
 PATH_RGBA = (200, 200, 200, 255)
 ROOT_COLORS = {"height": (90, 200, 120), "x": (230, 90, 90), "y": (90, 200, 90), "z": (90, 130, 230),

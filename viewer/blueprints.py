@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 import rerun.blueprint as rrb
 
-from runner.logs.rerun_log import KEY_JOINTS
-from viewer.recorder import TIME, Logged, part
+from skillmotion_runner.logs.rerun_log import KEY_JOINTS
+from skillmotion_viewer.recorder import TIME, Logged, part
 
 XY = Sequence[float] | np.ndarray  # a point on the floor
 EYE_OFFSET = np.array([2.0, -2.0, 1.0])  # m from the look target: front-left, slightly above

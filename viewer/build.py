@@ -16,13 +16,13 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from runner.logs.rerun_log import release_orphaned_streams, send_blueprint
-from viewer import blueprints
-from viewer.asset_view import log_asset
-from viewer.recorder import Logged, Recorder
-from viewer.run_view import log_run, step_array
-from viewer.scene import RobotScene, log_world
-from viewer.sources import Source
+from skillmotion_runner.logs.rerun_log import release_orphaned_streams, send_blueprint
+from skillmotion_viewer import blueprints
+from skillmotion_viewer.asset_view import log_asset
+from skillmotion_viewer.recorder import Logged, Recorder
+from skillmotion_viewer.run_view import log_run, step_array
+from skillmotion_viewer.scene import RobotScene, log_world
+from skillmotion_viewer.sources import Source
 
 APPLICATION_ID = "skillmotion"
 COMPARE_OFFSET_M = 1.5  # b stands this far to a's left (+y), so the two robots never overlap

@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
 from skillmotion_io.cli.outputs import check_output
 from skillmotion_io.errors import UsageError
+from skillmotion_runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 
 DEFAULT_WINDOW = "1280x720"
 
@@ -87,9 +87,9 @@ def run(args: argparse.Namespace) -> int:
     if args.screenshot is not None and args.screenshot.suffix.lower() != ".png":
         raise UsageError("--screenshot writes a PNG: name it *.png", path=str(args.screenshot))
     size = _window(args.window_size)
-    from viewer.build import write_view
-    from viewer.scene import RobotScene
-    from viewer.sources import resolve
+    from skillmotion_viewer.build import write_view
+    from skillmotion_viewer.scene import RobotScene
+    from skillmotion_viewer.sources import resolve
 
     t0 = time.monotonic()
     sources = [resolve(args.path, args.library)]
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         if args.screenshot is not None:
             summary["screenshot"] = _screenshot(args, result, out, size)
     if args.spawn:
-        from viewer.screenshot import rerun_executable
+        from skillmotion_viewer.screenshot import rerun_executable
 
         subprocess.Popen([rerun_executable(), str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL, start_new_session=True)
@@ -140,8 +140,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _screenshot(args: argparse.Namespace, result: Any, rrd: Path, size: tuple[int, int]) -> dict[str, Any]:
-    from viewer.build import COMPARE_OFFSET_M
-    from viewer.screenshot import render
+    from skillmotion_viewer.build import COMPARE_OFFSET_M
+    from skillmotion_viewer.screenshot import render
 
     first = result.logged[0]
     frame = 0 if args.frame is None else args.frame

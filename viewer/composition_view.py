@@ -22,7 +22,7 @@ import numpy as np
 import rerun as rr
 
 from skillmotion_io.model.composition import SEGMENT_KINDS, Composition
-from viewer.recorder import FRAME, Recorder, part, time_index
+from skillmotion_viewer.recorder import FRAME, Recorder, part, time_index
 
 KIND_COLORS = {"skill": (70, 160, 240), "seam": (250, 170, 40), "bridge": (220, 70, 70), "blend": (170, 90, 220)}
 OTHER_COLOR = (180, 180, 180)

@@ -1,4 +1,4 @@
-"""A run's MCAP log (written by ``runner.logs.mcap_log``) replayed as a recording.
+"""A run's MCAP log (written by ``skillmotion_runner.logs.mcap_log``) replayed as a recording.
 
 The runner's own ``.rrd`` exists only when ``--rrd`` was asked for; the MCAP log is what every
 kept run has, so the viewer rebuilds the scene from it. The log has no body poses, so both
@@ -8,7 +8,7 @@ Entity layout, under the recorder's prefix:
 
 * ``robot/<body>`` the executed robot (meshes), ``reference/<body>`` the reference as a ghost:
   the same meshes as a second instance, tinted by translucent blue body shapes
-  (``runner.logs.rerun_figure``)
+  (``skillmotion_runner.logs.rerun_figure``)
 * ``joints/q/<joint>``, ``joints/ref/<joint>`` (rad), ``joints/torque/<joint>`` (N m)
 * ``metrics/joint_error`` (mean |q - ref|, rad), ``metrics/joint_error_max``,
   ``metrics/root_error_m`` (planar), ``metrics/torque_abs_max``, ``metrics/segment``
@@ -30,14 +30,14 @@ from typing import Any
 import numpy as np
 import rerun as rr
 
-from runner.logs.mcap_log import McapEpisode, read_episode_mcap
-from runner.logs.rerun_style import EVENT_LEVELS, Q_COLOR, REF_COLOR, cell, is_scalar, table
 from skillmotion_io.codecs.mcap_asset import is_run_log
 from skillmotion_io.errors import ContainerError
-from viewer.asset_view import CONTACT_COLORS, log_root
-from viewer.composition_view import kind_color
-from viewer.recorder import STEP, Logged, Recorder, part, time_index
-from viewer.scene import RobotScene, send_feet
+from skillmotion_runner.logs.mcap_log import McapEpisode, read_episode_mcap
+from skillmotion_runner.logs.rerun_style import EVENT_LEVELS, Q_COLOR, REF_COLOR, cell, is_scalar, table
+from skillmotion_viewer.asset_view import CONTACT_COLORS, log_root
+from skillmotion_viewer.composition_view import kind_color
+from skillmotion_viewer.recorder import STEP, Logged, Recorder, part, time_index
+from skillmotion_viewer.scene import RobotScene, send_feet
 
 TORQUE_COLOR = (200, 90, 200)
 METRIC_COLORS = {"joint_error": (230, 80, 60), "joint_error_max": (250, 160, 60), "root_error_m": (80, 170, 230),

@@ -3,10 +3,10 @@
 Why forward kinematics here: assets store joint angles and the root pose, and run logs (MCAP)
 store the same minus body poses, so the pose of every body is recomputed with MuJoCo
 (``mj_kinematics`` on the compiled model, which is exactly how the simulator placed them).
-Meshes come from ``runner.logs.rerun_meshes`` (``load_robot``/``visual_mesh_geoms``, at the detail
+Meshes come from ``skillmotion_runner.logs.rerun_meshes`` (``load_robot``/``visual_mesh_geoms``, at the detail
 ``--meshes`` asks for), which already poses each mesh by the compiled model's geom pose in its body:
 MuJoCo re-centres meshes when it compiles them, so the STL's own frame would put every part in the
-wrong place. They are drawn as the episode logger draws them (``runner.logs.rerun_figure``): mesh
+wrong place. They are drawn as the episode logger draws them (``skillmotion_runner.logs.rerun_figure``): mesh
 data logged once (static) per robot, a run's reference ghost an instance of it; only one
 ``Transform3D`` column per body (and a run's instance poses) change over time, sent with
 ``send_columns``.
@@ -21,10 +21,10 @@ import mujoco
 import numpy as np
 import rerun as rr
 
-from runner.logs.rerun_figure import BodyPoses, log_figure, send_figure
-from runner.logs.rerun_meshes import DEFAULT_MESHES, DEFAULT_PROFILE, RobotModel, load_robot
-from runner.logs.rerun_style import FLOOR_RGBA, rgba8
-from viewer.recorder import Recorder
+from skillmotion_runner.logs.rerun_figure import BodyPoses, log_figure, send_figure
+from skillmotion_runner.logs.rerun_meshes import DEFAULT_MESHES, DEFAULT_PROFILE, RobotModel, load_robot
+from skillmotion_runner.logs.rerun_style import FLOOR_RGBA, rgba8
+from skillmotion_viewer.recorder import Recorder
 
 FEET = ("left_ankle_roll_link", "right_ankle_roll_link")  # the G1's contact bodies (Trajectory default)
 CONTACT_RGBA = (40, 200, 90, 255)  # a foot on the floor

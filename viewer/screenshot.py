@@ -31,8 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.errors import SkillMotionError
-from viewer.blueprints import XY, eye
-from viewer.recorder import TIME, to_ns
+from skillmotion_viewer.blueprints import XY, eye
+from skillmotion_viewer.recorder import TIME, to_ns
 
 DEFAULT_SIZE = (1280, 720)  # logical points; a full layout's PNG is 250-300 KB
 DEFAULT_TIMEOUT_S = 60.0

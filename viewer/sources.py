@@ -11,12 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from runner.logs.mcap_log import McapEpisode
 from skillmotion_io.cli.common import load_asset
 from skillmotion_io.errors import UsageError
 from skillmotion_io.library.store import is_library
 from skillmotion_io.model.asset import SkillAsset
-from viewer.run_view import is_run_mcap, read_run
+from skillmotion_runner.logs.mcap_log import McapEpisode
+from skillmotion_viewer.run_view import is_run_mcap, read_run
 
 
 @dataclass(frozen=True)

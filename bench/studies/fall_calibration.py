@@ -7,9 +7,9 @@ TWIST2 under a perturbation profile (default the benchmark's ``push``) through t
 the predictor's values recorded every step. Tasks split by a hash of their id into a calibration
 half and a held-out half; the benchmark's ``--budget small`` tasks are always held out. Each
 candidate (the default thresholds with the rotation and tilt signs scaled by a factor) is judged
-again on the recorded values (``runner.fall_predict.first_warning``); the chosen one is the
+again on the recorded values (``skillmotion_runner.fall_predict.first_warning``); the chosen one is the
 smallest factor with no warning on a completed calibration run. The fall condition of
-``runner.falls`` is recorded too, so the confirmation rules (``runner.fall_predict.ConfirmRule``:
+``skillmotion_runner.falls`` is recorded too, so the confirmation rules (``skillmotion_runner.fall_predict.ConfirmRule``:
 the predictor alone, confirmed by the fall condition, confirmed by a hold time) are judged on the
 same runs (``first_takeover``). Prints one JSON document.
 
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from runner.fall_predict import (
+from skillmotion_runner.fall_predict import (
     DEFAULT_PREDICTOR,
     PREDICTOR_ONLY,
     ConfirmRule,
@@ -38,7 +38,7 @@ from runner.fall_predict import (
     first_warning,
     measure,
 )
-from runner.g1_constants import JOINT_NAMES
+from skillmotion_runner.g1_constants import JOINT_NAMES
 
 LEG_JOINTS = [i for i, n in enumerate(JOINT_NAMES) if n.split("_")[1] in ("hip", "knee", "ankle")]  # hips, knees, ankles
 SCALED = ("tilt_excess_rad", "angmom", "joint_tilt_rad", "joint_angmom")  # the signs a dynamic skill raises
@@ -52,10 +52,10 @@ def scaled(config: PredictorConfig, factor: float) -> PredictorConfig:
 def plain_run(task: dict, library: str, perturb: str, seed: int) -> dict[str, Any]:
     """One plain (unsupervised) CHOREO episode of ``task`` with TWIST2: completed or not, and the
     predictor's values at every control step."""
-    from runner.execute import advance
-    from runner.jobs import tracker_for
-    from runner.stepping import Episode
     from skillmotion_bench import long_horizon as lh
+    from skillmotion_runner.execute import advance
+    from skillmotion_runner.jobs import tracker_for
+    from skillmotion_runner.stepping import Episode
 
     job = lh.EpisodeJob(task_id=task["id"], plan=tuple(task["plan"]), method="choreo", variant="choreo",
                         library=library, seed=seed, perturb=perturb, joint_noise_rad=0.02)

@@ -24,16 +24,16 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from runner.batch import run_lockstep
-from runner.episode_config import EpisodeConfig
-from runner.metrics import EpisodeMetrics
-from runner.records import EpisodeRecord
-from runner.reference import Reference
-from runner.scene import Scene, build_scene
-from runner.stepping import Episode
-from runner.trackers import make_tracker
-from runner.trackers.base import Tracker
 from skillmotion_bench import bench_runner as br
+from skillmotion_runner.batch import run_lockstep
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.metrics import EpisodeMetrics
+from skillmotion_runner.records import EpisodeRecord
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.scene import Scene, build_scene
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers import make_tracker
+from skillmotion_runner.trackers.base import Tracker
 
 
 def _floor_only(m: mujoco.MjModel, scene: Scene) -> None:

@@ -1,6 +1,6 @@
 """Study: does the simulator's version change the runner's cost, whatever the machine's load?
 
-Steps the runner's own G1 scene (runner.scene, the PD tracker's gains, held at its default pose from 0.8 m) and
+Steps the runner's own G1 scene (skillmotion_runner.scene, the PD tracker's gains, held at its default pose from 0.8 m) and
 prints the state reached (the same bits under every version that simulates identically) and the process CPU
 time per physics step, which moves much less with the machine's load than wall time does. Run it alternately
 under two environments, a few times each, and compare the smallest figures:
@@ -19,8 +19,8 @@ import time
 import mujoco
 import numpy as np
 
-from runner.scene import build_scene
-from runner.trackers import make_tracker
+from skillmotion_runner.scene import build_scene
+from skillmotion_runner.trackers import make_tracker
 
 
 def main() -> None:

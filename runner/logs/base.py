@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 
 
 class EpisodeLogger(Protocol):

@@ -2,7 +2,7 @@
 
 ``/tf`` (``foxglove.FrameTransforms``) and ``/joint_states`` (``foxglove.JointStates``) are
 Foxglove's own message types, so their schemas are copied from foxglove-sdk's
-``schemas/jsonschema`` rather than designed here; ``runner.logs.mcap_log`` writes them beside its
+``schemas/jsonschema`` rather than designed here; ``skillmotion_runner.logs.mcap_log`` writes them beside its
 own topics. Kept apart from that module only for length: they are one format.
 """
 

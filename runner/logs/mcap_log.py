@@ -8,7 +8,7 @@ Why the file looks the way it does:
   process dies. The cost is size (no compression) and no message index, which the episodes'
   lengths make irrelevant.
 * Steps are held and encoded ``flush_every`` at a time (and before every event), each batch's
-  records packed and written in one write followed by a flush (``runner.logs.mcap_stream``);
+  records packed and written in one write followed by a flush (``skillmotion_runner.logs.mcap_stream``);
   ``step`` itself only checks and keeps the record. Encoding a batch at once, away from the
   physics and policy between steps, cost about half what encoding each step as it came did in
   the runner's loop (measured on the TWIST2 walk). The file is written in place, not under a
@@ -38,8 +38,8 @@ NaN and infinities become JSON ``null`` (orjson's behaviour); a step after a phy
 reads back with ``None`` entries rather than failing to serialise.
 
 The writer, the project's schemas and the reader of the file are one module: they define one
-format and change together. Foxglove's schemas and payloads are ``runner.logs.mcap_foxglove``'s,
-the record-level writing ``runner.logs.mcap_stream``'s.
+format and change together. Foxglove's schemas and payloads are ``skillmotion_runner.logs.mcap_foxglove``'s,
+the record-level writing ``skillmotion_runner.logs.mcap_stream``'s.
 """
 
 from __future__ import annotations
@@ -56,14 +56,14 @@ from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 
-from runner.logs.mcap_foxglove import (
+from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
+from skillmotion_runner.logs.mcap_foxglove import (
     FRAME_TRANSFORMS_SCHEMA,
     JOINT_STATES_SCHEMA,
     FoxgloveMessages,
 )
-from runner.logs.mcap_stream import McapStream
-from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
-from skillmotion_io.codecs.mcap_asset import RUN_LOG_METADATA
+from skillmotion_runner.logs.mcap_stream import McapStream
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 
 STEP_TOPIC = "/skillmotion/step"
 TF_TOPIC = "/tf"
@@ -80,7 +80,7 @@ _NUMBERS = {"type": "array", "items": {"type": ["number", "null"]}}
 
 STEP_SCHEMA: dict[str, Any] = {
     "title": "skillmotion.Step",
-    "description": "The state after one control step (runner.records.StepRecord without body poses). "
+    "description": "The state after one control step (skillmotion_runner.records.StepRecord without body poses). "
     "Arrays in EpisodeHeader.joint_names order, quaternions w,x,y,z, world frame, null for NaN.",
     "type": "object",
     "properties": {
@@ -130,7 +130,7 @@ class McapEpisodeLogger:
     """An ``EpisodeLogger`` that streams one episode to an MCAP file at ``path``.
 
     Steps are held for ``flush_every`` steps (or until an event or ``close``) and then encoded
-    and written together (``runner.logs.mcap_stream``). Memory stays bounded by that batch. A
+    and written together (``skillmotion_runner.logs.mcap_stream``). Memory stays bounded by that batch. A
     record is checked when it arrives, so a bad one raises from ``step`` and logs nothing.
     Records are kept by reference until written: their arrays must not change afterwards
     (``StepRecord`` is a snapshot; the runner's are fresh arrays every step).

@@ -35,9 +35,9 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
-from runner.logs.rerun_meshes import BodyShape, MeshGeom, RobotModel
-from runner.logs.rerun_style import GHOST_RGBA, part, rgba8
 from skillmotion_io.rotations import quat_conj, quat_mul, quat_rotate
+from skillmotion_runner.logs.rerun_meshes import BodyShape, MeshGeom, RobotModel
+from skillmotion_runner.logs.rerun_style import GHOST_RGBA, part, rgba8
 
 LogFn = Callable[..., None]  # (entity, *archetypes, static=bool): RecordingStream.log or Recorder.log
 SendFn = Callable[[str, Sequence[rr.TimeColumn], Any], None]  # (entity, index, columns)

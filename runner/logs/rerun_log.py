@@ -30,7 +30,7 @@ Why the recording looks the way it does:
   (written with the header at ``open`` and replaced by header + result at ``close``, so a run
   that never closed still says what it was).
 * Colours, the floor, the summary tables and the default blueprint that travels in the file are
-  ``rerun_style``'s. Reading a recording back (what the tests do) is ``runner.logs.testing``; its
+  ``rerun_style``'s. Reading a recording back (what the tests do) is ``skillmotion_runner.logs.testing``; its
   readers and the names the viewer draws with stay importable from here.
 """
 
@@ -45,8 +45,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from runner.logs.rerun_figure import BodyPoses, SendFn, log_figure, send_figure, split_columns
-from runner.logs.rerun_meshes import (
+from skillmotion_runner.logs.rerun_figure import BodyPoses, SendFn, log_figure, send_figure, split_columns
+from skillmotion_runner.logs.rerun_meshes import (
     DEFAULT_MESHES,
     DEFAULT_PROFILE,
     MESH_DETAILS,
@@ -56,7 +56,7 @@ from runner.logs.rerun_meshes import (
     simplify_mesh,
     visual_mesh_geoms,
 )
-from runner.logs.rerun_style import (
+from skillmotion_runner.logs.rerun_style import (
     EVENT_LEVELS,
     FLOOR_HALF_SIZE,
     FLOOR_RGBA,
@@ -71,7 +71,7 @@ from runner.logs.rerun_style import (
     rgba8,
     table,
 )
-from runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
+from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, StepRecord
 
 
 def send_blueprint(stream: rr.RecordingStream, blueprint: rrb.Blueprint) -> None:

@@ -17,9 +17,9 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
-from runner.logs.rerun_style import rgba8
 from skillmotion_io.rotations import quat_rotate
+from skillmotion_runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
+from skillmotion_runner.logs.rerun_style import rgba8
 
 DEFAULT_PROFILE = "unitree_g1_29dof"  # the embodiment whose model is used when none is given
 VISUAL_GROUP = 2  # mjlab's g1.xml puts its visual meshes in geom group 2 (collision: group 3)

@@ -16,7 +16,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from runner.records import EpisodeHeader
+from skillmotion_runner.records import EpisodeHeader
 
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.3)  # translucent blue: distinct from the robot's grey/black
 FLOOR_HALF_SIZE = (10.0, 10.0, 0.005)  # m; thin box whose top face is the z = 0 floor plane

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from runner.trackers.base import Proprio, Tracker, TrackerSpec
+from skillmotion_runner.trackers.base import Proprio, Tracker, TrackerSpec
 
 TRACKERS: dict[str, str] = {
     "twist2": "TWIST2 general motion tracker (ONNX)",
@@ -26,24 +26,24 @@ def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
     from skillmotion_io.errors import UsageError
 
     if is_spec_file(name):
-        from runner.trackers.declarative import DeclarativeTracker
+        from skillmotion_runner.trackers.declarative import DeclarativeTracker
 
         return DeclarativeTracker(Path(name), policy_path)
     if name not in TRACKERS:
         raise UsageError(f"unknown tracker {name!r}; known: {', '.join(TRACKERS)}", field="tracker")
     if name == "twist2":
-        from runner.trackers.twist2 import Twist2Tracker
+        from skillmotion_runner.trackers.twist2 import Twist2Tracker
 
         return Twist2Tracker(policy_path)
     if name.startswith("holosoma-wbt-"):
-        from runner.trackers.holosoma import HolosomaWbtTracker
+        from skillmotion_runner.trackers.holosoma import HolosomaWbtTracker
 
         return HolosomaWbtTracker(name, policy_path)
     if name == "holosoma-loco":
-        from runner.trackers.holosoma import HolosomaLocoTracker
+        from skillmotion_runner.trackers.holosoma import HolosomaLocoTracker
 
         return HolosomaLocoTracker(name, policy_path)
-    from runner.trackers.simple import KinematicTracker, PdTracker
+    from skillmotion_runner.trackers.simple import KinematicTracker, PdTracker
 
     return PdTracker() if name == "pd" else KinematicTracker()
 

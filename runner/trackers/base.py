@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from runner.reference import Reference
-from runner.scene import SceneConfig
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.scene import SceneConfig
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,7 +81,7 @@ class Tracker(abc.ABC):
 
     def clone(self) -> Tracker:
         """A fork that also carries this one's per-episode state (history, last action, step count, nested
-        trackers): what a look-ahead (``runner.lookahead``) rolls forward without disturbing the original.
+        trackers): what a look-ahead (``skillmotion_runner.lookahead``) rolls forward without disturbing the original.
         The policy itself stays shared; arrays, buffers and containers are copied."""
         twin = copy.copy(self)
         for name, value in vars(self).items():
@@ -110,7 +110,7 @@ PolicyInput = tuple[np.ndarray, dict[str, np.ndarray]]
 
 class PolicyTracker(Tracker):
     """A tracker whose step is observation -> policy -> PD targets, split so that a batch driver can run
-    the policy once for many episodes (``runner.batch``): ``act`` is ``finish(policy(*observe(...)))``."""
+    the policy once for many episodes (``skillmotion_runner.batch``): ``act`` is ``finish(policy(*observe(...)))``."""
 
     policy: Any  # callable (obs, **extra) -> action; OnnxPolicy also has ``batched`` and ``run_batch``
 

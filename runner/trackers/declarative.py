@@ -31,12 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from runner.g1_constants import NUM_JOINTS
-from runner.reference import Reference, RefState
-from runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
-from runner.trackers.twist2 import roll_pitch
 from skillmotion_io import rotations
 from skillmotion_io.errors import UsageError
+from skillmotion_runner.g1_constants import NUM_JOINTS
+from skillmotion_runner.reference import Reference, RefState
+from skillmotion_runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
+from skillmotion_runner.trackers.twist2 import roll_pitch
 
 
 @dataclass
@@ -222,7 +222,7 @@ def resolve_policy(ref: str, spec_path: Path) -> Path:
 
 
 def load_policy(path: Path, fmt: str | None) -> Callable[[np.ndarray], np.ndarray]:
-    from runner.trackers.onnx_policy import OnnxPolicy
+    from skillmotion_runner.trackers.onnx_policy import OnnxPolicy
 
     fmt = fmt or ("torchscript" if path.suffix in (".pt", ".jit", ".ts") else "onnx")
     if fmt == "onnx":

@@ -19,11 +19,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from runner.g1_constants import EFFORT_LIMIT, JOINT_NAMES, per_joint
-from runner.reference import Reference
-from runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
-from runner.trackers.onnx_policy import OnnxPolicy
 from skillmotion_io import rotations
+from skillmotion_runner.g1_constants import EFFORT_LIMIT, JOINT_NAMES, per_joint
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
+from skillmotion_runner.trackers.onnx_policy import OnnxPolicy
 
 PACKAGE = "holosoma-inference"
 POLICY_FILES = {

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from runner.reference import Reference
-from runner.trackers.base import Proprio, Tracker, TrackerSpec
-from runner.trackers.twist2 import TWIST2_SPEC
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.trackers.base import Proprio, Tracker, TrackerSpec
+from skillmotion_runner.trackers.twist2 import TWIST2_SPEC
 
 
 class PdTracker(Tracker):

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from runner.g1_constants import EFFORT_LIMIT, per_joint
-from runner.reference import Reference
-from runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
-from runner.trackers.onnx_policy import OnnxPolicy
 from skillmotion_io import rotations
+from skillmotion_runner.g1_constants import EFFORT_LIMIT, per_joint
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec
+from skillmotion_runner.trackers.onnx_policy import OnnxPolicy
 
 TWIST2_SPEC = TrackerSpec(
     name="twist2", version="1017_20k", description="TWIST2 general motion tracker (ONNX, amazon-far/TWIST2, MIT)",

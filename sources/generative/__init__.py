@@ -1,15 +1,15 @@
 """Generated motion as SkillMotion assets: a generative model is a motion source like a dataset.
 
 Any callable ``(label, n, seed) -> motions`` is a generator
-(:mod:`~sources.generative.generator`); the built-in one
-(:mod:`~sources.generative.diffusion`) samples a small label-conditioned motion
+(:mod:`~skillmotion_sources.generative.generator`); the built-in one
+(:mod:`~skillmotion_sources.generative.diffusion`) samples a small label-conditioned motion
 diffusion model committed under ``models/`` (an ONNX denoiser and its card) with
 onnxruntime and numpy, in the per-frame representation of
-:mod:`~sources.generative.features`. :mod:`~sources.generative.assets` turns motions
-into assets and gates them, :mod:`~sources.generative.convert` writes a generated set
-into a library through :mod:`sources.ingest`, and ``skillmotion generate``
-(:mod:`~sources.generative.cli`) is the command. Training
-(:mod:`~sources.generative.train`, ``python -m sources.generative.train``) needs the
+:mod:`~skillmotion_sources.generative.features`. :mod:`~skillmotion_sources.generative.assets` turns motions
+into assets and gates them, :mod:`~skillmotion_sources.generative.convert` writes a generated set
+into a library through :mod:`skillmotion_sources.ingest`, and ``skillmotion generate``
+(:mod:`~skillmotion_sources.generative.cli`) is the command. Training
+(:mod:`~skillmotion_sources.generative.train`, ``python -m skillmotion_sources.generative.train``) needs the
 ``gen`` extra (torch) and is not imported here.
 
 Importing this package loads neither torch nor MuJoCo, so sampling runs where only
@@ -18,7 +18,7 @@ kinematics when it runs.
 """
 
 from skillmotion_io.checksums import file_sha256
-from sources.generative.assets import (
+from skillmotion_sources.generative.assets import (
     CONVERTER,
     SOURCE_KIND,
     admit_generated,
@@ -27,14 +27,14 @@ from sources.generative.assets import (
     generate_assets,
     to_asset,
 )
-from sources.generative.convert import (
+from skillmotion_sources.generative.convert import (
     AdmitJob,
     GeneratedReport,
     GeneratedResult,
     convert_generated,
     run_admit_job,
 )
-from sources.generative.diffusion import (
+from skillmotion_sources.generative.diffusion import (
     CARD_FILE,
     CARD_FORMAT,
     DEFAULT_MODEL_DIR,
@@ -43,7 +43,7 @@ from sources.generative.diffusion import (
     ddim_timesteps,
     load_diffusion,
 )
-from sources.generative.features import (
+from skillmotion_sources.generative.features import (
     FEATURE_NAMES,
     NUM_FEATURES,
     decode_motion,
@@ -51,7 +51,12 @@ from sources.generative.features import (
     mirror_features,
     trajectory_features,
 )
-from sources.generative.generator import CallableGenerator, GeneratedMotion, Generator, GeneratorInfo
+from skillmotion_sources.generative.generator import (
+    CallableGenerator,
+    GeneratedMotion,
+    Generator,
+    GeneratorInfo,
+)
 
 __all__ = ["CARD_FILE", "CARD_FORMAT", "CONVERTER", "DEFAULT_MODEL_DIR", "FEATURE_NAMES", "NUM_FEATURES",
            "SOURCE_KIND", "AdmitJob", "CallableGenerator", "DiffusionGenerator", "GeneratedMotion",

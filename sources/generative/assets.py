@@ -26,8 +26,13 @@ from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.version import LIBRARY_VERSION
-from sources.generative.diffusion import load_diffusion
-from sources.generative.generator import CallableGenerator, GeneratedMotion, Generator, GeneratorInfo
+from skillmotion_sources.generative.diffusion import load_diffusion
+from skillmotion_sources.generative.generator import (
+    CallableGenerator,
+    GeneratedMotion,
+    Generator,
+    GeneratorInfo,
+)
 
 CONVERTER = "skillmotion.generative"
 SOURCE_KIND = "generative"
@@ -102,7 +107,7 @@ def to_asset(motion: GeneratedMotion | Mapping[str, Any], info: GeneratorInfo, *
         raise ConversionError("a generated motion needs at least two frames")
     names = get_profile(CANONICAL_PROFILE).joint_names
     traj = make_trajectory(fps=CANONICAL_FPS, joint_names=names, joint_pos=q, root_pos=pos, root_quat_wxyz=quat)
-    # imported here: forward kinematics loads MuJoCo, and importing sources.generative must not
+    # imported here: forward kinematics loads MuJoCo, and importing skillmotion_sources.generative must not
     from skillmotion_io.kinematics import kinematics_for
     from skillmotion_io.normalize import level_and_contacts
 

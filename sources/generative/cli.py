@@ -8,8 +8,8 @@ from typing import Any
 
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
-from sources.cli_options import add_ingest_options
-from sources.ingest import finish_command
+from skillmotion_sources.cli_options import add_ingest_options
+from skillmotion_sources.ingest import finish_command
 
 DEFAULT_PER_LABEL = 5  # 12 labels x 5 = 60 motions: enough to see what the gate makes of the model
 
@@ -43,8 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
 
     from skillmotion_io.errors import UsageError
-    from sources.generative.convert import convert_generated
-    from sources.generative.diffusion import load_diffusion
+    from skillmotion_sources.generative.convert import convert_generated
+    from skillmotion_sources.generative.diffusion import load_diffusion
 
     gen = load_diffusion(args.model, guidance=args.guidance, steps=args.steps)
     if args.list_labels:

@@ -16,9 +16,9 @@ from typing import Any
 from skillmotion_io.errors import SkillMotionError, UsageError
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.validation.codes import CODES, Severity
-from sources.generative.assets import admit_generated, as_generator, generate_assets
-from sources.generative.generator import Generator
-from sources.ingest import (
+from skillmotion_sources.generative.assets import admit_generated, as_generator, generate_assets
+from skillmotion_sources.generative.generator import Generator
+from skillmotion_sources.ingest import (
     check_trackability_name,
     ingest,
     reason_key,

@@ -1,4 +1,4 @@
-"""The denoiser network trained by :mod:`sources.generative.train` (torch; exported to ONNX for sampling)."""
+"""The denoiser network trained by :mod:`skillmotion_sources.generative.train` (torch; exported to ONNX for sampling)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ def build_model(num_labels: int, channels: tuple[int, ...] = CHANNELS, emb_dim: 
 
     Conditioning is the sum of a sinusoidal timestep embedding and a learned label
     embedding; index ``num_labels`` is "no label" (classifier-free guidance). The layers are
-    :mod:`sources.generative.unet`'s, imported here so that only training imports torch.
+    :mod:`skillmotion_sources.generative.unet`'s, imported here so that only training imports torch.
     """
-    from sources.generative.unet import UNet
+    from skillmotion_sources.generative.unet import UNet
 
     return UNet(num_labels, channels, emb_dim)

@@ -1,7 +1,7 @@
 """The built-in generator: a small label-conditioned motion diffusion model, sampled by DDIM.
 
 The model is an ONNX denoiser with a JSON card under ``models/`` (trained by
-``python -m sources.generative.train``, which needs torch). Sampling here is
+``python -m skillmotion_sources.generative.train``, which needs torch). Sampling here is
 onnxruntime and numpy on one thread, so it needs no torch and is deterministic; the
 noise schedule is shared with training.
 """
@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io.errors import UsageError
-from sources.generative.features import NUM_FEATURES, decode_motion
-from sources.generative.generator import GeneratedMotion, GeneratorInfo
+from skillmotion_sources.generative.features import NUM_FEATURES, decode_motion
+from skillmotion_sources.generative.generator import GeneratedMotion, GeneratorInfo
 
 DEFAULT_MODEL_DIR = Path(__file__).with_name("models")
 CARD_FILE = "skillmotion-diffusion.json"

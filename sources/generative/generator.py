@@ -1,8 +1,8 @@
 """What a generator is: any ``(label, n, seed) -> motions`` callable, with what provenance records of it.
 
-The built-in diffusion model (:mod:`sources.generative.diffusion`) is one; a user's
+The built-in diffusion model (:mod:`skillmotion_sources.generative.diffusion`) is one; a user's
 callable is wrapped by :class:`CallableGenerator`. The adapter
-(:mod:`sources.generative.assets`) turns whatever they return into assets.
+(:mod:`skillmotion_sources.generative.assets`) turns whatever they return into assets.
 """
 
 from __future__ import annotations

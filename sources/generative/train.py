@@ -1,13 +1,13 @@
-"""Train the label-conditioned motion diffusion model of :mod:`sources.generative` on a library.
+"""Train the label-conditioned motion diffusion model of :mod:`skillmotion_sources.generative` on a library.
 
-    python -m sources.generative.train --library LIB --out sources/generative/models [--steps N]
+    python -m skillmotion_sources.generative.train --library LIB --out sources/generative/models [--steps N]
         [--minutes M] [--seed S]
 
 Needs torch (the ``gen`` extra: ``pip install 'skillmotion[gen]'``, CPU build; it pins
 torch 2.13.0 and adds onnx for the export). Training, with the network in
-:mod:`~sources.generative.denoiser`, is the only part of the package that does: the
+:mod:`~skillmotion_sources.generative.denoiser`, is the only part of the package that does: the
 result is an ONNX denoiser plus a JSON card, sampled at run time with onnxruntime and
-numpy. The data (:mod:`~sources.generative.training_data`) are windows of the library's
+numpy. The data (:mod:`~skillmotion_sources.generative.training_data`) are windows of the library's
 admitted and repaired assets.
 
 Reproducibility: one thread, deterministic algorithms and seeded generators for
@@ -36,11 +36,16 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io.checksums import file_sha256
-from sources.generative.assets import admit_generated, generate_assets
-from sources.generative.denoiser import CHANNELS, EMB_DIM, build_model
-from sources.generative.diffusion import CARD_FILE, CARD_FORMAT, DiffusionGenerator, cosine_alphas_cumprod
-from sources.generative.features import FEATURE_NAMES, NUM_FEATURES, mirror_features
-from sources.generative.training_data import (
+from skillmotion_sources.generative.assets import admit_generated, generate_assets
+from skillmotion_sources.generative.denoiser import CHANNELS, EMB_DIM, build_model
+from skillmotion_sources.generative.diffusion import (
+    CARD_FILE,
+    CARD_FORMAT,
+    DiffusionGenerator,
+    cosine_alphas_cumprod,
+)
+from skillmotion_sources.generative.features import FEATURE_NAMES, NUM_FEATURES, mirror_features
+from skillmotion_sources.generative.training_data import (
     MAX_LABELS,
     MIN_WINDOWS,
     STD_FLOOR,
@@ -52,7 +57,7 @@ from sources.generative.training_data import (
     normalisation,
 )
 
-MODULE = "sources.generative.train"
+MODULE = "skillmotion_sources.generative.train"
 ONNX_FILE = "skillmotion-diffusion.onnx"
 NUM_TRAIN_STEPS = 100
 SCHEDULE_S = 0.008
@@ -202,7 +207,7 @@ def model_card(args: argparse.Namespace, run: TrainingRun) -> dict[str, Any]:
         "format": CARD_FORMAT, "version": 1, "id": f"skillmotion-diffusion-g1@{onnx_sha[:12]}",
         "dataset": "skillmotion-diffusion", "licence": None,
         "description": "Label-conditioned motion diffusion over 2 s windows of canonical Unitree G1 motion "
-                       "(sources.generative). Outputs go through the admission gate like any source.",
+                       "(skillmotion_sources.generative). Outputs go through the admission gate like any source.",
         "files": {"onnx": ONNX_FILE, "onnx_sha256": onnx_sha, "onnx_opset": 17},
         "labels": list(data.vocabulary), "unconditional_index": L,
         "window": {"frames": args.window, "fps": 30.0, "stride": args.stride},

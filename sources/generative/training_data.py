@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sources.generative.features import NUM_FEATURES, mirror_features, trajectory_features
+from skillmotion_sources.generative.features import NUM_FEATURES, mirror_features, trajectory_features
 
 WINDOW_FRAMES = 60  # 2 s at 30 Hz
 WINDOW_STRIDE = 10

@@ -1,6 +1,6 @@
 """The denoiser's layers: a 1-D temporal U-Net (60 -> 30 -> 15 frames, self-attention at 15) with FiLM.
 
-Imports torch, so only training imports it (through :func:`sources.generative.denoiser.build_model`);
+Imports torch, so only training imports it (through :func:`skillmotion_sources.generative.denoiser.build_model`);
 sampling runs the exported ONNX graph.
 """
 
@@ -12,7 +12,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from sources.generative.features import NUM_FEATURES
+from skillmotion_sources.generative.features import NUM_FEATURES
 
 
 def zero_init(conv: nn.Conv1d) -> None:

@@ -15,7 +15,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from runner.g1_constants import JOINT_NAMES
 from skillmotion_io.admission import Trackability, admit_many
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
@@ -26,9 +25,16 @@ from skillmotion_io.model import CANONICAL_FPS, Admission, Evidence, Provenance,
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.version import LIBRARY_VERSION
-from sources.rl_policy.policy import PolicySource, cached_source
-from sources.rl_policy.schedule import CommandSchedule, describe
-from sources.rl_policy.simulate import JOINT_NOISE_RAD, SETTLE_S, Recording, achieved_velocity, simulate
+from skillmotion_runner.g1_constants import JOINT_NAMES
+from skillmotion_sources.rl_policy.policy import PolicySource, cached_source
+from skillmotion_sources.rl_policy.schedule import CommandSchedule, describe
+from skillmotion_sources.rl_policy.simulate import (
+    JOINT_NOISE_RAD,
+    SETTLE_S,
+    Recording,
+    achieved_velocity,
+    simulate,
+)
 
 CONVERTER = "skillmotion.rl_policy"
 SOURCE_KIND = "rl_policy"

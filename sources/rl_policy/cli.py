@@ -9,8 +9,8 @@ from typing import Any
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.errors import UsageError
-from sources.cli_options import add_ingest_options
-from sources.ingest import finish_command
+from skillmotion_sources.cli_options import add_ingest_options
+from skillmotion_sources.ingest import finish_command
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -52,9 +52,9 @@ def _command_text(commands: list[dict[str, float]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
 
-    from sources.rl_policy.convert import convert_rollouts
-    from sources.rl_policy.rollout_set import load_rollout_set, select_rollouts
-    from sources.rl_policy.schedule_plan import RolloutPlan
+    from skillmotion_sources.rl_policy.convert import convert_rollouts
+    from skillmotion_sources.rl_policy.rollout_set import load_rollout_set, select_rollouts
+    from skillmotion_sources.rl_policy.schedule_plan import RolloutPlan
 
     if args.plan and args.rollout_set:
         raise UsageError("give a rollout set (--set) or a plan (--plan), not both", field="plan")

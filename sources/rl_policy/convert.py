@@ -1,5 +1,5 @@
 """A rollout set into a library: one job per rollout through the sources' ingest pipeline, a batch
-of jobs per worker (the rollouts of a batch run in lockstep, ``runner.batch``)."""
+of jobs per worker (the rollouts of a batch run in lockstep, ``skillmotion_runner.batch``)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from typing import Any
 
 from skillmotion_io.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
-from sources.ingest import (
+from skillmotion_sources.ingest import (
     check_trackability_name,
     ingest,
     reason_key,
@@ -20,10 +20,21 @@ from sources.ingest import (
     trackability_for,
     tracking_row,
 )
-from sources.rl_policy.assets import admit_rollout, admit_rollouts, rollout, rollout_name, to_asset
-from sources.rl_policy.policy import DEFAULT_POLICY, cached_source
-from sources.rl_policy.rollout_set import RolloutSet, RolloutSpec, load_rollout_set, select_rollouts
-from sources.rl_policy.simulate import SETTLE_S, RolloutRun, simulate_many
+from skillmotion_sources.rl_policy.assets import (
+    admit_rollout,
+    admit_rollouts,
+    rollout,
+    rollout_name,
+    to_asset,
+)
+from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY, cached_source
+from skillmotion_sources.rl_policy.rollout_set import (
+    RolloutSet,
+    RolloutSpec,
+    load_rollout_set,
+    select_rollouts,
+)
+from skillmotion_sources.rl_policy.simulate import SETTLE_S, RolloutRun, simulate_many
 
 
 @dataclass(frozen=True)
@@ -159,7 +170,7 @@ def convert_rollouts(path_or_default: str | Path | RolloutSet | None, library: s
     plus the fall check; ``trackability`` names a registered physical check such as
     ``twist2``). Quarantined assets are stored too, with their reasons, as the convert
     command does. ``workers > 1`` runs rollouts in processes
-    (:func:`sources.ingest.ingest`). Ids are deterministic, so a rerun replaces.
+    (:func:`skillmotion_sources.ingest.ingest`). Ids are deterministic, so a rerun replaces.
     """
     started = time.perf_counter()
     rset = path_or_default if isinstance(path_or_default, RolloutSet) else load_rollout_set(path_or_default)

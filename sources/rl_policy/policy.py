@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
 
-from runner.trackers.base import Tracker, TrackerSpec
 from skillmotion_io.checksums import file_sha256
 from skillmotion_io.errors import UsageError
+from skillmotion_runner.trackers.base import Tracker, TrackerSpec
 
 DEFAULT_POLICY = "holosoma-loco"
 
@@ -23,10 +23,10 @@ DEFAULT_POLICY = "holosoma-loco"
 class PolicySource:
     """A policy that produces PD targets from proprioception and a command, with its weights file.
 
-    ``policy`` is any :class:`runner.trackers.base.Tracker`; its ``spec`` gives the physics
+    ``policy`` is any :class:`skillmotion_runner.trackers.base.Tracker`; its ``spec`` gives the physics
     dt, decimation (control rate), PD gains, effort limits, armature and default pose the
     rollout uses. The command reaches it through the reference it is reset with, a
-    :class:`sources.rl_policy.schedule.CommandReference`: ``reset(reference, proprio)`` once,
+    :class:`skillmotion_sources.rl_policy.schedule.CommandReference`: ``reset(reference, proprio)`` once,
     then ``act(t, proprio) -> (pd_targets, raw_action)`` every control step, where
     ``reference.at(t).root_lin_vel[:2]`` is (vx, vy) in the heading frame and
     ``reference.at(t).root_ang_vel[2]`` the yaw rate (also ``reference.command(t)``).
@@ -59,21 +59,21 @@ class PolicySource:
     @classmethod
     def named(cls, name: str = DEFAULT_POLICY, policy_path: Path | None = None) -> PolicySource:
         """A registered tracker (e.g. ``holosoma-loco``) or a declarative spec file (``.json``)."""
-        from runner.trackers import is_spec_file, make_tracker
+        from skillmotion_runner.trackers import is_spec_file, make_tracker
 
         policy = make_tracker(name, policy_path)
         licence = None
         if policy_path is not None:
             file = Path(policy_path)
         elif is_spec_file(name):
-            from runner.trackers.declarative import resolve_policy
+            from skillmotion_runner.trackers.declarative import resolve_policy
 
             doc = json.loads(Path(name).read_text())
             file = resolve_policy(doc["policy"], Path(name))
         elif name.startswith("holosoma-"):
-            from runner.trackers.holosoma import PACKAGE, POLICY_FILES
             from skillmotion_io.assets import asset_path
             from skillmotion_io.assets.manager import get_package
+            from skillmotion_runner.trackers.holosoma import PACKAGE, POLICY_FILES
 
             file, licence = asset_path(PACKAGE, POLICY_FILES[name]), get_package(PACKAGE).licence
         else:

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from skillmotion_io.errors import UsageError
-from sources.rl_policy.policy import DEFAULT_POLICY
-from sources.rl_policy.schedule import CommandSchedule
-from sources.rl_policy.simulate import JOINT_NOISE_RAD, SETTLE_S
+from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY
+from skillmotion_sources.rl_policy.schedule import CommandSchedule
+from skillmotion_sources.rl_policy.simulate import JOINT_NOISE_RAD, SETTLE_S
 
 DEFAULT_SET = Path(__file__).with_name("loco_rollouts.json")
 SET_FORMAT = "skillmotion.rollout-set"

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from runner.reference import RefState
 from skillmotion_io.errors import UsageError
+from skillmotion_runner.reference import RefState
 
 STAND_EPS = 0.05  # |command| (m/s, rad/s) below this is standing: the LOCO tracker's LOCO_STAND_EPS
 TURN_RATE = 0.15  # rad/s of yaw-rate command above which a piece is a turn

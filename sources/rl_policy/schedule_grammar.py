@@ -9,9 +9,9 @@ plan is a prefix of a larger one (a reduced build's rollouts are reused by the f
 
 Ranges stay inside what the fixed set shows the LOCO policy tracks (forward at most
 0.8 m/s, backward 0.6, sideways 0.5, yaw 1.0 rad/s) and clear of the labelling rule's
-thresholds (:data:`~sources.rl_policy.schedule.SLOW_MPS`, ``FAST_MPS``, ``TURN_RATE``),
+thresholds (:data:`~skillmotion_sources.rl_policy.schedule.SLOW_MPS`, ``FAST_MPS``, ``TURN_RATE``),
 so a drawn value never sits on the edge between two labels. Labels come from
-:func:`~sources.rl_policy.schedule.describe`, the rule every rollout is labelled by.
+:func:`~skillmotion_sources.rl_policy.schedule.describe`, the rule every rollout is labelled by.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sources.rl_policy.schedule import Command, CommandSchedule
+from skillmotion_sources.rl_policy.schedule import Command, CommandSchedule
 
 SPEEDS = {"slow": (0.15, 0.3), "normal": (0.4, 0.6), "fast": (0.7, 0.8)}  # m/s forward, per speed word
 BACKWARD = {"slow": (0.15, 0.3), "normal": (0.4, 0.55)}  # m/s backward (the policy is slower backwards)

@@ -1,7 +1,7 @@
 """Rollout plans: N seeded schedules drawn from a grammar, as a rollout set.
 
 ``RolloutPlan("wide", count=1000, seed=0)`` is deterministic: rollout ``i`` depends only on
-the plan's name, seed and ``i`` (:func:`sources.rl_policy.schedule_grammar.draw`), so a plan
+the plan's name, seed and ``i`` (:func:`skillmotion_sources.rl_policy.schedule_grammar.draw`), so a plan
 of 100 is the first 100 of a plan of 1000 and a killed build of the larger one reuses what
 the smaller one admitted. ``skillmotion rollout --plan wide --count N --seed S`` runs one.
 """
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from skillmotion_io.errors import UsageError
-from sources.rl_policy.policy import DEFAULT_POLICY
-from sources.rl_policy.rollout_set import SET_FORMAT, RolloutSet, RolloutSpec
-from sources.rl_policy.schedule_grammar import draw
-from sources.rl_policy.simulate import JOINT_NOISE_RAD, SETTLE_S
+from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY
+from skillmotion_sources.rl_policy.rollout_set import SET_FORMAT, RolloutSet, RolloutSpec
+from skillmotion_sources.rl_policy.schedule_grammar import draw
+from skillmotion_sources.rl_policy.simulate import JOINT_NOISE_RAD, SETTLE_S
 
 PLANS = ("wide",)  # the grammars a plan may name
 MAX_COUNT = 100_000

@@ -1,6 +1,6 @@
 """Rolling a policy out in MuJoCo: the body-state trajectory it produces under a command schedule.
 
-The physics is the runner's stepping core (``runner.stepping.Episode``): its scene,
+The physics is the runner's stepping core (``skillmotion_runner.stepping.Episode``): its scene,
 initial state, PD actuators, divergence limits, contact classifier and fall detector,
 so a rollout is an episode of the same physics as ``skillmotion run``. This module
 only records the state at the control rate and reads the command from a schedule
@@ -19,17 +19,17 @@ from typing import Any
 
 import numpy as np
 
-from runner.episode_config import EpisodeConfig
-from runner.records import Event
-from runner.stepping import Episode
-from runner.trackers.base import Proprio, Tracker
 from skillmotion_io import rotations
 from skillmotion_io.errors import ConversionError, SkillMotionError, UsageError
-from sources.rl_policy.policy import PolicySource
-from sources.rl_policy.schedule import CommandReference, CommandSchedule
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.records import Event
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers.base import Proprio, Tracker
+from skillmotion_sources.rl_policy.policy import PolicySource
+from skillmotion_sources.rl_policy.schedule import CommandReference, CommandSchedule
 
 JOINT_NOISE_RAD = 0.01  # std of the seeded initial joint noise: rollouts differ by seed, not by chance
-# The initial state hangs 1 mm above the floor (runner.stepping.initial_state); the policy
+# The initial state hangs 1 mm above the floor (skillmotion_runner.stepping.initial_state); the policy
 # stands this long, unrecorded, so the first frame has both feet loaded (measured: one
 # foot touches after 20 ms, both after 40 ms).
 SETTLE_S = 0.1
@@ -43,7 +43,7 @@ class Recording:
     control_dt: float
     root_pos: np.ndarray  # (N, 3) world
     root_quat: np.ndarray  # (N, 4) w,x,y,z
-    joint_pos: np.ndarray  # (N, J) in runner.g1_constants.JOINT_NAMES order
+    joint_pos: np.ndarray  # (N, J) in skillmotion_runner.g1_constants.JOINT_NAMES order
     contacts: np.ndarray  # (N, 2) left, right foot touching the floor
     fell: bool = False
     fall_time_s: float | None = None  # on the recording's clock
@@ -91,7 +91,7 @@ def simulate(source: PolicySource, schedule: CommandSchedule, seed: int = 0, *,
              joint_noise_rad: float = JOINT_NOISE_RAD, settle_s: float = SETTLE_S) -> Recording:
     """Roll ``source``'s policy out under ``schedule`` from the default standing pose.
 
-    The steps are the runner's stepping core (``runner.stepping.Episode``): same scene,
+    The steps are the runner's stepping core (``skillmotion_runner.stepping.Episode``): same scene,
     initial state (default pose plus seeded joint noise, lowest geometry 1 mm above the
     floor), PD actuators, divergence and fall checks, so a rollout is an episode of the same
     physics. A fall or divergence ends it; what was recorded is kept and marked.
@@ -183,9 +183,9 @@ class RolloutRun:
 
 def simulate_many(source: PolicySource, runs: Sequence[RolloutRun], *, settle_s: float = SETTLE_S,
                   slots: int | None = None, threads: int = 1) -> list[Recording | SkillMotionError]:
-    """:func:`simulate` for many rollouts of one policy, as lockstep batches (``runner.batch``); in input
+    """:func:`simulate` for many rollouts of one policy, as lockstep batches (``skillmotion_runner.batch``); in input
     order, each the recording it gets alone, or the error that rollout ended with."""
-    from runner.batch import DEFAULT_SLOTS, run_lockstep
+    from skillmotion_runner.batch import DEFAULT_SLOTS, run_lockstep
 
     def start(run: RolloutRun) -> Callable[[Tracker], tuple[Episode, Callable[[], Recording | SkillMotionError]]]:
         def go(policy: Tracker) -> tuple[Episode, Callable[[], Recording | SkillMotionError]]:

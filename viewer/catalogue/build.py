@@ -27,9 +27,9 @@ from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.library.store import Library
 from skillmotion_io.version import LIBRARY_VERSION
-from viewer.catalogue.preview import encode_points, preview_points, skeleton_for
-from viewer.catalogue.quality import FLAGS, flags_record, quality_flags
-from viewer.catalogue.records import card_record
+from skillmotion_viewer.catalogue.preview import encode_points, preview_points, skeleton_for
+from skillmotion_viewer.catalogue.quality import FLAGS, flags_record, quality_flags
+from skillmotion_viewer.catalogue.records import card_record
 
 KIND = "skillmotion-catalogue"
 SUMMARY_FILE = "catalogue.json"
@@ -106,7 +106,7 @@ def _runs_for(records: list[dict[str, Any]], runs: Mapping[str, Sequence[Path]],
 def find_runs(folder: Path, ids: Sequence[str]) -> dict[str, list[Path]]:
     """The ``.rrd`` and ``.mcap`` logs under ``folder`` named as ``skillmotion run`` names them
     (``<asset id as a file name>.<tracker>.s<seed>...``), by asset id."""
-    from runner.jobs import safe_name
+    from skillmotion_runner.jobs import safe_name
 
     if not folder.is_dir():
         raise no_input(folder, "no such folder of recorded runs") if not folder.exists() else \
@@ -169,7 +169,7 @@ def build_catalogue(library: Path, out: Path, *, runs: Mapping[str, Sequence[Pat
         doc = json.dumps(_page_data(library, records, skeleton), separators=(",", ":"))
         # a JSON string parsed by JSON.parse loads faster than the same object as a JavaScript literal
         (tmp / "data.js").write_text(f"SKM.load(JSON.parse({json.dumps(doc)}));\n")
-        static = resources.files("viewer.catalogue") / "static"
+        static = resources.files("skillmotion_viewer.catalogue") / "static"
         for name in STATIC_FILES:
             (tmp / name).write_bytes((static / name).read_bytes())
         by_status: dict[str, int] = {}

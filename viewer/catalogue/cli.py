@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from skillmotion_io.cli.outputs import check_output
-    from viewer.catalogue.build import build_catalogue, find_runs, refuse_foreign
+    from skillmotion_viewer.catalogue.build import build_catalogue, find_runs, refuse_foreign
 
     if not args.library.exists():
         raise no_input(args.library)

@@ -2,7 +2,7 @@
 
 The system's Chromium (Debian's ``chromium``) is started with a private profile and a
 DevTools port; one page is driven through its WebSocket (the ``websockets`` package, a dev
-dependency). ``python -m viewer.catalogue.headless SITE`` prints the page's own timings
+dependency). ``python -m skillmotion_viewer.catalogue.headless SITE`` prints the page's own timings
 (``performance.now()``): load to first cards, and one filter.
 """
 

@@ -1,7 +1,7 @@
 """What a catalogue card says about one asset, read from the asset as the library returns it.
 
 Everything here comes from the asset's own descriptors (semantic, execution, boundary); the
-motion's quality flags are computed from its arrays in :mod:`viewer.catalogue.quality`.
+motion's quality flags are computed from its arrays in :mod:`skillmotion_viewer.catalogue.quality`.
 """
 
 from __future__ import annotations
