@@ -1,0 +1,271 @@
+"""One codec for dataclass records: ``to_dict`` and ``from_dict`` from the fields and their type hints.
+
+Records cross every boundary as JSON (asset metadata, episode records, reports), and
+hand-written method pairs drift: a field added to the class but not to one of its two
+methods, a key spelled two ways. Here the fields are the one list. What a record does
+differently from the plain rule is said once, beside the field, through
+``dataclasses.field(metadata=codec(...))``; the order of keys, where it is not the
+order of the fields, once per class (``class X(JsonRecord, order=(...))``).
+
+The plain rule, by type hint: nested dataclasses become dicts (through their own
+``to_dict`` where they have one), tuples and lists become lists, dicts keep their keys,
+enums their value, paths their text; ``float`` and ``int`` fields are coerced with
+``float()`` / ``int()`` both ways unless the class or the field says ``coerce=False``.
+``Any`` values are converted by what they are. Unknown keys are ignored when reading;
+a missing key takes the field's default (or the field's ``missing`` value), and a
+missing key without either raises ``KeyError`` as a hand-written reader would.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import numbers
+import types
+import typing
+from collections.abc import Callable, Mapping, Sized
+from pathlib import Path, PurePath
+from typing import Any, ClassVar, Literal, Self, TypeVar
+
+METADATA_KEY = "skillmotion_record"
+Omit = Literal["none", "empty", "default"] | Callable[[Any], bool]
+_NOTHING: Any = object()
+T = TypeVar("T")
+
+
+@dataclasses.dataclass(frozen=True)
+class FieldOptions:
+    """How one field departs from the plain rule (see :func:`codec`)."""
+
+    key: str | None = None
+    omit: Omit | None = None
+    encode: Callable[[Any], Any] | None = None
+    decode: Callable[[Any], Any] | None = None
+    coerce: bool | None = None
+    missing: Any = _NOTHING
+    skip: bool = False
+
+
+def codec(*, key: str | None = None, omit: Omit | None = None, encode: Callable[[Any], Any] | None = None,
+          decode: Callable[[Any], Any] | None = None, coerce: bool | None = None, missing: Any = _NOTHING,
+          skip: bool = False) -> dict[str, FieldOptions]:
+    """Field metadata for ``dataclasses.field(metadata=...)``.
+
+    ``key``: the JSON key when it is not the field's name. ``omit``: leave the key out
+    when the value is ``"none"``, ``"empty"`` (None or of length 0), equal to the
+    field's ``"default"``, or when ``omit(record)`` is true. ``encode`` / ``decode``:
+    the value's own conversion, replacing the plain rule. ``coerce``: the field's
+    number coercion, over the class's. ``missing``: the value read when the key is
+    absent, where it differs from the default. ``skip``: neither written nor read.
+    """
+    return {METADATA_KEY: FieldOptions(key=key, omit=omit, encode=encode, decode=decode, coerce=coerce,
+                                       missing=missing, skip=skip)}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Field:
+    name: str
+    key: str
+    hint: Any
+    options: FieldOptions
+    coerce: bool
+    default: Any  # _NOTHING: required
+    factory: Callable[[], Any] | None = None  # the default's factory, where it has one
+    derived: bool = False  # a key of ``order`` that is no field: written from the attribute, never read
+
+
+@dataclasses.dataclass(frozen=True)
+class _Spec:
+    fields: tuple[_Field, ...]  # in key order
+
+
+class JsonRecord:
+    """Mixin giving a dataclass ``to_dict`` / ``from_dict`` through this module's codec.
+
+    ``order``: the keys in the order they are written, where that is not the fields'
+    order (fields it leaves out follow in field order; a name that is no field is
+    written from the attribute of that name, a property say, and not read back).
+    ``coerce``: number coercion for the class's fields (default True).
+    """
+
+    __record_order__: ClassVar[tuple[str, ...] | None] = None
+    __record_coerce__: ClassVar[bool] = True
+
+    def __init_subclass__(cls, *, order: tuple[str, ...] | None = None, coerce: bool | None = None,
+                          **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if order is not None:
+            cls.__record_order__ = tuple(order)
+        if coerce is not None:
+            cls.__record_coerce__ = coerce
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Self:
+        return from_dict(cls, data)
+
+
+_SPECS: dict[type, _Spec] = {}
+
+
+def _default_of(f: dataclasses.Field[Any]) -> tuple[Any, Callable[[], Any] | None]:
+    if f.default is not dataclasses.MISSING:
+        return f.default, None
+    if f.default_factory is not dataclasses.MISSING:
+        return _NOTHING, f.default_factory
+    return _NOTHING, None
+
+
+def _spec(cls: type) -> _Spec:
+    spec = _SPECS.get(cls)
+    if spec is not None:
+        return spec
+    if not dataclasses.is_dataclass(cls):
+        raise TypeError(f"{cls.__name__} is not a dataclass")
+    hints = typing.get_type_hints(cls)
+    class_coerce = bool(getattr(cls, "__record_coerce__", True))
+    by_name: dict[str, _Field] = {}
+    for f in dataclasses.fields(cls):
+        options = f.metadata.get(METADATA_KEY, FieldOptions())
+        if options.skip or not f.init:
+            continue
+        coerce = class_coerce if options.coerce is None else options.coerce
+        default, factory = _default_of(f)
+        by_name[f.name] = _Field(name=f.name, key=options.key or f.name, hint=hints.get(f.name, Any),
+                                 options=options, coerce=coerce, default=default, factory=factory)
+    ordered: list[_Field] = []
+    for name in getattr(cls, "__record_order__", None) or ():
+        if name in by_name:
+            ordered.append(by_name.pop(name))
+        else:
+            ordered.append(_Field(name=name, key=name, hint=Any, options=FieldOptions(), coerce=False,
+                                  default=_NOTHING, derived=True))
+    spec = _Spec(fields=(*ordered, *by_name.values()))
+    _SPECS[cls] = spec
+    return spec
+
+
+def _omitted(f: _Field, value: Any, obj: Any) -> bool:
+    omit = f.options.omit
+    if omit is None:
+        return False
+    if omit == "none":
+        return value is None
+    if omit == "empty":
+        return value is None or (isinstance(value, Sized) and len(value) == 0)
+    if omit == "default":
+        default = f.factory() if f.factory is not None else f.default
+        return default is not _NOTHING and bool(value == default)
+    if callable(omit):
+        return bool(omit(obj))
+    raise ValueError(f"unknown omit rule {omit!r} for field {f.name}")
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """The JSON-ready dict of a dataclass record, keys in the record's order."""
+    out: dict[str, Any] = {}
+    for f in _spec(type(obj)).fields:
+        value = getattr(obj, f.name)
+        if f.derived:
+            out[f.key] = encode_value(value)
+            continue
+        if _omitted(f, value, obj):
+            continue
+        out[f.key] = f.options.encode(value) if f.options.encode else encode_value(value, f.hint, coerce=f.coerce)
+    return out
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
+    """The record of type ``cls`` that :func:`to_dict` wrote as ``data``."""
+    kwargs: dict[str, Any] = {}
+    for f in _spec(cls).fields:
+        if f.derived:
+            continue
+        if f.key not in data:
+            if f.options.missing is not _NOTHING:
+                kwargs[f.name] = f.options.missing
+            elif f.default is _NOTHING and f.factory is None:
+                raise KeyError(f.key)
+            continue
+        value = data[f.key]
+        kwargs[f.name] = f.options.decode(value) if f.options.decode else decode_value(value, f.hint,
+                                                                                          coerce=f.coerce)
+    return cls(**kwargs)
+
+
+def _args(hint: Any) -> tuple[Any, tuple[Any, ...]]:
+    """The hint's origin and arguments, with ``X | None`` read as ``X``."""
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        rest = tuple(a for a in args if a is not type(None))
+        if len(rest) == 1:
+            return _args(rest[0])
+        return Any, ()
+    if origin is None:
+        return hint, ()
+    return origin, args
+
+
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def encode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
+    """One value the way :func:`to_dict` writes it."""
+    if value is None:
+        return None
+    origin, args = _args(hint)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        own = getattr(value, "to_dict", None)
+        return own() if callable(own) else to_dict(value)
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, PurePath):
+        return str(value)
+    if isinstance(value, (tuple, list)):
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            return [encode_value(v, t, coerce=coerce) for v, t in zip(value, args, strict=False)]
+        item = args[0] if args else Any
+        return [encode_value(v, item, coerce=coerce) for v in value]
+    if isinstance(value, dict):
+        item = args[1] if len(args) == 2 else Any
+        return {k: encode_value(v, item, coerce=coerce) for k, v in value.items()}
+    if coerce and origin is float and _is_real(value):
+        return float(value)
+    if coerce and origin is int and isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return int(value)
+    return value
+
+
+def decode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
+    """One value the way :func:`from_dict` reads it, as the type hint says."""
+    if value is None:
+        return None
+    origin, args = _args(hint)
+    if isinstance(origin, type):
+        if dataclasses.is_dataclass(origin):
+            own = getattr(origin, "from_dict", None)
+            return own(value) if callable(own) else from_dict(origin, value)
+        if issubclass(origin, enum.Enum):
+            return origin(value)
+        if issubclass(origin, PurePath):
+            return Path(value) if origin is PurePath else origin(value)
+    if origin is tuple:
+        if args and args[-1] is not Ellipsis:
+            return tuple(decode_value(v, t, coerce=coerce) for v, t in zip(value, args, strict=False))
+        item = args[0] if args else Any
+        return tuple(decode_value(v, item, coerce=coerce) for v in value)
+    if origin is list:
+        item = args[0] if args else Any
+        return [decode_value(v, item, coerce=coerce) for v in value]
+    if origin is dict:
+        item = args[1] if len(args) == 2 else Any
+        return {k: decode_value(v, item, coerce=coerce) for k, v in value.items()}
+    if coerce and origin is float and _is_real(value):
+        return float(value)
+    if coerce and origin is int and _is_real(value):
+        return int(value)
+    return value
