@@ -9,7 +9,7 @@
   (``skillmotion convert --check-tracking twist2,holosoma-wbt-ppo,holosoma-loco``).
 * ``recovery``: CHOREO's composition executed with a fall predictor watching every step; on a
   prediction the tracker in control settles to a stand (``skillmotion_runner.settle``), and once stable the rest
-  of the plan is composed again by CHOREO from the measured state (``skillmotion.replanning.LibraryReplanner`` on the same library)
+  of the plan is composed again by CHOREO from the measured state (``skillmotion.library_replanner.LibraryReplanner`` on the same library)
   and the episode goes on (or, when the robot is stable near the interrupted reference, its tracker resumes it
   without a replan). Every prediction takes over (``RecoveryPolicy``'s default).
   Success is unchanged: every skill of the task's plan completes.
@@ -44,7 +44,7 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
     supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``.
     ``policy``: the recovery arm's ``RecoveryPolicy`` (default: the supervisor's; the study
     ``bench/studies/recovery_trial.py`` gives others); ``make_predictor``: makes the fall predictor instead (``skillmotion_runner.supervise.run_supervised``)."""
-    from skillmotion.replanning import LibraryReplanner
+    from skillmotion.library_replanner import LibraryReplanner
     from skillmotion_runner.fall_predict import FallPredictor
     from skillmotion_runner.jobs import is_routed, recovery_tracker_for, tracker_for
     from skillmotion_runner.reference import Reference

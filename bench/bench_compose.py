@@ -212,7 +212,7 @@ def _seam_check_ms(source, repeats: int, pairs: int = 256) -> float:
     from skillmotion_composer.choreo import SeamChecker
     from skillmotion_composer.config import DEFAULT_CONFIG
     from skillmotion_composer.validation import JointBounds
-    from skillmotion_io.profiles import get_profile
+    from skillmotion_io.embodiment_profiles import get_profile
 
     clips = [c for cs in source.clips.values() for c in cs]
     names = clips[0].asset.trajectory.joint_names

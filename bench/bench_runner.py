@@ -420,7 +420,7 @@ KEY_FUNCTIONS: tuple[tuple[str, str | None, tuple[str, ...]], ...] = (  # (label
     ("proprio_of", "runner/stepping.py", ("proprio_of",)),
     ("ContactClassifier.classify", "runner/stepping.py", ("classify",)),
     ("FallDetector.condition + update", "runner/falls.py", ("condition", "update")),
-    ("EpisodeMetrics.step", "runner/metrics.py", ("step",)),
+    ("EpisodeMetrics.step", "runner/episode_metrics.py", ("step",)),
     ("McapEpisodeLogger.step", "logs/mcap_log.py", ("step",)),
     ("RerunEpisodeLogger.step", "logs/rerun_log.py", ("step",)),
     ("  RerunEpisodeLogger._flush_chunk", "logs/rerun_log.py", ("_flush_chunk",)),

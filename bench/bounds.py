@@ -21,7 +21,7 @@ TRANSITIONS = ("seam", "bridge", "blend")
 def broken_bounds(composed: Any, config: Any, embodiment: str) -> dict[str, Any]:
     """``{"asset_codes": [...], "transitions": [{"segment", "kind", "bounds": [...]}], "broken": [...]}``."""
     from skillmotion_composer.validation import JointBounds, check_frames
-    from skillmotion_io.profiles import get_profile
+    from skillmotion_io.embodiment_profiles import get_profile
 
     asset = composed.asset
     traj = asset.trajectory

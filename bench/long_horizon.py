@@ -102,7 +102,7 @@ def bench_composer(variant: str, tracker: str, conditions: str = "nominal"):
     config = replace(config, **CHOREO_ROWS.get(variant, {}))
     if config.verify.candidates <= 0:
         return config, None
-    from skillmotion_composer.verify import load_verifier
+    from skillmotion_composer.transition_verifier import load_verifier
 
     return config, load_verifier()
 

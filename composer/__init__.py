@@ -9,6 +9,6 @@ supported (:mod:`skillmotion_composer.entry`) and join the clips by a quintic se
 Hermite, fixed standing bridge, motion matching). The result is a SkillMotion asset of its own, with
 the plan and every boundary recorded in its composition metadata, validated like any other asset.
 It reads the library through ``skillmotion_io`` and imports no simulator: checking candidate
-transitions by simulation (:mod:`skillmotion_composer.verify`) goes through an entry-point group that the
+transitions by simulation (:mod:`skillmotion_composer.transition_verifier`) goes through an entry-point group that the
 runner implements.
 """

@@ -10,9 +10,9 @@ from skillmotion_composer.compose import Composer, ComposeResult
 from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
 from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
-from skillmotion_composer.metrics import reference_metrics
 from skillmotion_composer.plan import Plan
-from skillmotion_composer.verify import TransitionVerifier
+from skillmotion_composer.reference_metrics import reference_metrics
+from skillmotion_composer.transition_verifier import TransitionVerifier
 from skillmotion_io.build import make_asset
 from skillmotion_io.model import Provenance, SkillAsset
 from skillmotion_io.model.composition import Composition
@@ -45,7 +45,7 @@ def compose_labels(labels: list[str], source: SkillSource, *, method: str = "cho
                    asset_id: str | None = None, verifier: TransitionVerifier | None = None,
                    validate: bool = True, fixed_assets: Mapping[str, str] | None = None) -> Composed:
     """Compose ``labels`` from ``source``; with ``config.verify.candidates`` > 0 and a ``verifier``
-    (``skillmotion_composer.verify.load_verifier()``), CHOREO checks close or unproven candidates by simulation.
+    (``skillmotion_composer.transition_verifier.load_verifier()``), CHOREO checks close or unproven candidates by simulation.
 
     The composed asset is validated and refused (``CompositionError``) when invalid; ``validate=False``
     (the benchmark's "without bridge validation" ablation only) returns it anyway, with the

@@ -15,7 +15,7 @@ from typing import Any
 from skillmotion_composer.api import ComposeOutcome, plan_and_compose
 from skillmotion_composer.compose import METHODS
 from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig, RoutingConfig
-from skillmotion_composer.verify import load_verifier
+from skillmotion_composer.transition_verifier import load_verifier
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, print_json
 from skillmotion_io.errors import UsageError

@@ -46,12 +46,12 @@ from skillmotion_composer.program import (
     seam_piece,
     skill_piece,
 )
+from skillmotion_composer.transition_verifier import DrawVerifier, TransitionVerifier
 from skillmotion_composer.transitions import FamilyBuilder, blend_frames
 from skillmotion_composer.validation import JointBounds, bend_into_limits, widened_limits
-from skillmotion_composer.verify import DrawVerifier, TransitionVerifier
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Trajectory
 from skillmotion_io.model.composition import CompositionBoundary, CompositionSegment
-from skillmotion_io.profiles import get_profile
 
 METHODS = ("choreo", "direct", "hermite", "stand-bridge", "motion-matching")
 MM_FUTURE_S = (0.33, 0.67, 1.0)  # motion matching's future root samples

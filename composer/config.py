@@ -121,7 +121,7 @@ class SearchConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class VerifyConfig:
-    """Simulation check of candidates (``skillmotion_composer.verify``): off unless ``candidates`` > 0 and a
+    """Simulation check of candidates (``skillmotion_composer.transition_verifier``): off unless ``candidates`` > 0 and a
     verifier is given. Runs when the best candidate's successor has no evidence for the tracker,
     or the runner-up scores within ``margin`` of it."""
 

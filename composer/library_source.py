@@ -1,7 +1,7 @@
 """What a library offers the composer: admitted assets by label, and the standing bridge asset.
 
 Candidates are screened from the index alone: each asset's boundary profile (the state at
-its entry candidates, stored when it was added: ``skillmotion_io.library.profiles``) is all
+its entry candidates, stored when it was added: ``skillmotion_io.library.boundary_profiles``) is all
 that ranking it reads, so the profiles of every candidate are read at once and only the
 clips that are spliced read their frames, on first use. An asset without a usable profile
 (a library written before profiles, or one that changed since) is loaded instead, and the
@@ -20,7 +20,7 @@ import orjson
 
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.errors import CompositionError
-from skillmotion_io.library.profiles import read_profiles
+from skillmotion_io.library.boundary_profiles import read_profiles
 from skillmotion_io.library.store import IndexEntry, Library
 from skillmotion_io.standing import STANDING_LABEL
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skillmotion_composer.config import ValidationBounds
-from skillmotion_io.profiles import EmbodimentProfile
+from skillmotion_io.embodiment_profiles import EmbodimentProfile
 
 # scales that put the three kinds of excess on one footing for "least violating" ranking
 POSITION_SCALE = 0.1  # rad

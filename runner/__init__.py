@@ -8,6 +8,6 @@ metrics, events and the executed state to MCAP and Rerun (:mod:`skillmotion_runn
 picklable jobs (:mod:`skillmotion_runner.jobs`) so batches share the project's executor, and ``skillmotion run``
 (:mod:`skillmotion_runner.cli`) is the command. The runner also implements, through entry points, the admission
 gate's trackability check (:mod:`skillmotion_runner.trackability`) and the composer's transition verifier
-(:mod:`skillmotion_runner.verify`). It imports nothing from the composer, nor from the motion sources
+(:mod:`skillmotion_runner.mujoco_verifier`). It imports nothing from the composer, nor from the motion sources
 (``sources``), which use it through its public names.
 """

@@ -4,7 +4,7 @@ The loop is: the tracker turns proprioception and the reference into PD targets;
 MuJoCo's actuators apply the PD law for ``decimation`` physics steps; the state is
 read back, checked for divergence and falls, and handed to the loggers. The steps
 themselves are the stepping core's (``skillmotion_runner.stepping.Episode``), what is added up is
-``skillmotion_runner.metrics``' and the settings are ``skillmotion_runner.episode_config``'s, so an episode run here and
+``skillmotion_runner.episode_metrics``' and the settings are ``skillmotion_runner.episode_config``'s, so an episode run here and
 one run in a batch (``skillmotion_runner.batch``) are the same episode. NaN or diverging physics ends the episode
 as a failure with its reason, never an exception.
 """
@@ -12,8 +12,8 @@ as a failure with its reason, never an exception.
 from __future__ import annotations
 
 from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.episode_metrics import SEAM_KINDS, EpisodeMetrics
 from skillmotion_runner.logs.base import EpisodeLogger
-from skillmotion_runner.metrics import SEAM_KINDS, EpisodeMetrics
 from skillmotion_runner.records import EpisodeRecord
 from skillmotion_runner.reference import Reference
 from skillmotion_runner.stepping import (

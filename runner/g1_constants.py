@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skillmotion_io.profiles import get_profile
+from skillmotion_io.embodiment_profiles import get_profile
 
 PROFILE = "unitree_g1_29dof"
 JOINT_NAMES: tuple[str, ...] = get_profile(PROFILE).joint_names

@@ -15,8 +15,8 @@ from typing import Any, cast
 
 import numpy as np
 
+from skillmotion_runner.episode_metrics import EpisodeMetrics
 from skillmotion_runner.logs.base import EpisodeLogger
-from skillmotion_runner.metrics import EpisodeMetrics
 from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
 from skillmotion_runner.reference import Reference, RefState
 from skillmotion_runner.routing import RoutedTracker

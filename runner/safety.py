@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from skillmotion_io.profiles import get_profile
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_runner.g1_constants import FOOT_BODIES, JOINT_NAMES, PROFILE
 
 if TYPE_CHECKING:

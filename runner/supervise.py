@@ -43,6 +43,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from skillmotion_runner.episode_metrics import EpisodeMetrics
 from skillmotion_runner.execute import EpisodeConfig, advance
 from skillmotion_runner.fall_predict import (
     DEFAULT_CONFIRM,
@@ -58,7 +59,6 @@ from skillmotion_runner.fall_predict import (
 from skillmotion_runner.falls import FallDetector
 from skillmotion_runner.logs.base import EpisodeLogger
 from skillmotion_runner.lookahead import NO_LOOKAHEAD, LookaheadConfig, look_ahead
-from skillmotion_runner.metrics import EpisodeMetrics
 from skillmotion_runner.phases import (
     Delayed,
     Offset,

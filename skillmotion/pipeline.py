@@ -112,7 +112,7 @@ def compose_into(library: Path, *, instruction: str | None = None, labels: list[
 
     from skillmotion_composer.api import plan_and_compose
     from skillmotion_composer.config import DEFAULT_CONFIG
-    from skillmotion_composer.verify import load_verifier
+    from skillmotion_composer.transition_verifier import load_verifier
 
     cfg = config or DEFAULT_CONFIG
     if verify:

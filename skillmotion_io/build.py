@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io import rotations
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import (
     Admission,
     ExecutionDescriptor,
@@ -22,7 +23,6 @@ from skillmotion_io.model import (
     Trajectory,
     compute_boundaries,
 )
-from skillmotion_io.profiles import get_profile
 
 LOCOMOTION_SPEED = 0.15  # m/s of mean planar root speed above which a skill is locomotion
 

@@ -23,11 +23,11 @@ from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import damaged_file_error, detect_format
 from skillmotion_io.converters.registry import is_companion
+from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
 from skillmotion_io.errors import ConversionError, SkillMotionError
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.normalize import normalize_clip
-from skillmotion_io.profiles import CANONICAL_PROFILE
 from skillmotion_io.segment import segment
 
 SOURCE_SUFFIXES = (".csv", ".npz", ".pkl")

@@ -30,12 +30,12 @@ from skillmotion_io.convert_job import (
     convert_files,
     converted_sources,
 )
+from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
 from skillmotion_io.errors import ConversionError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.fingerprint import Deduplicator
 from skillmotion_io.library.compact import compact_library
 from skillmotion_io.library.store import Library
-from skillmotion_io.profiles import CANONICAL_PROFILE
 
 COMMIT_EVERY = 64  # assets per library commit: what an interrupted job keeps
 FILES_PER_TASK = 8  # files per executor task (results reach the library task by task)

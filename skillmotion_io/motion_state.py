@@ -4,7 +4,7 @@ A composer ranks candidate splices by the state at an exit and an entry frame (j
 positions, velocities and accelerations, root height, root velocity in the heading frame,
 foot contacts), by whether the robot is supported there, and by how fast the clip moves
 overall. The library stores these at each asset's entry candidates when the asset is added
-(:mod:`skillmotion_io.library.profiles`), so that a composer can screen thousands of assets
+(:mod:`skillmotion_io.library.boundary_profiles`), so that a composer can screen thousands of assets
 without reading their frames; a composer that loads a clip computes them with the same
 functions, so both give the same numbers, bit for bit.
 """

@@ -15,6 +15,7 @@ import numpy as np
 from skillmotion_io.build import make_asset, make_trajectory, rebuild_trajectory
 from skillmotion_io.converters.base import ConvertedClip, file_sha256, manifest_clip
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
+from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.errors import ConversionError
 from skillmotion_io.framing import start_at_origin
 from skillmotion_io.glitches import find_edge_glitches
@@ -22,7 +23,6 @@ from skillmotion_io.ground import fit_ground, infer_contacts
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.execution import utc_now
-from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
 
 
 def map_joints(clip: ConvertedClip, profile_name: str = CANONICAL_PROFILE) -> tuple[np.ndarray, tuple[str, ...]]:

@@ -10,8 +10,8 @@ import numpy as np
 
 from skillmotion_io import rotations
 from skillmotion_io.build import rebuild_trajectory
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import SkillAsset, Trajectory
-from skillmotion_io.profiles import get_profile
 
 STANDING_HEIGHT_FALLBACK_M = 0.79
 

@@ -18,9 +18,9 @@ from skillmotion_composer.validation import JointBounds, check_frames
 from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as skillmotion
 from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Evidence
 from skillmotion_io.model.boundary import ExitFeasibility
-from skillmotion_io.profiles import get_profile
 
 PROFILE = "unitree_g1_29dof"
 WALKS = ["twist2/example_motions/0807_yanjie_walk_003.pkl", "twist2/example_motions/0807_yanjie_walk_008.pkl"]
@@ -186,7 +186,7 @@ def test_candidates_without_evidence_are_verified_by_simulation(walks, squat, tw
     """The runner's MuJoCo verifier (an entry point the composer loads) executes the top candidates
     briefly; TWIST2 survives the first one; a PD controller with no policy survives none, and the
     boundary says the ranking stood."""
-    from skillmotion_composer.verify import load_verifier
+    from skillmotion_composer.transition_verifier import load_verifier
 
     verifier = load_verifier()
     clips = {"squat": [Clip(squat)], "walk": [Clip(w) for w in walks]}

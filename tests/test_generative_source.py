@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from skillmotion_io.admission import admit
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.library.store import Library
-from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation.validator import validate_asset
 from skillmotion_sources.generative import (
     CARD_FILE,

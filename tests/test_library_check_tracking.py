@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from skillmotion_io.cli.main import main
-from skillmotion_io.library.profiles import read_profiles
+from skillmotion_io.library.boundary_profiles import read_profiles
 from skillmotion_io.library.store import Library
 from skillmotion_io.validation.validator import validate_path
 

@@ -17,8 +17,8 @@ from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as cli_main
+from skillmotion_io.library.boundary_profiles import profile_of, read_profiles
 from skillmotion_io.library.compact import compact_library
-from skillmotion_io.library.profiles import profile_of, read_profiles
 from skillmotion_io.library.reindex import reindex_library
 from skillmotion_io.library.store import Library
 from skillmotion_io.standing import make_standing_asset

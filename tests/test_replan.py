@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from skillmotion_composer.compose_from_state import START_SEGMENT, StartState, replan_labels
 from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
-from skillmotion_composer.replan import START_SEGMENT, StartState, replan_labels
 from skillmotion_io import rotations
 from skillmotion_io.library.store import Library
 from skillmotion_io.standing import make_standing_asset
@@ -76,7 +76,7 @@ def test_bad_replans_are_refused_with_the_field_named(source):
 
 def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
     """A real state: a standing robot under LOCO, handed back; the runner gets a Reference."""
-    from skillmotion.replanning import LibraryReplanner
+    from skillmotion.library_replanner import LibraryReplanner
     from skillmotion_runner.recovery import RecoveryController, Replanner
     from skillmotion_runner.reference import Reference
     from skillmotion_runner.routing import private_scene

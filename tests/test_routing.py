@@ -310,7 +310,7 @@ def test_a_hand_over_keeps_the_drawn_motor_strength_and_saturation_follows_the_s
     times the episode's drawn motor strength: what an episode of that spec alone with the same draw has;
     the saturation and safety meters read the limits in force."""
     from skillmotion_runner.episode_config import EpisodeConfig
-    from skillmotion_runner.metrics import EpisodeMetrics
+    from skillmotion_runner.episode_metrics import EpisodeMetrics
     from skillmotion_runner.stepping import Episode
 
     asset = _wave_routed("holosoma-loco", "twist2")

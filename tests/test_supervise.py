@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skillmotion.replanning import LibraryReplanner
+from skillmotion.library_replanner import LibraryReplanner
 from skillmotion_composer.api import compose_labels
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_io.admission import admit

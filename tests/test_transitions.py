@@ -16,8 +16,8 @@ from skillmotion_composer.transition_risk import PriorRiskModel, choose_option
 from skillmotion_composer.transitions import FamilyBuilder, TransitionOption, seam_grid, shortest_seam_s
 from skillmotion_composer.validation import JointBounds
 from skillmotion_io.admission import admit
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model.composition import CompositionBoundary
-from skillmotion_io.profiles import get_profile
 from skillmotion_io.standing import make_standing_asset
 from skillmotion_io.synthetic import generated_clip
 
@@ -186,7 +186,7 @@ def test_trial_noise_runs_one_seed_of_a_repeated_run_alone():
 
 @pytest.mark.slow
 def test_verifying_the_family_under_perturbation_draws_records_what_it_ran(source):
-    from skillmotion_composer.verify import load_verifier
+    from skillmotion_composer.transition_verifier import load_verifier
 
     cfg = replace(DEFAULT_CONFIG, conditions="sim2real", verify=replace(DEFAULT_CONFIG.verify, draws=2, options=2))
     composed = compose_labels(["wave", "walk"], source, config=cfg, verifier=load_verifier())

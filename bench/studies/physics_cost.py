@@ -27,7 +27,7 @@ import numpy as np
 from skillmotion_bench import bench_runner as br
 from skillmotion_runner.batch import run_lockstep
 from skillmotion_runner.episode_config import EpisodeConfig
-from skillmotion_runner.metrics import EpisodeMetrics
+from skillmotion_runner.episode_metrics import EpisodeMetrics
 from skillmotion_runner.records import EpisodeRecord
 from skillmotion_runner.reference import Reference
 from skillmotion_runner.scene import Scene, build_scene

@@ -148,7 +148,7 @@ DOF_TO_PROFILE = {29: "unitree_g1_29dof", 23: "unitree_g1_23dof"}
 
 def joint_names_for_dof(path: Path, dof: int) -> tuple[str, ...]:
     """The G1 joint order for a clip that stores ``dof`` joints without names."""
-    from skillmotion_io.profiles import get_profile
+    from skillmotion_io.embodiment_profiles import get_profile
 
     if dof not in DOF_TO_PROFILE:
         raise ConversionError(f"{dof} joints; expected 29 or 23 (Unitree G1)", path=path, field="dof")

@@ -20,7 +20,7 @@ from skillmotion_io.converters.base import (
     source_rate,
     unit_quaternions,
 )
-from skillmotion_io.profiles import get_profile
+from skillmotion_io.embodiment_profiles import get_profile
 
 
 def _load(path: Path) -> dict[str, np.ndarray]:

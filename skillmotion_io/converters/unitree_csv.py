@@ -21,7 +21,7 @@ from skillmotion_io.converters.base import (
     source_rate,
     unit_quaternions,
 )
-from skillmotion_io.profiles import get_profile
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.rotations import to_wxyz
 
 COLUMNS_TO_PROFILE = {36: "unitree_g1_29dof", 30: "unitree_g1_23dof"}

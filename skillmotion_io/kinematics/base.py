@@ -13,8 +13,8 @@ from typing import Protocol
 
 import numpy as np
 
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Trajectory
-from skillmotion_io.profiles import get_profile
 from skillmotion_io.rotations import quat_rotate_inverse
 
 

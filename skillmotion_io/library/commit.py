@@ -20,11 +20,11 @@ import pyarrow as pa
 
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library import snapshot
+from skillmotion_io.library.boundary_profiles import append_profiles
 from skillmotion_io.library.embodiment import shared_fields, strip
 from skillmotion_io.library.entries import EntryMap
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
 from skillmotion_io.library.locks import no_readers
-from skillmotion_io.library.profiles import append_profiles
 from skillmotion_io.library.table import asset_row, rows_table, tombstone_row, write_metadata, write_parquet
 from skillmotion_io.model.asset import SkillAsset
 

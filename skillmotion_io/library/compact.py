@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io.errors import LibraryError
+from skillmotion_io.library.boundary_profiles import DTYPE, ProfileArray, ProfileRecord, write_rows
 from skillmotion_io.library.commit import drop_superseded
 from skillmotion_io.library.locks import no_readers
-from skillmotion_io.library.profiles import DTYPE, ProfileArray, ProfileRecord, write_rows
 from skillmotion_io.library.store import CHUNK_ROWS, INDEX_FILE, Library, Partition, is_library
 
 BLOCK_ROWS = CHUNK_ROWS * 16  # rows copied per write (whole chunks)

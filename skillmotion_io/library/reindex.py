@@ -19,8 +19,7 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io.errors import LibraryError
-from skillmotion_io.library.compact import fsync_tree, remove_strays
-from skillmotion_io.library.profiles import (
+from skillmotion_io.library.boundary_profiles import (
     ProfileArray,
     ProfileRecord,
     profile_columns,
@@ -30,6 +29,7 @@ from skillmotion_io.library.profiles import (
     to_rows,
     write_rows,
 )
+from skillmotion_io.library.compact import fsync_tree, remove_strays
 from skillmotion_io.library.store import IndexEntry, Library, Partition, is_library
 from skillmotion_io.motion_state import CandidateProfile
 

@@ -8,7 +8,7 @@ clip index write in under a second. Layout (SPEC.md section 8.3, format 0.3):
     LIB.skm-lib/meta/                  the assets' full metadata documents, read on demand
     LIB.skm-lib/parts/<pid>/frames     (rows, D) array: every per-frame value of an asset in one row
     LIB.skm-lib/parts/<pid>/profiles   (rows, W) float64: the state at each entry candidate of an asset
-                                       (its boundary profile, :mod:`skillmotion_io.library.profiles`)
+                                       (its boundary profile, :mod:`skillmotion_io.library.boundary_profiles`)
 
 Assets whose joint names, body names and dtype agree share a partition. A commit record is
 the commit point: rows are written first, then the index chunk, then the record, so a crash

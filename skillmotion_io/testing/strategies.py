@@ -31,9 +31,9 @@ from hypothesis import strategies as st
 
 from skillmotion_io import rotations
 from skillmotion_io.build import make_asset, make_trajectory
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.composition import Composition, CompositionBoundary, CompositionSegment
-from skillmotion_io.profiles import get_profile
 from skillmotion_io.version import LIBRARY_VERSION
 
 PROFILES = ("unitree_g1_29dof", "unitree_g1_23dof")

@@ -21,10 +21,10 @@ import numpy as np
 from skillmotion_io.admission import Trackability, admit
 from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
+from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.errors import ConversionError, UsageError
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
-from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.version import LIBRARY_VERSION
 from skillmotion_sources.generative.diffusion import load_diffusion
 from skillmotion_sources.generative.generator import (

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.model import CANONICAL_FPS, Trajectory
-from skillmotion_io.profiles import CANONICAL_PROFILE, get_profile
 
 NUM_JOINTS = 29
 ROOT_FEATURES = ("root_height", "vx_heading", "vy_heading", "yaw_rate", "roll", "pitch")

@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.glitches import find_edge_glitches
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.model import SkillAsset
-from skillmotion_io.profiles import get_profile
 from skillmotion_io.validation.motion_checks import check_motion
 
 FLOAT_HEIGHT_M = 0.05  # every collision geometry higher than this above the floor (as deep as SKM509 allows below)

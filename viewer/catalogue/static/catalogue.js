@@ -4,7 +4,7 @@
 "use strict";
 
 const SKM = (() => {
-  const PAGE = 24;  // cards added at a time (the rest come as the list is scrolled)
+  const CARD_W = 330, CARD_H = 170, GAP = 10;  // a card's least width and height (catalogue.css), the grid's gap
   const DURATIONS = [[0, 2, "< 2 s"], [2, 5, "2-5 s"], [5, 10, "5-10 s"], [10, 30, "10-30 s"], [30, 1e9, ">= 30 s"]];
   const FACETS = [
     ["status", "status"], ["tracker", "tracker evidence"], ["flags", "quality flags"], ["source", "source"],
@@ -13,8 +13,14 @@ const SKM = (() => {
   const SHOWN_VALUES = 12;  // facet values listed before "more"
   const state = {
     doc: null, assets: [], byN: new Map(), chosen: {}, search: "", sort: "id", matches: [], shown: 0,
-    selected: [], cards: new Map(), previews: new Map(), waiting: new Map(),     timing: {}, copied: null,
+    selected: [], cards: new Map(), previews: new Map(), waiting: new Map(), timing: {}, copied: null,
   };
+  // The filter's columns, built once at load: per facet its values and, per asset, the numbers of its values
+  // (offsets into one Int32Array), the chosen values as a mask, the lower-cased search keys, and one order of
+  // asset numbers per sort key. A filter is then one pass over integers in the sort's order: nothing is sorted,
+  // parsed or lower-cased while filtering.
+  const cols = { values: [], offsets: [], ids: [], masks: [], chosen: [], tallies: [], shownTally: [], text: [],
+    orders: new Map() };
   const $ = (id) => document.getElementById(id);
   const el = (tag, cls, text) => {
     const e = document.createElement(tag);
@@ -27,85 +33,123 @@ const SKM = (() => {
   // ------------------------------------------------------------------ facets and filtering
   function facetValues(a) {
     const bucket = DURATIONS.find(([lo, hi]) => a.duration >= lo && a.duration < hi);
-    return {
-      status: [a.status],
-      tracker: a.trackers.length ? a.trackers.map((t) => `${t.tracker}: ${t.result}`) : ["no evidence"],
-      flags: a.flags.length ? a.flags : ["no flags"],
-      source: [a.source],
-      dataset: [a.dataset || "(none)"],
-      duration: [bucket ? bucket[2] : "?"],
-      label: [a.label],
-    };
+    return [
+      [a.status],
+      a.trackers.length ? a.trackers.map((t) => `${t.tracker}: ${t.result}`) : ["no evidence"],
+      a.flags.length ? a.flags : ["no flags"],
+      [a.source],
+      [a.dataset || "(none)"],
+      [bucket ? bucket[2] : "?"],
+      [a.label],
+    ];
   }
 
   function prepare(a) {
-    a.facets = facetValues(a);
-    a.text = [a.id, a.label, ...a.aliases, a.dataset, a.source].join(" ").toLowerCase();
     const errs = a.trackers.map((t) => t.mean).filter((x) => x !== null);
     a.error = errs.length ? Math.min(...errs) : Infinity;
     return a;
   }
 
-  function failures(a, words) {  // the facets whose choice `a` misses (-1 when the search misses it)
-    if (words.length && !words.every((w) => a.text.includes(w))) return -1;
-    let missed = 0, which = null;
-    for (const [key] of FACETS) {
-      const chosen = state.chosen[key];
-      if (chosen && chosen.size && !a.facets[key].some((v) => chosen.has(v))) {
-        missed += 1;
-        which = key;
-        if (missed > 1) break;
-      }
-    }
-    return missed === 0 ? null : missed === 1 ? which : -1;
+  function buildColumns() {
+    const N = state.assets.length;
+    const per = state.assets.map(facetValues);
+    cols.text = state.assets.map((a) => [a.id, a.label, ...a.aliases, a.dataset, a.source].join(" ").toLowerCase());
+    FACETS.forEach((_, k) => {
+      const total = new Map();
+      for (const vs of per) for (const v of vs[k]) total.set(v, (total.get(v) || 0) + 1);
+      // values in the order of their count over the whole library
+      const values = [...total.keys()].sort((x, y) => total.get(y) - total.get(x) || String(x).localeCompare(y));
+      const number = new Map(values.map((v, j) => [v, j]));
+      const offsets = new Int32Array(N + 1);
+      const ids = new Int32Array(per.reduce((s, vs) => s + vs[k].length, 0));
+      let at = 0;
+      per.forEach((vs, i) => { for (const v of vs[k]) ids[at++] = number.get(v); offsets[i + 1] = at; });
+      cols.values.push(values);
+      cols.offsets.push(offsets);
+      cols.ids.push(ids);
+      cols.masks.push(new Uint8Array(values.length));
+      cols.chosen.push(0);
+      cols.tallies.push(new Int32Array(values.length));
+      cols.shownTally.push(new Int32Array(values.length).fill(-1));
+    });
   }
 
+  const collator = new Intl.Collator();
   const SORTS = {
     id: (a, b) => (a.id < b.id ? -1 : a.id > b.id ? 1 : 0),
-    label: (a, b) => a.label.localeCompare(b.label) || SORTS.id(a, b),
+    label: (a, b) => collator.compare(a.label, b.label) || SORTS.id(a, b),
     duration: (a, b) => b.duration - a.duration || SORTS.id(a, b),
     error: (a, b) => a.error - b.error || SORTS.id(a, b),
-    status: (a, b) => a.status.localeCompare(b.status) || SORTS.id(a, b),
+    status: (a, b) => collator.compare(a.status, b.status) || SORTS.id(a, b),
     flags: (a, b) => b.flags.length - a.flags.length || SORTS.id(a, b),
   };
+
+  function order(key) {  // the asset numbers in the order of `key`, sorted once and kept
+    let o = cols.orders.get(key);
+    if (!o) {
+      const compare = SORTS[key] || SORTS.id;
+      const as = state.assets;
+      o = Int32Array.from([...as.keys()].sort((i, j) => compare(as[i], as[j])));
+      cols.orders.set(key, o);
+    }
+    return o;
+  }
 
   function apply() {
     // one pass: an asset every choice admits counts in every facet and matches; one that misses a single
     // facet's choice counts in that facet alone (facet counts say what choosing there would give)
     const t0 = performance.now();
     const words = state.search ? state.search.split(/\s+/) : [];
-    const tally = Object.fromEntries(FACETS.map(([key]) => [key, new Map()]));
-    const add = (a, key) => { for (const v of a.facets[key]) tally[key].set(v, (tally[key].get(v) || 0) + 1); };
+    const { offsets, ids, masks, tallies, text } = cols;
+    const K = FACETS.length;
+    const active = [];
+    for (let k = 0; k < K; k++) { tallies[k].fill(0); if (cols.chosen[k]) active.push(k); }
+    const admits = (k, i) => {
+      const m = masks[k], v = ids[k];
+      for (let j = offsets[k][i], end = offsets[k][i + 1]; j < end; j++) if (m[v[j]]) return true;
+      return false;
+    };
+    const add = (k, i) => { const t = tallies[k], v = ids[k]; for (let j = offsets[k][i]; j < offsets[k][i + 1]; j++) t[v[j]]++; };
     const matches = [];
-    for (const a of state.assets) {
-      const missed = failures(a, words);
-      if (missed === null) {
-        matches.push(a);
-        for (const [key] of FACETS) add(a, key);
-      } else if (missed !== -1) add(a, missed);
+    const sorted = order(state.sort);
+    for (let r = 0; r < sorted.length; r++) {
+      const i = sorted[r];
+      if (words.length) {
+        const s = text[i];
+        let all = true;
+        for (const w of words) if (!s.includes(w)) { all = false; break; }
+        if (!all) continue;
+      }
+      let missed = -1, misses = 0;
+      for (const k of active) {
+        if (admits(k, i)) continue;
+        if (++misses > 1) break;
+        missed = k;
+      }
+      if (misses === 0) {
+        matches.push(state.assets[i]);
+        for (let k = 0; k < K; k++) add(k, i);
+      } else if (misses === 1) add(missed, i);
     }
-    state.matches = matches.sort(SORTS[state.sort]);
-    renderFacets(tally);
+    state.matches = matches;
+    renderFacets();
     state.shown = 0;
-    $("cards").replaceChildren();
-    showMore();
-    $("count").textContent = `${state.matches.length} of ${state.assets.length} assets`;
+    showCards(pageSize(), true);
+    $("count").textContent = `${matches.length} of ${state.assets.length} assets`;
     state.timing.filter_ms = performance.now() - t0;
     return state.timing.filter_ms;
   }
 
-  function buildFacets() {  // once: values in the order of their count over the whole library
+  function buildFacets() {  // once: one label per facet value, its count filled in by renderFacets
     const nav = $("facets");
     state.facetCounts = [];
-    for (const [key, title] of FACETS) {
-      const total = new Map();
-      for (const a of state.assets) for (const v of a.facets[key]) total.set(v, (total.get(v) || 0) + 1);
-      const values = [...total.keys()].sort((x, y) => total.get(y) - total.get(x) || String(x).localeCompare(y));
+    FACETS.forEach(([key, title], k) => {
+      const values = cols.values[k];
       const box = el("div", "facet");
       box.dataset.facet = key;
       box.append(el("h3", "", title));
-      values.forEach((v, i) => {
-        const label = el("label", i < SHOWN_VALUES ? "" : "extra");
+      const labels = values.map((v, j) => {
+        const label = el("label", j < SHOWN_VALUES ? "" : "extra");
         const pick = el("input");
         pick.type = "checkbox";
         pick.dataset.value = v;
@@ -113,58 +157,88 @@ const SKM = (() => {
         const count = el("span", "n", "");
         label.append(pick, el("span", "", key === "flags" ? v.replace(/_/g, " ") : v), count);
         box.append(label);
-        state.facetCounts.push([key, v, label, count]);
+        return [label, count];
       });
+      state.facetCounts.push(labels);
       if (values.length > SHOWN_VALUES) {
         const more = el("button", "more-values", `${values.length - SHOWN_VALUES} more`);
         more.addEventListener("click", () => { box.classList.add("expanded"); more.remove(); });
         box.append(more);
       }
       nav.append(box);
-    }
+    });
   }
 
-  function renderFacets(tally) {  // the counts in place
-    for (const [key, v, label, count] of state.facetCounts) {
-      const n = tally[key].get(v) || 0;
-      if (count.textContent !== String(n)) count.textContent = String(n);
-      label.classList.toggle("zero", n === 0);
-    }
+  function renderFacets() {  // the counts in place: only those that changed are written
+    cols.tallies.forEach((tally, k) => {
+      const shown = cols.shownTally[k];
+      for (let j = 0; j < tally.length; j++) {
+        const n = tally[j];
+        if (n === shown[j]) continue;
+        const [label, count] = state.facetCounts[k][j];
+        count.textContent = String(n);
+        if ((n === 0) !== (shown[j] === 0)) label.classList.toggle("zero", n === 0);
+        shown[j] = n;
+      }
+    });
   }
 
   function toggleFacet(key, value, on) {
     const set = state.chosen[key] || (state.chosen[key] = new Set());
     if (on) set.add(value); else set.delete(value);
-    apply();
+    const k = FACETS.findIndex(([name]) => name === key);
+    const j = cols.values[k].indexOf(value);
+    if (j >= 0) cols.masks[k][j] = on ? 1 : 0;
+    cols.chosen[k] = cols.masks[k].reduce((s, x) => s + x, 0);
+    const pick = state.facetCounts[k][j] && state.facetCounts[k][j][0].querySelector("input");
+    if (pick && pick.checked !== on) pick.checked = on;
+    return apply();
   }
 
   // ------------------------------------------------------------------ cards
-  function showMore() {
-    const next = state.matches.slice(state.shown, state.shown + PAGE);
+  // Only the cards that fill the window are in the page; more are added as the list is scrolled. A card is
+  // built once, as HTML in one batch with the other new ones, and kept for the next filter that shows it.
+  function pageSize() {  // the cards that fill the window, and one row more
+    const width = Math.max(CARD_W, window.innerWidth - 250);
+    const columns = Math.max(1, Math.floor((width + GAP) / (CARD_W + GAP)));
+    return columns * (Math.ceil(window.innerHeight / (CARD_H + GAP)) + 1);
+  }
+
+  function showCards(n, replace) {
+    const next = state.matches.slice(state.shown, state.shown + n);
+    const made = cards(next);
     const box = $("cards");
-    for (const a of next) box.append(card(a));
+    if (replace) {
+      const now = box.children;
+      const same = now.length === made.length && made.every((c, i) => now[i] === c);
+      if (!same) box.replaceChildren(...made);
+    } else box.append(...made);
     state.shown += next.length;
     $("more").textContent = state.shown < state.matches.length ? `showing ${state.shown}; scroll for more` : "";
   }
 
-  function card(a) {
-    let c = state.cards.get(a.n);
-    if (c) {
-      c.classList.toggle("selected", state.selected.includes(a.id));
+  function showMore() {
+    showCards(pageSize(), false);
+  }
+
+  const template = document.createElement("template");
+  function cards(assets) {  // the card elements of `assets`, the missing ones made from one string of HTML
+    const missing = assets.filter((a) => !state.cards.has(a.n));
+    if (missing.length) {
+      template.innerHTML = missing.map(cardHtml).join("");
+      const made = [...template.content.children];
+      missing.forEach((a, i) => { state.cards.set(a.n, made[i]); wire(a, made[i]); });
+    }
+    const picked = new Set(state.selected);
+    return assets.map((a) => {
+      const c = state.cards.get(a.n);
+      const on = picked.has(a.id);
+      if (c.classList.contains("selected") !== on) {
+        c.classList.toggle("selected", on);
+        c.querySelector(".pick").checked = on;
+      }
       return c;
-    }
-    c = el("article", "card");
-    c.dataset.n = a.n;
-    c.dataset.id = a.id;
-    c.append(previewBox(a), info(a));
-    if (a.composition) {  // across the whole card: its table is wider than the text column
-      const comp = el("div", "comp");
-      comp.innerHTML = compositionTable(a.composition);
-      c.append(comp);
-    }
-    state.cards.set(a.n, c);
-    c.classList.toggle("selected", state.selected.includes(a.id));
-    return c;
+    });
   }
 
   const esc = (x) => String(x).replace(/[&<>"']/g, (ch) => `&#${ch.charCodeAt(0)};`);
@@ -175,8 +249,7 @@ const SKM = (() => {
         .join("") + "</table>";
   }
 
-  function info(a) {  // one string of HTML: thousands of cards are built while filtering
-    const box = el("div", "info");
+  function cardHtml(a) {
     const alias = a.aliases.length ? ` <span class="alias">(${esc(a.aliases.join(", "))})</span>` : "";
     const flags = a.flags.length
       ? a.flags.map((f) => `<span class="flag" title="${esc(a.flag_notes.join("\n"))}">${esc(f.replace(/_/g, " "))}</span>`)
@@ -184,19 +257,35 @@ const SKM = (() => {
       : '<span class="clean">no quality flags</span>';
     const runs = a.runs && a.runs.length
       ? `<div class="runs">runs: ${a.runs.map((h) => `<a href="${esc(h)}">${esc(h.split("/").pop())}</a>`).join("")}</div>` : "";
-    box.innerHTML = `<div class="id"><input type="checkbox" class="pick" title="select for the command">` +
+    const preview = `<div class="preview"><canvas width="150" height="150"></canvas>` +
+      `<input type="range" min="0" step="any" value="0"` +
+      (a.preview ? ` max="${(a.preview.frames - 1) / a.preview.fps}"` : "") + ">" +
+      `<span class="t">${a.preview ? "hover or click to play" : "no preview"}</span></div>`;
+    const info = `<div class="info"><div class="id"><input type="checkbox" class="pick" title="select for the command">` +
       `<span>${esc(a.id)}</span></div><div class="label">${esc(a.label)}${alias}</div>` +
       `<div class="meta">${esc(a.dataset || "no dataset")} · ${esc(a.licence || "no licence")} · ${esc(a.source)} · ` +
       `${fmt(a.duration, 2)} s @ ${esc(a.fps)} fps</div>` +
       `<div><span class="badge st-${esc(a.status)}">${esc(a.status)}</span>` +
       (a.codes.length ? ` <span class="meta">${esc(a.codes.join(" "))}</span>` : "") + "</div>" +
       (a.reasons ? `<div class="reason" title="${esc(a.reasons)}">${esc(a.reasons)}</div>` : "") +
-      (a.trackers.length ? trackerTable(a) : "") + `<div class="flags">${flags}</div>` +
-      runs;
-    const pick = box.querySelector(".pick");
-    pick.checked = state.selected.includes(a.id);
+      (a.trackers.length ? trackerTable(a) : "") + `<div class="flags">${flags}</div>` + runs + "</div>";
+    // the segment table spans the whole card: it is wider than the text column
+    const comp = a.composition ? `<div class="comp">${compositionTable(a.composition)}</div>` : "";
+    return `<article class="card" data-n="${a.n}" data-id="${esc(a.id)}">${preview}${info}${comp}</article>`;
+  }
+
+  function wire(a, c) {  // a new card's controls
+    const pick = c.querySelector(".pick");
     pick.addEventListener("change", () => select(a, pick.checked));
-    return box;
+    if (!a.preview) return;
+    const canvas = c.querySelector("canvas"), scrub = c.querySelector(".preview input"), time = c.querySelector(".t");
+    const view = { a, canvas, scrub, time, t: 0, playing: false, pinned: false, last: null };
+    canvas.addEventListener("mouseenter", () => play(view, true));
+    canvas.addEventListener("mouseleave", () => { if (!view.pinned) play(view, false); });
+    canvas.addEventListener("click", () => { view.pinned = !view.playing || !view.pinned; play(view, view.pinned); });
+    scrub.addEventListener("input", () => { view.t = Number(scrub.value); draw(view); });
+    canvas.view = view;
+    observer.observe(canvas);
   }
 
   function trackerTable(a) {
@@ -216,31 +305,6 @@ const SKM = (() => {
   }
 
   // ------------------------------------------------------------------ previews
-  function previewBox(a) {
-    const box = el("div", "preview");
-    const canvas = el("canvas");
-    canvas.width = 150;
-    canvas.height = 150;
-    const scrub = el("input");
-    scrub.type = "range";
-    scrub.min = 0;
-    scrub.step = "any";
-    scrub.value = 0;
-    const time = el("span", "t", a.preview ? "hover or click to play" : "no preview");
-    box.append(canvas, scrub, time);
-    if (!a.preview) return box;
-    const view = { a, canvas, scrub, time, t: 0, playing: false, pinned: false, last: null };
-    scrub.max = (a.preview.frames - 1) / a.preview.fps;
-    canvas.addEventListener("mouseenter", () => play(view, true));
-    canvas.addEventListener("mouseleave", () => { if (!view.pinned) play(view, false); });
-    canvas.addEventListener("click", () => { view.pinned = !view.playing || !view.pinned; play(view, view.pinned); });
-    scrub.addEventListener("input", () => { view.t = Number(scrub.value); draw(view); });
-    box.view = view;
-    observer.observe(canvas);
-    canvas.view = view;
-    return box;
-  }
-
   const observer = new IntersectionObserver((items) => {
     for (const item of items) {
       if (!item.isIntersecting) continue;
@@ -442,7 +506,7 @@ const SKM = (() => {
     state.doc = doc;
     state.assets = doc.assets.map(prepare);
     state.assets.forEach((a) => state.byN.set(a.n, a));
-    state.values = Object.fromEntries(FACETS.map(([key]) => [key, [...new Set(state.assets.flatMap((a) => a.facets[key]))]]));
+    buildColumns();
     $("library").textContent = doc.library;
     $("search").addEventListener("input", (e) => { state.search = e.target.value.trim().toLowerCase(); apply(); });
     $("sort").addEventListener("change", (e) => { state.sort = e.target.value; apply(); });
@@ -450,9 +514,13 @@ const SKM = (() => {
     $("copy").addEventListener("click", copy);
     $("select-all").addEventListener("click", () => selectMany(state.matches, true));
     $("select-none").addEventListener("click", () => selectMany(state.assets, false));
-    new IntersectionObserver((items) => {
-      if (items.some((i) => i.isIntersecting) && state.shown < state.matches.length) showMore();
-    }).observe($("more"));
+    const more = new IntersectionObserver((items) => {
+      if (!items.some((i) => i.isIntersecting) || state.shown >= state.matches.length) return;
+      showMore();
+      more.unobserve($("more"));  // observed afresh: still in view after these cards, it reports again
+      more.observe($("more"));
+    });
+    more.observe($("more"));
     buildFacets();
     apply();
     updateCommand();

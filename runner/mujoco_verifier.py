@@ -1,4 +1,4 @@
-"""The composer's transition verifier, implemented with the runner (``skillmotion_composer.verify``).
+"""The composer's transition verifier, implemented with the runner (``skillmotion_composer.transition_verifier``).
 
 The runner implements the composer's protocol structurally and imports nothing from the
 composer: it is registered as the entry point ``mujoco`` of ``skillmotion.transition_verifiers``.
@@ -24,7 +24,7 @@ DRAW_NOISE_RAD = 0.02  # initial joint noise of each draw, as the benchmark's re
 
 @dataclass(frozen=True)
 class TransitionRun:
-    """What ``skillmotion_composer.verify.Verification`` reads."""
+    """What ``skillmotion_composer.transition_verifier.Verification`` reads."""
 
     survived: bool
     mean_joint_error: float | None
@@ -40,7 +40,7 @@ class MujocoTransitionVerifier:
 
     def draws(self, references: list[Trajectory], *, tracker: str, conditions: str, k: int
               ) -> tuple[list[int], float]:
-        """``skillmotion_composer.verify.DrawVerifier``: every reference under ``k`` draws of the perturbation profile
+        """``skillmotion_composer.transition_verifier.DrawVerifier``: every reference under ``k`` draws of the perturbation profile
         ``conditions`` (seeds ``seed`` .. ``seed + k - 1``, 0.02 rad initial joint noise), all in one lockstep
         batch; per reference the draws survived, and the batch's wall time."""
         import time

@@ -15,9 +15,9 @@ from typing import cast
 import numpy as np
 
 from skillmotion_composer.api import Composed
+from skillmotion_composer.compose_from_state import StartState, replan_labels
 from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
 from skillmotion_composer.library_source import SkillSource
-from skillmotion_composer.replan import StartState, replan_labels
 from skillmotion_runner.recovery import MeasuredState
 from skillmotion_runner.reference import Reference
 
