@@ -123,14 +123,12 @@ def confirm_rules(holds: list[float]) -> dict[str, ConfirmRule]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from pathlib import Path
-
     from skillmotion_bench import protocol
     from skillmotion_bench import tasks as task_mod
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--library", default=str(Path(__file__).resolve().parents[1] / "out" / "library.skm-lib"),
-                    help="the benchmark library (default: the one bench long-horizon builds)")
+    ap.add_argument("--library", default="bench/out/library.skm-lib",
+                    help="the benchmark library (default: where bench long-horizon builds it, under the current folder)")
     ap.add_argument("--tasks", type=int, default=48, help="manifest tasks to run at most (plan lengths in turn)")
     ap.add_argument("--perturb", default="push")
     ap.add_argument("--seed", type=int, default=0)
