@@ -27,13 +27,7 @@ from skillmotion_sources.generative.assets import (
     generate_assets,
     to_asset,
 )
-from skillmotion_sources.generative.convert import (
-    AdmitJob,
-    GeneratedReport,
-    GeneratedResult,
-    convert_generated,
-    run_admit_job,
-)
+from skillmotion_sources.generative.convert import convert_generated, generate_labels, run_admit_job
 from skillmotion_sources.generative.diffusion import (
     CARD_FILE,
     CARD_FORMAT,
@@ -59,8 +53,8 @@ from skillmotion_sources.generative.generator import (
 )
 
 __all__ = ["CARD_FILE", "CARD_FORMAT", "CONVERTER", "DEFAULT_MODEL_DIR", "FEATURE_NAMES", "NUM_FEATURES",
-           "SOURCE_KIND", "AdmitJob", "CallableGenerator", "DiffusionGenerator", "GeneratedMotion",
-           "GeneratedReport", "GeneratedResult", "Generator", "GeneratorInfo", "admit_generated", "as_generator",
-           "asset_id", "convert_generated", "cosine_alphas_cumprod", "ddim_timesteps", "decode_motion",
-           "encode_motion", "file_sha256", "generate_assets", "load_diffusion", "mirror_features", "run_admit_job",
+           "SOURCE_KIND", "CallableGenerator", "DiffusionGenerator", "GeneratedMotion", "Generator",
+           "GeneratorInfo", "admit_generated", "as_generator", "asset_id", "convert_generated",
+           "cosine_alphas_cumprod", "ddim_timesteps", "decode_motion", "encode_motion", "file_sha256",
+           "generate_assets", "generate_labels", "load_diffusion", "mirror_features", "run_admit_job",
            "to_asset", "trajectory_features"]

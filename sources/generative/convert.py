@@ -24,7 +24,6 @@ from skillmotion_sources.ingest import (
     check_trackability_name,
     ingest,
     reason_key,
-    status_counts,
     trackability_for,
     tracking_row,
 )

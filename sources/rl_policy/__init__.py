@@ -11,13 +11,7 @@ is the command. Importing this package loads MuJoCo (the runner's scene).
 """
 
 from skillmotion_sources.rl_policy.assets import CONVERTER, SOURCE_KIND, admit_rollout, rollout, to_asset
-from skillmotion_sources.rl_policy.convert import (
-           RolloutJob,
-           RolloutReport,
-           RolloutResult,
-           convert_rollouts,
-           run_rollout_job,
-)
+from skillmotion_sources.rl_policy.convert import PolicyRollout, convert_rollouts, run_rollout_job
 from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY, PolicySource, cached_source
 from skillmotion_sources.rl_policy.rollout_set import (
            DEFAULT_SET,
@@ -36,7 +30,6 @@ from skillmotion_sources.rl_policy.schedule import (
 from skillmotion_sources.rl_policy.simulate import Recording, achieved_velocity, simulate
 
 __all__ = ["CONVERTER", "DEFAULT_POLICY", "DEFAULT_SET", "SOURCE_KIND", "Command", "CommandReference",
-           "CommandSchedule", "PolicySource", "Recording", "RolloutJob", "RolloutReport", "RolloutResult",
-           "RolloutSet", "RolloutSpec", "achieved_velocity", "admit_rollout", "cached_source", "convert_rollouts",
+           "CommandSchedule", "PolicyRollout", "PolicySource", "Recording", "RolloutSet", "RolloutSpec", "achieved_velocity", "admit_rollout", "cached_source", "convert_rollouts",
            "describe", "kind_of", "load_rollout_set", "rollout", "run_rollout_job", "select_rollouts", "simulate",
            "to_asset"]

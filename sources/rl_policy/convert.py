@@ -6,17 +6,19 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from skillmotion_io.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
 from skillmotion_sources.ingest import (
+    Job,
+    Report,
+    Result,
     check_trackability_name,
     ingest,
     reason_key,
-    status_counts,
     trackability_for,
     tracking_row,
 )
@@ -38,35 +40,25 @@ from skillmotion_sources.rl_policy.simulate import SETTLE_S, RolloutRun, simulat
 
 
 @dataclass(frozen=True)
-class RolloutJob:
-    """One rollout to run in a worker: everything picklable (the policy is rebuilt there)."""
+class PolicyRollout:
+    """A job's work: one rollout of a set, picklable (the policy is rebuilt in the worker from its name and file)."""
 
     spec: RolloutSpec
     policy: str = DEFAULT_POLICY
     policy_path: str | None = None
     settle_s: float = SETTLE_S
-    trackability: str | None = None
 
 
-@dataclass
-class RolloutResult:
-    """One rollout's gated asset, or the error it failed to run with."""
-
-    name: str
-    asset: SkillAsset | None = None
-    error: str | None = None
-    seconds: float = 0.0
-
-
-def run_rollout_job(job: RolloutJob) -> RolloutResult:
+def run_rollout_job(job: Job[PolicyRollout]) -> Result:
     """Roll out, convert and admit one rollout; never raises for a rollout's own failure."""
     started = time.perf_counter()
-    result = RolloutResult(name=job.spec.name)
+    w = job.work
+    result = Result(name=w.spec.name)
     try:
-        source = cached_source(job.policy, job.policy_path)
-        s = job.spec
+        source = cached_source(w.policy, w.policy_path)
+        s = w.spec
         asset = rollout(s.schedule, s.seed, source=source, name=s.name, joint_noise_rad=s.joint_noise_rad,
-                        settle_s=job.settle_s, label=s.label, aliases=s.aliases)
+                        settle_s=w.settle_s, label=s.label, aliases=s.aliases)
         result.asset = admit_rollout(asset, trackability_for(job.trackability))
     except SkillMotionError as exc:
         result.error = f"{exc.code} {exc.message}"
@@ -76,13 +68,13 @@ def run_rollout_job(job: RolloutJob) -> RolloutResult:
     return result
 
 
-def run_rollout_jobs(jobs: list[RolloutJob]) -> list[RolloutResult]:
+def run_rollout_jobs(jobs: list[Job[PolicyRollout]]) -> list[Result]:
     """:func:`run_rollout_job` for many jobs in one worker: the rollouts of each policy run as lockstep
     batches (``simulate_many``) and their assets pass the gate together; results in job order."""
-    results = [RolloutResult(name=j.spec.name) for j in jobs]
+    results = [Result(name=j.work.spec.name) for j in jobs]
     groups: dict[tuple[str, str | None, float, str | None], list[int]] = {}
     for i, j in enumerate(jobs):
-        groups.setdefault((j.policy, j.policy_path, j.settle_s, j.trackability), []).append(i)
+        groups.setdefault((j.work.policy, j.work.policy_path, j.work.settle_s, j.trackability), []).append(i)
     for (policy, policy_path, settle_s, trackability), idx in groups.items():
         started = time.perf_counter()
         try:
@@ -97,16 +89,16 @@ def run_rollout_jobs(jobs: list[RolloutJob]) -> list[RolloutResult]:
     return results
 
 
-def _rollout_group(jobs: list[RolloutJob], results: list[RolloutResult], policy: str, policy_path: str | None,
+def _rollout_group(jobs: list[Job[PolicyRollout]], results: list[Result], policy: str, policy_path: str | None,
                    settle_s: float, trackability: str | None) -> None:
     source = cached_source(policy, policy_path)
-    runs = [RolloutRun(j.spec.schedule, j.spec.seed, j.spec.joint_noise_rad) for j in jobs]
-    made: list[tuple[RolloutResult, SkillAsset]] = []
+    runs = [RolloutRun(j.work.spec.schedule, j.work.spec.seed, j.work.spec.joint_noise_rad) for j in jobs]
+    made: list[tuple[Result, SkillAsset]] = []
     for job, result, rec in zip(jobs, results, simulate_many(source, runs, settle_s=settle_s)):
         if isinstance(rec, SkillMotionError):
             result.error = f"{rec.code} {rec.message}"
             continue
-        s = job.spec
+        s = job.work.spec
         made.append((result, to_asset(rec, s.schedule, source, name=rollout_name(s.schedule, s.seed, s.name),
                                       seed=s.seed, joint_noise_rad=s.joint_noise_rad, settle_s=settle_s,
                                       label=s.label, aliases=s.aliases)))
@@ -121,48 +113,34 @@ def _reason_key(reason: str) -> str:
     return reason_key(reason)
 
 
-@dataclass
-class RolloutReport:
-    """What :func:`convert_rollouts` did: counts, and per rollout its status, reasons and speeds."""
-
-    library: str
-    seconds: float
-    results: list[RolloutResult] = field(default_factory=list)
-
-    def counts(self) -> Counter:
-        return status_counts(self.results)
-
-    def to_dict(self) -> dict[str, Any]:
-        c = self.counts()
-        rows = []
-        for r in self.results:
-            row: dict[str, Any] = {"name": r.name, "seconds": round(r.seconds, 3)}
-            if r.asset is None:
-                row.update(status="failed", error=r.error)
-            else:
-                details = r.asset.semantic.provenance.details
-                row.update(id=r.asset.id, status=r.asset.status, label=r.asset.semantic.label,
-                           reasons=list(r.asset.execution.admission.reasons),
-                           duration_s=round(r.asset.trajectory.duration_s, 3), fell=details["fell"],
-                           commands=[{k: v for k, v in p.items() if k != "start_s" and (v or k == "duration_s")}
-                                     for p in details["command_schedule"]],
-                           achieved=details["achieved"])
-                tracking = tracking_row(r.asset)
-                if tracking:
-                    row["tracking"] = tracking
-            rows.append(row)
-        return {"library": self.library, "seconds": round(self.seconds, 3), "rollouts": len(self.results),
-                "admitted": c.get("admitted", 0), "repaired": c.get("repaired", 0),
-                "quarantined": c.get("quarantined", 0), "failed": c.get("failed", 0),
-                "reasons": dict(Counter(_reason_key(reason) for r in self.results if r.asset
-                                        for reason in r.asset.execution.admission.reasons)),
-                "assets": rows}
+def _sections(results: list[Result]) -> dict[str, Any]:
+    """The rollout report's own sections: reasons by kind, and per rollout its status, commands and speeds."""
+    rows = []
+    for r in results:
+        row: dict[str, Any] = {"name": r.name, "seconds": round(r.seconds, 3)}
+        if r.asset is None:
+            row.update(status="failed", error=r.error)
+        else:
+            details = r.asset.semantic.provenance.details
+            row.update(id=r.asset.id, status=r.asset.status, label=r.asset.semantic.label,
+                       reasons=list(r.asset.execution.admission.reasons),
+                       duration_s=round(r.asset.trajectory.duration_s, 3), fell=details["fell"],
+                       commands=[{k: v for k, v in p.items() if k != "start_s" and (v or k == "duration_s")}
+                                 for p in details["command_schedule"]],
+                       achieved=details["achieved"])
+            tracking = tracking_row(r.asset)
+            if tracking:
+                row["tracking"] = tracking
+        rows.append(row)
+    return {"reasons": dict(Counter(_reason_key(reason) for r in results if r.asset
+                                    for reason in r.asset.execution.admission.reasons)),
+            "assets": rows}
 
 
 def convert_rollouts(path_or_default: str | Path | RolloutSet | None, library: str | Path, *, workers: int = 1,
                      trackability: str | None = None, only: Iterable[str] | None = None,
                      policy: str | None = None, policy_path: str | Path | None = None,
-                     on_done: Callable[[RolloutResult], None] | None = None) -> RolloutReport:
+                     on_done: Callable[[Result], None] | None = None) -> Report:
     """Run a rollout set (a file, a :class:`RolloutSet` such as a plan's, or ``None``: the fixed LOCO
     set), admit each asset and add it to ``library``.
 
@@ -178,10 +156,9 @@ def convert_rollouts(path_or_default: str | Path | RolloutSet | None, library: s
     policy_name = policy or rset.policy
     check_trackability_name(trackability)
     cached_source(policy_name, str(policy_path) if policy_path else None)  # fetch the policy once, here
-    jobs = [RolloutJob(spec=s, policy=policy_name, policy_path=str(policy_path) if policy_path else None,
-                       settle_s=rset.settle_s, trackability=trackability) for s in specs]
-    report = RolloutReport(library=str(library), seconds=0.0)
-    report.results = ingest(library, run_rollout_jobs, jobs, workers=workers, on_done=on_done,
-                            batched=True)  # in set order; each worker runs a lockstep batch
-    report.seconds = time.perf_counter() - started
-    return report
+    jobs = [Job(PolicyRollout(spec=s, policy=policy_name, policy_path=str(policy_path) if policy_path else None,
+                              settle_s=rset.settle_s), trackability=trackability) for s in specs]
+    results = ingest(library, run_rollout_jobs, jobs, workers=workers, on_done=on_done,
+                     batched=True)  # in set order; each worker runs a lockstep batch
+    return Report(library=str(library), seconds=time.perf_counter() - started, counted_as="rollouts",
+                  results=tuple(results), sections=_sections(results))
