@@ -9,17 +9,24 @@ then round-tripped from examples, and the schema records checked against spec/sc
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import json
+import types
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
+from skillmotion_io.model import boundary, composition, execution, semantic
+from skillmotion_io.spec_resources import validator
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 class Colour(enum.StrEnum):
@@ -92,3 +99,81 @@ def test_rules_as_written() -> None:
 def test_a_missing_required_key_is_a_key_error() -> None:
     with pytest.raises(KeyError, match="frame"):
         Inner.from_dict({"pos": [0, 0, 0]})
+
+
+# Every record class that uses the codec: each must round-trip random instances byte for byte.
+CONVERTED: tuple[type, ...] = (
+    boundary.BoundaryProfile, boundary.ExitFeasibility, boundary.Boundary, boundary.BoundaryPair,
+    composition.CompositionSegment, composition.CompositionBoundary, composition.Composition,
+    execution.Evidence, execution.TrackerConfig, execution.InterfaceRequirements, execution.Admission,
+    execution.ExecutionDescriptor,
+    semantic.Provenance, semantic.MotionAttributes, semantic.SemanticDescriptor,
+)
+# The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
+SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
+             "execution": execution.ExecutionDescriptor}
+NOT_CARRIED = ("newer_minor", "unknown_field")  # vectors whose extra members a reader drops (SPEC.md section 7)
+
+_json_leaf = st.none() | st.booleans() | st.integers(-1000, 1000) | st.text(max_size=4) | finite
+
+
+def strategy_for(hint: Any) -> st.SearchStrategy[Any]:
+    """Random values of a field's type hint, within what JSON can carry."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        return st.one_of(*(st.none() if a is type(None) else strategy_for(a) for a in args))
+    if origin is Literal:
+        return st.sampled_from(args)
+    if origin is tuple:
+        if args and args[-1] is Ellipsis:
+            return st.lists(strategy_for(args[0]), max_size=3).map(tuple)
+        return st.tuples(*(strategy_for(a) for a in args))
+    if origin is list:
+        return st.lists(strategy_for(args[0]), max_size=3)
+    if origin is dict or hint is dict:
+        value = strategy_for(args[1]) if args else _json_leaf
+        return st.dictionaries(st.text(max_size=4), value, max_size=3)
+    if hint is Any:
+        return _json_leaf
+    if dataclasses.is_dataclass(hint):
+        return records_of(hint)
+    if isinstance(hint, type) and issubclass(hint, enum.Enum):
+        return st.sampled_from(hint)
+    if hint is Path:
+        return st.just(Path("a/b.json"))
+    return {bool: st.booleans(), int: st.integers(-10**6, 10**6), float: finite, str: st.text(max_size=6)}[hint]
+
+
+def records_of(cls: type) -> st.SearchStrategy[Any]:
+    hints = typing.get_type_hints(cls)
+    return st.builds(cls, **{f.name: strategy_for(hints[f.name]) for f in dataclasses.fields(cls) if f.init})
+
+
+@pytest.mark.parametrize("cls", CONVERTED, ids=lambda c: c.__name__)
+def test_every_converted_record_round_trips_byte_for_byte(cls: type) -> None:
+    @settings(max_examples=40, deadline=None)
+    @given(records_of(cls))
+    def check(record: Any) -> None:
+        text = json.dumps(record.to_dict())
+        again = cls.from_dict(json.loads(text))  # type: ignore[attr-defined]
+        assert json.dumps(again.to_dict()) == text
+
+    check()
+
+
+def _vector_metadata() -> list[tuple[str, dict[str, Any]]]:
+    out = []
+    for path in sorted((REPO / "spec" / "conformance" / "valid").glob("*.skm.zarr/zarr.json")):
+        name = path.parent.name
+        if not name.startswith(NOT_CARRIED):
+            out.append((name, json.loads(path.read_text())["attributes"]["skillmotion"]))
+    return out
+
+
+@pytest.mark.parametrize(("name", "meta"), _vector_metadata(), ids=lambda v: v if isinstance(v, str) else "")
+def test_vectors_read_back_unchanged_and_match_their_schemas(name: str, meta: dict[str, Any]) -> None:
+    for part, cls in SCHEMA_OF.items():
+        doc = cls.from_dict(meta[part]).to_dict()  # type: ignore[attr-defined]
+        assert json.dumps(doc) == json.dumps(meta[part]), (name, part)
+        errors = list(validator(part).iter_errors(doc))
+        assert not errors, (name, part, errors[:1])

@@ -6,12 +6,13 @@ composer can build C2 (quintic) seams without reopening the arrays.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from skillmotion_io import rotations
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.model.trajectory import Trajectory
 
 DEFAULT_WINDOW_S = 0.5
@@ -22,7 +23,7 @@ def _floats(values: Any) -> tuple[float, ...]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class BoundaryProfile:
+class BoundaryProfile(JsonRecord):
     frame: int
     joint_pos: tuple[float, ...]
     joint_vel: tuple[float, ...]
@@ -35,29 +36,9 @@ class BoundaryProfile:
     mean_joint_speed: float
     mean_root_speed: float
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "frame": self.frame, "joint_pos": list(self.joint_pos), "joint_vel": list(self.joint_vel),
-            "joint_acc": list(self.joint_acc), "root_height": self.root_height,
-            "root_lin_vel_heading": list(self.root_lin_vel_heading), "root_yaw_rate": self.root_yaw_rate,
-            "contacts": list(self.contacts), "contact_confidence": list(self.contact_confidence),
-            "mean_joint_speed": self.mean_joint_speed, "mean_root_speed": self.mean_root_speed,
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> BoundaryProfile:
-        return cls(
-            frame=int(d["frame"]), joint_pos=_floats(d["joint_pos"]), joint_vel=_floats(d["joint_vel"]),
-            joint_acc=_floats(d["joint_acc"]), root_height=float(d["root_height"]),
-            root_lin_vel_heading=_floats(d["root_lin_vel_heading"]),  # type: ignore[arg-type]
-            root_yaw_rate=float(d["root_yaw_rate"]), contacts=_floats(d["contacts"]),  # type: ignore[arg-type]
-            contact_confidence=_floats(d["contact_confidence"]),  # type: ignore[arg-type]
-            mean_joint_speed=float(d["mean_joint_speed"]), mean_root_speed=float(d["mean_root_speed"]),
-        )
-
 
 @dataclass(frozen=True, kw_only=True)
-class ExitFeasibility:
+class ExitFeasibility(JsonRecord):
     """Whether a tracker survives leaving the skill into standing, measured in simulation.
 
     Some clips pass when run alone only because they stop (a jump's landing); run on
@@ -70,56 +51,24 @@ class ExitFeasibility:
     tracker: str
     transition_s: float
     stand_s: float
-    checked_frames: tuple[int, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"feasible": self.feasible, "latest_feasible_frame": self.latest_feasible_frame,
-                "tracker": self.tracker, "transition_s": self.transition_s, "stand_s": self.stand_s,
-                "checked_frames": list(self.checked_frames)}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> ExitFeasibility:
-        latest = d.get("latest_feasible_frame")
-        return cls(feasible=bool(d["feasible"]), latest_feasible_frame=None if latest is None else int(latest),
-                   tracker=str(d["tracker"]), transition_s=float(d["transition_s"]), stand_s=float(d["stand_s"]),
-                   checked_frames=tuple(int(f) for f in d.get("checked_frames", ())))
+    checked_frames: tuple[int, ...] = field(metadata=codec(missing=()))
 
 
 @dataclass(frozen=True, kw_only=True)
-class Boundary:
+class Boundary(JsonRecord):
     """A half-open frame window [start, end) with candidate splice frames inside it."""
 
     window: tuple[int, int]
     candidates: tuple[int, ...]
     profile: BoundaryProfile
-    feasibility: ExitFeasibility | None = None  # exits only, once a trackability check has run
-
-    def to_dict(self) -> dict[str, Any]:
-        out = {"window": list(self.window), "candidates": list(self.candidates), "profile": self.profile.to_dict()}
-        if self.feasibility is not None:
-            out["feasibility"] = self.feasibility.to_dict()
-        return out
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Boundary:
-        w = d["window"]
-        feas = d.get("feasibility")
-        return cls(window=(int(w[0]), int(w[1])), candidates=tuple(int(c) for c in d["candidates"]),
-                   profile=BoundaryProfile.from_dict(d["profile"]),
-                   feasibility=None if feas is None else ExitFeasibility.from_dict(feas))
+    # exits only, once a trackability check has run
+    feasibility: ExitFeasibility | None = field(default=None, metadata=codec(omit="none"))
 
 
 @dataclass(frozen=True, kw_only=True)
-class BoundaryPair:
+class BoundaryPair(JsonRecord):
     entry: Boundary
     exit: Boundary
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"entry": self.entry.to_dict(), "exit": self.exit.to_dict()}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> BoundaryPair:
-        return cls(entry=Boundary.from_dict(d["entry"]), exit=Boundary.from_dict(d["exit"]))
 
 
 def profile_at(traj: Trajectory, frame: int, window: tuple[int, int]) -> BoundaryProfile:
