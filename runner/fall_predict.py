@@ -14,12 +14,12 @@ four signs, each judged against the reference so that a squat, a lean or a hop i
   beyond the reference's: the robot rotating as a whole in a way the motion does not. A robot that
   stays more upright than a reference bending and swinging (a lift, a spin) differs from it in
   angular momentum a lot, yet is not falling: under the sim2real profile these two conditions
-  removed every takeover of that kind (``python -m bench.recovery_trial``; see ``skillmotion_runner.settle``);
+  removed every takeover of that kind (``python bench/studies/recovery_trial.py``; see ``skillmotion_runner.settle``);
 * a milder tilt (``joint_tilt_rad``) and a milder rotation (``joint_angmom``) together;
 * no foot on the floor for ``unsupported_s`` while the reference keeps one there.
 
 A sign must hold ``persist_steps`` consecutive control steps (0.1 s at 50 Hz). Calibration
-(``python -m bench.fall_prediction --series``, TWIST2): 60 pushed episodes (300-1000 N for 0.2 s on
+(``python bench/studies/fall_prediction.py --series``, TWIST2): 60 pushed episodes (300-1000 N for 0.2 s on
 the pelvis, four directions, on a TWIST2 walk, a GMT waltz and a GMT walk) of which 41 fell, and 34
 plain runs of real clips (10 TWIST2 walks, 8 GMT clips, 16 ASAP clips) of which none fell. With these
 thresholds every one of the 41 falls was predicted before the fall condition began, by 0.42 s
@@ -29,7 +29,7 @@ a fall, 3 were warned. On the 36 other ASAP clips (not used to choose the thresh
 that did not fall were warned (two forward jumps), and the one fall (a level-5 forward jump) was
 warned at the step its fall condition began, 0.48 s before the rule fired.
 
-Against plain composed runs (``python -m bench.fall_calibration --tasks 24``: CHOREO compositions
+Against plain composed runs (``python bench/studies/fall_calibration.py --tasks 24``: CHOREO compositions
 TWIST2 completes unaided under the benchmark's pushes) these thresholds warned 1 of 7 completed
 calibration runs and 1 of 17 held-out ones (the held-out half holds the ``--budget small`` tasks).
 The rotation and tilt thresholds times 1.5 (the smallest factor warning no calibration run)
@@ -37,7 +37,7 @@ warned none of either half and still predicted all 27 falls of a push sweep (the
 300/600/1000 N, 4 directions), but later: a median 0.22 s (least 0.08 s) before the fall condition
 instead of 0.34 s (0.12 s); the catch rate on that sweep was 1 of 27 either way, yet the 250 N shove
 of the GMT walk that the defaults catch (tests/test_fall_recovery.py) was no longer caught. The
-defaults stay; the factor is ``bench.fall_calibration.scaled``.
+defaults stay; the factor is ``fall_calibration.scaled`` (bench/studies).
 
 :class:`ConfirmRule` can ask more than a prediction before the robot is taken from its tracker:
 that the reference-relative fall condition of ``skillmotion_runner.falls`` has begun (the persistent rule not yet
@@ -45,10 +45,10 @@ fired), or that the prediction has held ``hold_s``; ``first_takeover`` judges re
 (with the condition recorded as ``condition`` 0/1) under a rule, as ``first_warning`` does. On the
 benchmark's pushes (``bench long-horizon --perturb push --seeds 2 --budget small``) the predictor alone
 took over 4 times in 24 episodes, every one a false alarm, 2 of them ending episodes plain CHOREO
-completes. Measured, three rules against the predictor alone: on plain runs (``python -m
-bench.fall_calibration --tasks 24 --holds 0.04,0.1,0.3``: 7 calibration and 17 held-out completed
+completes. Measured, three rules against the predictor alone: on plain runs (``python
+bench/studies/fall_calibration.py --tasks 24 --holds 0.04,0.1,0.3``: 7 calibration and 17 held-out completed
 runs, none fell) the predictor alone warned 1 of each half, the fall condition none, a hold of 0.04 s
-one held-out run, 0.1 or 0.3 s none; on pushes (``python -m bench.fall_prediction --clips`` the TWIST2
+one held-out run, 0.1 or 0.3 s none; on pushes (``python bench/studies/fall_prediction.py --clips`` the TWIST2
 walk, GMT waltz and GMT walk ``--forces 250,400,700 --directions 0,90,180,270 --recover --summary
 --confirm ...``, 36 episodes, 19 falls without recovery) the predictor alone took over in 21 and
 caught 5, 0.94 s (median; least 0.68 s) before the persistent rule; confirmed by the fall condition
@@ -62,7 +62,7 @@ three control steps from the 0.04 s that warned a held-out run). The 250 N shove
 Those figures are LOCO's, whose takeover costs the tracker's lead and whose false alarms end
 episodes. Since recovery settles the tracker in control instead (``skillmotion_runner.settle``), a false alarm
 costs a pause and a retry, while the lead decides the catch: on the 22 falls of the 130-task
-sim2real run (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl
+sim2real run (``python bench/studies/recovery_trial.py --records bench/out/long_horizon_sim2real_x3/records.jsonl
 --falls 22 --completed 0``) settling completed 5 plans taking over at once and 1 with
 ``--confirm '{"by_condition": true, "hold_s": 0.1}'``. So the supervisor's default (``skillmotion_runner.supervise.RecoveryPolicy``) takes over at
 the first prediction (``PREDICTOR_ONLY``); ``ConfirmRule()`` remains for studies of

@@ -18,7 +18,7 @@ measured state, so it costs ``horizon_s`` of simulated time, and it runs only wh
 On the nominal profile it reproduces the episode it was cloned from to the bit (tests/test_lookahead.py).
 
 Measured, and off by default (``horizon_s`` 0), because under the sim2real profile it does not tell the
-falls from the false alarms. With ``python -m bench.recovery_trial --records
+falls from the false alarms. With ``python bench/studies/recovery_trial.py --records
 bench/out/long_horizon_sim2real_x3/records.jsonl --controllers tracker --lookahead '{"horizon_s": 1.0}'``,
 and the 0.4 s settle then in force:
 

@@ -11,7 +11,7 @@ to the height at which that pose stands on the floor (``standing_height``, from 
 model), upright at the measured heading, every velocity zero. The robot is then judged stable or not
 exactly as under LOCO (``RecoveryController.judge``), never before the blend has ended.
 
-Measured (``python -m bench.recovery_trial --records bench/out/long_horizon_sim2real_x3/records.jsonl
+Measured (``python bench/studies/recovery_trial.py --records bench/out/long_horizon_sim2real_x3/records.jsonl
 --falls 22 --completed 0 --controllers tracker,loco,auto``: the 22 episodes of 390 in which plain CHOREO
 fell under the sim2real profile, every prediction taking over): settling completed 5 of the 22 plans
 (7 of 23 takeovers caught), LOCO 1 (1 of 22), the automatic choice 4 (5 of 23). A catch needs lead: the
@@ -35,7 +35,7 @@ What limits this controller is the warning, not the catch. Taking over a fixed t
 run's fall time instead of at the prediction (``--lead 0.5,1,1.5,2,3``, falls only) completed 5, 9, 18,
 18 and 14 of the 22 plans: warned 1.5 s ahead, settling and the retry save most falls, 5 of the 7 in
 ``bolt`` among them (the same asset retried from a stand). No sign recorded from the robot warns that
-early at a tolerable false-alarm rate (``bench.fall_signs``: at most 4 of the 22 falls for 7 of 120
+early at a tolerable false-alarm rate (``bench/studies/fall_signs.py``: at most 4 of the 22 falls for 7 of 120
 completed runs warned, by thresholds chosen on those very runs).
 """
 
