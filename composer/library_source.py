@@ -11,7 +11,7 @@ source says so in a note.
 from __future__ import annotations
 
 from collections import Counter, defaultdict
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -22,72 +22,86 @@ from skillmotion_composer.clip import Clip
 from skillmotion_composer.errors import CompositionError
 from skillmotion_io.library.boundary_profiles import read_profiles
 from skillmotion_io.library.store import IndexEntry, Library
-from skillmotion_io.standing import STANDING_LABEL
+from skillmotion_io.motion.standing import STANDING_LABEL
 
 RUNNABLE = ("admitted", "repaired")  # quarantined assets are never returned to composition
 
 
-class IndexedMetadata(Mapping[str, Any]):
-    """What a clip ranked from its boundary profile reads of its metadata, from the index columns: id, label,
-    trajectory (rate, frames, joint names, checksum), execution; the boundary's entry candidates too. The
-    rest of the boundary (exits, feasibility) is read from the full metadata document when first asked for,
-    which only the clips a composition goes through need."""
+SCREENED = ("fps", "num_frames", "content_sha256", "execution", "entry_candidates", "partition")  # what a clip reads
 
-    def __init__(self, lib: Library, entry: IndexEntry) -> None:
-        self._entry = entry
-        part = lib.partitions[entry.partition]
-        names = (part.shared or {}).get("joint_names")
-        row = entry.row
+
+class IndexedMetadata(Mapping[str, Any]):
+    """What a clip ranked from its boundary profile reads of its metadata, from its index row: id, label,
+    trajectory (rate, frames, joint names, checksum), execution (parsed when first asked for); the
+    boundary's entry candidates too. The rest (the boundary's exits and feasibility, provenance) is read
+    from the full metadata document when first asked for, which only the clips a composition goes
+    through need."""
+
+    def __init__(self, lib: Library, aid: str, label: str, aliases: tuple[str, ...], row: Mapping[str, Any]) -> None:
+        self._entry: Callable[[], IndexEntry] = partial(lib.entry, aid)
+        self._row = row
+        names = (lib.partitions[row["partition"]].shared or {}).get("joint_names")
         self._light: dict[str, Any] = {
-            "id": entry.id, "semantic": {"label": entry.label, "aliases": list(entry.aliases)},
+            "id": aid, "semantic": {"label": label, "aliases": list(aliases)},
             "trajectory": {"fps": row["fps"], "num_frames": row["num_frames"], "content_sha256": row["content_sha256"],
-                           "joint_names": names if names is not None else entry.metadata["trajectory"]["joint_names"]},
-            "execution": orjson.loads(row["execution"]) if row.get("execution") else None,
-            "boundary": _Boundary(entry)}
+                           "joint_names": names if names is not None else self._metadata["trajectory"]["joint_names"]},
+            "boundary": _Boundary(self._entry, row["entry_candidates"] or [])}
+
+    @property
+    def _metadata(self) -> dict[str, Any]:
+        return self._entry().metadata
 
     def __getitem__(self, key: str) -> Any:
         value = self._light.get(key)
-        return value if value is not None else self._entry.metadata[key]
+        if value is None and key == "execution" and self._row.get("execution"):
+            value = self._light[key] = orjson.loads(self._row["execution"])
+        return value if value is not None else self._metadata[key]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._entry.metadata)
+        return iter(self._metadata)
 
     def __len__(self) -> int:
-        return len(self._entry.metadata)
+        return len(self._metadata)
 
 
 class _Boundary(Mapping[str, Any]):
     """An entry's boundary: its entry candidates from the index, anything else from the metadata document."""
 
-    def __init__(self, entry: IndexEntry) -> None:
-        self._entry = entry
+    def __init__(self, entry: Callable[[], IndexEntry], candidates: list[int]) -> None:
+        self._entry, self._candidates = entry, candidates
+
+    def _doc(self) -> dict[str, Any]:
+        return self._entry().metadata["boundary"]
 
     def __getitem__(self, key: str) -> Any:
         if key == "entry":
-            return _EntryCandidates(self._entry)
-        return self._entry.metadata["boundary"][key]
+            return _EntryCandidates(self._entry, self._candidates)
+        return self._doc()[key]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._entry.metadata["boundary"])
+        return iter(self._doc())
 
     def __len__(self) -> int:
-        return len(self._entry.metadata["boundary"])
+        return len(self._doc())
 
 
 class _EntryCandidates(Mapping[str, Any]):
-    def __init__(self, entry: IndexEntry) -> None:
-        self._entry = entry
+    def __init__(self, entry: Callable[[], IndexEntry], candidates: list[int]) -> None:
+        self._entry, self._candidates = entry, candidates
+
+    def _doc(self) -> dict[str, Any]:
+        return self._entry().metadata["boundary"]["entry"]
 
     def __getitem__(self, key: str) -> Any:
         if key == "candidates":
-            return list(self._entry.entry_candidates)
-        return self._entry.metadata["boundary"]["entry"][key]
+            return list(self._candidates)
+        return self._doc()[key]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._entry.metadata["boundary"]["entry"])
+        return iter(self._doc())
 
     def __len__(self) -> int:
-        return len(self._entry.metadata["boundary"]["entry"])
+        return len(self._doc())
 
 
 @dataclass
@@ -118,6 +132,7 @@ class SkillSource:
         ids, cols = lib.entries.columns(("status", "label", "aliases", "embodiment"))
         entries, wanted = [], defaultdict(list)
         embodiment_of: dict[str, str] = {}
+        aliases_of: dict[str, tuple[str, ...]] = {}
         for aid, status, label, aliases, emb_of in zip(ids, cols["status"], cols["label"], cols["aliases"],
                                                        cols["embodiment"]):
             if status not in RUNNABLE:
@@ -125,6 +140,7 @@ class SkillSource:
             if label != "composed":  # composed references are not skills to compose from
                 entries.append((label, tuple(aliases or ())))
             embodiment_of[aid] = emb_of
+            aliases_of[aid] = tuple(aliases or ())
             if label == "composed" or labels == set():
                 continue
             if labels is None or label in labels or label == stand_label:
@@ -143,13 +159,18 @@ class SkillSource:
                 if embodiment_of[aid] != emb:
                     others[label].add(embodiment_of[aid])  # cannot share a reference
         usable = {label: [a for a in ids if embodiment_of[a] == emb] for label, ids in wanted.items()}
-        read = read_profiles(lib, [a for ids in usable.values() for a in ids])
+        screened = [a for ids in usable.values() for a in ids]
+        read = read_profiles(lib, screened)
         loaded = {a.id: Clip(a) for a in lib.get_many(read.unusable)}
+        rows = lib.entries.rows_of(screened, SCREENED)
+        k = 0
         for label, ids in usable.items():
             for aid in ids:
                 profile = read.profiles.get(aid)
-                clip = loaded[aid] if profile is None else \
-                    Clip.indexed(IndexedMetadata(lib, lib.entry(aid)), profile, partial(lib.get, aid))
+                row = {name: rows[name][k] for name in SCREENED}
+                k += 1
+                clip = loaded[aid] if profile is None else Clip.indexed(
+                    IndexedMetadata(lib, aid, label, aliases_of[aid], row), profile, partial(lib.get, aid))
                 clips.setdefault(label, []).append(clip)
         stands = sorted(clips.get(stand_label, []), key=lambda c: c.id)
         note = read.note(lib.path)

@@ -2,7 +2,7 @@
 
 A composer screens every asset of a label as a successor. Reading their frames to do so
 cost seconds for a few thousand assets, though the ranking reads only the state at each
-entry candidate (:class:`~skillmotion_io.motion_state.CandidateProfile`). Those states
+entry candidate (:class:`~skillmotion_io.motion.motion_state.CandidateProfile`). Those states
 are stored per partition as one float64 array, so that the profiles of every asset are one
 read (SPEC.md section 8.3):
 
@@ -18,16 +18,17 @@ or frames do not match are damaged: readers then load that asset's frames instea
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 import zarr
 
+from skillmotion_io.library.entries import EntryMap
 from skillmotion_io.library.index import IndexEntry, Partition, ProfileArray, ProfileRecord
 from skillmotion_io.model import SkillAsset
-from skillmotion_io.motion_state import CandidateProfile, candidate_profile
+from skillmotion_io.motion.motion_state import CandidateProfile, candidate_profile
 
 __all__ = ["ProfileArray", "ProfileRecord", "ProfileStore", "append_profiles", "read_profiles"]
 
@@ -87,7 +88,7 @@ class ProfileStore(Protocol):
     """What profile reading and writing needs of a library: its entries, partitions and arrays."""
 
     @property
-    def entries(self) -> Mapping[str, IndexEntry]: ...
+    def entries(self) -> EntryMap: ...
 
     @property
     def partitions(self) -> dict[str, Partition]: ...
@@ -156,71 +157,68 @@ class ProfileRead:
                 f"instead; 'skillmotion library reindex {library}' stores them")
 
 
-def check_profile(lib: ProfileStore, aid: str, block: np.ndarray, record: ProfileRecord,
-                  columns: dict[str, tuple[int, int]]) -> tuple[str, CandidateProfile | None]:
-    """``ok``, ``stale`` or ``damaged``, and the profile when ok."""
-    e = lib.entries[aid]
-    if record.content_sha256 != e.content_sha256:
-        return "stale", None
-    if len(block) != record.count or rows_sha256(block) != record.sha256:
-        return "damaged", None
-    profile = from_rows(block, columns)
-    if profile.frames.tolist() != list(e.entry_candidates):
-        return "stale", None
-    return "ok", profile
+PROFILE_FIELDS = ("partition", "content_sha256", "entry_candidates", "profile_offset", "profile_count",
+                  "profile_content_sha256", "profile_sha256")
 
 
 def read_profiles(lib: ProfileStore, ids: Iterable[str]) -> ProfileRead:
-    """The verified profiles of ``ids``: one read of each partition's profile rows."""
-    out = ProfileRead()
-    by_part: dict[str, list[str]] = {}
+    """The verified profiles of ``ids``: their index columns taken at once, one read of the spans of each
+    partition's profile rows that hold them, and each asset's rows checked against its record (its content
+    checksum, its rows' checksum, its entry candidates) before a profile views them."""
+    ids = list(ids)
     for aid in ids:
-        e = lib.entry(aid)
-        if e.profile is None or lib.partitions[e.partition].profiles is None:
+        if aid not in lib.entries:
+            lib.entry(aid)  # SKM602, naming it
+    out = ProfileRead()
+    cols = lib.entries.rows_of(ids, PROFILE_FIELDS)
+    by_part: dict[str, list[int]] = {}
+    for k, (aid, pid, offset) in enumerate(zip(ids, cols["partition"], cols["profile_offset"])):
+        if offset is None or lib.partitions[pid].profiles is None:
             out.missing.append(aid)
         else:
-            by_part.setdefault(e.partition, []).append(aid)
-    for pid, aids in by_part.items():
+            by_part.setdefault(pid, []).append(k)
+    for pid, ks in by_part.items():
         arr = lib.partitions[pid].profiles
         assert arr is not None
         width = max(stop for _, stop in arr.columns.values())
-        records = {aid: lib.entries[aid].profile for aid in aids}
+        offsets = np.array([cols["profile_offset"][k] for k in ks], dtype=np.int64)
+        counts = np.array([cols["profile_count"][k] for k in ks], dtype=np.int64)
         try:
-            rows = _read_spans(lib.open_rows(arr.array), [r for r in records.values() if r is not None],
-                               arr.num_rows, width)
+            blocks = _read_spans(lib.open_rows(arr.array), offsets, counts, arr.num_rows, width)
         except Exception:  # a missing or damaged array: every asset it holds is read from its frames
-            out.damaged.extend(aids)
+            out.damaged.extend(ids[k] for k in ks)
             continue
-        for aid in aids:
-            rec = records[aid]
-            assert rec is not None
-            block = rows.get(rec.offset)
-            block = block if block is not None and len(block) == rec.count else np.empty((0, width))
-            verdict, profile = check_profile(lib, aid, block, rec, arr.columns)
-            if profile is not None:
-                out.profiles[aid] = profile
+        for k, block in zip(ks, blocks):
+            aid = ids[k]
+            if cols["profile_content_sha256"][k] != cols["content_sha256"][k]:
+                out.stale.append(aid)
+            elif len(block) != cols["profile_count"][k] or rows_sha256(block) != cols["profile_sha256"][k]:
+                out.damaged.append(aid)
+            elif block[:, arr.columns["frame"][0]].tolist() != (cols["entry_candidates"][k] or []):
+                out.stale.append(aid)
             else:
-                (out.stale if verdict == "stale" else out.damaged).append(aid)
+                out.profiles[aid] = from_rows(block, arr.columns)
     return out
 
 
-def _read_spans(array: zarr.Array, records: list[ProfileRecord], num_rows: int, width: int) -> dict[int, np.ndarray]:
-    """The rows of each record (by offset), reading only the spans that hold them (gaps under a chunk are
-    read through): screening a few labels of a large library reads their rows, not the whole array."""
+def _read_spans(array: zarr.Array, offsets: np.ndarray, counts: np.ndarray, num_rows: int, width: int
+                ) -> list[np.ndarray]:
+    """The rows of each record (``offsets[i]``, ``counts[i]`` rows; cut at ``num_rows``), reading only the
+    spans that hold them (gaps under a chunk are read through): screening a few labels of a large library
+    reads their rows, not the whole array."""
     if array.shape[1] != width or array.shape[0] < num_rows:
         raise ValueError(f"shape {array.shape}")
-    ordered = sorted(records, key=lambda r: r.offset)
-    spans: list[list[Any]] = []  # [lo, hi, records]
-    for r in ordered:
-        lo, hi = r.offset, min(r.offset + r.count, num_rows)
-        if spans and lo - spans[-1][1] < CHUNK_ROWS:
-            spans[-1][1] = max(spans[-1][1], hi)
-            spans[-1][2].append(r)
-        else:
-            spans.append([lo, hi, [r]])
-    out: dict[int, np.ndarray] = {}
-    for lo, hi, held in spans:
+    order = np.argsort(offsets, kind="stable")
+    ends = np.minimum(offsets + counts, num_rows)
+    out: list[np.ndarray] = [np.empty((0, width))] * len(offsets)
+    start = 0
+    while start < len(order):
+        lo, hi, stop = int(offsets[order[start]]), int(ends[order[start]]), start + 1
+        while stop < len(order) and offsets[order[stop]] - hi < CHUNK_ROWS:
+            hi = max(hi, int(ends[order[stop]]))
+            stop += 1
         block = np.asarray(array[lo:hi], dtype=DTYPE)
-        for r in held:
-            out[r.offset] = block[r.offset - lo:r.offset - lo + r.count]
+        for i in order[start:stop]:
+            out[i] = block[offsets[i] - lo:ends[i] - lo]
+        start = stop
     return out

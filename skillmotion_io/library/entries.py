@@ -135,6 +135,23 @@ class EntryMap(Mapping[str, IndexEntry]):
                 cols[name].append(e.row[name])
         return list(ids), cols
 
+    def rows_of(self, ids: list[str], names: tuple[str, ...]) -> dict[str, list[Any]]:
+        """Those index columns of the entries ``ids`` (live ids, in that order), taken from the table at once
+        and converted one column at a time, no entry made: what screening a label's assets reads."""
+        at = [-1 if aid in self.overlay else self._row_of[aid] for aid in ids]
+        taken = self.table.select(list(names)).take(pa.array([i for i in at if i >= 0], pa.int64()))
+        cols = {name: taken.column(name).to_pylist() for name in names}
+        if len(taken) == len(ids):
+            return cols
+        out: dict[str, list[Any]] = {name: [] for name in names}
+        k = 0
+        for aid, i in zip(ids, at):
+            row = self.overlay[aid].current_row() if i < 0 else None
+            for name in names:
+                out[name].append(row[name] if row is not None else cols[name][k])
+            k += i >= 0
+        return out
+
     def with_changes(self, added: dict[str, IndexEntry], removed: set[str]) -> EntryMap:
         """The entries after a commit that added (or replaced) ``added`` and removed ``removed``."""
         overlay = {aid: e for aid, e in self.overlay.items() if aid not in removed and aid not in added}

@@ -171,13 +171,17 @@ class IndexEntry:
     def entry_candidates(self) -> tuple[int, ...]:
         return tuple(self.row["entry_candidates"] or ())
 
+    def current_row(self) -> dict[str, Any]:
+        """Its index row with its current rows and profile record (the row of an entry held in memory may
+        predate them)."""
+        p = self.profile
+        return {**self.row, "partition": self.partition, "offset": self.offset, "length": self.length,
+                "profile_offset": p and p.offset, "profile_count": p and p.count,
+                "profile_content_sha256": p and p.content_sha256, "profile_sha256": p and p.sha256}
+
     def to_row(self, *, generation: int | None = None) -> dict[str, Any]:
         """Its index row with its current rows and profile record (``generation`` given: restamped)."""
-        p = self.profile
-        row = dict(self.row)
-        row.update(partition=self.partition, offset=self.offset, length=self.length,
-                   profile_offset=p and p.offset, profile_count=p and p.count,
-                   profile_content_sha256=p and p.content_sha256, profile_sha256=p and p.sha256)
+        row = self.current_row()
         if generation is not None:
             row["generation"] = generation
         if row["metadata_sha256"] is None:

@@ -35,7 +35,7 @@ import zarr.storage
 from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.core.findings import Report
 from skillmotion_io.core.raw import RawAsset
-from skillmotion_io.integrity import verify_library_rows
+from skillmotion_io.integrity import verification_enabled, verify_library_rows
 from skillmotion_io.library import snapshot
 from skillmotion_io.library.embodiment import restore
 from skillmotion_io.library.entries import EntryMap
@@ -263,8 +263,7 @@ class Library:
 
     def get(self, asset_id: str) -> SkillAsset:
         meta, arrays = self.read_arrays(asset_id)
-        verify_library_rows(self, self.entry(asset_id), arrays)  # SKM107 before the data is used
-        return SkillAsset.from_parts(meta, arrays)
+        return _verified(self, self.entry(asset_id), arrays)
 
     def get_many(self, asset_ids: Iterable[str]) -> list[SkillAsset]:
         """Several assets, in the order asked, with one read per partition where that pays.
@@ -286,9 +285,7 @@ class Library:
                 block = np.asarray(self._frames(pid)[lo:hi])
                 for e in entries:
                     rows = block[e.offset - lo:e.offset - lo + e.length]
-                    arrays = self._split(e, rows)
-                    verify_library_rows(self, e, arrays)
-                    out[e.id] = SkillAsset.from_parts(e.metadata, arrays)
+                    out[e.id] = _verified(self, e, self._split(e, rows))
             else:
                 for e in entries:
                     out[e.id] = self.get(e.id)
@@ -350,6 +347,17 @@ class Library:
 
         self._writable()
         commit_full(self, parts, entries, self.removed if removed is None else removed)
+
+
+def _verified(lib: Library, e: IndexEntry, arrays: dict[str, np.ndarray]) -> SkillAsset:
+    """The asset of ``e`` from its rows, checked against its content checksum before the data is used (SKM107);
+    the asset keeps the checksum so checked, so nothing that reads it hashes its arrays again."""
+    verify_library_rows(lib, e, arrays)
+    asset = SkillAsset.from_parts(e.metadata, arrays)
+    stored = e.metadata["trajectory"].get("content_sha256")
+    if stored is not None and verification_enabled():
+        asset.trajectory.known_checksum(stored)
+    return asset
 
 
 def open_library(path: str | Path, mode: str = "r") -> Library:

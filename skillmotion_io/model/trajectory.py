@@ -91,6 +91,11 @@ class Trajectory:
             self._checksum.append(content_sha256(self.arrays()))
         return self._checksum[0]
 
+    def known_checksum(self, checksum: str) -> None:
+        """Record ``checksum`` as the arrays' content checksum, for a reader that has just checked it against
+        these very arrays (so that nothing hashes them again)."""
+        self._checksum[:] = [checksum]
+
     def to_dict(self) -> dict[str, Any]:
         meta: dict[str, Any] = {
             "fps": float(self.fps),
