@@ -38,15 +38,15 @@ def test_configured_changes_only_the_named_settings():
 
 @pytest.mark.slow
 def test_the_benchmarks_episodes_take_a_change_of_settings(shared_motions, twist2_policy, tmp_path):
-    """``bench.long_horizon.run_jobs(configure=...)`` composes with the changed settings: a walk into a
+    """``skillmotion_bench.long_horizon.run_jobs(configure=...)`` composes with the changed settings: a walk into a
     squat is seamed by default and bridged with delta 0, each executed and recorded as the benchmark does."""
     from dataclasses import replace
 
     from skillmotion_bench import long_horizon as lh
-    from skillmotion_io.admission import admit
-    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.ingest.admission import admit
+    from skillmotion_io.ingest.convert_job import SourceFile, convert_file
     from skillmotion_io.library.store import Library
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     lib = tmp_path / "lib.skm-lib"
     with Library(lib, mode="a") as store:
