@@ -22,6 +22,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
 from skillmotion_io.model import boundary, composition, execution, semantic
 from skillmotion_io.spec_resources import validator
@@ -108,6 +109,7 @@ CONVERTED: tuple[type, ...] = (
     execution.Evidence, execution.TrackerConfig, execution.InterfaceRequirements, execution.Admission,
     execution.ExecutionDescriptor,
     semantic.Provenance, semantic.MotionAttributes, semantic.SemanticDescriptor,
+    Finding,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,

@@ -6,35 +6,24 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from skillmotion_io.core.codes import CODES, Severity
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.jsonutil import to_jsonable
 
 
 @dataclass(frozen=True, kw_only=True)
-class Finding:
+class Finding(JsonRecord, order=("code", "severity")):
     """One problem (or remark) about one field, with the value that was measured."""
 
     code: str
     field: str
     message: str
-    measured: Any = None
+    measured: Any = field(default=None, metadata=codec(omit="none"))
     severity: Severity = Severity.ERROR
 
     @classmethod
     def make(cls, code: str, field: str, message: str, measured: Any = None) -> Finding:
         return cls(code=code, field=field, message=message, measured=to_jsonable(measured),
                    severity=CODES[code].severity)
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"code": self.code, "severity": str(self.severity), "field": self.field,
-                               "message": self.message}
-        if self.measured is not None:
-            out["measured"] = self.measured
-        return out
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Finding:
-        return cls(code=data["code"], field=data["field"], message=data["message"],
-                   measured=data.get("measured"), severity=Severity(data["severity"]))
 
     def line(self, path: str) -> str:
         measured = f" (measured: {self.measured})" if self.measured is not None else ""
