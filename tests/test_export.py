@@ -183,7 +183,7 @@ def test_gmr_local_body_positions_are_in_the_pelvis_frame(assets, model_path, tm
 
 
 def test_take_your_composed_sequence_to_mjlab(shared_motions, tmp_path, capsys):
-    """The README's example: convert, compose, export for mjlab; the NPZ loads with NumPy as mjlab expects."""
+    """The example of docs/convert.md: convert, compose, export for mjlab; the NPZ loads with NumPy as mjlab expects."""
     lib = tmp_path / "lib.skm-lib"
     assert main(["convert", str(shared_motions / "gmt/motions/walk_stand.pkl"),
                  str(shared_motions / "gmt/motions/squat.pkl"), "-o", str(lib)]) == 0

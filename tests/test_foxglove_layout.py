@@ -108,6 +108,6 @@ def test_the_layout_reads_what_a_run_log_holds(run_log):
     assert scene["followTf"] in frames and scene["layers"]["grid"]["frameId"] in parents
 
 
-def test_the_layout_is_referenced_from_the_readme():
-    readme = (LAYOUT.parents[2] / "README.md").read_text()
-    assert "docs/foxglove/skillmotion-run-layout.json" in readme
+def test_the_layout_is_referenced_from_the_replay_page():
+    page = (LAYOUT.parents[1] / "replay.md").read_text()  # docs/replay.md, linked from the README
+    assert "(foxglove/skillmotion-run-layout.json)" in page

@@ -186,8 +186,9 @@ def test_convert_accepts_asset_files(tmp_path, capsys):
 
 
 def test_the_index_reads_with_pyarrow_alone(small, tmp_path):
-    """The README's query: the live rows by the table rule, counted per label and status, without this package."""
-    query = (Path(__file__).resolve().parents[1] / "README.md").read_text().split("<!-- index-query -->")[1]
+    """The documented query (docs/library.md): the live rows by the table rule, counted per label and status,
+    without this package."""
+    query = (Path(__file__).resolve().parents[1] / "docs" / "library.md").read_text().split("<!-- index-query -->")[1]
     code = query.split("```python")[1].split("```")[0].replace("LIB.skm-lib", str(small))
     res = subprocess.run([sys.executable, "-c", "import sys; sys.modules['skillmotion_io'] = None\n" + code],
                          capture_output=True, text=True, timeout=60)
