@@ -57,10 +57,17 @@ def _bodies(path: Path, data: dict[str, np.ndarray], names: list[str], drop: tup
 
 
 class NpzConverter(SignedFormatConverter):
-    """An NPZ format: ``.npz``, or a zip whose first member is a ``.npy`` array."""
+    """An NPZ format: ``.npz``, or a zip whose first member is a ``.npy`` array; a subclass names the arrays
+    its content holds (``member_keys``) and those that mark another format (``foreign_keys``)."""
 
     suffixes = (".npz",)
     signature = staticmethod(npz_signature)
+    member_keys: frozenset[str]
+    foreign_keys: frozenset[str] = frozenset()
+
+    def sniff_content(self, path: Path) -> bool:
+        keys = _keys(path)
+        return self.member_keys <= keys and not self.foreign_keys & keys
 
 
 class BeyondMimicNpzConverter(NpzConverter):
@@ -69,10 +76,8 @@ class BeyondMimicNpzConverter(NpzConverter):
     format_id = "beyondmimic-npz"
     priority = 50
     description = "BeyondMimic/mjlab NPZ (fps, joint_pos, body_pos_w, body_quat_w w,x,y,z; body 0 = pelvis)"
-
-    def sniff_content(self, path: Path) -> bool:
-        keys = _keys(path)
-        return {"joint_pos", "body_pos_w", "body_quat_w"} <= keys and "joint_names" not in keys and "meta" not in keys
+    member_keys = frozenset({"joint_pos", "body_pos_w", "body_quat_w"})
+    foreign_keys = frozenset({"joint_names", "meta"})  # holosoma's names; an HDMI file's meta
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         data = _load(path)
@@ -99,9 +104,7 @@ class HolosomaNpzConverter(NpzConverter):
     format_id = "holosoma-npz"
     priority = 40
     description = "holosoma NPZ (qpos/qvel layout, joint_names, body_names; 'world' body dropped)"
-
-    def sniff_content(self, path: Path) -> bool:
-        return {"joint_pos", "joint_names", "body_names"} <= _keys(path)
+    member_keys = frozenset({"joint_pos", "joint_names", "body_names"})
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         data = _load(path)
@@ -130,6 +133,7 @@ class HdmiNpzConverter(NpzConverter):
     format_id = "hdmi-npz"
     priority = 30  # BeyondMimic's arrays plus a meta.json: tried before BeyondMimic and holosoma
     description = "HDMI NPZ with meta.json (fps, joint_names, body_names), body 0 = pelvis"
+    member_keys = frozenset({"joint_pos", "body_pos_w"})
 
     @staticmethod
     def meta_path(path: Path) -> Path | None:
@@ -143,7 +147,7 @@ class HdmiNpzConverter(NpzConverter):
         return super().claims(path, head) and self.meta_path(path) is not None
 
     def sniff_content(self, path: Path) -> bool:
-        return self.meta_path(path) is not None and {"joint_pos", "body_pos_w"} <= _keys(path)
+        return self.meta_path(path) is not None and super().sniff_content(path)
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
         meta_file = self.meta_path(path)

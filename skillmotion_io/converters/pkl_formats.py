@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import abc
 import pickle
 from pathlib import Path
 from typing import Any
@@ -59,10 +60,23 @@ def _xyzw_clip(path: Path, motion: dict, *, joints: str, root_pos: str, root_rot
 
 
 class PklConverter(SignedFormatConverter):
-    """A pickle format: ``.pkl``, or a binary pickle's leading bytes."""
+    """A pickle format: ``.pkl``, or a binary pickle's leading bytes; a subclass names its ``loader`` (one of
+    :mod:`.safe_pickle`'s) and says what the document it loads holds (:meth:`holds`)."""
 
     suffixes = (".pkl",)
     signature = staticmethod(pickle_signature)
+    loader: staticmethod[[Path], Any]
+
+    def sniff_content(self, path: Path) -> bool:
+        return self.holds(_try(self.loader, path))
+
+    @abc.abstractmethod
+    def holds(self, data: Any) -> bool:
+        """Whether ``data``, the loaded document (None when it did not load), is in this format."""
+
+    def load(self, path: Path) -> Any:
+        """The loaded document; a pickle that does not load is a ConversionError naming why."""
+        return _read_pickle(self.loader, path)
 
 
 class PhcPklConverter(PklConverter):
@@ -71,14 +85,14 @@ class PhcPklConverter(PklConverter):
     format_id = "phc-pkl"
     priority = 60
     description = "PHC/ASAP joblib PKL ({clip: {root_trans_offset, root_rot x,y,z,w, dof, fps}}), 23 or 29 DoF"
+    loader = staticmethod(load_joblib)
 
-    def sniff_content(self, path: Path) -> bool:
-        data = _try(load_joblib, path)
+    def holds(self, data: Any) -> bool:
         return isinstance(data, dict) and bool(data) and all(
             isinstance(v, dict) and all(k in v for k in PHC_KEYS) for v in data.values())
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
-        data = _read_pickle(load_joblib, path)
+        data = self.load(path)
         if not isinstance(data, dict) or not data:
             raise conversion_error(path, "expected {clip_name: motion} in a joblib pickle")
         clips = []
@@ -98,13 +112,13 @@ class GmrPklConverter(PklConverter):
     format_id = "gmr-pkl"
     priority = 70
     description = "GMR-style PKL (fps often non-integer, root_pos, root_rot x,y,z,w, dof_pos), 23 or 29 DoF"
+    loader = staticmethod(load_pickle)
 
-    def sniff_content(self, path: Path) -> bool:
-        data = _try(load_pickle, path)
+    def holds(self, data: Any) -> bool:
         return isinstance(data, dict) and all(k in data for k in GMR_KEYS)
 
     def read(self, path: Path, *, fps: float | None = None) -> list[ConvertedClip]:
-        data = _read_pickle(load_pickle, path)
+        data = self.load(path)
         if not isinstance(data, dict):
             raise conversion_error(path, "expected a dict of arrays")
         require_keys(path, data, GMR_KEYS)

@@ -3,9 +3,10 @@
 This module knows no concrete format. An exporter is a :class:`MotionExporter` subclass
 registered under the ``skillmotion.exporters`` entry-point group (the entry point's name
 is the format id, as for converters); :mod:`skillmotion_io.exporters.registry` builds the
-table of them. Exporters sample the asset at the rate asked (:mod:`.sampling`) and write
-what their format holds; what it cannot hold is named in :attr:`MotionExporter.drops`, said
-in ``skillmotion export --help`` and in every export report, and left out.
+table of them. Exporters sample the asset at the rate asked (the built-ins through
+:class:`.sampling.SampledExporter`) and write what their format holds; what it cannot hold
+is named in :attr:`MotionExporter.drops`, said in ``skillmotion export --help`` and in
+every export report, and left out.
 """
 
 from __future__ import annotations

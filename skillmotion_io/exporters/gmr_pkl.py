@@ -14,15 +14,15 @@ from pathlib import Path
 import numpy as np
 
 from skillmotion_io.atomic import write_bytes_atomic
-from skillmotion_io.exporters.base import COMMON_DROPS, ExportedFile, MotionExporter
-from skillmotion_io.exporters.sampling import sample
+from skillmotion_io.exporters.base import COMMON_DROPS
+from skillmotion_io.exporters.sampling import SampledExporter, SampledMotion
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
 
 PROTOCOL = 4  # readable by every Python 3 the field's tools run on
 
 
-class GmrPklExporter(MotionExporter):
+class GmrPklExporter(SampledExporter):
     format_id = "gmr-pkl"
     description = ("GMR-style PKL: fps (float), root_pos, root_rot (x,y,z,w), dof_pos (T, 29), local_body_pos "
                    "(T, 30, 3: bodies in the pelvis frame, mjlab G1 bodies), link_body_list; the asset's own "
@@ -31,9 +31,7 @@ class GmrPklExporter(MotionExporter):
     drops = (*COMMON_DROPS, "velocities (readers derive them)", "body orientations and velocities",
              "GMR's extra links (toes, head, IMU, hands): link_body_list names the bodies written")
 
-    def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
-        self.check_path(path)
-        m = sample(asset, fps, self.format_id)
+    def write_motion(self, asset: SkillAsset, m: SampledMotion, path: Path) -> tuple[Path, ...]:
         bodies = m.body_states(velocities=False)
         root_q = np.broadcast_to(m.root_quat_wxyz[:, None, :], bodies.pos.shape[:2] + (4,))
         local = quat_rotate_inverse(root_q, bodies.pos - m.root_pos[:, None, :])
@@ -41,4 +39,4 @@ class GmrPklExporter(MotionExporter):
                "dof_pos": m.joint_pos.copy(), "local_body_pos": local.astype(np.float32),
                "link_body_list": list(bodies.names)}
         write_bytes_atomic(path, pickle.dumps(doc, protocol=PROTOCOL))
-        return ExportedFile(asset.id, path, self.format_id, m.fps, m.num_frames)
+        return ()

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from skillmotion_io.atomic import atomic_file
-from skillmotion_io.exporters.base import COMMON_DROPS, ExportedFile, MotionExporter
-from skillmotion_io.exporters.sampling import rate_array, sample
+from skillmotion_io.exporters.base import COMMON_DROPS
+from skillmotion_io.exporters.sampling import SampledExporter, SampledMotion, rate_array
 from skillmotion_io.model.asset import SkillAsset
 
 
@@ -23,7 +23,7 @@ def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
         np.savez(fh, **arrays)  # type: ignore[arg-type]
 
 
-class BeyondMimicNpzExporter(MotionExporter):
+class BeyondMimicNpzExporter(SampledExporter):
     """mjlab's tracking-task motion file, the layout ``mjlab.scripts.csv_to_npz`` writes."""
 
     format_id = "beyondmimic-npz"
@@ -34,9 +34,7 @@ class BeyondMimicNpzExporter(MotionExporter):
     default_fps = 50.0  # mjlab's tracking task runs its policy at 50 Hz and csv_to_npz writes 50 Hz
     drops = (*COMMON_DROPS, "joint and body names (the order is the mjlab G1's, implicit)")
 
-    def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
-        self.check_path(path)
-        m = sample(asset, fps, self.format_id)
+    def write_motion(self, asset: SkillAsset, m: SampledMotion, path: Path) -> tuple[Path, ...]:
         bodies = m.body_states()
         assert bodies.lin_vel is not None and bodies.ang_vel is not None
         f32 = np.float32
@@ -44,10 +42,10 @@ class BeyondMimicNpzExporter(MotionExporter):
                          "joint_vel": m.joint_vel.astype(f32), "body_pos_w": bodies.pos.astype(f32),
                          "body_quat_w": bodies.quat_wxyz.astype(f32), "body_lin_vel_w": bodies.lin_vel.astype(f32),
                          "body_ang_vel_w": bodies.ang_vel.astype(f32)})
-        return ExportedFile(asset.id, path, self.format_id, m.fps, m.num_frames)
+        return ()
 
 
-class HolosomaNpzExporter(MotionExporter):
+class HolosomaNpzExporter(SampledExporter):
     """holosoma's whole-body-tracking motion file: the MuJoCo qpos and qvel, names, body states."""
 
     format_id = "holosoma-npz"
@@ -60,9 +58,7 @@ class HolosomaNpzExporter(MotionExporter):
     drops = (*COMMON_DROPS, "the bodies of holosoma's own model that the mjlab G1 lacks (hand, toe, sphere "
                             "and contour links): body_names lists the bodies written")
 
-    def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
-        self.check_path(path)
-        m = sample(asset, fps, self.format_id)
+    def write_motion(self, asset: SkillAsset, m: SampledMotion, path: Path) -> tuple[Path, ...]:
         bodies = m.body_states()
         assert bodies.lin_vel is not None and bodies.ang_vel is not None
         T = m.num_frames
@@ -81,4 +77,4 @@ class HolosomaNpzExporter(MotionExporter):
             "body_ang_vel_w": with_world(bodies.ang_vel, (0.0, 0.0, 0.0)),
             "joint_names": np.array(m.joint_names), "body_names": np.array(("world", *bodies.names)),
         })
-        return ExportedFile(asset.id, path, self.format_id, m.fps, T)
+        return ()

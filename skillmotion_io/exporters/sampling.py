@@ -1,6 +1,6 @@
 """An asset's motion at the rate a format is written at, in the model's joint order, with body states.
 
-Shared by every exporter; knows no format. At the asset's own rate the stored arrays are
+Shared by every built-in exporter (:class:`SampledExporter`: check the path, sample, write); knows no format. At the asset's own rate the stored arrays are
 used as they are. At another rate joints and root position are interpolated linearly and
 the root orientation by slerp (the converters' resampler, :mod:`skillmotion_io.converters.resample`),
 and velocities are re-derived by central differences at the new rate, as SPEC.md section 4.3
@@ -11,13 +11,15 @@ model, the mjlab G1 for the G1 profiles, so bodies are in that model's depth-fir
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from skillmotion_io import rotations
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
-from skillmotion_io.exporters.base import unsupported
+from skillmotion_io.exporters.base import ExportedFile, MotionExporter, unsupported
 from skillmotion_io.kinematics import BodyStates, RobotKinematics, kinematics_for
 from skillmotion_io.model.asset import SkillAsset
 
@@ -98,3 +100,18 @@ def rate_array(fps: float) -> np.ndarray:
     write it), float64 otherwise."""
     return np.array([int(round(fps))], dtype=np.int64) if abs(fps - round(fps)) < 1e-9 else \
         np.array([fps], dtype=np.float64)
+
+
+class SampledExporter(MotionExporter):
+    """A format written from the asset sampled at the export rate: :meth:`write` checks the file's suffix,
+    samples the asset (:func:`sample`) and hands the motion to :meth:`write_motion`."""
+
+    def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
+        self.check_path(path)
+        motion = sample(asset, fps, self.format_id)
+        extra = self.write_motion(asset, motion, path)
+        return ExportedFile(asset.id, path, self.format_id, motion.fps, motion.num_frames, extra_files=extra)
+
+    @abc.abstractmethod
+    def write_motion(self, asset: SkillAsset, m: SampledMotion, path: Path) -> tuple[Path, ...]:
+        """Write ``m`` (``asset`` at the export rate) to ``path`` atomically; return the files written beside it."""

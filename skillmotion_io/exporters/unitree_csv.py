@@ -16,15 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from skillmotion_io.atomic import write_bytes_atomic
-from skillmotion_io.exporters.base import COMMON_DROPS, ExportedFile, MotionExporter
-from skillmotion_io.exporters.sampling import sample
+from skillmotion_io.exporters.base import COMMON_DROPS
+from skillmotion_io.exporters.sampling import SampledExporter, SampledMotion
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_io.rotations import from_wxyz
 
 DECIMALS = 8  # 5e-9 m or rad of rounding; Unitree's own files carry 6
 
 
-class UnitreeCsvExporter(MotionExporter):
+class UnitreeCsvExporter(SampledExporter):
     format_id = "unitree-csv"
     description = ("Unitree retarget CSV: no header, 36 columns (root x,y,z; root quaternion x,y,z,w; 29 joints "
                    "in the G1 order), 8 decimals; 30 Hz (Unitree's LAFAN1 retargets) unless --fps 60 "
@@ -37,9 +37,7 @@ class UnitreeCsvExporter(MotionExporter):
 
     sidecar_suffixes = (".json",)
 
-    def write(self, asset: SkillAsset, path: Path, *, fps: float) -> ExportedFile:
-        self.check_path(path)
-        m = sample(asset, fps, self.format_id)
+    def write_motion(self, asset: SkillAsset, m: SampledMotion, path: Path) -> tuple[Path, ...]:
         rows = np.concatenate([m.root_pos, from_wxyz(m.root_quat_wxyz, "xyzw"), m.joint_pos], axis=1)
         buf = io.StringIO()
         np.savetxt(buf, rows, delimiter=",", fmt=f"%.{DECIMALS}f")
@@ -47,4 +45,4 @@ class UnitreeCsvExporter(MotionExporter):
         write_bytes_atomic(path, buf.getvalue().encode())
         side = {"fps": m.fps, "label": asset.semantic.label, "aliases": list(asset.semantic.aliases)}
         write_bytes_atomic(sidecar, (json.dumps(side) + "\n").encode())
-        return ExportedFile(asset.id, path, self.format_id, m.fps, m.num_frames, extra_files=(sidecar,))
+        return (sidecar,)
