@@ -107,29 +107,3 @@ def tracking_row(asset: SkillAsset) -> dict[str, Any] | None:
 
 __all__ = ["Job", "Report", "Result", "check_trackability_name", "ingest", "reason_key", "status_counts",
            "tracking_row", "trackability_for"]
-
-
-def finish_command(run: Callable[[Callable[[Any], None]], Any], total: int, *, desc: str, unit: str,
-                   report_path: Path, as_json: bool, summary: Callable[[dict[str, Any]], None]) -> int:
-    """The end of a source command: ``run(on_done)`` under a progress bar, the report written
-    atomically beside the library, one JSON document or the summary printed, and the exit code."""
-    import json
-    import sys
-
-    from tqdm import tqdm
-
-    from skillmotion_io.atomic import write_bytes_atomic
-    from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, interactive, print_json
-
-    bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, disable=not interactive())
-    try:
-        report = run(lambda _: bar.update(1))
-    finally:
-        bar.close()
-    doc = report.to_dict()
-    write_bytes_atomic(report_path, json.dumps(doc, indent=2).encode())
-    if as_json:
-        print_json(doc)
-    else:
-        summary(doc)
-    return EXIT_INVALID if doc["failed"] else EXIT_OK

@@ -8,8 +8,7 @@ from typing import Any
 
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
-from skillmotion_sources.cli_options import add_ingest_options
-from skillmotion_sources.ingest import finish_command
+from skillmotion_sources.cli_options import add_ingest_options, finish_command
 
 DEFAULT_PER_LABEL = 5  # 12 labels x 5 = 60 motions: enough to see what the gate makes of the model
 
@@ -69,8 +68,7 @@ def run(args: argparse.Namespace) -> int:
         lambda on_done: convert_generated(args.library, per_label=args.per_label, seed=args.seed,
                                           trackability=args.check_tracking, workers=args.workers, generator=gen,
                                           labels=labels, limit=args.limit, on_done=on_done),
-        total, desc="admitting", unit="motion", report_path=args.report or args.library / "generate_report.json",
-        as_json=args.json, summary=print_summary)
+        total, args, desc="admitting", unit="motion", summary=print_summary)
 
 
 def print_summary(doc: dict[str, Any]) -> None:

@@ -9,8 +9,7 @@ from typing import Any
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
 from skillmotion_io.errors import UsageError
-from skillmotion_sources.cli_options import add_ingest_options
-from skillmotion_sources.ingest import finish_command
+from skillmotion_sources.cli_options import add_ingest_options, finish_command
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -75,8 +74,7 @@ def run(args: argparse.Namespace) -> int:
         lambda on_done: convert_rollouts(rset, args.library, workers=args.workers,
                                          trackability=args.check_tracking, only=args.only, policy=args.tracker,
                                          policy_path=args.policy, on_done=on_done),
-        total, desc="rollouts", unit="rollout", report_path=args.report or args.library / "rollout_report.json",
-        as_json=args.json, summary=_print_summary)
+        total, args, desc="rollouts", unit="rollout", summary=_print_summary)
 
 
 def _print_summary(doc: dict[str, Any]) -> None:
