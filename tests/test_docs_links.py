@@ -1,10 +1,12 @@
-"""Every relative link of the README and the pages under docs/ points at a file that exists, and every
-anchor into a Markdown page names one of its headings, so the front door and its rooms stay connected
-as files move."""
+"""The README and the pages under docs/ stay true to the tree as files move: every relative link points at a
+file that exists and every anchor into a Markdown page names one of its headings; every module the prose
+names (`skillmotion_runner.routing`) or a Python example imports exists under its installed name; every
+repository file the prose names (`runner/stepping.py`) exists."""
 
 from __future__ import annotations
 
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -13,6 +15,12 @@ REPO = Path(__file__).resolve().parents[1]
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 FENCE = re.compile(r"^\s*(```|~~~)")
+PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())
+FOLDERS = {name: REPO / folder for name, folder in PYPROJECT["tool"]["setuptools"]["package-dir"].items() if name}
+ENTRY_POINT_GROUPS = set(PYPROJECT["project"]["entry-points"])  # skillmotion.commands, ...: not modules
+NOT_CHOSEN = {f"skillmotion.{short}" for short in ("composer", "runner", "viewer", "sources")}  # the layout's why
+MODULE = re.compile(r"(?<![\w.])(skillmotion(?:_[a-z]+)?(?:\.[A-Za-z_]\w*)+)")
+FILE = re.compile(r"(?<![\w./-])((?:[\w-]+/)+[\w.-]+\.(?:py|json|md|txt|toml))(?![\w/])")
 
 
 def _prose(text: str) -> list[str]:
@@ -68,3 +76,49 @@ def test_every_relative_link_resolves(page):
         elif REPO not in dest.parents and dest != REPO:
             broken.append(f"{target}: outside the repository")
     assert not broken, broken
+
+
+def _module_exists(dotted: str) -> bool:
+    """Whether ``dotted`` is a module of this repository by its installed name, or an attribute of one."""
+    top, *rest = dotted.split(".")
+    root = FOLDERS.get(top, REPO / top)
+    if not (root / "__init__.py").exists():
+        return False
+    for k in range(len(rest), -1, -1):  # the longest prefix that is a module; what follows may be an attribute
+        path = root.joinpath(*rest[:k])
+        if (path / "__init__.py").exists() or path.with_suffix(".py").exists():
+            return k >= len(rest) - 1
+    return False
+
+
+def _code_spans(page: Path) -> list[str]:
+    spans, fenced = [], False
+    for line in page.read_text().splitlines():
+        if FENCE.match(line):
+            fenced = not fenced
+        elif not fenced:  # a link's text is judged by its target (test_every_relative_link_resolves)
+            spans += re.findall(r"`([^`]+)`", LINK.sub("", line))
+    return spans
+
+
+def _python_imports(page: Path) -> list[str]:
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
+    return [m.group(1) for b in blocks for m in re.finditer(r"^\s*(?:from|import)\s+([\w.]+)", b, flags=re.M)]
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[p.relative_to(REPO).as_posix() for p in PAGES])
+def test_named_modules_and_files_exist(page):
+    missing = []
+    for span in _code_spans(page):
+        for name in MODULE.findall(span):
+            if name not in ENTRY_POINT_GROUPS and name not in NOT_CHOSEN and not _module_exists(name):
+                missing.append(f"module {name}")
+        for path in FILE.findall(span):
+            if not (REPO / path).exists() and not (page.parent / path).exists():
+                missing.append(f"file {path}")
+    for name in _python_imports(page):
+        if name.split(".")[0].startswith("skillmotion") and not _module_exists(name):
+            missing.append(f"import {name}")
+        elif name.split(".")[0] in {"composer", "runner", "viewer", "sources", "spec", "bench"}:
+            missing.append(f"import {name}: a folder name, not the installed name")
+    assert not missing, missing
