@@ -17,6 +17,7 @@ LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 FENCE = re.compile(r"^\s*(```|~~~)")
 PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())
 FOLDERS = {name: REPO / folder for name, folder in PYPROJECT["tool"]["setuptools"]["package-dir"].items() if name}
+INSTALLED = {p.split(".")[0] for p in PYPROJECT["tool"]["setuptools"]["packages"]}  # the top-level import names
 ENTRY_POINT_GROUPS = set(PYPROJECT["project"]["entry-points"])  # skillmotion.commands, ...: not modules
 NOT_CHOSEN = {f"skillmotion.{short}" for short in ("composer", "runner", "viewer", "sources")}  # the layout's why
 MODULE = re.compile(r"(?<![\w.])(skillmotion(?:_[a-z]+)?(?:\.[A-Za-z_]\w*)+)")
@@ -81,13 +82,16 @@ def test_every_relative_link_resolves(page):
 def _module_exists(dotted: str) -> bool:
     """Whether ``dotted`` is a module of this repository by its installed name, or an attribute of one."""
     top, *rest = dotted.split(".")
-    root = FOLDERS.get(top, REPO / top)
-    if not (root / "__init__.py").exists():
+    if top not in INSTALLED:
         return False
-    for k in range(len(rest), -1, -1):  # the longest prefix that is a module; what follows may be an attribute
+    root = FOLDERS.get(top, REPO / top)
+    for k in range(len(rest), -1, -1):  # the longest prefix that is a module; one name may follow it
         path = root.joinpath(*rest[:k])
-        if (path / "__init__.py").exists() or path.with_suffix(".py").exists():
-            return k >= len(rest) - 1
+        source = path / "__init__.py" if (path / "__init__.py").exists() else path.with_suffix(".py")
+        if source.exists():
+            if k == len(rest):
+                return True
+            return k == len(rest) - 1 and re.search(rf"\b{rest[-1]}\b", source.read_text()) is not None
     return False
 
 
