@@ -1,8 +1,11 @@
-"""Small statistics for benchmark reports: Wilson intervals, paired sign and Wilcoxon signed-rank tests."""
+"""Small statistics for benchmark reports: Wilson intervals, paired sign and Wilcoxon signed-rank tests, and
+the best of repeated timings."""
 
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 
 
 def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -73,3 +76,13 @@ def paired_fractions(ref: dict[str, float], other: dict[str, float]) -> dict:
     w = wilcoxon_signed_rank(diffs)
     return {"tasks": len(common), "ref_only": wins, "other_only": losses, "sign_test_p": sign_test(wins, losses),
             "wilcoxon_p": w["p"], "wilcoxon_w_plus": w["w_plus"], "wilcoxon_w_minus": w["w_minus"]}
+
+
+def best_time(fn: Callable[[], object], repeats: int = 1) -> float:
+    """The shortest wall time of ``repeats`` calls of ``fn``, in seconds: the least disturbed by other load."""
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - started)
+    return min(times)
