@@ -34,9 +34,9 @@ INSTRUCTION = "walk, then squat, then kick, then dance, then walk, then jump for
 
 def build(motions: Path, root: Path, sizes: list[int]) -> dict[int, Path]:
     from skillmotion.pipeline import convert_into_library
-    from skillmotion_io.admission import admit
+    from skillmotion_io.ingest.admission import admit
     from skillmotion_io.library.store import Library
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     base = root / "base.skm-lib"
     if convert_into_library([motions], base, segment=True, workers=2)["failed"]:

@@ -51,7 +51,7 @@ def os_threads() -> int:
 
 
 def child(episodes: int, seconds: float, logged: bool) -> dict:
-    from skillmotion_io.synthetic import SKILLS, generated_clip
+    from skillmotion_io.motion.synthetic import SKILLS, generated_clip
     from skillmotion_runner.jobs import RunJob, run_asset
 
     asset = generated_clip(SKILLS[0], seconds=seconds, seed=0, created="2026-01-01T00:00:00Z")

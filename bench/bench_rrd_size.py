@@ -66,7 +66,7 @@ class Captured:
 
 def capture(clip: Path, tracker: str, work: Path) -> tuple[Captured, Path]:
     from skillmotion_io.codecs import write_asset
-    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.ingest.convert_job import SourceFile, convert_file
     from skillmotion_io.io import read_asset
     from skillmotion_runner.episode_config import EpisodeConfig
     from skillmotion_runner.execute import run_episode

@@ -37,8 +37,8 @@ from typing import Any, cast
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.build import make_trajectory
 from skillmotion_io.model import Trajectory
+from skillmotion_io.motion.build import make_trajectory
 from skillmotion_runner.batch import BatchStats, EpisodeJob, run_episodes
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import run_episode
@@ -65,7 +65,7 @@ BATCH_2CORES_TARGET = 2.5
 
 
 def load_walk(motions: Path = DEFAULT_MOTIONS, clip: str = DEFAULT_CLIP) -> tuple[Trajectory, str]:
-    from skillmotion_io.convert_job import SourceFile, convert_file, licence_for
+    from skillmotion_io.ingest.convert_job import SourceFile, convert_file, licence_for
 
     path = (motions / clip).resolve()
     if not path.is_file():

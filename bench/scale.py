@@ -68,9 +68,9 @@ def variant(real: list[Any], k: int, prefix: str = "scale") -> Any:
 
 def build(n: int, real: list[Any], path: Path) -> float:
     """A library of ``n`` variants and the standing asset; the seconds it took."""
-    from skillmotion_io.admission import admit
+    from skillmotion_io.ingest.admission import admit
     from skillmotion_io.library.store import Library
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     started = time.perf_counter()
     with Library(path, mode="a") as lib:

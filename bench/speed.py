@@ -108,7 +108,7 @@ def measure_runner(*, motions: Path = br.DEFAULT_MOTIONS, clip: str = br.DEFAULT
 
 def gate_sample(motions: Path, n_files: int, seed: int = GATE_SEED) -> list[Any]:
     """Seeded sample of ``n_files`` motion files (any dataset); those that convert."""
-    from skillmotion_io.convert_job import expand_sources
+    from skillmotion_io.ingest.convert_job import expand_sources
 
     files, _ = expand_sources([str(motions)])
     files = sorted(files, key=lambda f: str(f.path))
@@ -116,7 +116,7 @@ def gate_sample(motions: Path, n_files: int, seed: int = GATE_SEED) -> list[Any]
 
 
 def measure_gate(*, motions: Path = br.DEFAULT_MOTIONS, n_files: int = 3, tracker: str = "twist2") -> GateSpeed:
-    from skillmotion_io.convert_job import convert_files
+    from skillmotion_io.ingest.convert_job import convert_files
     from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 
     files = gate_sample(motions, n_files)

@@ -30,11 +30,11 @@ def build_library(out: Path, motions: Path, workers: int | None, scheduler: str 
     """``skillmotion convert MOTIONS --segment`` and ``library add-standing``, through the Python API."""
     from functools import partial
 
-    from skillmotion_io.admission import admit
-    from skillmotion_io.convert_job import convert_file, expand_sources
     from skillmotion_io.executor import make_executor, map_unordered
+    from skillmotion_io.ingest.admission import admit
+    from skillmotion_io.ingest.convert_job import convert_file, expand_sources
     from skillmotion_io.library.store import Library, holds_index
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     lib = out / "ungated.skm-lib"
     if holds_index(lib):

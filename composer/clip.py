@@ -3,7 +3,7 @@
 A clip is built from a loaded asset, or from its index entry and its stored boundary
 profile (:meth:`Clip.indexed`): ranking it as a successor reads only the profile, and its
 frames are read on first use, when it is spliced. Both give the same states, bit for bit
-(``skillmotion_io.motion_state`` computes them for the library and for loaded clips).
+(``skillmotion_io.motion.motion_state`` computes them for the library and for loaded clips).
 
 Feasible exits follow the admission gate's exit check (``boundary.exit.feasibility``):
 when leaving at the last frame was not survivable, only frames up to the latest
@@ -25,7 +25,7 @@ from skillmotion_composer.errors import CompositionError
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.model.boundary import BoundaryPair
 from skillmotion_io.model.execution import ExecutionDescriptor
-from skillmotion_io.motion_state import CandidateProfile, MotionFeatures
+from skillmotion_io.motion.motion_state import CandidateProfile, MotionFeatures
 
 ARRAYS = ("q", "qd", "qdd", "pos", "quat", "vel", "acc", "yaw", "yaw_rate", "contacts", "confidence")
 

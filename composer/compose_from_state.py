@@ -28,9 +28,9 @@ from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_composer.program import Placed, Program, skill_piece
 from skillmotion_io import rotations
-from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.model import Provenance
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import make_asset, make_trajectory
 from skillmotion_io.version import LIBRARY_VERSION
 
 START_ID = "replan/measured-state"

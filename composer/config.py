@@ -13,7 +13,7 @@ import json
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from skillmotion_io.standing import STANDING_LABEL
+from skillmotion_io.motion.standing import STANDING_LABEL
 
 
 @dataclass(frozen=True, kw_only=True)

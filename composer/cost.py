@@ -18,7 +18,7 @@ from skillmotion_composer.config import DEFAULT_COST, CostConfig
 @dataclass(frozen=True, eq=False)
 class BoundaryState:
     """The motion state at one frame, in a frame-independent form (velocity in the heading frame);
-    ``skillmotion_io.motion_state`` computes it, for loaded clips and for the library's profiles."""
+    ``skillmotion_io.motion.motion_state`` computes it, for loaded clips and for the library's profiles."""
 
     q: np.ndarray
     qd: np.ndarray

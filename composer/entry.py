@@ -5,7 +5,7 @@ mid-fall or a jump in flight, when the pose there happens to match. A tracker ha
 such a frame starts the skill in a state it cannot hold. A frame is supported when a
 foot is in contact (where contacts are known) and the root and joints move at
 moderate speeds; unknown contacts (confidence 0) are judged by the speeds alone
-(``skillmotion_io.motion_state.supported``).
+(``skillmotion_io.motion.motion_state.supported``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.config import EntryConfig
-from skillmotion_io.motion_state import supported
+from skillmotion_io.motion.motion_state import supported
 
 
 def _thresholds(cfg: EntryConfig) -> dict[str, float]:

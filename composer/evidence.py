@@ -22,7 +22,7 @@ import numpy as np
 
 from skillmotion_composer.clip import Clip, exits_up_to
 from skillmotion_composer.config import EvidenceConfig
-from skillmotion_io.admission import RAN, TRACKABILITY_CHECK
+from skillmotion_io.ingest.admission import RAN, TRACKABILITY_CHECK
 from skillmotion_io.model.boundary import BoundaryPair
 from skillmotion_io.model.execution import ExecutionDescriptor
 

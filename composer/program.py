@@ -16,9 +16,9 @@ from skillmotion_composer.align import alignment_for, planar_transform
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.seams import hermite_seam, quintic_coefficients, quintic_seam, spring_offset
 from skillmotion_io import rotations
-from skillmotion_io.build import make_trajectory
 from skillmotion_io.model import Trajectory
 from skillmotion_io.model.composition import CompositionSegment
+from skillmotion_io.motion.build import make_trajectory
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,8 +29,8 @@ def reference_metrics(asset: SkillAsset, *, skating: bool = True) -> dict[str, A
     steps = np.abs(np.diff(q, axis=0)).max(axis=1)  # steps[k]: jump from frame k to k+1
     foot_speed = foot_on_floor = None
     if skating:
-        from skillmotion_io.ground import foot_speeds
         from skillmotion_io.kinematics import kinematics_for
+        from skillmotion_io.motion.ground import foot_speeds
 
         fk = kinematics_for(asset.execution.embodiment).collision_fk(traj)
         foot_speed, foot_on_floor = foot_speeds(fk, fps), fk.foot_low_z < 0.01

@@ -55,7 +55,7 @@ import mujoco
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.build import make_trajectory
+from skillmotion_io.motion.build import make_trajectory
 from skillmotion_runner.config_fields import convert_fields
 from skillmotion_runner.fall_predict import PELVIS_BODY, tilt
 from skillmotion_runner.falls import FallDetector

@@ -13,10 +13,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from skillmotion_io.admission import TRACKABILITY_CHECK, TrackabilityResult
+from skillmotion_io.ingest.admission import TRACKABILITY_CHECK, TrackabilityResult
 from skillmotion_io.model import Evidence, ExitFeasibility, SkillAsset
 from skillmotion_io.model.execution import utc_now
-from skillmotion_io.standing import append_exit_to_standing
+from skillmotion_io.motion.standing import append_exit_to_standing
 from skillmotion_io.version import LIBRARY_VERSION
 from skillmotion_runner.batch import EpisodeJob, run_episodes
 from skillmotion_runner.episode_config import EpisodeConfig
@@ -36,7 +36,7 @@ class ExitCheckConfig:
 
 
 class ExitTrackabilityCheck:
-    """``TrackabilityCheck`` for the admission gate (see ``skillmotion_io.admission``)."""
+    """``TrackabilityCheck`` for the admission gate (see ``skillmotion_io.ingest.admission``)."""
 
     def __init__(self, config: ExitCheckConfig = ExitCheckConfig()) -> None:
         self.config = config

@@ -17,16 +17,16 @@ from pathlib import Path
 
 from skillmotion.pipeline import compose_into, run_reference
 from skillmotion_composer.cli import exit_code, outcome_dict, print_outcome
-from skillmotion_io.admission import admit
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, library_summary, print_asset, print_library
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.convert_job import SourceFile, convert_file, licence_for
 from skillmotion_io.errors import ConversionError
+from skillmotion_io.ingest.admission import admit
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file, licence_for
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.asset import SkillAsset
-from skillmotion_io.synthetic import SKILLS, generated_clip
+from skillmotion_io.motion.synthetic import SKILLS, generated_clip
 from skillmotion_io.validation.validator import validate_path
 from skillmotion_runner.cli import print_single
 from skillmotion_viewer.catalogue.build import CatalogueSummary
@@ -157,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         for suffix in (".skm.zarr", ".mcap"):
             files.append(write_asset(asset, out / "assets" / f"{stem}{suffix}"))
     library = out / "library.skm-lib"
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     standing = admit(make_standing_asset(), motion=True)
     with Library(library, mode="a") as lib:

@@ -47,12 +47,12 @@ def convert_into_library(sources: Iterable[str | Path], library: Path, *,
 
     ``segment``: True cuts long clips into pieces of 3-8 s (a (min, max) in seconds gives
     another range); ``trackability`` names the admission gate's physical check (``twist2``);
-    ``options`` are those of :func:`skillmotion_io.convert_library.convert_sources`
+    ``options`` are those of :func:`skillmotion_io.ingest.convert_library.convert_sources`
     (``format_id``, ``fps``, ``levelling``, ``alias_file``, ``keep_duplicates``, ...). Names
     that do not exist are reported as failed, as ``skillmotion convert`` reports them.
     """
-    from skillmotion_io.convert_job import expand_sources
-    from skillmotion_io.convert_library import convert_sources
+    from skillmotion_io.ingest.convert_job import expand_sources
+    from skillmotion_io.ingest.convert_library import convert_sources
 
     files, missing = expand_sources([str(s) for s in sources])
     segment_range = DEFAULT_SEGMENT_S if segment is True else ((segment[0], segment[1]) if segment else None)
@@ -62,9 +62,9 @@ def convert_into_library(sources: Iterable[str | Path], library: Path, *,
 
 def add_standing(library: Path, *, profile: str = "unitree_g1_29dof", seconds: float = 3.0) -> SkillAsset:
     """Admit the standing bridge asset (label ``stand``) into ``library``; returns it as added."""
-    from skillmotion_io.admission import admit
+    from skillmotion_io.ingest.admission import admit
     from skillmotion_io.library.store import Library
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     asset = admit(make_standing_asset(profile, seconds=seconds), motion=True)
     with Library(library, mode="a") as lib:

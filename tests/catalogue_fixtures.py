@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io.admission import TRACKABILITY_CHECK, TrackabilityResult, add_trackability, admit
-from skillmotion_io.build import rebuild_trajectory
+from skillmotion_io.ingest.admission import TRACKABILITY_CHECK, TrackabilityResult, add_trackability, admit
 from skillmotion_io.library.store import Library
 from skillmotion_io.model import Evidence, ExitFeasibility, SkillAsset, compute_boundaries
-from skillmotion_io.standing import make_standing_asset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.build import rebuild_trajectory
+from skillmotion_io.motion.standing import make_standing_asset
+from skillmotion_io.motion.synthetic import generated_clip
 
 TRACKED = "generated/squat-1"
 QUARANTINED = "generated/wave-broken"

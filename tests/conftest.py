@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from skillmotion_io.model.asset import SkillAsset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MOTIONS = Path(os.environ.get("SKILLMOTION_MOTIONS", REPO.parent / "shared" / "motions"))
@@ -63,10 +63,10 @@ def labelled_library(shared_motions):
     with ``clips`` mapping a label to paths under the motion folder."""
     from dataclasses import replace
 
-    from skillmotion_io.admission import admit
-    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.ingest.admission import admit
+    from skillmotion_io.ingest.convert_job import SourceFile, convert_file
     from skillmotion_io.library.store import Library
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.motion.standing import make_standing_asset
 
     def build(path: Path, clips: dict[str, list[str]]) -> Path:
         with Library(path, mode="a") as lib:

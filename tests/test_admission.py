@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from skillmotion_io.admission import admit
-from skillmotion_io.build import make_trajectory
+from skillmotion_io.ingest.admission import admit
 from skillmotion_io.model import compute_boundaries
+from skillmotion_io.motion.build import make_trajectory
 from skillmotion_io.validation import validate_asset
 
 
@@ -49,7 +49,7 @@ def test_large_violation_is_quarantined_with_reasons(wave):
 def test_slightly_off_quaternions_and_stale_velocities_are_repaired_then_revalidated(walk):
     import numpy as np
 
-    from skillmotion_io.admission import admit
+    from skillmotion_io.ingest.admission import admit
 
     t = walk.trajectory
     bad = t.with_arrays(joint_vel=np.asarray(t.joint_vel) * 2.0, root_quat=np.asarray(t.root_quat) * 1.01)
@@ -66,7 +66,7 @@ def test_slightly_off_quaternions_and_stale_velocities_are_repaired_then_revalid
 def test_garbage_quaternions_are_quarantined_not_repaired(walk):
     import numpy as np
 
-    from skillmotion_io.admission import admit
+    from skillmotion_io.ingest.admission import admit
 
     bad = walk.trajectory.with_arrays(root_quat=np.asarray(walk.trajectory.root_quat) * 1.5)
     out = admit(walk.replace(trajectory=bad))

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.model import Trajectory
 from skillmotion_runner.batch import PER_EPISODE_NOTE, BatchStats, EpisodeJob, policy_batch, run_episodes
 from skillmotion_runner.episode_config import EpisodeConfig
@@ -102,7 +102,7 @@ def test_a_batch_one_policy_runs_per_episode_and_says_so(references):
 
 @pytest.mark.slow
 def test_the_gate_checks_many_assets_as_it_checks_each():
-    from skillmotion_io.synthetic import generated_clip
+    from skillmotion_io.motion.synthetic import generated_clip
     from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 
     # pd stands about a second: the 0.6 s wave passes alone and tries earlier exits, the 3 s walk fails

@@ -136,8 +136,8 @@ def test_unvalidated_composition_is_returned_with_its_findings_and_bounds_record
     from skillmotion_composer.clip import Clip
     from skillmotion_composer.errors import CompositionError
     from skillmotion_composer.library_source import SkillSource
-    from skillmotion_io.admission import admit
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.ingest.admission import admit
+    from skillmotion_io.motion.standing import make_standing_asset
 
     src = SkillSource(clips={"wave": [Clip(admit(wave))], "walk": [Clip(admit(walk))]},
                       standing=Clip(admit(make_standing_asset(level=False))), embodiment="unitree_g1_29dof",

@@ -13,7 +13,7 @@ from catalogue_fixtures import FLOATING, QUARANTINED, TRACKED, add_composed, bui
 from skillmotion.cli import main
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.library.store import Library
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_viewer.catalogue.build import SUMMARY_FILE, build_catalogue, find_runs
 from skillmotion_viewer.catalogue.preview import encode_points, preview_points, sample_frames, skeleton_for
 from skillmotion_viewer.catalogue.quality import floating, longest_run, quality_flags
@@ -87,7 +87,7 @@ def test_ground_penetration_and_glitch_flags():
     root = np.asarray(traj.root_pos).copy()
     root[:, 2] -= 0.2  # sunk 20 cm into the floor
     root[2:, 0] += 1.0  # and a 1 m jump of the root after frame 1: an edge glitch
-    from skillmotion_io.build import rebuild_trajectory
+    from skillmotion_io.motion.build import rebuild_trajectory
 
     names = {f.name for f in quality_flags(asset.replace(trajectory=rebuild_trajectory(traj, root_pos=root)), kin)}
     assert {"ground_penetration", "glitch"} <= names

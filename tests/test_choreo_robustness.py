@@ -15,10 +15,10 @@ from skillmotion_composer.config import DEFAULT_CONFIG, EntryConfig
 from skillmotion_composer.entry import supported_frames
 from skillmotion_composer.evidence import ExecutionEvidence, asset_penalty
 from skillmotion_composer.validation import JointBounds, check_frames
-from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as skillmotion
-from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.embodiment_profiles import get_profile
+from skillmotion_io.ingest.admission import admit
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.model import Evidence
 from skillmotion_io.model.boundary import ExitFeasibility
 
@@ -209,7 +209,7 @@ def test_the_configured_standing_label_finds_the_bridge_asset(walks, squat, tmp_
     no standing asset and seams, saying how to add one."""
     from skillmotion_composer.api import plan_and_compose
     from skillmotion_io.library.store import Library
-    from skillmotion_io.standing import STANDING_LABEL, make_standing_asset
+    from skillmotion_io.motion.standing import STANDING_LABEL, make_standing_asset
 
     stand = make_standing_asset()
     assert stand.semantic.label == STANDING_LABEL == DEFAULT_CONFIG.bridge.stand_label

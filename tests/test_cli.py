@@ -91,7 +91,7 @@ def test_validate_directory_in_parallel(wave, tmp_path):
 
 @pytest.mark.slow
 def test_strict_makes_warnings_fail(tmp_path):
-    from skillmotion_io.synthetic import generated_clip
+    from skillmotion_io.motion.synthetic import generated_clip
 
     fast = generated_clip("wave", seconds=3.0, fps=50.0, seed=1, created="2026-01-01T00:00:00Z")  # valid, not 30 Hz
     path = write_asset(fast, tmp_path / "fast.mcap")

@@ -20,11 +20,11 @@ from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_composer.seams import evaluate, quintic_coefficients, seam_duration
 from skillmotion_io import rotations
-from skillmotion_io.admission import admit
+from skillmotion_io.ingest.admission import admit
 from skillmotion_io.library.store import Library
 from skillmotion_io.model import ExitFeasibility
-from skillmotion_io.standing import make_standing_asset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.standing import make_standing_asset
+from skillmotion_io.motion.synthetic import generated_clip
 
 REAL = {
     "walk": ["twist2/example_motions/0807_yanjie_walk_003.pkl", "twist2/example_motions/0807_yanjie_walk_008.pkl"],

@@ -15,7 +15,7 @@ from skillmotion_io.converters.detect import detect_format
 from skillmotion_io.converters.resample import target_times
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.errors import ConversionError
-from skillmotion_io.normalize import normalize_clip
+from skillmotion_io.motion.normalize import normalize_clip
 from skillmotion_io.rotations import from_wxyz, quat_rotate, yaw_quat
 from skillmotion_io.validation import validate_asset
 
@@ -233,6 +233,6 @@ def test_every_shared_motion_file_is_read(shared_motions):
     ("motion_crawl_slope", None, "crawl slope", ("crawl", "slope", "motion_crawl_slope")),
 ])
 def test_labels_from_file_names(stem, category, label, aliases):
-    from skillmotion_io.normalize import label_from_name
+    from skillmotion_io.motion.normalize import label_from_name
 
     assert label_from_name(stem, category) == (label, aliases)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from skillmotion_io.cli.main import main
-from skillmotion_io.convert_job import SourceFile, convert_file
-from skillmotion_io.fingerprint import JOINT_TOL_RAD, Deduplicator, compare, fingerprint, may_match
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
+from skillmotion_io.ingest.fingerprint import JOINT_TOL_RAD, Deduplicator, compare, fingerprint, may_match
 from skillmotion_io.library.store import Library
 from skillmotion_io.model import Provenance
 from skillmotion_io.validation.validator import validate_asset

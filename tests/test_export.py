@@ -14,11 +14,11 @@ import pytest
 
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.exporters import available_exporters, get_exporter
 from skillmotion_io.exporters.job import relative_name
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.library.store import Library
 from skillmotion_io.model import Admission
 from skillmotion_io.rotations import quat_conj, quat_mul, quat_rotate_inverse, quat_to_rotvec

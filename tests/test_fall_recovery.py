@@ -11,8 +11,8 @@ import pytest
 from fall_prediction import Push, pushed_episode, summary
 
 from skillmotion_io import rotations
-from skillmotion_io.convert_job import SourceFile, convert_file
-from skillmotion_io.standing import make_standing_asset
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
+from skillmotion_io.motion.standing import make_standing_asset
 from skillmotion_runner.fall_predict import (
     DEFAULT_PREDICTOR,
     Prediction,

@@ -17,7 +17,7 @@ import pytest
 from mcap.reader import make_reader
 
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 
 LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove" / "skillmotion-run-layout.json"
 # topic, then .field, [index], [:]{name=="value"} filters, as Foxglove message paths write them

@@ -14,8 +14,8 @@ import sys
 import numpy as np
 import pytest
 
-from skillmotion_io.admission import admit
 from skillmotion_io.embodiment_profiles import get_profile
+from skillmotion_io.ingest.admission import admit
 from skillmotion_io.library.store import Library
 from skillmotion_io.validation.validator import validate_asset
 from skillmotion_sources.generative import (

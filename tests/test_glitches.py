@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skillmotion_io.convert_job import SourceFile, convert_file
-from skillmotion_io.glitches import find_edge_glitches
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
+from skillmotion_io.motion.glitches import find_edge_glitches
 
 
 def smooth(n: int = 120):

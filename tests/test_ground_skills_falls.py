@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from test_runner import converted
 
-from skillmotion_io.build import make_trajectory
 from skillmotion_io.kinematics import CollisionGeometry, kinematics_for
+from skillmotion_io.motion.build import make_trajectory
 from skillmotion_runner import falls
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import ContactClassifier, run_episode

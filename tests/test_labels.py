@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from skillmotion_composer.planner import OfflinePlanner, Vocabulary, plan_from_labels
-from skillmotion_io.normalize import label_from_name, singular
+from skillmotion_io.motion.normalize import label_from_name, singular
 
 MOCAP_NAMES = [
     ("walk1_subject1", "walk"),

@@ -10,7 +10,7 @@ import pytest
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library import store
 from skillmotion_io.library.store import Library
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_io.validation.validator import validate_path
 
 
@@ -162,7 +162,7 @@ def test_a_legacy_index_of_the_wrong_shape_is_skm601(tmp_path, doc, capsys):
 
 
 def test_get_many_reads_the_same_assets_in_the_order_asked(tmp_path):
-    from skillmotion_io.synthetic import generated_clip
+    from skillmotion_io.motion.synthetic import generated_clip
 
     assets = [generated_clip(skill, seconds=1.0 + i / 3, seed=i) for i, skill in
               enumerate(["wave", "squat", "walk_forward", "wave", "squat"])]

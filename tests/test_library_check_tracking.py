@@ -89,7 +89,7 @@ def test_out_writes_a_new_library_and_leaves_the_source_byte_identical(ungated, 
 
 
 def test_an_asset_one_tracker_failed_is_admitted_when_another_passes_it(ungated, tmp_path):
-    from skillmotion_io.admission import admit
+    from skillmotion_io.ingest.admission import admit
     from skillmotion_io.library.check_tracking import check_library_tracking
     from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 

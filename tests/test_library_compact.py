@@ -17,8 +17,8 @@ from skillmotion_io.cli.main import main
 from skillmotion_io.errors import LibraryError
 from skillmotion_io.library.compact import compact_library, dead_rows
 from skillmotion_io.library.store import Library
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_io.spec_resources import schema_registry
-from skillmotion_io.synthetic import generated_clip
 from skillmotion_io.validation.validator import validate_path
 from skillmotion_spec import SCHEMA_DIR
 from tests.library_edit import edit_index, latest_record_path

@@ -20,14 +20,14 @@ from skillmotion_io.errors import LibraryError
 from skillmotion_io.library.legacy import legacy_document
 from skillmotion_io.library.store import Library
 from skillmotion_io.library.table import metadata_sha256
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_io.validation.validator import validate_path
 
 CREATED = "2026-01-01T00:00:00Z"
 KILL = """
 import os, signal, sys
 from skillmotion_io.library import commit, snapshot, store
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 
 kill_at, seen = int(sys.argv[2]), []
 

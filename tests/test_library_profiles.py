@@ -15,13 +15,13 @@ from skillmotion_composer.api import compose_labels
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
-from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main as cli_main
+from skillmotion_io.ingest.admission import admit
 from skillmotion_io.library.boundary_profiles import profile_of, read_profiles
 from skillmotion_io.library.compact import compact_library
 from skillmotion_io.library.reindex import reindex_library
 from skillmotion_io.library.store import Library
-from skillmotion_io.standing import make_standing_asset
+from skillmotion_io.motion.standing import make_standing_asset
 from tests.library_edit import edit_index, latest_record_path, strip_profiles
 
 FIELDS = ("frames", "q", "qd", "qdd", "height", "v_heading", "contacts", "confidence", "vertical", "root_speed",

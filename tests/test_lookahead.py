@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import skillmotion_runner.lookahead as lookahead_module
-from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import advance, run_episode
 from skillmotion_runner.jobs import tracker_for

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from skillmotion_io.convert_job import SourceFile, convert_file
 from skillmotion_io.errors import UsageError
-from skillmotion_io.standing import make_standing_asset
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
+from skillmotion_io.motion.standing import make_standing_asset
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import run_episode
 from skillmotion_runner.logs.mcap_log import McapEpisodeLogger, read_episode_mcap

@@ -12,7 +12,7 @@ from skillmotion_composer.errors import CompositionError
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_io import rotations
 from skillmotion_io.library.store import Library
-from skillmotion_io.standing import make_standing_asset
+from skillmotion_io.motion.standing import make_standing_asset
 
 REAL = {"walk": ["twist2/example_motions/0807_yanjie_walk_003.pkl"], "squat": ["gmt/motions/squat.pkl"],
         "dance": ["gmt/motions/dance_waltz.pkl"]}

@@ -238,7 +238,7 @@ def test_a_segment_naming_an_unavailable_tracker_is_refused_with_skm803(library)
 
 def _wave_routed(first: str, second: str):
     """A 3 s synthetic wave as a routed composition: ``first`` for its first 1.5 s, a seam, ``second``."""
-    from skillmotion_io.synthetic import generated_clip
+    from skillmotion_io.motion.synthetic import generated_clip
 
     clip = generated_clip("wave", seconds=3.0, seed=1, created="2026-01-01T00:00:00Z")
     T = clip.trajectory.num_frames

@@ -9,7 +9,7 @@ import pytest
 
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_runner.jobs import RunJob
 from skillmotion_runner.logs.rerun_log import DEFAULT_MESHES, MESH_DETAILS
 from skillmotion_runner.logs.testing import rrd_component_rows, rrd_entity_paths

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.model import SkillAsset
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import initial_state, run_episode

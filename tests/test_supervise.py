@@ -13,13 +13,13 @@ import pytest
 from skillmotion.library_replanner import LibraryReplanner
 from skillmotion_composer.api import compose_labels
 from skillmotion_composer.library_source import SkillSource
-from skillmotion_io.admission import admit
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.convert_job import SourceFile, convert_file
+from skillmotion_io.ingest.admission import admit
+from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.composition import Composition
-from skillmotion_io.standing import make_standing_asset
+from skillmotion_io.motion.standing import make_standing_asset
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import run_episode
 from skillmotion_runner.jobs import RunJob, run_jobs, tracker_for

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from skillmotion_io.admission import admit, load_trackability_check
+from skillmotion_io.ingest.admission import admit, load_trackability_check
 from skillmotion_io.library.store import Library
-from skillmotion_io.standing import append_exit_to_standing, quintic, standing_joint_pos
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.standing import append_exit_to_standing, quintic, standing_joint_pos
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
 
 
@@ -81,8 +81,8 @@ def test_several_trackers_each_record_evidence_and_only_all_failing_quarantines(
 
 
 def test_check_tracking_names_several_registered_trackers():
-    from skillmotion_io.admission import load_trackability_checks, trackability_names
     from skillmotion_io.errors import UsageError
+    from skillmotion_io.ingest.admission import load_trackability_checks, trackability_names
 
     assert trackability_names("twist2, holosoma-loco,twist2") == ("twist2", "holosoma-loco")
     checks = load_trackability_checks("twist2,holosoma-wbt-ppo,holosoma-loco")

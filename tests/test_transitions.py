@@ -15,11 +15,11 @@ from skillmotion_composer.seams import spring_offset
 from skillmotion_composer.transition_risk import PriorRiskModel, choose_option
 from skillmotion_composer.transitions import FamilyBuilder, TransitionOption, seam_grid, shortest_seam_s
 from skillmotion_composer.validation import JointBounds
-from skillmotion_io.admission import admit
 from skillmotion_io.embodiment_profiles import get_profile
+from skillmotion_io.ingest.admission import admit
 from skillmotion_io.model.composition import CompositionBoundary
-from skillmotion_io.standing import make_standing_asset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.standing import make_standing_asset
+from skillmotion_io.motion.synthetic import generated_clip
 
 PROFILE = "unitree_g1_29dof"
 FPS = 30.0

@@ -6,10 +6,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from skillmotion_io.build import make_trajectory
 from skillmotion_io.converters import get_converter
 from skillmotion_io.model import Admission, Evidence, compute_boundaries
-from skillmotion_io.normalize import normalize_clip
+from skillmotion_io.motion.build import make_trajectory
+from skillmotion_io.motion.normalize import normalize_clip
 from skillmotion_io.validation import validate_asset
 from skillmotion_io.validation.validator import ValidationOptions
 

@@ -19,7 +19,7 @@ import pytest
 from skillmotion_io.cli.main import main
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.library.store import Library
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_runner.logs.mcap_log import read_episode_mcap
 from skillmotion_runner.logs.testing import (
     rrd_column,
@@ -133,8 +133,8 @@ def test_composed_sequence_segments_and_boundaries(capsys, tmp_path, model_path)
     from skillmotion_composer.api import compose_labels
     from skillmotion_composer.config import DEFAULT_CONFIG
     from skillmotion_composer.library_source import SkillSource
-    from skillmotion_io.admission import admit
-    from skillmotion_io.standing import make_standing_asset
+    from skillmotion_io.ingest.admission import admit
+    from skillmotion_io.motion.standing import make_standing_asset
 
     lib = tmp_path / "lib.skm-lib"
     clips = [generated_clip("walk_forward", seconds=3.0, seed=2, created=CREATED),
@@ -265,7 +265,7 @@ def test_compare_two_runs_side_by_side(runs, capsys, tmp_path):
 
 @pytest.mark.shared
 def test_real_clip_values(shared_motions, capsys, tmp_path, model_path):
-    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 
     src = shared_motions / "twist2/example_motions/0807_yanjie_walk_008.pkl"
     asset = convert_file(SourceFile(path=src, dataset="twist2", licence=None, explicit=True)).assets[0]

@@ -160,7 +160,7 @@ def _json_option(ap: argparse.ArgumentParser, flag: str, text: str, cls: Any) ->
 
 def main(argv: list[str] | None = None) -> int:
     from skillmotion_bench.driver import DEFAULT_MOTIONS
-    from skillmotion_io.convert_job import SourceFile, convert_file
+    from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--motions", type=Path, default=DEFAULT_MOTIONS)

@@ -20,10 +20,10 @@ from skillmotion_io.cli.common import (
     print_json,
 )
 from skillmotion_io.cli.outputs import check_output
-from skillmotion_io.convert_job import SourceFile, expand_sources
-from skillmotion_io.convert_library import convert_sources
 from skillmotion_io.converters import available_converters
 from skillmotion_io.errors import ConversionError, UsageError
+from skillmotion_io.ingest.convert_job import SourceFile, expand_sources
+from skillmotion_io.ingest.convert_library import convert_sources
 
 
 def register(sub: argparse._SubParsersAction) -> None:

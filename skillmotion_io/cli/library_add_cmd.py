@@ -44,8 +44,8 @@ def register(lsub: argparse._SubParsersAction) -> None:
 
 
 def run_add(args: argparse.Namespace) -> int:
-    from skillmotion_io.admission import admit_many
-    from skillmotion_io.asset_intake import asset_files, read_for_library
+    from skillmotion_io.ingest.admission import admit_many
+    from skillmotion_io.ingest.asset_intake import asset_files, read_for_library
     from skillmotion_io.library.store import Library, is_library
 
     missing = [p for p in args.files if not p.exists()]

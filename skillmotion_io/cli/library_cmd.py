@@ -199,7 +199,7 @@ def run_show(args: argparse.Namespace) -> int:
 
 
 def run_stats(args: argparse.Namespace) -> int:
-    from skillmotion_io.fingerprint import duplicates_merged
+    from skillmotion_io.ingest.fingerprint import duplicates_merged
     from skillmotion_io.library.compact import dead_rows
 
     with Library(args.library) as lib:
@@ -233,10 +233,10 @@ def run_stats(args: argparse.Namespace) -> int:
 
 
 def run_add_standing(args: argparse.Namespace) -> int:
-    from skillmotion_io.admission import admit
     from skillmotion_io.cli.outputs import CODE_OUTPUT_EXISTS
     from skillmotion_io.errors import UsageError
-    from skillmotion_io.standing import STANDING_ID, make_standing_asset
+    from skillmotion_io.ingest.admission import admit
+    from skillmotion_io.motion.standing import STANDING_ID, make_standing_asset
 
     if is_library(args.library) and not args.force:
         with Library(args.library) as held:

@@ -4,7 +4,7 @@ A library gated with one tracker (``convert --check-tracking twist2``) carries n
 other trackers a composer may route a skill to, and reconverting it would redo everything else. This
 runs each named tracker's check (the gate's own, reached through the ``skillmotion.trackability``
 entry points) on every asset that has no evidence from that tracker, appends the evidence and lets
-the gate's rule decide the status again (:func:`skillmotion_io.admission.add_trackability`): an asset
+the gate's rule decide the status again (:func:`skillmotion_io.ingest.admission.add_trackability`): an asset
 every tracker failed is quarantined, one that a new tracker passes is admitted.
 
 Only index metadata changes: frames and boundary profiles stay as they are (a profile depends on the
@@ -26,7 +26,10 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.admission import (
+from skillmotion_io.atomic import atomic_directory
+from skillmotion_io.errors import LibraryError, UsageError
+from skillmotion_io.executor import batch_size_for, make_executor, map_batched
+from skillmotion_io.ingest.admission import (
     TrackabilityResult,
     add_trackability,
     cached_trackability_check,
@@ -35,15 +38,12 @@ from skillmotion_io.admission import (
     passed_validation,
     trackers_with_evidence,
 )
-from skillmotion_io.atomic import atomic_directory
-from skillmotion_io.errors import LibraryError, UsageError
-from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.library.batch import BATCH_MOST
 from skillmotion_io.library.compact import fsync_tree
 from skillmotion_io.library.locks import writers_held_off
 from skillmotion_io.library.store import INDEX_FILE, IndexEntry, Library
 from skillmotion_io.model import Admission, ExitFeasibility
-from skillmotion_io.standing import STANDING_CONVERTER, STANDING_ID
+from skillmotion_io.motion.standing import STANDING_CONVERTER, STANDING_ID
 
 COMMIT_EVERY = 128  # assets per index commit in place: what an interrupted run keeps
 

@@ -31,7 +31,7 @@ from skillmotion_io.library.boundary_profiles import (
 )
 from skillmotion_io.library.compact import fsync_tree, remove_strays
 from skillmotion_io.library.store import IndexEntry, Library, Partition, is_library
-from skillmotion_io.motion_state import CandidateProfile
+from skillmotion_io.motion.motion_state import CandidateProfile
 
 BATCH = 64  # assets read per call while computing profiles
 

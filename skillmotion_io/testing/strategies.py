@@ -13,8 +13,8 @@ not a dependency of the package: this is the only module that imports it, and no
 
 Every asset drawn here passes :func:`skillmotion_io.validation.validate_asset` (errors; warnings
 such as a non-canonical frame rate or a joint above its velocity limit are allowed). Assets are
-built the way converters build them, through :func:`skillmotion_io.build.make_trajectory` and
-:func:`skillmotion_io.build.make_asset`, so velocities, boundaries, attributes and the content
+built the way converters build them, through :func:`skillmotion_io.motion.build.make_trajectory` and
+:func:`skillmotion_io.motion.build.make_asset`, so velocities, boundaries, attributes and the content
 checksum are derived, never drawn. The structure (profile, length, rate, dtype, which optional
 parts are present, labels, provenance) is drawn by hypothesis and shrinks; the per-frame values
 come from a numpy generator seeded by a drawn integer: smooth random walks within the profile's
@@ -30,10 +30,10 @@ import numpy as np
 from hypothesis import strategies as st
 
 from skillmotion_io import rotations
-from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.composition import Composition, CompositionBoundary, CompositionSegment
+from skillmotion_io.motion.build import make_asset, make_trajectory
 from skillmotion_io.version import LIBRARY_VERSION
 
 PROFILES = ("unitree_g1_29dof", "unitree_g1_23dof")

@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_io.admission import Trackability, admit
-from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.errors import ConversionError, UsageError
+from skillmotion_io.ingest.admission import Trackability, admit
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import make_asset, make_trajectory
 from skillmotion_io.version import LIBRARY_VERSION
 from skillmotion_sources.generative.diffusion import load_diffusion
 from skillmotion_sources.generative.generator import (
@@ -109,7 +109,7 @@ def to_asset(motion: GeneratedMotion | Mapping[str, Any], info: GeneratorInfo, *
     traj = make_trajectory(fps=CANONICAL_FPS, joint_names=names, joint_pos=q, root_pos=pos, root_quat_wxyz=quat)
     # imported here: forward kinematics loads MuJoCo, and importing skillmotion_sources.generative must not
     from skillmotion_io.kinematics import kinematics_for
-    from skillmotion_io.normalize import level_and_contacts
+    from skillmotion_io.motion.normalize import level_and_contacts
 
     traj, ground_facts = level_and_contacts(traj, kinematics_for(CANONICAL_PROFILE))
     prov = Provenance(

@@ -15,15 +15,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from skillmotion_io.admission import Trackability, admit_many
-from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.errors import ConversionError
-from skillmotion_io.ground import fit_ground
+from skillmotion_io.ingest.admission import Trackability, admit_many
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import CANONICAL_FPS, Admission, Evidence, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import make_asset, make_trajectory
+from skillmotion_io.motion.ground import fit_ground
 from skillmotion_io.version import LIBRARY_VERSION
 from skillmotion_runner.g1_constants import JOINT_NAMES
 from skillmotion_sources.rl_policy.policy import PolicySource, cached_source

@@ -29,9 +29,9 @@ from generate_vectors import (
 )
 from zarr.codecs import BytesCodec
 
-from skillmotion_io.build import make_trajectory
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.model import ExitFeasibility, SkillAsset, compute_boundaries
+from skillmotion_io.motion.build import make_trajectory
 from skillmotion_io.rotations import from_wxyz, quat_mul, quat_rotate_inverse
 from skillmotion_io.spec_resources import array_specs
 

@@ -31,7 +31,6 @@ import zarr
 import zarr.storage
 from mcap.writer import CompressionType, Writer
 
-from skillmotion_io.build import make_trajectory, rebuild_trajectory
 from skillmotion_io.codecs import write_asset
 from skillmotion_io.codecs.mcap_asset import (
     METADATA_NAME,
@@ -50,8 +49,9 @@ from skillmotion_io.model import (
     compute_boundaries,
 )
 from skillmotion_io.model.composition import Composition, CompositionBoundary, CompositionSegment
+from skillmotion_io.motion.build import make_trajectory, rebuild_trajectory
+from skillmotion_io.motion.synthetic import generated_clip
 from skillmotion_io.rotations import from_wxyz, quat_rotate_inverse
-from skillmotion_io.synthetic import generated_clip
 from skillmotion_io.version import FORMAT_VERSION
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the vector modules beside this file

@@ -2,7 +2,7 @@
 
 Ground penetration, foot skating and implausible accelerations are layer 6 of validation
 (:func:`skillmotion_io.validation.motion_checks.check_motion`), edge glitches are
-:func:`skillmotion_io.glitches.find_edge_glitches`; both run here on the asset as stored. Two
+:func:`skillmotion_io.motion.glitches.find_edge_glitches`; both run here on the asset as stored. Two
 flags have no check of their own elsewhere and are defined here, on the same forward
 kinematics: floating (no collision geometry near the floor for longer than any flight phase
 of a jump) and joint-limit contact (a joint held at its limit, where a tracker has no range
@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io.embodiment_profiles import get_profile
-from skillmotion_io.glitches import find_edge_glitches
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.model import SkillAsset
+from skillmotion_io.motion.glitches import find_edge_glitches
 from skillmotion_io.validation.motion_checks import check_motion
 
 FLOAT_HEIGHT_M = 0.05  # every collision geometry higher than this above the floor (as deep as SKM509 allows below)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from skillmotion_io.admission import RAN, TRACKABILITY_CHECK, evidence_tracker
+from skillmotion_io.ingest.admission import RAN, TRACKABILITY_CHECK, evidence_tracker
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.model.composition import Composition
 

@@ -11,9 +11,9 @@ from dataclasses import replace
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.build import make_asset, make_trajectory
-from skillmotion_io.framing import start_at_origin
 from skillmotion_io.model import SkillAsset
+from skillmotion_io.motion.build import make_asset, make_trajectory
+from skillmotion_io.motion.framing import start_at_origin
 
 DEFAULT_MIN_S = 3.0
 DEFAULT_MAX_S = 8.0

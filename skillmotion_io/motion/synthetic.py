@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from skillmotion_io.build import make_asset, make_trajectory
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import make_asset, make_trajectory
 from skillmotion_io.version import LIBRARY_VERSION
 
 SKILLS = ("wave", "squat", "walk_forward")

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.build import rebuild_trajectory
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import SkillAsset, Trajectory
+from skillmotion_io.motion.build import rebuild_trajectory
 
 STANDING_HEIGHT_FALLBACK_M = 0.79
 
@@ -71,9 +71,9 @@ def make_standing_asset(profile: str = "unitree_g1_29dof", *, seconds: float = 3
     """A standing pose held for ``seconds``: the bridge asset the composer inserts between skills
     too different to seam directly. Built from the profile's home pose, levelled onto the floor
     with forward kinematics, and (by the caller) admitted like any other asset."""
-    from skillmotion_io.build import make_asset, make_trajectory
     from skillmotion_io.model import Provenance
     from skillmotion_io.model.execution import utc_now
+    from skillmotion_io.motion.build import make_asset, make_trajectory
 
     prof = get_profile(profile)
     n = max(int(round(seconds * fps)) + 1, 2)
@@ -84,7 +84,7 @@ def make_standing_asset(profile: str = "unitree_g1_29dof", *, seconds: float = 3
     facts: dict = {}
     if level:
         from skillmotion_io.kinematics import kinematics_for
-        from skillmotion_io.normalize import level_and_contacts
+        from skillmotion_io.motion.normalize import level_and_contacts
 
         traj, facts = level_and_contacts(traj, kinematics_for(profile))
     prov = Provenance(source_kind="synthetic", converter=STANDING_CONVERTER, converter_version="0.1.0",

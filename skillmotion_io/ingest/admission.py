@@ -18,10 +18,10 @@ from typing import Protocol
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.build import rebuild_trajectory
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Admission, Evidence, ExitFeasibility, SkillAsset, compute_boundaries
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import rebuild_trajectory
 from skillmotion_io.validation import Severity
 from skillmotion_io.validation.findings import Finding
 from skillmotion_io.validation.validator import ValidationOptions, validate_asset

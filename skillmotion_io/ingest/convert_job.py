@@ -14,10 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.admission import admit_many, cached_trackability_checks
-from skillmotion_io.aliases import load_alias_file
-from skillmotion_io.asset_intake import FORMAT_ID as ASSET_FORMAT
-from skillmotion_io.asset_intake import read_for_library
 from skillmotion_io.codecs import is_asset_path
 from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
@@ -25,10 +21,14 @@ from skillmotion_io.converters.detect import damaged_file_error, detect_format
 from skillmotion_io.converters.registry import is_companion
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
 from skillmotion_io.errors import ConversionError, SkillMotionError
+from skillmotion_io.ingest.admission import admit_many, cached_trackability_checks
+from skillmotion_io.ingest.aliases import load_alias_file
+from skillmotion_io.ingest.asset_intake import FORMAT_ID as ASSET_FORMAT
+from skillmotion_io.ingest.asset_intake import read_for_library
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import SkillAsset
-from skillmotion_io.normalize import normalize_clip
-from skillmotion_io.segment import segment
+from skillmotion_io.motion.normalize import normalize_clip
+from skillmotion_io.motion.segment import segment
 
 SOURCE_SUFFIXES = (".csv", ".npz", ".pkl")
 
@@ -125,7 +125,7 @@ def convert_file(source: SourceFile, format_id: str | None = None, fps: float | 
     floor, infers contacts and runs the motion checks at admission; ``trackability``
     names registered physical checks (e.g. ``twist2`` or ``twist2,holosoma-loco``, from the runner)
     that execute each asset and its exit, one piece of evidence per tracker; ``alias_file`` applies a user's labels and aliases
-    (:mod:`skillmotion_io.aliases`). Never raises for bad input.
+    (:mod:`skillmotion_io.ingest.aliases`). Never raises for bad input.
     """
     return convert_files([source], format_id=format_id, fps=fps, segment_range=segment_range, levelling=levelling,
                          trackability=trackability, alias_file=alias_file)[0]

@@ -1,6 +1,6 @@
 """Converting source files into a library, with the report: the batch behind ``skillmotion convert``.
 
-One task per few files (:func:`skillmotion_io.convert_job.convert_files`, their pieces gated
+One task per few files (:func:`skillmotion_io.ingest.convert_job.convert_files`, their pieces gated
 together, so the runner's physical check executes them as one lockstep batch) runs in the shared
 executor; the caller's process commits results to the library every ``COMMIT_EVERY``
 assets (what an interrupted job keeps), merges a further file of a clip already in the
@@ -19,21 +19,21 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.admission import load_trackability_checks
-from skillmotion_io.aliases import load_alias_file
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.atomic import write_bytes_atomic
-from skillmotion_io.convert_job import (
+from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
+from skillmotion_io.errors import ConversionError
+from skillmotion_io.executor import batch_size_for, make_executor, map_batched
+from skillmotion_io.ingest.admission import load_trackability_checks
+from skillmotion_io.ingest.aliases import load_alias_file
+from skillmotion_io.ingest.convert_job import (
     FileResult,
     SourceFile,
     already_converted,
     convert_files,
     converted_sources,
 )
-from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
-from skillmotion_io.errors import ConversionError
-from skillmotion_io.executor import batch_size_for, make_executor, map_batched
-from skillmotion_io.fingerprint import Deduplicator
+from skillmotion_io.ingest.fingerprint import Deduplicator
 from skillmotion_io.library.compact import compact_library
 from skillmotion_io.library.store import Library
 
@@ -48,7 +48,7 @@ def convert_sources(files: Sequence[SourceFile], library: Path, *, missing: Sequ
                     keep_duplicates: bool = False, workers: int | None = None, scheduler: str | None = None,
                     report_path: Path | None = None, on_start: Callable[[int], None] | None = None,
                     on_done: Callable[[FileResult], None] | None = None) -> dict[str, Any]:
-    """Convert ``files`` (from :func:`skillmotion_io.convert_job.expand_sources`) into ``library``.
+    """Convert ``files`` (from :func:`skillmotion_io.ingest.convert_job.expand_sources`) into ``library``.
 
     ``missing`` are names that did not exist (reported as failed). A bad alias file or an
     unknown ``trackability`` check raises before any work. ``on_start`` gets the number of

@@ -12,17 +12,17 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io.build import make_asset, make_trajectory, rebuild_trajectory
 from skillmotion_io.converters.base import ConvertedClip, file_sha256, manifest_clip
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
 from skillmotion_io.errors import ConversionError
-from skillmotion_io.framing import start_at_origin
-from skillmotion_io.glitches import find_edge_glitches
-from skillmotion_io.ground import fit_ground, infer_contacts
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import make_asset, make_trajectory, rebuild_trajectory
+from skillmotion_io.motion.framing import start_at_origin
+from skillmotion_io.motion.glitches import find_edge_glitches
+from skillmotion_io.motion.ground import fit_ground, infer_contacts
 
 
 def map_joints(clip: ConvertedClip, profile_name: str = CANONICAL_PROFILE) -> tuple[np.ndarray, tuple[str, ...]]:
