@@ -9,14 +9,14 @@ from pathlib import Path
 from skillmotion_composer.compose import Composer, ComposeResult
 from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
 from skillmotion_composer.errors import CompositionError
-from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.library_source import LibrarySkills, SkillSource
 from skillmotion_composer.plan import Plan
 from skillmotion_composer.reference_metrics import reference_metrics
 from skillmotion_composer.transition_verifier import TransitionVerifier
-from skillmotion_io.build import make_asset
 from skillmotion_io.model import Provenance, SkillAsset
 from skillmotion_io.model.composition import Composition
 from skillmotion_io.model.execution import utc_now
+from skillmotion_io.motion.build import make_asset
 from skillmotion_io.validation.validator import validate_asset
 from skillmotion_io.version import LIBRARY_VERSION
 
@@ -96,28 +96,45 @@ class ComposeOutcome:
     notes: tuple[str, ...] = ()  # about how the library was read (e.g. assets without boundary profiles)
 
 
-def plan_and_compose(library: Path, *, instruction: str | None = None, labels: Sequence[str] | None = None,
-                     planner: str = "offline", method: str = "choreo", config: ComposerConfig = DEFAULT_CONFIG,
-                     verifier: TransitionVerifier | None = None, output: Path | None = None) -> ComposeOutcome:
+def plan_and_compose(library: Path | LibrarySkills, *, instruction: str | None = None,
+                     labels: Sequence[str] | None = None, planner: str = "offline", method: str = "choreo",
+                     config: ComposerConfig = DEFAULT_CONFIG, verifier: TransitionVerifier | None = None,
+                     output: Path | None = None) -> ComposeOutcome:
     """Plan ``instruction`` (with ``planner``), or resolve ``labels``, against ``library``'s vocabulary,
     compose the plan from its admitted assets and, given ``output``, write the result there
-    (:func:`write_composed`): what ``skillmotion compose`` does."""
-    from skillmotion_composer.planner import Vocabulary, make_planner, plan_from_labels
+    (:func:`write_composed`): what ``skillmotion compose`` does. ``library`` is a path (opened for this
+    composition) or an open library's :class:`LibrarySkills`, which serves many compositions and keeps
+    what each screened."""
     from skillmotion_io.errors import UsageError
     from skillmotion_io.library.store import Library
 
     if not labels and not (instruction or "").strip():
         raise UsageError("give an instruction or --plan label1,label2,...")
-    with Library(library) as lib:
-        stand = config.bridge.stand_label
-        vocabulary = Vocabulary.from_entries(SkillSource.from_library(lib, set(), stand_label=stand).entries)
-        plan = (plan_from_labels(list(labels), vocabulary) if labels
-                else make_planner(planner).plan(instruction or "", vocabulary))
-        source = SkillSource.from_library(lib, set(plan.labels), stand_label=stand)
-        composed = compose_labels(plan.labels, source, method=method, config=config, instruction=instruction,
-                                  verifier=verifier)  # the spliced clips read their frames from the open library
+    if isinstance(library, LibrarySkills):
+        plan, composed, notes = _compose_plan(library, instruction, labels, planner, method, config, verifier)
+    else:
+        with Library(library) as lib:  # the spliced clips read their frames from the open library
+            skills = LibrarySkills(lib, stand_label=config.bridge.stand_label)
+            plan, composed, notes = _compose_plan(skills, instruction, labels, planner, method, config, verifier)
     written = write_composed(composed.asset, output) if output else composed.asset
-    return ComposeOutcome(plan=plan, composed=composed, output=output, written=written, notes=source.notes)
+    return ComposeOutcome(plan=plan, composed=composed, output=output, written=written, notes=notes)
+
+
+def _compose_plan(skills: LibrarySkills, instruction: str | None, labels: Sequence[str] | None, planner: str,
+                  method: str, config: ComposerConfig, verifier: TransitionVerifier | None
+                  ) -> tuple[Plan, Composed, tuple[str, ...]]:
+    from skillmotion_composer.planner import make_planner, plan_from_labels
+    from skillmotion_io.errors import UsageError
+
+    if skills.stand_label != config.bridge.stand_label:
+        raise UsageError(f"the library is served with standing label {skills.stand_label!r}, the configuration "
+                         f"bridges through {config.bridge.stand_label!r}", field="stand_label")
+    plan = (plan_from_labels(list(labels), skills.vocabulary) if labels
+            else make_planner(planner).plan(instruction or "", skills.vocabulary))
+    source = skills.source(set(plan.labels))
+    composed = compose_labels(plan.labels, source, method=method, config=config, instruction=instruction,
+                              verifier=verifier)
+    return plan, composed, source.notes
 
 
 def write_composed(asset: SkillAsset, out: Path) -> SkillAsset:
@@ -126,8 +143,8 @@ def write_composed(asset: SkillAsset, out: Path) -> SkillAsset:
 
     Returns the asset as written (with its admission when written into a library).
     """
-    from skillmotion_io.admission import admit_composed
     from skillmotion_io.codecs import write_asset
+    from skillmotion_io.ingest.admission import admit_composed
     from skillmotion_io.library.store import Library, is_library
 
     if is_library(out) or out.suffix == ".skm-lib":

@@ -13,14 +13,15 @@ from __future__ import annotations
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from functools import partial
+from functools import cached_property, partial
 from typing import Any
 
 import orjson
 
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.errors import CompositionError
-from skillmotion_io.library.boundary_profiles import read_profiles
+from skillmotion_composer.vocabulary import Vocabulary
+from skillmotion_io.library.boundary_profiles import ProfileRead, read_profiles
 from skillmotion_io.library.store import IndexEntry, Library
 from skillmotion_io.motion.standing import STANDING_LABEL
 
@@ -123,56 +124,92 @@ class SkillSource:
     @classmethod
     def from_library(cls, lib: Library, labels: set[str] | None = None, *, embodiment: str | None = None,
                      stand_label: str = STANDING_LABEL) -> SkillSource:
-        """The admitted assets of ``labels`` (all when None) and the standing asset, screened from the index.
+        """The admitted assets of ``labels`` (all when None) and the standing asset, screened from the index
+        (:meth:`LibrarySkills.source`; keep ``lib`` open while composing)."""
+        return LibrarySkills(lib, stand_label=stand_label).source(labels, embodiment=embodiment)
 
-        The vocabulary and the embodiment come from the index (every admitted asset), so
-        that ``labels=set()`` reads no arrays and needs no standing asset. Clips read their
-        frames from ``lib`` when they are spliced: keep it open while composing.
-        """
+
+class LibrarySkills:
+    """An open library serving many compositions: its index columns read once, and each label's assets
+    screened (profiles read and checked, clips made) the first time a composition asks for the label, then
+    kept, so a later composition reads only the labels and frames no earlier one did.
+
+    The vocabulary and the embodiment come from the index (every admitted asset), so that
+    ``source(set())`` reads no arrays and needs no standing asset. Clips read their frames from
+    ``lib`` when they are spliced: keep it open while composing. A reader sees one snapshot,
+    so what is kept stays true while the library is open.
+    """
+
+    def __init__(self, lib: Library, *, stand_label: str = STANDING_LABEL) -> None:
+        self.lib, self.stand_label = lib, stand_label
         ids, cols = lib.entries.columns(("status", "label", "aliases", "embodiment"))
-        entries, wanted = [], defaultdict(list)
-        embodiment_of: dict[str, str] = {}
-        aliases_of: dict[str, tuple[str, ...]] = {}
+        self.entries: list[tuple[str, tuple[str, ...]]] = []  # (label, aliases) per admitted asset
+        self._ids_of: dict[str, list[str]] = defaultdict(list)  # label -> its runnable assets, in index order
+        self._embodiment_of: dict[str, str] = {}
+        self._aliases_of: dict[str, tuple[str, ...]] = {}
         for aid, status, label, aliases, emb_of in zip(ids, cols["status"], cols["label"], cols["aliases"],
                                                        cols["embodiment"]):
             if status not in RUNNABLE:
                 continue
-            if label != "composed":  # composed references are not skills to compose from
-                entries.append((label, tuple(aliases or ())))
-            embodiment_of[aid] = emb_of
-            aliases_of[aid] = tuple(aliases or ())
-            if label == "composed" or labels == set():
+            self._embodiment_of[aid] = emb_of
+            if label == "composed":  # composed references are not skills to compose from
                 continue
-            if labels is None or label in labels or label == stand_label:
-                wanted[label].append(aid)
-        clips: dict[str, list[Clip]] = {}
-        others: dict[str, set[str]] = defaultdict(set)
+            self.entries.append((label, tuple(aliases or ())))
+            self._aliases_of[aid] = tuple(aliases or ())
+            self._ids_of[label].append(aid)
+        self._screened: dict[tuple[str, str], tuple[list[Clip], ProfileRead]] = {}  # (label, embodiment) ->
+
+    @cached_property
+    def vocabulary(self) -> Vocabulary:
+        """The planner's vocabulary: every admitted skill's label and aliases."""
+        return Vocabulary.from_entries(self.entries)
+
+    def source(self, labels: set[str] | None = None, *, embodiment: str | None = None) -> SkillSource:
+        """The admitted assets of ``labels`` (all when None) and the standing asset, screened from the index."""
+        stand = self.stand_label
+        wanted = {} if labels == set() else \
+            {lab: ids for lab, ids in self._ids_of.items() if labels is None or lab in labels or lab == stand}
+        of = self._embodiment_of
         # the embodiment most of the requested skills are for (of the whole library when none are requested)
-        asked = [embodiment_of[a] for lab, ids in wanted.items() if lab != stand_label for a in ids]
-        counts = Counter(asked or list(embodiment_of.values()))
+        asked = [of[a] for lab, ids in wanted.items() if lab != stand for a in ids]
+        counts = Counter(asked or list(of.values()))
         emb = embodiment or (counts.most_common(1)[0][0] if counts else None)
         if emb is None:
             raise CompositionError("the library holds no admitted assets (convert motion files into it with "
-                                   "'skillmotion convert FILES -o LIB')", path=str(lib.path))
+                                   "'skillmotion convert FILES -o LIB')", path=str(self.lib.path))
+        others: dict[str, set[str]] = defaultdict(set)
         for label, ids in wanted.items():
-            for aid in ids:
-                if embodiment_of[aid] != emb:
-                    others[label].add(embodiment_of[aid])  # cannot share a reference
-        usable = {label: [a for a in ids if embodiment_of[a] == emb] for label, ids in wanted.items()}
+            others[label].update(of[a] for a in ids if of[a] != emb)  # cannot share a reference
+        self._screen([lab for lab in wanted if (lab, emb) not in self._screened], emb)
+        clips = {lab: self._screened[(lab, emb)][0] for lab in wanted if self._screened[(lab, emb)][0]}
+        reads = [self._screened[(lab, emb)][1] for lab in wanted]
+        unusable = ProfileRead(missing=[a for r in reads for a in r.missing], stale=[a for r in reads for a in r.stale],
+                               damaged=[a for r in reads for a in r.damaged])
+        stands = sorted(clips.get(stand, []), key=lambda c: c.id)
+        note = unusable.note(self.lib.path)
+        return SkillSource(clips=clips, standing=stands[0] if stands else None, embodiment=emb,
+                           entries=list(self.entries), other_embodiments={k: v for k, v in others.items() if v},
+                           notes=(note,) if note else ())
+
+    def _screen(self, labels: list[str], emb: str) -> None:
+        """Screen the assets of ``labels`` for ``emb`` at once: their profiles, their index rows, their clips."""
+        if not labels:
+            return
+        lib = self.lib
+        usable = {lab: [a for a in self._ids_of[lab] if self._embodiment_of[a] == emb] for lab in labels}
         screened = [a for ids in usable.values() for a in ids]
         read = read_profiles(lib, screened)
         loaded = {a.id: Clip(a) for a in lib.get_many(read.unusable)}
         rows = lib.entries.rows_of(screened, SCREENED)
         k = 0
         for label, ids in usable.items():
+            clips, mine = [], set(ids)
             for aid in ids:
                 profile = read.profiles.get(aid)
                 row = {name: rows[name][k] for name in SCREENED}
                 k += 1
-                clip = loaded[aid] if profile is None else Clip.indexed(
-                    IndexedMetadata(lib, aid, label, aliases_of[aid], row), profile, partial(lib.get, aid))
-                clips.setdefault(label, []).append(clip)
-        stands = sorted(clips.get(stand_label, []), key=lambda c: c.id)
-        note = read.note(lib.path)
-        return cls(clips=clips, standing=stands[0] if stands else None, embodiment=emb, entries=entries,
-                   other_embodiments=dict(others), notes=(note,) if note else ())
+                clips.append(loaded[aid] if profile is None else Clip.indexed(
+                    IndexedMetadata(lib, aid, label, self._aliases_of[aid], row), profile, partial(lib.get, aid)))
+            part = ProfileRead(missing=[a for a in read.missing if a in mine], stale=[a for a in read.stale if a in mine],
+                               damaged=[a for a in read.damaged if a in mine])
+            self._screened[(label, emb)] = (clips, part)

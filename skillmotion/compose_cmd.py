@@ -36,6 +36,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "on 2 cores) and keep the one surviving most; its risk becomes the share of draws it fell in")
     p.add_argument("--rrd", type=Path, help="Rerun recording of the --run execution")
     p.add_argument("--mcap", type=Path, help="MCAP log of the --run execution")
+    p.add_argument("--plans", type=Path, metavar="FILE",
+                   help="compose every plan of FILE from the library opened once (JSON: a list of instructions or "
+                   "of {\"instruction\": ...} / {\"plan\": [labels]} objects, each with an optional \"name\"; "
+                   "or one instruction a line); --json prints one document, a plan that fails is reported in its "
+                   "place; -o LIB adds every composition to a library")
     p.add_argument("--force", action="store_true", help="replace an existing --output file or folder (and --rrd, "
                    "--mcap); without it an existing one is refused (a library output is added to, never replaced)")
     p.set_defaults(func=run)
@@ -100,6 +105,19 @@ def run_tracker(asset: SkillAsset, default: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.plans is not None:
+        from skillmotion import compose_plans
+        from skillmotion_io.cli.common import no_input
+        from skillmotion_io.cli.outputs import check_output
+
+        compose_plans.check_arguments(args)
+        check_trackers((args.tracker, *composer_cli.tracker_names(args.trackers)))
+        if not args.library.exists():
+            raise no_input(args.library, "no such library")
+        if args.output is not None:
+            same = args.output.exists() and args.output.resolve() == args.library.resolve()
+            check_output(args.output, kind="library", inputs=() if same else [args.library])
+        return compose_plans.run(args)
     from skillmotion.pipeline import run_reference
 
     check_arguments(args)
