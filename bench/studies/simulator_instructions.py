@@ -8,7 +8,7 @@ under two environments, a few times each, and compare the smallest figures:
     python bench/studies/simulator_instructions.py --steps 4000
 
 Instruction counts (valgrind's callgrind) would not move with the load at all, but valgrind 3.19 stops at an
-instruction MuJoCo 4.2.0's collision code uses. Result (the README's speed section): the same state under
+instruction MuJoCo 4.2.0's collision code uses. Result (docs/benchmarks.md, speed): the same state under
 4.2.0 and 4.1.0, at 32.2 and 34.5 us of CPU per physics step, the smallest of three alternating runs.
 """
 

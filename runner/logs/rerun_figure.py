@@ -10,7 +10,7 @@ have one layout (under the caller's prefix):
   instance 0 is the robot (identity), instance 1 the reference's pose of the same geom expressed
   in this entity's frame. Rerun's mesh visualizer draws the mesh once per instance pose, so the
   ghost costs two poses per geom and step instead of a second copy of the meshes (the meshes are
-  the bulk of a short recording; the poses grow with its length: see the README's figures).
+  the bulk of a short recording; the poses grow with its length: see docs/replay.md's figures).
 * ``reference/<body>``: a ``Transform3D`` per step, the reference's world pose, carrying a static
   translucent blue ellipsoid ``reference/<body>/shape``. Instancing shares the mesh's material
   (Rerun 0.41 has no per-instance colour for meshes and no way for one entity to draw another's

@@ -9,7 +9,7 @@ units, frames of reference) are stored once per partition (:mod:`skillmotion_io.
 
 A row with ``removed`` true is a removal record (a tombstone). The live index is, for each id,
 its row of the highest ``generation``, unless that row is a tombstone: the same rule any Parquet
-reader applies with a window over ``id`` (README).
+reader applies with a window over ``id`` (docs/library.md).
 """
 
 from __future__ import annotations
