@@ -78,7 +78,7 @@ def paired_fractions(ref: dict[str, float], other: dict[str, float]) -> dict:
             "wilcoxon_p": w["p"], "wilcoxon_w_plus": w["w_plus"], "wilcoxon_w_minus": w["w_minus"]}
 
 
-def best_time(fn: Callable[[], object], repeats: int = 1) -> float:
+def best_time(fn: Callable[..., object], repeats: int = 1) -> float:
     """The shortest wall time of ``repeats`` calls of ``fn``, in seconds: the least disturbed by other load."""
     times = []
     for _ in range(repeats):
