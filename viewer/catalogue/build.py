@@ -140,6 +140,16 @@ def _page_data(library: Path, records: list[dict[str, Any]], skeleton: dict[str,
             "version": LIBRARY_VERSION, "flags": list(FLAGS), "skeleton": skeleton, "assets": records}
 
 
+def write_page(site: Path, library: Path, records: list[dict[str, Any]], skeleton: dict[str, Any]) -> None:
+    """The page itself: its static files and ``data.js`` holding every card (the preview files are apart)."""
+    doc = json.dumps(_page_data(library, records, skeleton), separators=(",", ":"))
+    # a JSON string parsed by JSON.parse loads faster than the same object as a JavaScript literal
+    (site / "data.js").write_text(f"SKM.load(JSON.parse({json.dumps(doc)}));\n")
+    static = resources.files("skillmotion_viewer.catalogue") / "static"
+    for name in STATIC_FILES:
+        (site / name).write_bytes((static / name).read_bytes())
+
+
 def _size(folder: Path) -> int:
     return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
 
@@ -165,13 +175,7 @@ def build_catalogue(library: Path, out: Path, *, runs: Mapping[str, Sequence[Pat
             size = batch_size_for(len(jobs), executor, workers, most=32)
             records = [c.record for c in map_batched(card_batch, jobs, executor, size, on_done=write_preview)]
         _runs_for(records, runs or {}, out)
-        skeleton = skeleton_for(kinematics_for(profile)).to_dict()
-        doc = json.dumps(_page_data(library, records, skeleton), separators=(",", ":"))
-        # a JSON string parsed by JSON.parse loads faster than the same object as a JavaScript literal
-        (tmp / "data.js").write_text(f"SKM.load(JSON.parse({json.dumps(doc)}));\n")
-        static = resources.files("skillmotion_viewer.catalogue") / "static"
-        for name in STATIC_FILES:
-            (tmp / name).write_bytes((static / name).read_bytes())
+        write_page(tmp, library, records, skeleton_for(kinematics_for(profile)).to_dict())
         by_status: dict[str, int] = {}
         for r in records:
             by_status[r["status"]] = by_status.get(r["status"], 0) + 1

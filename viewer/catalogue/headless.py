@@ -3,7 +3,7 @@
 The system's Chromium (Debian's ``chromium``) is started with a private profile and a
 DevTools port; one page is driven through its WebSocket (the ``websockets`` package, a dev
 dependency). ``python -m skillmotion_viewer.catalogue.headless SITE`` prints the page's own timings
-(``performance.now()``): load to first cards, and one filter.
+(``performance.now()``): load to first cards, and three filters chosen and cleared.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import json
 import os
 import re
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -156,26 +157,77 @@ def _task_ms(b: Browser) -> float:
     return float(metrics["TaskDuration"]) * 1000.0
 
 
-def page_timings(site: Path, executable: str, search: str | None = None) -> dict[str, Any]:
-    """The page's own timings for ``site``: navigation to first cards, and one filter (the first status
-    facet value, or a search for ``search``) with the layout of the cards it shows, each measured with
-    ``performance.now()`` in the page (wall) and as main-thread CPU time."""
-    with Browser(executable) as b:
-        b.call("Performance.enable", timeDomain="threadTicks")
-        b.open((site.resolve() / "index.html").as_uri(), LOADED, timeout_s=60)
-        loaded = b.evaluate("SKM.state.timing")
-        load_cpu = _task_ms(b)
-        total = b.evaluate("SKM.state.assets.length")
-        change = (f"SKM.state.search = {json.dumps(search)}; SKM.apply();" if search is not None else
-                  "SKM.toggleFacet('status', SKM.state.assets[0].status, true);")
-        before = _task_ms(b)
-        ms = b.evaluate(f"(() => {{ const t0 = performance.now(); {change} document.body.offsetHeight; "
-                        "return performance.now() - t0; })()")
-        filter_cpu = _task_ms(b) - before
-        shown = b.evaluate("SKM.state.matches.length")
-    return {"assets": total, "loaded_ms": round(loaded["loaded_ms"], 1), "render_ms": round(loaded["render_ms"], 1),
-            "load_cpu_ms": round(load_cpu, 1), "filter_ms": round(ms, 1), "filter_cpu_ms": round(filter_cpu, 1),
-            "matches_after_filter": shown}
+def _filters(b: Browser, search: str | None) -> dict[str, tuple[str, str]]:
+    """The filters timed, each as the JavaScript that chooses it and the one that clears it: the first asset's
+    status, the library's most frequent quality flag, and a search (``search``, else the first asset's label)."""
+    status = b.evaluate("SKM.state.assets[0].status")
+    flag = b.evaluate("(() => { const n = {}; SKM.state.assets.forEach(a => a.flags.forEach(f => n[f] = (n[f] || 0) + 1));"
+                      " return Object.keys(n).sort((x, y) => n[y] - n[x])[0] || null; })()")
+    words = search if search is not None else b.evaluate("SKM.state.assets[0].label.toLowerCase()")
+    out = {"status": (f"SKM.toggleFacet('status', {json.dumps(status)}, true)",
+                      f"SKM.toggleFacet('status', {json.dumps(status)}, false)")}
+    if flag:
+        out["flag"] = (f"SKM.toggleFacet('flags', {json.dumps(flag)}, true)",
+                       f"SKM.toggleFacet('flags', {json.dumps(flag)}, false)")
+    out["search"] = (f"SKM.state.search = {json.dumps(words)}; SKM.apply()", "SKM.state.search = ''; SKM.apply()")
+    return out
+
+
+def _timed(b: Browser, change: str) -> tuple[float, float]:
+    """Wall ms (``performance.now()`` in the page, the layout of what it shows included) and main-thread CPU ms."""
+    before = _task_ms(b)
+    ms = b.evaluate(f"(() => {{ const t0 = performance.now(); {change}; document.body.offsetHeight; "
+                    "return performance.now() - t0; })()")
+    return float(ms), _task_ms(b) - before
+
+
+def _median(xs: list[float]) -> float:
+    return round(statistics.median(xs), 1)
+
+
+def _filter_timings(b: Browser, search: str | None, repeats: int) -> dict[str, Any]:
+    out = {}
+    for name, (on, off) in _filters(b, search).items():
+        wall, cpu, matches = [], [], 0
+        for _ in range(repeats):
+            for change in (on, off):
+                ms, c = _timed(b, change)
+                wall.append(ms)
+                cpu.append(c)
+                if change == on:
+                    matches = b.evaluate("SKM.state.matches.length")
+        out[name] = {"filter": on, "wall_ms": _median(wall), "wall_ms_max": round(max(wall), 1),
+                     "cpu_ms": _median(cpu), "matches": matches}
+    return out
+
+
+def page_timings(site: Path, executable: str, search: str | None = None, *, loads: int = 3,
+                 repeats: int = 5) -> dict[str, Any]:
+    """The page's own timings for ``site``, each measured with ``performance.now()`` in the page (wall) and as
+    main-thread CPU time: navigation to the first cards in ``loads`` fresh browsers, and each filter of
+    :func:`_filters` chosen and cleared ``repeats`` times with the layout of the cards it shows (medians and
+    the largest; ``filter_ms`` is the slowest filter's median)."""
+    url = (site.resolve() / "index.html").as_uri()
+    loaded, rendered, load_cpu = [], [], []
+    filters: dict[str, Any] = {}
+    total = 0
+    for i in range(max(1, loads)):
+        with Browser(executable) as b:
+            b.call("Performance.enable", timeDomain="threadTicks")
+            b.open(url, LOADED, timeout_s=60)
+            timing = b.evaluate("SKM.state.timing")
+            loaded.append(timing["loaded_ms"])
+            rendered.append(timing["render_ms"])
+            load_cpu.append(_task_ms(b))
+            if i == max(1, loads) - 1:
+                total = b.evaluate("SKM.state.assets.length")
+                filters = _filter_timings(b, search, repeats)
+    slowest = max(filters.values(), key=lambda f: f["wall_ms"])
+    return {"assets": total, "loaded_ms": _median(loaded), "loaded_ms_max": round(max(loaded), 1),
+            "render_ms": _median(rendered), "load_cpu_ms": _median(load_cpu), "filter_ms": slowest["wall_ms"],
+            "filter_ms_max": max(f["wall_ms_max"] for f in filters.values()),
+            "filter_cpu_ms": max(f["cpu_ms"] for f in filters.values()), "filters": filters,
+            "load_average": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None}
 
 
 def screenshot(site: Path, executable: str, out: Path, *, search: str | None = None, sort: str | None = None,
@@ -204,7 +256,9 @@ def screenshot(site: Path, executable: str, out: Path, *, search: str | None = N
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="time a catalogue site in headless Chromium, or take a screenshot")
     p.add_argument("site", type=Path)
-    p.add_argument("--search", help="time this search instead of a status filter (with --screenshot: search first)")
+    p.add_argument("--search", help="the search timed (default: the first asset's label; with --screenshot: search first)")
+    p.add_argument("--loads", type=int, default=3, help="page loads timed, each in a fresh browser (default 3)")
+    p.add_argument("--repeats", type=int, default=5, help="times each filter is chosen and cleared (default 5)")
     p.add_argument("--screenshot", type=Path, metavar="OUT.png", help="write a screenshot instead of timing")
     p.add_argument("--sort", help="with --screenshot: sort by this (id, label, duration, error, status, flags)")
     p.add_argument("--select", action="append", default=[], metavar="ID", help="with --screenshot: select this id")
@@ -217,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.screenshot is not None:
         screenshot(args.site, exe, args.screenshot, search=args.search, sort=args.sort, select=tuple(args.select), hover=args.hover)
         return 0
-    print(json.dumps(page_timings(args.site, exe, args.search)))
+    print(json.dumps(page_timings(args.site, exe, args.search, loads=args.loads, repeats=args.repeats)))
     return 0
 
 

@@ -50,28 +50,39 @@ const SKM = (() => {
     return a;
   }
 
-  function buildColumns() {
-    const N = state.assets.length;
-    const per = state.assets.map(facetValues);
-    cols.text = state.assets.map((a) => [a.id, a.label, ...a.aliases, a.dataset, a.source].join(" ").toLowerCase());
-    FACETS.forEach((_, k) => {
-      const total = new Map();
-      for (const vs of per) for (const v of vs[k]) total.set(v, (total.get(v) || 0) + 1);
-      // values in the order of their count over the whole library
-      const values = [...total.keys()].sort((x, y) => total.get(y) - total.get(x) || String(x).localeCompare(y));
-      const number = new Map(values.map((v, j) => [v, j]));
-      const offsets = new Int32Array(N + 1);
-      const ids = new Int32Array(per.reduce((s, vs) => s + vs[k].length, 0));
-      let at = 0;
-      per.forEach((vs, i) => { for (const v of vs[k]) ids[at++] = number.get(v); offsets[i + 1] = at; });
-      cols.values.push(values);
-      cols.offsets.push(offsets);
-      cols.ids.push(ids);
-      cols.masks.push(new Uint8Array(values.length));
-      cols.chosen.push(0);
-      cols.tallies.push(new Int32Array(values.length));
-      cols.shownTally.push(new Int32Array(values.length).fill(-1));
-    });
+  function buildColumns() {  // one pass over the assets; then each facet's values numbered by their count
+    const as = state.assets, N = as.length, K = FACETS.length;
+    const numbers = FACETS.map(() => new Map()), seen = FACETS.map(() => []), counts = FACETS.map(() => []);
+    const raw = FACETS.map(() => []);
+    cols.offsets = FACETS.map(() => new Int32Array(N + 1));
+    cols.text = new Array(N);
+    for (let i = 0; i < N; i++) {
+      const a = as[i], vs = facetValues(a);
+      for (let k = 0; k < K; k++) {
+        const number = numbers[k];
+        for (const v of vs[k]) {
+          let j = number.get(v);
+          if (j === undefined) { j = seen[k].length; number.set(v, j); seen[k].push(v); counts[k].push(0); }
+          counts[k][j]++;
+          raw[k].push(j);
+        }
+        cols.offsets[k][i + 1] = raw[k].length;
+      }
+      cols.text[i] = `${a.id} ${a.label} ${a.aliases.join(" ")} ${a.dataset} ${a.source}`.toLowerCase();
+    }
+    for (let k = 0; k < K; k++) {  // values in the order of their count over the whole library
+      const c = counts[k], s = seen[k];
+      const byCount = [...s.keys()].sort((x, y) => c[y] - c[x] || collator.compare(String(s[x]), String(s[y])));
+      const renumber = new Int32Array(s.length);
+      byCount.forEach((j, r) => { renumber[j] = r; });
+      cols.values[k] = byCount.map((j) => s[j]);
+      const ids = cols.ids[k] = new Int32Array(raw[k].length);
+      for (let r = 0; r < ids.length; r++) ids[r] = renumber[raw[k][r]];
+      cols.masks[k] = new Uint8Array(s.length);
+      cols.chosen[k] = 0;
+      cols.tallies[k] = new Int32Array(s.length);
+      cols.shownTally[k] = new Int32Array(s.length).fill(-1);
+    }
   }
 
   const collator = new Intl.Collator();
@@ -208,13 +219,21 @@ const SKM = (() => {
     const next = state.matches.slice(state.shown, state.shown + n);
     const made = cards(next);
     const box = $("cards");
-    if (replace) {
-      const now = box.children;
-      const same = now.length === made.length && made.every((c, i) => now[i] === c);
-      if (!same) box.replaceChildren(...made);
-    } else box.append(...made);
+    if (replace) keep(box, made);
+    else box.append(...made);
     state.shown += next.length;
     $("more").textContent = state.shown < state.matches.length ? `showing ${state.shown}; scroll for more` : "";
+  }
+
+  function keep(box, made) {  // `made` in the box in order, moving as few cards as it can: a card the browser
+    // has laid out and that stays in the page is not laid out again from scratch
+    const wanted = new Set(made);
+    for (const c of [...box.children]) if (!wanted.has(c)) c.remove();
+    let at = box.firstElementChild;
+    for (const c of made) {
+      if (c === at) at = at.nextElementSibling;
+      else box.insertBefore(c, at);
+    }
   }
 
   function showMore() {
@@ -268,7 +287,7 @@ const SKM = (() => {
       `<div><span class="badge st-${esc(a.status)}">${esc(a.status)}</span>` +
       (a.codes.length ? ` <span class="meta">${esc(a.codes.join(" "))}</span>` : "") + "</div>" +
       (a.reasons ? `<div class="reason" title="${esc(a.reasons)}">${esc(a.reasons)}</div>` : "") +
-      (a.trackers.length ? trackerTable(a) : "") + `<div class="flags">${flags}</div>` + runs + "</div>";
+      (a.trackers.length ? trackerLines(a) : "") + `<div class="flags">${flags}</div>` + runs + "</div>";
     // the segment table spans the whole card: it is wider than the text column
     const comp = a.composition ? `<div class="comp">${compositionTable(a.composition)}</div>` : "";
     return `<article class="card" data-n="${a.n}" data-id="${esc(a.id)}">${preview}${info}${comp}</article>`;
@@ -288,11 +307,11 @@ const SKM = (() => {
     observer.observe(canvas);
   }
 
-  function trackerTable(a) {
-    return table(["tracker", "gate", "mean err", "peak err", "exit"], a.trackers.map((t) => [
-      [t.tracker], [t.result === "warn" ? "pass*" : t.result, `r-${t.result}`], [fmt(t.mean)], [fmt(t.peak)],
-      [t.exit === null ? "-" : `frame ${t.exit}`],
-    ]));
+  function trackerLines(a) {  // one line per tracker (a table costs the page more layout than the card's rest)
+    return '<div class="ev">' + a.trackers.map((t) => `<div><b>${esc(t.tracker)}</b> ` +
+      `<span class="r-${esc(t.result)}">${t.result === "warn" ? "pass*" : esc(t.result)}</span> ` +
+      `err <span title="mean">${fmt(t.mean)}</span> / <span title="peak">${fmt(t.peak)}</span> rad · ` +
+      `exit ${t.exit === null ? "-" : `frame ${t.exit}`}</div>`).join("") + "</div>";
   }
 
   function compositionTable(comp) {
@@ -503,10 +522,12 @@ const SKM = (() => {
   // ------------------------------------------------------------------ start
   function load(doc) {
     const t0 = performance.now();
+    const mark = (name) => { state.timing[name] = performance.now() - t0; };
     state.doc = doc;
     state.assets = doc.assets.map(prepare);
     state.assets.forEach((a) => state.byN.set(a.n, a));
     buildColumns();
+    mark("columns_ms");
     $("library").textContent = doc.library;
     $("search").addEventListener("input", (e) => { state.search = e.target.value.trim().toLowerCase(); apply(); });
     $("sort").addEventListener("change", (e) => { state.sort = e.target.value; apply(); });
@@ -522,7 +543,9 @@ const SKM = (() => {
     });
     more.observe($("more"));
     buildFacets();
+    mark("facets_ms");
     apply();
+    mark("cards_ms");
     updateCommand();
     state.timing.render_ms = performance.now() - t0;
     state.timing.loaded_ms = performance.now();  // since navigation started: data.js parsed, first cards shown
