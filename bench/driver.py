@@ -119,7 +119,7 @@ def _reuse_full_method_episodes(source: Path, target: Path, wanted: set[str]) ->
 def methods(args: Any) -> list[str]:
     """The rows of ``long-horizon``: ``--methods`` (the five methods and the routing and recovery arms), in
     the order given; default the five methods."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     given = [m.strip() for m in (getattr(args, "methods", None) or "").split(",") if m.strip()]
     known = [*lh.METHODS, *lh.CHOREO_ROWS, *ARMS]

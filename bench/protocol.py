@@ -60,7 +60,7 @@ class Protocol:
 
 def from_args(args: Any) -> Protocol:
     """The protocol of parsed ``bench long-horizon`` options (a usage error for a bad value)."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_runner.perturb import perturbation_profile
     from skillmotion_runner.trackers import TRACKERS, is_spec_file
 

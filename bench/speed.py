@@ -161,7 +161,7 @@ def skipped(part: str) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     """The speed object (what ``--json`` prints); parts left out are null with a note."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     parts = [x.strip() for x in str(args.parts).split(",") if x.strip()]
     bad = [x for x in parts if x not in PARTS]

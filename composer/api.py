@@ -105,7 +105,7 @@ def plan_and_compose(library: Path | LibrarySkills, *, instruction: str | None =
     (:func:`write_composed`): what ``skillmotion compose`` does. ``library`` is a path (opened for this
     composition) or an open library's :class:`LibrarySkills`, which serves many compositions and keeps
     what each screened."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_io.library.store import Library
 
     if not labels and not (instruction or "").strip():
@@ -124,7 +124,7 @@ def _compose_plan(skills: LibrarySkills, instruction: str | None, labels: Sequen
                   method: str, config: ComposerConfig, verifier: TransitionVerifier | None
                   ) -> tuple[Plan, Composed, tuple[str, ...]]:
     from skillmotion_composer.planner import make_planner, plan_from_labels
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     if skills.stand_label != config.bridge.stand_label:
         raise UsageError(f"the library is served with standing label {skills.stand_label!r}, the configuration "

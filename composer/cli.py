@@ -18,7 +18,7 @@ from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig, RoutingC
 from skillmotion_composer.transition_verifier import load_verifier
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, add_json_flag, print_json
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

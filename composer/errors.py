@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.core.errors import SkillMotionError
 
 
 class PlanningError(SkillMotionError):

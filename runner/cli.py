@@ -22,7 +22,7 @@ from skillmotion_io.cli.common import (
     no_input,
     print_json,
 )
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_runner.jobs import LOG_POLICIES, RunJob, run_jobs
 from skillmotion_runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
@@ -197,7 +197,7 @@ def _jobs(args: argparse.Namespace) -> list[RunJob]:
 def _check_policy(policy: Path, trackers: list[str]) -> None:
     """A --policy file exists and each tracker can load it: a usage error naming the file, not a parser's
     exception from inside a worker."""
-    from skillmotion_io.errors import SkillMotionError
+    from skillmotion_io.core.errors import SkillMotionError
     from skillmotion_runner.jobs import tracker_for
 
     if not policy.is_file():

@@ -97,7 +97,7 @@ def run_job(job: RunJob) -> dict[str, Any]:
 def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1) -> list[dict[str, Any]]:
     """Run many jobs in this process, in lockstep batches per tracker (``skillmotion_runner.batch``); results in job
     order. Never raises for a bad asset (its record says what went wrong)."""
-    from skillmotion_io.errors import SkillMotionError
+    from skillmotion_io.core.errors import SkillMotionError
 
     out: list[dict[str, Any] | None] = [None] * len(jobs)
     assets: dict[int, SkillAsset] = {}
@@ -189,7 +189,7 @@ def replanner_for(library: str) -> Any:
 def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
     """A routed or recovering episode (``skillmotion_runner.supervise``); a tracker a segment names that cannot be
     made is the record's SKM803 error, like a bad asset's."""
-    from skillmotion_io.errors import SkillMotionError
+    from skillmotion_io.core.errors import SkillMotionError
     from skillmotion_runner.routing import RoutedTracker
     from skillmotion_runner.supervise import DEFAULT_POLICY, run_supervised
 

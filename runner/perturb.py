@@ -85,7 +85,7 @@ PROFILES: dict[str, PerturbationProfile] = {p.name: p for p in (NOMINAL, LATENCY
 def perturbation_profile(name: str) -> PerturbationProfile:
     """The profile called ``name``; a usage error listing the profiles otherwise."""
     if name not in PROFILES:
-        from skillmotion_io.errors import UsageError
+        from skillmotion_io.core.errors import UsageError
 
         raise UsageError(f"unknown perturbation profile {name!r}; profiles: "
                          + "; ".join(f"{p.name} ({p.description})" for p in PROFILES.values()), field="perturb")

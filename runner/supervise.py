@@ -133,7 +133,7 @@ def load_replanner(library: str, name: str = "library") -> Replanner:
     from importlib.metadata import entry_points
     from pathlib import Path
 
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     found = [ep for ep in entry_points(group=REPLANNER_GROUP) if ep.name == name]
     if not found:

@@ -120,7 +120,7 @@ def _main(argv: list[str]) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from skillmotion_io.cli.outputs import redirect_mujoco_log
-    from skillmotion_io.errors import SkillMotionError, UsageError
+    from skillmotion_io.core.errors import SkillMotionError, UsageError
 
     redirect_mujoco_log()
     try:

@@ -16,7 +16,7 @@ from pathlib import Path
 from skillmotion_composer import cli as composer_cli
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.model import SkillAsset
 
 

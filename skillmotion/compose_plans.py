@@ -22,7 +22,7 @@ from typing import Any
 import orjson
 
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, no_input, print_json
-from skillmotion_io.errors import SkillMotionError, UsageError
+from skillmotion_io.core.errors import SkillMotionError, UsageError
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, library_summary, print_asset, print_library
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.errors import ConversionError
+from skillmotion_io.core.errors import ConversionError
 from skillmotion_io.ingest.admission import admit
 from skillmotion_io.ingest.convert_job import SourceFile, convert_file, licence_for
 from skillmotion_io.library.store import Library
@@ -101,7 +101,7 @@ def _tracker_mirror(motions: Path | None) -> None:
 def _pick_tracker() -> str:
     """twist2 when its policy can be had; otherwise holosoma's whole-body tracker (from PyPI)."""
     from skillmotion_io.assets import fetch
-    from skillmotion_io.errors import AssetError
+    from skillmotion_io.core.errors import AssetError
 
     try:
         fetch("twist2")
@@ -114,7 +114,7 @@ def _check_arguments(args: argparse.Namespace) -> None:
     """--motions names a motions folder that holds demo clips, and --out a folder the demo may write."""
     from skillmotion_io.cli.common import no_input
     from skillmotion_io.cli.outputs import check_output
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     if args.motions is not None:
         if not args.motions.exists():

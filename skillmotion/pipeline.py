@@ -128,7 +128,7 @@ def run_reference(asset: SkillAsset | str | Path, tracker: str = "twist2", *, rr
     """Execute one asset (in memory, a file, or an id in ``library``) with ``tracker`` and return the
     episode record, as ``skillmotion run ASSET`` does: its logs go to ``rrd`` and ``mcap``, or
     when neither is given both go under ``log_dir``. A bad asset gives a record with ``error``."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_runner.jobs import RunJob, run_asset, run_job
     from skillmotion_runner.trackers import TRACKERS, is_spec_file
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skillmotion_io.errors import ProfileError
+from skillmotion_io.core.errors import ProfileError
 from skillmotion_spec import PROFILE_DIR
 
 CANONICAL_PROFILE = "unitree_g1_29dof"

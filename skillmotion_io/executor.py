@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from typing import Any, TypeVar
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 
 T = TypeVar("T")
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 
 # each extra -> the top-level modules its packages provide (pyproject.toml [project.optional-dependencies])
 EXTRA_MODULES: dict[str, tuple[str, ...]] = {

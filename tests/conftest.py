@@ -37,7 +37,7 @@ def shared_motions() -> Path:
 def twist2_policy() -> Path:
     """The TWIST2 policy through the asset manager (mirror: ../shared/trackers/twist2)."""
     from skillmotion_io.assets import asset_path
-    from skillmotion_io.errors import AssetError
+    from skillmotion_io.core.errors import AssetError
 
     try:
         return asset_path("twist2")
@@ -49,7 +49,7 @@ def twist2_policy() -> Path:
 def model_path() -> Path:
     """The G1 MJCF (with meshes) through the asset manager; skips where it cannot be fetched."""
     from skillmotion_io.assets import robot_model_path
-    from skillmotion_io.errors import SkillMotionError
+    from skillmotion_io.core.errors import SkillMotionError
 
     try:
         return robot_model_path("unitree_g1_29dof")

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from skillmotion_io.assets import fetch, is_fetched, package_dir, robot_model_path
-from skillmotion_io.errors import AssetError
+from skillmotion_io.core.errors import AssetError
 
 
 @pytest.fixture

@@ -18,7 +18,7 @@ import pytest
 from skillmotion_io.assets import PACKAGES, fetch, is_fetched, package_dir
 from skillmotion_io.checksums import file_sha256
 from skillmotion_io.cli.main import main
-from skillmotion_io.errors import AssetError
+from skillmotion_io.core.errors import AssetError
 
 UNREACHABLE = "http://127.0.0.1:9/twist2_1017_20k.onnx"  # the discard port: connection refused
 

@@ -85,7 +85,7 @@ def test_batch_one_policy_call_for_many_rows_equals_the_rows_alone(twist2_policy
 
 
 def test_a_batch_one_policy_runs_per_episode_and_says_so(references):
-    from skillmotion_io.errors import AssetError
+    from skillmotion_io.core.errors import AssetError
 
     try:
         tracker = make_tracker("holosoma-wbt-ppo")
@@ -121,7 +121,7 @@ def test_the_gate_checks_many_assets_as_it_checks_each():
 
 
 def test_rollouts_in_a_batch_are_the_rollouts_alone():
-    from skillmotion_io.errors import AssetError
+    from skillmotion_io.core.errors import AssetError
     from skillmotion_sources.rl_policy import Command, CommandSchedule, cached_source
     from skillmotion_sources.rl_policy.simulate import RolloutRun, simulate, simulate_many
 

@@ -14,7 +14,7 @@ from skillmotion_bench.long_horizon import EpisodeJob, check_records, load_recor
 from skillmotion_bench.robustness import hazard_prediction, task_fractions
 from skillmotion_bench.stats import paired_fractions, wilcoxon_signed_rank
 from skillmotion_bench.tasks import SEED, extended, generate
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 
 LABELS = ["walk", "squat", "dance", "kick", "wave"]
 

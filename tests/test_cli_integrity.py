@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from cli_robust_support import build_library, call, json_document
 
-from skillmotion_io.errors import ContainerError
+from skillmotion_io.core.errors import ContainerError
 from skillmotion_io.library.store import Library
 
 DAMAGED = "gmt/basic_walk.pkl"

@@ -10,7 +10,7 @@ import pytest
 from cli_robust_support import build_library, call, digest, json_document
 
 from skillmotion_io.cli import outputs
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.library.store import Library
 
 

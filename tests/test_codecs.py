@@ -13,7 +13,7 @@ from mcap.reader import make_reader
 
 from skillmotion_io.codecs import load_raw, write_asset, zarr_asset
 from skillmotion_io.codecs.mcap_asset import TOPIC, scan_mcap, write_mcap
-from skillmotion_io.errors import ContainerError, InvalidAssetError, UsageError
+from skillmotion_io.core.errors import ContainerError, InvalidAssetError, UsageError
 from skillmotion_io.io import read_asset
 from skillmotion_io.validation.validator import validate_path
 

@@ -13,7 +13,7 @@ from skillmotion_io.converters import registry
 from skillmotion_io.converters.base import ENTRY_POINT_GROUP
 from skillmotion_io.converters.npz_formats import HdmiNpzConverter
 from skillmotion_io.core import plugins
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 
 ROOT = Path(__file__).resolve().parents[1]
 

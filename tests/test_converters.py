@@ -13,8 +13,8 @@ import pytest
 from skillmotion_io.converters import available_converters, get_converter
 from skillmotion_io.converters.detect import detect_format
 from skillmotion_io.converters.resample import target_times
+from skillmotion_io.core.errors import ConversionError
 from skillmotion_io.embodiment_profiles import get_profile
-from skillmotion_io.errors import ConversionError
 from skillmotion_io.motion.normalize import normalize_clip
 from skillmotion_io.rotations import from_wxyz, quat_rotate, yaw_quat
 from skillmotion_io.validation import validate_asset

@@ -275,7 +275,7 @@ def test_a_failed_write_leaves_neither_file_nor_temporary(assets, tmp_path, monk
 
 
 def test_an_asset_of_another_robot_is_refused_with_a_code(assets, tmp_path):
-    from skillmotion_io.errors import ConversionError
+    from skillmotion_io.core.errors import ConversionError
 
     other = assets[2].replace(execution=replace(assets[2].execution, embodiment="unitree_g1_23dof"))
     with pytest.raises(ConversionError) as info:

@@ -44,7 +44,7 @@ def library(shared_motions, tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def loco_policy() -> None:
     """The holosoma LOCO policy the rollouts run (from the asset manager's cache or PyPI)."""
-    from skillmotion_io.errors import SkillMotionError
+    from skillmotion_io.core.errors import SkillMotionError
     from skillmotion_runner.jobs import tracker_for
 
     try:

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library import store
 from skillmotion_io.library.store import Library
 from skillmotion_io.motion.synthetic import generated_clip

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_sources.rl_policy.schedule import describe, kind_of
 from skillmotion_sources.rl_policy.schedule_grammar import KINDS, draw, kind_at
 from skillmotion_sources.rl_policy.schedule_plan import RolloutPlan

@@ -14,7 +14,7 @@ import pytest
 from jsonschema import Draft202012Validator
 
 from skillmotion_io.cli.main import main
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.compact import compact_library, dead_rows
 from skillmotion_io.library.store import Library
 from skillmotion_io.motion.synthetic import generated_clip

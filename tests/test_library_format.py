@@ -16,7 +16,7 @@ import pytest
 
 from skillmotion_io import write_asset
 from skillmotion_io.cli.main import main
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.legacy import legacy_document
 from skillmotion_io.library.store import Library
 from skillmotion_io.library.table import metadata_sha256

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.motion.standing import make_standing_asset
 from skillmotion_runner.episode_config import EpisodeConfig

@@ -22,7 +22,7 @@ from skillmotion_composer.planner import (
     parse_plan_reply,
     plan_from_labels,
 )
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.core.errors import SkillMotionError
 
 ENTRIES = [
     ("walk", ()), ("walk", ()), ("walk", ()), ("walk", ()),

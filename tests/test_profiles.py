@@ -2,8 +2,8 @@ import json
 
 import pytest
 
+from skillmotion_io.core.errors import ProfileError
 from skillmotion_io.embodiment_profiles import available_profiles, get_profile
-from skillmotion_io.errors import ProfileError
 from skillmotion_io.spec_resources import validator
 from skillmotion_spec import PROFILE_DIR
 

@@ -35,7 +35,7 @@ DEFAULT_POSE = np.zeros(29)
 
 @pytest.fixture(scope="module")
 def loco():
-    from skillmotion_io.errors import AssetError
+    from skillmotion_io.core.errors import AssetError
 
     try:
         return cached_source("holosoma-loco")

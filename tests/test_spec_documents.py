@@ -7,8 +7,8 @@ import re
 
 from jsonschema import Draft202012Validator
 
+from skillmotion_io.core.codes import CODES
 from skillmotion_io.spec_resources import array_specs, schema_registry
-from skillmotion_io.validation.codes import CODES
 from skillmotion_spec import SCHEMA_DIR, SPEC_DIR
 
 SPEC = (SPEC_DIR / "SPEC.md").read_text()

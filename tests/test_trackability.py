@@ -81,7 +81,7 @@ def test_several_trackers_each_record_evidence_and_only_all_failing_quarantines(
 
 
 def test_check_tracking_names_several_registered_trackers():
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_io.ingest.admission import load_trackability_checks, trackability_names
 
     assert trackability_names("twist2, holosoma-loco,twist2") == ("twist2", "holosoma-loco")

@@ -172,7 +172,7 @@ def test_trial_noise_runs_one_seed_of_a_repeated_run_alone():
 
     from skillmotion_bench.long_horizon import EpisodeJob
     from skillmotion_bench.protocol import from_args
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     one = from_args(Namespace(perturb="sim2real", seeds=1, seed=3, trial_noise=0.02))
     three = from_args(Namespace(perturb="sim2real", seeds=3, seed=3))

@@ -15,7 +15,7 @@ import numpy as np
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
 from skillmotion_io.cli.outputs import check_output
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 
 DEFAULT_WINDOW = "1280x720"

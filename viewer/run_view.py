@@ -31,7 +31,7 @@ import numpy as np
 import rerun as rr
 
 from skillmotion_io.codecs.mcap_asset import is_run_log
-from skillmotion_io.errors import ContainerError
+from skillmotion_io.core.errors import ContainerError
 from skillmotion_runner.logs.mcap_log import McapEpisode, read_episode_mcap
 from skillmotion_runner.logs.rerun_style import EVENT_LEVELS, Q_COLOR, REF_COLOR, cell, is_scalar, table
 from skillmotion_viewer.asset_view import CONTACT_COLORS, log_root

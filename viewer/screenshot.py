@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_viewer.blueprints import XY, eye
 from skillmotion_viewer.recorder import TIME, to_ns
 

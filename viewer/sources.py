@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from skillmotion_io.cli.common import load_asset
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.library.store import is_library
 from skillmotion_io.model.asset import SkillAsset
 from skillmotion_runner.logs.mcap_log import McapEpisode

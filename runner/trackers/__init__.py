@@ -23,7 +23,7 @@ def is_spec_file(name: str) -> bool:
 
 def make_tracker(name: str, policy_path: Path | None = None) -> Tracker:
     """A fresh tracker instance (trackers keep per-episode state); policies load on first use."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     if is_spec_file(name):
         from skillmotion_runner.trackers.declarative import DeclarativeTracker

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_runner.g1_constants import NUM_JOINTS
 from skillmotion_runner.reference import Reference, RefState
 from skillmotion_runner.trackers.base import PolicyInput, PolicyTracker, Proprio, TrackerSpec

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import onnxruntime as ort
 
-from skillmotion_io.errors import AssetError
+from skillmotion_io.core.errors import AssetError
 
 
 class OnnxPolicy:

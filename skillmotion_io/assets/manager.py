@@ -24,7 +24,7 @@ from pathlib import Path
 
 from skillmotion_io.assets.packages import PACKAGES, ROBOT_MODELS, AssetPackage
 from skillmotion_io.checksums import file_sha256
-from skillmotion_io.errors import AssetError
+from skillmotion_io.core.errors import AssetError
 
 STAMP = ".skillmotion-verified"
 MIRROR_HINT = "--mirror DIR or SKILLMOTION_ASSET_MIRROR=DIR"

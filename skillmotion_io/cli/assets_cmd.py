@@ -7,7 +7,7 @@ from pathlib import Path
 
 from skillmotion_io.assets import PACKAGES, cache_dir, fetch, is_fetched, package_dir
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, print_json
-from skillmotion_io.errors import AssetError
+from skillmotion_io.core.errors import AssetError
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from skillmotion_io.codecs import is_asset_path
 from skillmotion_io.codecs.mcap_asset import is_run_log
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library, is_library
 from skillmotion_io.model.asset import SkillAsset

@@ -21,7 +21,7 @@ from skillmotion_io.cli.common import (
 )
 from skillmotion_io.cli.outputs import check_output
 from skillmotion_io.converters import available_converters
-from skillmotion_io.errors import ConversionError, UsageError
+from skillmotion_io.core.errors import ConversionError, UsageError
 from skillmotion_io.ingest.convert_job import SourceFile, expand_sources
 from skillmotion_io.ingest.convert_library import convert_sources
 

@@ -20,7 +20,7 @@ from skillmotion_io.cli.common import (
     progress,
 )
 from skillmotion_io.cli.outputs import check_output, refuse_existing
-from skillmotion_io.errors import SkillMotionError, UsageError
+from skillmotion_io.core.errors import SkillMotionError, UsageError
 from skillmotion_io.exporters import available_exporters, get_exporter
 from skillmotion_io.exporters.job import ExportReport, Source, export_sources, library_sources, plan_targets
 from skillmotion_io.library.store import Library, is_library

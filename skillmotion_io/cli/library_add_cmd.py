@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from skillmotion_io.cli.common import EXIT_INVALID, EXIT_OK, error, no_input, print_json
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
 
 

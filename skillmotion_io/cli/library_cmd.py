@@ -17,7 +17,7 @@ from skillmotion_io.cli import library_add_cmd
 from skillmotion_io.cli.common import EXIT_OK, no_input, print_json
 from skillmotion_io.cli.info_cmd import asset_summary, print_asset
 from skillmotion_io.cli.outputs import outside_library
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.store import IndexEntry, Library, is_library
 
 
@@ -234,7 +234,7 @@ def run_stats(args: argparse.Namespace) -> int:
 
 def run_add_standing(args: argparse.Namespace) -> int:
     from skillmotion_io.cli.outputs import CODE_OUTPUT_EXISTS
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_io.ingest.admission import admit
     from skillmotion_io.motion.standing import STANDING_ID, make_standing_asset
 
@@ -324,7 +324,7 @@ def run_check_tracking(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from skillmotion_io.cli.common import interactive
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_io.library.check_tracking import check_library_tracking
 
     if args.workers is not None and args.workers < 1:

@@ -21,10 +21,10 @@ from skillmotion_io.cli.common import (
     print_json,
     progress,
 )
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.codes import CODES
+from skillmotion_io.core.errors import UsageError
+from skillmotion_io.core.findings import Finding, Report
 from skillmotion_io.executor import make_executor, map_unordered
-from skillmotion_io.validation.codes import CODES
-from skillmotion_io.validation.findings import Finding, Report
 from skillmotion_io.validation.validator import ValidationOptions, validate_path
 
 PARALLEL_THRESHOLD = 16  # below this many paths, worker start-up costs more than it saves

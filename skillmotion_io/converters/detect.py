@@ -10,7 +10,7 @@ import numpy as np
 from skillmotion_io.converters.base import SourceConverter
 from skillmotion_io.converters.registry import available_converters, get_converter
 from skillmotion_io.converters.unitree_csv import numpy_text_error
-from skillmotion_io.errors import ConversionError, SkillMotionError
+from skillmotion_io.core.errors import ConversionError, SkillMotionError
 from skillmotion_io.rotations import quat_rotate, to_wxyz
 
 CSV_FORMATS = {"unitree-csv": "xyzw", "kimodo-csv": "wxyz"}

@@ -15,7 +15,7 @@ import abc
 from dataclasses import dataclass
 from pathlib import Path
 
-from skillmotion_io.errors import ConversionError, UsageError
+from skillmotion_io.core.errors import ConversionError, UsageError
 from skillmotion_io.model.asset import SkillAsset
 
 ENTRY_POINT_GROUP = "skillmotion.exporters"

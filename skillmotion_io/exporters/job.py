@@ -10,7 +10,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.errors import SkillMotionError, UsageError
+from skillmotion_io.core.errors import SkillMotionError, UsageError
 from skillmotion_io.exporters.base import ExportedFile, MotionExporter
 from skillmotion_io.model.asset import SkillAsset
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from functools import cache
 
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.core.plugins import load_group
-from skillmotion_io.errors import UsageError
 from skillmotion_io.exporters.base import ENTRY_POINT_GROUP, MotionExporter
 
 

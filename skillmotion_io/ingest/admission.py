@@ -18,12 +18,12 @@ from typing import Protocol
 import numpy as np
 
 from skillmotion_io import rotations
+from skillmotion_io.core.findings import Finding
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.model import Admission, Evidence, ExitFeasibility, SkillAsset, compute_boundaries
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.motion.build import rebuild_trajectory
 from skillmotion_io.validation import Severity
-from skillmotion_io.validation.findings import Finding
 from skillmotion_io.validation.validator import ValidationOptions, validate_asset
 from skillmotion_io.version import LIBRARY_VERSION
 
@@ -47,7 +47,7 @@ def _trackability_entry_point(name: str) -> EntryPoint:
     """The entry point registered under ``name`` in ``skillmotion.trackability``; an unknown name is a usage error."""
     from importlib.metadata import entry_points
 
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     found = {ep.name: ep for ep in entry_points(group="skillmotion.trackability")}
     if name not in found:
@@ -70,7 +70,7 @@ def cached_trackability_check(name: str) -> TrackabilityCheck:
 
 def trackability_names(names: str) -> tuple[str, ...]:
     """``twist2,holosoma-loco`` as check names, in the order given (each once)."""
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
 
     parts = [n.strip() for n in names.split(",")]
     if not all(parts):

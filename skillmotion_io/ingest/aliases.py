@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.model import SkillAsset
 
 LABEL_RE = re.compile(r"^[a-z0-9][a-z0-9 _-]{0,63}$")  # the spec's label pattern

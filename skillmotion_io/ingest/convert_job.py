@@ -19,8 +19,8 @@ from skillmotion_io.converters import get_converter
 from skillmotion_io.converters.base import file_sha256
 from skillmotion_io.converters.detect import damaged_file_error, detect_format
 from skillmotion_io.converters.registry import is_companion
+from skillmotion_io.core.errors import ConversionError, SkillMotionError
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
-from skillmotion_io.errors import ConversionError, SkillMotionError
 from skillmotion_io.ingest.admission import admit_many, cached_trackability_checks
 from skillmotion_io.ingest.aliases import load_alias_file
 from skillmotion_io.ingest.asset_intake import FORMAT_ID as ASSET_FORMAT

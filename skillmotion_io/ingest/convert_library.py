@@ -21,8 +21,8 @@ from typing import Any
 
 from skillmotion_io.assets import robot_model_path
 from skillmotion_io.atomic import write_bytes_atomic
+from skillmotion_io.core.errors import ConversionError
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE
-from skillmotion_io.errors import ConversionError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.ingest.admission import load_trackability_checks
 from skillmotion_io.ingest.aliases import load_alias_file

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.atomic import atomic_directory
-from skillmotion_io.errors import LibraryError, UsageError
+from skillmotion_io.core.errors import LibraryError, UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.ingest.admission import (
     TrackabilityResult,

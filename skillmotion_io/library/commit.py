@@ -18,7 +18,7 @@ import numpy as np
 import orjson
 import pyarrow as pa
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library import snapshot
 from skillmotion_io.library.boundary_profiles import append_profiles
 from skillmotion_io.library.embodiment import shared_fields, strip

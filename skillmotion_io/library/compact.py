@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.boundary_profiles import DTYPE, ProfileArray, ProfileRecord, write_rows
 from skillmotion_io.library.commit import drop_superseded
 from skillmotion_io.library.locks import no_readers

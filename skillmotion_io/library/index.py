@@ -7,7 +7,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 
 
 @dataclass(frozen=True, kw_only=True)

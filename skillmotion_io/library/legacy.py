@@ -16,7 +16,7 @@ from typing import Any
 
 import orjson
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.index import IndexEntry, Partition, ProfileRecord
 from skillmotion_io.version import FormatVersion, compatibility
 

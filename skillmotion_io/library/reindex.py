@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.boundary_profiles import (
     ProfileArray,
     ProfileRecord,

@@ -32,7 +32,7 @@ import orjson
 import pyarrow as pa
 
 from skillmotion_io.atomic import atomic_file, write_bytes_atomic
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library.index import Partition
 from skillmotion_io.library.table import SCHEMA, read_rows
 

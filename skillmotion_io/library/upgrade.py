@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.errors import LibraryError
+from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library import snapshot
 from skillmotion_io.library.embodiment import shared_fields
 from skillmotion_io.library.legacy import INDEX_FILE, read_legacy

@@ -14,8 +14,8 @@ import numpy as np
 
 from skillmotion_io.converters.base import ConvertedClip, file_sha256, manifest_clip
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
+from skillmotion_io.core.errors import ConversionError
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
-from skillmotion_io.errors import ConversionError
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset, Trajectory
 from skillmotion_io.model.execution import utc_now

@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
+from skillmotion_io.core.findings import Finding
 from skillmotion_io.model.trajectory import CANONICAL_FPS, content_sha256
 from skillmotion_io.spec_resources import allowed_dtypes, array_specs
-from skillmotion_io.validation.findings import Finding
 
 QUAT_NORM_TOLERANCE = 1e-3
 MIN_FPS, MAX_FPS = 1.0, 1000.0

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.validation.findings import Finding
+from skillmotion_io.core.findings import Finding
 
 # Stored velocities must be a first-order finite difference of the positions:
 # central (the spec's definition, what converters write), forward or backward (a

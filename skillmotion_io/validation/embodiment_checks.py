@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
+from skillmotion_io.core.errors import ProfileError
+from skillmotion_io.core.findings import Finding
 from skillmotion_io.embodiment_profiles import EmbodimentProfile, get_profile
-from skillmotion_io.errors import ProfileError
-from skillmotion_io.validation.findings import Finding
 
 JOINT_LIMIT_TOLERANCE = 1e-3  # rad; numerical noise, not motion
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from skillmotion_io.validation.findings import Finding
+from skillmotion_io.core.findings import Finding
 
 CHECK = "physical_trackability"
 RAN = ("pass", "warn", "fail")  # results for which the rollout ran: mean_joint_error is required

@@ -7,7 +7,7 @@ import re
 from dataclasses import dataclass
 from functools import cache
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_spec import SPEC_DIR
 
 LAYER_NUMBERS = {"container": 1, "schema": 2, "version": 2, "arrays": 3, "embodiment": 4, "consistency": 5,

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io import rotations
+from skillmotion_io.core.findings import Finding
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.motion.ground import foot_speeds
-from skillmotion_io.validation.findings import Finding
 
 PENETRATION_LIMIT_M = 0.05  # any collision geometry deeper than this below z = 0
 SKATE_HEIGHT_M = 0.01  # the supporting (lower) foot this close to the floor ...

@@ -5,8 +5,8 @@ from __future__ import annotations
 from functools import cache
 from typing import Any
 
+from skillmotion_io.core.findings import Finding
 from skillmotion_io.spec_resources import fast_validator, schema_registry
-from skillmotion_io.validation.findings import Finding
 from skillmotion_io.version import CURRENT, FormatVersion, compatibility
 
 Resolver = Any  # referencing's resolver type is not exported publicly

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
+from skillmotion_io.core.errors import ConversionError, UsageError
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
-from skillmotion_io.errors import ConversionError, UsageError
 from skillmotion_io.ingest.admission import Trackability, admit
 from skillmotion_io.model import CANONICAL_FPS, Provenance, SkillAsset
 from skillmotion_io.model.execution import utc_now

@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
 
-    from skillmotion_io.errors import UsageError
+    from skillmotion_io.core.errors import UsageError
     from skillmotion_sources.generative.convert import convert_generated
     from skillmotion_sources.generative.diffusion import load_diffusion
 
@@ -87,7 +87,7 @@ def print_summary(doc: dict[str, Any]) -> None:
     if doc["repairs"]:
         print("repaired by: " + "; ".join(f"{k} x{v}" for k, v in sorted(doc["repairs"].items())))
     if doc["warnings"]:
-        from skillmotion_io.validation.codes import CODES
+        from skillmotion_io.core.codes import CODES
 
         print("warnings (kept): " + "; ".join(f"{k} {CODES[k].title} x{v}" for k, v in
                                               sorted(doc["warnings"].items(), key=lambda kv: -kv[1])))

@@ -12,9 +12,9 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.errors import SkillMotionError, UsageError
+from skillmotion_io.core.codes import CODES, Severity
+from skillmotion_io.core.errors import SkillMotionError, UsageError
 from skillmotion_io.model import SkillAsset
-from skillmotion_io.validation.codes import CODES, Severity
 from skillmotion_sources.generative.assets import admit_generated, as_generator, generate_assets
 from skillmotion_sources.generative.generator import Generator
 from skillmotion_sources.ingest import (

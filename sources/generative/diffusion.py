@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_sources.generative.features import NUM_FEATURES, decode_motion
 from skillmotion_sources.generative.generator import GeneratedMotion, GeneratorInfo
 

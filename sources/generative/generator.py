@@ -16,7 +16,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from skillmotion_io.checksums import file_sha256
-from skillmotion_io.errors import ConversionError
+from skillmotion_io.core.errors import ConversionError
 from skillmotion_io.model import CANONICAL_FPS
 
 

@@ -16,8 +16,8 @@ from dataclasses import replace
 import numpy as np
 
 from skillmotion_io.converters.resample import resample_linear, resample_quat, target_times
+from skillmotion_io.core.errors import ConversionError
 from skillmotion_io.embodiment_profiles import CANONICAL_PROFILE, get_profile
-from skillmotion_io.errors import ConversionError
 from skillmotion_io.ingest.admission import Trackability, admit_many
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.model import CANONICAL_FPS, Admission, Evidence, Provenance, SkillAsset

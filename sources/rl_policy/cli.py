@@ -8,7 +8,7 @@ from typing import Any
 
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, print_json
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_sources.cli_options import add_ingest_options, finish_command
 
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
 from skillmotion_sources.ingest import (
     Job,

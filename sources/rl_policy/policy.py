@@ -13,7 +13,7 @@ from functools import cached_property, lru_cache
 from pathlib import Path
 
 from skillmotion_io.checksums import file_sha256
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_runner.trackers.base import Tracker, TrackerSpec
 
 DEFAULT_POLICY = "holosoma-loco"

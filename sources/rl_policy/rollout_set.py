@@ -8,7 +8,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY
 from skillmotion_sources.rl_policy.schedule import CommandSchedule
 from skillmotion_sources.rl_policy.simulate import JOINT_NOISE_RAD, SETTLE_S

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_runner.reference import RefState
 
 STAND_EPS = 0.05  # |command| (m/s, rad/s) below this is standing: the LOCO tracker's LOCO_STAND_EPS

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY
 from skillmotion_sources.rl_policy.rollout_set import SET_FORMAT, RolloutSet, RolloutSpec
 from skillmotion_sources.rl_policy.schedule_grammar import draw

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from skillmotion_io import rotations
-from skillmotion_io.errors import ConversionError, SkillMotionError, UsageError
+from skillmotion_io.core.errors import ConversionError, SkillMotionError, UsageError
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.records import Event
 from skillmotion_runner.stepping import Episode

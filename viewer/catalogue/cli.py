@@ -9,7 +9,7 @@ from pathlib import Path
 
 from skillmotion_io.cli import args as args_
 from skillmotion_io.cli.common import EXIT_OK, add_json_flag, no_input, print_json
-from skillmotion_io.errors import LibraryError, UsageError
+from skillmotion_io.core.errors import LibraryError, UsageError
 from skillmotion_io.library.store import Library, is_library
 
 
