@@ -20,7 +20,7 @@ LOCO is a velocity-command walking policy. Strategies
   ``phase_start`` and ``phase_advance_rad`` choose the gait phase a walk starts from (LOCO's
   own start lifts the right foot first, about 0.28 s in).
 
-Measured (``python -m bench.fall_prediction --recover --summary``, TWIST2 pushed on the pelvis
+Measured (``python bench/studies/fall_prediction.py --recover --summary``, TWIST2 pushed on the pelvis
 for 0.2 s, the TWIST2 walk, the GMT waltz and the GMT walk): at 300-1000 N in 8 directions
 ``stand`` caught 2 of 91 predicted falls, ``step`` 4 and ``step`` with the warm start (the
 default) 5; at 200-300 N all three caught 4 of 14. The catches at 300 N and more are isolated
