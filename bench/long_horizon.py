@@ -144,6 +144,7 @@ def _boundaries(plan: tuple[str, ...], comp: Any, segments: list[dict], fail_t: 
                     "transition_completed": bool(transition_done), "entered": bool(entered),
                     "success": bool(entered), "dq_exec": max(dqs) if (dqs and reached) else None,
                     "latency_s": latency, "fall_attributed": bool(fall_here),
+                    "start_s": pred["end_s"], "enter_s": succ["start_s"],
                     "safety": safety.to_dict() if safety else None})
     return out
 

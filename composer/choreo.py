@@ -30,8 +30,9 @@ from skillmotion_composer.entry import (
     supported_frames,
 )
 from skillmotion_composer.evidence import ExecutionEvidence, offstart_penalties, predicted_error, route
+from skillmotion_composer.feasibility import PairState, features, shipped_model
 from skillmotion_composer.seams import quintic_seams, seam_durations
-from skillmotion_composer.transition_risk import PriorRiskModel, choose_option
+from skillmotion_composer.transition_risk import PriorRiskModel, choose_option, option_seconds
 from skillmotion_composer.transitions import QUINTIC_PEAK_SPEED, FamilyBuilder, TransitionOption
 from skillmotion_composer.validation import JointBounds, bend_into_limits, check_batch
 
@@ -298,13 +299,22 @@ class BoundarySearch:
         conditions, from the whole family (``skillmotion_composer.transitions``): the paper's choice unless another is
         safer by more than the tolerance."""
         cfg, fps, c, b = self.cfg, prev.fps, ch.clip, ch.entry_frame
-        model = PriorRiskModel(cfg.risk, cfg.conditions, self.tracker_of(c))
+        tracker = self.tracker_of(c)
+        fitted = shipped_model() if cfg.risk.fitted else None
+        fitted = fitted if fitted is not None and fitted.covers(cfg.conditions, tracker) else None
+        model = PriorRiskModel(cfg.risk, cfg.conditions, tracker)
         builder = FamilyBuilder(self.bounds, cfg.family, cfg.bounds, cfg.search.saturation_knee, fps)
         a = tuple(x[0] for x in _joint_state(prev, np.array([ch.exit_frame])))
         e = (c.q[b], c.qd[b], c.qdd[b])
         paper_n: tuple[int, ...] = (int(round(ch.seam_s[0] * fps)),) if ch.decision == "seam" else ()
+        if ch.decision == "bridge":  # the seam the paper's rule would have used below delta, for the fallback
+            plan = SeamChecker(self.bounds, cfg, fps).check(tuple(x[None] for x in a), tuple(x[None] for x in e),
+                                                             (prev.pos[[ch.exit_frame], 2], c.pos[[b], 2]))[0]
+            paper_n = (max(int(round(plan.duration_s * fps)), 2),)
         options = [builder.cut(a, e, ch.d), *builder.blends(a, (c.q[b:], c.qd[b:], c.qdd[b:]), ch.d),
                    *builder.seams(a, e, ch.d, cfg.seam.max_s * max(cfg.search.stretch), paper_n)]
+        paper_seam = next((k for k, o in enumerate(options) if o.kind == "seam" and paper_n
+                           and o.seam_s == (paper_n[0] / fps,)), None)
         bridge = self._bridge_option(prev, ch, bridge_in, bridge_out, exits, entries)
         if bridge is not None:
             options.append(bridge)
@@ -314,15 +324,22 @@ class BoundarySearch:
             assert bridge is not None, "a bridge the paper chose is a family member"
             preferred = len(options) - 1
         stand_s = cfg.bridge.stand_s
-        risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
-        k = choose_option(options, risks, preferred, cfg.risk.tolerance)
+        if fitted is not None:
+            pair = PairState.of(prev.qd[ch.exit_frame], prev.vel[ch.exit_frame], c.qd[b], c.vel[b])
+            risks = [fitted.risk(features(o.kind, option_seconds(o, stand_s, fps), ch.d, pair)) for o in options]
+            source = fitted.source(cfg.conditions, tracker)
+        else:
+            risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
+            source = model.source
+        k = choose_option(options, risks, preferred, cfg.risk.tolerance, least_risk=fitted is not None,
+                          second=paper_seam if fitted is not None else None)
 
         def as_choice(i: int) -> Choice:
             if i == preferred:
-                return replace(ch, risk=risks[i], risk_source=model.source)
+                return replace(ch, risk=risks[i], risk_source=source)
             o = options[i]
             return replace(ch, decision=o.kind, seam_s=o.seam_s, half_life_s=o.half_life_s, risk=risks[i],
-                           risk_source=model.source)
+                           risk_source=source)
 
         others = sorted((i for i, o in enumerate(options) if i != k and o.ok), key=lambda i: (risks[i], i))
         return replace(as_choice(k), family=tuple(as_choice(i) for i in others[:max(cfg.verify.options - 1, 0)]))

@@ -174,7 +174,11 @@ class RiskConfig:
     and the CHOREO paper's own rule decides. Options within ``tolerance`` of the least risk count
     as equally safe: the paper's choice is kept when it is among them, else the one asking the
     lowest peak joint speed (the smoothest). The tolerance is what those records can resolve: the
-    95 % Wilson upper bound of no failure in 1,566 boundaries is 0.25 %."""
+    95 % Wilson upper bound of no failure in 1,566 boundaries is 0.25 %.
+
+    With ``fitted`` (the default), perturbed execution by a tracker the shipped feasibility model covers
+    (``skillmotion_composer.feasibility``, fitted on recorded boundaries) is priced by that model instead, and
+    when the paper's choice is not among the equally safe options the least risky of them is taken."""
 
     nominal_exposure: float = 0.0
     nominal_switch: float = 0.0
@@ -182,6 +186,7 @@ class RiskConfig:
     perturbed_switch: float = 0.0002  # per unit of d at full joint speed
     standing_d_per_s: float = 1.0  # a bridge's standing counts as this much d per second of synthetic reference
     tolerance: float = 0.0025  # risk differences under this are not told apart (0.25 percentage point)
+    fitted: bool = True  # under perturbed conditions, the fitted feasibility model where it covers the tracker
 
 
 @dataclass(frozen=True, kw_only=True)

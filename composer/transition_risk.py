@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from skillmotion_composer.config import RiskConfig
-from skillmotion_composer.transitions import TransitionOption
+from skillmotion_composer.transitions import TransitionOption, blend_frames
 
 MODEL_VERSION = "prior-1"
 NOMINAL = "nominal"
@@ -50,14 +50,32 @@ class PriorRiskModel:
         return RiskEstimate(1.0 - math.exp(-self.hazard(option, stand_s)), self.source)
 
 
-def choose_option(options: Sequence[TransitionOption], risks: Sequence[float], preferred: int, tolerance: float) -> int:
+def choose_option(options: Sequence[TransitionOption], risks: Sequence[float], preferred: int, tolerance: float,
+                  least_risk: bool = False, second: int | None = None) -> int:
     """The index of the option to use: among those that pass validation, and the ``preferred`` one (the
     CHOREO paper's choice, its least-violating candidate when nothing passed), the ones within ``tolerance``
-    of the least risk; of those the preferred one if present, else the one asking the lowest peak joint
-    speed (ties: the earlier)."""
+    of the least risk count as equally safe. Of those: the preferred one if present; else ``second`` (where
+    the paper bridged, the seam its rule gives the pair) if present; else, when a fitted model ranks them
+    (``least_risk``), the least risky, or, under the prior, which only prices, the one asking the lowest peak
+    joint speed. Ties: the earlier."""
     usable = [i for i, o in enumerate(options) if o.ok or i == preferred]
     least = min(risks[i] for i in usable)
     safe = [i for i in usable if risks[i] <= least + tolerance]
     if preferred in safe:
         return preferred
+    if second is not None and second in safe:
+        return second
+    if least_risk:
+        return min(safe, key=lambda i: (risks[i], options[i].peak_speed, i))
     return min(safe, key=lambda i: (options[i].peak_speed, i))
+
+
+def option_seconds(option: TransitionOption, stand_s: float, fps: float) -> float:
+    """Seconds of reference the option replaces with synthetic motion: none for a cut, a blend's six
+    half-lives, a seam's length, a bridge's seam in, standing and seam out."""
+    if option.kind == "blend":
+        assert option.half_life_s is not None
+        return blend_frames(option.half_life_s, fps) / fps
+    if option.kind == "bridge":
+        return float(sum(option.seam_s)) + stand_s
+    return float(sum(option.seam_s))

@@ -1,0 +1,109 @@
+"""The transition-feasibility model: a boundary's risk for one tracker under perturbed execution, fitted on
+recorded boundaries.
+
+The prior model (``skillmotion_composer.transition_risk.PriorRiskModel``) prices a transition from two
+hand-set coefficients. This one is a logistic model fitted on the benchmark's recorded boundaries, each with
+the transition that was executed and whether the robot fell between the transition's start and two seconds
+into the next skill (the window a transition can be blamed for, longer than the runner's five-step entry
+window, which misses falls that the jump or the seam started). It reads what the composer knows when it
+chooses: the kind of transition, its seconds of synthetic reference, the splice pair's mismatch d, and the
+reference's joint and root speeds at the exit and entry frames.
+
+The model is an artifact (``skillmotion_composer/models/transition_feasibility.json``) with its card: the
+records it was fitted on (their sha256), its features and coefficients, the held-out score, and the command
+that refits it (``python -m skillmotion_bench.feasibility_fit``). It applies to the trackers and conditions
+the card names; elsewhere the composer keeps the prior.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cache
+from importlib.resources import files
+from typing import Any
+
+import numpy as np
+
+ARTIFACT = "transition_feasibility.json"
+# the benchmark's decisions, as transition kinds (the baselines' names for them)
+KIND_OF = {"cut": "cut", "direct": "cut", "blend": "blend", "seam": "seam", "hermite": "seam", "bridge": "bridge"}
+FEATURES = ("cut", "blend", "bridge", "seam_log_s", "blend_log_s", "bridge_log_s", "d", "cut_d", "joint_speed_exit",
+            "joint_speed_entry", "root_speed_exit", "root_speed_entry")
+
+
+@dataclass(frozen=True)
+class PairState:
+    """The splice pair's reference speeds at the exit and the entry frame (the same for every option)."""
+
+    joint_speed_exit: float
+    joint_speed_entry: float
+    root_speed_exit: float
+    root_speed_entry: float
+
+    @classmethod
+    def of(cls, prev_qd: np.ndarray, prev_vel: np.ndarray, succ_qd: np.ndarray, succ_vel: np.ndarray) -> PairState:
+        """From the predecessor's joint and root velocity at the exit frame and the successor's at the entry."""
+        return cls(float(np.linalg.norm(prev_qd)), float(np.linalg.norm(succ_qd)), float(np.linalg.norm(prev_vel[:2])),
+                   float(np.linalg.norm(succ_vel[:2])))
+
+
+def features(kind: str, transition_s: float, d: float, pair: PairState) -> np.ndarray:
+    """The model's inputs (``FEATURES`` order) for one transition: ``kind`` (cut, blend, seam, bridge, or a
+    baseline's decision name), its seconds of synthetic reference (cut: 0; a bridge: in, standing and out),
+    the pair's d, and the pair's speeds. Each kind has its own duration term (log seconds): a short seam
+    pulls hard and a long bridge holds the robot in synthetic motion, so length acts differently per kind."""
+    k = KIND_OF[kind]
+    lt = math.log(max(float(transition_s), 0.02))
+    return np.array([k == "cut", k == "blend", k == "bridge", lt if k == "seam" else 0.0, lt if k == "blend" else 0.0,
+                     lt if k == "bridge" else 0.0, d, d * (k == "cut"), pair.joint_speed_exit, pair.joint_speed_entry,
+                     pair.root_speed_exit, pair.root_speed_entry], dtype=float)
+
+
+@dataclass(frozen=True)
+class FeasibilityModel:
+    """A fitted logistic model: P(fall) = sigmoid(intercept + coef . (x - mean) / scale)."""
+
+    version: str
+    trackers: tuple[str, ...]  # the trackers its records came from
+    intercept: float
+    coef: tuple[float, ...]
+    mean: tuple[float, ...]
+    scale: tuple[float, ...]
+    card: Mapping[str, Any]
+
+    def covers(self, conditions: str, tracker: str) -> bool:
+        """Whether the model was fitted for this execution: perturbed conditions, one of its trackers."""
+        return conditions != "nominal" and tracker in self.trackers
+
+    def risk(self, x: np.ndarray) -> float:
+        z = self.intercept + float(np.dot(self.coef, (x - np.asarray(self.mean)) / np.asarray(self.scale)))
+        return 1.0 / (1.0 + math.exp(-z)) if z > -700 else 0.0
+
+    def source(self, conditions: str, tracker: str) -> str:
+        return f"{self.version}:perturbed({conditions}):{tracker}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"version": self.version, "features": list(FEATURES), "trackers": list(self.trackers),
+                "intercept": self.intercept, "coef": list(self.coef), "mean": list(self.mean),
+                "scale": list(self.scale), "card": dict(self.card)}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> FeasibilityModel:
+        if tuple(doc["features"]) != FEATURES:
+            raise ValueError(f"feasibility model {doc.get('version')!r}: features {doc['features']} are not "
+                             f"this composer's {list(FEATURES)}; refit it")
+        return cls(version=str(doc["version"]), trackers=tuple(doc["trackers"]), intercept=float(doc["intercept"]),
+                   coef=tuple(float(c) for c in doc["coef"]), mean=tuple(float(m) for m in doc["mean"]),
+                   scale=tuple(float(s) for s in doc["scale"]), card=dict(doc.get("card", {})))
+
+
+@cache
+def shipped_model() -> FeasibilityModel | None:
+    """The model shipped with the composer (None where none is)."""
+    res = files("skillmotion_composer").joinpath("models", ARTIFACT)
+    if not res.is_file():
+        return None
+    return FeasibilityModel.from_dict(json.loads(res.read_text()))
