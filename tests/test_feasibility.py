@@ -1,0 +1,126 @@
+"""The fitted transition-feasibility model: its artifact and card, its fit, and how CHOREO uses it (no episodes)."""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skillmotion_bench.feasibility_fit import auc, fit, read_rows
+from skillmotion_composer.api import compose_labels
+from skillmotion_composer.clip import Clip
+from skillmotion_composer.config import DEFAULT_CONFIG, RiskConfig
+from skillmotion_composer.feasibility import FEATURES, FeasibilityModel, PairState, features, shipped_model
+from skillmotion_composer.library_source import SkillSource
+from skillmotion_composer.transition_risk import choose_option
+from skillmotion_composer.transitions import TransitionOption
+from skillmotion_io.admission import admit
+from skillmotion_io.standing import make_standing_asset
+from skillmotion_io.synthetic import generated_clip
+
+REPO = Path(__file__).resolve().parents[1]
+ROWS = REPO / "bench" / "results" / "transition_model" / "boundaries_seed3.jsonl.gz"
+PAIR = PairState(1.0, 1.0, 0.1, 0.1)
+
+
+def test_the_shipped_model_names_its_records_features_scores_and_refit_command():
+    model = shipped_model()
+    assert model is not None and model.version == "feasibility-1"
+    card = model.card
+    assert card["training_rows_sha256"] == hashlib.sha256(ROWS.read_bytes()).hexdigest()
+    assert card["trained_on"]["trial_seeds"] == [3]  # what it was fitted on; reports use other seeds
+    assert card["cross_validated"]["grouped_by"] == "task" and 0.5 < card["cross_validated"]["auc"] <= 1
+    assert card["refit"].startswith("python -m skillmotion_bench.feasibility_fit")
+    assert len(model.coef) == len(FEATURES) == len(model.mean) == len(model.scale)
+    assert model.covers("sim2real", "twist2") and not model.covers("nominal", "twist2")
+    assert not model.covers("sim2real", "holosoma-wbt-ppo")  # no records of it: the prior prices it
+
+
+@pytest.mark.slow
+def test_refitting_on_the_committed_rows_gives_the_shipped_model():
+    refit = fit(read_rows(ROWS), hashlib.sha256(ROWS.read_bytes()).hexdigest())
+    shipped = shipped_model()
+    assert shipped is not None
+    assert np.allclose(refit.coef, shipped.coef) and refit.intercept == pytest.approx(shipped.intercept)
+    assert refit.card["trained_on"] == shipped.card["trained_on"]
+
+
+def test_a_model_with_other_features_is_refused():
+    doc = shipped_model().to_dict()  # type: ignore[union-attr]
+    assert FeasibilityModel.from_dict(doc) == shipped_model()
+    with pytest.raises(ValueError, match="refit it"):
+        FeasibilityModel.from_dict({**doc, "features": list(FEATURES[:-1])})
+
+
+def _rows(n: int, kind: str, t: float, fall_every: int, rng: np.random.Generator) -> list[dict]:
+    return [{"task_id": f"{kind}-{i % 40}", "decision": kind, "transition_s": t, "d": float(rng.uniform(0.5, 6)),
+             "joint_speed_exit": 1.0, "joint_speed_entry": 1.0, "root_speed_exit": 0.1, "root_speed_entry": 0.1,
+             "reached": True, "perturb": "sim2real", "seed": 1, "tracker": "twist2",
+             "survived_2s": bool(fall_every == 0 or i % fall_every)} for i in range(n)]
+
+
+@pytest.mark.slow
+def test_the_fit_finds_the_riskier_kind_and_scores_it_on_held_out_rows():
+    rng = np.random.default_rng(0)
+    rows = _rows(600, "seam", 0.5, 0, rng) + _rows(600, "bridge", 2.5, 6, rng) + _rows(300, "direct", 0.0, 50, rng)
+    held = _rows(200, "seam", 0.5, 0, rng) + _rows(200, "bridge", 2.5, 6, rng)
+    model = fit(rows, "x" * 64, held, "y" * 64)
+    seam, bridge = (model.risk(features(k, t, 2.0, PAIR)) for k, t in (("seam", 0.5), ("bridge", 2.5)))
+    assert bridge > 0.1 > 0.01 > seam
+    # the best any ranking can do here is about 0.78 (a bridge that fell ties with the five that did not)
+    assert model.card["cross_validated"]["auc"] > 0.7 and model.card["held_out"]["auc"] > 0.7
+    assert model.card["held_out"]["falls"] == 34 and model.card["held_out"]["rows_sha256"] == "y" * 64
+
+
+def test_auc_counts_ties_half_and_needs_both_outcomes():
+    assert auc(np.array([1, 0]), np.array([0.9, 0.1])) == 1.0
+    assert auc(np.array([1, 0]), np.array([0.5, 0.5])) == 0.5
+    assert auc(np.array([0, 0]), np.array([0.5, 0.1])) is None
+
+
+def test_where_the_papers_bridge_is_unsafe_its_own_seam_is_the_fallback():
+    opt = lambda kind, ok=True: TransitionOption(kind, (0.5,), None, 0.5, 1.0, 0.3, 0.0, () if ok else ("x",))  # noqa: E731
+    family = [opt("cut"), opt("seam"), opt("seam"), opt("bridge")]
+    risks = [0.003, 0.001, 0.0035, 0.02]
+    assert choose_option(family, risks, 3, 0.0025, least_risk=True, second=2) == 2  # bridge out, paper's seam in
+    assert choose_option(family, risks, 3, 0.0025, least_risk=True, second=None) == 1  # the least risky
+    assert choose_option(family, risks, 3, 0.0025, least_risk=True, second=0) == 0  # 0.003 is within tolerance
+    assert choose_option(family, [0.03, 0.001, 0.04, 0.02], 3, 0.0025, least_risk=True, second=2) == 1
+
+
+@pytest.fixture(scope="module")
+def source() -> SkillSource:
+    wave = generated_clip("wave", seconds=3.0, seed=1, created="2026-01-01T00:00:00Z")
+    walk = generated_clip("walk_forward", seconds=3.0, seed=2, created="2026-01-01T00:00:00Z")
+    return SkillSource(clips={"wave": [Clip(admit(wave))], "walk": [Clip(admit(walk))]},
+                       standing=Clip(admit(make_standing_asset(level=False))), embodiment="unitree_g1_29dof",
+                       entries=[], other_embodiments={})
+
+
+def test_perturbed_twist2_compositions_are_priced_by_the_model_and_others_by_the_prior(source):
+    cfg = replace(DEFAULT_CONFIG, conditions="sim2real")
+    fitted = compose_labels(["wave", "walk", "wave"], source, config=cfg)
+    for b in fitted.asset.semantic.provenance.composition.boundaries:
+        assert b.risk_source == "feasibility-1:perturbed(sim2real):twist2" and 0 < (b.risk or 0) < 1
+    prior = compose_labels(["wave", "walk", "wave"], source, config=replace(cfg, risk=replace(RiskConfig(), fitted=False)))
+    wbt = compose_labels(["wave", "walk", "wave"], source, config=replace(cfg, tracker="holosoma-wbt-ppo"))
+    for composed in (prior, wbt):
+        assert all((b.risk_source or "").startswith("prior-1:perturbed(sim2real)")
+                   for b in composed.asset.semantic.provenance.composition.boundaries)
+    nominal = compose_labels(["wave", "walk", "wave"], source)
+    assert all((b.risk_source or "").startswith("prior-1:nominal")
+               for b in nominal.asset.semantic.provenance.composition.boundaries)
+
+
+def test_the_committed_rows_are_one_per_recorded_boundary_with_their_outcomes():
+    with gzip.open(ROWS, "rt") as f:
+        rows = [json.loads(line) for line in f]
+    assert len(rows) == 4968 and all(r["composed_matches"] for r in rows)  # recomposed exactly as recorded
+    keys = {(r["key"], r["index"]) for r in rows}
+    assert len(keys) == len(rows)
+    assert {r["seed"] for r in rows} == {3} and {r["perturb"] for r in rows} == {"sim2real"}
