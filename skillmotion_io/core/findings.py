@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,7 +18,7 @@ class Finding(JsonRecord, order=("code", "severity")):
     code: str
     field: str
     message: str
-    measured: Any = field(default=None, metadata=codec(omit="none"))
+    measured: Any = dataclasses.field(default=None, metadata=codec(omit="none"))  # ``field`` is a field here
     severity: Severity = Severity.ERROR
 
     @classmethod

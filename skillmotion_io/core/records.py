@@ -10,7 +10,8 @@ order of the fields, once per class (``class X(JsonRecord, order=(...))``).
 The plain rule, by type hint: nested dataclasses become dicts (through their own
 ``to_dict`` where they have one), tuples and lists become lists, dicts keep their keys,
 enums their value, paths their text; ``float`` and ``int`` fields are coerced with
-``float()`` / ``int()`` both ways unless the class or the field says ``coerce=False``.
+``float()`` / ``int()`` both ways unless the class or the field says ``coerce=False``
+(values as given) or ``coerce="read"`` (coerced when read, written as given).
 ``Any`` values are converted by what they are. Unknown keys are ignored when reading;
 a missing key takes the field's default (or the field's ``missing`` value), and a
 missing key without either raises ``KeyError`` as a hand-written reader would.
@@ -29,6 +30,7 @@ from typing import Any, ClassVar, Literal, Self, TypeVar
 
 METADATA_KEY = "skillmotion_record"
 Omit = Literal["none", "empty", "default"] | Callable[[Any], bool]
+Coerce = bool | Literal["read"]
 _NOTHING: Any = object()
 T = TypeVar("T")
 
@@ -41,13 +43,13 @@ class FieldOptions:
     omit: Omit | None = None
     encode: Callable[[Any], Any] | None = None
     decode: Callable[[Any], Any] | None = None
-    coerce: bool | None = None
+    coerce: Coerce | None = None
     missing: Any = _NOTHING
     skip: bool = False
 
 
 def codec(*, key: str | None = None, omit: Omit | None = None, encode: Callable[[Any], Any] | None = None,
-          decode: Callable[[Any], Any] | None = None, coerce: bool | None = None, missing: Any = _NOTHING,
+          decode: Callable[[Any], Any] | None = None, coerce: Coerce | None = None, missing: Any = _NOTHING,
           skip: bool = False) -> dict[str, FieldOptions]:
     """Field metadata for ``dataclasses.field(metadata=...)``.
 
@@ -68,7 +70,7 @@ class _Field:
     key: str
     hint: Any
     options: FieldOptions
-    coerce: bool
+    coerce: Coerce
     default: Any  # _NOTHING: required
     factory: Callable[[], Any] | None = None  # the default's factory, where it has one
     derived: bool = False  # a key of ``order`` that is no field: written from the attribute, never read
@@ -85,13 +87,13 @@ class JsonRecord:
     ``order``: the keys in the order they are written, where that is not the fields'
     order (fields it leaves out follow in field order; a name that is no field is
     written from the attribute of that name, a property say, and not read back).
-    ``coerce``: number coercion for the class's fields (default True).
+    ``coerce``: number coercion for the class's fields: True (the default), False or ``"read"``.
     """
 
     __record_order__: ClassVar[tuple[str, ...] | None] = None
-    __record_coerce__: ClassVar[bool] = True
+    __record_coerce__: ClassVar[Coerce] = True
 
-    def __init_subclass__(cls, *, order: tuple[str, ...] | None = None, coerce: bool | None = None,
+    def __init_subclass__(cls, *, order: tuple[str, ...] | None = None, coerce: Coerce | None = None,
                           **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if order is not None:
@@ -125,7 +127,7 @@ def _spec(cls: type) -> _Spec:
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"{cls.__name__} is not a dataclass")
     hints = typing.get_type_hints(cls)
-    class_coerce = bool(getattr(cls, "__record_coerce__", True))
+    class_coerce: Coerce = getattr(cls, "__record_coerce__", True)
     by_name: dict[str, _Field] = {}
     for f in dataclasses.fields(cls):
         options = f.metadata.get(METADATA_KEY, FieldOptions())
@@ -173,7 +175,8 @@ def to_dict(obj: Any) -> dict[str, Any]:
             continue
         if _omitted(f, value, obj):
             continue
-        out[f.key] = f.options.encode(value) if f.options.encode else encode_value(value, f.hint, coerce=f.coerce)
+        out[f.key] = (f.options.encode(value) if f.options.encode
+                      else encode_value(value, f.hint, coerce=f.coerce is True))
     return out
 
 
@@ -191,7 +194,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
             continue
         value = data[f.key]
         kwargs[f.name] = f.options.decode(value) if f.options.decode else decode_value(value, f.hint,
-                                                                                          coerce=f.coerce)
+                                                                                          coerce=bool(f.coerce))
     return cls(**kwargs)
 
 

@@ -23,7 +23,7 @@ def _floats(values: Any) -> tuple[float, ...]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class BoundaryProfile(JsonRecord):
+class BoundaryProfile(JsonRecord, coerce="read"):
     frame: int
     joint_pos: tuple[float, ...]
     joint_vel: tuple[float, ...]
@@ -38,7 +38,7 @@ class BoundaryProfile(JsonRecord):
 
 
 @dataclass(frozen=True, kw_only=True)
-class ExitFeasibility(JsonRecord):
+class ExitFeasibility(JsonRecord, coerce="read"):
     """Whether a tracker survives leaving the skill into standing, measured in simulation.
 
     Some clips pass when run alone only because they stop (a jump's landing); run on
@@ -55,7 +55,7 @@ class ExitFeasibility(JsonRecord):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Boundary(JsonRecord):
+class Boundary(JsonRecord, coerce="read"):
     """A half-open frame window [start, end) with candidate splice frames inside it."""
 
     window: tuple[int, int]

@@ -26,7 +26,7 @@ def _verification(value: dict[str, float]) -> dict[str, float]:
 
 
 @dataclass(frozen=True, kw_only=True)
-class CompositionSegment(JsonRecord):
+class CompositionSegment(JsonRecord, coerce="read"):
     name: str
     kind: str  # skill | seam | bridge | blend
     start_frame: int
