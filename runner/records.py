@@ -7,11 +7,11 @@ z up, time in seconds from the start of the episode.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_runner.safety import SafetyMetrics
 
 
@@ -39,7 +39,7 @@ class StepRecord:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Segment:
+class Segment(JsonRecord, coerce=False):
     """A part of the reference: an original skill, a seam or a bridge."""
 
     name: str
@@ -47,12 +47,9 @@ class Segment:
     start_frame: int
     end_frame: int  # exclusive, reference frames
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
 
 @dataclass(frozen=True, kw_only=True)
-class EpisodeHeader:
+class EpisodeHeader(JsonRecord, coerce=False):
     """Known before the first step: who runs what."""
 
     asset: str
@@ -66,33 +63,19 @@ class EpisodeHeader:
     reference_fps: float
     reference_frames: int
 
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["joint_names"] = list(self.joint_names)
-        d["body_names"] = list(self.body_names)
-        d["segments"] = [s.to_dict() for s in self.segments]
-        return d
-
 
 @dataclass(frozen=True, kw_only=True)
-class Event:
+class Event(JsonRecord, coerce=False):
     time: float
     kind: str  # "fall", "seam", "segment_start", "physics_failure", "end", "perturbation", "push"
     text: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Event:
-        return cls(time=d["time"], kind=d["kind"], text=d["text"])
 
 
 ENTRY_STEPS = 5  # control steps at a segment's start over which the jump into it is measured
 
 
 @dataclass(frozen=True, kw_only=True)
-class SegmentOutcome:
+class SegmentOutcome(JsonRecord, coerce=False):
     name: str
     kind: str
     completed: bool
@@ -105,22 +88,13 @@ class SegmentOutcome:
     safety: SafetyMetrics | None = None  # hardware-safety measures over the segment (skillmotion_runner.safety)
     entry_safety: SafetyMetrics | None = None  # the same over its first ENTRY_STEPS steps
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SegmentOutcome:
-        """A segment outcome from its ``to_dict``; fields a record predates take their defaults."""
-        known = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
-        for k in ("safety", "entry_safety"):
-            if k in known:
-                known[k] = SafetyMetrics.from_dict(known[k])
-        return cls(**known)
-
 
 @dataclass(frozen=True, kw_only=True)
-class EpisodeRecord:
-    """The result of one episode; ``to_dict`` is the ``--json`` record."""
+class EpisodeRecord(JsonRecord, coerce=False):
+    """The result of one episode; ``to_dict`` is the ``--json`` record.
+
+    Read back through ``from_dict``, a record written before a field existed takes its default.
+    """
 
     asset: str
     tracker: str
@@ -141,17 +115,3 @@ class EpisodeRecord:
     events: tuple[Event, ...] = ()
     wall_s: float = 0.0
     logs: dict[str, str] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["segments"] = [s.to_dict() for s in self.segments]
-        d["events"] = [e.to_dict() for e in self.events]
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> EpisodeRecord:
-        """An episode record from its ``to_dict`` (older records, without the newer fields, too)."""
-        known = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
-        known["segments"] = tuple(SegmentOutcome.from_dict(s) for s in d.get("segments", ()))
-        known["events"] = tuple(Event.from_dict(e) for e in d.get("events", ()))
-        return cls(**known)

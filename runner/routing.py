@@ -45,7 +45,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from skillmotion_io.errors import SkillMotionError
+from skillmotion_io.core.errors import SkillMotionError
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_io.model import SkillAsset
 from skillmotion_runner.records import Event, Segment
 from skillmotion_runner.reference import Reference, RefState
@@ -64,7 +65,7 @@ class RoutingError(SkillMotionError):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Switch:
+class Switch(JsonRecord, coerce=False):
     """A hand-over from one tracker to the next, at the start of control step ``step``."""
 
     step: int
@@ -73,10 +74,6 @@ class Switch:
     segment: int  # index of the segment that frame lies in
     from_tracker: str
     to_tracker: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"step": self.step, "time_s": self.time_s, "frame": self.frame, "segment": self.segment,
-                "from_tracker": self.from_tracker, "to_tracker": self.to_tracker}
 
 
 def segment_trackers(asset: SkillAsset) -> tuple[str | None, ...] | None:

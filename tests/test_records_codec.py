@@ -26,6 +26,8 @@ from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
 from skillmotion_io.model import boundary, composition, execution, semantic
 from skillmotion_io.spec_resources import validator
+from skillmotion_runner import records as run_records
+from skillmotion_runner.routing import Switch
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -110,6 +112,8 @@ CONVERTED: tuple[type, ...] = (
     execution.ExecutionDescriptor,
     semantic.Provenance, semantic.MotionAttributes, semantic.SemanticDescriptor,
     Finding,
+    run_records.Segment, run_records.EpisodeHeader, run_records.Event, run_records.SegmentOutcome,
+    run_records.EpisodeRecord, Switch,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
