@@ -19,9 +19,9 @@ from skillmotion_composer.feasibility import FEATURES, FeasibilityModel, PairSta
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_composer.transition_risk import choose_option
 from skillmotion_composer.transitions import TransitionOption
-from skillmotion_io.admission import admit
-from skillmotion_io.standing import make_standing_asset
-from skillmotion_io.synthetic import generated_clip
+from skillmotion_io.ingest.admission import admit
+from skillmotion_io.motion.standing import make_standing_asset
+from skillmotion_io.motion.synthetic import generated_clip
 
 REPO = Path(__file__).resolve().parents[1]
 ROWS = REPO / "bench" / "results" / "transition_model" / "boundaries_seed3.jsonl.gz"
