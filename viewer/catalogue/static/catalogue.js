@@ -4,6 +4,7 @@
 "use strict";
 
 const SKM = (() => {
+  const started = performance.now();  // this script runs: the page before it is parsed
   const CARD_W = 330, CARD_H = 170, GAP = 10;  // a card's least width and height (catalogue.css), the grid's gap
   const DURATIONS = [[0, 2, "< 2 s"], [2, 5, "2-5 s"], [5, 10, "5-10 s"], [10, 30, "10-30 s"], [30, 1e9, ">= 30 s"]];
   const FACETS = [
@@ -523,6 +524,8 @@ const SKM = (() => {
   function load(doc) {
     const t0 = performance.now();
     const mark = (name) => { state.timing[name] = performance.now() - t0; };
+    state.timing.script_ms = started;  // since navigation started: catalogue.js running
+    state.timing.data_ms = t0;  // data.js read and parsed
     state.doc = doc;
     state.assets = doc.assets.map(prepare);
     state.assets.forEach((a) => state.byN.set(a.n, a));
