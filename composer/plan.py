@@ -9,9 +9,10 @@ HTTP client. :data:`PLAN_SCHEMA` is the fixed shape an LLM planner must reply in
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+from skillmotion_io.core.records import JsonRecord
 
 if TYPE_CHECKING:
     from skillmotion_composer.vocabulary import Vocabulary
@@ -20,29 +21,22 @@ __all__ = ["PLAN_SCHEMA", "Plan", "PlanStep", "Planner"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlanStep:
+class PlanStep(JsonRecord, coerce="read"):
     """One step of a plan, with how it was matched so a user can see what the planner assumed."""
 
     label: str
     phrase: str
     match: str  # "exact" | "alias" | "fuzzy" | "given" | "llm"
     score: float
-    alternatives: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict:
-        return {"label": self.label, "phrase": self.phrase, "match": self.match, "score": self.score,
-                "alternatives": list(self.alternatives)}
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> PlanStep:
-        """The inverse of :meth:`to_dict`; ``alternatives`` may be absent."""
-        return cls(label=doc["label"], phrase=doc["phrase"], match=doc["match"], score=float(doc["score"]),
-                   alternatives=tuple(doc.get("alternatives", ())))
+    alternatives: tuple[str, ...] = ()  # may be absent when read
 
 
 @dataclass(frozen=True, kw_only=True)
-class Plan:
-    """The ordered labels for an instruction, plus the evidence behind each of them."""
+class Plan(JsonRecord, order=("instruction", "planner", "labels", "steps", "warnings")):
+    """The ordered labels for an instruction, plus the evidence behind each of them.
+
+    ``labels`` is written for readers of the report and derived from the steps, so it is not read back.
+    """
 
     instruction: str
     steps: tuple[PlanStep, ...]
@@ -53,16 +47,6 @@ class Plan:
     def labels(self) -> list[str]:
         return [step.label for step in self.steps]
 
-    def to_dict(self) -> dict:
-        return {"instruction": self.instruction, "planner": self.planner, "labels": self.labels,
-                "steps": [step.to_dict() for step in self.steps], "warnings": list(self.warnings)}
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> Plan:
-        """The inverse of :meth:`to_dict`. ``labels`` is derived from the steps, so it is not read."""
-        return cls(instruction=doc["instruction"], planner=doc["planner"],
-                   steps=tuple(PlanStep.from_dict(s) for s in doc["steps"]),
-                   warnings=tuple(doc.get("warnings", ())))
 
 
 @runtime_checkable

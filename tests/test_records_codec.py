@@ -22,6 +22,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
 from skillmotion_io.model import boundary, composition, execution, semantic
@@ -114,6 +115,7 @@ CONVERTED: tuple[type, ...] = (
     Finding,
     run_records.Segment, run_records.EpisodeHeader, run_records.Event, run_records.SegmentOutcome,
     run_records.EpisodeRecord, Switch,
+    PlanStep, Plan,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
