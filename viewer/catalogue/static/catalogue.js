@@ -213,7 +213,8 @@ const SKM = (() => {
   function pageSize() {  // the cards that fill the window, and one row more
     const width = Math.max(CARD_W, window.innerWidth - 250);
     const columns = Math.max(1, Math.floor((width + GAP) / (CARD_W + GAP)));
-    return columns * (Math.ceil(window.innerHeight / (CARD_H + GAP)) + 1);
+    const height = Math.max(CARD_H, state.cardHeight || 0);  // as tall as the first cards shown were
+    return columns * (Math.ceil(window.innerHeight / (height + GAP)) + 1);
   }
 
   function showCards(n, replace) {
@@ -548,6 +549,8 @@ const SKM = (() => {
     buildFacets();
     mark("facets_ms");
     apply();
+    const first = $("cards").firstElementChild;
+    if (first) state.cardHeight = first.offsetHeight;  // laid out once here, as the first paint would
     mark("cards_ms");
     updateCommand();
     state.timing.render_ms = performance.now() - t0;
