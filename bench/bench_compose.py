@@ -104,16 +104,16 @@ class ComposeTiming:
 def compose_from_disk(path: Path) -> tuple[Any, dict[str, float | int]]:
     """The 8-skill composition as ``skillmotion compose`` does it, from a library not opened yet."""
     from skillmotion_composer.api import compose_labels
-    from skillmotion_composer.library_source import SkillSource
-    from skillmotion_composer.planner import OfflinePlanner, Vocabulary
+    from skillmotion_composer.library_source import LibrarySkills
+    from skillmotion_composer.planner import OfflinePlanner
     from skillmotion_io.library.store import Library
 
     c0, t0 = time.process_time(), time.perf_counter()
     with Library(path) as lib:
         t1 = time.perf_counter()
-        vocab = Vocabulary.from_entries(SkillSource.from_library(lib, set()).entries)
-        plan = OfflinePlanner().plan(INSTRUCTION, vocab)
-        source = SkillSource.from_library(lib, set(plan.labels))
+        skills = LibrarySkills(lib)
+        plan = OfflinePlanner().plan(INSTRUCTION, skills.vocabulary)
+        source = skills.source(set(plan.labels))
         t2 = time.perf_counter()
         composed = compose_labels(plan.labels, source)
         t3 = time.perf_counter()

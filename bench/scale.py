@@ -8,10 +8,13 @@ clip's label, so each label is served by proportionally more assets. It is added
 per commit, without the physical gate. Then, each in a fresh process (spawned, so a measure
 includes no state of the build): opening the library, ``library ls --select LABEL`` (the
 command's own query and rows), and the 8-skill composition of ``bench_compose`` including the
-open, with that process's peak RSS; in this process: adding one asset (five times, median) and
+open (after one warm-up composition: the composer's modules and robot model load once a process),
+then again from one open library (what each further plan of ``compose --plans`` costs), with that
+process's peak RSS; in this process: adding one asset (five times, median) and
 1,000 assets, each one commit. Index bytes are those of ``index/`` and ``meta/``; for N up to
 3,000 the format-0.2 ``index.json`` of the same assets is written beside it and opened too, as
-the baseline.
+the baseline. Figures are recorded in ``bench/results/scale.json`` and ``scale.md``
+(:mod:`skillmotion_bench.scale_record`).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import shutil
 import statistics
 import time
 from pathlib import Path
+from queue import Empty
 from typing import Any
 
 import numpy as np
@@ -35,6 +39,7 @@ COMPOSE_TARGET_MS = {500: 100.0, 3000: 100.0, 100000: 500.0}  # composing 8 skil
 ADD_1_TARGET_MS = 50.0
 OPEN_TARGET_MS_100000 = 100.0
 PEAK_RSS_TARGET_MIB_100000 = 1024.0
+RESULTS = Path(__file__).resolve().parent / "results"  # where a checkout records the figures
 
 
 def base_library(motions: Path, out: Path) -> Path:
@@ -91,6 +96,7 @@ def _reads(path: str, repeats: int, queue: Any) -> None:
     from skillmotion_io.library.store import Library
 
     opens, lists, composes, parts, cpu_open, cpu_list = [], [], [], [], [], []
+    compose_from_disk(Path(path))  # warm-up: the composer's modules and the robot model, loaded once a process
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
         with Library(path) as lib:
@@ -106,11 +112,33 @@ def _reads(path: str, repeats: int, queue: Any) -> None:
         composes.append(figures["total_ms"])
         parts.append(figures)
     mid = sorted(parts, key=lambda f: f["total_ms"])[(len(parts) - 1) // 2]
+    again = [_compose_again(path) for _ in range(repeats)]
     queue.put({"open_ms": statistics.median(opens), "open_cpu_ms": statistics.median(cpu_open),
                "ls_select_ms": statistics.median(lists), "ls_select_cpu_ms": statistics.median(cpu_list),
                "ls_select_rows": len(rows), "compose_ms": statistics.median(composes),
-               "compose_parts_ms": {k: round(float(v), 1) for k, v in mid.items()},
+               "compose_cpu_ms": mid["cpu_ms"], "compose_parts_ms": {k: round(float(v), 1) for k, v in mid.items()},
+               "compose_again_ms": statistics.median(a[0] for a in again),
+               "compose_again_cpu_ms": statistics.median(a[1] for a in again),
                "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
+
+
+def _compose_again(path: str) -> tuple[float, float]:
+    """Composing the 8 skills a second time from one open library (its labels screened by the first): what
+    each further plan of ``compose --plans`` costs. Wall and CPU milliseconds."""
+    from skillmotion_bench.bench_compose import INSTRUCTION
+    from skillmotion_composer.api import compose_labels
+    from skillmotion_composer.library_source import LibrarySkills
+    from skillmotion_composer.planner import OfflinePlanner
+    from skillmotion_io.library.store import Library
+
+    with Library(path) as lib:
+        skills = LibrarySkills(lib)
+        labels = OfflinePlanner().plan(INSTRUCTION, skills.vocabulary).labels
+        compose_labels(labels, skills.source(set(labels)))
+        t0, c0 = time.perf_counter(), time.process_time()
+        labels = OfflinePlanner().plan(INSTRUCTION, skills.vocabulary).labels
+        compose_labels(labels, skills.source(set(labels)))
+        return (time.perf_counter() - t0) * 1e3, (time.process_time() - c0) * 1e3
 
 
 def _in_child(path: Path, repeats: int) -> dict[str, Any]:
@@ -118,7 +146,13 @@ def _in_child(path: Path, repeats: int) -> dict[str, Any]:
     queue = ctx.Queue()
     proc = ctx.Process(target=_reads, args=(str(path), repeats, queue))
     proc.start()
-    out = queue.get()
+    while True:
+        try:
+            out = queue.get(timeout=5)
+            break
+        except Empty:
+            if not proc.is_alive():
+                raise SystemExit(f"the measuring process failed (exit code {proc.exitcode})") from None
     proc.join()
     return out
 
@@ -168,10 +202,14 @@ def _baseline_open(path: Path) -> dict[str, float]:
     return {"open_ms": round(statistics.median(opens), 1), "index_bytes": size}
 
 
-def run_scale(n: int, *, out: Path, motions: Path = DEFAULT_MOTIONS, repeats: int = 3, keep: bool = False
-              ) -> dict[str, Any]:
-    """Build a library of ``n`` assets under ``out`` and measure it (the library is deleted unless ``keep``)."""
+def run_scale(n: int, *, out: Path, motions: Path = DEFAULT_MOTIONS, repeats: int = 3, keep: bool = False,
+              record: Path | None = RESULTS) -> dict[str, Any]:
+    """Build a library of ``n`` assets under ``out`` and measure it (the library is deleted unless ``keep``);
+    the figures are recorded under ``record`` (``scale.json`` and ``scale.md``) where that folder exists."""
+    import os
+
     out.mkdir(parents=True, exist_ok=True)
+    load_before = os.getloadavg()[0]
     real = _real(base_library(motions, out))
     path = out / f"scale{n}.skm-lib"
     shutil.rmtree(path, ignore_errors=True)
@@ -188,7 +226,13 @@ def run_scale(n: int, *, out: Path, motions: Path = DEFAULT_MOTIONS, repeats: in
         if not keep:
             shutil.rmtree(path, ignore_errors=True)
     result["targets"] = _verdicts(result)
-    return {k: round(v, 1) if isinstance(v, float) else v for k, v in result.items()}
+    result["load_avg_1min"] = [round(load_before, 1), round(os.getloadavg()[0], 1)]  # at start and end (2 cores)
+    result = {k: round(v, 1) if isinstance(v, float) else v for k, v in result.items()}
+    if record is not None and record.is_dir():
+        from skillmotion_bench.scale_record import record_result
+
+        record_result(result, record)
+    return result
 
 
 def _verdicts(r: dict[str, Any]) -> dict[str, str]:

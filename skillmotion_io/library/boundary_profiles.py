@@ -32,7 +32,7 @@ from skillmotion_io.motion.motion_state import CandidateProfile, candidate_profi
 
 __all__ = ["ProfileArray", "ProfileRecord", "ProfileStore", "append_profiles", "read_profiles"]
 
-CHUNK_ROWS = 4096
+CHUNK_ROWS = 1024  # appending one asset rewrites its chunk: 4,096 rows cost ~20 ms CPU a commit, 1,024 ~7
 DTYPE = np.dtype("<f8")
 
 
