@@ -11,11 +11,13 @@ import hashlib
 import os
 import platform
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from skillmotion_io.core.records import JsonRecord, codec
 
 # The distributions whose versions decide the figures: the simulator, the policy runtime, the arrays and the logs.
 STAMPED_DISTRIBUTIONS = ("numpy", "mujoco", "onnxruntime", "zarr", "mcap", "rerun-sdk", "torch")
@@ -23,7 +25,7 @@ LOCK_FILE = Path(__file__).resolve().parents[1] / "requirements" / "lock.txt"
 
 
 @dataclass(frozen=True, kw_only=True)
-class EnvironmentStamp:
+class EnvironmentStamp(JsonRecord, coerce=False):
     """The software and hardware a result was produced with."""
 
     python: str
@@ -31,13 +33,7 @@ class EnvironmentStamp:
     cpu: str
     cores: int
     lock_sha256: str | None  # of requirements/lock.txt (None: not run from a checkout holding it)
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        if not self.extra:
-            del d["extra"]
-        return d
+    extra: dict[str, Any] = field(default_factory=dict, metadata=codec(omit="empty"))
 
 
 def installed_version(dist: str) -> str | None:

@@ -25,8 +25,12 @@ from hypothesis import strategies as st
 from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
+from skillmotion_io.environment_stamp import EnvironmentStamp
+from skillmotion_io.exporters.base import ExportedFile
+from skillmotion_io.library.upgrade import UpgradeResult
 from skillmotion_io.model import boundary, composition, execution, semantic
 from skillmotion_io.spec_resources import validator
+from skillmotion_io.validation.explain import Explanation
 from skillmotion_runner import records as run_records
 from skillmotion_runner.routing import Switch
 
@@ -116,6 +120,7 @@ CONVERTED: tuple[type, ...] = (
     run_records.Segment, run_records.EpisodeHeader, run_records.Event, run_records.SegmentOutcome,
     run_records.EpisodeRecord, Switch,
     PlanStep, Plan,
+    EnvironmentStamp, ExportedFile, Explanation, UpgradeResult,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,

@@ -12,10 +12,11 @@ every export report, and left out.
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from skillmotion_io.core.errors import ConversionError, UsageError
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.model.asset import SkillAsset
 
 ENTRY_POINT_GROUP = "skillmotion.exporters"
@@ -28,19 +29,15 @@ COMMON_DROPS = ("labels and aliases", "provenance (a composed asset's segment ta
 
 
 @dataclass(frozen=True)
-class ExportedFile:
+class ExportedFile(JsonRecord, coerce=False):
     """What one asset became: the motion file, and any file written beside it."""
 
-    asset_id: str
+    asset_id: str = field(metadata=codec(key="id"))
     path: Path
-    format_id: str
+    format_id: str = field(metadata=codec(key="format"))
     fps: float
     frames: int
     extra_files: tuple[Path, ...] = ()
-
-    def to_dict(self) -> dict[str, object]:
-        return {"id": self.asset_id, "path": str(self.path), "format": self.format_id, "fps": self.fps,
-                "frames": self.frames, "extra_files": [str(p) for p in self.extra_files]}
 
 
 class MotionExporter(abc.ABC):

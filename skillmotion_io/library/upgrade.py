@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import fcntl
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from skillmotion_io.core.errors import LibraryError
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_io.library import snapshot
 from skillmotion_io.library.embodiment import shared_fields
 from skillmotion_io.library.legacy import INDEX_FILE, read_legacy
@@ -26,7 +27,7 @@ from skillmotion_io.library.table import metadata_sha256
 
 
 @dataclass
-class UpgradeResult:
+class UpgradeResult(JsonRecord, coerce=False):
     library: str
     format_before: str
     format_after: str
@@ -35,9 +36,6 @@ class UpgradeResult:
     index_bytes_before: int
     index_bytes_after: int
     seconds: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 def _index_bytes(path: Path) -> int:

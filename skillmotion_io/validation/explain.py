@@ -4,10 +4,11 @@ sections it cites), so that ``skillmotion validate --explain CODE`` can never dr
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 from skillmotion_io.core.errors import UsageError
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_spec import SPEC_DIR
 
 LAYER_NUMBERS = {"container": 1, "schema": 2, "version": 2, "arrays": 3, "embodiment": 4, "consistency": 5,
@@ -16,22 +17,25 @@ _ROW = re.compile(r"^\| `(SKM\d{3})` \| (\w+) \| (\w+) \| ([\d., ]+) \| (.+) \|$
 _HEADING = re.compile(r"^(#{2,3}) (\d+(?:\.\d+)?)\.? (.+)$", re.M)
 
 
+def _sections_out(sections: tuple[tuple[str, str], ...]) -> list[dict[str, str]]:
+    return [{"number": n, "title": t} for n, t in sections]
+
+
+def _sections_in(sections: list[dict[str, str]]) -> tuple[tuple[str, str], ...]:
+    return tuple((s["number"], s["title"]) for s in sections)
+
+
 @dataclass(frozen=True, kw_only=True)
-class Explanation:
+class Explanation(JsonRecord, coerce=False):
     code: str
     severity: str
     layer: str
     layer_number: int | None  # None: not a validation layer (library lookups)
     meaning: str
-    sections: tuple[tuple[str, str], ...]  # (number, title) of each section the table cites
+    # (number, title) of each section the table cites, written as {number, title}
+    sections: tuple[tuple[str, str], ...] = field(metadata=codec(encode=_sections_out, decode=_sections_in))
     rules: tuple[str, ...]  # the paragraphs and list items of those sections that name the code
     precedence: tuple[str, ...]  # the rules of section 11.1 that name it: which code wins where two apply
-
-    def to_dict(self) -> dict[str, object]:
-        return {"code": self.code, "severity": self.severity, "layer": self.layer,
-                "layer_number": self.layer_number, "meaning": self.meaning,
-                "sections": [{"number": n, "title": t} for n, t in self.sections], "rules": list(self.rules),
-                "precedence": list(self.precedence)}
 
 
 @cache
