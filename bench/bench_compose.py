@@ -10,8 +10,8 @@ Printed per size: the whole composition from disk (open the library, plan, scree
 candidates from their boundary profiles, read the clips spliced, compose, validate), each
 repeat with a fresh library and fresh clips (imports and the robot model loaded beforehand),
 median of N; then, with the plan's clips in memory, planning and composing alone, best of N,
-and direct concatenation as the baseline. ``compose_speed_json()`` gives the two figures of
-record for ``skillmotion bench speed``.
+and direct concatenation as the baseline. ``measure_compose()`` gives the figures of record for
+``skillmotion bench speed``.
 """
 
 from __future__ import annotations
@@ -154,14 +154,6 @@ def measure_compose(n_assets: tuple[int, ...] = SIZES, *, motions: Path = DEFAUL
         return measure_compose(n_assets, repeats=repeats, libraries=build(motions, root, list(n_assets)))
     finally:
         shutil.rmtree(root, ignore_errors=True)
-
-
-def compose_speed_json(*, motions: Path = DEFAULT, repeats: int = 5) -> dict[str, float]:
-    """``{"ms_8_skills_500_assets_incl_load": ..., "ms_8_skills_3000_assets_incl_load": ...}`` (builds the two
-    libraries first: about a minute)."""
-    timing = measure_compose(SIZES, motions=motions, repeats=repeats)
-    return {"ms_8_skills_500_assets_incl_load": round(timing.ms_8_skills_500_assets_incl_load, 1),
-            "ms_8_skills_3000_assets_incl_load": round(timing.ms_8_skills_3000_assets_incl_load, 1)}
 
 
 def measure(path: Path, repeats: int) -> dict:

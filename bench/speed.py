@@ -2,7 +2,8 @@
 
     {"runner": {"bare_us_per_step", "rtf_ratio_logging", "logging_overhead",
                 "batch_throughput_ratio_1core", "batch_throughput_ratio_2cores", "details"},
-     "compose": {"ms_8_skills_500_assets_incl_load", "ms_8_skills_3000_assets_incl_load"},
+     "compose": {"ms_8_skills_500_assets_incl_load", "ms_8_skills_3000_assets_incl_load", "sizes",
+                 "at_scale": {N: {"compose_ms", "open_ms", "add_1_ms", "peak_rss_mib", ...}}},
      "gate": {"assets", "s", "speedup_vs_sequential", "same_evidence"}}
 
 runner (``bench/bench_runner.py`` measures): the core loop's microseconds per control step on
@@ -11,7 +12,9 @@ against itself without logging (overhead); a batch of 16 walks (``skillmotion_ru
 seconds per CPU second on one core, and per wall second on two cores (two physics threads or two
 processes of 8, whichever is faster), each over
 the core loop's simulated seconds per CPU second on one core (targets 1.5 and 2.5). Best of
-``--repeats``. compose: ``bench/bench_compose.py``'s function. gate: the TWIST2 trackability
+``--repeats``. compose: ``bench/bench_compose.py``'s measurement at 500 and 3,000 assets, with the
+figures ``skillmotion bench scale`` recorded at every size (``at_scale``, read from
+``bench/results/scale.json``, each with the time it was measured). gate: the TWIST2 trackability
 check over the pieces of ``--gate-files`` clips drawn (seeded) from the motion data and
 segmented into 3-8 s pieces, one batch (``check_many``) against one asset at a time.
 Figures vary with the machine's load: they are measurements, not assertions.
@@ -141,14 +144,31 @@ def measure_gate(*, motions: Path = br.DEFAULT_MOTIONS, n_files: int = 3, tracke
 
 
 def measure_compose(*, motions: Path, quick: bool) -> dict[str, Any]:
-    try:
-        from skillmotion_bench.bench_compose import compose_speed_json
-    except ImportError as exc:
-        return {"ms_8_skills_500_assets_incl_load": None, "ms_8_skills_3000_assets_incl_load": None,
-                "missing": f"bench/bench_compose.py has no compose_speed_json ({exc})"}
-    return compose_speed_json(motions=motions, repeats=1 if quick else 5)
+    """The 8-skill composition from disk at 500 and 3,000 assets, measured now (``bench_compose``: the two
+    figures of record, then each size's parts), and the figures ``bench scale`` recorded at every size it ran
+    (``bench/results/scale.json``: not measured by this run, which says when they were)."""
+    from skillmotion_bench.bench_compose import SIZES
+    from skillmotion_bench.bench_compose import measure_compose as compose_timing
+
+    timing = compose_timing(SIZES, motions=motions, repeats=1 if quick else 5)
+    return {**timing.to_dict(), "at_scale": recorded_scale()}
 
 
+SCALE_FIGURES = ("compose_ms", "compose_cpu_ms", "compose_again_ms", "open_ms", "ls_select_ms", "add_1_ms",
+                 "add_1_cpu_ms", "add_1000_ms", "peak_rss_mib", "index_bytes", "build_s", "measured", "targets")
+
+
+SCALE_JSON = Path(__file__).resolve().parent / "results" / "scale.json"
+
+
+def recorded_scale(path: Path = SCALE_JSON) -> dict[str, Any]:
+    """Per library size, what ``skillmotion bench scale --assets N`` last recorded (empty when it never ran)."""
+    import json
+
+    if not path.is_file():
+        return {}
+    sizes = json.loads(path.read_text()).get("sizes", {})
+    return {n: {k: r[k] for k in SCALE_FIGURES if k in r} for n, r in sizes.items()}
 
 
 def skipped(part: str) -> dict[str, Any]:
@@ -184,10 +204,13 @@ def summary(speed: dict[str, Any]) -> str:
     for part, values in speed.items():
         lines.append(f"  {part}:")
         for k, v in values.items():
-            if k != "details":
+            if not isinstance(v, (dict, list)):
                 lines.append(f"    {k:<36} {v:.3f}" if isinstance(v, float) else f"    {k:<36} {v}")
+        for n, r in values.get("at_scale", {}).items():
+            lines.append(f"    at {int(n):,} assets (recorded {r.get('measured', '?')[:10]}): compose 8 skills "
+                         f"{r.get('compose_ms')} ms, open {r.get('open_ms')} ms, add 1 {r.get('add_1_ms')} ms")
     return "\n".join(lines)
 
 
-__all__ = ["GateSpeed", "RunnerSpeed", "measure_compose", "measure_gate", "measure_runner",
+__all__ = ["GateSpeed", "RunnerSpeed", "measure_compose", "measure_gate", "measure_runner", "recorded_scale",
            "run", "summary"]
