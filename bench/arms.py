@@ -2,13 +2,13 @@
 
 * ``routing``: CHOREO composing with ``RoutingConfig(trackers=ROUTING_TRACKERS)``: each skill goes to
   the tracker whose admission evidence for its asset is best, and the episode hands over between
-  trackers inside transitions (``skillmotion_runner.routing`` driven by ``skillmotion_runner.supervise``). The benchmark
+  trackers inside transitions (``skillmotion_runner.routing`` driven by ``skillmotion_runner.routed``). The benchmark
   library is gated with TWIST2 alone, so every asset carries TWIST2 evidence only; the others pay
   the missing-evidence penalty and TWIST2 wins every skill: on that library the arm is CHOREO with
   TWIST2 (no switch), and it separates from CHOREO only on a library built with several trackers
   (``skillmotion convert --check-tracking twist2,holosoma-wbt-ppo,holosoma-loco``).
 * ``recovery``: CHOREO's composition executed with a fall predictor watching every step; on a
-  prediction the tracker in control settles to a stand (``skillmotion_runner.settle``), and once stable the rest
+  prediction the tracker in control settles to a stand (``skillmotion_runner.recovery.controllers.settle``), and once stable the rest
   of the plan is composed again by CHOREO from the measured state (``skillmotion.library_replanner.LibraryReplanner`` on the same library)
   and the episode goes on (or, when the robot is stable near the interrupted reference, its tracker resumes it
   without a replan). Every prediction takes over (``RecoveryPolicy``'s default).
@@ -43,13 +43,16 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
     """One episode of arm ``variant`` on the composed ``asset``: the episode record (a dict) with the
     supervisor's ``routing`` or ``recovery`` part; SKM803 (a tracker that cannot be made) as ``error``.
     ``policy``: the recovery arm's ``RecoveryPolicy`` (default: the supervisor's; the study
-    ``bench/studies/recovery_trial.py`` gives others); ``make_predictor``: makes the fall predictor instead (``skillmotion_runner.supervise.run_supervised``)."""
+    ``bench/studies/recovery_trial.py`` gives others); ``make_predictor``: makes the fall predictor instead (``skillmotion_runner.recovery.supervise.Supervisor``)."""
     from skillmotion.library_replanner import LibraryReplanner
-    from skillmotion_runner.fall_predict import FallPredictor
-    from skillmotion_runner.jobs import is_routed, recovery_tracker_for, tracker_for
+    from skillmotion_runner.jobs import is_routed, tracker_for
+    from skillmotion_runner.recovery.config import DEFAULT_POLICY
+    from skillmotion_runner.recovery.predict import FallPredictor
+    from skillmotion_runner.recovery.recover_jobs import recovery_tracker_for
+    from skillmotion_runner.recovery.supervise import Supervisor
     from skillmotion_runner.reference import Reference
+    from skillmotion_runner.routed import run_routed
     from skillmotion_runner.routing import RoutedTracker, RoutingError
-    from skillmotion_runner.supervise import DEFAULT_POLICY, run_supervised
 
     reference = Reference.of_asset(asset)
     plan = list(asset.semantic.provenance.composition.plan)
@@ -61,13 +64,13 @@ def run_arm(variant: str, asset: Any, source: Any, config: Any, episode_config: 
                                                          make=lambda n: tracker_for(n).fork())
             except RoutingError as exc:
                 return {"error": f"{exc.code} {exc.message}"}
-        return run_supervised(reference, runner_tracker, episode_config, plan=plan).to_dict()
+        return run_routed(reference, runner_tracker, episode_config).to_dict()
     policy = policy or DEFAULT_POLICY
     replanner = LibraryReplanner(source, config=config)
-    return run_supervised(reference, tracker_for(tracker).fork(), episode_config, policy=policy,
-                          replanner=replanner, plan=plan,
-                          recovery_tracker=recovery_tracker_for(policy.recovery.controller),
-                          make_predictor=make_predictor or FallPredictor).to_dict()
+    return Supervisor(reference, tracker_for(tracker).fork(), episode_config, policy=policy,
+                      replanner=replanner, plan=plan,
+                      recovery_tracker=recovery_tracker_for(policy.recovery.controller),
+                      make_predictor=make_predictor or FallPredictor).run().to_dict()
 
 
 def rescore(record: dict[str, Any], episode: dict[str, Any]) -> None:

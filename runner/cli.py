@@ -27,7 +27,7 @@ from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_runner.jobs import LOG_POLICIES, RunJob, run_jobs
 from skillmotion_runner.logs.mesh_detail import DEFAULT_MESHES, MESH_DETAILS
 from skillmotion_runner.perturb import PROFILES, perturbation_profile
-from skillmotion_runner.recovery import CONTROLLERS as RECOVERY_CONTROLLERS
+from skillmotion_runner.recovery.config import CONTROLLERS as RECOVERY_CONTROLLERS
 from skillmotion_runner.routing import RoutingError
 from skillmotion_runner.trackers import TRACKERS, is_spec_file
 
@@ -71,7 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="watch every step for a predicted fall; on one, a recovery controller takes over until the "
                         "robot is stable (--recovery-controller); then the tracker resumes the reference, or the "
                         "rest of the plan is composed again from the measured state (from the asset's library, or "
-                        "--library) and the episode goes on; the interrupted skill is retried once (skillmotion_runner.supervise)")
+                        "--library) and the episode goes on; the interrupted skill is retried once (skillmotion_runner.recovery)")
     p.add_argument("--recovery-controller", choices=RECOVERY_CONTROLLERS, default="tracker", metavar="CONTROLLER",
                    help="with --recover: 'tracker' (default) settles the tracker in control to a stand; 'loco' hands "
                         "the robot to holosoma LOCO; 'auto' chooses LOCO where the centre of mass drifts off faster "
@@ -249,6 +249,15 @@ def _fmt(x: Any, spec: str = ".3f") -> str:
     return "-" if x is None else format(x, spec)
 
 
+def _run_jobs_for(jobs: list[RunJob]) -> Any:
+    """What runs a worker's batch: the runner's ``run_jobs``, or with ``--recover`` the recovery package's."""
+    if any(job.recover for job in jobs):
+        from skillmotion_runner.recovery.recover_jobs import run_jobs as run_recovering_jobs
+
+        return run_recovering_jobs
+    return run_jobs
+
+
 def run(args: argparse.Namespace) -> int:
     jobs = _jobs(args)
     bar = tqdm(total=len(jobs), desc="running", unit="episode", file=sys.stderr,
@@ -260,7 +269,8 @@ def run(args: argparse.Namespace) -> int:
 
         # each worker runs a lockstep batch of jobs (skillmotion_runner.batch); the records in job order: the inputs' order,
         # each input once per tracker (a record's "source" names the file, or the library and id, it ran)
-        records = map_batched(run_jobs, jobs, executor, batch_size_for(len(jobs), executor, workers), on_done=done)
+        records = map_batched(_run_jobs_for(jobs), jobs, executor, batch_size_for(len(jobs), executor, workers),
+                              on_done=done)
     bar.close()
     if args.tracker is not None:  # an explicit --tracker that a segment table overrode: one line each
         for note in dict.fromkeys(r["tracker_note"] for r in records if r.get("tracker_note")):

@@ -133,8 +133,9 @@ class EpisodeMetrics:
                                       entry_safety=self.safety.entry(i) if self.safety else None))
         return tuple(out)
 
-    def finish(self, ep: Episode) -> EpisodeRecord:
-        """The episode's record; loggers are closed with it."""
+    def finish(self, ep: Episode, tracker: str | None = None) -> EpisodeRecord:
+        """The episode's record, naming ``tracker`` (default: the spec in control at the end; a routed
+        episode names the one it started with); loggers are closed with it."""
         wall = time.perf_counter() - self.started
         reference, fall, failure = self.reference, ep.fall, ep.failure
         steps_done = ep.k
@@ -143,8 +144,9 @@ class EpisodeMetrics:
         ran = np.array(self.errors)
         final_ref = reference.at(end_t)
         record = EpisodeRecord(
-            asset=reference.name, tracker=ep.spec.name, seed=ep.config.seed, success=fall is None and failure is None,
-            fall_time=fail_t, fall_cause=fall[1] if fall else failure, duration_s=end_t,
+            asset=reference.name, tracker=tracker or ep.spec.name, seed=ep.config.seed,
+            success=fall is None and failure is None, fall_time=fail_t, fall_cause=fall[1] if fall else failure,
+            duration_s=end_t,
             reference_duration_s=reference.duration_s,
             mean_joint_error=float(ran.mean()) if steps_done else float("nan"),
             max_joint_error=float(ran.max()) if steps_done else float("nan"),

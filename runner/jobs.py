@@ -5,22 +5,30 @@ policy; the worker loads everything itself. A worker is handed a list of jobs
 (``run_jobs``) and runs them as lockstep batches (``skillmotion_runner.batch``), so the shared
 executor (local processes or Dask) distributes batches. Results are plain dicts (the
 episode record), so they cross process and Dask boundaries unchanged.
+
+Jobs that cannot join a batch run one at a time: a routed composition on ``skillmotion_runner.routed``, and a
+job that recovers (``recover``) on the function ``run_jobs`` is given for it. The core does not import
+recovery: ``skillmotion_runner.recovery.recover_jobs.run_jobs`` is ``run_jobs`` with its supervisor.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from skillmotion_io.model import SkillAsset
-from skillmotion_runner.execute import EpisodeConfig
+from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.logs.base import EpisodeLogger
 from skillmotion_runner.records import EpisodeRecord
 from skillmotion_runner.reference import Reference
 from skillmotion_runner.trackers import Tracker, make_tracker
+
+if TYPE_CHECKING:
+    from skillmotion_runner.routed import Supervised
 
 LOG_POLICIES = ("all", "failures", "none")
 
@@ -39,9 +47,12 @@ class RunJob:
     rrd: str | None = None  # explicit output files (single runs)
     mcap: str | None = None
     meshes: str = "simplified"  # the .rrd's robot: full | simplified | none (skillmotion_runner.logs.rerun_meshes.MESH_DETAILS)
-    recover: bool = False  # watch for falls, recover and replan (skillmotion_runner.supervise)
+    recover: bool = False  # watch for falls, recover and replan (skillmotion_runner.recovery.recover_jobs)
     recover_with: str = "tracker"  # the recovery controller (RecoveryConfig.controller): tracker, loco or auto
     replan_library: str | None = None  # the library the replanner composes from (default: ``library``)
+
+
+Recover = Callable[[SkillAsset, RunJob], dict[str, Any]]  # runs one recovering job: its record
 
 
 def safe_name(text: str) -> str:
@@ -55,14 +66,6 @@ def tracker_for(name: str, policy_path: str | None = None) -> Tracker:
     return make_tracker(name, Path(policy_path) if policy_path else None)
 
 
-def recovery_tracker_for(controller: str) -> Tracker | None:
-    """The LOCO tracker a recovery controller (``RecoveryConfig.controller``) may hand the robot to, this
-    process's one forked for the episode; None for settling, which keeps the tracker in control."""
-    from skillmotion_runner.recovery import RECOVERY_TRACKER
-
-    return None if controller == "tracker" else tracker_for(RECOVERY_TRACKER).fork()
-
-
 def load_job_asset(job: RunJob) -> SkillAsset:
     from skillmotion_io.io import read_asset
     from skillmotion_io.library.store import Library
@@ -73,7 +76,7 @@ def load_job_asset(job: RunJob) -> SkillAsset:
     return read_asset(Path(job.asset))
 
 
-def _log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
+def log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
     if job.log == "none" and not (job.rrd or job.mcap):
         return None, None
     tracker = Path(job.tracker).stem if job.tracker.endswith(".json") else job.tracker
@@ -84,7 +87,8 @@ def _log_paths(job: RunJob, asset_id: str) -> tuple[Path | None, Path | None]:
     return rrd, mcap
 
 
-def _load_error(job: RunJob, exc: Any) -> dict[str, Any]:
+def load_error(job: RunJob, exc: Any) -> dict[str, Any]:
+    """The record of a job that could not start (its asset, or a tracker it names): the error's code and text."""
     return {"asset": job.asset, "tracker": job.tracker, "seed": job.seed, "success": False, "fall_time": None,
             "mean_joint_error": None, "error": f"{exc.code} {exc.message}"}
 
@@ -94,9 +98,10 @@ def run_job(job: RunJob) -> dict[str, Any]:
     return run_jobs([job])[0]
 
 
-def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1) -> list[dict[str, Any]]:
+def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1,
+             recover: Recover | None = None) -> list[dict[str, Any]]:
     """Run many jobs in this process, in lockstep batches per tracker (``skillmotion_runner.batch``); results in job
-    order. Never raises for a bad asset (its record says what went wrong)."""
+    order; ``recover`` runs the jobs that recover. Never raises for a bad asset (its record says what went wrong)."""
     from skillmotion_io.core.errors import SkillMotionError
 
     out: list[dict[str, Any] | None] = [None] * len(jobs)
@@ -105,8 +110,9 @@ def run_jobs(jobs: list[RunJob], *, slots: int | None = None, threads: int = 1) 
         try:
             assets[i] = load_job_asset(job)
         except SkillMotionError as exc:
-            out[i] = _load_error(job, exc)
-    for i, record in zip(assets, run_assets([(assets[i], jobs[i]) for i in assets], slots=slots, threads=threads)):
+            out[i] = load_error(job, exc)
+    for i, record in zip(assets, run_assets([(assets[i], jobs[i]) for i in assets], slots=slots, threads=threads,
+                                            recover=recover)):
         out[i] = record
     return [_with_source(r, job, assets.get(i)) for i, (r, job) in enumerate(zip(out, jobs)) if r is not None]
 
@@ -127,9 +133,10 @@ def run_asset(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
     return run_assets([(asset, job)])[0]
 
 
-def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = None,
-               threads: int = 1) -> list[dict[str, Any]]:
-    """``run_asset`` for many (asset, job) pairs: the jobs of each tracker run as one lockstep batch."""
+def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = None, threads: int = 1,
+               recover: Recover | None = None) -> list[dict[str, Any]]:
+    """``run_asset`` for many (asset, job) pairs: the jobs of each tracker run as one lockstep batch, routed
+    ones one at a time, and recovering ones through ``recover``."""
     from skillmotion_runner.batch import DEFAULT_SLOTS, run_episodes
 
     items = list(items)  # the jobs as run (a segment table's tracker replaces the job's)
@@ -143,8 +150,13 @@ def run_assets(items: list[tuple[SkillAsset, RunJob]], *, slots: int | None = No
                         f"{job.tracker} (--tracker applies to segments that name none)")
             job = replace(job, tracker=named, policy_path=None)
             items[i] = (asset, job)
-        if job.recover or is_routed(asset, job.tracker):  # one at a time, on the supervisor (skillmotion_runner.supervise)
-            out[i] = _supervised(asset, job)
+        if job.recover:  # one at a time, supervised
+            if recover is None:
+                raise ValueError("a job that recovers runs through skillmotion_runner.recovery.recover_jobs.run_jobs")
+            out[i] = recover(asset, job)
+            continue
+        if is_routed(asset, job.tracker):  # one at a time, handed over at the switches (skillmotion_runner.routed)
+            out[i] = _routed(asset, job)
             continue
         groups.setdefault((job.tracker, job.policy_path), []).append(i)
     for (tracker, policy), idx in groups.items():
@@ -178,42 +190,43 @@ def is_routed(asset: SkillAsset, default: str) -> bool:
     return named is not None and len({n or default for n in named}) > 1
 
 
-@lru_cache(maxsize=2)
-def replanner_for(library: str) -> Any:
-    """One replanner per process and library (its skill source is loaded once)."""
-    from skillmotion_runner.supervise import load_replanner
-
-    return load_replanner(library)
-
-
-def _supervised(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
-    """A routed or recovering episode (``skillmotion_runner.supervise``); a tracker a segment names that cannot be
-    made is the record's SKM803 error, like a bad asset's."""
-    from skillmotion_io.core.errors import SkillMotionError
+def episode_tracker(asset: SkillAsset, job: RunJob, reference: Reference) -> Tracker:
+    """The tracker of a job run one at a time: ``job``'s, or routed between the trackers ``asset``'s segments
+    name, each this process's one forked (SKM803, ``RoutingError``, when one cannot be made)."""
     from skillmotion_runner.routing import RoutedTracker
-    from skillmotion_runner.supervise import DEFAULT_POLICY, run_supervised
+
+    tracker: Tracker = tracker_for(job.tracker, job.policy_path)
+    if is_routed(asset, job.tracker):
+        tracker = RoutedTracker.for_asset(asset, reference, default=job.tracker,
+                                          make=lambda n: tracker_for(n, job.policy_path if n == job.tracker
+                                                                      else None).fork())
+    return tracker
+
+
+def job_config(job: RunJob) -> EpisodeConfig:
+    """The episode settings ``job`` asks for."""
+    return EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
+
+
+def _routed(asset: SkillAsset, job: RunJob) -> dict[str, Any]:
+    """A routed episode (``skillmotion_runner.routed``); a tracker a segment names that cannot be made is the
+    record's SKM803 error, like a bad asset's."""
+    from skillmotion_io.core.errors import SkillMotionError
+    from skillmotion_runner.routed import run_routed
 
     reference = Reference.of_asset(asset)
     try:
-        tracker: Tracker = tracker_for(job.tracker, job.policy_path)
-        if is_routed(asset, job.tracker):
-            tracker = RoutedTracker.for_asset(asset, reference, default=job.tracker,
-                                              make=lambda n: tracker_for(n, job.policy_path if n == job.tracker
-                                                                          else None).fork())
-        library = job.replan_library or job.library
-        replanner = replanner_for(library) if job.recover and library else None
+        tracker = episode_tracker(asset, job, reference)
     except SkillMotionError as exc:
-        return _load_error(job, exc)
-    comp = asset.semantic.provenance.composition
-    plan = list(comp.plan) if comp is not None else [asset.semantic.label]
-    rrd, mcap = _log_paths(job, asset.id)
-    config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
-    policy = replace(DEFAULT_POLICY, recovery=replace(DEFAULT_POLICY.recovery, controller=job.recover_with))
-    loco = recovery_tracker_for(job.recover_with) if job.recover else None
-    result = run_supervised(reference, tracker, config, _loggers(job, rrd, mcap),
-                            policy=policy if job.recover else None, replanner=replanner, plan=plan,
-                            recovery_tracker=loco)
-    out = _job_record(job, result.record, (rrd, mcap))
+        return load_error(job, exc)
+    rrd, mcap = log_paths(job, asset.id)
+    result = run_routed(reference, tracker, job_config(job), job_loggers(job, rrd, mcap))
+    return supervised_record(job, result, (rrd, mcap))
+
+
+def supervised_record(job: RunJob, result: Supervised, logs: tuple[Path | None, Path | None]) -> dict[str, Any]:
+    """The result of a job run one at a time: the episode record and the parts its driver added."""
+    out = _job_record(job, result.record, logs)
     extra = result.to_dict()
     out.update({k: extra[k] for k in ("routing", "recovery") if k in extra})
     return out
@@ -225,12 +238,13 @@ def _episode_job(asset: SkillAsset, job: RunJob) -> tuple[Any, tuple[Path | None
 
     from skillmotion_runner.batch import EpisodeJob
 
-    rrd, mcap = _log_paths(job, asset.id)
-    config = EpisodeConfig(seed=job.seed, joint_noise_rad=job.joint_noise_rad, perturb=job.perturb)
-    return EpisodeJob(Reference.of_asset(asset), config, make_loggers=partial(_loggers, job, rrd, mcap)), (rrd, mcap)
+    rrd, mcap = log_paths(job, asset.id)
+    return EpisodeJob(Reference.of_asset(asset), job_config(job), make_loggers=partial(job_loggers, job, rrd, mcap)), \
+        (rrd, mcap)
 
 
-def _loggers(job: RunJob, rrd: Path | None, mcap: Path | None) -> tuple[EpisodeLogger, ...]:
+def job_loggers(job: RunJob, rrd: Path | None, mcap: Path | None) -> tuple[EpisodeLogger, ...]:
+    """The loggers writing ``job``'s log files (their folders made)."""
     loggers: list[EpisodeLogger] = []
     if mcap is not None:
         from skillmotion_runner.logs.mcap_log import McapEpisodeLogger

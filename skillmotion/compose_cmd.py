@@ -97,7 +97,7 @@ def check_trackers(names: tuple[str, ...]) -> None:
 def run_tracker(asset: SkillAsset, default: str) -> str:
     """The tracker ``--run`` is given: the one the segment table runs it with (``skillmotion_runner.jobs.table_tracker``;
     segments naming none run ``default``), else ``default``. A
-    composition routed between several trackers runs routed (``skillmotion_runner.supervise``: each segment by the
+    composition routed between several trackers runs routed (``skillmotion_runner.routed``: each segment by the
     tracker it names, handed over inside transitions; segments naming none by ``default``)."""
     from skillmotion_runner.jobs import table_tracker
 

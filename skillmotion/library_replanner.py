@@ -1,7 +1,7 @@
 """The runner's ``Replanner`` implemented with the composer: the rest of a plan from a measured state.
 
 The runner does not import the composer (nor the composer the runner): an episode that
-recovered from a predicted fall is handed a ``skillmotion_runner.recovery.Replanner``, and this adapter,
+recovered from a predicted fall is handed a ``skillmotion_runner.recovery.state.Replanner``, and this adapter,
 in the application layer, turns the runner's measured state into the composer's start state
 and the composed remainder into the runner's reference.
 """
@@ -18,7 +18,7 @@ from skillmotion_composer.api import Composed
 from skillmotion_composer.compose_from_state import StartState, replan_labels
 from skillmotion_composer.config import DEFAULT_CONFIG, ComposerConfig
 from skillmotion_composer.library_source import SkillSource
-from skillmotion_runner.recovery import MeasuredState
+from skillmotion_runner.recovery.state import MeasuredState
 from skillmotion_runner.reference import Reference
 
 

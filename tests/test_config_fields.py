@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from skillmotion_runner.fall_predict import PredictorConfig
-from skillmotion_runner.lookahead import LookaheadConfig
-from skillmotion_runner.recovery import RecoveryConfig
+from skillmotion_runner.recovery.config import LookaheadConfig, PredictorConfig, RecoveryConfig
 
 
 def test_config_documents_name_the_field_they_cannot_read():

@@ -13,23 +13,16 @@ from fall_prediction import Push, pushed_episode, summary
 from skillmotion_io import rotations
 from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_io.motion.standing import make_standing_asset
-from skillmotion_runner.fall_predict import (
-    DEFAULT_PREDICTOR,
-    Prediction,
-    PredictorConfig,
-    reference_feet_down,
-    tilt,
-)
 from skillmotion_runner.falls import PERSIST_STEPS
-from skillmotion_runner.recovery import (
+from skillmotion_runner.recovery.config import (
+    DEFAULT_PREDICTOR,
     DEFAULT_RECOVERY,
-    MeasuredState,
+    PredictorConfig,
     RecoveryConfig,
-    RecoveryController,
-    StepCommand,
-    measured_state,
-    standing_reference,
 )
+from skillmotion_runner.recovery.controllers.loco import RecoveryController, StepCommand, standing_reference
+from skillmotion_runner.recovery.predict import Prediction, reference_feet_down, tilt
+from skillmotion_runner.recovery.state import MeasuredState, measured_state
 from skillmotion_runner.reference import Reference
 from skillmotion_runner.routing import private_scene
 from skillmotion_runner.scene import build_scene
@@ -187,7 +180,7 @@ def test_measured_state_round_trips():
 
 def test_the_interrupted_skill_is_retried_once_then_skipped(wave):
     from skillmotion_runner.records import Segment
-    from skillmotion_runner.recovery import PlanProgress, current_skill
+    from skillmotion_runner.recovery.state import PlanProgress, current_skill
 
     n = wave.trajectory.num_frames
     segs = (Segment(name="wave", kind="skill", start_frame=0, end_frame=30),
@@ -222,11 +215,11 @@ def test_loco_warm_start_continues_from_a_hand_over():
 
 
 def test_recorded_signs_judged_again_warn_where_the_live_predictor_did(shared_motions, twist2_policy):
-    """Calibration judges recorded values again (skillmotion_runner.fall_predict.first_warning): under the live
+    """Calibration judges recorded values again (skillmotion_runner.recovery.predict.first_warning): under the live
     thresholds it warns at the step the predictor did; higher thresholds warn later or not at all."""
     from fall_calibration import scaled
 
-    from skillmotion_runner.fall_predict import first_warning
+    from skillmotion_runner.recovery.predict import first_warning
 
     ref = reference(shared_motions, WALK)
     ep = pushed_episode(ref, make_tracker("twist2"), Push(700.0, 0.0, 1.0, 0.2), with_series=True)
@@ -243,13 +236,8 @@ def test_a_confirmation_rule_takes_over_where_the_condition_agrees_or_the_predic
     """first_takeover on recorded values: a sign from step 2 on, the fall condition from step 9; the
     predictor alone takes over when the sign has persisted (step 6), the condition rule at step 9, a
     0.1 s hold at step 11; the rule round-trips, and a bad field is refused."""
-    from skillmotion_runner.fall_predict import (
-        DEFAULT_CONFIRM,
-        PREDICTOR_ONLY,
-        ConfirmRule,
-        first_takeover,
-        first_warning,
-    )
+    from skillmotion_runner.recovery.config import DEFAULT_CONFIRM, PREDICTOR_ONLY, ConfirmRule
+    from skillmotion_runner.recovery.predict import first_takeover, first_warning
 
     calm = {"height_drop_m": 0.0, "tilt_excess_rad": 0.0, "angmom": 0.0, "unsupported_s": 0.0}
     series = [dict(calm, angmom=20.0 if k >= 2 else 0.0, condition=float(k >= 9)) for k in range(20)]

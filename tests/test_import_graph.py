@@ -321,6 +321,49 @@ def test_layers_import_only_downwards():
     assert not lines, "layering violations:\n" + "\n".join(sorted(lines))
 
 
+RECOVERY = "skillmotion_runner.recovery"
+RUNNER_FRONT_ENDS = {"skillmotion_runner.cli"}  # offers --recover: hands recovering jobs to the recovery package
+
+
+def _reachable(start: str, edges: dict[str, set[str]]) -> dict[str, str]:
+    """Every module ``start`` imports, directly or through others, each with the module it was reached from."""
+    came: dict[str, str] = {}
+    frontier = [start]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            for w in sorted(edges.get(v, ())):
+                if w not in came and w != start:
+                    came[w] = v
+                    nxt.append(w)
+        frontier = nxt
+    return came
+
+
+def test_the_runner_core_never_imports_recovery():
+    """Stepping, trackers, falls, logs, jobs, batch, execute, routing and the rest of the runner's core run
+    routed and plain episodes without the recovery package: none of them reaches it by any chain of
+    imports, at any level (module, function, TYPE_CHECKING). Only the command line offers ``--recover``."""
+    edges: dict[str, set[str]] = {}
+    for imp in imports():
+        edges.setdefault(imp.module, set()).add(imp.target)
+    core = sorted(m for m in modules() if m.startswith("skillmotion_runner") and not m.startswith(RECOVERY)
+                  and m not in RUNNER_FRONT_ENDS)
+    for name in ("stepping", "falls", "jobs", "batch", "execute", "routing", "routed", "trackers", "logs"):
+        assert f"skillmotion_runner.{name}" in core, name
+    bad = []
+    for module in core:
+        came = _reachable(module, edges)
+        for target in sorted(t for t in came if t == RECOVERY or t.startswith(RECOVERY + ".")):
+            chain = [target]
+            while chain[-1] != module:
+                chain.append(came[chain[-1]])
+            bad.append(" -> ".join(reversed(chain)))
+            break
+    assert not bad, "the runner's core reaches the recovery package:\n" + "\n".join(bad)
+    assert any(i.module == "skillmotion_runner.cli" and i.target.startswith(RECOVERY) for i in imports())
+
+
 def _imported(prefix: str, *, module_level_only: bool = False) -> dict[str, set[str]]:
     out: dict[str, set[str]] = {}
     for imp in imports():

@@ -1,4 +1,4 @@
-"""The look-ahead (skillmotion_runner.lookahead): a clone of TWIST2 rolled forward on the nominal model reproduces the
+"""The look-ahead (skillmotion_runner.recovery.predict.look_ahead): a clone of TWIST2 rolled forward on the nominal model reproduces the
 episode it was cloned from, leaves that episode untouched, foresees the fall of a shoved walk, and, in a
 supervised episode, confirms the takeover it precedes."""
 
@@ -7,15 +7,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import skillmotion_runner.lookahead as lookahead_module
+import skillmotion_runner.recovery.predict as lookahead_module
 from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import advance, run_episode
 from skillmotion_runner.jobs import tracker_for
-from skillmotion_runner.lookahead import LookaheadConfig, look_ahead
+from skillmotion_runner.recovery.config import LookaheadConfig, RecoveryPolicy
+from skillmotion_runner.recovery.predict import look_ahead
+from skillmotion_runner.recovery.supervise import Supervisor
 from skillmotion_runner.reference import Reference
 from skillmotion_runner.stepping import Episode
-from skillmotion_runner.supervise import RecoveryPolicy, run_supervised
 
 WALK = "gmt/motions/walk_stand.pkl"
 
@@ -66,7 +67,7 @@ def test_a_rollout_foresees_the_fall_of_a_shoved_walk(walk):
 def test_a_supervised_shove_is_taken_over_once_a_look_ahead_confirms_it(walk):
     policy = RecoveryPolicy(lookahead=LookaheadConfig(horizon_s=1.0))
     assert RecoveryPolicy.from_dict(policy.to_dict()) == policy
-    out = run_supervised(walk, tracker_for("twist2").fork(), EpisodeConfig(perturb="shove"), policy=policy)
+    out = Supervisor(walk, tracker_for("twist2").fork(), EpisodeConfig(perturb="shove"), policy=policy).run()
     c = out.recovery
     assert c is not None and c["lookaheads"] >= 1 and c["takeovers"] == 1
     assert "look-ahead:" in c["recoveries"][0]["predicted"]["cause"]

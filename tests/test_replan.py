@@ -77,7 +77,8 @@ def test_bad_replans_are_refused_with_the_field_named(source):
 def test_the_adapter_replans_from_a_recovered_robot(library, twist2_policy):
     """A real state: a standing robot under LOCO, handed back; the runner gets a Reference."""
     from skillmotion.library_replanner import LibraryReplanner
-    from skillmotion_runner.recovery import RecoveryController, Replanner
+    from skillmotion_runner.recovery.controllers.loco import RecoveryController
+    from skillmotion_runner.recovery.state import Replanner
     from skillmotion_runner.reference import Reference
     from skillmotion_runner.routing import private_scene
     from skillmotion_runner.stepping import initial_state
@@ -122,7 +123,7 @@ def test_a_retried_skill_avoids_the_asset_the_robot_fell_in_while_the_label_has_
 
 
 def test_the_interrupted_asset_and_the_spent_retry_are_read_from_the_reference(source):
-    from skillmotion_runner.recovery import PlanProgress, interrupted_asset
+    from skillmotion_runner.recovery.state import PlanProgress, interrupted_asset
     from skillmotion_runner.reference import Reference
 
     composed = replan_labels(["walk", "squat"], source, mid_walk_state(source))

@@ -345,7 +345,7 @@ def test_a_hand_over_keeps_the_drawn_motor_strength_and_saturation_follows_the_s
 
 
 def test_a_recovery_takeover_and_hand_back_keep_the_drawn_motor_strength():
-    from skillmotion_runner.recovery import RecoveryController
+    from skillmotion_runner.recovery.controllers.loco import RecoveryController
     from skillmotion_runner.stepping import initial_state
 
     wbt = make_tracker("holosoma-wbt-ppo").spec

@@ -1,5 +1,5 @@
-"""Settling recovery (skillmotion_runner.settle): the settle reference, the standing height from the model, and TWIST2
-itself bringing a moving robot to a stand in MuJoCo."""
+"""Settling recovery (skillmotion_runner.recovery.controllers.settle): the settle reference, the standing height
+from the model, and TWIST2 itself bringing a moving robot to a stand in MuJoCo."""
 
 from __future__ import annotations
 
@@ -10,19 +10,21 @@ import pytest
 from skillmotion_io.ingest.convert_job import SourceFile, convert_file
 from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import advance
-from skillmotion_runner.fall_predict import judge
 from skillmotion_runner.jobs import tracker_for
-from skillmotion_runner.recovery import RecoveryConfig, RecoveryController, measured_state
-from skillmotion_runner.reference import Reference
-from skillmotion_runner.scene import build_scene
-from skillmotion_runner.settle import (
-    ChoosingController,
+from skillmotion_runner.recovery.config import RecoveryConfig
+from skillmotion_runner.recovery.controllers import make_controller
+from skillmotion_runner.recovery.controllers.auto import ChoosingController
+from skillmotion_runner.recovery.controllers.loco import RecoveryController
+from skillmotion_runner.recovery.controllers.settle import (
     SettleController,
     SettleReference,
-    make_controller,
     smoothstep5,
     standing_height,
 )
+from skillmotion_runner.recovery.predict import judge
+from skillmotion_runner.recovery.state import measured_state
+from skillmotion_runner.reference import Reference
+from skillmotion_runner.scene import build_scene
 from skillmotion_runner.stepping import Episode
 from skillmotion_runner.trackers.twist2 import TWIST2_SPEC
 
@@ -114,7 +116,7 @@ def test_the_controllers_by_name_and_the_auto_choice_by_drift():
 def test_a_robot_more_upright_than_a_swinging_reference_or_hardly_rotating_is_no_angular_momentum_alarm():
     """The angular-momentum sign counts only when the robot itself rotates (``own_angmom_min``) and is
     tilted at least as far as the reference (``angmom_tilt_excess_min``)."""
-    from skillmotion_runner.fall_predict import DEFAULT_PREDICTOR as cfg
+    from skillmotion_runner.recovery.config import DEFAULT_PREDICTOR as cfg
 
     falling = {"height_drop_m": 0.0, "tilt_excess_rad": 0.05, "angmom": 9.0, "angmom_abs": 6.0, "unsupported_s": 0.0}
     assert judge(falling, cfg).startswith("angular momentum")

@@ -20,8 +20,6 @@ MAX_FUNCTION_LINES = 80
 MODULE_EXCEPTIONS: dict[str, str] = {}
 # "path:function" (a method as "path:Class.method") -> reason
 FUNCTION_EXCEPTIONS: dict[str, str] = {
-    "runner/supervise.py:run_supervised": "to split: recovery becomes its own package, with a Supervisor "
-                                          "holding one method per event",
     "skillmotion_io/validation/evidence_checks.py:_entry_findings": "to split: the validation package is "
                                                                     "being rewritten",
 }

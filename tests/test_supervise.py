@@ -1,4 +1,4 @@
-"""Supervised execution (skillmotion_runner.supervise) on real clips, real trackers and MuJoCo: a routed composition
+"""Supervised execution (skillmotion_runner.recovery.supervise) on real clips, real trackers and MuJoCo: a routed composition
 handing over between TWIST2 and holosoma WBT, and a pushed walk caught by LOCO and resumed by replanning."""
 
 from __future__ import annotations
@@ -24,9 +24,10 @@ from skillmotion_runner.episode_config import EpisodeConfig
 from skillmotion_runner.execute import run_episode
 from skillmotion_runner.jobs import RunJob, run_jobs, tracker_for
 from skillmotion_runner.logs.mcap_log import read_episode_mcap
-from skillmotion_runner.recovery import RecoveryConfig
+from skillmotion_runner.recovery import recover_jobs
+from skillmotion_runner.recovery.config import RecoveryConfig, RecoveryPolicy
+from skillmotion_runner.recovery.supervise import Supervisor
 from skillmotion_runner.reference import Reference
-from skillmotion_runner.supervise import RecoveryPolicy, run_supervised
 
 CLIPS = {"walk": "gmt/motions/walk_stand.pkl", "squat": "gmt/motions/squat.pkl"}
 WALK = "gmt/walk_stand.pkl"
@@ -100,8 +101,12 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
     for rec in (plain, via_jobs):
         rec.pop("wall_s"), rec.pop("logs", None)
     assert via_jobs == plain
-    # a recovering run that predicts nothing is the same episode, plus its (zero) counts
-    watched = run_jobs([RunJob(asset=WALK, library=str(library), seed=3, log="none", recover=True)])[0]
+    # a recovering run that predicts nothing is the same episode, plus its (zero) counts; the runner's own
+    # run_jobs hands recovering jobs to the recovery package's
+    recovering = [RunJob(asset=WALK, library=str(library), seed=3, log="none", recover=True)]
+    with pytest.raises(ValueError, match="recover_jobs"):
+        run_jobs(recovering)
+    watched = recover_jobs.run_jobs(recovering)[0]
     counts = watched.pop("recovery")
     watched.pop("wall_s"), watched.pop("logs"), watched.pop("source"), watched.pop("environment")
     assert (counts["predictions"], counts["takeovers"], counts["replans"]) == (0, 0, 0)
@@ -111,19 +116,19 @@ def test_without_recover_and_without_routing_the_record_is_the_plain_episodes(li
 @pytest.mark.slow
 def test_a_prediction_confirmed_by_the_fall_condition_takes_over_too_late(library):
     """The GMT walk, 250 N backwards for 0.2 s at 1 s (the 'shove' profile): TWIST2 alone falls. Under the
-    confirmation rule that waits for the fall condition (skillmotion_runner.fall_predict.ConfirmRule()) the predictions
+    confirmation rule that waits for the fall condition (skillmotion_runner.recovery.config.ConfirmRule()) the predictions
     of 1.5, 2.48 and 2.72 s take nothing over; LOCO takes over at 3.1 s, where the condition begins, and is
     too late: the reason the supervisor's default takes over at the first prediction."""
-    from skillmotion_runner.fall_predict import ConfirmRule
+    from skillmotion_runner.recovery.config import ConfirmRule
 
     with Library(library) as lib:
         asset = lib.get(WALK)
     alone = run_episode(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"))
     assert not alone.success and alone.fall_time is not None
     policy = RecoveryPolicy(confirm=ConfirmRule(), recovery=RecoveryConfig(controller="loco"))
-    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
-                         policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
-                         recovery_tracker=tracker_for("holosoma-loco").fork())
+    out = Supervisor(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                     policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                     recovery_tracker=tracker_for("holosoma-loco").fork()).run()
     rec, c = out.to_dict(), out.recovery
     assert c is not None
     assert c["takeovers"] == 1 and c["predictions"] == c["unconfirmed"] + 1 >= 2 and not rec["success"]
@@ -162,10 +167,10 @@ def test_a_pushed_walk_is_caught_replanned_and_completed_in_one_record(library, 
     with Library(library) as lib:
         asset = lib.get(WALK)
     mcap = tmp_path / "caught.mcap"
-    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
-                         (McapEpisodeLogger(mcap),), policy=RecoveryPolicy(recovery=LOCO),
-                         replanner=LibraryReplanner.from_library(library), plan=["walk"],
-                         recovery_tracker=tracker_for("holosoma-loco").fork())
+    out = Supervisor(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                     (McapEpisodeLogger(mcap),), policy=RecoveryPolicy(recovery=LOCO),
+                     replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                     recovery_tracker=tracker_for("holosoma-loco").fork()).run()
     rec, c = out.to_dict(), out.recovery
     assert c is not None
     assert (c["predictions"], c["takeovers"], c["caught"], c["failed"], c["handbacks"], c["replans"]) == \
@@ -196,9 +201,9 @@ def test_a_stable_robot_near_the_reference_is_handed_back_without_a_replan(libra
     with Library(library) as lib:
         asset = lib.get(WALK)
     ref = Reference.of_asset(asset)
-    out = run_supervised(ref, tracker_for("twist2"), EpisodeConfig(perturb="shove"),
-                         policy=RecoveryPolicy(recovery=LOCO, handback_max_error_rad=0.3), replanner=None,
-                         plan=["walk"], recovery_tracker=tracker_for("holosoma-loco").fork())
+    out = Supervisor(ref, tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                     policy=RecoveryPolicy(recovery=LOCO, handback_max_error_rad=0.3), replanner=None,
+                     plan=["walk"], recovery_tracker=tracker_for("holosoma-loco").fork()).run()
     rec, c = out.record, out.recovery
     assert c is not None and (c["takeovers"], c["caught"], c["handbacks"], c["replans"]) == (1, 1, 1, 0)
     kinds = [e.kind for e in rec.events if e.kind not in ("seam", "segment_start")]
@@ -216,9 +221,9 @@ def test_a_recovery_that_does_not_become_stable_is_a_failure_with_its_reason(lib
     with Library(library) as lib:
         asset = lib.get(WALK)
     policy = RecoveryPolicy(recovery=replace(LOCO, timeout_s=0.4))  # too short to settle after the shove
-    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
-                         policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
-                         recovery_tracker=tracker_for("holosoma-loco").fork())
+    out = Supervisor(Reference.of_asset(asset), tracker_for("twist2"), EpisodeConfig(perturb="shove"),
+                     policy=policy, replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                     recovery_tracker=tracker_for("holosoma-loco").fork()).run()
     rec, c = out.record, out.recovery
     assert c is not None and (c["takeovers"], c["caught"], c["failed"], c["replans"]) == (1, 0, 1, 0)
     assert not rec.success and rec.fall_cause == "recovery failed: not stable within 0.4 s"
@@ -292,7 +297,7 @@ def test_after_a_replan_each_remaining_skill_keeps_its_tracker_by_plan_index(lib
     """walk (TWIST2) then squat (holosoma WBT): a remainder replanned from a standing state routes by plan
     index: from the walk, the walk to TWIST2 and its transition and the squat to WBT, with one hand-over;
     from the squat, every segment to WBT and no hand-over; the original table's tracker instances."""
-    from skillmotion_runner.recovery import measured_state
+    from skillmotion_runner.recovery.state import measured_state
     from skillmotion_runner.routing import RoutedTracker, private_scene
     from skillmotion_runner.stepping import initial_state
 
@@ -328,16 +333,16 @@ def test_a_scheduled_takeover_on_a_calm_walk_settles_replans_and_completes(libra
 
     with Library(library) as lib:
         asset = lib.get(WALK)
-    out = run_supervised(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
-                         policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"],
-                         make_predictor=partial(ScheduledPredictor, at=1.0))
+    out = Supervisor(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
+                     policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"],
+                     make_predictor=partial(ScheduledPredictor, at=1.0)).run()
     rec, c = out.record, out.recovery
     assert c is not None and (c["predictions"], c["takeovers"], c["caught"], c["replans"]) == (1, 1, 1, 1)
     assert c["recoveries"][0]["takeover_s"] == pytest.approx(1.0, abs=0.021)
     assert c["recoveries"][0]["predicted"]["cause"] == "scheduled takeover at 1.00 s"
     assert rec.success and c["plan_completed"] == [True]
-    plain = run_supervised(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
-                           policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"])
+    plain = Supervisor(Reference.of_asset(asset), tracker_for("twist2").fork(), EpisodeConfig(),
+                       policy=RecoveryPolicy(), replanner=LibraryReplanner.from_library(library), plan=["walk"]).run()
     assert plain.recovery is not None and plain.recovery["takeovers"] == 0  # the default predictor: no alarm
 
 

@@ -7,9 +7,9 @@ TWIST2 under a perturbation profile (default the benchmark's ``push``) through t
 the predictor's values recorded every step. Tasks split by a hash of their id into a calibration
 half and a held-out half; the benchmark's ``--budget small`` tasks are always held out. Each
 candidate (the default thresholds with the rotation and tilt signs scaled by a factor) is judged
-again on the recorded values (``skillmotion_runner.fall_predict.first_warning``); the chosen one is the
+again on the recorded values (``skillmotion_runner.recovery.predict.first_warning``); the chosen one is the
 smallest factor with no warning on a completed calibration run. The fall condition of
-``skillmotion_runner.falls`` is recorded too, so the confirmation rules (``skillmotion_runner.fall_predict.ConfirmRule``:
+``skillmotion_runner.falls`` is recorded too, so the confirmation rules (``skillmotion_runner.recovery.config.ConfirmRule``:
 the predictor alone, confirmed by the fall condition, confirmed by a hold time) are judged on the
 same runs (``first_takeover``). Prints one JSON document.
 
@@ -28,17 +28,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from skillmotion_runner.fall_predict import (
-    DEFAULT_PREDICTOR,
-    PREDICTOR_ONLY,
-    ConfirmRule,
-    FallPredictor,
-    PredictorConfig,
-    first_takeover,
-    first_warning,
-    measure,
-)
 from skillmotion_runner.g1_constants import JOINT_NAMES
+from skillmotion_runner.recovery.config import DEFAULT_PREDICTOR, PREDICTOR_ONLY, ConfirmRule, PredictorConfig
+from skillmotion_runner.recovery.predict import FallPredictor, first_takeover, first_warning, measure
 
 LEG_JOINTS = [i for i, n in enumerate(JOINT_NAMES) if n.split("_")[1] in ("hip", "knee", "ankle")]  # hips, knees, ankles
 SCALED = ("tilt_excess_rad", "angmom", "joint_tilt_rad", "joint_angmom")  # the signs a dynamic skill raises

@@ -8,7 +8,7 @@ Replays plain CHOREO episodes of a ``bench long-horizon`` records file (every fa
 thresholds scaled by each ``--scales`` factor (``fall_calibration.scaled``: smaller warns
 earlier). Per factor: the falls warned at least ``--lead`` seconds before their fall condition
 began (the fall time a record gives; the persistent rule declares the fall 0.5 s later): the lead
-the caught sim2real falls had (``skillmotion_runner.settle``); the falls warned at all; and
+the caught sim2real falls had (``skillmotion_runner.recovery.controllers.settle``); the falls warned at all; and
 the completed episodes warned (false alarms). Recovery can only save the first kind and pays for
 every false alarm, so this is the frontier any threshold choice of these signs sits on.
 """
@@ -39,7 +39,8 @@ def frontier(runs: list[dict[str, Any]], factors: list[float], lead_s: float, dt
     """Per threshold factor: falls warned ``lead_s`` early, falls warned, completed runs warned."""
     from fall_calibration import scaled
 
-    from skillmotion_runner.fall_predict import DEFAULT_PREDICTOR, first_warning
+    from skillmotion_runner.recovery.config import DEFAULT_PREDICTOR
+    from skillmotion_runner.recovery.predict import first_warning
 
     falls = [r for r in runs if not r["completed"]]
     done = [r for r in runs if r["completed"]]

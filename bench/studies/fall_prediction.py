@@ -5,12 +5,12 @@ For each episode the script records when the predictor first warned, when the pe
 rule's condition began (the episode record's fall time) and when the rule fired (25 steps later),
 and the largest value of each sign. Prints one JSON document.
 
-With ``--recover`` the recovery controller (``skillmotion_runner.recovery``) takes over at the first warning;
+With ``--recover`` the recovery controller (``skillmotion_runner.recovery.controllers``) takes over at the first warning;
 ``--recovery-config`` sets its options (a JSON object of ``RecoveryConfig`` fields, e.g.
 ``'{"strategy": "stand"}'``) and ``--summary`` prints, instead of the episodes, the catch rate
 (predicted falls that ended stable / predicted falls) overall and per push force; without ``--recover``
 it gives the lead time instead (persistent rule fired minus warning, over warned falls). ``--confirm`` (a JSON
-object of ``skillmotion_runner.fall_predict.ConfirmRule`` fields; default the predictor alone, ``{"by_condition":
+object of ``skillmotion_runner.recovery.config.ConfirmRule`` fields; default the predictor alone, ``{"by_condition":
 false, "hold_s": 0}``) says when a warning becomes a takeover: lead times are then the takeover's.
 
     python bench/studies/fall_prediction.py --clips twist2/example_motions/0807_yanjie_walk_008.pkl \
@@ -32,17 +32,16 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from skillmotion_runner.fall_predict import (
+from skillmotion_runner.falls import PERSIST_STEPS, FallDetector
+from skillmotion_runner.recovery.config import (
     DEFAULT_PREDICTOR,
     PREDICTOR_ONLY,
-    Confirmation,
     ConfirmRule,
-    FallPredictor,
     PredictorConfig,
-    measure,
+    RecoveryConfig,
 )
-from skillmotion_runner.falls import PERSIST_STEPS, FallDetector
-from skillmotion_runner.recovery import RecoveryConfig, RecoveryController
+from skillmotion_runner.recovery.controllers.loco import RecoveryController
+from skillmotion_runner.recovery.predict import Confirmation, FallPredictor, measure
 from skillmotion_runner.reference import Reference
 from skillmotion_runner.routing import private_scene
 from skillmotion_runner.scene import Scene, build_scene

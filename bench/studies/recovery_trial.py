@@ -35,7 +35,8 @@ from typing import Any
 from tqdm import tqdm
 
 from skillmotion_io.executor import make_executor, map_unordered
-from skillmotion_runner.fall_predict import FallPredictor, Prediction, PredictorConfig
+from skillmotion_runner.recovery.config import PredictorConfig
+from skillmotion_runner.recovery.predict import FallPredictor, Prediction
 
 
 def cases(records: Path, falls: int | None, completed: int, only: frozenset[str] = frozenset(),
@@ -60,10 +61,13 @@ def policy_for(controller: str, predictor: dict[str, Any] | None = None, confirm
                recovery: dict[str, Any] | None = None, lookahead: dict[str, Any] | None = None) -> Any:
     """The supervisor's default recovery policy with ``controller`` and these settings changed; ``ValueError``
     naming the field where one is unknown or out of range."""
-    from skillmotion_runner.fall_predict import ConfirmRule, PredictorConfig
-    from skillmotion_runner.lookahead import LookaheadConfig
-    from skillmotion_runner.recovery import RecoveryConfig
-    from skillmotion_runner.supervise import DEFAULT_POLICY
+    from skillmotion_runner.recovery.config import (
+        DEFAULT_POLICY,
+        ConfirmRule,
+        LookaheadConfig,
+        PredictorConfig,
+        RecoveryConfig,
+    )
 
     settings = RecoveryConfig.from_dict({**DEFAULT_POLICY.recovery.to_dict(), **(recovery or {}), "controller": controller})
     return replace(DEFAULT_POLICY, recovery=settings,
@@ -154,14 +158,14 @@ def main(argv: list[str] | None = None) -> int:
                     help="just these episodes (e.g. lh-5-006:1), falls and completed alike")
     ap.add_argument("--controllers", default="tracker,loco,auto", help="RecoveryConfig.controller values")
     ap.add_argument("--predictor", type=json.loads, default={}, metavar="JSON",
-                    help='predictor thresholds to change, e.g. \'{"tilt_excess_rad": 0.35}\' (skillmotion_runner.fall_predict)')
+                    help='predictor thresholds to change, e.g. \'{"tilt_excess_rad": 0.35}\' (skillmotion_runner.recovery.config.PredictorConfig)')
     ap.add_argument("--confirm", type=json.loads, default=None, metavar="JSON",
                     help='a confirmation rule instead of the default (every prediction takes over), e.g. '
-                         '\'{"by_condition": true, "hold_s": 0.1}\' (skillmotion_runner.fall_predict.ConfirmRule)')
+                         '\'{"by_condition": true, "hold_s": 0.1}\' (skillmotion_runner.recovery.config.ConfirmRule)')
     ap.add_argument("--recovery", type=json.loads, default={}, metavar="JSON",
-                    help='recovery settings to change, e.g. \'{"settle_s": 0.6}\' (skillmotion_runner.recovery.RecoveryConfig)')
+                    help='recovery settings to change, e.g. \'{"settle_s": 0.6}\' (skillmotion_runner.recovery.config.RecoveryConfig)')
     ap.add_argument("--lookahead", type=json.loads, default={}, metavar="JSON",
-                    help='look-ahead settings to change, e.g. \'{"horizon_s": 1.0}\' (skillmotion_runner.lookahead.LookaheadConfig)')
+                    help='look-ahead settings to change, e.g. \'{"horizon_s": 1.0}\' (skillmotion_runner.recovery.config.LookaheadConfig)')
     ap.add_argument("--lead", default="", metavar="S,...",
                     help="falls only: take over S seconds before the plain run's fall time instead of when predicted "
                          "(a bound on what any predictor gives the controller; module docstring)")

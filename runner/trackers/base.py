@@ -81,8 +81,8 @@ class Tracker(abc.ABC):
 
     def clone(self) -> Tracker:
         """A fork that also carries this one's per-episode state (history, last action, step count, nested
-        trackers): what a look-ahead (``skillmotion_runner.lookahead``) rolls forward without disturbing the original.
-        The policy itself stays shared; arrays, buffers and containers are copied."""
+        trackers): what a look-ahead (``skillmotion_runner.recovery.predict.look_ahead``) rolls forward without
+        disturbing the original. The policy itself stays shared; arrays, buffers and containers are copied."""
         twin = copy.copy(self)
         for name, value in vars(self).items():
             setattr(twin, name, _cloned(value))

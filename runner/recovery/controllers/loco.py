@@ -1,10 +1,10 @@
 """Executable recovery by holosoma LOCO: when a fall is predicted, LOCO takes over until the robot is stable.
 
-This is the ``"loco"`` controller of ``RecoveryConfig.controller``; the default, ``"tracker"``, keeps the
-tracker in control and settles it to a stand (``skillmotion_runner.settle``, which measured more catches). The
-stability rule, the measured state, the replanner interface and plan progress here serve both.
-LOCO is a velocity-command walking policy. Strategies
-(``RecoveryConfig.strategy``):
+This is the ``"loco"`` controller of ``RecoveryConfig.controller`` (``skillmotion_runner.recovery.config``,
+which holds the settings named here); the default, ``"tracker"``, keeps the tracker in control and settles
+it to a stand (``skillmotion_runner.recovery.controllers.settle``, which measured more catches). The
+stability rule here (``RecoveryController.judge``) serves both. LOCO is a velocity-command walking
+policy. Strategies (``RecoveryConfig.strategy``):
 
 * ``stand``: a zero command. LOCO then takes its standing branch (the gait phase held), so it
   balances in place but never steps: it catches little more than it would have survived anyway.
@@ -42,183 +42,32 @@ pelvis linear speed under ``max_lin_speed``, both feet on the floor, pelvis tilt
 ``max_tilt_rad`` and pelvis above ``min_pelvis_z``. Not stable within ``timeout_s``, or fallen
 by the persistent-fall rule (``skillmotion_runner.falls``, against a standing pelvis height), is a failed
 recovery. Once stable, the episode asks a ``Replanner`` for the rest of its plan, composed
-from the measured state (the application layer implements it with the composer).
+from the measured state (``skillmotion_runner.recovery.state``; the application layer implements it
+with the composer).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from skillmotion_io import rotations
 from skillmotion_io.motion.build import make_trajectory
-from skillmotion_runner.config_fields import convert_fields
-from skillmotion_runner.fall_predict import PELVIS_BODY, tilt
 from skillmotion_runner.falls import FallDetector
 from skillmotion_runner.g1_constants import JOINT_NAMES
+from skillmotion_runner.recovery.config import DEFAULT_RECOVERY, RECOVERY_TRACKER, RecoveryConfig
+from skillmotion_runner.recovery.predict import PELVIS_BODY, tilt
+from skillmotion_runner.recovery.state import MeasuredState, RecoveryStatus, measured_state
 from skillmotion_runner.reference import Reference, RefState
 from skillmotion_runner.routing import apply_spec
 from skillmotion_runner.scene import Scene, build_scene
 from skillmotion_runner.stepping import ContactClassifier, proprio_of, step_physics
 from skillmotion_runner.trackers.base import Proprio, Tracker, TrackerSpec
-from skillmotion_runner.trackers.holosoma import (
-    LOCO_COMMAND_LIMIT,
-    LOCO_STAND_EPS,
-    LOCO_START_PHASE,
-    HolosomaLocoTracker,
-)
+from skillmotion_runner.trackers.holosoma import LOCO_START_PHASE, HolosomaLocoTracker
 
-RECOVERY_TRACKER = "holosoma-loco"
 STANDING_PELVIS_Z = 0.75  # m: the pelvis height the fall rule judges a recovering robot against
-STRATEGIES = ("stand", "step")
-CONTROLLERS = ("tracker", "loco", "auto")  # who recovers: the tracker in control settling (skillmotion_runner.settle), or LOCO
-VELOCITY_SOURCES = ("com", "pelvis")
-WARM_STARTS = ("none", "target", "pose")
-PHASE_STARTS = ("fixed", "lead")
-
-
-@dataclass(frozen=True, kw_only=True)
-class RecoveryConfig:
-    """When a recovering robot counts as stable, how long it may take, and how LOCO is commanded
-    meanwhile (module docstring)."""
-
-    controller: str = "tracker"  # "tracker": the tracker in control settles to a stand (skillmotion_runner.settle); "loco"
-    settle_s: float = 0.8  # s, "tracker": the blend from the measured pose to the standing pose
-    step_above_m_s: float = 0.6  # "auto": LOCO where the centre of mass drifts faster than this beyond the reference
-    max_ang_speed: float = 0.5  # rad/s, pelvis
-    max_lin_speed: float = 0.2  # m/s, pelvis
-    max_tilt_rad: float = 0.2
-    min_pelvis_z: float = 0.6  # m
-    hold_s: float = 0.5
-    timeout_s: float = 5.0
-    strategy: str = "step"  # "stand": zero command; "step": walk along the measured velocity
-    velocity_source: str = "com"  # "com": centre of mass; "pelvis": the floating base
-    velocity_gain: float = 1.0  # command = gain x measured horizontal velocity (heading frame)
-    max_speed: float = float(np.hypot(*LOCO_COMMAND_LIMIT[:2]))  # m/s, the command's norm at most (then LOCO's clip)
-    yaw_gain: float = 1.0  # yaw-rate command = gain x measured yaw rate
-    max_yaw_rate: float = float(LOCO_COMMAND_LIMIT[2])  # rad/s
-    min_command: float = 0.1  # m/s or rad/s: a command below it is zero (LOCO stands under LOCO_STAND_EPS)
-    stand_s: float = 0.0  # zero command this long after the takeover, then the strategy's
-    filter_s: float = 0.1  # s, low-pass time constant of the measured velocities (0: none)
-    decay_s: float = 1.0  # s, the command fades by exp(-t / decay_s) once stepping began (0: never)
-    warm_start: str = "target"  # LOCO's last action at takeover: "none" (zero), "target" (the PD target then), "pose"
-    phase_start: str = "fixed"  # LOCO's gait phase when a walk starts: "fixed" (its own, right foot first) or
-    #                             "lead" (the foot on the side the body moves to first)
-    phase_advance_rad: float = 0.0  # added to the starting phase: the first swing comes sooner (period 1 s)
-
-    def __post_init__(self) -> None:
-        for name, allowed in (("controller", CONTROLLERS), ("strategy", STRATEGIES), ("velocity_source", VELOCITY_SOURCES),
-                              ("warm_start", WARM_STARTS), ("phase_start", PHASE_STARTS)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"recovery config: field {name!r} is {getattr(self, name)!r}, not one of "
-                                 + ", ".join(allowed))
-        if self.min_command <= LOCO_STAND_EPS:
-            raise ValueError(f"recovery config: field 'min_command' must exceed LOCO's standing threshold "
-                             f"{LOCO_STAND_EPS} (a smaller command would not walk)")
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> RecoveryConfig:
-        known = {k: (str if f.type == "str" else float) for k, f in cls.__dataclass_fields__.items()}
-        return cls(**convert_fields(doc, known, "recovery config"))
-
-
-DEFAULT_RECOVERY = RecoveryConfig()
-
-
-@dataclass(frozen=True, eq=False)
-class MeasuredState:
-    """The robot's state where the remainder of a plan starts (runner joint order, world frame)."""
-
-    joint_pos: np.ndarray  # (J,)
-    joint_vel: np.ndarray  # (J,)
-    root_pos: np.ndarray  # (3,)
-    root_quat: np.ndarray  # (4,) w,x,y,z
-    root_lin_vel: np.ndarray  # (3,) world
-    root_ang_vel: np.ndarray  # (3,) world
-    joint_names: tuple[str, ...] = JOINT_NAMES
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: (list(map(float, v)) if isinstance(v, np.ndarray) else list(v)) for k, v in self.__dict__.items()}
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> MeasuredState:
-        arrays = {k: np.asarray(doc[k], dtype=np.float64) for k in
-                  ("joint_pos", "joint_vel", "root_pos", "root_quat", "root_lin_vel", "root_ang_vel")}
-        return cls(**arrays, joint_names=tuple(doc.get("joint_names", JOINT_NAMES)))
-
-
-def measured_state(scene: Scene, data: mujoco.MjData) -> MeasuredState:
-    """The state of ``data`` as the replanner takes it (what the tracker observes, angular velocity in the world)."""
-    p = proprio_of(scene, data)
-    rot = np.empty(9)
-    mujoco.mju_quat2Mat(rot, p.root_quat)
-    return MeasuredState(joint_pos=p.q, joint_vel=p.qd, root_pos=p.root_pos, root_quat=p.root_quat,
-                         root_lin_vel=p.root_lin_vel, root_ang_vel=rot.reshape(3, 3) @ p.root_ang_vel_body)
-
-
-class Replanner(Protocol):
-    """Composes the rest of a plan from a measured state (implemented by the application layer)."""
-
-    def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned",
-               avoid: Sequence[str] = ()) -> Reference:
-        """A reference whose first frame is ``state``'s pose and whose skills are ``remaining``, in order; the
-        assets in ``avoid`` (the one the robot fell in) are not used where a label has another."""
-        ...
-
-
-def skill_segments(reference: Reference) -> list[int]:
-    """Indices of ``reference``'s skill segments, in order."""
-    return [i for i, s in enumerate(reference.segments) if s.kind == "skill"]
-
-
-def interrupted_asset(reference: Reference, t: float) -> str | None:
-    """The asset id of the skill segment running at ``t`` of ``reference`` (in a transition: the next
-    skill's), or None when the reference does not say."""
-    k, skills = current_skill(reference, t), skill_segments(reference)
-    ids = getattr(reference, "asset_ids", ())
-    return ids[skills[k]] if k < len(skills) and skills[k] < len(ids) else None
-
-
-def current_skill(reference: Reference, t: float) -> int:
-    """Index among ``reference``'s skill segments of the one running at ``t`` (in a transition: the next one;
-    past the last: their count)."""
-    frame = min(int(t * reference.fps + 1e-9), reference.num_frames - 1)
-    skills = skill_segments(reference)
-    for k, i in enumerate(skills):
-        if frame < reference.segments[i].end_frame:
-            return k
-    return len(skills)
-
-
-class PlanProgress:
-    """Where an episode is in its plan across replans: the interrupted skill is retried once, then skipped."""
-
-    def __init__(self, plan: Sequence[str]) -> None:
-        self.plan = list(plan)
-        self.offset = 0  # plan index of the current reference's first skill
-        self.retried: set[int] = set()
-
-    def exhausted(self, reference: Reference, t: float) -> bool:
-        """Whether the skill running at ``t`` of ``reference`` (the current one) has had its retry."""
-        return self.offset + current_skill(reference, t) in self.retried
-
-    def remaining(self, reference: Reference, t: float) -> list[str]:
-        """The plan left after an interruption at ``t`` of ``reference`` (the current one): from the
-        interrupted skill when it has not been retried yet, else from the one after it."""
-        i = self.offset + current_skill(reference, t)
-        if i in self.retried:
-            i += 1
-        else:
-            self.retried.add(i)
-        self.offset = i
-        return self.plan[i:]
 
 
 def standing_reference(state: MeasuredState, name: str = "recovery stand") -> Reference:
@@ -316,23 +165,9 @@ def start_gait(tracker: Tracker, config: RecoveryConfig, command: np.ndarray) ->
     tracker.warm_start(phase=start + config.phase_advance_rad)
 
 
-@dataclass(frozen=True)
-class RecoveryStatus:
-    """After a recovery step: ``running``, ``stable`` (held long enough) or ``failed`` (timeout or fall)."""
-
-    state: str
-    time: float  # episode time
-    elapsed_s: float  # since the takeover
-    stable_s: float  # how long the stability condition has held
-    reason: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
 class RecoveryController:
     """LOCO on the episode's own model and data, commanded by the config's strategy; ``takeover`` ->
-    ``step`` until not running -> ``hand_back``. The default recovery is ``skillmotion_runner.settle.SettleController``."""
+    ``step`` until not running -> ``hand_back``. The default recovery is ``settle.SettleController``."""
 
     kind = "loco"  # RecoveryConfig.controller
 

@@ -1,7 +1,12 @@
-"""One episode record over phases: the reference before and after each replan or hand-back.
+"""Where a supervised episode stands: the robot's measured state, the plan's progress, and the phases
+of its one record.
 
-A supervised episode (``skillmotion_runner.supervise``) runs one MjData on one clock, but its reference
-changes: a replan starts a composed remainder, a hand-back resumes the interrupted reference
+After a recovery the rest of the plan starts from the robot as measured (:class:`MeasuredState`), and
+a ``Replanner`` (implemented by the application layer with the composer) composes it. The plan's
+progress across replans (:class:`PlanProgress`) retries an interrupted skill once, then skips it.
+
+A supervised episode (``skillmotion_runner.recovery.supervise``) runs one MjData on one clock, but its
+reference changes: a replan starts a composed remainder, a hand-back resumes the interrupted reference
 after the recovery's pause. Each is a :class:`Phase` with its own ``EpisodeMetrics`` on a
 reference delayed onto the episode's clock (:class:`Delayed`); :func:`combine` sums them into
 the episode's record and :func:`plan_completed` scores the original plan by plan index.
@@ -10,18 +15,125 @@ the episode's record and :func:`plan_completed` scores the original plan by plan
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
-from typing import Any, cast
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, replace
+from typing import Any, Protocol, cast
 
+import mujoco
 import numpy as np
 
 from skillmotion_runner.episode_metrics import EpisodeMetrics
+from skillmotion_runner.g1_constants import JOINT_NAMES
 from skillmotion_runner.logs.base import EpisodeLogger
 from skillmotion_runner.records import EpisodeHeader, EpisodeRecord, Event, SegmentOutcome, StepRecord
 from skillmotion_runner.reference import Reference, RefState
 from skillmotion_runner.routing import RoutedTracker
-from skillmotion_runner.stepping import Episode
+from skillmotion_runner.scene import Scene
+from skillmotion_runner.stepping import Episode, proprio_of
 from skillmotion_runner.trackers.base import Proprio, Tracker
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredState:
+    """The robot's state where the remainder of a plan starts (runner joint order, world frame)."""
+
+    joint_pos: np.ndarray  # (J,)
+    joint_vel: np.ndarray  # (J,)
+    root_pos: np.ndarray  # (3,)
+    root_quat: np.ndarray  # (4,) w,x,y,z
+    root_lin_vel: np.ndarray  # (3,) world
+    root_ang_vel: np.ndarray  # (3,) world
+    joint_names: tuple[str, ...] = JOINT_NAMES
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (list(map(float, v)) if isinstance(v, np.ndarray) else list(v)) for k, v in self.__dict__.items()}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any]) -> MeasuredState:
+        arrays = {k: np.asarray(doc[k], dtype=np.float64) for k in
+                  ("joint_pos", "joint_vel", "root_pos", "root_quat", "root_lin_vel", "root_ang_vel")}
+        return cls(**arrays, joint_names=tuple(doc.get("joint_names", JOINT_NAMES)))
+
+
+def measured_state(scene: Scene, data: mujoco.MjData) -> MeasuredState:
+    """The state of ``data`` as the replanner takes it (what the tracker observes, angular velocity in the world)."""
+    p = proprio_of(scene, data)
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, p.root_quat)
+    return MeasuredState(joint_pos=p.q, joint_vel=p.qd, root_pos=p.root_pos, root_quat=p.root_quat,
+                         root_lin_vel=p.root_lin_vel, root_ang_vel=rot.reshape(3, 3) @ p.root_ang_vel_body)
+
+
+class Replanner(Protocol):
+    """Composes the rest of a plan from a measured state (implemented by the application layer)."""
+
+    def replan(self, remaining: Sequence[str], state: MeasuredState, *, name: str = "replanned",
+               avoid: Sequence[str] = ()) -> Reference:
+        """A reference whose first frame is ``state``'s pose and whose skills are ``remaining``, in order; the
+        assets in ``avoid`` (the one the robot fell in) are not used where a label has another."""
+        ...
+
+
+def skill_segments(reference: Reference) -> list[int]:
+    """Indices of ``reference``'s skill segments, in order."""
+    return [i for i, s in enumerate(reference.segments) if s.kind == "skill"]
+
+
+def interrupted_asset(reference: Reference, t: float) -> str | None:
+    """The asset id of the skill segment running at ``t`` of ``reference`` (in a transition: the next
+    skill's), or None when the reference does not say."""
+    k, skills = current_skill(reference, t), skill_segments(reference)
+    ids = getattr(reference, "asset_ids", ())
+    return ids[skills[k]] if k < len(skills) and skills[k] < len(ids) else None
+
+
+def current_skill(reference: Reference, t: float) -> int:
+    """Index among ``reference``'s skill segments of the one running at ``t`` (in a transition: the next one;
+    past the last: their count)."""
+    frame = min(int(t * reference.fps + 1e-9), reference.num_frames - 1)
+    skills = skill_segments(reference)
+    for k, i in enumerate(skills):
+        if frame < reference.segments[i].end_frame:
+            return k
+    return len(skills)
+
+
+class PlanProgress:
+    """Where an episode is in its plan across replans: the interrupted skill is retried once, then skipped."""
+
+    def __init__(self, plan: Sequence[str]) -> None:
+        self.plan = list(plan)
+        self.offset = 0  # plan index of the current reference's first skill
+        self.retried: set[int] = set()
+
+    def exhausted(self, reference: Reference, t: float) -> bool:
+        """Whether the skill running at ``t`` of ``reference`` (the current one) has had its retry."""
+        return self.offset + current_skill(reference, t) in self.retried
+
+    def remaining(self, reference: Reference, t: float) -> list[str]:
+        """The plan left after an interruption at ``t`` of ``reference`` (the current one): from the
+        interrupted skill when it has not been retried yet, else from the one after it."""
+        i = self.offset + current_skill(reference, t)
+        if i in self.retried:
+            i += 1
+        else:
+            self.retried.add(i)
+        self.offset = i
+        return self.plan[i:]
+
+
+@dataclass(frozen=True)
+class RecoveryStatus:
+    """After a recovery step: ``running``, ``stable`` (held long enough) or ``failed`` (timeout or fall)."""
+
+    state: str
+    time: float  # episode time
+    elapsed_s: float  # since the takeover
+    stable_s: float  # how long the stability condition has held
+    reason: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
 
 
 class Delayed:

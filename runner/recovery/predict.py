@@ -1,4 +1,5 @@
-"""Will the robot fall? Early signs, before the persistent-fall rule of ``skillmotion_runner.falls`` fires.
+"""Will the robot fall? Early signs, before the persistent-fall rule of ``skillmotion_runner.falls`` fires,
+and a look-ahead that may confirm them.
 
 The fall rule waits for its condition (pelvis low, a body on the floor) to hold 0.5 s, and the
 condition itself only arises once the robot is on its way down: too late to catch it. A
@@ -14,11 +15,12 @@ four signs, each judged against the reference so that a squat, a lean or a hop i
   beyond the reference's: the robot rotating as a whole in a way the motion does not. A robot that
   stays more upright than a reference bending and swinging (a lift, a spin) differs from it in
   angular momentum a lot, yet is not falling: under the sim2real profile these two conditions
-  removed every takeover of that kind (``python bench/studies/recovery_trial.py``; see ``skillmotion_runner.settle``);
+  removed every takeover of that kind (``python bench/studies/recovery_trial.py``; see ``skillmotion_runner.recovery.controllers.settle``);
 * a milder tilt (``joint_tilt_rad``) and a milder rotation (``joint_angmom``) together;
 * no foot on the floor for ``unsupported_s`` while the reference keeps one there.
 
-A sign must hold ``persist_steps`` consecutive control steps (0.1 s at 50 Hz). Calibration
+A sign must hold ``persist_steps`` consecutive control steps (0.1 s at 50 Hz). The thresholds, the
+confirmation rule and the look-ahead's settings are ``skillmotion_runner.recovery.config``'s. Calibration
 (``python bench/studies/fall_prediction.py --series``, TWIST2): 60 pushed episodes (300-1000 N for 0.2 s on
 the pelvis, four directions, on a TWIST2 walk, a GMT waltz and a GMT walk) of which 41 fell, and 34
 plain runs of real clips (10 TWIST2 walks, 8 GMT clips, 16 ASAP clips) of which none fell. With these
@@ -60,60 +62,72 @@ alarm: the fall condition must agree, never time alone (a 0.1 s hold gives 0.32 
 three control steps from the 0.04 s that warned a held-out run). The 250 N shove of the GMT walk is no longer caught.
 
 Those figures are LOCO's, whose takeover costs the tracker's lead and whose false alarms end
-episodes. Since recovery settles the tracker in control instead (``skillmotion_runner.settle``), a false alarm
+episodes. Since recovery settles the tracker in control instead (``skillmotion_runner.recovery.controllers.settle``), a false alarm
 costs a pause and a retry, while the lead decides the catch: on the 22 falls of the 130-task
 sim2real run (``python bench/studies/recovery_trial.py --records bench/out/long_horizon_sim2real_x3/records.jsonl
 --falls 22 --completed 0``) settling completed 5 plans taking over at once and 1 with
-``--confirm '{"by_condition": true, "hold_s": 0.1}'``. So the supervisor's default (``skillmotion_runner.supervise.RecoveryPolicy``) takes over at
+``--confirm '{"by_condition": true, "hold_s": 0.1}'``. So the supervisor's default (``skillmotion_runner.recovery.config.RecoveryPolicy``) takes over at
 the first prediction (``PREDICTOR_ONLY``); ``ConfirmRule()`` remains for studies of
 LOCO. The two conditions on the angular-momentum sign (``own_angmom_min``,
 ``angmom_tilt_excess_min``) were added after the calibration above and were not re-measured on
 its push sweeps.
+
+**The look-ahead** (:func:`look_ahead`). The predictor reads signs of one instant against the
+reference. A deep squat the robot is late out of, or a lean it corrects a moment later, looks like the
+start of a fall, and a takeover there can turn a run the tracker would have finished into a fall: the
+settle reference pulls a robot out of a crouch toward a stand. The look-ahead
+confirms a prediction by a rollout instead. From the robot's measured state, a clone of the tracker
+in control (``Tracker.clone``: its history and last action too) follows the episode's own reference
+for ``horizon_s`` on the *nominal* model of the tracker's spec. It never uses the episode's drawn
+dynamics, action delay, noise or future pushes, which a real robot would not know either. The
+takeover goes ahead only if the reference-relative fall condition of ``skillmotion_runner.falls`` arises in the
+rollout within the horizon. While a prediction holds and the rollout says the robot stays up, the
+look-ahead is run again every ``every_s``. A routed tracker's switches are not rolled out: the
+tracker active at the prediction goes on alone.
+
+A rollout is one short episode of the stepping core (``skillmotion_runner.stepping.Episode``) started from the
+measured state, so it costs ``horizon_s`` of simulated time, and it runs only while a prediction holds.
+On the nominal profile it reproduces the episode it was cloned from to the bit (tests/test_lookahead.py).
+
+Measured, and off by default (``horizon_s`` 0), because under the sim2real profile it does not tell the
+falls from the false alarms. With ``python bench/studies/recovery_trial.py --records
+bench/out/long_horizon_sim2real_x3/records.jsonl --controllers tracker --lookahead '{"horizon_s": 1.0}'``,
+and the 0.4 s settle then in force:
+
+* on the 22 falls of plain CHOREO (``--falls 22 --completed 0``), none was saved, against 5 without the
+  look-ahead. The early warnings that settling catches are the very ones whose nominal rollout stays up:
+  the drawn robot is weaker than the model. The takeover came later, and was too late;
+* on the 4 completed episodes that recovery lost in that arm's run (``--only`` with their ``TASK:SEED``), the
+  rollout fell in 3 of them as well, so 3 were still lost.
+
+A rollout that also applied the robot's one-step action delay saved 1 of the 5 saved falls and lost 2 of
+the 4. It was tried on those 9 episodes only and is not kept. A single rollout near a fall is as
+chaotic as the fall: settle times of 0.25 and 0.8 s instead of 0.4 changed which of the same 9 episodes
+completed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
 
-from skillmotion_runner.config_fields import convert_fields
+from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.execute import advance
 from skillmotion_runner.falls import REF_FLOOR_TOLERANCE_M, Persistence
-from skillmotion_runner.reference import RefState
-from skillmotion_runner.scene import Scene
+from skillmotion_runner.recovery.config import DEFAULT_PREDICTOR, ConfirmRule, PredictorConfig
+from skillmotion_runner.recovery.state import Offset
+from skillmotion_runner.reference import Reference, RefState
+from skillmotion_runner.routing import ShiftedReference
+from skillmotion_runner.scene import Scene, build_scene
+from skillmotion_runner.stepping import Episode
+from skillmotion_runner.trackers.base import Tracker, TrackerSpec
 
 PELVIS_BODY = 1  # the floating base: its subtree is the whole robot
 FOOT_GEOM_MARK = "_foot"  # the foot collision geoms: left_foot1_collision ... right_foot7_collision
-
-
-@dataclass(frozen=True, kw_only=True)
-class PredictorConfig:
-    """Thresholds of the fall predictor (module docstring); ``to_dict``/``from_dict`` for records."""
-
-    height_drop_m: float = 0.15
-    ref_height_cap_m: float = 0.75  # the reference pelvis counts at most this high (a jump the robot skips is no fall)
-    tilt_excess_rad: float = 0.45
-    angmom: float = 8.0  # kg m^2/s, horizontal centroidal angular momentum beyond the reference's
-    own_angmom_min: float = 3.0  # kg m^2/s: ... and the robot's own at least this (lagging a turning motion is no fall)
-    angmom_tilt_excess_min: float = 0.0  # rad: ... and tilted at least this beyond the reference (more upright: no fall)
-    joint_tilt_rad: float = 0.2  # together with joint_angmom
-    joint_angmom: float = 5.0
-    unsupported_s: float = 0.3
-    persist_steps: int = 5
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> PredictorConfig:
-        known = {k: (int if k == "persist_steps" else float) for k in cls.__dataclass_fields__}
-        return cls(**convert_fields(doc, known, "fall predictor config"))
-
-
-DEFAULT_PREDICTOR = PredictorConfig()
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,43 +228,6 @@ def first_warning(series: Sequence[Mapping[str, float]], cfg: PredictorConfig) -
     return None
 
 
-@dataclass(frozen=True, kw_only=True)
-class ConfirmRule:
-    """When a prediction becomes a takeover: at once (``by_condition`` False, ``hold_s`` 0); when the fall
-    condition of ``skillmotion_runner.falls`` holds at the same step (``by_condition``); or once the prediction has
-    been issued for ``hold_s`` (inf: never by time alone). The default takes over only where the fall
-    condition agrees (module docstring: no held-out false alarm, and every confirmed rule measured
-    caught the same, none)."""
-
-    by_condition: bool = True
-    hold_s: float = float("inf")
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"by_condition": self.by_condition, "hold_s": "inf" if np.isinf(self.hold_s) else self.hold_s}
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> ConfirmRule:
-        unknown = sorted(set(doc) - {"by_condition", "hold_s"})
-        if unknown:
-            raise ValueError(f"confirmation rule: unknown field {unknown[0]!r}")
-        by = doc.get("by_condition", True)
-        if not isinstance(by, bool):
-            raise ValueError(f"confirmation rule: field 'by_condition' is {by!r}, not true or false")
-        hold = float(doc.get("hold_s", float("inf")))
-        if not hold >= 0:
-            raise ValueError(f"confirmation rule: field 'hold_s' is {hold!r}, not a time >= 0")
-        return cls(by_condition=by, hold_s=hold)
-
-    def confirms(self, held_s: float, condition: bool) -> bool:
-        """Whether a prediction issued ``held_s`` ago (0: issued now), with the fall condition present or
-        not, is a takeover."""
-        return held_s >= self.hold_s - 1e-9 or (self.by_condition and condition)
-
-
-DEFAULT_CONFIRM = ConfirmRule()
-PREDICTOR_ONLY = ConfirmRule(by_condition=False, hold_s=0.0)  # every prediction takes over
-
-
 def first_takeover(series: Sequence[Mapping[str, float]], cfg: PredictorConfig, rule: ConfirmRule,
                    control_dt: float) -> int | None:
     """The step index at which a supervisor under ``rule`` would take over on recorded ``values`` (each with
@@ -321,3 +298,35 @@ class FallPredictor:
         cause, values = self.signs(measured, reference, ref_low_z)
         onset = self._persist.update(t, cause)
         return None if onset is None else Prediction(time=onset[0], cause=onset[1], values=values)
+
+
+@dataclass(frozen=True)
+class Outlook:
+    """A rollout's verdict: whether the fall condition arose, when (episode time) and why."""
+
+    falls: bool
+    time: float | None = None
+    cause: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def look_ahead(spec: TrackerSpec, data: mujoco.MjData, tracker: Tracker, reference: Reference, t: float,
+               horizon_s: float) -> Outlook:
+    """Roll a clone of ``tracker`` forward from ``data``'s state at episode time ``t`` on ``reference`` (episode
+    clock) for ``horizon_s`` (module docstring, the look-ahead): one episode of the stepping core on the
+    nominal model of ``spec``, judged by its fall condition each step. ``tracker`` and ``data`` are left
+    untouched."""
+    config = EpisodeConfig(initial_qpos=tuple(map(float, data.qpos)), initial_qvel=tuple(map(float, data.qvel)))
+    ep = Episode(cast(Reference, ShiftedReference(reference, t)), spec, config, scene=build_scene(spec.scene_config()),
+                 n_steps=int(round(horizon_s / spec.control_dt)))
+    ep.data.ctrl[:], ep.data.qacc_warmstart[:] = data.ctrl, data.qacc_warmstart
+    driver = Offset(tracker.clone(), -t)
+    while not ep.done:
+        advance(ep, driver)
+        if ep.fall_condition is not None:
+            return Outlook(True, t + ep.t, ep.fall_condition)
+    if ep.failure is not None:
+        return Outlook(True, t + ep.t, ep.failure)
+    return Outlook(False)
