@@ -53,7 +53,10 @@ def fail(message: str, *, code: str, exit_code: int, path: str | None = None, fi
     return exit_code
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or, given ``argv`` naming one, of that command alone: each command's
+    module imports what it runs (the composer, the runner, the viewer), and one command needs only its own
+    (about 0.6 s of CPU less for ``compose``)."""
     from importlib.metadata import entry_points
 
     from skillmotion_io.extras import missing_extra
@@ -68,7 +71,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"skillmotion {LIBRARY_VERSION} (format {FORMAT_VERSION})")
     parser.add_argument("--debug", action="store_true", help="show tracebacks for unexpected errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for ep in sorted(entry_points(group=COMMANDS_GROUP), key=lambda e: e.name):
+    plugins = sorted(entry_points(group=COMMANDS_GROUP), key=lambda e: e.name)
+    named = next((a for a in argv or () if not a.startswith("-")), None)
+    if named is not None and any(ep.name == named for ep in plugins):
+        plugins = [ep for ep in plugins if ep.name == named]
+    for ep in plugins:
         try:
             ep.load()(sub)
         except Exception as exc:  # a broken plug-in must not break the other commands
@@ -110,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str]) -> int:
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)

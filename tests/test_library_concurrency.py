@@ -17,6 +17,7 @@ import pytest
 
 from skillmotion_io.cli.main import main
 from skillmotion_io.library.store import Library
+from skillmotion_io.model.trajectory import content_sha256
 from skillmotion_io.validation.validator import validate_path
 
 BASE = ("gmt/motions/walk_stand.pkl", "gmt/motions/squat.pkl")
@@ -37,7 +38,7 @@ def _observe(path: Path) -> tuple[int, frozenset[str]]:
         ids = lib.ids()
         for asset in lib.get_many(ids):
             stored = lib.entry(asset.id).metadata["trajectory"]["content_sha256"]
-            assert asset.trajectory.content_sha256() == stored, asset.id
+            assert content_sha256(asset.trajectory.arrays()) == stored, asset.id  # hashed here, not the read's
         return lib.generation, frozenset(ids)
 
 
