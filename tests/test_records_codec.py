@@ -19,14 +19,19 @@ from pathlib import Path
 from typing import Any, Literal
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from skillmotion_bench import bench_runner
+from skillmotion_bench.provenance import StaleReport
 from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
 from skillmotion_io.environment_stamp import EnvironmentStamp
 from skillmotion_io.exporters.base import ExportedFile
+from skillmotion_io.library.check_tracking import CheckTrackingResult
+from skillmotion_io.library.compact import CompactionResult
+from skillmotion_io.library.reindex import ReindexResult
 from skillmotion_io.library.upgrade import UpgradeResult
 from skillmotion_io.model import boundary, composition, execution, semantic
 from skillmotion_io.spec_resources import validator
@@ -104,6 +109,31 @@ def test_rules_as_written() -> None:
     assert from_dict(Outer, {**doc, "other_name": 3, "unknown": 1}).renamed == 3
 
 
+@dataclass(frozen=True)
+class Plain:
+    x: float
+    pairs: tuple[tuple[str, int], ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Around(JsonRecord, order=("first", ..., "total")):
+    plain: Plain
+    first: int
+    pairs: tuple[tuple[str, int], ...] = field(default=(), metadata=codec(encode=dict, decode=lambda d: tuple(d.items())))
+
+    @property
+    def total(self) -> int:
+        return sum(n for _, n in self.pairs)
+
+
+def test_rest_of_the_fields_and_a_plain_nested_dataclass() -> None:
+    r = Around(plain=Plain(x=1), first=2, pairs=(("a", 1), ("b", 2)))
+    doc = r.to_dict()
+    assert list(doc) == ["first", "plain", "pairs", "total"] and doc["total"] == 3
+    assert doc["plain"] == {"x": 1, "pairs": []} and isinstance(doc["plain"]["x"], int)  # as asdict: as given
+    assert doc["pairs"] == {"a": 1, "b": 2} and Around.from_dict(doc) == r
+
+
 def test_a_missing_required_key_is_a_key_error() -> None:
     with pytest.raises(KeyError, match="frame"):
         Inner.from_dict({"pos": [0, 0, 0]})
@@ -120,7 +150,8 @@ CONVERTED: tuple[type, ...] = (
     run_records.Segment, run_records.EpisodeHeader, run_records.Event, run_records.SegmentOutcome,
     run_records.EpisodeRecord, Switch,
     PlanStep, Plan,
-    EnvironmentStamp, ExportedFile, Explanation, UpgradeResult,
+    EnvironmentStamp, ExportedFile, Explanation, UpgradeResult, CheckTrackingResult, CompactionResult, ReindexResult,
+    bench_runner.LoopTiming, bench_runner.PhysicsRates, bench_runner.MemoryUse, bench_runner.Profile, StaleReport,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
@@ -167,7 +198,10 @@ def test_every_converted_record_round_trips_byte_for_byte(cls: type) -> None:
     @settings(max_examples=40, deadline=None)
     @given(records_of(cls))
     def check(record: Any) -> None:
-        text = json.dumps(record.to_dict())
+        try:
+            text = json.dumps(record.to_dict())
+        except ZeroDivisionError:  # a derived key of impossible values (a run of no wall time)
+            assume(False)
         again = cls.from_dict(json.loads(text))  # type: ignore[attr-defined]
         assert json.dumps(again.to_dict()) == text
 

@@ -11,7 +11,9 @@ The plain rule, by type hint: nested dataclasses become dicts (through their own
 ``to_dict`` where they have one), tuples and lists become lists, dicts keep their keys,
 enums their value, paths their text; ``float`` and ``int`` fields are coerced with
 ``float()`` / ``int()`` both ways unless the class or the field says ``coerce=False``
-(values as given) or ``coerce="read"`` (coerced when read, written as given).
+(values as given) or ``coerce="read"`` (coerced when read, written as given). A
+dataclass that is no ``JsonRecord`` (a plain one nested in a record) is written as
+``dataclasses.asdict`` would, numbers as given.
 ``Any`` values are converted by what they are. Unknown keys are ignored when reading;
 a missing key takes the field's default (or the field's ``missing`` value), and a
 missing key without either raises ``KeyError`` as a hand-written reader would.
@@ -85,15 +87,16 @@ class JsonRecord:
     """Mixin giving a dataclass ``to_dict`` / ``from_dict`` through this module's codec.
 
     ``order``: the keys in the order they are written, where that is not the fields'
-    order (fields it leaves out follow in field order; a name that is no field is
-    written from the attribute of that name, a property say, and not read back).
+    order. Fields it leaves out follow in field order, or stand where it has ``...``;
+    a name that is no field is written from the attribute of that name (a property,
+    say) and not read back.
     ``coerce``: number coercion for the class's fields: True (the default), False or ``"read"``.
     """
 
-    __record_order__: ClassVar[tuple[str, ...] | None] = None
+    __record_order__: ClassVar[tuple[Any, ...] | None] = None
     __record_coerce__: ClassVar[Coerce] = True
 
-    def __init_subclass__(cls, *, order: tuple[str, ...] | None = None, coerce: Coerce | None = None,
+    def __init_subclass__(cls, *, order: tuple[Any, ...] | None = None, coerce: Coerce | None = None,
                           **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if order is not None:
@@ -110,6 +113,7 @@ class JsonRecord:
 
 
 _SPECS: dict[type, _Spec] = {}
+_REST = _Field(name="...", key="...", hint=Any, options=FieldOptions(), coerce=False, default=_NOTHING)
 
 
 def _default_of(f: dataclasses.Field[Any]) -> tuple[Any, Callable[[], Any] | None]:
@@ -127,7 +131,7 @@ def _spec(cls: type) -> _Spec:
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"{cls.__name__} is not a dataclass")
     hints = typing.get_type_hints(cls)
-    class_coerce: Coerce = getattr(cls, "__record_coerce__", True)
+    class_coerce: Coerce = getattr(cls, "__record_coerce__", False)  # a plain dataclass: as ``asdict``
     by_name: dict[str, _Field] = {}
     for f in dataclasses.fields(cls):
         options = f.metadata.get(METADATA_KEY, FieldOptions())
@@ -137,14 +141,20 @@ def _spec(cls: type) -> _Spec:
         default, factory = _default_of(f)
         by_name[f.name] = _Field(name=f.name, key=options.key or f.name, hint=hints.get(f.name, Any),
                                  options=options, coerce=coerce, default=default, factory=factory)
+    order = tuple(getattr(cls, "__record_order__", None) or ())
+    if ... not in order:
+        order = (*order, ...)
     ordered: list[_Field] = []
-    for name in getattr(cls, "__record_order__", None) or ():
-        if name in by_name:
+    for name in order:
+        if name is ...:
+            ordered.append(_REST)
+        elif name in by_name:
             ordered.append(by_name.pop(name))
         else:
             ordered.append(_Field(name=name, key=name, hint=Any, options=FieldOptions(), coerce=False,
                                   default=_NOTHING, derived=True))
-    spec = _Spec(fields=(*ordered, *by_name.values()))
+    at = ordered.index(_REST)
+    spec = _Spec(fields=(*ordered[:at], *by_name.values(), *ordered[at + 1:]))
     _SPECS[cls] = spec
     return spec
 
