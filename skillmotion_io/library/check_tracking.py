@@ -20,7 +20,7 @@ from __future__ import annotations
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 from functools import partial
 from pathlib import Path
@@ -28,6 +28,7 @@ from typing import Any
 
 from skillmotion_io.atomic import atomic_directory
 from skillmotion_io.core.errors import LibraryError, UsageError
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.ingest.admission import (
     TrackabilityResult,
@@ -62,7 +63,7 @@ class TrackerCounts:
 
 
 @dataclass
-class CheckTrackingResult:
+class CheckTrackingResult(JsonRecord, coerce=False):
     library: str
     out: str | None  # where the result was written (None: in place)
     trackers: list[str]
@@ -75,8 +76,6 @@ class CheckTrackingResult:
     generation: int = 0
     seconds: float = 0.0
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 @dataclass(frozen=True)

@@ -20,13 +20,14 @@ import re
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from skillmotion_io.core.errors import LibraryError
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_io.library.boundary_profiles import DTYPE, ProfileArray, ProfileRecord, write_rows
 from skillmotion_io.library.commit import drop_superseded
 from skillmotion_io.library.locks import no_readers
@@ -37,7 +38,7 @@ ARRAY_NAME = re.compile(r"^(frames|profiles)(-\d+)?$")
 
 
 @dataclass
-class CompactionResult:
+class CompactionResult(JsonRecord, order=(..., "rows_freed", "bytes_freed"), coerce=False):
     library: str
     generation_before: int
     generation: int
@@ -56,8 +57,9 @@ class CompactionResult:
     def rows_freed(self) -> int:
         return self.rows_before - self.rows_after
 
-    def to_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "rows_freed": self.rows_freed, "bytes_freed": self.bytes_before - self.bytes_after}
+    @property
+    def bytes_freed(self) -> int:
+        return self.bytes_before - self.bytes_after
 
 
 def dead_rows(lib: Library) -> dict[str, int]:

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from skillmotion_io.core.errors import LibraryError
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_io.library.boundary_profiles import (
     ProfileArray,
     ProfileRecord,
@@ -37,7 +37,7 @@ BATCH = 64  # assets read per call while computing profiles
 
 
 @dataclass
-class ReindexResult:
+class ReindexResult(JsonRecord, coerce=False):
     library: str
     generation_before: int
     generation: int
@@ -52,8 +52,6 @@ class ReindexResult:
     arrays_kept: list[str] = field(default_factory=list)  # superseded arrays left while a reader has the library open
     seconds: float = 0.0
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 def reindex_library(path: str | Path, *, on_asset: Callable[[int, int], None] | None = None) -> ReindexResult:
