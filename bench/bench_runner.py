@@ -30,13 +30,14 @@ import time
 import tracemalloc
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
 
 from skillmotion_io import rotations
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.model import Trajectory
 from skillmotion_io.motion.build import make_trajectory
 from skillmotion_runner.batch import BatchStats, EpisodeJob, run_episodes
@@ -123,8 +124,11 @@ def one_core() -> Iterator[int | None]:
 # -- loops ----------------------------------------------------------------------------------------
 
 
+_AS_DICT = codec(encode=dict, decode=lambda d: tuple(d.items()))  # (name, value) pairs, written as an object
+
+
 @dataclass(frozen=True)
-class LoopTiming:
+class LoopTiming(JsonRecord, order=(..., "rtf", "us_per_step"), coerce=False):
     """One timed run: wall and CPU time (all threads; ``other_threads_cpu_s`` those not the main one)."""
 
     wall_s: float
@@ -136,8 +140,8 @@ class LoopTiming:
     fall_cause: str | None = None
     root_drift_m: float | None = None
     loop_wall_s: float | None = None  # the in-loop time a record reports (runner only)
-    file_bytes: tuple[tuple[str, int], ...] = ()
-    phases: tuple[tuple[str, float], ...] = ()  # timed pieces of the core loop (seconds)
+    file_bytes: tuple[tuple[str, int], ...] = field(default=(), metadata=_AS_DICT)
+    phases: tuple[tuple[str, float], ...] = field(default=(), metadata=_AS_DICT)  # timed pieces of the core loop (s)
 
     @property
     def rtf(self) -> float:
@@ -147,9 +151,6 @@ class LoopTiming:
     def us_per_step(self) -> float:
         return self.wall_s / max(self.steps, 1) * 1e6
 
-    def to_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "rtf": self.rtf, "us_per_step": self.us_per_step,
-                "file_bytes": dict(self.file_bytes), "phases": dict(self.phases)}
 
 
 class _Clock:
@@ -312,16 +313,13 @@ def batch_processes(motions: Path, clip: str, seconds: float | None, n: int = BA
 
 
 @dataclass(frozen=True)
-class PhysicsRates:
+class PhysicsRates(JsonRecord, coerce=False):
     """Microseconds per model and control step (``decimation`` mj_steps) for ``n`` G1 models, three ways."""
 
     n: int
     sequential_us: float  # mj_step on each model in turn, this thread
     threads_us: float  # skillmotion_runner.batch.PhysicsPool: two Python threads (mj_step releases the GIL)
     rollout_us: float  # mujoco.rollout with a persistent two-thread pool, the held control
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 def physics_rates(reference: Reference, tracker: Tracker, n: int = BATCH, steps: int = 25,
@@ -369,21 +367,18 @@ def physics_rates(reference: Reference, tracker: Tracker, n: int = BATCH, steps:
 
 
 @dataclass(frozen=True)
-class MemoryUse:
+class MemoryUse(JsonRecord, order=(..., "rss_growth_bytes"), coerce=False):
     which: str
     sim_s: float
     success: bool
     tracemalloc_peak_bytes: int
     maxrss_before_bytes: int
     maxrss_after_bytes: int
-    file_bytes: tuple[tuple[str, int], ...]
+    file_bytes: tuple[tuple[str, int], ...] = field(metadata=_AS_DICT)
 
     @property
     def rss_growth_bytes(self) -> int:
         return self.maxrss_after_bytes - self.maxrss_before_bytes
-
-    def to_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "rss_growth_bytes": self.rss_growth_bytes, "file_bytes": dict(self.file_bytes)}
 
 
 def memory_child(which: str, motions: Path, clip: str) -> MemoryUse:
@@ -438,14 +433,11 @@ class ProfileRow:
 
 
 @dataclass(frozen=True)
-class Profile:
+class Profile(JsonRecord, coerce=False):
     logging: str
     total_s: float
     top: tuple[ProfileRow, ...]
     key: tuple[ProfileRow, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
 
 
 def profile_runner(reference: Reference, tracker: Tracker, work: Path, logging: str) -> Profile:

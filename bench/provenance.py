@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from skillmotion_io.core.records import JsonRecord
 from skillmotion_io.environment_stamp import differences, library_content_hash, stamp_dict
 
 
@@ -57,12 +58,9 @@ def environment_markdown(records: list[dict[str, Any]]) -> str:
 
 
 @dataclass(frozen=True)
-class StaleReport:
+class StaleReport(JsonRecord):
     report: str
     reasons: tuple[str, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"report": self.report, "reasons": list(self.reasons)}
 
 
 def stale_reports(results: Path, lib: Path | None) -> list[StaleReport]:
