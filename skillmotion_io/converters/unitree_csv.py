@@ -67,7 +67,7 @@ class UnitreeCsvConverter(SourceConverter):
             and read_sidecar(path.with_suffix(".csv")) is not None
 
     def sniff(self, path: Path) -> bool:
-        if path.suffix.lower() != ".csv":
+        if path.suffix.lower() not in self.suffixes:
             return False
         with open(path, errors="replace") as fh:
             first = fh.readline()
