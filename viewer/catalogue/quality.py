@@ -11,11 +11,12 @@ left to correct an error).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.embodiment_profiles import get_profile
 from skillmotion_io.kinematics import RobotKinematics
 from skillmotion_io.model import SkillAsset
@@ -31,12 +32,9 @@ MOTION_FLAG = {"SKM509": "ground_penetration", "SKM510": "foot_skating", "SKM511
 
 
 @dataclass(frozen=True)
-class Flag:
-    name: str  # one of FLAGS
+class Flag(JsonRecord):
+    name: str = field(metadata=codec(key="flag"))  # one of FLAGS
     message: str
-
-    def to_dict(self) -> dict[str, str]:
-        return {"flag": self.name, "message": self.message}
 
 
 def longest_run(mask: np.ndarray) -> tuple[int, int]:

@@ -6,9 +6,10 @@ motion's quality flags are computed from its arrays in :mod:`skillmotion_viewer.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.ingest.admission import RAN, TRACKABILITY_CHECK, evidence_tracker
 from skillmotion_io.model import SkillAsset
 from skillmotion_io.model.composition import Composition
@@ -17,19 +18,16 @@ USABLE = ("admitted", "repaired")  # the statuses `skillmotion run LIB` executes
 
 
 @dataclass(frozen=True)
-class TrackerEvidence:
+class TrackerEvidence(JsonRecord, coerce=False):
     """A tracker's latest physical-trackability result on the asset (the one the gate decided by)."""
 
     tracker: str
     result: str  # pass | warn | fail
-    mean_error: float | None  # mean joint tracking error (rad)
-    peak_error: float | None
-    latest_exit: int | None  # the latest frame from which leaving into standing survived
-    fall_time: float | None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"tracker": self.tracker, "result": self.result, "mean": self.mean_error, "peak": self.peak_error,
-                "exit": self.latest_exit, "fall": self.fall_time}
+    mean_error: float | None = field(metadata=codec(key="mean"))  # mean joint tracking error (rad)
+    peak_error: float | None = field(metadata=codec(key="peak"))
+    # the latest frame from which leaving into standing survived
+    latest_exit: int | None = field(metadata=codec(key="exit"))
+    fall_time: float | None = field(metadata=codec(key="fall"))
 
 
 def tracker_evidence(asset: SkillAsset) -> list[TrackerEvidence]:
