@@ -25,12 +25,13 @@ from __future__ import annotations
 import argparse
 import random
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from skillmotion_bench import bench_runner as br
 from skillmotion_bench.speed_options import PARTS
+from skillmotion_io.core.records import JsonRecord
 
 GATE_SEGMENT_S = (3.0, 8.0)
 GATE_SEED = 7
@@ -38,7 +39,7 @@ QUICK_SECONDS = 4.0  # --quick: the walk's first 4 s, one repeat
 
 
 @dataclass(frozen=True)
-class RunnerSpeed:
+class RunnerSpeed(JsonRecord, coerce=False):
     bare_us_per_step: float
     rtf_ratio_logging: float
     logging_overhead: float
@@ -46,21 +47,15 @@ class RunnerSpeed:
     batch_throughput_ratio_2cores: float
     details: dict[str, Any]
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
 
 @dataclass(frozen=True)
-class GateSpeed:
+class GateSpeed(JsonRecord, coerce=False):
     assets: int
     s: float  # the batched check's wall time
     speedup_vs_sequential: float
     sequential_s: float
     same_evidence: bool  # the batch gave every asset the evidence it gets alone
     files: tuple[str, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "files": list(self.files)}
 
 
 def measure_runner(*, motions: Path = br.DEFAULT_MOTIONS, clip: str = br.DEFAULT_CLIP, repeats: int = 3,

@@ -24,6 +24,7 @@ from hypothesis import strategies as st
 
 from skillmotion_bench import bench_runner
 from skillmotion_bench.provenance import StaleReport
+from skillmotion_bench.speed import GateSpeed, RunnerSpeed
 from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
@@ -38,6 +39,8 @@ from skillmotion_io.spec_resources import validator
 from skillmotion_io.validation.explain import Explanation
 from skillmotion_runner import records as run_records
 from skillmotion_runner.routing import Switch
+from skillmotion_viewer.catalogue.quality import Flag
+from skillmotion_viewer.catalogue.records import TrackerEvidence
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -152,6 +155,7 @@ CONVERTED: tuple[type, ...] = (
     PlanStep, Plan,
     EnvironmentStamp, ExportedFile, Explanation, UpgradeResult, CheckTrackingResult, CompactionResult, ReindexResult,
     bench_runner.LoopTiming, bench_runner.PhysicsRates, bench_runner.MemoryUse, bench_runner.Profile, StaleReport,
+    RunnerSpeed, GateSpeed, TrackerEvidence, Flag,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
