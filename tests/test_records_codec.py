@@ -26,6 +26,7 @@ from skillmotion_bench import bench_runner
 from skillmotion_bench.provenance import StaleReport
 from skillmotion_bench.speed import GateSpeed, RunnerSpeed
 from skillmotion_composer.plan import Plan, PlanStep
+from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
 from skillmotion_io.environment_stamp import EnvironmentStamp
@@ -39,6 +40,8 @@ from skillmotion_io.spec_resources import validator
 from skillmotion_io.validation.explain import Explanation
 from skillmotion_runner import records as run_records
 from skillmotion_runner.routing import Switch
+from skillmotion_sources.rl_policy.schedule import Command, CommandSchedule
+from skillmotion_sources.rl_policy.schedule_plan import RolloutPlan
 from skillmotion_viewer.catalogue.quality import Flag
 from skillmotion_viewer.catalogue.records import TrackerEvidence
 
@@ -156,6 +159,7 @@ CONVERTED: tuple[type, ...] = (
     EnvironmentStamp, ExportedFile, Explanation, UpgradeResult, CheckTrackingResult, CompactionResult, ReindexResult,
     bench_runner.LoopTiming, bench_runner.PhysicsRates, bench_runner.MemoryUse, bench_runner.Profile, StaleReport,
     RunnerSpeed, GateSpeed, TrackerEvidence, Flag,
+    Command, CommandSchedule, RolloutPlan,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
@@ -192,9 +196,22 @@ def strategy_for(hint: Any) -> st.SearchStrategy[Any]:
     return {bool: st.booleans(), int: st.integers(-10**6, 10**6), float: finite, str: st.text(max_size=6)}[hint]
 
 
+FIELD_VALUES = {("RolloutPlan", "name"): st.just("wide")}  # fields that take one of a few names
+
+
 def records_of(cls: type) -> st.SearchStrategy[Any]:
+    """Random instances of ``cls``; those its own checks refuse (a non-positive duration, say) are skipped."""
     hints = typing.get_type_hints(cls)
-    return st.builds(cls, **{f.name: strategy_for(hints[f.name]) for f in dataclasses.fields(cls) if f.init})
+
+    def make(**kwargs: Any) -> Any:
+        try:
+            return cls(**kwargs)
+        except SkillMotionError:
+            return None
+
+    fields = {f.name: FIELD_VALUES[cls.__name__, f.name] if (cls.__name__, f.name) in FIELD_VALUES
+              else strategy_for(hints[f.name]) for f in dataclasses.fields(cls) if f.init}
+    return st.builds(make, **fields).filter(lambda r: r is not None)
 
 
 @pytest.mark.parametrize("cls", CONVERTED, ids=lambda c: c.__name__)
@@ -228,3 +245,10 @@ def test_vectors_read_back_unchanged_and_match_their_schemas(name: str, meta: di
         assert json.dumps(doc) == json.dumps(meta[part]), (name, part)
         errors = list(validator(part).iter_errors(doc))
         assert not errors, (name, part, errors[:1])
+
+
+def test_unknown_keys_raise_the_class_error_where_it_has_one() -> None:
+    with pytest.raises(SkillMotionError, match=r"unknown command keys \['speed'\]"):
+        Command.from_dict({"duration_s": 1.0, "speed": 2})
+    assert Command.from_dict({"duration_s": "1.5"}) == Command(duration_s=1.5)  # read as float() would
+    assert Inner.from_dict({"frame": 1, "pos": [0, 0, 0], "unknown": 1}).frame == 1  # ignored without a hook

@@ -91,18 +91,23 @@ class JsonRecord:
     a name that is no field is written from the attribute of that name (a property,
     say) and not read back.
     ``coerce``: number coercion for the class's fields: True (the default), False or ``"read"``.
+    ``unknown``: called with the sorted keys no field reads, where there are any (to raise
+    the class's own error); without it they are ignored.
     """
 
     __record_order__: ClassVar[tuple[Any, ...] | None] = None
     __record_coerce__: ClassVar[Coerce] = True
+    __record_unknown__: ClassVar[Callable[[list[str]], Any] | None] = None
 
     def __init_subclass__(cls, *, order: tuple[Any, ...] | None = None, coerce: Coerce | None = None,
-                          **kwargs: Any) -> None:
+                          unknown: Callable[[list[str]], Any] | None = None, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if order is not None:
             cls.__record_order__ = tuple(order)
         if coerce is not None:
             cls.__record_coerce__ = coerce
+        if unknown is not None:
+            cls.__record_unknown__ = staticmethod(unknown)  # type: ignore[assignment]
 
     def to_dict(self) -> dict[str, Any]:
         return to_dict(self)
@@ -192,8 +197,14 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
     """The record of type ``cls`` that :func:`to_dict` wrote as ``data``."""
+    spec = _spec(cls)
+    on_unknown = getattr(cls, "__record_unknown__", None)
+    if on_unknown is not None:
+        extra = sorted(set(data) - {f.key for f in spec.fields})  # derived keys too: to_dict writes them
+        if extra:
+            on_unknown(extra)
     kwargs: dict[str, Any] = {}
-    for f in _spec(cls).fields:
+    for f in spec.fields:
         if f.derived:
             continue
         if f.key not in data:
@@ -277,8 +288,8 @@ def decode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
     if origin is dict:
         item = args[1] if len(args) == 2 else Any
         return {k: decode_value(v, item, coerce=coerce) for k, v in value.items()}
-    if coerce and origin is float and _is_real(value):
-        return float(value)
-    if coerce and origin is int and _is_real(value):
+    if coerce and origin is float and (_is_real(value) or isinstance(value, str)):
+        return float(value)  # as a reader's float(): "1.5" too
+    if coerce and origin is int and (_is_real(value) or isinstance(value, str)):
         return int(value)
     return value

@@ -10,12 +10,12 @@ root (the holosoma LOCO tracker, declarative specs) run unchanged.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from skillmotion_io.core.errors import UsageError
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_runner.reference import RefState
 
 STAND_EPS = 0.05  # |command| (m/s, rad/s) below this is standing: the LOCO tracker's LOCO_STAND_EPS
@@ -25,8 +25,12 @@ FAST_MPS = 0.65  # ... at or above this "fast"
 LABEL_MAX = 64  # the schema's limit for labels and aliases
 
 
+def _unknown_command_keys(keys: list[str]) -> None:
+    raise UsageError(f"unknown command keys {keys}", field="command_schedule")
+
+
 @dataclass(frozen=True)
-class Command:
+class Command(JsonRecord, coerce="read", unknown=_unknown_command_keys):
     """One piece of a schedule: a constant command held for ``duration_s``."""
 
     duration_s: float
@@ -48,26 +52,16 @@ class Command:
     def moving(self) -> bool:
         return bool(np.abs(self.vector).max() > STAND_EPS)
 
-    def to_dict(self) -> dict[str, float]:
-        return {"duration_s": self.duration_s, "vx": self.vx, "vy": self.vy, "yaw_rate": self.yaw_rate}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Command:
-        unknown = set(d) - {"duration_s", "vx", "vy", "yaw_rate"}
-        if unknown:
-            raise UsageError(f"unknown command keys {sorted(unknown)}", field="command_schedule")
-        return cls(duration_s=float(d["duration_s"]), vx=float(d.get("vx", 0.0)), vy=float(d.get("vy", 0.0)),
-                   yaw_rate=float(d.get("yaw_rate", 0.0)))
 
 
 STAND = Command(duration_s=1.0)
 
 
 @dataclass(frozen=True)
-class CommandSchedule:
+class CommandSchedule(JsonRecord, order=("stand_start_s", "pieces"), coerce="read"):
     """Pieces of constant command; ``stand_start_s`` / ``stand_end_s`` add standing before and after."""
 
-    pieces: tuple[Command, ...]
+    pieces: tuple[Command, ...] = field(metadata=codec(key="commands", missing=()))
     stand_start_s: float = 0.0
     stand_end_s: float = 0.0
 
@@ -81,14 +75,6 @@ class CommandSchedule:
     def of(cls, *pieces: Command, stand_start_s: float = 0.0, stand_end_s: float = 0.0) -> CommandSchedule:
         return cls(tuple(pieces), stand_start_s, stand_end_s)
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> CommandSchedule:
-        return cls(tuple(Command.from_dict(p) for p in d.get("commands", ())),
-                   float(d.get("stand_start_s", 0.0)), float(d.get("stand_end_s", 0.0)))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"stand_start_s": self.stand_start_s, "commands": [p.to_dict() for p in self.pieces],
-                "stand_end_s": self.stand_end_s}
 
     @property
     def timeline(self) -> tuple[Command, ...]:

@@ -8,10 +8,11 @@ the smaller one admitted. ``skillmotion rollout --plan wide --count N --seed S``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from skillmotion_io.core.errors import UsageError
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_sources.rl_policy.policy import DEFAULT_POLICY
 from skillmotion_sources.rl_policy.rollout_set import SET_FORMAT, RolloutSet, RolloutSpec
 from skillmotion_sources.rl_policy.schedule_grammar import draw
@@ -21,14 +22,18 @@ PLANS = ("wide",)  # the grammars a plan may name
 MAX_COUNT = 100_000
 
 
+def _unknown_plan_keys(keys: list[str]) -> None:
+    raise UsageError(f"unknown rollout plan keys {keys}", field="plan")
+
+
 @dataclass(frozen=True)
-class RolloutPlan:
+class RolloutPlan(JsonRecord, coerce="read", unknown=_unknown_plan_keys):
     """``count`` rollouts of the grammar ``name`` seeded ``seed``, for ``policy``."""
 
-    name: str = "wide"
+    name: str = field(default="wide", metadata=codec(key="plan", decode=str))
     count: int = 1000
     seed: int = 0
-    policy: str = DEFAULT_POLICY
+    policy: str = field(default=DEFAULT_POLICY, metadata=codec(decode=str))
 
     def __post_init__(self) -> None:
         if self.name not in PLANS:
@@ -38,16 +43,6 @@ class RolloutPlan:
         if self.seed < 0:
             raise UsageError(f"a plan's seed must not be negative, not {self.seed}", field="seed")
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"plan": self.name, "count": self.count, "seed": self.seed, "policy": self.policy}
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> RolloutPlan:
-        unknown = set(d) - {"plan", "count", "seed", "policy"}
-        if unknown:
-            raise UsageError(f"unknown rollout plan keys {sorted(unknown)}", field="plan")
-        return cls(name=str(d.get("plan", "wide")), count=int(d.get("count", 1000)), seed=int(d.get("seed", 0)),
-                   policy=str(d.get("policy", DEFAULT_POLICY)))
 
     def rollout_name(self, index: int, kind: str) -> str:
         """``wide-s0-00042-curve``: the plan, its seed, the index and the kind (the asset id's last part)."""
