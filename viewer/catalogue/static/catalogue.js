@@ -210,11 +210,12 @@ const SKM = (() => {
   // ------------------------------------------------------------------ cards
   // Only the cards that fill the window are in the page; more are added as the list is scrolled. A card is
   // built once, as HTML in one batch with the other new ones, and kept for the next filter that shows it.
-  function pageSize() {  // the cards that fill the window, and one row more
+  function pageSize() {  // the cards that fill the window below the header (its last row in part)
     const width = Math.max(CARD_W, window.innerWidth - 250);
     const columns = Math.max(1, Math.floor((width + GAP) / (CARD_W + GAP)));
     const height = Math.max(CARD_H, state.cardHeight || 0);  // as tall as the first cards shown were
-    return columns * (Math.ceil(window.innerHeight / (height + GAP)) + 1);
+    const top = state.cardsTop || 0;
+    return columns * Math.max(1, Math.ceil((window.innerHeight - top) / (height + GAP)));
   }
 
   function showCards(n, replace) {
@@ -550,7 +551,10 @@ const SKM = (() => {
     mark("facets_ms");
     apply();
     const first = $("cards").firstElementChild;
-    if (first) state.cardHeight = first.offsetHeight;  // laid out once here, as the first paint would
+    if (first) {  // laid out once here, as the first paint would
+      state.cardHeight = first.offsetHeight;
+      state.cardsTop = $("cards").getBoundingClientRect().top;
+    }
     mark("cards_ms");
     updateCommand();
     state.timing.render_ms = performance.now() - t0;
