@@ -20,12 +20,14 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from importlib.resources import files
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
+
+from skillmotion_io.core.records import JsonRecord, codec
 
 ARTIFACT = "transition_feasibility.json"
 # the benchmark's decisions, as transition kinds (the baselines' names for them)
@@ -63,16 +65,23 @@ def features(kind: str, transition_s: float, d: float, pair: PairState) -> np.nd
 
 
 @dataclass(frozen=True)
-class FeasibilityModel:
-    """A fitted logistic model: P(fall) = sigmoid(intercept + coef . (x - mean) / scale)."""
+class FeasibilityModel(JsonRecord, order=("version", "features"), coerce="read"):
+    """A fitted logistic model: P(fall) = sigmoid(intercept + coef . (x - mean) / scale).
 
-    version: str
+    Its document names the features too (``FEATURES``), so that a model fitted on others is refused.
+    """
+
+    version: str = field(metadata=codec(decode=str))
     trackers: tuple[str, ...]  # the trackers its records came from
     intercept: float
     coef: tuple[float, ...]
     mean: tuple[float, ...]
     scale: tuple[float, ...]
-    card: Mapping[str, Any]
+    card: Mapping[str, Any] = field(metadata=codec(missing={}))
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        return FEATURES
 
     def covers(self, conditions: str, tracker: str) -> bool:
         """Whether the model was fitted for this execution: perturbed conditions, one of its trackers."""
@@ -85,19 +94,13 @@ class FeasibilityModel:
     def source(self, conditions: str, tracker: str) -> str:
         return f"{self.version}:perturbed({conditions}):{tracker}"
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"version": self.version, "features": list(FEATURES), "trackers": list(self.trackers),
-                "intercept": self.intercept, "coef": list(self.coef), "mean": list(self.mean),
-                "scale": list(self.scale), "card": dict(self.card)}
-
     @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> FeasibilityModel:
-        if tuple(doc["features"]) != FEATURES:
-            raise ValueError(f"feasibility model {doc.get('version')!r}: features {doc['features']} are not "
+    def from_dict(cls, data: Mapping[str, Any]) -> Self:
+        """The model of ``data``; a ``ValueError`` where its features are not this composer's."""
+        if tuple(data["features"]) != FEATURES:
+            raise ValueError(f"feasibility model {data.get('version')!r}: features {data['features']} are not "
                              f"this composer's {list(FEATURES)}; refit it")
-        return cls(version=str(doc["version"]), trackers=tuple(doc["trackers"]), intercept=float(doc["intercept"]),
-                   coef=tuple(float(c) for c in doc["coef"]), mean=tuple(float(m) for m in doc["mean"]),
-                   scale=tuple(float(s) for s in doc["scale"]), card=dict(doc.get("card", {})))
+        return super().from_dict(data)
 
 
 @cache

@@ -14,6 +14,7 @@ import enum
 import json
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -25,6 +26,7 @@ from hypothesis import strategies as st
 from skillmotion_bench import bench_runner
 from skillmotion_bench.provenance import StaleReport
 from skillmotion_bench.speed import GateSpeed, RunnerSpeed
+from skillmotion_composer.feasibility import FeasibilityModel
 from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.core.findings import Finding
@@ -159,7 +161,7 @@ CONVERTED: tuple[type, ...] = (
     EnvironmentStamp, ExportedFile, Explanation, UpgradeResult, CheckTrackingResult, CompactionResult, ReindexResult,
     bench_runner.LoopTiming, bench_runner.PhysicsRates, bench_runner.MemoryUse, bench_runner.Profile, StaleReport,
     RunnerSpeed, GateSpeed, TrackerEvidence, Flag,
-    Command, CommandSchedule, RolloutPlan,
+    Command, CommandSchedule, RolloutPlan, FeasibilityModel,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
@@ -182,7 +184,7 @@ def strategy_for(hint: Any) -> st.SearchStrategy[Any]:
         return st.tuples(*(strategy_for(a) for a in args))
     if origin is list:
         return st.lists(strategy_for(args[0]), max_size=3)
-    if origin is dict or hint is dict:
+    if origin in (dict, Mapping) or hint is dict:
         value = strategy_for(args[1]) if args else _json_leaf
         return st.dictionaries(st.text(max_size=4), value, max_size=3)
     if hint is Any:

@@ -21,6 +21,7 @@ missing key without either raises ``KeyError`` as a hand-written reader would.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import enum
 import numbers
@@ -209,7 +210,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
             continue
         if f.key not in data:
             if f.options.missing is not _NOTHING:
-                kwargs[f.name] = f.options.missing
+                kwargs[f.name] = copy.copy(f.options.missing)  # a fresh {} each time
             elif f.default is _NOTHING and f.factory is None:
                 raise KeyError(f.key)
             continue
@@ -254,7 +255,7 @@ def encode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
             return [encode_value(v, t, coerce=coerce) for v, t in zip(value, args, strict=False)]
         item = args[0] if args else Any
         return [encode_value(v, item, coerce=coerce) for v in value]
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         item = args[1] if len(args) == 2 else Any
         return {k: encode_value(v, item, coerce=coerce) for k, v in value.items()}
     if coerce and origin is float and _is_real(value):
@@ -285,7 +286,7 @@ def decode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
     if origin is list:
         item = args[0] if args else Any
         return [decode_value(v, item, coerce=coerce) for v in value]
-    if origin is dict:
+    if origin is dict or origin is Mapping:
         item = args[1] if len(args) == 2 else Any
         return {k: decode_value(v, item, coerce=coerce) for k, v in value.items()}
     if coerce and origin is float and (_is_real(value) or isinstance(value, str)):
