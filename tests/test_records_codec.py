@@ -142,6 +142,22 @@ def test_rest_of_the_fields_and_a_plain_nested_dataclass() -> None:
     assert doc["pairs"] == {"a": 1, "b": 2} and Around.from_dict(doc) == r
 
 
+def test_skipped_fields_and_misspelt_order() -> None:
+    @dataclass(frozen=True, kw_only=True)
+    class Cached(JsonRecord):
+        x: int
+        memo: list[int] = field(default_factory=list, metadata=codec(skip=True))
+
+    assert Cached(x=1, memo=[2]).to_dict() == {"x": 1} and Cached.from_dict({"x": 1, "memo": [3]}).memo == []
+
+    @dataclass(frozen=True)
+    class Misspelt(JsonRecord, order=("y",)):
+        x: int
+
+    with pytest.raises(TypeError, match="'y'"):
+        Misspelt(x=1).to_dict()
+
+
 def test_a_missing_required_key_is_a_key_error() -> None:
     with pytest.raises(KeyError, match="frame"):
         Inner.from_dict({"pos": [0, 0, 0]})

@@ -156,6 +156,8 @@ def _spec(cls: type) -> _Spec:
             ordered.append(_REST)
         elif name in by_name:
             ordered.append(by_name.pop(name))
+        elif not hasattr(cls, name):  # neither a field nor a property: a misspelt name
+            raise TypeError(f"{cls.__name__}: order names {name!r}, which it does not have")
         else:
             ordered.append(_Field(name=name, key=name, hint=Any, options=FieldOptions(), coerce=False,
                                   default=_NOTHING, derived=True))
