@@ -80,6 +80,24 @@ def test_a_routed_sequence_hands_over_inside_the_transition_and_logs_the_switch(
     assert rec["duration_s"] > switch["time_s"]  # the episode ran past the hand-over under WBT
 
 
+@pytest.mark.slow
+def test_a_routed_job_runs_without_the_recovery_package(library, tmp_path):
+    """A routed composition run as a job, in a fresh interpreter: it hands over, and nothing of
+    skillmotion_runner.recovery is ever imported (the import graph says so statically: test_import_graph)."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "routed.skm.zip"
+    write_asset(_routed(library, "twist2", "holosoma-wbt-ppo"), path)
+    script = ("import json, sys\n"
+              "from skillmotion_runner.jobs import RunJob, run_jobs\n"
+              f"rec = run_jobs([RunJob(asset={str(path)!r}, log='none')])[0]\n"
+              "loaded = sorted(m for m in sys.modules if m.startswith('skillmotion_runner.recovery'))\n"
+              "print(json.dumps({'switches': len(rec['routing']['switches']), 'loaded': loaded}))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.splitlines()[-1]) == {"switches": 1, "loaded": []}
+
+
 def test_a_segment_naming_an_unavailable_tracker_is_skm803_and_exit_2(library, tmp_path, capsys):
     path = tmp_path / "bad.skm.zip"
     write_asset(_routed(library, "twist2", "no-such-tracker"), path)
