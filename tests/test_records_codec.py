@@ -30,7 +30,7 @@ from skillmotion_composer.feasibility import FeasibilityModel
 from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.core.findings import Finding
-from skillmotion_io.core.records import JsonRecord, codec, from_dict, to_dict
+from skillmotion_io.core.records import JsonRecord, codec, from_dict, keys, to_dict
 from skillmotion_io.environment_stamp import EnvironmentStamp
 from skillmotion_io.exporters.base import ExportedFile
 from skillmotion_io.library.check_tracking import CheckTrackingResult
@@ -38,7 +38,7 @@ from skillmotion_io.library.compact import CompactionResult
 from skillmotion_io.library.reindex import ReindexResult
 from skillmotion_io.library.upgrade import UpgradeResult
 from skillmotion_io.model import boundary, composition, execution, semantic
-from skillmotion_io.spec_resources import validator
+from skillmotion_io.spec_resources import schema, validator
 from skillmotion_io.validation.explain import Explanation
 from skillmotion_runner import records as run_records
 from skillmotion_runner.routing import Switch
@@ -270,3 +270,60 @@ def test_unknown_keys_raise_the_class_error_where_it_has_one() -> None:
         Command.from_dict({"duration_s": 1.0, "speed": 2})
     assert Command.from_dict({"duration_s": "1.5"}) == Command(duration_s=1.5)  # read as float() would
     assert Inner.from_dict({"frame": 1, "pos": [0, 0, 0], "unknown": 1}).frame == 1  # ignored without a hook
+
+
+def _resolve(node: dict[str, Any], doc: str) -> tuple[dict[str, Any], str]:
+    """``node`` with its ``$ref`` followed (within ``doc`` or into another schema file)."""
+    while "$ref" in node:
+        target, _, pointer = node["$ref"].partition("#")
+        doc = target.removesuffix(".schema.json") or doc
+        node = schema(doc)
+        for part in filter(None, pointer.split("/")):
+            node = node[part]
+    return node, doc
+
+
+def _object_of(node: dict[str, Any], doc: str) -> tuple[dict[str, Any], str]:
+    """The object schema a record field's value must match: through refs, nullable choices and array items."""
+    node, doc = _resolve(node, doc)
+    for choice in node.get("oneOf", node.get("anyOf", ())):
+        choice, cdoc = _resolve(choice, doc)
+        if choice.get("type") == "object":
+            return choice, cdoc
+    if node.get("type") == "array":
+        return _object_of(node["items"], doc)
+    return node, doc
+
+
+def _record_in(hint: Any) -> type | None:
+    """The record class a field holds (itself, optional, or as the items of a tuple), if any."""
+    for arg in (hint, *typing.get_args(hint)):
+        if isinstance(arg, type) and issubclass(arg, JsonRecord):
+            return arg
+        inner = [a for a in typing.get_args(arg) if isinstance(a, type) and issubclass(a, JsonRecord)]
+        if inner:
+            return inner[0]
+    return None
+
+
+def _check_against_schema(cls: type, node: dict[str, Any], doc: str, where: str) -> int:
+    """Every key the codec writes is one the schema names, every key it requires is always written; nested
+    records likewise. Returns the number of record classes checked."""
+    node, doc = _object_of(node, doc)
+    written = keys(cls)
+    props = node.get("properties", {})
+    assert set(written) <= set(props), (where, sorted(set(written) - set(props)))
+    always = {k for k, (_, a) in written.items() if a}
+    assert set(node.get("required", ())) <= always, (where, sorted(set(node.get("required", ())) - always))
+    checked = 1
+    for key, (hint, _) in written.items():
+        inner = _record_in(hint)
+        if inner is not None:
+            checked += _check_against_schema(inner, props[key], doc, f"{where}.{key}")
+    return checked
+
+
+def test_the_schemas_name_every_key_the_codec_writes_and_it_always_writes_what_they_require() -> None:
+    checked = sum(_check_against_schema(cls, schema(part), part, part) for part, cls in SCHEMA_OF.items())
+    assert checked >= 15  # the descriptors, boundaries, profile, feasibility, admission, evidence, provenance, ...
+    assert _check_against_schema(Finding, schema("report")["properties"]["findings"], "report", "report.findings")

@@ -167,6 +167,12 @@ def _spec(cls: type) -> _Spec:
     return spec
 
 
+def keys(cls: type) -> dict[str, tuple[Any, bool]]:
+    """Each key a record of ``cls`` may write, with its type hint and whether it is always written
+    (no omission rule); what a schema is checked against."""
+    return {f.key: (f.hint, f.options.omit is None) for f in _spec(cls).fields}
+
+
 def _omitted(f: _Field, value: Any, obj: Any) -> bool:
     omit = f.options.omit
     if omit is None:
