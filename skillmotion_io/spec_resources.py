@@ -8,13 +8,15 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jsonschema_rs
-from jsonschema import Draft202012Validator
 from referencing import Registry, Resource
 
 from skillmotion_spec import ARRAYS_FILE, SCHEMA_DIR
+
+if TYPE_CHECKING:
+    from jsonschema import Draft202012Validator
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,7 +70,10 @@ def schema(name: str) -> dict[str, Any]:
 
 @cache
 def validator(name: str) -> Draft202012Validator:
-    """A compiled Draft 2020-12 validator for ``spec/schemas/<name>.schema.json``."""
+    """A compiled Draft 2020-12 validator for ``spec/schemas/<name>.schema.json`` (jsonschema imported here:
+    checking uses :func:`fast_validator`, and the data model imports this module)."""
+    from jsonschema import Draft202012Validator
+
     return Draft202012Validator(schema(name), registry=schema_registry())
 
 

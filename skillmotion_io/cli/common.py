@@ -6,10 +6,9 @@ import argparse
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import orjson
-from tqdm import tqdm
 
 from skillmotion_io.codecs import is_asset_path
 from skillmotion_io.codecs.mcap_asset import is_run_log
@@ -17,6 +16,9 @@ from skillmotion_io.core.errors import UsageError
 from skillmotion_io.io import read_asset
 from skillmotion_io.library.store import Library, is_library
 from skillmotion_io.model.asset import SkillAsset
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
 CODE_NO_INPUT = "SKM001"  # a named input (file, folder, library) does not exist: the same code in every command
@@ -55,7 +57,10 @@ def interactive() -> bool:
 
 
 def progress(total: int, desc: str) -> tqdm:
-    """A progress bar on a terminal; silent when output goes to a file or a pipe."""
+    """A progress bar on a terminal; silent when output goes to a file or a pipe (tqdm imported here: every
+    command imports this module, few show a bar)."""
+    from tqdm import tqdm
+
     return tqdm(total=total, desc=desc, unit="file", file=sys.stderr, disable=not interactive() or total < 2,
                 leave=False)
 
