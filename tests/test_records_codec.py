@@ -33,6 +33,7 @@ from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, keys, to_dict
 from skillmotion_io.environment_stamp import EnvironmentStamp
 from skillmotion_io.exporters.base import ExportedFile
+from skillmotion_io.exporters.job import ExportReport
 from skillmotion_io.library.check_tracking import CheckTrackingResult
 from skillmotion_io.library.compact import CompactionResult
 from skillmotion_io.library.reindex import ReindexResult
@@ -177,7 +178,7 @@ CONVERTED: tuple[type, ...] = (
     EnvironmentStamp, ExportedFile, Explanation, UpgradeResult, CheckTrackingResult, CompactionResult, ReindexResult,
     bench_runner.LoopTiming, bench_runner.PhysicsRates, bench_runner.MemoryUse, bench_runner.Profile, StaleReport,
     RunnerSpeed, GateSpeed, TrackerEvidence, Flag,
-    Command, CommandSchedule, RolloutPlan, FeasibilityModel,
+    Command, CommandSchedule, RolloutPlan, FeasibilityModel, ExportReport,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,

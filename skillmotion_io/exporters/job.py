@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from skillmotion_io.core.errors import SkillMotionError, UsageError
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_io.exporters.base import ExportedFile, MotionExporter
 from skillmotion_io.model.asset import SkillAsset
 
@@ -29,19 +30,19 @@ def relative_name(asset_id: str, suffix: str) -> Path:
 
 
 @dataclass
-class ExportReport:
-    format_id: str
+class ExportReport(JsonRecord, order=("format_id", "output", "fps", ..., "drops"), coerce=False):
+    format_id: str = field(metadata=codec(key="format"))
     output: Path
-    drops: tuple[str, ...]
+    drops: tuple[str, ...] = field(metadata=codec(key="not_carried"))
     exported: list[ExportedFile] = field(default_factory=list)
     skipped: list[dict[str, str]] = field(default_factory=list)  # not exported on purpose (quarantined)
     failed: list[dict[str, str]] = field(default_factory=list)  # could not be exported: id, code, error
 
-    def to_dict(self) -> dict[str, Any]:
+    @property
+    def fps(self) -> float | list[float]:
+        """The rate of every exported file, or the sorted rates where they differ."""
         rates = sorted({f.fps for f in self.exported})
-        return {"format": self.format_id, "output": str(self.output), "fps": rates[0] if len(rates) == 1 else rates,
-                "exported": [f.to_dict() for f in self.exported], "skipped": self.skipped, "failed": self.failed,
-                "not_carried": list(self.drops)}
+        return rates[0] if len(rates) == 1 else rates
 
 
 @dataclass(frozen=True)
