@@ -161,8 +161,15 @@ class LibrarySkills:
 
     @cached_property
     def vocabulary(self) -> Vocabulary:
-        """The planner's vocabulary: every admitted skill's label and aliases."""
+        """The planner's vocabulary: every admitted skill's label and aliases (an error saying what to do when
+        the library holds no admitted assets)."""
+        if not self._embodiment_of:
+            raise self._empty()
         return Vocabulary.from_entries(self.entries)
+
+    def _empty(self) -> CompositionError:
+        return CompositionError("the library holds no admitted assets (convert motion files into it with "
+                                "'skillmotion convert FILES -o LIB')", path=str(self.lib.path))
 
     def source(self, labels: set[str] | None = None, *, embodiment: str | None = None) -> SkillSource:
         """The admitted assets of ``labels`` (all when None) and the standing asset, screened from the index."""
@@ -175,8 +182,7 @@ class LibrarySkills:
         counts = Counter(asked or list(of.values()))
         emb = embodiment or (counts.most_common(1)[0][0] if counts else None)
         if emb is None:
-            raise CompositionError("the library holds no admitted assets (convert motion files into it with "
-                                   "'skillmotion convert FILES -o LIB')", path=str(self.lib.path))
+            raise self._empty()
         others: dict[str, set[str]] = defaultdict(set)
         for label, ids in wanted.items():
             others[label].update(of[a] for a in ids if of[a] != emb)  # cannot share a reference
