@@ -1,5 +1,6 @@
 """The README's headline figures are the committed reports' own: every count (129/130), rate (99.2 %),
-p-value and joint jump in a row of its table appears, as written, in the report that row links."""
+p-value and joint jump in a row of its table appears, as written, in the report that row links; so do the
+catalogue tables docs/library.md copies."""
 
 from __future__ import annotations
 
@@ -30,3 +31,14 @@ def test_every_headline_figure_is_in_its_report():
         text = (REPO / report).read_text()
         missing += [f"{report}: {f}" for f in FIGURE.findall(cell) if f not in text]
     assert not missing, missing
+
+
+def test_the_catalogue_tables_of_docs_library_are_the_reports():
+    """docs/library.md copies the catalogue report's tables (its first one, and before/after): each of their
+    rows is a row of bench/results/catalogue.md, so a re-measured report shows up here."""
+    page = (REPO / "docs" / "library.md").read_text()
+    section = page.split("### How fast the page is", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| |")]
+    report = (REPO / "bench" / "results" / "catalogue.md").read_text()
+    current = re.split(r"\n## [^\n]*earlier", report, flags=re.IGNORECASE)[0]  # earlier runs are kept below
+    assert len(rows) >= 8 and [r for r in rows if r not in current] == []
