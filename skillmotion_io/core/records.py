@@ -36,6 +36,11 @@ Omit = Literal["none", "empty", "default"] | Callable[[Any], bool]
 Coerce = bool | Literal["read"]
 _NOTHING: Any = object()
 T = TypeVar("T")
+Convert = Callable[[Any], Any]
+
+
+def _same(value: Any) -> Any:
+    return value
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,11 +82,16 @@ class _Field:
     default: Any  # _NOTHING: required
     factory: Callable[[], Any] | None = None  # the default's factory, where it has one
     derived: bool = False  # a key of ``order`` that is no field: written from the attribute, never read
+    encode: Convert = _same  # the value as written
+    decode: Convert = _same  # the value as read
 
 
 @dataclasses.dataclass(frozen=True)
 class _Spec:
     fields: tuple[_Field, ...]  # in key order
+    # what to_dict runs per field, worked out once: (attribute, key, conversion, omission test or None)
+    # (omit="none" is tested inline: the most common rule, and a call per field costs as much as the rest)
+    writers: tuple[tuple[str, str, Convert, bool, Callable[[Any, Any], bool] | None], ...] = ()
 
 
 class JsonRecord:
@@ -145,8 +155,11 @@ def _spec(cls: type) -> _Spec:
             continue
         coerce = class_coerce if options.coerce is None else options.coerce
         default, factory = _default_of(f)
-        by_name[f.name] = _Field(name=f.name, key=options.key or f.name, hint=hints.get(f.name, Any),
-                                 options=options, coerce=coerce, default=default, factory=factory)
+        hint = hints.get(f.name, Any)
+        by_name[f.name] = _Field(name=f.name, key=options.key or f.name, hint=hint, options=options, coerce=coerce,
+                                 default=default, factory=factory,
+                                 encode=options.encode or _converter(hint, coerce is True, out=True),
+                                 decode=options.decode or _converter(hint, bool(coerce), out=False))
     order = tuple(getattr(cls, "__record_order__", None) or ())
     if ... not in order:
         order = (*order, ...)
@@ -160,9 +173,12 @@ def _spec(cls: type) -> _Spec:
             raise TypeError(f"{cls.__name__}: order names {name!r}, which it does not have")
         else:
             ordered.append(_Field(name=name, key=name, hint=Any, options=FieldOptions(), coerce=False,
-                                  default=_NOTHING, derived=True))
+                                  default=_NOTHING, derived=True, encode=encode_value))
     at = ordered.index(_REST)
-    spec = _Spec(fields=(*ordered[:at], *by_name.values(), *ordered[at + 1:]))
+    fields = (*ordered[:at], *by_name.values(), *ordered[at + 1:])
+    spec = _Spec(fields=fields, writers=tuple(
+        (f.name, f.key, f.encode, f.options.omit == "none", None if f.options.omit == "none" else _omission(f))
+        for f in fields))
     _SPECS[cls] = spec
     return spec
 
@@ -173,34 +189,34 @@ def keys(cls: type) -> dict[str, tuple[Any, bool]]:
     return {f.key: (f.hint, f.options.omit is None) for f in _spec(cls).fields}
 
 
-def _omitted(f: _Field, value: Any, obj: Any) -> bool:
+def _omission(f: _Field) -> Callable[[Any, Any], bool] | None:
+    """The field's test ``(value, record) -> leave the key out``; None where it is always written."""
     omit = f.options.omit
     if omit is None:
-        return False
+        return None
     if omit == "none":
-        return value is None
+        return lambda value, _: value is None
     if omit == "empty":
-        return value is None or (isinstance(value, Sized) and len(value) == 0)
+        return lambda value, _: value is None or (isinstance(value, Sized) and len(value) == 0)
     if omit == "default":
-        default = f.factory() if f.factory is not None else f.default
-        return default is not _NOTHING and bool(value == default)
+        if f.default is _NOTHING and f.factory is None:
+            raise TypeError(f"field {f.name}: omit='default' without a default")
+        factory = f.factory
+        return lambda value, _: bool(value == (factory() if factory is not None else f.default))
     if callable(omit):
-        return bool(omit(obj))
+        return lambda _, obj: bool(omit(obj))
     raise ValueError(f"unknown omit rule {omit!r} for field {f.name}")
 
 
 def to_dict(obj: Any) -> dict[str, Any]:
     """The JSON-ready dict of a dataclass record, keys in the record's order."""
     out: dict[str, Any] = {}
-    for f in _spec(type(obj)).fields:
-        value = getattr(obj, f.name)
-        if f.derived:
-            out[f.key] = encode_value(value)
+    plain = _PLAIN
+    for name, key, encode, omit_none, omitted in _spec(type(obj)).writers:
+        value = getattr(obj, name)
+        if (omit_none and value is None) or (omitted is not None and omitted(value, obj)):
             continue
-        if _omitted(f, value, obj):
-            continue
-        out[f.key] = (f.options.encode(value) if f.options.encode
-                      else encode_value(value, f.hint, coerce=f.coerce is True))
+        out[key] = value if type(value) in plain and encode is encode_value else encode(value)
     return out
 
 
@@ -222,9 +238,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
             elif f.default is _NOTHING and f.factory is None:
                 raise KeyError(f.key)
             continue
-        value = data[f.key]
-        kwargs[f.name] = f.options.decode(value) if f.options.decode else decode_value(value, f.hint,
-                                                                                          coerce=bool(f.coerce))
+        kwargs[f.name] = f.decode(data[f.key])
     return cls(**kwargs)
 
 
@@ -246,11 +260,13 @@ def _is_real(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def encode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
-    """One value the way :func:`to_dict` writes it."""
-    if value is None:
-        return None
-    origin, args = _args(hint)
+_PLAIN = frozenset({str, int, float, bool, type(None)})
+
+
+def encode_value(value: Any) -> Any:
+    """A value of no particular type (``Any``) the way :func:`to_dict` writes it: by what it is."""
+    if type(value) in _PLAIN:
+        return value
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         own = getattr(value, "to_dict", None)
         return own() if callable(own) else to_dict(value)
@@ -259,46 +275,99 @@ def encode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
     if isinstance(value, PurePath):
         return str(value)
     if isinstance(value, (tuple, list)):
-        if origin is tuple and args and args[-1] is not Ellipsis:
-            return [encode_value(v, t, coerce=coerce) for v, t in zip(value, args, strict=False)]
-        item = args[0] if args else Any
-        return [encode_value(v, item, coerce=coerce) for v in value]
+        return [encode_value(v) for v in value]
     if isinstance(value, Mapping):
-        item = args[1] if len(args) == 2 else Any
-        return {k: encode_value(v, item, coerce=coerce) for k, v in value.items()}
-    if coerce and origin is float and _is_real(value):
-        return float(value)
-    if coerce and origin is int and isinstance(value, numbers.Integral) and not isinstance(value, bool):
-        return int(value)
+        return {k: encode_value(v) for k, v in value.items()}
     return value
 
 
-def decode_value(value: Any, hint: Any = Any, *, coerce: bool = False) -> Any:
-    """One value the way :func:`from_dict` reads it, as the type hint says."""
-    if value is None:
-        return None
-    origin, args = _args(hint)
+_CONVERTERS: dict[tuple[Any, bool, bool], Convert] = {}
+
+
+def _converter(hint: Any, coerce: bool, *, out: bool) -> Convert:
+    """The conversion of a field's values, worked out once per type hint: writing (``out``) or reading."""
+    key = (hint, coerce, out)
+    try:
+        return _CONVERTERS[key]
+    except KeyError:
+        pass
+    except TypeError:  # an unhashable hint
+        return (_encoder if out else _decoder)(*_args(hint), coerce)
+    made = _CONVERTERS[key] = (_encoder if out else _decoder)(*_args(hint), coerce)
+    return made
+
+
+def _scalar(hint: Any, coerce: bool) -> Convert | None:
+    """For a hint of plain JSON scalars: ``_same`` where they are written as they are, ``float`` where
+    coerced to float; None for any other hint."""
+    origin, _ = _args(hint)
+    if origin is Literal or origin in (str, bool) or (origin in (int, float) and not coerce):
+        return _same
+    return float if origin is float else None
+
+
+def _encoder(origin: Any, args: tuple[Any, ...], coerce: bool) -> Convert:
+    if origin is tuple and args and args[-1] is not Ellipsis:
+        if all(_scalar(a, coerce) is _same for a in args):
+            return lambda v: list(v) if isinstance(v, (tuple, list)) else encode_value(v)
+        items = [_converter(a, coerce, out=True) for a in args]
+        return lambda v: [f(x) for f, x in zip(items, v, strict=False)] if isinstance(v, (tuple, list)) \
+            else encode_value(v)
+    if origin in (tuple, list):
+        scalar = _scalar(args[0], coerce) if args else None
+        if scalar is _same:  # a list of plain values, as a hand-written list(...) gives it
+            return lambda v: list(v) if isinstance(v, (tuple, list)) else encode_value(v)
+        if scalar is float:
+            return lambda v: list(map(float, v)) if isinstance(v, (tuple, list)) else encode_value(v)
+        item = _converter(args[0] if args else Any, coerce, out=True)
+        return lambda v: [item(x) for x in v] if isinstance(v, (tuple, list)) else encode_value(v)
+    if origin in (dict, Mapping):
+        value = _converter(args[1] if len(args) == 2 else Any, coerce, out=True)
+        return lambda v: {k: value(x) for k, x in v.items()} if isinstance(v, Mapping) else encode_value(v)
+    if coerce and origin is float:
+        return lambda v: v if type(v) is float else float(v) if _is_real(v) else encode_value(v)
+    if coerce and origin is int:
+        return lambda v: v if type(v) is int else \
+            int(v) if isinstance(v, numbers.Integral) and not isinstance(v, bool) else encode_value(v)
+    record: type[Any] = origin if isinstance(origin, type) else object
+    if dataclasses.is_dataclass(record) and callable(getattr(record, "to_dict", None)):  # the record's own
+        return lambda v: _own_dict(v) if isinstance(v, record) else encode_value(v)
+    return encode_value
+
+
+def _own_dict(record: Any) -> Any:
+    return record.to_dict()
+
+
+def _decoder(origin: Any, args: tuple[Any, ...], coerce: bool) -> Convert:
+    made = _decoder_of(origin, args, coerce)
+    if made is _same:
+        return made
+    return lambda v: None if v is None else made(v)
+
+
+def _decoder_of(origin: Any, args: tuple[Any, ...], coerce: bool) -> Convert:
     if isinstance(origin, type):
         if dataclasses.is_dataclass(origin):
             own = getattr(origin, "from_dict", None)
-            return own(value) if callable(own) else from_dict(origin, value)
+            return own if callable(own) else lambda v: from_dict(origin, v)
         if issubclass(origin, enum.Enum):
-            return origin(value)
+            return origin
         if issubclass(origin, PurePath):
-            return Path(value) if origin is PurePath else origin(value)
-    if origin is tuple:
-        if args and args[-1] is not Ellipsis:
-            return tuple(decode_value(v, t, coerce=coerce) for v, t in zip(value, args, strict=False))
-        item = args[0] if args else Any
-        return tuple(decode_value(v, item, coerce=coerce) for v in value)
-    if origin is list:
-        item = args[0] if args else Any
-        return [decode_value(v, item, coerce=coerce) for v in value]
-    if origin is dict or origin is Mapping:
-        item = args[1] if len(args) == 2 else Any
-        return {k: decode_value(v, item, coerce=coerce) for k, v in value.items()}
-    if coerce and origin is float and (_is_real(value) or isinstance(value, str)):
-        return float(value)  # as a reader's float(): "1.5" too
-    if coerce and origin is int and (_is_real(value) or isinstance(value, str)):
-        return int(value)
-    return value
+            return Path if origin is PurePath else origin
+    if origin is tuple and args and args[-1] is not Ellipsis:
+        items = [_converter(a, coerce, out=False) for a in args]
+        return lambda v: tuple(f(x) for f, x in zip(items, v, strict=False))
+    if origin in (tuple, list):
+        item = _converter(args[0] if args else Any, coerce, out=False)
+        if item is _same:
+            return tuple if origin is tuple else list
+        return (lambda v: tuple([item(x) for x in v])) if origin is tuple else (lambda v: [item(x) for x in v])
+    if origin in (dict, Mapping):
+        value = _converter(args[1] if len(args) == 2 else Any, coerce, out=False)
+        return dict if value is _same else lambda v: {k: value(x) for k, x in v.items()}
+    if coerce and origin is float:  # as a reader's float(): "1.5" too
+        return lambda v: v if type(v) is float else float(v) if _is_real(v) or isinstance(v, str) else v
+    if coerce and origin is int:
+        return lambda v: v if type(v) is int else int(v) if _is_real(v) or isinstance(v, str) else v
+    return _same
