@@ -3,41 +3,49 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 from skillmotion_io.core.errors import ProfileError
+from skillmotion_io.core.records import JsonRecord, codec
 from skillmotion_spec import PROFILE_DIR
 
 CANONICAL_PROFILE = "unitree_g1_29dof"
 
 
+_NONE = codec(omit="none")
+
+
 @dataclass(frozen=True, kw_only=True)
-class JointSpec:
+class JointSpec(JsonRecord, coerce=False):
     name: str
     lower: float
     upper: float
-    velocity_limit: float | None = None
-    effort_limit: float | None = None
+    velocity_limit: float | None = field(default=None, metadata=_NONE)
+    effort_limit: float | None = field(default=None, metadata=_NONE)
     default: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class EmbodimentProfile:
-    """A robot's joint set in order, with limits, root and contact bodies."""
+class EmbodimentProfile(JsonRecord, coerce=False):
+    """A robot's joint set in order, with limits, root and contact bodies.
 
-    name: str
-    version: str
+    Read from a profile document (``from_dict``), which holds more than this (its conventions, its
+    kinematic model, its source); ``to_dict`` writes what it holds, under the document's keys.
+    """
+
+    name: str = field(metadata=codec(key="profile"))
+    version: str = field(metadata=codec(key="profile_version"))
     robot: str
     root_body: str
     contact_bodies: tuple[str, str]
     joints: tuple[JointSpec, ...]
     body_names: tuple[str, ...] = ()
-    default_root_height: float | None = None
-    canonical_profile: str | None = None
+    default_root_height: float | None = field(default=None, metadata=_NONE)
+    canonical_profile: str | None = field(default=None, metadata=_NONE)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -62,20 +70,6 @@ class EmbodimentProfile:
     @property
     def default_pose(self) -> np.ndarray:
         return np.array([j.default for j in self.joints])
-
-    @classmethod
-    def from_dict(cls, data: dict) -> EmbodimentProfile:
-        return cls(
-            name=data["profile"],
-            version=data["profile_version"],
-            robot=data["robot"],
-            root_body=data["root_body"],
-            contact_bodies=tuple(data["contact_bodies"]),  # type: ignore[arg-type]
-            joints=tuple(JointSpec(**j) for j in data["joints"]),
-            body_names=tuple(data.get("body_names", ())),
-            default_root_height=data.get("default_root_height"),
-            canonical_profile=data.get("canonical_profile"),
-        )
 
 
 def available_profiles() -> tuple[str, ...]:

@@ -31,6 +31,7 @@ from skillmotion_composer.plan import Plan, PlanStep
 from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.core.findings import Finding
 from skillmotion_io.core.records import JsonRecord, codec, from_dict, keys, to_dict
+from skillmotion_io.embodiment_profiles import EmbodimentProfile, JointSpec
 from skillmotion_io.environment_stamp import EnvironmentStamp
 from skillmotion_io.exporters.base import ExportedFile
 from skillmotion_io.exporters.job import ExportReport
@@ -178,7 +179,7 @@ CONVERTED: tuple[type, ...] = (
     EnvironmentStamp, ExportedFile, Explanation, UpgradeResult, CheckTrackingResult, CompactionResult, ReindexResult,
     bench_runner.LoopTiming, bench_runner.PhysicsRates, bench_runner.MemoryUse, bench_runner.Profile, StaleReport,
     RunnerSpeed, GateSpeed, TrackerEvidence, Flag,
-    Command, CommandSchedule, RolloutPlan, FeasibilityModel, ExportReport,
+    Command, CommandSchedule, RolloutPlan, FeasibilityModel, ExportReport, EmbodimentProfile, JointSpec,
 )
 # The asset metadata parts with a schema of their own, and the vectors that must read back unchanged.
 SCHEMA_OF = {"semantic": semantic.SemanticDescriptor, "boundary": boundary.BoundaryPair,
@@ -307,20 +308,21 @@ def _record_in(hint: Any) -> type | None:
     return None
 
 
-def _check_against_schema(cls: type, node: dict[str, Any], doc: str, where: str) -> int:
-    """Every key the codec writes is one the schema names, every key it requires is always written; nested
-    records likewise. Returns the number of record classes checked."""
+def _check_against_schema(cls: type, node: dict[str, Any], doc: str, where: str, *, view: bool = False) -> int:
+    """Every key the codec writes is one the schema names, every key it requires is always written (not for
+    a ``view``: a record that reads part of a document); nested records likewise. Returns the number of
+    record classes checked."""
     node, doc = _object_of(node, doc)
     written = keys(cls)
     props = node.get("properties", {})
     assert set(written) <= set(props), (where, sorted(set(written) - set(props)))
     always = {k for k, (_, a) in written.items() if a}
-    assert set(node.get("required", ())) <= always, (where, sorted(set(node.get("required", ())) - always))
+    assert view or set(node.get("required", ())) <= always, (where, sorted(set(node.get("required", ())) - always))
     checked = 1
     for key, (hint, _) in written.items():
         inner = _record_in(hint)
         if inner is not None:
-            checked += _check_against_schema(inner, props[key], doc, f"{where}.{key}")
+            checked += _check_against_schema(inner, props[key], doc, f"{where}.{key}", view=view)
     return checked
 
 
@@ -328,3 +330,13 @@ def test_the_schemas_name_every_key_the_codec_writes_and_it_always_writes_what_t
     checked = sum(_check_against_schema(cls, schema(part), part, part) for part, cls in SCHEMA_OF.items())
     assert checked >= 15  # the descriptors, boundaries, profile, feasibility, admission, evidence, provenance, ...
     assert _check_against_schema(Finding, schema("report")["properties"]["findings"], "report", "report.findings")
+    assert _check_against_schema(EmbodimentProfile, schema("profile"), "profile", "profile", view=True) == 2
+
+
+@pytest.mark.parametrize("path", sorted((REPO / "spec" / "profiles").glob("*.json")), ids=lambda p: p.stem)
+def test_an_embodiment_profile_writes_what_it_read_under_the_documents_keys(path: Path) -> None:
+    doc = json.loads(path.read_text())
+    profile = EmbodimentProfile.from_dict(doc)
+    written = profile.to_dict()
+    assert {k: doc[k] for k in written} == written  # the same values, as read (no number coerced)
+    assert EmbodimentProfile.from_dict(written) == profile
