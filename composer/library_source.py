@@ -204,6 +204,11 @@ class LibrarySkills:
         lib = self.lib
         usable = {lab: [a for a in self._ids_of[lab] if self._embodiment_of[a] == emb] for lab in labels}
         screened = [a for ids in usable.values() for a in ids]
+        with lib.resident():  # a clip each: kept out of the collector's way while the library is open
+            self._make_clips(usable, screened, emb)
+
+    def _make_clips(self, usable: dict[str, list[str]], screened: list[str], emb: str) -> None:
+        lib = self.lib
         read = read_profiles(lib, screened)
         loaded = {a.id: Clip(a) for a in lib.get_many(read.unusable)}
         rows = lib.entries.rows_of(screened, SCREENED)

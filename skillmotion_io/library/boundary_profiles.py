@@ -33,6 +33,7 @@ from skillmotion_io.motion.motion_state import CandidateProfile, candidate_profi
 __all__ = ["ProfileArray", "ProfileRecord", "ProfileStore", "append_profiles", "read_profiles"]
 
 CHUNK_ROWS = 1024  # appending one asset rewrites its chunk: 4,096 rows cost ~20 ms CPU a commit, 1,024 ~7
+SPAN_ROWS = 32 * CHUNK_ROWS  # rows per read of many (~26 MB): the whole of 100,000 assets' rows at once was 1.8x slower
 DTYPE = np.dtype("<f8")
 
 
@@ -63,16 +64,26 @@ def to_rows(p: CandidateProfile, columns: dict[str, tuple[int, int]]) -> np.ndar
     return rows
 
 
+def field_views(rows: np.ndarray, columns: dict[str, tuple[int, int]]) -> dict[str, np.ndarray]:
+    """Each profile field over ``rows`` (views; the frames as integers), for :func:`profile_at` to cut per asset:
+    one split of a read span serves every asset in it."""
+    views = {attr: rows[:, columns[name][0]] if columns[name][1] - columns[name][0] == 1
+             else rows[:, columns[name][0]:columns[name][1]] for name, attr in _FIELDS.items()}
+    views["frames"] = views["frames"].astype(np.int64)
+    start, stop = columns["speed_p95"]
+    views["speed_p95"] = rows[:, start:stop]
+    return views
+
+
+def profile_at(views: dict[str, np.ndarray], a: int, b: int) -> CandidateProfile:
+    """The candidate profile of rows ``a:b`` of :func:`field_views` (no copies)."""
+    return CandidateProfile(**{attr: views[attr][a:b] for attr in _FIELDS.values()},
+                            speed_p95=views["speed_p95"][a] if b > a else np.zeros(2))
+
+
 def from_rows(rows: np.ndarray, columns: dict[str, tuple[int, int]]) -> CandidateProfile:
     """A candidate profile viewing ``rows`` (no copies)."""
-    def col(name: str) -> np.ndarray:
-        start, stop = columns[name]
-        return rows[:, start] if stop - start == 1 else rows[:, start:stop]
-
-    values = {attr: col(name) for name, attr in _FIELDS.items()}
-    values["frames"] = values["frames"].astype(np.int64)
-    start, stop = columns["speed_p95"]
-    return CandidateProfile(speed_p95=rows[0, start:stop] if len(rows) else np.zeros(2), **values)
+    return profile_at(field_views(rows, columns), 0, len(rows))
 
 
 def rows_sha256(rows: np.ndarray) -> str:
@@ -184,41 +195,46 @@ def read_profiles(lib: ProfileStore, ids: Iterable[str]) -> ProfileRead:
         offsets = np.array([cols["profile_offset"][k] for k in ks], dtype=np.int64)
         counts = np.array([cols["profile_count"][k] for k in ks], dtype=np.int64)
         try:
-            blocks = _read_spans(lib.open_rows(arr.array), offsets, counts, arr.num_rows, width)
+            spans, where = _read_spans(lib.open_rows(arr.array), offsets, counts, arr.num_rows, width)
         except Exception:  # a missing or damaged array: every asset it holds is read from its frames
             out.damaged.extend(ids[k] for k in ks)
             continue
-        for k, block in zip(ks, blocks):
+        views = [field_views(span, arr.columns) for span in spans]
+        for k, (si, a, b) in zip(ks, where):
             aid = ids[k]
             if cols["profile_content_sha256"][k] != cols["content_sha256"][k]:
                 out.stale.append(aid)
-            elif len(block) != cols["profile_count"][k] or rows_sha256(block) != cols["profile_sha256"][k]:
+            elif b - a != cols["profile_count"][k] or rows_sha256(spans[si][a:b]) != cols["profile_sha256"][k]:
                 out.damaged.append(aid)
-            elif block[:, arr.columns["frame"][0]].tolist() != (cols["entry_candidates"][k] or []):
+            elif views[si]["frames"][a:b].tolist() != (cols["entry_candidates"][k] or []):
                 out.stale.append(aid)
             else:
-                out.profiles[aid] = from_rows(block, arr.columns)
+                out.profiles[aid] = profile_at(views[si], a, b)
     return out
 
 
 def _read_spans(array: zarr.Array, offsets: np.ndarray, counts: np.ndarray, num_rows: int, width: int
-                ) -> list[np.ndarray]:
+                ) -> tuple[list[np.ndarray], list[tuple[int, int, int]]]:
     """The rows of each record (``offsets[i]``, ``counts[i]`` rows; cut at ``num_rows``), reading only the
-    spans that hold them (gaps under a chunk are read through): screening a few labels of a large library
-    reads their rows, not the whole array."""
+    spans that hold them (gaps under a chunk are read through; a span ends after ``SPAN_ROWS`` rows, since Zarr
+    reads many moderate spans faster than one of hundreds of megabytes): screening a few labels of a large
+    library reads their rows, not the whole array. Returns the spans read and, per record, its span and rows
+    in it."""
     if array.shape[1] != width or array.shape[0] < num_rows:
         raise ValueError(f"shape {array.shape}")
     order = np.argsort(offsets, kind="stable")
     ends = np.minimum(offsets + counts, num_rows)
-    out: list[np.ndarray] = [np.empty((0, width))] * len(offsets)
+    spans: list[np.ndarray] = []
+    where: list[tuple[int, int, int]] = [(0, 0, 0)] * len(offsets)
     start = 0
     while start < len(order):
         lo, hi, stop = int(offsets[order[start]]), int(ends[order[start]]), start + 1
-        while stop < len(order) and offsets[order[stop]] - hi < CHUNK_ROWS:
+        while stop < len(order) and offsets[order[stop]] - hi < CHUNK_ROWS and hi - lo < SPAN_ROWS:
             hi = max(hi, int(ends[order[stop]]))
             stop += 1
-        block = np.asarray(array[lo:hi], dtype=DTYPE)
+        spans.append(np.ascontiguousarray(array[lo:hi], dtype=DTYPE))
         for i in order[start:stop]:
-            out[i] = block[offsets[i] - lo:ends[i] - lo]
+            a = int(offsets[i]) - lo
+            where[i] = (len(spans) - 1, a, max(a, int(ends[i]) - lo))
         start = stop
-    return out
+    return spans, where

@@ -20,6 +20,7 @@ next write). Removing assets commits removal records; their rows stay until
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import sys
@@ -104,7 +105,7 @@ class Library:
         self._lock_fh: Any = None
         self._reader_fd: int | None = None
         self.record: snapshot.Record | None = None
-        self._resident = False
+        self._resident = 0  # blocks of long-lived objects made from this library (:meth:`resident`)
         if mode == "a":
             self._refuse_foreign()
             self.path.mkdir(parents=True, exist_ok=True)
@@ -140,9 +141,9 @@ class Library:
         if fd is not None:
             os.close(fd)  # closing releases the shared lock
             self._reader_fd = None
-        if getattr(self, "_resident", False):
-            self._resident = False
+        for _ in range(getattr(self, "_resident", 0)):
             released()
+        self._resident = 0
 
     def __del__(self, _finalizing: Callable[[], bool] = sys.is_finalizing) -> None:
         # a reader nobody closed must not hold back compaction for ever; at interpreter exit the modules
@@ -176,8 +177,7 @@ class Library:
     def _load_index(self) -> None:
         self._documents = Documents(self.path)
         if not snapshot.has_log(self.path):
-            self._resident = True  # a 0.2 index parses into many objects: kept out of the collector's way
-            with parsing():
+            with self.resident():  # a 0.2 index parses into many objects: kept out of the collector's way
                 legacy = read_legacy(self.path)
             self.format_version, self.generation = legacy.format_version, legacy.generation
             self.partitions, self.removed = legacy.partitions, legacy.removed
@@ -199,6 +199,15 @@ class Library:
 
     def _write_record(self, generation: int, **kw: Any) -> None:
         snapshot.commit_record(self.path, generation, **kw)
+
+    @contextlib.contextmanager
+    def resident(self) -> Iterator[None]:
+        """Make many objects that live while this library is open inside this block (a 0.2 index parsed, a
+        composer's screened clips): no collection runs during it, and what it made stays out of the
+        collector's way until the library closes (:mod:`skillmotion_io.library.resident`)."""
+        with parsing():
+            self._resident += 1
+            yield
 
     # -- reading ---------------------------------------------------------------------
     def __len__(self) -> int:
