@@ -1,8 +1,9 @@
 """What every layer of skillmotion_io shares; it imports nothing of skillmotion_io but ``jsonutil``.
 
 ``codes`` (the stable finding codes), ``findings`` (Finding, Report), ``errors`` (the
-error hierarchy, each error with a code) and ``raw`` (RawAsset, what a container held
-before validation). Codecs produce raw assets, validation turns them into reports, and
+error hierarchy, each error with a code), ``raw`` (RawAsset, what a container held
+before validation) and ``records`` (the one codec that turns dataclass records into
+JSON dicts and back). Codecs produce raw assets, validation turns them into reports, and
 neither needs the other.
 """
 
