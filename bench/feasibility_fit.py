@@ -2,11 +2,11 @@
 
     python -m skillmotion_bench.feasibility_fit \\
         --rows bench/results/transition_model/boundaries_seed3.jsonl.gz \\
-        --out composer/models/transition_feasibility.json
+        --holdout bench/results/transition_model/boundaries_seed4.jsonl.gz \\
+        --out composer/models/transition_feasibility.json --card bench/results/transition_model/MODEL_CARD.md
 
-The rows come from ``python -m skillmotion_bench.boundary_rows`` over ``bench long-horizon`` records
-(``--records`` here runs it first). Only perturbed episodes' reached boundaries train the model: the outcome
-is a fall between the transition's start and two seconds into the next skill. The fit is an L2-penalised
+The rows come from ``python -m skillmotion_bench.boundary_rows`` over ``bench long-horizon`` records. Only
+perturbed episodes' reached boundaries train the model: the outcome is a fall between the transition's start and two seconds into the next skill. The fit is an L2-penalised
 logistic regression by Newton's method, its penalty chosen by five-fold cross-validation grouped by task
 (no task's boundaries on both sides), on standardised features. The card records the sha256 of the rows,
 the counts, the coefficients, the cross-validated AUC and Brier score, and, with ``--holdout``, the scores on
@@ -31,7 +31,8 @@ OUTCOME = "survived_2s"
 PENALTIES = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
 VERSION = "feasibility-1"
 REFIT = ("python -m skillmotion_bench.feasibility_fit --rows bench/results/transition_model/boundaries_seed3.jsonl.gz "
-         "--out composer/models/transition_feasibility.json")
+         "--holdout bench/results/transition_model/boundaries_seed4.jsonl.gz "
+         "--out composer/models/transition_feasibility.json --card bench/results/transition_model/MODEL_CARD.md")
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:
@@ -140,6 +141,38 @@ def fit(rows: list[dict[str, Any]], rows_sha256: str, holdout: list[dict[str, An
     return FeasibilityModel(model.version, model.trackers, model.intercept, model.coef, model.mean, model.scale, card)
 
 
+def card_markdown(model: FeasibilityModel, artifact: str) -> str:
+    """The model card as a page: what it predicts, what it was fitted on, its scores, its coefficients."""
+    c = model.card
+    t, cv = c["trained_on"], c["cross_validated"]
+    lines = [f"# Transition-feasibility model `{model.version}`", "",
+             f"Artifact: `{artifact}`. Refit: `{c['refit']}`.", "",
+             f"Predicts: {c['outcome']}, for the trackers {', '.join(model.trackers)} under perturbed execution. "
+             "CHOREO uses it to price every option of a boundary's transition family when it composes for a "
+             "perturbation profile and one of these trackers (`compose --conditions PROFILE`); elsewhere the prior "
+             "(`prior-1`) prices them.", "",
+             f"Fitted on {t['rows']} reached boundaries ({t['falls']} falls) of trial seed(s) "
+             f"{', '.join(map(str, t['trial_seeds']))}, profile(s) {', '.join(t['profiles'])}; rows sha256 "
+             f"`{c['training_rows_sha256']}`.", "", "| decision | boundaries | falls |", "|---|---|---|"]
+    lines += [f"| {k} | {v['rows']} | {v['falls']} |" for k, v in t["by_decision"].items()]
+    lines += ["", f"L2 penalty {c['penalty']:g} (chosen by {cv['folds']}-fold cross-validation grouped by "
+              f"{cv['grouped_by']}, from {', '.join(f'{x:g}' for x in c['penalties_tried'])}).", "",
+              "| score | rows | falls | AUC | Brier | Brier of the base rate |", "|---|---|---|---|---|---|"]
+    for name, sc in (("cross-validated", cv), ("held out", c.get("held_out"))):
+        if sc:
+            auc_s = f"{sc['auc']:.3f}" if sc["auc"] is not None else "n/a"
+            lines.append(f"| {name} | {sc['rows']} | {sc['falls']} | {auc_s} | {sc['brier']:.5f} | "
+                         f"{sc['brier_of_the_base_rate']:.5f} |")
+    if c.get("held_out"):
+        lines += ["", f"Held-out rows sha256 `{c['held_out']['rows_sha256']}` (no row of them was used to fit)."]
+    lines += ["", "| feature (standardised) | coefficient |", "|---|---|"]
+    lines += [f"| {name} | {coef:+.3f} |" for name, coef in zip(FEATURES, model.coef)]
+    lines += ["", "Falls at boundaries are rare (under 1 % of reached boundaries), so the model separates kinds "
+              "coarsely: read the scores before trusting small differences between options, which CHOREO "
+              "treats as equal within `RiskConfig.tolerance`.", ""]
+    return "\n".join(lines)
+
+
 def sha256_of(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -149,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rows", type=Path, required=True, help="boundary rows (JSON lines, .gz allowed)")
     ap.add_argument("--holdout", type=Path, help="boundary rows the fit must not see, to score it on")
     ap.add_argument("--out", type=Path, required=True, help="the model artifact to write (JSON)")
+    ap.add_argument("--card", type=Path, help="also write the model card as Markdown here")
     args = ap.parse_args(argv)
     for path in (args.rows, args.holdout):
         if path is not None and not path.is_file():
@@ -159,6 +193,11 @@ def main(argv: list[str] | None = None) -> int:
     tmp = args.out.with_suffix(".tmp")
     tmp.write_text(json.dumps(model.to_dict(), indent=1) + "\n")
     tmp.replace(args.out)
+    if args.card:
+        args.card.parent.mkdir(parents=True, exist_ok=True)
+        tmp = args.card.with_suffix(".tmp")
+        tmp.write_text(card_markdown(model, str(args.out)))
+        tmp.replace(args.card)
     cv = model.card["cross_validated"]
     print(f"{args.out}: {cv['rows']} boundaries ({cv['falls']} falls), penalty {model.card['penalty']}, "
           f"cross-validated AUC {cv['auc']:.3f}, Brier {cv['brier']:.5f} (base rate {cv['brier_of_the_base_rate']:.5f})")

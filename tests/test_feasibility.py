@@ -25,6 +25,7 @@ from skillmotion_io.motion.synthetic import generated_clip
 
 REPO = Path(__file__).resolve().parents[1]
 ROWS = REPO / "bench" / "results" / "transition_model" / "boundaries_seed3.jsonl.gz"
+HELD_OUT = ROWS.with_name("boundaries_seed4.jsonl.gz")
 PAIR = PairState(1.0, 1.0, 0.1, 0.1)
 
 
@@ -36,6 +37,8 @@ def test_the_shipped_model_names_its_records_features_scores_and_refit_command()
     assert card["trained_on"]["trial_seeds"] == [3]  # what it was fitted on; reports use other seeds
     assert card["cross_validated"]["grouped_by"] == "task" and 0.5 < card["cross_validated"]["auc"] <= 1
     assert card["refit"].startswith("python -m skillmotion_bench.feasibility_fit")
+    assert card["held_out"]["rows_sha256"] == hashlib.sha256(HELD_OUT.read_bytes()).hexdigest()
+    assert {r["seed"] for r in read_rows(HELD_OUT)} == {4}  # a trial seed the fit never saw
     assert len(model.coef) == len(FEATURES) == len(model.mean) == len(model.scale)
     assert model.covers("sim2real", "twist2") and not model.covers("nominal", "twist2")
     assert not model.covers("sim2real", "holosoma-wbt-ppo")  # no records of it: the prior prices it
