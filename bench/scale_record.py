@@ -53,6 +53,8 @@ def render(doc: dict[str, Any]) -> str:
     lines += [f"| {name} | " + " | ".join(_cell(cell, r) for r in sizes) + " |" for name, cell in rows[1:]]
     lines += ["", "Targets:", ""]
     lines += [f"- {r['assets']:,} assets, {k}: {v}" for r in sizes for k, v in r["targets"].items()]
+    notes = [f"- {r['assets']:,} assets: {r['reads_note']}" for r in sizes if r.get("reads_note")]
+    lines += ["", "Notes:", "", *notes] if notes else []
     return "\n".join(lines) + "\n"
 
 
