@@ -42,3 +42,11 @@ def test_the_catalogue_tables_of_docs_library_are_the_reports():
     report = (REPO / "bench" / "results" / "catalogue.md").read_text()
     current = re.split(r"\n## [^\n]*earlier", report, flags=re.IGNORECASE)[0]  # earlier runs are kept below
     assert len(rows) >= 8 and [r for r in rows if r not in current] == []
+
+
+def test_the_scale_table_of_docs_library_is_the_reports():
+    """docs/library.md copies bench/results/scale.md's table: each of its rows is a row of the report."""
+    section = (REPO / "docs" / "library.md").read_text().split("## Library scale", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| |")]
+    report = (REPO / "bench" / "results" / "scale.md").read_text()
+    assert len(rows) >= 8 and [r for r in rows if r not in report] == []
