@@ -19,10 +19,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from skillmotion_bench.stats import best_time
 from skillmotion_io.integrity import VERIFY_ENV
 from skillmotion_io.library.store import Library
 from skillmotion_io.model.trajectory import content_sha256
-from skillmotion_io.synthetic import SKILLS, generated_clip
+from skillmotion_io.motion.synthetic import SKILLS, generated_clip
 
 
 def build(path: Path, n: int, frames: int) -> None:
@@ -39,26 +40,17 @@ def build(path: Path, n: int, frames: int) -> None:
             lib.add_many(batch)
 
 
-def _best(fn: Any, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def measure(path: Path, repeats: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     with Library(path) as lib:
         ids = lib.ids()
         for verify in ("1", "0"):
             os.environ[VERIFY_ENV] = verify
-            out[f"get_s_verify_{verify}"] = _best(lambda: [lib.get(i) for i in ids], repeats)
-            out[f"get_many_s_verify_{verify}"] = _best(lambda: lib.get_many(ids), repeats)
+            out[f"get_s_verify_{verify}"] = best_time(lambda: [lib.get(i) for i in ids], repeats)
+            out[f"get_many_s_verify_{verify}"] = best_time(lambda: lib.get_many(ids), repeats)
         os.environ.pop(VERIFY_ENV, None)
         arrays = [lib.read_arrays(i)[1] for i in ids]
-        out["hash_only_s"] = _best(lambda: [content_sha256(a) for a in arrays], repeats)
+        out["hash_only_s"] = best_time(lambda: [content_sha256(a) for a in arrays], repeats)
         out["bytes"] = int(sum(v.nbytes for a in arrays for v in a.values()))
     out["assets"] = len(ids)
     out["get_ratio"] = out["get_s_verify_1"] / out["get_s_verify_0"]

@@ -17,17 +17,17 @@ import json
 import platform
 import shutil
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from skillmotion_bench.stats import best_time
 from skillmotion_io.codecs import load_raw, write_asset
 from skillmotion_io.codecs.mcap_asset import write_mcap
 from skillmotion_io.environment_stamp import stamp_dict
 from skillmotion_io.library.store import Library
-from skillmotion_io.synthetic import SKILLS, generated_clip
+from skillmotion_io.motion.synthetic import SKILLS, generated_clip
 from skillmotion_io.validation.validator import validate_asset, validate_path, validate_raw
 
 FRAMES = 300
@@ -39,22 +39,13 @@ def make_assets(n: int):
             .replace(id=f"bench/{i:05d}") for i in range(n)]
 
 
-def timed(fn, repeat: int = 1) -> float:
-    best = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best.append(time.perf_counter() - t)
-    return min(best)
-
-
 def bench_library_write(work: Path, assets: list, results: dict[str, Any]) -> Path:
     """Writing every asset to one library, against a Zarr group per asset (a tenth of them)."""
     n = len(assets)
     lib_path = work / "bench.skm-lib"
-    t_lib = timed(lambda: Library(lib_path, mode="a").add_many(assets))
+    t_lib = best_time(lambda: Library(lib_path, mode="a").add_many(assets))
     sample = assets[: max(1, n // 10)]
-    t_groups = timed(lambda: [write_asset(a, work / "groups" / f"{i}.skm.zarr") for i, a in enumerate(sample)])
+    t_groups = best_time(lambda: [write_asset(a, work / "groups" / f"{i}.skm.zarr") for i, a in enumerate(sample)])
     results["library_write_s"] = t_lib
     results["group_per_asset_write_s_per_asset"] = t_groups / len(sample)
     results["library_write_speedup_vs_groups"] = (t_groups / len(sample)) / (t_lib / n)
@@ -83,8 +74,8 @@ def bench_read_one(work: Path, assets: list, lib_path: Path, results: dict[str, 
             d = npy_dir / asset_id.replace("/", "_")
             {p.stem: np.load(p) for p in d.iterdir()}
 
-    t_read_lib = timed(read_lib, repeat=5) / len(picks)
-    t_read_npy = timed(read_npy, repeat=5) / len(picks)
+    t_read_lib = best_time(read_lib, repeats=5) / len(picks)
+    t_read_npy = best_time(read_npy, repeats=5) / len(picks)
     results["read_one_library_ms"] = t_read_lib * 1e3
     results["read_one_npy_ms"] = t_read_npy * 1e3
     results["read_one_ratio_library_over_npy"] = t_read_lib / t_read_npy
@@ -94,12 +85,12 @@ def bench_validation(work: Path, assets: list, lib_path: Path, results: dict[str
     """Validation throughput on one core: checks alone, from the library store, from each file codec."""
     n = len(assets)
     subset = assets[: min(300, n)]
-    t_mem = timed(lambda: [validate_asset(a) for a in subset]) / len(subset)
-    t_libval = timed(lambda: validate_path(lib_path)) / n
+    t_mem = best_time(lambda: [validate_asset(a) for a in subset]) / len(subset)
+    t_libval = best_time(lambda: validate_path(lib_path)) / n
     files = {}
     for suffix in (".skm.zarr", ".skm.zip", ".mcap"):
         paths = [write_asset(a, work / "files" / f"{i}{suffix}") for i, a in enumerate(subset[:150])]
-        files[suffix] = timed(lambda paths=paths: [validate_raw(load_raw(p)) for p in paths]) / len(paths)
+        files[suffix] = best_time(lambda paths=paths: [validate_raw(load_raw(p)) for p in paths]) / len(paths)
     results["validate_checks_only_assets_per_s"] = 1 / t_mem
     results["validate_from_library_assets_per_s"] = 1 / t_libval
     for suffix, t in files.items():
@@ -115,15 +106,15 @@ def bench_mcap(work: Path, assets: list, results: dict[str, Any]) -> None:
         for a in mcap_assets:
             write_mcap(a, io.BytesIO())
 
-    t_mcap = timed(write_all_mcap, repeat=3)
+    t_mcap = best_time(write_all_mcap, repeats=3)
     def np_save_all() -> None:
         for a in mcap_assets:
             np.save(io.BytesIO(), np.concatenate([x.reshape(FRAMES, -1) for x in a.trajectory.arrays().values()],
                                                  axis=1))
 
-    t_npsave = timed(np_save_all, repeat=3)
+    t_npsave = best_time(np_save_all, repeats=3)
     results["mcap_write_frames_per_s"] = frames / t_mcap
-    results["mcap_write_file_frames_per_s"] = frames / timed(
+    results["mcap_write_file_frames_per_s"] = frames / best_time(
         lambda: [write_asset(a, work / "mcap" / f"{i}.mcap") for i, a in enumerate(mcap_assets)])
     results["mcap_write_slowdown_vs_np_save"] = t_mcap / t_npsave
 

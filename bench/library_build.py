@@ -34,7 +34,7 @@ from typing import Any
 from tqdm import tqdm
 
 from skillmotion_bench.tasks import MANIFEST, load_manifest
-from skillmotion_io.errors import SkillMotionError, UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.executor import default_workers
 
 GATE = "twist2"  # the physical check every asset passes (the paper's admission)
@@ -143,8 +143,8 @@ def _stage(jobs: int, skipped: int, started: tuple[float, float], outcomes: Coun
 def motion_files(motions: Path | Sequence[Path], limit: int | None) -> list[Any]:
     """The motion files a build converts (as the directory walk finds them: a README is skipped, not
     failed): all of them, or ``limit`` files of a known format spread evenly over the sorted list."""
-    from skillmotion_io.convert_job import expand_sources
     from skillmotion_io.converters.detect import claimed_formats
+    from skillmotion_io.ingest.convert_job import expand_sources
 
     roots = [motions] if isinstance(motions, Path) else list(motions)
     files, missing = expand_sources([str(p) for p in roots])
@@ -158,7 +158,7 @@ def motion_files(motions: Path | Sequence[Path], limit: int | None) -> list[Any]
 
 def _motions(lib: Path, files: list[Any], workers: int, tick: Callable[[], None]) -> dict[str, Any]:
     from skillmotion.pipeline import DEFAULT_SEGMENT_S
-    from skillmotion_io.convert_library import convert_sources
+    from skillmotion_io.ingest.convert_library import convert_sources
 
     started = _clock()
     bar = _bar(len(files), "motion files", "file")
@@ -181,7 +181,7 @@ def _motions(lib: Path, files: list[Any], workers: int, tick: Callable[[], None]
 
 def _standing(lib: Path) -> dict[str, Any]:
     from skillmotion.pipeline import add_standing
-    from skillmotion_io.standing import STANDING_ID
+    from skillmotion_io.motion.standing import STANDING_ID
 
     started = _clock()
     if STANDING_ID in _present(lib):
@@ -217,7 +217,7 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
                 enough: Callable[[], bool]) -> dict[str, Any]:
     """Rounds of samples (seed 0, 1, ...) for every label, admitted in jobs, until ``enough()`` or the last round."""
     from skillmotion_sources import generative
-    from skillmotion_sources.ingest import ingest, status_counts
+    from skillmotion_sources.ingest import Job, ingest, status_counts
 
     started = _clock()
     gen = generative.load_diffusion(None)
@@ -231,15 +231,9 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
             break
         rounds.append(seed)
         have = _present(lib)
-        assets = []
-        for label in labels:
-            try:
-                assets += generative.generate_assets(gen, [label], scale.per_label, seed)
-            except UsageError:
-                raise
-            except SkillMotionError as exc:  # one label's failure costs that label, not the build
-                failures.append({"label": label, "seed": str(seed), "error": f"{exc.code} {exc.message}"})
-        todo = [generative.AdmitJob(asset=a, trackability=GATE) for a in assets if a.id not in have]
+        assets, failed = generative.generate_labels(gen, labels, scale.per_label, seed)
+        failures += [{"label": f["label"], "seed": str(seed), "error": f["error"]} for f in failed]
+        todo = [Job(a, trackability=GATE) for a in assets if a.id not in have]
         jobs, skipped = jobs + len(todo), skipped + len(assets) - len(todo)
         bar = _bar(len(todo), f"generative round {seed}", "sample")
 

@@ -22,7 +22,7 @@ from typing import Any
 from skillmotion_io.atomic import atomic_directory
 from skillmotion_io.cli.common import no_input
 from skillmotion_io.cli.outputs import cannot_write
-from skillmotion_io.errors import UsageError
+from skillmotion_io.core.errors import UsageError
 from skillmotion_io.executor import batch_size_for, make_executor, map_batched
 from skillmotion_io.kinematics import kinematics_for
 from skillmotion_io.library.store import Library
