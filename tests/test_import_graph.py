@@ -34,10 +34,7 @@ STUDIES = ROOT / "bench" / "studies"
 # Cycles still being taken apart, by the package that holds them: any cycle whose modules all lie in
 # one of these packages is allowed, with the reason; one that no longer exists fails the test, so that
 # its entry is removed.
-KNOWN_CYCLES = {
-    "skillmotion_io.library": "the library store, its index, profiles and commit modules reach into each "
-                              "other; a store interface for the profiles is replacing the private attributes",
-}
+KNOWN_CYCLES: dict[str, str] = {}
 
 MODULE, FUNCTION, TYPE_CHECKING = "module level", "inside a function", "under TYPE_CHECKING"
 

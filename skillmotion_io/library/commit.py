@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import orjson
@@ -20,7 +21,7 @@ import pyarrow as pa
 
 from skillmotion_io.core.errors import LibraryError
 from skillmotion_io.library import snapshot
-from skillmotion_io.library.boundary_profiles import append_profiles
+from skillmotion_io.library.boundary_profiles import ProfileStore, append_profiles
 from skillmotion_io.library.embodiment import shared_fields, strip
 from skillmotion_io.library.entries import EntryMap
 from skillmotion_io.library.index import IndexEntry, Partition, default_array_path
@@ -28,8 +29,26 @@ from skillmotion_io.library.locks import no_readers
 from skillmotion_io.library.table import asset_row, rows_table, tombstone_row, write_metadata, write_parquet
 from skillmotion_io.model.asset import SkillAsset
 
-if TYPE_CHECKING:
-    from skillmotion_io.library.store import Library
+
+class CommitTarget(ProfileStore, Protocol):
+    """What a commit reads and changes of an open, writable library (``skillmotion_io.library.store.Library``
+    implements it): the index state it replaces, and the library's own array and record writers."""
+
+    path: Path
+    entries: EntryMap
+    generation: int
+    partitions: dict[str, Partition]
+    removed: list[dict[str, Any]]
+    record: snapshot.Record | None
+    _arrays: dict[str, Any]
+
+    @property
+    def _loader(self) -> Callable[[dict[str, Any]], Callable[[], dict[str, Any]]]: ...
+
+    def _frames(self, pid: str) -> Any: ...
+
+    def _write_record(self, generation: int, **kw: Any) -> None: ...
+
 
 FRAME_CHUNK_ROWS = 512
 
@@ -57,7 +76,7 @@ def packed_rows(asset: SkillAsset) -> np.ndarray:
 Staged = dict[str, list[tuple[SkillAsset, np.ndarray]]]
 
 
-def _stage(lib: Library, assets: Iterable[SkillAsset], replace: bool
+def _stage(lib: CommitTarget, assets: Iterable[SkillAsset], replace: bool
            ) -> tuple[Staged, dict[str, dict[str, tuple[int, int]]], list[tuple[SkillAsset, IndexEntry]]]:
     """Assets whose rows are to be written, by partition, with their layouts; and the replacements whose
     frames and entry candidates are those stored (only metadata changes: their rows are reused)."""
@@ -89,7 +108,7 @@ def _stage(lib: Library, assets: Iterable[SkillAsset], replace: bool
     return pending, layouts, same_rows
 
 
-def _ensure_frames(lib: Library, pid: str, width: int, dtype: np.dtype, rows: int) -> Any:
+def _ensure_frames(lib: CommitTarget, pid: str, width: int, dtype: np.dtype, rows: int) -> Any:
     if pid not in lib.partitions and pid not in lib._arrays:
         arr = lib.create_rows(default_array_path(pid), (rows, width), dtype, FRAME_CHUNK_ROWS)
         lib._arrays[pid] = arr
@@ -100,7 +119,7 @@ def _ensure_frames(lib: Library, pid: str, width: int, dtype: np.dtype, rows: in
     return arr
 
 
-def add_assets(lib: Library, assets: Iterable[SkillAsset], *, replace: bool) -> int:
+def add_assets(lib: CommitTarget, assets: Iterable[SkillAsset], *, replace: bool) -> int:
     pending, layouts, same_rows = _stage(lib, assets, replace)
     if not pending and not same_rows:
         return 0
@@ -146,7 +165,7 @@ def add_assets(lib: Library, assets: Iterable[SkillAsset], *, replace: bool) -> 
     return len(added)
 
 
-def remove_assets(lib: Library, ids: list[str]) -> int:
+def remove_assets(lib: CommitTarget, ids: list[str]) -> int:
     if not ids:
         return 0
     generation = lib.generation + 1
@@ -161,7 +180,7 @@ def remove_assets(lib: Library, ids: list[str]) -> int:
     return len(gone)
 
 
-def _commit_rows(lib: Library, generation: int, parts: dict[str, Partition], rows: list[dict[str, Any]], *,
+def _commit_rows(lib: CommitTarget, generation: int, parts: dict[str, Partition], rows: list[dict[str, Any]], *,
                  added: dict[str, IndexEntry], removed_ids: set[str], removed: list[dict[str, Any]]) -> None:
     """Write one index chunk (and a checkpoint when due), then the record; update ``lib`` to the new snapshot."""
     assert lib.record is not None
@@ -180,7 +199,7 @@ def _commit_rows(lib: Library, generation: int, parts: dict[str, Partition], row
         drop_superseded(lib)
 
 
-def _write_checkpoint(lib: Library, generation: int, entries: EntryMap, removed: list[dict[str, Any]], *,
+def _write_checkpoint(lib: CommitTarget, generation: int, entries: EntryMap, removed: list[dict[str, Any]], *,
                       restamp: bool) -> str:
     """Every live row and removal record, in one file; metadata not yet in a file is written first."""
     unfiled = [e for e in entries.overlay.values() if not e.row.get("meta_file")]
@@ -213,7 +232,7 @@ def _refiled(e: IndexEntry, meta_file: str, meta_row: int) -> IndexEntry:
                       document=e.document, loader=e.loader)
 
 
-def commit_full(lib: Library, parts: dict[str, Partition], entries: dict[str, IndexEntry],
+def commit_full(lib: CommitTarget, parts: dict[str, Partition], entries: dict[str, IndexEntry],
                 removed: list[dict[str, Any]]) -> None:
     """Commit ``entries`` as the whole new snapshot: one checkpoint (every row restamped), then the record."""
     generation = lib.generation + 1
@@ -230,7 +249,7 @@ def commit_full(lib: Library, parts: dict[str, Partition], entries: dict[str, In
     lib.entries = EntryMap(table, lib._loader)
 
 
-def drop_superseded(lib: Library) -> list[str]:
+def drop_superseded(lib: CommitTarget) -> list[str]:
     """Delete index files the committed snapshot no longer needs, only while no reader has the library open."""
     if lib.record is None:
         return []
