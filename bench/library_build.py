@@ -217,7 +217,7 @@ def _generative(lib: Path, scale: Scale, workers: int, tick: Callable[[], None],
                 enough: Callable[[], bool]) -> dict[str, Any]:
     """Rounds of samples (seed 0, 1, ...) for every label, admitted in jobs, until ``enough()`` or the last round."""
     from skillmotion_sources import generative
-    from skillmotion_sources.ingest import Job, ingest, status_counts
+    from skillmotion_sources.source_intake import Job, ingest, status_counts
 
     started = _clock()
     gen = generative.load_diffusion(None)

@@ -10,7 +10,7 @@ Two sources, each a subpackage:
   nor MuJoCo (levelling a sample onto the floor loads MuJoCo when it runs); its training
   script, :mod:`skillmotion_sources.generative.train`, needs the ``gen`` extra (torch).
 
-Both enter a library the same way (:mod:`skillmotion_sources.ingest`: job, admit, report), so a
+Both enter a library the same way (:mod:`skillmotion_sources.source_intake`: job, admit, report), so a
 rollout and a sample are admitted, committed and counted like each other and like a
 converted clip. The package sits above ``skillmotion_io`` and the runner and below the
 application layer; nothing in ``skillmotion_io``, ``composer`` or ``runner`` imports it.

@@ -1,11 +1,11 @@
-"""The sources' shared job, result and report (skillmotion_sources.ingest), without running a source."""
+"""The sources' shared job, result and report (skillmotion_sources.source_intake), without running a source."""
 
 from __future__ import annotations
 
 import pickle
 from types import SimpleNamespace
 
-from skillmotion_sources.ingest import Job, Report, Result, status_counts
+from skillmotion_sources.source_intake import Job, Report, Result, status_counts
 
 
 def _result(name: str, status: str | None) -> Result:

@@ -7,7 +7,7 @@ diffusion model committed under ``models/`` (an ONNX denoiser and its card) with
 onnxruntime and numpy, in the per-frame representation of
 :mod:`~skillmotion_sources.generative.features`. :mod:`~skillmotion_sources.generative.assets` turns motions
 into assets and gates them, :mod:`~skillmotion_sources.generative.convert` writes a generated set
-into a library through :mod:`skillmotion_sources.ingest`, and ``skillmotion generate``
+into a library through :mod:`skillmotion_sources.source_intake`, and ``skillmotion generate``
 (:mod:`~skillmotion_sources.generative.cli`) is the command. Training
 (:mod:`~skillmotion_sources.generative.train`, ``python -m skillmotion_sources.generative.train``) needs the
 ``gen`` extra (torch) and is not imported here.

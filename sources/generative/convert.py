@@ -17,7 +17,7 @@ from skillmotion_io.core.errors import SkillMotionError, UsageError
 from skillmotion_io.model import SkillAsset
 from skillmotion_sources.generative.assets import admit_generated, as_generator, generate_assets
 from skillmotion_sources.generative.generator import Generator
-from skillmotion_sources.ingest import (
+from skillmotion_sources.source_intake import (
     Job,
     Report,
     Result,

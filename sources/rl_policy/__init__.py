@@ -6,7 +6,7 @@ schedule (:mod:`~skillmotion_sources.rl_policy.schedule`) by :mod:`~skillmotion_
 :mod:`~skillmotion_sources.rl_policy.assets` makes the recording a canonical asset and gates it;
 :mod:`~skillmotion_sources.rl_policy.rollout_set` reads named, seeded sets (``loco_rollouts.json``
 is the fixed LOCO set); :mod:`~skillmotion_sources.rl_policy.convert` runs a set into a library
-through :mod:`skillmotion_sources.ingest`; ``skillmotion rollout`` (:mod:`~skillmotion_sources.rl_policy.cli`)
+through :mod:`skillmotion_sources.source_intake`; ``skillmotion rollout`` (:mod:`~skillmotion_sources.rl_policy.cli`)
 is the command. Importing this package loads MuJoCo (the runner's scene).
 """
 

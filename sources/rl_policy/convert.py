@@ -12,16 +12,6 @@ from typing import Any
 
 from skillmotion_io.core.errors import SkillMotionError
 from skillmotion_io.model import SkillAsset
-from skillmotion_sources.ingest import (
-    Job,
-    Report,
-    Result,
-    check_trackability_name,
-    ingest,
-    reason_key,
-    trackability_for,
-    tracking_row,
-)
 from skillmotion_sources.rl_policy.assets import (
     admit_rollout,
     admit_rollouts,
@@ -37,6 +27,16 @@ from skillmotion_sources.rl_policy.rollout_set import (
     select_rollouts,
 )
 from skillmotion_sources.rl_policy.simulate import SETTLE_S, RolloutRun, simulate_many
+from skillmotion_sources.source_intake import (
+    Job,
+    Report,
+    Result,
+    check_trackability_name,
+    ingest,
+    reason_key,
+    trackability_for,
+    tracking_row,
+)
 
 
 @dataclass(frozen=True)
@@ -148,7 +148,7 @@ def convert_rollouts(path_or_default: str | Path | RolloutSet | None, library: s
     plus the fall check; ``trackability`` names a registered physical check such as
     ``twist2``). Quarantined assets are stored too, with their reasons, as the convert
     command does. ``workers > 1`` runs rollouts in processes
-    (:func:`skillmotion_sources.ingest.ingest`). Ids are deterministic, so a rerun replaces.
+    (:func:`skillmotion_sources.source_intake.ingest`). Ids are deterministic, so a rerun replaces.
     """
     started = time.perf_counter()
     rset = path_or_default if isinstance(path_or_default, RolloutSet) else load_rollout_set(path_or_default)
