@@ -6,9 +6,10 @@
         --out composer/models/transition_feasibility.json --card bench/results/transition_model/MODEL_CARD.md
 
 The rows come from ``python -m skillmotion_bench.boundary_rows`` over ``bench long-horizon`` records. Only
-perturbed episodes' reached boundaries train the model: the outcome is a fall between the transition's start and two seconds into the next skill. The fit is an L2-penalised
-logistic regression by Newton's method, its penalty chosen by five-fold cross-validation grouped by task
-(no task's boundaries on both sides), on standardised features. The card records the sha256 of the rows,
+perturbed episodes' reached boundaries train the model: the outcome is a fall between the transition's
+start and two seconds into the next skill. The fit is an L2-penalised logistic regression by Newton's
+method, its penalty chosen by five-fold cross-validation grouped by task (no task's boundaries on both
+sides), on standardised features. The card records the sha256 of the rows,
 the counts, the coefficients, the cross-validated AUC and Brier score, and, with ``--holdout``, the scores on
 rows the fit never saw (another trial seed, another protocol).
 """
