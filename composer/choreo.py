@@ -302,19 +302,19 @@ class BoundarySearch:
         tracker = self.tracker_of(c)
         fitted = shipped_model() if cfg.risk.fitted else None
         fitted = fitted if fitted is not None and fitted.covers(cfg.conditions, tracker) else None
-        model = PriorRiskModel(cfg.risk, cfg.conditions, tracker)
         builder = FamilyBuilder(self.bounds, cfg.family, cfg.bounds, cfg.search.saturation_knee, fps)
         a = tuple(x[0] for x in _joint_state(prev, np.array([ch.exit_frame])))
         e = (c.q[b], c.qd[b], c.qdd[b])
         paper_n: tuple[int, ...] = (int(round(ch.seam_s[0] * fps)),) if ch.decision == "seam" else ()
-        if ch.decision == "bridge":  # the seam the paper's rule would have used below delta, for the fallback
+        fallback = fitted is not None and ch.decision == "bridge"
+        if fallback:  # the seam the paper's rule would have used below delta, the fitted model's fallback
             plan = SeamChecker(self.bounds, cfg, fps).check(tuple(x[None] for x in a), tuple(x[None] for x in e),
                                                              (prev.pos[[ch.exit_frame], 2], c.pos[[b], 2]))[0]
             paper_n = (max(int(round(plan.duration_s * fps)), 2),)
         options = [builder.cut(a, e, ch.d), *builder.blends(a, (c.q[b:], c.qd[b:], c.qdd[b:]), ch.d),
                    *builder.seams(a, e, ch.d, cfg.seam.max_s * max(cfg.search.stretch), paper_n)]
-        paper_seam = next((k for k, o in enumerate(options) if o.kind == "seam" and paper_n
-                           and o.seam_s == (paper_n[0] / fps,)), None)
+        paper_seam = next((k for k, o in enumerate(options) if o.kind == "seam"
+                           and o.seam_s == (paper_n[0] / fps,)), None) if fallback else None
         bridge = self._bridge_option(prev, ch, bridge_in, bridge_out, exits, entries)
         if bridge is not None:
             options.append(bridge)
@@ -329,10 +329,11 @@ class BoundarySearch:
             risks = [fitted.risk(features(o.kind, option_seconds(o, stand_s, fps), ch.d, pair)) for o in options]
             source = fitted.source(cfg.conditions, tracker)
         else:
+            model = PriorRiskModel(cfg.risk, cfg.conditions, tracker)
             risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
             source = model.source
         k = choose_option(options, risks, preferred, cfg.risk.tolerance, least_risk=fitted is not None,
-                          second=paper_seam if fitted is not None else None)
+                          second=paper_seam)
 
         def as_choice(i: int) -> Choice:
             if i == preferred:
