@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 
 from skillmotion_composer.feasibility import FEATURES, FeasibilityModel, PairState, features
+from skillmotion_io.atomic import write_bytes_atomic
+from skillmotion_io.checksums import file_sha256
 
 OUTCOME = "survived_2s"
 PENALTIES = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
@@ -174,10 +176,6 @@ def card_markdown(model: FeasibilityModel, artifact: str) -> str:
     return "\n".join(lines)
 
 
-def sha256_of(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m skillmotion_bench.feasibility_fit", description=__doc__.split("\n\n")[0])
     ap.add_argument("--rows", type=Path, required=True, help="boundary rows (JSON lines, .gz allowed)")
@@ -189,16 +187,12 @@ def main(argv: list[str] | None = None) -> int:
         if path is not None and not path.is_file():
             ap.error(f"{path}: no such file")
     holdout = read_rows(args.holdout) if args.holdout else None
-    model = fit(read_rows(args.rows), sha256_of(args.rows), holdout, sha256_of(args.holdout) if args.holdout else None)
+    model = fit(read_rows(args.rows), file_sha256(args.rows), holdout, file_sha256(args.holdout) if args.holdout else None)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(model.to_dict(), indent=1) + "\n")
-    tmp.replace(args.out)
+    write_bytes_atomic(args.out, (json.dumps(model.to_dict(), indent=1) + "\n").encode())
     if args.card:
         args.card.parent.mkdir(parents=True, exist_ok=True)
-        tmp = args.card.with_suffix(".tmp")
-        tmp.write_text(card_markdown(model, str(args.out)))
-        tmp.replace(args.card)
+        write_bytes_atomic(args.card, card_markdown(model, str(args.out)).encode())
     cv = model.card["cross_validated"]
     print(f"{args.out}: {cv['rows']} boundaries ({cv['falls']} falls), penalty {model.card['penalty']}, "
           f"cross-validated AUC {cv['auc']:.3f}, Brier {cv['brier']:.5f} (base rate {cv['brier_of_the_base_rate']:.5f})")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gzip
-import hashlib
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -19,6 +18,7 @@ from skillmotion_composer.feasibility import FEATURES, FeasibilityModel, PairSta
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_composer.transition_risk import choose_option
 from skillmotion_composer.transitions import TransitionOption
+from skillmotion_io.checksums import file_sha256
 from skillmotion_io.ingest.admission import admit
 from skillmotion_io.motion.standing import make_standing_asset
 from skillmotion_io.motion.synthetic import generated_clip
@@ -33,11 +33,11 @@ def test_the_shipped_model_names_its_records_features_scores_and_refit_command()
     model = shipped_model()
     assert model is not None and model.version == "feasibility-1"
     card = model.card
-    assert card["training_rows_sha256"] == hashlib.sha256(ROWS.read_bytes()).hexdigest()
+    assert card["training_rows_sha256"] == file_sha256(ROWS)
     assert card["trained_on"]["trial_seeds"] == [3]  # what it was fitted on; reports use other seeds
     assert card["cross_validated"]["grouped_by"] == "task" and 0.5 < card["cross_validated"]["auc"] <= 1
     assert card["refit"].startswith("python -m skillmotion_bench.feasibility_fit")
-    assert card["held_out"]["rows_sha256"] == hashlib.sha256(HELD_OUT.read_bytes()).hexdigest()
+    assert card["held_out"]["rows_sha256"] == file_sha256(HELD_OUT)
     assert {r["seed"] for r in read_rows(HELD_OUT)} == {4}  # a trial seed the fit never saw
     assert len(model.coef) == len(FEATURES) == len(model.mean) == len(model.scale)
     assert model.covers("sim2real", "twist2") and not model.covers("nominal", "twist2")
@@ -46,7 +46,7 @@ def test_the_shipped_model_names_its_records_features_scores_and_refit_command()
 
 @pytest.mark.slow
 def test_refitting_on_the_committed_rows_gives_the_shipped_model():
-    refit = fit(read_rows(ROWS), hashlib.sha256(ROWS.read_bytes()).hexdigest())
+    refit = fit(read_rows(ROWS), file_sha256(ROWS))
     shipped = shipped_model()
     assert shipped is not None
     assert np.allclose(refit.coef, shipped.coef) and refit.intercept == pytest.approx(shipped.intercept)
