@@ -5,7 +5,14 @@
         --holdout bench/results/transition_model/boundaries_seed4.jsonl.gz \\
         --out composer/models/transition_feasibility.json --card bench/results/transition_model/MODEL_CARD.md
 
-The rows come from ``python -m skillmotion_bench.boundary_rows`` over ``bench long-horizon`` records. Only
+    python -m skillmotion_bench.feasibility_fit --tracker holosoma-wbt-ppo \\
+        --rows bench/results/transition_model/boundaries_wbt_seeds0-3.jsonl.gz \\
+        --holdout bench/results/transition_model/boundaries_wbt_seeds4-6.jsonl.gz \\
+        --out composer/models/transition_feasibility.holosoma-wbt-ppo.json \\
+        --card bench/results/transition_model/MODEL_CARD.holosoma-wbt-ppo.md
+
+The rows come from ``python -m skillmotion_bench.boundary_rows`` over ``bench long-horizon`` records. A model
+is one tracker's (``--tracker``: only its rows; trackers fail at boundaries differently). Only
 perturbed episodes' reached boundaries train the model: the outcome is a fall between the transition's
 start and two seconds into the next skill. The fit is an L2-penalised logistic regression by Newton's
 method, its penalty chosen by five-fold cross-validation grouped by task (no task's boundaries on both
@@ -33,15 +40,27 @@ from skillmotion_io.checksums import file_sha256
 OUTCOME = "survived_2s"
 PENALTIES = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0)
 VERSION = "feasibility-1"
-REFIT = ("python -m skillmotion_bench.feasibility_fit --rows bench/results/transition_model/boundaries_seed3.jsonl.gz "
-         "--holdout bench/results/transition_model/boundaries_seed4.jsonl.gz "
-         "--out composer/models/transition_feasibility.json --card bench/results/transition_model/MODEL_CARD.md")
+
+
+def refit_command(rows: Path, out: Path, holdout: Path | None = None, card: Path | None = None,
+                  tracker: str | None = None) -> str:
+    """The command that refits a model (recorded in its card), paths as given (relative to the repository)."""
+    parts = ["python -m skillmotion_bench.feasibility_fit", f"--rows {rows}"]
+    parts += [f"--tracker {tracker}"] if tracker else []
+    parts += [f"--holdout {holdout}"] if holdout else []
+    parts += [f"--out {out}"] + ([f"--card {card}"] if card else [])
+    return " ".join(parts)
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:
     opener = gzip.open if path.suffix == ".gz" else open
     with opener(path, "rt") as f:
         return [json.loads(line) for line in f if line.strip()]
+
+
+def of_tracker(rows: list[dict[str, Any]], tracker: str | None) -> list[dict[str, Any]]:
+    """The rows of ``tracker``'s episodes (all rows when None)."""
+    return rows if tracker is None else [r for r in rows if r.get("tracker", "twist2") == tracker]
 
 
 def training_set(rows: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -111,9 +130,17 @@ def log_loss(y: np.ndarray, p: np.ndarray) -> float:
 
 
 def fit(rows: list[dict[str, Any]], rows_sha256: str, holdout: list[dict[str, Any]] | None = None,
-        holdout_sha256: str | None = None) -> FeasibilityModel:
-    """The model fitted on ``rows``, its penalty chosen by grouped cross-validation, with its card."""
+        holdout_sha256: str | None = None, refit: str = "", tracker: str | None = None) -> FeasibilityModel:
+    """The model fitted on ``rows`` (``tracker``'s only, when given), its penalty chosen by grouped
+    cross-validation, with its card; ``refit`` is the command that made it."""
+    rows = of_tracker(rows, tracker)
+    holdout = None if holdout is None else of_tracker(holdout, tracker)
+    if not rows:
+        raise ValueError(f"no boundary rows{f' of tracker {tracker}' if tracker else ''} to fit on")
     x, y, groups = training_set(rows)
+    if not 0 < y.sum() < len(y):
+        raise ValueError(f"the {len(y)} reached perturbed boundaries need both outcomes to fit a model; "
+                         f"they have {int(y.sum())} falls")
     cv = {lam: cross_validate(x, y, groups, lam) for lam in PENALTIES}
     best = min(PENALTIES, key=lambda lam: log_loss(y, cv[lam]))
     mean, scale = standardise(x)
@@ -136,7 +163,7 @@ def fit(rows: list[dict[str, Any]], rows_sha256: str, holdout: list[dict[str, An
                                                                            for k, v in sorted(by_kind.items())}},
         "penalty": best, "penalties_tried": list(PENALTIES),
         "cross_validated": scores(y, cv[best]) | {"folds": 5, "grouped_by": "task"},
-        "refit": REFIT,
+        "refit": refit,
     }
     if holdout is not None:
         hx, hy, _ = training_set(holdout)
@@ -148,9 +175,9 @@ def card_markdown(model: FeasibilityModel, artifact: str) -> str:
     """The model card as a page: what it predicts, what it was fitted on, its scores, its coefficients."""
     c = model.card
     t, cv = c["trained_on"], c["cross_validated"]
-    lines = [f"# Transition-feasibility model `{model.version}`", "",
+    lines = [f"# Transition-feasibility model `{model.version}` for {', '.join(model.trackers)}", "",
              f"Artifact: `{artifact}`. Refit: `{c['refit']}`.", "",
-             f"Predicts: {c['outcome']}, for the trackers {', '.join(model.trackers)} under perturbed execution. "
+             f"Predicts: {c['outcome']}, for {', '.join(model.trackers)} under perturbed execution. "
              "CHOREO uses it to price every option of a boundary's transition family when it composes for a "
              "perturbation profile and one of these trackers (`compose --conditions PROFILE`); elsewhere the prior "
              "(`prior-1`) prices them.", "",
@@ -170,9 +197,12 @@ def card_markdown(model: FeasibilityModel, artifact: str) -> str:
         lines += ["", f"Held-out rows sha256 `{c['held_out']['rows_sha256']}` (no row of them was used to fit)."]
     lines += ["", "| feature (standardised) | coefficient |", "|---|---|"]
     lines += [f"| {name} | {coef:+.3f} |" for name, coef in zip(FEATURES, model.coef)]
-    lines += ["", "Falls at boundaries are rare (under 1 % of reached boundaries), so the model separates kinds "
-              "coarsely: read the scores before trusting small differences between options, which CHOREO "
-              "treats as equal within `RiskConfig.tolerance`.", ""]
+    edge = " (the largest tried: the records resolve little beyond the base rate)" \
+        if c["penalty"] == max(c["penalties_tried"]) else ""
+    lines += ["", f"{t['falls']} of the {t['rows']} reached boundaries it was fitted on were followed by a fall "
+              f"({t['falls'] / max(t['rows'], 1):.1%}); penalty {c['penalty']:g}{edge}. The model separates kinds "
+              "coarsely: read the scores before trusting small differences between options, which CHOREO treats "
+              "as equal within `RiskConfig.tolerance`.", ""]
     return "\n".join(lines)
 
 
@@ -180,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m skillmotion_bench.feasibility_fit", description=__doc__.split("\n\n")[0])
     ap.add_argument("--rows", type=Path, required=True, help="boundary rows (JSON lines, .gz allowed)")
     ap.add_argument("--holdout", type=Path, help="boundary rows the fit must not see, to score it on")
+    ap.add_argument("--tracker", help="fit on this tracker's rows only (default: every row; a model is one "
+                                      "tracker's, named in its artifact)")
     ap.add_argument("--out", type=Path, required=True, help="the model artifact to write (JSON)")
     ap.add_argument("--card", type=Path, help="also write the model card as Markdown here")
     args = ap.parse_args(argv)
@@ -187,7 +219,12 @@ def main(argv: list[str] | None = None) -> int:
         if path is not None and not path.is_file():
             ap.error(f"{path}: no such file")
     holdout = read_rows(args.holdout) if args.holdout else None
-    model = fit(read_rows(args.rows), file_sha256(args.rows), holdout, file_sha256(args.holdout) if args.holdout else None)
+    refit = refit_command(args.rows, args.out, args.holdout, args.card, args.tracker)
+    try:
+        model = fit(read_rows(args.rows), file_sha256(args.rows), holdout,
+                    file_sha256(args.holdout) if args.holdout else None, refit, args.tracker)
+    except ValueError as e:
+        ap.error(f"{args.rows}: {e}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_bytes_atomic(args.out, (json.dumps(model.to_dict(), indent=1) + "\n").encode())
     if args.card:

@@ -30,7 +30,7 @@ from skillmotion_composer.entry import (
     supported_frames,
 )
 from skillmotion_composer.evidence import ExecutionEvidence, offstart_penalties, predicted_error, route
-from skillmotion_composer.feasibility import PairState, features, shipped_model
+from skillmotion_composer.feasibility import PairState, features, model_for
 from skillmotion_composer.seams import quintic_seams, seam_durations
 from skillmotion_composer.transition_risk import PriorRiskModel, choose_option, option_seconds
 from skillmotion_composer.transitions import QUINTIC_PEAK_SPEED, FamilyBuilder, TransitionOption
@@ -300,8 +300,7 @@ class BoundarySearch:
         safer by more than the tolerance."""
         cfg, fps, c, b = self.cfg, prev.fps, ch.clip, ch.entry_frame
         tracker = self.tracker_of(c)
-        fitted = shipped_model() if cfg.risk.fitted else None
-        fitted = fitted if fitted is not None and fitted.covers(cfg.conditions, tracker) else None
+        fitted = model_for(cfg.conditions, tracker) if cfg.risk.fitted else None
         builder = FamilyBuilder(self.bounds, cfg.family, cfg.bounds, cfg.search.saturation_knee, fps)
         a = tuple(x[0] for x in _joint_state(prev, np.array([ch.exit_frame])))
         e = (c.q[b], c.qd[b], c.qdd[b])

@@ -9,16 +9,18 @@ window, which misses falls that the jump or the seam started). It reads what the
 chooses: the kind of transition, its seconds of synthetic reference, the splice pair's mismatch d, and the
 reference's joint and root speeds at the exit and entry frames.
 
-The model is an artifact (``skillmotion_composer/models/transition_feasibility.json``) with its card: the
-records it was fitted on (their sha256), its features and coefficients, the held-out score, and the command
-that refits it (``python -m skillmotion_bench.feasibility_fit``). It applies to the trackers and conditions
-the card names; elsewhere the composer keeps the prior.
+Each model is an artifact (``skillmotion_composer/models/transition_feasibility*.json``, one per tracker:
+trackers fail at boundaries differently, so one tracker's records do not price another's transitions) with
+its card: the records it was fitted on (their sha256), its features and coefficients, the held-out score,
+and the command that refits it (``python -m skillmotion_bench.feasibility_fit``). A model applies to the
+trackers and conditions its card names; elsewhere the composer keeps the prior.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from fnmatch import fnmatch
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cache
@@ -29,7 +31,8 @@ import numpy as np
 
 from skillmotion_io.core.records import JsonRecord, codec
 
-ARTIFACT = "transition_feasibility.json"
+ARTIFACT = "transition_feasibility.json"  # TWIST2's; every other tracker's is transition_feasibility.TRACKER.json
+ARTIFACT_GLOB = "transition_feasibility*.json"
 # the benchmark's decisions, as transition kinds (the baselines' names for them)
 KIND_OF = {"cut": "cut", "direct": "cut", "blend": "blend", "seam": "seam", "hermite": "seam", "bridge": "bridge"}
 FEATURES = ("cut", "blend", "bridge", "seam_log_s", "blend_log_s", "bridge_log_s", "d", "cut_d", "joint_speed_exit",
@@ -103,10 +106,26 @@ class FeasibilityModel(JsonRecord, order=("version", "features"), coerce="read")
         return super().from_dict(data)
 
 
+def artifact_name(tracker: str) -> str:
+    """The file name of ``tracker``'s model among the composer's models."""
+    return ARTIFACT if tracker == "twist2" else f"transition_feasibility.{tracker}.json"
+
+
 @cache
-def shipped_model() -> FeasibilityModel | None:
-    """The model shipped with the composer (None where none is)."""
-    res = files("skillmotion_composer").joinpath("models", ARTIFACT)
-    if not res.is_file():
-        return None
-    return FeasibilityModel.from_dict(json.loads(res.read_text()))
+def shipped_models() -> tuple[FeasibilityModel, ...]:
+    """Every model shipped with the composer, in file-name order (TWIST2's first)."""
+    folder = files("skillmotion_composer").joinpath("models")
+    if not folder.is_dir():
+        return ()
+    found = sorted((res for res in folder.iterdir() if fnmatch(res.name, ARTIFACT_GLOB)), key=lambda r: r.name)
+    return tuple(FeasibilityModel.from_dict(json.loads(res.read_text())) for res in found)
+
+
+def shipped_model(tracker: str = "twist2") -> FeasibilityModel | None:
+    """The shipped model fitted on ``tracker``'s records (None where none is)."""
+    return next((m for m in shipped_models() if tracker in m.trackers), None)
+
+
+def model_for(conditions: str, tracker: str) -> FeasibilityModel | None:
+    """The shipped model that prices ``tracker``'s transitions under ``conditions`` (None: the prior does)."""
+    return next((m for m in shipped_models() if m.covers(conditions, tracker)), None)

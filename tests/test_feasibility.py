@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import shlex
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,7 +15,8 @@ from skillmotion_bench.feasibility_fit import auc, fit, read_rows
 from skillmotion_composer.api import compose_labels
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.config import DEFAULT_CONFIG, RiskConfig
-from skillmotion_composer.feasibility import FEATURES, FeasibilityModel, PairState, features, shipped_model
+from skillmotion_composer.feasibility import (FEATURES, FeasibilityModel, PairState, artifact_name, features,
+                                              model_for, shipped_model, shipped_models)
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_composer.transition_risk import choose_option
 from skillmotion_composer.transitions import TransitionOption
@@ -41,16 +43,47 @@ def test_the_shipped_model_names_its_records_features_scores_and_refit_command()
     assert {r["seed"] for r in read_rows(HELD_OUT)} == {4}  # a trial seed the fit never saw
     assert len(model.coef) == len(FEATURES) == len(model.mean) == len(model.scale)
     assert model.covers("sim2real", "twist2") and not model.covers("nominal", "twist2")
-    assert not model.covers("sim2real", "holosoma-wbt-ppo")  # no records of it: the prior prices it
+    assert not model.covers("sim2real", "holosoma-wbt-ppo")  # TWIST2's records do not price another tracker
+
+
+def _refit_args(model: FeasibilityModel) -> dict[str, str]:
+    words = shlex.split(model.card["refit"])
+    assert words[:3] == ["python", "-m", "skillmotion_bench.feasibility_fit"]
+    return dict(zip(words[3::2], words[4::2]))
+
+
+@pytest.mark.parametrize("model", shipped_models(), ids=lambda m: "+".join(m.trackers))
+def test_every_shipped_model_is_one_trackers_fitted_on_committed_rows_and_scored_on_other_seeds(model):
+    args = _refit_args(model)
+    (tracker,) = model.trackers
+    assert args["--out"] == f"composer/models/{artifact_name(tracker)}"
+    assert (REPO / args["--out"]).is_file() and (REPO / args["--card"]).is_file()
+    rows, held = read_rows(REPO / args["--rows"]), read_rows(REPO / args["--holdout"])
+    assert model.card["training_rows_sha256"] == file_sha256(REPO / args["--rows"])
+    assert model.card["held_out"]["rows_sha256"] == file_sha256(REPO / args["--holdout"])
+    trained = set(model.card["trained_on"]["trial_seeds"])
+    assert trained == {r["seed"] for r in rows if r["tracker"] == tracker}
+    assert trained.isdisjoint(r["seed"] for r in held)  # scored on trial seeds the fit never saw
+    assert model_for("sim2real", tracker) is model and model_for("nominal", tracker) is None
+    assert shipped_model(tracker) is model
 
 
 @pytest.mark.slow
-def test_refitting_on_the_committed_rows_gives_the_shipped_model():
-    refit = fit(read_rows(ROWS), file_sha256(ROWS))
-    shipped = shipped_model()
-    assert shipped is not None
-    assert np.allclose(refit.coef, shipped.coef) and refit.intercept == pytest.approx(shipped.intercept)
-    assert refit.card["trained_on"] == shipped.card["trained_on"]
+@pytest.mark.parametrize("model", shipped_models(), ids=lambda m: "+".join(m.trackers))
+def test_refitting_on_the_committed_rows_gives_the_shipped_model(model):
+    args = _refit_args(model)
+    rows = REPO / args["--rows"]
+    refit = fit(read_rows(rows), file_sha256(rows), tracker=args.get("--tracker"))
+    assert np.allclose(refit.coef, model.coef) and refit.intercept == pytest.approx(model.intercept)
+    assert refit.card["trained_on"] == model.card["trained_on"] and refit.trackers == model.trackers
+
+
+def test_a_fit_needs_rows_of_its_tracker_with_both_outcomes():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="of tracker holosoma-wbt-ppo"):
+        fit(_rows(50, "seam", 0.5, 5, rng), "x" * 64, tracker="holosoma-wbt-ppo")
+    with pytest.raises(ValueError, match="both outcomes"):
+        fit(_rows(50, "seam", 0.5, 0, rng), "x" * 64)
 
 
 def test_a_model_with_other_features_is_refused():
@@ -111,10 +144,13 @@ def test_perturbed_twist2_compositions_are_priced_by_the_model_and_others_by_the
     for b in fitted.asset.semantic.provenance.composition.boundaries:
         assert b.risk_source == "feasibility-1:perturbed(sim2real):twist2" and 0 < (b.risk or 0) < 1
     prior = compose_labels(["wave", "walk", "wave"], source, config=replace(cfg, risk=replace(RiskConfig(), fitted=False)))
-    wbt = compose_labels(["wave", "walk", "wave"], source, config=replace(cfg, tracker="holosoma-wbt-ppo"))
-    for composed in (prior, wbt):
+    loco = compose_labels(["wave", "walk", "wave"], source, config=replace(cfg, tracker="holosoma-loco"))
+    for composed in (prior, loco):  # no model of LOCO's records
         assert all((b.risk_source or "").startswith("prior-1:perturbed(sim2real)")
                    for b in composed.asset.semantic.provenance.composition.boundaries)
+    wbt = compose_labels(["wave", "walk", "wave"], source, config=replace(cfg, tracker="holosoma-wbt-ppo"))
+    assert all(b.risk_source == "feasibility-1:perturbed(sim2real):holosoma-wbt-ppo"
+               for b in wbt.asset.semantic.provenance.composition.boundaries)
     nominal = compose_labels(["wave", "walk", "wave"], source)
     assert all((b.risk_source or "").startswith("prior-1:nominal")
                for b in nominal.asset.semantic.provenance.composition.boundaries)
