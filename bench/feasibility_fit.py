@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from skillmotion_composer.feasibility import FEATURES, FeasibilityModel, PairState, features
+from skillmotion_composer.feasibility import FEATURES, KIND_OF, FeasibilityModel, PairState, features
 from skillmotion_io.atomic import write_bytes_atomic
 from skillmotion_io.checksums import file_sha256
 
@@ -129,6 +129,19 @@ def log_loss(y: np.ndarray, p: np.ndarray) -> float:
     return float(-np.mean(y * np.log(p) + (1 - y) * np.log(1 - p)))
 
 
+def support(rows: list[dict[str, Any]]) -> dict[str, tuple[float, float]]:
+    """Per transition kind, the shortest and longest seconds of synthetic reference among the rows the model
+    is fitted on: the range where its duration terms were measured, outside which CHOREO does not offer an
+    option it prices."""
+    spans: dict[str, tuple[float, float]] = {}
+    for r in rows:
+        if r["reached"] and r.get("perturb", "nominal") != "nominal":
+            k, t = KIND_OF[r["decision"]], float(r["transition_s"])
+            lo, hi = spans.get(k, (t, t))
+            spans[k] = (min(lo, t), max(hi, t))
+    return dict(sorted(spans.items()))
+
+
 def fit(rows: list[dict[str, Any]], rows_sha256: str, holdout: list[dict[str, Any]] | None = None,
         holdout_sha256: str | None = None, refit: str = "", tracker: str | None = None) -> FeasibilityModel:
     """The model fitted on ``rows`` (``tracker``'s only, when given), its penalty chosen by grouped
@@ -168,7 +181,8 @@ def fit(rows: list[dict[str, Any]], rows_sha256: str, holdout: list[dict[str, An
     if holdout is not None:
         hx, hy, _ = training_set(holdout)
         card["held_out"] = scores(hy, np.array([model.risk(v) for v in hx])) | {"rows_sha256": holdout_sha256}
-    return FeasibilityModel(model.version, model.trackers, model.intercept, model.coef, model.mean, model.scale, card)
+    return FeasibilityModel(model.version, model.trackers, model.intercept, model.coef, model.mean, model.scale, card,
+                            support(rows))
 
 
 def card_markdown(model: FeasibilityModel, artifact: str) -> str:
@@ -195,6 +209,10 @@ def card_markdown(model: FeasibilityModel, artifact: str) -> str:
                          f"{sc['brier_of_the_base_rate']:.5f} |")
     if c.get("held_out"):
         lines += ["", f"Held-out rows sha256 `{c['held_out']['rows_sha256']}` (no row of them was used to fit)."]
+    lines += ["", "Support (the transition lengths its records held; CHOREO does not offer an option outside "
+              "them, since the duration terms would extrapolate):", "", "| kind | shortest (s) | longest (s) |",
+              "|---|---|---|"]
+    lines += [f"| {k} | {lo:.3f} | {hi:.3f} |" for k, (lo, hi) in model.support.items()]
     lines += ["", "| feature (standardised) | coefficient |", "|---|---|"]
     lines += [f"| {name} | {coef:+.3f} |" for name, coef in zip(FEATURES, model.coef)]
     edge = " (the largest tried: the records resolve little beyond the base rate)" \

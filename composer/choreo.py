@@ -325,14 +325,17 @@ class BoundarySearch:
         stand_s = cfg.bridge.stand_s
         if fitted is not None:
             pair = PairState.of(prev.qd[ch.exit_frame], prev.vel[ch.exit_frame], c.qd[b], c.vel[b])
-            risks = [fitted.risk(features(o.kind, option_seconds(o, stand_s, fps), ch.d, pair)) for o in options]
+            seconds = [option_seconds(o, stand_s, fps) for o in options]
+            risks = [fitted.risk(features(o.kind, t, ch.d, pair)) for o, t in zip(options, seconds)]
+            offered = [fitted.offers(o.kind, t) for o, t in zip(options, seconds)]
             source = fitted.source(cfg.conditions, tracker)
         else:
             model = PriorRiskModel(cfg.risk, cfg.conditions, tracker)
             risks = [model.estimate(o, stand_s if o.kind == "bridge" else 0.0).risk for o in options]
+            offered = [True] * len(options)
             source = model.source
         k = choose_option(options, risks, preferred, cfg.risk.tolerance, least_risk=fitted is not None,
-                          second=paper_seam)
+                          second=paper_seam, offered=offered)
 
         def as_choice(i: int) -> Choice:
             if i == preferred:
@@ -341,7 +344,7 @@ class BoundarySearch:
             return replace(ch, decision=o.kind, seam_s=o.seam_s, half_life_s=o.half_life_s, risk=risks[i],
                            risk_source=source)
 
-        others = sorted((i for i, o in enumerate(options) if i != k and o.ok), key=lambda i: (risks[i], i))
+        others = sorted((i for i, o in enumerate(options) if i != k and o.ok and offered[i]), key=lambda i: (risks[i], i))
         return replace(as_choice(k), family=tuple(as_choice(i) for i in others[:max(cfg.verify.options - 1, 0)]))
 
     def _bridge_option(self, prev: Clip, ch: Choice, bridge_in: dict[int, SeamPlan], bridge_out: dict[int, SeamPlan],

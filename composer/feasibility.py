@@ -14,15 +14,19 @@ trackers fail at boundaries differently, so one tracker's records do not price a
 its card: the records it was fitted on (their sha256), its features and coefficients, the held-out score,
 and the command that refits it (``python -m skillmotion_bench.feasibility_fit``). A model applies to the
 trackers and conditions its card names; elsewhere the composer keeps the prior.
+
+A model also records its support: per kind, the range of transition lengths its records held. It prices
+only what it has seen, so an option outside that range (a seam far shorter than any the tracker executed)
+is not offered where the model chooses: a logistic model's duration term extrapolates without limit.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from fnmatch import fnmatch
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from fnmatch import fnmatch
 from functools import cache
 from importlib.resources import files
 from typing import Any, Self
@@ -35,6 +39,7 @@ ARTIFACT = "transition_feasibility.json"  # TWIST2's; every other tracker's is t
 ARTIFACT_GLOB = "transition_feasibility*.json"
 # the benchmark's decisions, as transition kinds (the baselines' names for them)
 KIND_OF = {"cut": "cut", "direct": "cut", "blend": "blend", "seam": "seam", "hermite": "seam", "bridge": "bridge"}
+SUPPORT_SLACK_S = 1e-6  # frame-quantised lengths compare equal across float round-off
 FEATURES = ("cut", "blend", "bridge", "seam_log_s", "blend_log_s", "bridge_log_s", "d", "cut_d", "joint_speed_exit",
             "joint_speed_entry", "root_speed_exit", "root_speed_entry")
 
@@ -81,6 +86,9 @@ class FeasibilityModel(JsonRecord, order=("version", "features"), coerce="read")
     mean: tuple[float, ...]
     scale: tuple[float, ...]
     card: Mapping[str, Any] = field(metadata=codec(missing={}))
+    # per kind (cut, blend, seam, bridge): [shortest, longest] seconds of synthetic reference in its records;
+    # empty in a model written before supports were recorded, which then offers every option
+    support: Mapping[str, tuple[float, float]] = field(default_factory=dict, metadata=codec(omit="empty"))
 
     @property
     def features(self) -> tuple[str, ...]:
@@ -93,6 +101,14 @@ class FeasibilityModel(JsonRecord, order=("version", "features"), coerce="read")
     def risk(self, x: np.ndarray) -> float:
         z = self.intercept + float(np.dot(self.coef, (x - np.asarray(self.mean)) / np.asarray(self.scale)))
         return 1.0 / (1.0 + math.exp(-z)) if z > -700 else 0.0
+
+    def offers(self, kind: str, transition_s: float) -> bool:
+        """Whether an option of ``kind`` lasting ``transition_s`` lies inside the records the model was fitted
+        on (every option, for a model without a recorded support)."""
+        if not self.support:
+            return True
+        span = self.support.get(KIND_OF[kind])
+        return span is not None and span[0] - SUPPORT_SLACK_S <= transition_s <= span[1] + SUPPORT_SLACK_S
 
     def source(self, conditions: str, tracker: str) -> str:
         return f"{self.version}:perturbed({conditions}):{tracker}"

@@ -51,14 +51,17 @@ class PriorRiskModel:
 
 
 def choose_option(options: Sequence[TransitionOption], risks: Sequence[float], preferred: int, tolerance: float,
-                  least_risk: bool = False, second: int | None = None) -> int:
+                  least_risk: bool = False, second: int | None = None,
+                  offered: Sequence[bool] | None = None) -> int:
     """The index of the option to use: among those that pass validation, and the ``preferred`` one (the
     CHOREO paper's choice, its least-violating candidate when nothing passed), the ones within ``tolerance``
     of the least risk count as equally safe. Of those: the preferred one if present; else ``second`` (where
     the paper bridged, the seam its rule gives the pair) if present; else, when a fitted model ranks them
     (``least_risk``), the least risky, or, under the prior, which only prices, the one asking the lowest peak
-    joint speed. Ties: the earlier."""
-    usable = [i for i, o in enumerate(options) if o.ok or i == preferred]
+    joint speed. Ties: the earlier. Options ``offered`` marks False (outside a fitted model's support) are
+    left out, unless preferred or ``second`` (which still has to pass validation)."""
+    usable = [i for i, o in enumerate(options)
+              if i == preferred or (o.ok and (i == second or offered is None or offered[i]))]
     least = min(risks[i] for i in usable)
     safe = [i for i in usable if risks[i] <= least + tolerance]
     if preferred in safe:

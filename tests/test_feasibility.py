@@ -11,12 +11,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skillmotion_bench.feasibility_fit import auc, fit, read_rows
+from skillmotion_bench.feasibility_fit import auc, fit, read_rows, support
 from skillmotion_composer.api import compose_labels
 from skillmotion_composer.clip import Clip
 from skillmotion_composer.config import DEFAULT_CONFIG, RiskConfig
-from skillmotion_composer.feasibility import (FEATURES, FeasibilityModel, PairState, artifact_name, features,
-                                              model_for, shipped_model, shipped_models)
+from skillmotion_composer.feasibility import (
+    FEATURES,
+    KIND_OF,
+    FeasibilityModel,
+    PairState,
+    artifact_name,
+    features,
+    model_for,
+    shipped_model,
+    shipped_models,
+)
 from skillmotion_composer.library_source import SkillSource
 from skillmotion_composer.transition_risk import choose_option
 from skillmotion_composer.transitions import TransitionOption
@@ -111,6 +120,39 @@ def test_the_fit_finds_the_riskier_kind_and_scores_it_on_held_out_rows():
     # the best any ranking can do here is about 0.78 (a bridge that fell ties with the five that did not)
     assert model.card["cross_validated"]["auc"] > 0.7 and model.card["held_out"]["auc"] > 0.7
     assert model.card["held_out"]["falls"] == 34 and model.card["held_out"]["rows_sha256"] == "y" * 64
+
+
+def test_the_fit_records_each_kinds_range_of_lengths_and_offers_nothing_outside_it():
+    rng = np.random.default_rng(1)
+    rows = _rows(40, "seam", 0.3, 5, rng) + _rows(40, "hermite", 0.5, 0, rng) + _rows(40, "direct", 0.0, 4, rng)
+    rows += [dict(rows[0], transition_s=0.05, reached=False), dict(rows[0], transition_s=3.0, perturb="nominal")]
+    assert support(rows) == {"cut": (0.0, 0.0), "seam": (0.3, 0.5)}  # unreached and nominal rows do not count
+    model = fit(rows, "x" * 64)
+    assert model.support == support(rows)
+    assert model.offers("seam", 0.3) and model.offers("hermite", 0.4) and model.offers("direct", 0.0)
+    assert not model.offers("seam", 0.1) and not model.offers("seam", 0.6)  # its duration term would extrapolate
+    assert not model.offers("blend", 0.6) and not model.offers("bridge", 2.0)  # kinds it never saw
+    again = FeasibilityModel.from_dict(json.loads(json.dumps(model.to_dict())))
+    assert again.offers("seam", 0.5) and not again.offers("seam", 0.1)
+    unbounded = replace(model, support={})  # a model written before supports were recorded
+    assert unbounded.offers("seam", 0.1) and unbounded.offers("bridge", 2.0)
+
+
+@pytest.mark.parametrize("model", shipped_models(), ids=lambda m: "+".join(m.trackers))
+def test_every_shipped_model_records_the_support_of_the_kinds_it_was_fitted_on(model):
+    kinds = {KIND_OF[k] for k in model.card["trained_on"]["by_decision"]}
+    assert set(model.support) == kinds and all(lo <= hi for lo, hi in model.support.values())
+
+
+def test_an_option_outside_the_models_support_is_not_chosen_unless_it_is_the_papers():
+    opt = lambda kind, t: TransitionOption(kind, (t,), None, t, 1.0, 0.3)  # noqa: E731
+    family = [opt("cut", 0.0), opt("seam", 0.07), opt("seam", 0.3), opt("seam", 0.5)]
+    risks = [0.05, 0.01, 0.04, 0.045]
+    offered = [True, False, True, True]
+    assert choose_option(family, risks, 3, 0.0025, least_risk=True) == 1  # the short seam, unrestricted
+    assert choose_option(family, risks, 3, 0.0025, least_risk=True, offered=offered) == 2  # the least risky offered
+    assert choose_option(family, risks, 1, 0.0025, least_risk=True, offered=offered) == 1  # the paper's stands
+    assert choose_option(family, risks, 3, 0.0025, least_risk=True, second=1, offered=offered) == 1
 
 
 def test_auc_counts_ties_half_and_needs_both_outcomes():
