@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "choreo-nominal (CHOREO composing for nominal conditions: the paper's seams and bridges), "
                    "and the arms routing (CHOREO routing skills between twist2, "
                    "holosoma-wbt-ppo and holosoma-loco by evidence) and recovery (CHOREO with fall prediction, the "
-                   "tracker settling to a stand, and replanning); default the five methods")
+                   "tracker settling to a stand, and replanning); default the five methods. ungated: the executed rows "
+                   "to run, of direct, choreo and choreo+verify (default all three)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--library", type=Path, help="use this library instead of building the benchmark library")
     p.add_argument("--limit", type=int, default=0, help="at most this many tasks per length (a reduced run)")
@@ -59,17 +60,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "assets (CHOREO still chooses exits and entries within them); reports get a _fixed suffix; "
                    "scale: N, the library's size (e.g. 500, 3000, 30000, 100000)")
     p.add_argument("--perturb", default="nominal", metavar="PROFILE",
-                   help="long-horizon: the runner's perturbation profile for every episode, drawn per (task, seed) "
+                   help="long-horizon and ungated: the runner's perturbation profile for every episode, drawn per (task, seed) "
                    "and the same for every method: nominal, latency (one control step of action delay), push "
                    "(60-120 N pelvis pushes for 0.1 s every 2-4 s), noise (observed joints 0.01 rad, 0.1 rad/s), "
                    "dynamics (friction 0.5-1.2, link masses and motor strength +-10 %%), sim2real (all of them); "
                    "reports get a _PROFILE suffix (default nominal)")
     p.add_argument("--seeds", type=int, default=None, metavar="K",
-                   help="long-horizon: run each (task, method, tracker) K times, trial seeds --seed .. --seed+K-1, "
+                   help="long-horizon and ungated: run each (task, method, tracker) K times, trial seeds --seed .. --seed+K-1, "
                    "each with 0.02 rad initial joint noise and its own perturbation draw; per-task success fractions "
                    "are compared by sign and Wilcoxon signed-rank tests (default 1, or 3 with --budget small)")
     p.add_argument("--trial-noise", type=float, default=None, metavar="RAD",
-                   help="long-horizon: the initial joint noise of every trial (default 0.02 rad with --seeds above "
+                   help="long-horizon and ungated: the initial joint noise of every trial (default 0.02 rad with --seeds above "
                    "1, else none); '--seeds 1 --seed 3 --trial-noise 0.02' runs trial seed 3 of a '--seeds 3 --seed 3' "
                    "run alone (the same episodes and record keys)")
     p.add_argument("--budget", choices=("full", "small"), default="full",

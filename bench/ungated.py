@@ -7,6 +7,11 @@ CHOREO and direct switching are then executed with the tracker and compared on t
 same tasks (paired sign test), and so is CHOREO verifying unproven or close
 candidates by simulation (``choreo+verify``). The other methods are composed only,
 which is cheap and shows that none refuses a plan.
+
+``--perturb PROFILE --seeds K`` runs the executed rows under the runner's perturbation profile over K
+trial seeds, as ``bench long-horizon`` does (CHOREO declaring the profile, every method of a plan meeting
+the same draws), and ``--methods`` keeps some of the executed rows; the report is then
+``ungated_PROFILE_xK.md``.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from argparse import Namespace
 from pathlib import Path
 from typing import Any
 
@@ -50,9 +56,22 @@ def build_library(out: Path, motions: Path, workers: int | None, scheduler: str 
     return lib
 
 
-def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker: str = "twist2") -> dict[str, dict]:
+def executed_rows(args: Any) -> tuple[str, ...]:
+    """The rows executed: ``--methods`` where given (each one of ``EXECUTED``), else all of them."""
+    from skillmotion_io.core.errors import UsageError
+
+    given = tuple(m.strip() for m in (getattr(args, "methods", None) or "").split(",") if m.strip())
+    unknown = [m for m in given if m not in EXECUTED]
+    if unknown:
+        raise UsageError(f"--methods: bench ungated executes {', '.join(EXECUTED)}, not {unknown[0]!r}",
+                         field="methods")
+    return given or EXECUTED
+
+
+def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker: str = "twist2",
+                 conditions: str = "nominal") -> dict[str, dict]:
     """Per method: how many plans composed, the first refusals' reasons, the composition time per
-    boundary, and for ``choreo+verify`` what its simulation checks cost."""
+    boundary, and for ``choreo+verify`` what its simulation checks cost (composed for ``conditions``)."""
 
     from skillmotion_composer.api import compose_labels
 
@@ -60,7 +79,7 @@ def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker
     out = {}
     for m in methods:
         failures, seconds, checks = [], 0.0, []
-        config, verifier = lh.bench_composer(m, tracker)
+        config, verifier = lh.bench_composer(m, tracker, conditions)
         for t in tasks:
             started = time.perf_counter()
             try:
@@ -85,30 +104,40 @@ def compose_only(tasks: list[dict], lib: Path, methods: tuple[str, ...], tracker
 
 
 def run(args: Any) -> dict:
-    from skillmotion_bench import provenance
+    from skillmotion_bench import protocol, provenance
     from skillmotion_bench.driver import RESULTS, _git_commit, library_labels, run_episodes
-    from skillmotion_bench.report import long_horizon_markdown
+    from skillmotion_bench.report import long_horizon_markdown, v2_markdown
 
     started = time.perf_counter()
+    proto = protocol.from_args(Namespace(**{**vars(args), "budget": None}))  # seeds and profile; no budget here
+    executed = executed_rows(args)
     out = Path(args.out)
     lib = Path(args.library) if getattr(args, "library", None) else build_library(
         out, Path(args.motions), args.workers, args.scheduler)
     labels, n_assets = library_labels(lib)
     n = args.limit or TASKS
     tasks = task_mod.generate(labels, seed=SEED, counts={LENGTH: n}, prefix="ug")
-    composed = compose_only(tasks, lib, (*lh.METHODS, lh.VERIFIED), args.tracker)
+    composed = compose_only(tasks, lib, (*lh.METHODS, lh.VERIFIED), args.tracker, proto.perturb)
     jobs = [lh.EpisodeJob(task_id=t["id"], plan=tuple(t["plan"]), method=m.split("+")[0], variant=m, library=str(lib),
-                          tracker=args.tracker, seed=args.seed, rrd_dir=None) for m in EXECUTED for t in tasks]
-    records = run_episodes(jobs, out / "ungated" / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
-    summary = lh.summarise(records, list(EXECUTED))
+                          tracker=args.tracker, seed=seed, rrd_dir=None, perturb=proto.perturb,
+                          joint_noise_rad=proto.joint_noise_rad)
+            for seed in proto.seeds for m in executed for t in tasks]
+    name = "ungated" + "".join(f"_{p}" for p in ([proto.perturb] if proto.perturb != "nominal" else [])
+                               + ([f"x{len(proto.seeds)}"] if len(proto.seeds) > 1 else []))
+    records = run_episodes(jobs, out / name / "records.jsonl", workers=args.workers, scheduler=args.scheduler)
+    summary = lh.summarise(records, list(executed))
     meta = {"command": " ".join(["skillmotion", "bench", "ungated", *sys.argv[3:]]), "commit": _git_commit(),
             "tracker": args.tracker, "seed": args.seed, "tasks": len(tasks), "boundaries": len(tasks) * (LENGTH - 1),
             "library_assets": n_assets, "wall_s": time.perf_counter() - started,
             "workers": args.workers or "all cores", "machine": sys.platform,
             "episodes": len(records), "episodes_sim_s": sum(r.get("duration_s") or 0.0 for r in records),
-            "record_problems": lh.check_records(records, list(EXECUTED), tasks), **provenance.report_stamp(lib)}
+            "perturb": proto.perturb, "seeds": list(proto.seeds), "joint_noise_rad": proto.joint_noise_rad,
+            "record_problems": lh.check_records(records, list(executed), tasks, trackers=[args.tracker],
+                                                seeds=list(proto.seeds)), **provenance.report_stamp(lib)}
     md = long_horizon_markdown(f"Composition without the physical gate ({n} seeded {LENGTH}-action plans)",
                                summary, meta, [LENGTH], None)
+    if proto.perturb != "nominal" or len(proto.seeds) > 1:
+        md += v2_markdown(summary, [LENGTH], meta)
     md += ("\nThe library: every file of the motion folder converted with `--segment` (3-8 s pieces) and no "
            "physical check, so no asset carries execution evidence, plus the standing asset. Plans drawn with "
            f"seed {SEED} from its labels.\n\nComposition alone, every method (a refusal counts as a failure):\n\n"
@@ -125,7 +154,7 @@ def run(args: Any) -> dict:
     md += "\n" + provenance.environment_markdown(records)
     report_dir = Path(getattr(args, "results", RESULTS))
     report_dir.mkdir(parents=True, exist_ok=True)
-    (report_dir / "ungated.md").write_text(md)
-    (report_dir / "ungated.json").write_text(json.dumps({"meta": meta, "summary": summary, "composed": composed},
+    (report_dir / f"{name}.md").write_text(md)
+    (report_dir / f"{name}.json").write_text(json.dumps({"meta": meta, "summary": summary, "composed": composed},
                                                         indent=1) + "\n")
-    return {"meta": meta, "summary": summary, "composed": composed, "report": str(report_dir / "ungated.md")}
+    return {"meta": meta, "summary": summary, "composed": composed, "report": str(report_dir / f"{name}.md")}

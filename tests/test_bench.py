@@ -220,3 +220,31 @@ def test_reduced_fixed_asset_protocol_composes_the_same_assets_with_every_method
     again = skillmotion("bench", "long-horizon", "--assets", "fixed", *common, "--json")
     assert again.returncode == 0 and len(load_records(out / "long_horizon_fixed" / "records.jsonl")) == 10
     assert json.loads(v2.read_text()) == doc  # the manifest is reused, not redrawn
+
+
+@pytest.mark.slow
+def test_ungated_runs_its_executed_rows_under_a_perturbation_profile_over_trial_seeds(small_library, tmp_path):
+    out, results = tmp_path / "out", tmp_path / "results"
+    res = skillmotion("bench", "ungated", "--library", str(small_library), "--limit", "1", "--perturb", "sim2real",
+                      "--seeds", "2", "--seed", "4", "--methods", "direct,choreo", "--workers", "2", "--out", str(out),
+                      "--results", str(results), "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)["ungated"]
+    assert doc["meta"]["perturb"] == "sim2real" and doc["meta"]["seeds"] == [4, 5]
+    assert doc["meta"]["joint_noise_rad"] == 0.02 and not doc["meta"]["record_problems"]
+    records = load_records(out / "ungated_sim2real_x2" / "records.jsonl")
+    assert sorted((r["variant"], r["seed"]) for r in records) == [("choreo", 4), ("choreo", 5), ("direct", 4),
+                                                                  ("direct", 5)]
+    assert {r["perturb"] for r in records} == {"sim2real"}
+    by_seed = {s: {r["episode_seed"] for r in records if r["seed"] == s} for s in (4, 5)}
+    assert all(len(v) == 1 for v in by_seed.values()) and by_seed[4] != by_seed[5]  # one draw per seed, shared
+    assert set(doc["summary"]["table"]) == {"direct", "choreo"}
+    md = (results / "ungated_sim2real_x2.md").read_text()
+    assert "Perturbation: sim2real" in md and "2 trial seed(s) (4, 5)" in md
+
+
+def test_ungated_refuses_a_row_it_does_not_execute(small_library, tmp_path):
+    res = skillmotion("bench", "ungated", "--library", str(small_library), "--methods", "hermite",
+                      "--out", str(tmp_path / "out"), "--results", str(tmp_path / "results"))
+    assert res.returncode == 2 and "--methods" in res.stderr and "hermite" in res.stderr
+    assert "Traceback" not in res.stderr and not (tmp_path / "results").exists()
