@@ -15,6 +15,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from types import FrameType
 from typing import Any
 
@@ -84,6 +85,9 @@ def report() -> None:
     if _state["reported"]:
         return
     _state["reported"] = True
+    # after the one line, nothing: an async write abandoned mid-flight (zarr's) warns as it is collected
+    # that its coroutine "was never awaited", which is noise once the user has stopped the command
+    warnings.filterwarnings("ignore", message="coroutine .* was never awaited", category=RuntimeWarning)
     try:
         sys.stderr.write(f"skillmotion: {CODE_INTERRUPTED} {MESSAGE}\n")
         sys.stderr.flush()
