@@ -63,9 +63,14 @@ def of_tracker(rows: list[dict[str, Any]], tracker: str | None) -> list[dict[str
     return rows if tracker is None else [r for r in rows if r.get("tracker", "twist2") == tracker]
 
 
+def fitted_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows a model learns from: perturbed episodes' boundaries that were reached."""
+    return [r for r in rows if r["reached"] and r.get("perturb", "nominal") != "nominal"]
+
+
 def training_set(rows: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Features, outcomes (1: fell) and task groups of the perturbed rows whose boundary was reached."""
-    used = [r for r in rows if r["reached"] and r.get("perturb", "nominal") != "nominal"]
+    used = fitted_rows(rows)
     x = np.array([features(r["decision"], r["transition_s"], r["d"],
                            PairState(r["joint_speed_exit"], r["joint_speed_entry"], r["root_speed_exit"],
                                      r["root_speed_entry"])) for r in used])
@@ -134,11 +139,10 @@ def support(rows: list[dict[str, Any]]) -> dict[str, tuple[float, float]]:
     is fitted on: the range where its duration terms were measured, outside which CHOREO does not offer an
     option it prices."""
     spans: dict[str, tuple[float, float]] = {}
-    for r in rows:
-        if r["reached"] and r.get("perturb", "nominal") != "nominal":
-            k, t = KIND_OF[r["decision"]], float(r["transition_s"])
-            lo, hi = spans.get(k, (t, t))
-            spans[k] = (min(lo, t), max(hi, t))
+    for r in fitted_rows(rows):
+        k, t = KIND_OF[r["decision"]], float(r["transition_s"])
+        lo, hi = spans.get(k, (t, t))
+        spans[k] = (min(lo, t), max(hi, t))
     return dict(sorted(spans.items()))
 
 
@@ -162,11 +166,10 @@ def fit(rows: list[dict[str, Any]], rows_sha256: str, holdout: list[dict[str, An
     model = FeasibilityModel(VERSION, trackers, float(w[0]), tuple(float(c) for c in w[1:]),
                              tuple(float(m) for m in mean), tuple(float(s) for s in scale), {})
     by_kind: dict[str, list[int]] = {}
-    for r in rows:
-        if r["reached"] and r.get("perturb", "nominal") != "nominal":
-            k = by_kind.setdefault(r["decision"], [0, 0])
-            k[0] += 1
-            k[1] += not r[OUTCOME]
+    for r in fitted_rows(rows):
+        k = by_kind.setdefault(r["decision"], [0, 0])
+        k[0] += 1
+        k[1] += not r[OUTCOME]
     card: dict[str, Any] = {
         "outcome": "a fall between the transition's start and 2 s into the next skill, given the boundary was reached",
         "training_rows_sha256": rows_sha256, "trained_on": {"rows": int(len(y)), "falls": int(y.sum()),
