@@ -152,7 +152,7 @@ class BoundarySearch:
     def _route(self, clip: Clip) -> None:
         if clip.id not in self._evidence:
             ev, terms = route(clip, self.cfg.trackers, self.cfg.evidence,
-                              lambda: predicted_error(clip, self.cfg.evidence))
+                              lambda: predicted_error(clip, self.cfg.evidence), self.cfg.conditions)
             self._evidence[clip.id], self._penalty[clip.id] = ev, terms
 
     def evidence(self, clip: Clip) -> ExecutionEvidence:

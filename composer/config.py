@@ -68,7 +68,9 @@ class EvidenceConfig:
       + exit_infeasible                            if leaving A at its last frame was not survivable,
       + w_mean * max(0, mean_err - mean_ref) / mean_scale
       + w_peak * max(0, peak_err - peak_ref) / peak_scale
-      + w_offstart * (seconds between b and the nearest frame a check started from) / 0.5 s.
+      + w_offstart * (seconds between b and the nearest frame a check started from) / 0.5 s
+      + perturbed_falls * (share of draws the tracker fell in)   under perturbed conditions, where A carries
+                                                                 robustness evidence for them (SPEC.md 7.2).
     The references are TWIST2's typical figures on admitted clips (mean joint error about
     0.07 rad): a typical asset pays nothing, a hard one pays about a delta.
 
@@ -82,6 +84,8 @@ class EvidenceConfig:
 
     missing: float = 1.0
     failed: float = 10.0
+    # an asset the tracker fell in under every draw of the declared conditions pays as one that failed the gate
+    perturbed_falls: float = 10.0
     exit_infeasible: float = 1.0
     w_mean: float = 1.0
     mean_ref: float = 0.08  # rad

@@ -6,7 +6,10 @@ start frame and then leaves it into standing. What it measured says how hard the
 asset is for that tracker: whether it passed, its mean and peak joint tracking error,
 whether its exit was survivable, and where the rollout started. Ranking candidates by
 the kinematic mismatch d alone chooses hard assets as readily as easy ones; this adds
-what the tracker has shown it can follow.
+what the tracker has shown it can follow. Where the composition is made for perturbed conditions
+and the asset carries robustness evidence for them (``perturbed_trackability``, SPEC.md section 7.2),
+the share of drawn perturbations the tracker fell in is charged too: under pushes and latency some
+assets of a label are far harder to get through than others.
 
 Routing (the CHOREO paper's k_i per skill) reads the same evidence for several trackers and
 gives each asset to the one that has shown it follows the asset best (:func:`route`).
@@ -23,6 +26,7 @@ import numpy as np
 from skillmotion_composer.clip import Clip, exits_up_to
 from skillmotion_composer.config import EvidenceConfig
 from skillmotion_io.ingest.admission import RAN, TRACKABILITY_CHECK
+from skillmotion_io.ingest.robustness import survival
 from skillmotion_io.model.boundary import BoundaryPair
 from skillmotion_io.model.execution import ExecutionDescriptor
 
@@ -52,15 +56,20 @@ class ExecutionEvidence:
     start_frames: tuple[int, ...]
     exits_recorded: bool = False  # the entry records this tracker's own exits (latest_feasible_exit_frame)
     latest_feasible_exit: int | None = None  # ... the latest exit frame leaving survived from (None: none)
+    # the share of drawn perturbations of the declared conditions the tracker got through the asset (SPEC.md 7.2;
+    # None: nominal conditions, or no such evidence)
+    survival: float | None = None
 
     @classmethod
-    def of(cls, asset: Described, tracker: str) -> ExecutionEvidence:
+    def of(cls, asset: Described, tracker: str, conditions: str = "nominal") -> ExecutionEvidence:
+        """The asset's latest gate evidence for ``tracker``, with its robustness under ``conditions``."""
+        robust = survival(asset.execution.admission.evidence, tracker, conditions) if conditions != "nominal" else None
         found: Any = None
         for ev in asset.execution.admission.evidence:
             if ev.check == CHECK and ev.result in RESULTS and ev.measured.get("tracker") == tracker:
                 found = ev  # the latest evidence for this tracker wins
         if found is None:
-            return cls(tracker, None, None, None, None, ())
+            return cls(tracker, None, None, None, None, (), survival=robust)
         m = found.measured
         feas = asset.boundary.exit.feasibility
         exit_ok = feas.feasible if feas is not None and feas.tracker == tracker else None
@@ -69,7 +78,7 @@ class ExecutionEvidence:
         recorded = "latest_feasible_exit_frame" in m
         latest = m.get("latest_feasible_exit_frame")
         return cls(tracker, str(found.result), _float(m.get("mean_joint_error")), _float(m.get("peak_joint_error")),
-                   exit_ok, starts, recorded, None if latest is None else int(latest))
+                   exit_ok, starts, recorded, None if latest is None else int(latest), robust)
 
 
 def feasible_exits(clip: Clip, ev: ExecutionEvidence) -> tuple[int, ...]:
@@ -98,6 +107,8 @@ def asset_penalty(ev: ExecutionEvidence, cfg: EvidenceConfig, predicted: float |
     """The asset's part of the penalty, by term (zeros omitted); ``predicted``: the kinematic prior's
     error, used only where there is no evidence."""
     terms: dict[str, float] = {}
+    if ev.survival is not None and ev.survival < 1.0:
+        terms["perturbed_falls"] = cfg.perturbed_falls * (1.0 - ev.survival)
     if ev.result is None:
         terms["missing"] = cfg.missing
         if predicted is not None and predicted > cfg.prior_ref:
@@ -127,15 +138,16 @@ def offstart_penalties(ev: ExecutionEvidence, frames: np.ndarray, fps: float, cf
 
 
 def route(asset: Described, trackers: tuple[str, ...], cfg: EvidenceConfig,
-          predicted: Callable[[], float]) -> tuple[ExecutionEvidence, dict[str, float]]:
+          predicted: Callable[[], float], conditions: str = "nominal") -> tuple[ExecutionEvidence, dict[str, float]]:
     """The evidence and asset penalty (by term) of the asset's best-evidenced tracker among ``trackers``:
     the lowest total penalty, ties to the earlier tracker. A tracker without evidence pays
     ``missing`` plus the kinematic prior ``predicted()`` (computed once, only when needed), so an
-    unproven tracker never outranks one that passed with otherwise equal terms."""
+    unproven tracker never outranks one that passed with otherwise equal terms. Under perturbed
+    ``conditions`` a tracker's robustness evidence for them adds its falls."""
     best: tuple[float, ExecutionEvidence, dict[str, float]] | None = None
     prior: float | None = None
     for name in trackers:
-        ev = ExecutionEvidence.of(asset, name)
+        ev = ExecutionEvidence.of(asset, name, conditions)
         if ev.result is None and prior is None:
             prior = predicted()
         terms = asset_penalty(ev, cfg, prior if ev.result is None else None)

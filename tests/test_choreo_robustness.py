@@ -103,6 +103,40 @@ def test_execution_evidence_changes_which_asset_is_chosen(walks, squat):
     assert other.chosen[1] == picked and "missing" in other.boundaries[0].evidence
 
 
+def _with_robustness(asset, *, survived: int, draws: int = 4, conditions: str = "sim2real", tracker: str = "twist2"):
+    ev = Evidence(check="perturbed_trackability", result="warn" if 0 < survived < draws else "pass" if survived else
+                  "fail", tool=f"skillmotion.runner/{tracker}", tool_version="test", time="2026-01-01T00:00:00Z",
+                  measured={"tracker": tracker, "conditions": conditions, "draws": draws, "survived": survived})
+    adm = replace(asset.execution.admission, evidence=asset.execution.admission.evidence + (ev,))
+    return asset.replace(execution=replace(asset.execution, admission=adm))
+
+
+def test_robustness_evidence_changes_the_choice_only_under_its_conditions(walks, squat):
+    """Both walks pass the gate's check; under sim2real the tracker fell in every draw of the one CHOREO
+    picks nominally. Composed for sim2real the other is chosen and the boundary records the term; nominally,
+    and for another profile, the choice is the nominal one (SPEC.md section 7.2)."""
+    w0, w1 = (_with_evidence(w, mean=0.06, peak=0.12) for w in walks[:2])
+
+    def pick(a, b, conditions: str) -> tuple[str, dict]:
+        cfg = replace(DEFAULT_CONFIG, conditions=conditions)
+        out = Composer({"squat": [Clip(squat)], "walk": [Clip(a), Clip(b)]}, standing=None, profile=PROFILE,
+                       config=cfg).compose(["squat", "walk"])
+        return out.chosen[1], out.boundaries[0].evidence
+
+    picked, _ = pick(w0, w1, "nominal")
+    bad, good = (w0, w1) if w0.id == picked else (w1, w0)
+    fragile, robust = _with_robustness(bad, survived=0), _with_robustness(good, survived=4)
+    chosen, terms = pick(fragile, robust, "sim2real")
+    assert chosen == good.id != picked and "perturbed_falls" not in terms
+    assert pick(fragile, robust, "nominal")[0] == picked
+    assert pick(fragile, robust, "push")[0] == picked  # no evidence for push: nothing to charge
+    chosen, terms = pick(_with_robustness(bad, survived=3), good, "sim2real")  # one fall in four: a quarter price
+    if chosen == bad.id:
+        assert terms["perturbed_falls"] == pytest.approx(DEFAULT_CONFIG.evidence.perturbed_falls * 0.25)
+    else:
+        assert chosen == good.id and "perturbed_falls" not in terms
+
+
 def test_evidence_penalty_terms():
     cfg = DEFAULT_CONFIG.evidence
     none = ExecutionEvidence("twist2", None, None, None, None, ())

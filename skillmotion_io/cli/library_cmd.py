@@ -111,12 +111,21 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
                     "and renamed into place at the end, and LIB is not written to.",
         epilog="Exit codes: 0 checked (or nothing to check), 1 an unreadable library (SKM601), --out over a "
                "non-empty path (SKM601) or an --ids glob matching no asset (SKM602), 2 usage error (an unknown "
-               "tracker). About 1 s per asset, tracker and core.")
+               "tracker, profile or --draws). About 1 s per asset, tracker and core; with --conditions, about "
+               "that per draw.")
     ct.add_argument("library", type=Path, metavar="LIB")
     ct.add_argument("--trackers", required=True, metavar="TRACKER[,TRACKER...]",
                     help="the trackability checks to run, in order (e.g. holosoma-wbt-ppo,holosoma-loco; the "
                          "names --check-tracking takes); the first that records an exit feasibility gives it")
     ct.add_argument("--ids", metavar="GLOB", help="only assets whose id matches this glob (e.g. 'gmt/*')")
+    ct.add_argument("--conditions", default="nominal", metavar="nominal|PROFILE",
+                    help="a perturbation profile of the runner (e.g. sim2real): instead of the gate's check, execute "
+                         "each asset under --draws seeded draws of it and append perturbed_trackability evidence "
+                         "(how many draws each tracker got through the clip; SPEC.md 7.2), which 'compose "
+                         "--conditions PROFILE' ranks assets by; statuses and exits stay as they are "
+                         "(default nominal: the gate's check)")
+    ct.add_argument("--draws", type=int, default=4, metavar="K",
+                    help="with --conditions PROFILE: draws per asset and tracker (default 4)")
     ct.add_argument("--out", type=outside_library, metavar="NEWLIB",
                     help="write the result as a new library here (a missing path or an empty directory) and "
                          "leave LIB as it is")
@@ -336,7 +345,8 @@ def run_check_tracking(args: argparse.Namespace) -> int:
 
     try:
         doc = check_library_tracking(args.library, args.trackers, ids=args.ids, out=args.out, workers=args.workers,
-                                     scheduler=args.scheduler, on_start=start,
+                                     scheduler=args.scheduler, conditions=args.conditions, draws=args.draws,
+                                     on_start=start,
                                      on_done=lambda _: bar.update(1)).to_dict()
     finally:
         bar.close()
@@ -344,7 +354,8 @@ def run_check_tracking(args: argparse.Namespace) -> int:
         print_json(doc)
         return EXIT_OK
     where = f" into {doc['out']}" if doc["out"] else ""
-    print(f"checked {doc['library']}{where} in {doc['seconds']:.1f} s: {doc['assets']} assets")
+    under = f" under {doc['draws']} draws of {doc['conditions']}" if doc["conditions"] != "nominal" else ""
+    print(f"checked {doc['library']}{where}{under} in {doc['seconds']:.1f} s: {doc['assets']} assets")
     for name, c in doc["counts"].items():
         print(f"  {name:<18} {c['checked']} checked: {c['passed']} passed, {c['warned']} warned, {c['failed']} "
               f"failed; {c['skipped']} skipped")

@@ -83,6 +83,8 @@ _TABLE: tuple[tuple[str, Severity, str, str], ...] = (
     ("SKM516", _E, "boundary", "composition segments do not cover [0, T) in order without gaps or overlaps"),
     ("SKM517", _E, "boundary", "exit feasibility: latest_feasible_frame not one of checked_frames, or a frame "
                                "outside the clip"),
+    # layer 5: robustness evidence (section 7.2)
+    ("SKM518", _E, "execution", "perturbed_trackability evidence field missing, or not of its type or range"),
     # libraries
     ("SKM601", _E, "library", "library index unreadable or inconsistent with its arrays"),
     ("SKM602", _E, "library", "asset id unknown in the library"),

@@ -39,6 +39,12 @@ from skillmotion_io.ingest.admission import (
     passed_validation,
     trackers_with_evidence,
 )
+from skillmotion_io.ingest.robustness import (
+    RobustnessSpec,
+    cached_robustness_check,
+    trackers_with_robustness,
+    validate_spec,
+)
 from skillmotion_io.library.batch import BATCH_MOST
 from skillmotion_io.library.compact import fsync_tree
 from skillmotion_io.library.locks import writers_held_off
@@ -72,6 +78,8 @@ class CheckTrackingResult(JsonRecord, coerce=False):
     not_checked: dict[str, int]  # selected assets no tracker may check, by why: standing, not_gated, invalid
     changed: list[dict[str, str]] = field(default_factory=list)  # id, before, after
     exit_feasibility_recorded: int = 0  # assets that had none and got one
+    conditions: str = "nominal"  # a perturbation profile: robustness evidence (SPEC.md 7.2) was added instead
+    draws: int = 0  # ... with this many draws per asset and tracker
     generation_before: int = 0
     generation: int = 0
     seconds: float = 0.0
@@ -90,27 +98,35 @@ class Checked:
 
 def check_library_tracking(path: str | Path, trackers: str, *, ids: str | None = None, out: str | Path | None = None,
                            workers: int | None = None, scheduler: str | None = None,
+                           conditions: str = "nominal", draws: int = 4,
                            on_start: Callable[[int], None] | None = None,
                            on_done: Callable[[Checked], None] | None = None) -> CheckTrackingResult:
     """Add the evidence of each tracker in ``trackers`` (``holosoma-wbt-ppo,holosoma-loco``) to the assets of
     the library at ``path`` whose id matches the ``ids`` glob, in place or into the new library ``out``.
+
+    With ``conditions`` a perturbation profile (``sim2real``) the evidence added is each tracker's robustness
+    under ``draws`` draws of it (SPEC.md section 7.2), for the assets that have none for it; admission
+    statuses and exits stay as they are.
 
     An unknown tracker is a usage error and an unreadable library its usual error, both before any work.
     ``on_start`` gets the number of assets to check, ``on_done`` each one's outcome.
     """
     started = time.perf_counter()
     names = known_trackability_names(trackers)
+    specs = {n: RobustnessSpec(n, conditions, draws) for n in names} if conditions != "nominal" else {}
+    for spec in specs.values():
+        validate_spec(spec)
     path = Path(path)
     Library(path).close()  # a path that is not a library: its usual error (opening to write would create one)
     if out is None:
         with Library(path, mode="a") as lib:
-            result = _check(lib, names, ids, workers, scheduler, on_start, on_done, commit_every=COMMIT_EVERY)
+            result = _check(lib, names, specs, ids, workers, scheduler, on_start, on_done, commit_every=COMMIT_EVERY)
     else:
         target = _new_library_path(path, Path(out))
         with atomic_directory(target) as tmp:
             _copy_library(path, tmp)
             with Library(tmp, mode="a") as lib:
-                result = _check(lib, names, ids, workers, scheduler, on_start, on_done, commit_every=None)
+                result = _check(lib, names, specs, ids, workers, scheduler, on_start, on_done, commit_every=None)
             fsync_tree(tmp)
         result.out = str(target)
     result.library = str(path)
@@ -137,16 +153,19 @@ def _copy_library(source: Path, dest: Path) -> None:
                         ignore=shutil.ignore_patterns(".lock", f".{INDEX_FILE}.tmp-*"))
 
 
-def _check(lib: Library, names: tuple[str, ...], ids: str | None, workers: int | None, scheduler: str | None,
+def _check(lib: Library, names: tuple[str, ...], specs: dict[str, RobustnessSpec], ids: str | None,
+           workers: int | None, scheduler: str | None,
            on_start: Callable[[int], None] | None, on_done: Callable[[Checked], None] | None, *,
            commit_every: int | None) -> CheckTrackingResult:
     selected = [e for e in lib.entries.values() if ids is None or fnmatchcase(e.id, ids)]
     if ids is not None and not selected:
         raise LibraryError(f"no asset id matches {ids!r}", path=lib.path, code="SKM602", field="id")
-    items, not_checked = plan(selected, names)
+    conditions = next(iter(specs.values())).conditions if specs else "nominal"
+    items, not_checked = plan(selected, names, conditions)
     result = CheckTrackingResult(library=str(lib.path), out=None, trackers=list(names), assets=len(selected),
                                  counts={n: TrackerCounts() for n in names}, not_checked=not_checked,
-                                 generation_before=lib.generation)
+                                 generation_before=lib.generation, conditions=conditions,
+                                 draws=next(iter(specs.values())).draws if specs else 0)
     pending: list[Checked] = []
 
     def done(c: Checked) -> None:
@@ -163,7 +182,8 @@ def _check(lib: Library, names: tuple[str, ...], ids: str | None, workers: int |
     n = workers if len(items) > 1 or scheduler else 1
     with make_executor(n, scheduler) as executor:
         size = min(BATCH_MOST, batch_size_for(len(items), executor, n, most=BATCH_MOST))
-        map_batched(partial(check_batch, library=str(lib.path)), items, executor, size, on_done=done)
+        map_batched(partial(check_batch, library=str(lib.path), specs=tuple(specs.values())), items, executor, size,
+                    on_done=done)
     if pending:
         _commit(lib, pending)
     for counts in result.counts.values():
@@ -172,10 +192,12 @@ def _check(lib: Library, names: tuple[str, ...], ids: str | None, workers: int |
     return result
 
 
-def plan(entries: list[IndexEntry], names: tuple[str, ...]) -> tuple[list[Item], dict[str, int]]:
-    """The assets to check with the trackers each lacks, and how many no tracker may check, by why: the
-    standing asset (it is the composer's bridge, not a skill), never gated, or quarantined by validation
-    (the gate runs no tracker on those; no tracker could admit them)."""
+def plan(entries: list[IndexEntry], names: tuple[str, ...], conditions: str = "nominal"
+         ) -> tuple[list[Item], dict[str, int]]:
+    """The assets to check with the trackers each lacks evidence from (robustness evidence under ``conditions``
+    when it is a perturbation profile), and how many no tracker may check, by why: the standing asset (it is
+    the composer's bridge, not a skill), never gated, or quarantined by validation (the gate runs no tracker on
+    those; no tracker could admit them)."""
     items: list[Item] = []
     not_checked = {"standing": 0, "not_gated": 0, "invalid": 0}
     for e in entries:
@@ -185,22 +207,25 @@ def plan(entries: list[IndexEntry], names: tuple[str, ...]) -> tuple[list[Item],
         elif not passed_validation(adm):
             not_checked["not_gated" if adm.status == "pending" else "invalid"] += 1
         else:
-            have = trackers_with_evidence(adm)
+            have = trackers_with_evidence(adm) if conditions == "nominal" else trackers_with_robustness(adm, conditions)
             need = tuple(n for n in names if n not in have)
             if need:
                 items.append((e.id, need))
     return items, not_checked
 
 
-def check_batch(items: list[Item], *, library: str) -> list[Checked]:
-    """A worker's batch: its assets read in one pass, each tracker's check run on those lacking it as one
-    lockstep batch (the check is built once per process), and each asset's new admission decided."""
+def check_batch(items: list[Item], *, library: str, specs: tuple[RobustnessSpec, ...] = ()) -> list[Checked]:
+    """A worker's batch: its assets read in one pass, each tracker's check (its robustness check, with
+    ``specs``) run on those lacking it as one lockstep batch (the check is built once per process), and each
+    asset's new admission decided."""
+    robust = {s.tracker: s for s in specs}
     with Library(library) as lib:
         assets = dict(zip((aid for aid, _ in items), lib.get_many(aid for aid, _ in items)))
     results: dict[str, dict[str, TrackabilityResult]] = {aid: {} for aid, _ in items}
     for name in dict.fromkeys(n for _, need in items for n in need):
         todo = [aid for aid, need in items if name in need]
-        for aid, r in zip(todo, check_all(cached_trackability_check(name), [assets[a] for a in todo])):
+        check = cached_robustness_check(robust[name]) if robust else cached_trackability_check(name)
+        for aid, r in zip(todo, check_all(check, [assets[a] for a in todo])):
             results[aid][name] = r
     out = []
     for aid, need in items:

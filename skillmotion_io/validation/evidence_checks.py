@@ -1,9 +1,10 @@
-"""Layer 5: the execution evidence that composers read (SPEC.md section 7.1).
+"""Layer 5: the execution evidence that composers read (SPEC.md sections 7.1 and 7.2).
 
 An ``admission.evidence`` entry with ``check == "physical_trackability"`` records a
 rollout of the asset with a tracker. Composers rank candidates by what it measured,
 so a malformed value would silently change which asset is chosen: its fields are
-checked here. Other checks' ``measured`` objects are free-form and not looked at.
+checked here, as are the counts of ``perturbed_trackability`` entries (robustness under drawn
+perturbations). Other checks' ``measured`` objects are free-form and not looked at.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 from skillmotion_io.core.findings import Finding
 
 CHECK = "physical_trackability"
+ROBUSTNESS_CHECK = "perturbed_trackability"  # section 7.2 (skillmotion_io.ingest.robustness writes it)
 RAN = ("pass", "warn", "fail")  # results for which the rollout ran: mean_joint_error is required
 PEAK_TOLERANCE = 1e-6  # rad: a mean of equal per-step values can exceed their maximum by rounding
 
@@ -113,11 +115,45 @@ def _entry_findings(i: int, ev: dict[str, Any], num_frames: int) -> list[Finding
     return out
 
 
+def _robustness_findings(i: int, ev: dict[str, Any]) -> list[Finding]:
+    """SKM518 for a ``perturbed_trackability`` entry (SPEC.md section 7.2) that ran: its tracker, conditions,
+    draws and survived, and survived within [0, draws]."""
+    if ev.get("result") not in RAN:
+        return []
+    where = f"execution.admission.evidence[{i}].measured"
+    m = ev.get("measured", {})
+    m = m if isinstance(m, dict) else {}
+    out: list[Finding] = []
+
+    def malformed(key: str, why: str) -> None:
+        out.append(Finding.make("SKM518", f"{where}.{key}", f"perturbed_trackability evidence: {key} {why}",
+                                m.get(key)))
+
+    for key in ("tracker", "conditions"):
+        v = m.get(key)
+        if not isinstance(v, str) or not v:
+            malformed(key, "is missing" if key not in m else "is not a non-empty string")
+    if m.get("conditions") == "nominal":
+        malformed("conditions", "is 'nominal' (robustness evidence is for a perturbation profile)")
+    draws = float(m["draws"]) if _is_integer(m.get("draws")) else None
+    survived = float(m["survived"]) if _is_integer(m.get("survived")) else None
+    if draws is None or draws < 1:
+        malformed("draws", "is missing" if "draws" not in m else "is not an integer of at least 1")
+    if survived is None or survived < 0:
+        malformed("survived", "is missing" if "survived" not in m else "is not a non-negative integer")
+    elif draws is not None and survived > draws:
+        malformed("survived", f"{survived:g} exceeds draws ({draws:g})")
+    return out
+
+
 def check_evidence(meta: dict[str, Any]) -> list[Finding]:
-    """Findings for every ``physical_trackability`` entry of ``execution.admission.evidence``."""
+    """Findings for every ``physical_trackability`` and ``perturbed_trackability`` entry of
+    ``execution.admission.evidence``."""
     num_frames = int(meta["trajectory"]["num_frames"])
     out: list[Finding] = []
     for i, ev in enumerate(meta["execution"]["admission"].get("evidence", [])):
         if isinstance(ev, dict) and ev.get("check") == CHECK:
             out += _entry_findings(i, ev, num_frames)
+        elif isinstance(ev, dict) and ev.get("check") == ROBUSTNESS_CHECK:
+            out += _robustness_findings(i, ev)
     return out

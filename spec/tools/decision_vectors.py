@@ -20,6 +20,7 @@ import numpy as np
 import zarr
 import zarr.storage
 from generate_vectors import (
+    CREATED,
     clip,
     routed,
     tracked_pass,
@@ -30,7 +31,7 @@ from generate_vectors import (
 from zarr.codecs import BytesCodec
 
 from skillmotion_io.codecs import write_asset
-from skillmotion_io.model import ExitFeasibility, SkillAsset, compute_boundaries
+from skillmotion_io.model import Evidence, ExitFeasibility, SkillAsset, compute_boundaries
 from skillmotion_io.motion.build import make_trajectory
 from skillmotion_io.rotations import from_wxyz, quat_mul, quat_rotate_inverse
 from skillmotion_io.spec_resources import array_specs
@@ -123,6 +124,9 @@ def valid(d: Path) -> dict[str, list[str]]:
 
     big_endian(clip("wave"), d / "big_endian_arrays.skm.zarr")
     out["big_endian_arrays.skm.zarr"] = []
+
+    write_asset(robust(clip("wave")), d / "robustness_evidence_sim2real.skm.zarr")  # section 7.2
+    out["robustness_evidence_sim2real.skm.zarr"] = []
 
     p = d / "newer_minor_fields_in_every_object.skm.zarr"
     write_asset(_feasible_routed(), p)
@@ -234,4 +238,22 @@ def invalid(d: Path) -> dict[str, list[str]]:
         m["boundary"]["exit"]["feasibility"]["latest_feasible_frame"] = T - 3
 
     vector("SKM517_feasible_frame_not_checked.skm.zarr", ["SKM517"], asset=_feasible_routed(), edit=not_checked)
+
+    # robustness evidence (section 7.2): survived counts draws, so it cannot exceed them
+    def more_survived(m: dict[str, Any]) -> None:
+        m["execution"]["admission"]["evidence"][3]["measured"]["survived"] = 5
+
+    vector("SKM518_robustness_survived_above_draws.skm.zarr", ["SKM518"], asset=robust(base), edit=more_survived)
     return out
+
+
+def robust(asset: SkillAsset) -> SkillAsset:
+    """``tracked_pass(asset)`` with robustness evidence as entry 3: TWIST2 got through 3 of 4 draws of sim2real."""
+    asset = tracked_pass(asset)
+    entry = Evidence(check="perturbed_trackability", result="warn", tool="skillmotion.runner/twist2",
+                     tool_version="0.1.0", time=CREATED,
+                     measured={"tracker": "twist2", "conditions": "sim2real", "draws": 4, "survived": 3,
+                               "seeds": [0, 1, 2, 3], "start_frame": 0, "mean_joint_error": 0.0931,
+                               "fall_times": [2.46]})
+    adm = asset.execution.admission
+    return asset.replace(execution=replace(asset.execution, admission=replace(adm, evidence=(*adm.evidence, entry))))
