@@ -144,6 +144,9 @@ def test_check_tracking_under_a_profile_appends_robustness_and_keeps_statuses(ga
     assert all(r.is_valid() for r in validate_path(path))
     code, doc = _run(capsys, str(path), "--trackers", "twist2", "--conditions", "sim2real", "--draws", "2")
     assert code == 0 and doc["counts"]["twist2"]["checked"] == 0
+    assert main(["library", "show", str(path), WALK]) == 0  # what a user reads back
+    shown = capsys.readouterr().out
+    assert f"perturbed_trackability: {added[0].result} (twist2, {m['survived']}/2 draws of sim2real got through)" in shown
 
 
 def test_check_tracking_refuses_an_unknown_profile_before_any_work(gated, tmp_path, capsys):

@@ -203,8 +203,20 @@ def run_show(args: argparse.Namespace) -> int:
         for reason in summary["reasons"]:
             print(f"  reason     {reason}")
         for ev in summary["evidence"]:
-            print(f"  evidence   {ev['check']}: {ev['result']} {' '.join(ev.get('codes', []))}")
+            print(f"  evidence   {ev['check']}: {ev['result']}{evidence_detail(ev)} {' '.join(ev.get('codes', []))}")
     return EXIT_OK
+
+
+def evidence_detail(ev: dict) -> str:
+    """What an execution-evidence entry measured, in a few words: the tracker, and under a perturbation
+    profile how many draws it got through (SPEC.md 7.1, 7.2)."""
+    m = ev.get("measured") or {}
+    if ev.get("check") == "perturbed_trackability" and "tracker" in m:
+        return f" ({m['tracker']}, {m.get('survived')}/{m.get('draws')} draws of {m.get('conditions')} got through)"
+    if ev.get("check") == "physical_trackability" and "tracker" in m:
+        err = m.get("mean_joint_error")
+        return f" ({m['tracker']}{f', mean joint error {err:.3f} rad' if isinstance(err, (int, float)) else ''})"
+    return ""
 
 
 def run_stats(args: argparse.Namespace) -> int:
