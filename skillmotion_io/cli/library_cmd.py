@@ -124,7 +124,7 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
                          "(how many draws each tracker got through the clip; SPEC.md 7.2), which 'compose "
                          "--conditions PROFILE' ranks assets by; statuses and exits stay as they are "
                          "(default nominal: the gate's check)")
-    ct.add_argument("--draws", type=int, default=4, metavar="K",
+    ct.add_argument("--draws", type=args_.COUNT, default=4, metavar="K",
                     help="with --conditions PROFILE: draws per asset and tracker (default 4)")
     ct.add_argument("--out", type=outside_library, metavar="NEWLIB",
                     help="write the result as a new library here (a missing path or an empty directory) and "
