@@ -28,8 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="what execution will meet, for CHOREO's choice of transition by estimated risk: nominal "
                    "(default: the CHOREO paper's seams and bridges, which nothing separates from the other kinds "
                    "nominally) or one of the runner's perturbation profiles (latency, push, noise, dynamics, "
-                   "sim2real: short blends, cuts and seams where long synthetic motion is the risk); recorded in "
-                   "the composition")
+                   "sim2real: short blends, cuts and seams where long synthetic motion is the risk; assets whose "
+                   "robustness evidence for PROFILE shows falls, from 'library check-tracking --conditions "
+                   "PROFILE', cost more); recorded in the composition")
     p.add_argument("--verify-draws", type=args_.COUNT_OR_ZERO, default=0, metavar="K",
                    help="with --conditions PROFILE: execute the 3 least risky transitions of each boundary's chosen "
                    "exit and entry under K draws of PROFILE in MuJoCo (one batch; about 6 s per boundary with K = 4 "
