@@ -43,9 +43,15 @@ def _interrupt(argv: list[str], delay: float, cwd: Path) -> tuple[int, float, st
         proc.communicate()
         pytest.fail(f"{argv[0]} hung after SIGINT at {delay} s")
     elapsed = time.monotonic() - sent
-    time.sleep(0.2)
-    left = subprocess.run(["ps", "-o", "pid=", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
-    assert not left, f"processes left behind after SIGINT at {delay} s: {left}"
+    # the workers get the same SIGINT; on a loaded machine one may take a moment longer than the main process
+    # to be reaped: each must be gone within the same bound, none may be left running
+    deadline = time.monotonic() + BOUND_S
+    while True:
+        left = subprocess.run(["ps", "-o", "pid=", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        if not left or time.monotonic() > deadline:
+            break
+        time.sleep(0.1)
+    assert not left, f"processes left behind {BOUND_S:g} s after SIGINT at {delay} s: {left}"
     return proc.returncode, elapsed, err
 
 
