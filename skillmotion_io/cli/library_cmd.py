@@ -105,10 +105,12 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
                     "are not checked. The gate's rule then decides each status again: quarantined only when "
                     "every tracker's evidence is a fail, so an asset one tracker failed is admitted once another "
                     "passes it. An exit feasibility already recorded is kept; one is recorded where none was. "
-                    "Only the index changes (frames and boundary profiles stay): in place, each commit replaces "
-                    "index.json in one rename under the writer lock, every 128 assets, so an interrupted run keeps "
-                    "what it committed and a rerun carries on; with --out, a copy of LIB is built beside NEWLIB "
-                    "and renamed into place at the end, and LIB is not written to.",
+                    "Only the index changes (frames and boundary profiles stay): in place, one index commit under "
+                    "the writer lock every 128 assets, so an interrupted run keeps what it committed and a rerun "
+                    "carries on; with --out, a copy of LIB is built beside NEWLIB and renamed into place at the "
+                    "end, and LIB is not written to. With --conditions PROFILE the evidence added is each "
+                    "tracker's robustness under --draws seeded draws of PROFILE instead (perturbed_trackability, "
+                    "SPEC.md 7.2), for the assets that have none for it, and no status or exit changes.",
         epilog="Exit codes: 0 checked (or nothing to check), 1 an unreadable library (SKM601), --out over a "
                "non-empty path (SKM601) or an --ids glob matching no asset (SKM602), 2 usage error (an unknown "
                "tracker, profile or --draws). About 1 s per asset, tracker and core; with --conditions, about "
@@ -133,8 +135,8 @@ def _register_check_tracking(lsub: argparse._SubParsersAction) -> None:
     ct.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed scheduler")
     ct.add_argument("--json", action="store_true",
                     help="print the figures as one JSON document: per tracker assets checked, passed, warned, "
-                         "failed and skipped; assets not checked by why; assets whose status changed; generation "
-                         "before and after; seconds")
+                         "failed and skipped; assets not checked by why; assets whose status changed; the "
+                         "conditions and draws; generation before and after; seconds")
     ct.set_defaults(func=existing_library(run_check_tracking))
 
 

@@ -8,8 +8,8 @@ the gate's rule decide the status again (:func:`skillmotion_io.ingest.admission.
 every tracker failed is quarantined, one that a new tracker passes is admitted.
 
 Only index metadata changes: frames and boundary profiles stay as they are (a profile depends on the
-frames and the entry candidates, neither touched), so every commit is one replacement of
-``index.json``, under the library's writer lock. In place, results are committed every
+frames and the entry candidates, neither touched), so every commit is one index commit of the
+changed rows, under the library's writer lock. In place, results are committed every
 ``COMMIT_EVERY`` assets (an interrupted run keeps them and a rerun skips them); with ``out``, the
 library is copied into a directory beside ``out`` that takes its place in one rename at the end, and
 the source is only read.
