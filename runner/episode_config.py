@@ -17,3 +17,12 @@ class EpisodeConfig:
     initial_qpos: tuple[float, ...] | None = None  # start here (MuJoCo qpos) instead of the first frame
     initial_qvel: tuple[float, ...] | None = None
     perturb: str = "nominal"  # a skillmotion_runner.perturb profile, drawn per episode from ``seed``
+
+
+DRAW_NOISE_RAD = 0.02  # initial joint noise of each draw, as the benchmark's repeated trials
+
+
+def draw_configs(conditions: str, k: int, seed: int = 0) -> list[EpisodeConfig]:
+    """``k`` seeded draws of the perturbation profile ``conditions`` (seeds ``seed`` .. ``seed + k - 1``, each
+    with ``DRAW_NOISE_RAD`` of initial joint noise): how a transition or an asset is tried under conditions."""
+    return [EpisodeConfig(seed=seed + j, perturb=conditions, joint_noise_rad=DRAW_NOISE_RAD) for j in range(k)]

@@ -14,12 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from skillmotion_io.model import Trajectory
-from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.episode_config import EpisodeConfig, draw_configs
 from skillmotion_runner.execute import run_episode
 from skillmotion_runner.jobs import tracker_for
 from skillmotion_runner.reference import Reference
-
-DRAW_NOISE_RAD = 0.02  # initial joint noise of each draw, as the benchmark's repeated trials
 
 
 @dataclass(frozen=True)
@@ -48,9 +46,9 @@ class MujocoTransitionVerifier:
         from skillmotion_runner.batch import EpisodeJob, run_episodes
 
         started = time.perf_counter()
-        jobs = [EpisodeJob(Reference(ref, f"verify {i} draw {j}"),
-                           EpisodeConfig(seed=self.seed + j, perturb=conditions, joint_noise_rad=DRAW_NOISE_RAD))
-                for i, ref in enumerate(references) for j in range(k)]
+        configs = draw_configs(conditions, k, self.seed)
+        jobs = [EpisodeJob(Reference(ref, f"verify {i} draw {j}"), config)
+                for i, ref in enumerate(references) for j, config in enumerate(configs)]
         recs = run_episodes(jobs, tracker_for(tracker))
         return [sum(bool(r.success) for r in recs[i * k:(i + 1) * k]) for i in range(len(references))], \
             time.perf_counter() - started

@@ -20,12 +20,10 @@ from skillmotion_io.model import Evidence, SkillAsset
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.version import LIBRARY_VERSION
 from skillmotion_runner.batch import EpisodeJob, run_episodes
-from skillmotion_runner.episode_config import EpisodeConfig
+from skillmotion_runner.episode_config import draw_configs
 from skillmotion_runner.perturb import perturbation_profile
 from skillmotion_runner.records import EpisodeRecord
 from skillmotion_runner.trackability import ExitCheckConfig, ExitTrackabilityCheck
-
-DRAW_NOISE_RAD = 0.02  # initial joint noise of each draw, as the benchmark's repeated trials
 
 
 class RobustnessCheck:
@@ -48,9 +46,9 @@ class RobustnessCheck:
     def check_many(self, assets: Sequence[SkillAsset]) -> list[TrackabilityResult]:
         """Every asset under every draw, as one batch; results in input order."""
         s = self.spec
-        jobs = [EpisodeJob(self._exit._exit_reference(a, a.trajectory.num_frames - 1),
-                           EpisodeConfig(seed=s.seed + j, perturb=s.conditions, joint_noise_rad=DRAW_NOISE_RAD))
-                for a in assets for j in range(s.draws)]
+        configs = draw_configs(s.conditions, s.draws, s.seed)
+        jobs = [EpisodeJob(self._exit.exit_reference(a, a.trajectory.num_frames - 1), config)
+                for a in assets for config in configs]
         records = run_episodes(jobs, self._exit.tracker)
         return [self._result(a, records[i * s.draws:(i + 1) * s.draws]) for i, a in enumerate(assets)]
 

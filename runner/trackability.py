@@ -42,7 +42,7 @@ class ExitTrackabilityCheck:
         self.config = config
         self.tracker = make_tracker(config.tracker)
 
-    def _exit_reference(self, asset: SkillAsset, frame: int) -> Reference:
+    def exit_reference(self, asset: SkillAsset, frame: int) -> Reference:
         """The asset up to ``frame``, then the blend into standing and the stand."""
         cfg = self.config
         traj, start = append_exit_to_standing(asset.trajectory, asset.execution.embodiment, from_frame=frame,
@@ -54,7 +54,7 @@ class ExitTrackabilityCheck:
     def _run(self, tries: list[tuple[SkillAsset, int]]) -> list[EpisodeRecord]:
         """The exit episodes of (asset, exit frame) pairs, as one lockstep batch."""
         config = EpisodeConfig(seed=self.config.seed)
-        return run_episodes([EpisodeJob(self._exit_reference(a, f), config) for a, f in tries], self.tracker)
+        return run_episodes([EpisodeJob(self.exit_reference(a, f), config) for a, f in tries], self.tracker)
 
     def __call__(self, asset: SkillAsset) -> TrackabilityResult:
         return self.check_many([asset])[0]
