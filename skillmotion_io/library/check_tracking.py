@@ -113,20 +113,21 @@ def check_library_tracking(path: str | Path, trackers: str, *, ids: str | None =
     """
     started = time.perf_counter()
     names = known_trackability_names(trackers)
-    specs = {n: RobustnessSpec(n, conditions, draws) for n in names} if conditions != "nominal" else {}
-    for spec in specs.values():
-        validate_spec(spec)
+    if conditions != "nominal":  # the profile and the draws, before any work (the same for every tracker)
+        validate_spec(RobustnessSpec(names[0], conditions, draws))
     path = Path(path)
     Library(path).close()  # a path that is not a library: its usual error (opening to write would create one)
     if out is None:
         with Library(path, mode="a") as lib:
-            result = _check(lib, names, specs, ids, workers, scheduler, on_start, on_done, commit_every=COMMIT_EVERY)
+            result = _check(lib, names, conditions, draws, ids, workers, scheduler, on_start, on_done,
+                            commit_every=COMMIT_EVERY)
     else:
         target = _new_library_path(path, Path(out))
         with atomic_directory(target) as tmp:
             _copy_library(path, tmp)
             with Library(tmp, mode="a") as lib:
-                result = _check(lib, names, specs, ids, workers, scheduler, on_start, on_done, commit_every=None)
+                result = _check(lib, names, conditions, draws, ids, workers, scheduler, on_start, on_done,
+                                commit_every=None)
             fsync_tree(tmp)
         result.out = str(target)
     result.library = str(path)
@@ -153,19 +154,18 @@ def _copy_library(source: Path, dest: Path) -> None:
                         ignore=shutil.ignore_patterns(".lock", f".{INDEX_FILE}.tmp-*"))
 
 
-def _check(lib: Library, names: tuple[str, ...], specs: dict[str, RobustnessSpec], ids: str | None,
+def _check(lib: Library, names: tuple[str, ...], conditions: str, draws: int, ids: str | None,
            workers: int | None, scheduler: str | None,
            on_start: Callable[[int], None] | None, on_done: Callable[[Checked], None] | None, *,
            commit_every: int | None) -> CheckTrackingResult:
     selected = [e for e in lib.entries.values() if ids is None or fnmatchcase(e.id, ids)]
     if ids is not None and not selected:
         raise LibraryError(f"no asset id matches {ids!r}", path=lib.path, code="SKM602", field="id")
-    conditions = next(iter(specs.values())).conditions if specs else "nominal"
     items, not_checked = plan(selected, names, conditions)
     result = CheckTrackingResult(library=str(lib.path), out=None, trackers=list(names), assets=len(selected),
                                  counts={n: TrackerCounts() for n in names}, not_checked=not_checked,
                                  generation_before=lib.generation, conditions=conditions,
-                                 draws=next(iter(specs.values())).draws if specs else 0)
+                                 draws=draws if conditions != "nominal" else 0)
     pending: list[Checked] = []
 
     def done(c: Checked) -> None:
@@ -182,8 +182,8 @@ def _check(lib: Library, names: tuple[str, ...], specs: dict[str, RobustnessSpec
     n = workers if len(items) > 1 or scheduler else 1
     with make_executor(n, scheduler) as executor:
         size = min(BATCH_MOST, batch_size_for(len(items), executor, n, most=BATCH_MOST))
-        map_batched(partial(check_batch, library=str(lib.path), specs=tuple(specs.values())), items, executor, size,
-                    on_done=done)
+        map_batched(partial(check_batch, library=str(lib.path), conditions=conditions, draws=draws), items, executor,
+                    size, on_done=done)
     if pending:
         _commit(lib, pending)
     for counts in result.counts.values():
@@ -214,17 +214,17 @@ def plan(entries: list[IndexEntry], names: tuple[str, ...], conditions: str = "n
     return items, not_checked
 
 
-def check_batch(items: list[Item], *, library: str, specs: tuple[RobustnessSpec, ...] = ()) -> list[Checked]:
-    """A worker's batch: its assets read in one pass, each tracker's check (its robustness check, with
-    ``specs``) run on those lacking it as one lockstep batch (the check is built once per process), and each
-    asset's new admission decided."""
-    robust = {s.tracker: s for s in specs}
+def check_batch(items: list[Item], *, library: str, conditions: str = "nominal", draws: int = 0) -> list[Checked]:
+    """A worker's batch: its assets read in one pass, each tracker's check (its robustness check under
+    ``draws`` draws of ``conditions``, when those are a perturbation profile) run on those lacking it as one
+    lockstep batch (the check is built once per process), and each asset's new admission decided."""
     with Library(library) as lib:
         assets = dict(zip((aid for aid, _ in items), lib.get_many(aid for aid, _ in items)))
     results: dict[str, dict[str, TrackabilityResult]] = {aid: {} for aid, _ in items}
     for name in dict.fromkeys(n for _, need in items for n in need):
         todo = [aid for aid, need in items if name in need]
-        check = cached_robustness_check(robust[name]) if robust else cached_trackability_check(name)
+        check = cached_trackability_check(name) if conditions == "nominal" else \
+            cached_robustness_check(RobustnessSpec(name, conditions, draws))
         for aid, r in zip(todo, check_all(check, [assets[a] for a in todo])):
             results[aid][name] = r
     out = []
