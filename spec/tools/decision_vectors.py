@@ -21,6 +21,7 @@ import zarr
 import zarr.storage
 from generate_vectors import (
     CREATED,
+    appended,
     clip,
     routed,
     tracked_pass,
@@ -249,11 +250,9 @@ def invalid(d: Path) -> dict[str, list[str]]:
 
 def robust(asset: SkillAsset) -> SkillAsset:
     """``tracked_pass(asset)`` with robustness evidence as entry 3: TWIST2 got through 3 of 4 draws of sim2real."""
-    asset = tracked_pass(asset)
     entry = Evidence(check="perturbed_trackability", result="warn", tool="skillmotion.runner/twist2",
                      tool_version="0.1.0", time=CREATED,
                      measured={"tracker": "twist2", "conditions": "sim2real", "draws": 4, "survived": 3,
                                "seeds": [0, 1, 2, 3], "start_frame": 0, "mean_joint_error": 0.0931,
                                "fall_times": [2.46]})
-    adm = asset.execution.admission
-    return asset.replace(execution=replace(asset.execution, admission=replace(adm, evidence=(*adm.evidence, entry))))
+    return appended(tracked_pass(asset), entry)

@@ -143,7 +143,11 @@ def trackability(tracker: str, result: str, **measured: object) -> Evidence:
 
 def with_evidence(asset: SkillAsset, *entries: Evidence) -> SkillAsset:
     """``admitted(asset)`` with ``entries`` appended to its admission evidence."""
-    asset = admitted(asset)
+    return appended(admitted(asset), *entries)
+
+
+def appended(asset: SkillAsset, *entries: Evidence) -> SkillAsset:
+    """``asset`` with ``entries`` appended to its admission evidence, as they are."""
     adm = asset.execution.admission
     return asset.replace(execution=replace(asset.execution,
                                            admission=replace(adm, evidence=(*adm.evidence, *entries))))
