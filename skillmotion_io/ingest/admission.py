@@ -24,6 +24,8 @@ from skillmotion_io.model import Admission, Evidence, ExitFeasibility, SkillAsse
 from skillmotion_io.model.execution import utc_now
 from skillmotion_io.motion.build import rebuild_trajectory
 from skillmotion_io.validation import Severity
+from skillmotion_io.validation.evidence_checks import CHECK as TRACKABILITY_CHECK
+from skillmotion_io.validation.evidence_checks import RAN  # a "skip" is no evidence (SPEC.md section 7.1)
 from skillmotion_io.validation.validator import ValidationOptions, validate_asset
 from skillmotion_io.version import LIBRARY_VERSION
 
@@ -236,8 +238,6 @@ def _admission(g: _Gated) -> SkillAsset:
     return g.asset.replace(execution=replace(g.asset.execution, admission=admission))
 
 
-TRACKABILITY_CHECK = "physical_trackability"
-RAN = ("pass", "warn", "fail")  # a "skip" is no evidence (SPEC.md section 7.1)
 
 
 def evidence_tracker(e: Evidence) -> str:
